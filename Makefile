@@ -1,0 +1,29 @@
+# Two entry points for a fresh clone:  `make run`  and  `make test`.
+# Both create (or reuse) a virtual environment in .venv and install the project into it.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+WORLD  ?= testbed3
+ARGS   ?=
+
+.PHONY: install run test bench clean
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --disable-pip-version-check -e '.[test,ros2]'
+	touch $(STAMP)
+
+run: $(STAMP)
+	$(BIN)/hsi run --world $(WORLD) $(ARGS)
+
+test: $(STAMP)
+	$(BIN)/python -m pytest $(ARGS)
+
+bench: $(STAMP)
+	$(BIN)/python scripts/bench_sim.py
+
+clean:
+	rm -rf $(VENV) runs .pytest_cache

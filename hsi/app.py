@@ -1,0 +1,134 @@
+"""``hsi run``: the whole loop in one process, one asyncio event loop, one TaskGroup.
+
+    operator ──hsi/gesture──> agent 0..N-1 ──cmd_vel──> world ──odom──> agents, operator
+
+Every component gets its own bus (its own zenoh session with ``--transport zenoh``) and meets
+the others only on the key space, exactly as it would as a separate process.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import time
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+from typing import Callable
+
+from hsi.clock import SimClock, WallClock
+from hsi.config import AgentParams, TransportConfig, WorldConfig
+from hsi.messages import GestureEvent, RobotState
+from hsi.operator.eyes import Eyes, LabelEyes
+from hsi.operator.plan import format_plan, parse_plan
+from hsi.operator.scripted import run_scripted_operator
+from hsi.swarm.agent import run_agent
+from hsi.transport import Bus, Keys, local_network
+from hsi.world.node import run_world
+from hsi.world.sim import World
+
+log = logging.getLogger("hsi.app")
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    world: WorldConfig
+    transport: TransportConfig = TransportConfig(kind="memory")
+    realtime: bool = False
+    seed: int = 0
+    out: Path | None = None  # where to write the picture and the logs; None: nowhere
+    eyes: Callable[[], Eyes] = LabelEyes  # what turns the hand into gesture events
+    operator_label: str = "scripted labels"
+
+
+@dataclass
+class Recorder:
+    """Keeps what the run's gesture and state messages said, for the summary and the logs."""
+
+    gestures: list[dict] = field(default_factory=list)
+    states: list[dict] = field(default_factory=list)
+
+    async def run(self, bus: Bus, keys: Keys) -> None:
+        inbox = bus.subscribe({keys.gesture: GestureEvent, keys.state("*"): RobotState}, maxsize=1 << 16)
+        try:
+            async for _, msg in inbox:
+                if isinstance(msg, GestureEvent):
+                    self.gestures.append({"t": msg.stamp, "kind": "gesture", **msg.model_dump(exclude={"stamp"})})
+                else:
+                    self.states.append({"t": msg.stamp, "kind": "state", **msg.model_dump(mode="json", exclude={"stamp"})})
+        finally:
+            inbox.close()
+
+
+async def run(opts: RunOptions) -> dict:
+    """Run one scenario to its end; returns the summary (also written to ``opts.out``)."""
+    cfg = opts.world
+    plan = parse_plan(cfg.plan)
+    keys = Keys(opts.transport.prefix)
+    clock = WallClock() if opts.realtime else SimClock()
+    recorder = Recorder()
+    started = time.perf_counter()
+    async with local_network(opts.transport) as open_bus:
+        world_bus, op_bus, rec_bus = open_bus(), open_bus(), open_bus()
+        agent_buses = [open_bus() for _ in range(cfg.swarm.count)]
+        world = World(cfg)
+        async with asyncio.TaskGroup() as tg:
+            helpers = [tg.create_task(recorder.run(rec_bus, keys), name="recorder")]
+            for i, bus in enumerate(agent_buses):
+                helpers.append(tg.create_task(run_agent(bus, keys, AgentParams.from_world(cfg, i), clock), name=f"agent-{i}"))
+            await asyncio.sleep(0.05 if opts.transport.kind == "zenoh" else 0)  # let subscriptions propagate
+            helpers.append(tg.create_task(
+                run_scripted_operator(op_bus, keys, clock, plan, opts.eyes(), cfg.operator,
+                                      robots=cfg.swarm.count, start_x=cfg.swarm.start_x),
+                name="operator",
+            ))
+            outcome = await tg.create_task(run_world(world, world_bus, keys, clock, seed=opts.seed), name="world")
+            await asyncio.sleep(0.05 if opts.transport.kind == "zenoh" else 0)  # last states in flight
+            for task in helpers:
+                task.cancel()
+        buses = [world_bus, op_bus, rec_bus, *agent_buses]
+        invalid = sum(sum(b.stats.invalid.values()) for b in buses)
+        overflow = sum(sum(b.stats.overflow.values()) for b in buses)
+    m = world.metrics
+    summary = {
+        "world": cfg.name,
+        "success": all(outcome.reached) and m.collisions == 0,
+        "reached": outcome.reached,
+        "collisions": m.collisions,
+        "collisions_by_kind": {"robot_wall": m.robot_wall, "robot_robot": m.robot_robot, "boundary": m.boundary},
+        "actuator_violations": m.actuator,
+        "min_clearance_m": round(m.min_clearance, 4),
+        "sim_time_s": round(outcome.sim_time_s, 3),
+        "wall_time_s": round(time.perf_counter() - started, 3),
+        "gestures": [g["gesture"] for g in recorder.gestures],
+        "plan": format_plan(plan),
+        "robots": cfg.swarm.count,
+        "transport": opts.transport.kind,
+        "realtime": opts.realtime,
+        "seed": opts.seed,
+        "operator": opts.operator_label,
+        "dropped_messages": {"invalid": invalid, "overflow": overflow},
+        "late_ticks": outcome.late_ticks,
+    }
+    if opts.out is not None:
+        summary["out"] = str(opts.out)
+        write_outputs(opts.out, cfg, outcome, recorder, world, summary)
+    return summary
+
+
+def write_outputs(out: Path, cfg: WorldConfig, outcome, recorder: Recorder, world: World, summary: dict) -> None:
+    from hsi.world.draw import draw_run, save_png
+
+    out.mkdir(parents=True, exist_ok=True)
+    events = sorted(recorder.gestures + recorder.states + world.metrics.events, key=lambda e: e["t"])
+    with (out / "events.jsonl").open("w") as f:
+        for e in events:
+            f.write(json.dumps(e) + "\n")
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    effects = [s for s in recorder.states]
+    save_png(out / "trajectory.png", draw_run(cfg, outcome.trajectory, effects, world.metrics.events))
+
+
+def default_out(world: str) -> Path:
+    return Path("runs") / f"{world}-{datetime.now():%Y%m%d-%H%M%S}"

@@ -1,0 +1,85 @@
+"""Wire messages: frozen pydantic models, JSON-encoded on the bus.
+
+Key space (the prefix is configurable, default ``hsi``; robot ids are 0..N-1):
+
+| key                       | message      | rate                                   |
+|---------------------------|--------------|----------------------------------------|
+| ``hsi/gesture``           | GestureEvent | one per debounced gesture              |
+| ``hsi/robot/<id>/odom``   | Odom         | the world's odometry rate (10 Hz)      |
+| ``hsi/robot/<id>/cmd_vel``| CmdVel       | one per Odom received                  |
+| ``hsi/robot/<id>/state``  | RobotState   | on every change of mode or cohesion    |
+
+Everything is SI: metres, seconds, radians; ``stamp`` is seconds on the sender's clock
+(simulated time in a simulated run, Unix time in a real-time run).
+"""
+
+from __future__ import annotations
+
+from enum import Enum
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from hsi import GESTURES
+
+Gesture = Literal["C", "Fist", "L", "Ok", "Palm", "Peace", "None"]
+assert set(Gesture.__args__) == set(GESTURES)
+
+
+class Message(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    def encode(self) -> bytes:
+        return self.model_dump_json().encode()
+
+
+class GestureEvent(Message):
+    """A gesture the operator showed, after debouncing: one event per deliberate gesture."""
+
+    gesture: Gesture
+    stamp: float = Field(description="s, when the gesture was recognised")
+    seq: int = Field(ge=0, description="counts events from one operator, from 0")
+    confidence: float = Field(1.0, ge=0.0, le=1.0)
+
+
+class Odom(Message):
+    """Where a robot is: pose in the world frame, as measured (simulator or overhead camera)."""
+
+    robot: int = Field(ge=0)
+    stamp: float
+    x: float = Field(description="m")
+    y: float = Field(description="m")
+    theta: float = Field(description="rad, heading, 0 = +x, counter-clockwise positive")
+    v: float = Field(0.0, description="m/s, measured forward speed")
+    omega: float = Field(0.0, description="rad/s, measured turn rate")
+
+
+class CmdVel(Message):
+    """A velocity command for one robot's base (unicycle: forward speed and turn rate)."""
+
+    robot: int = Field(ge=0)
+    stamp: float = Field(description="s, the stamp of the Odom this command answers")
+    v: float = Field(description="m/s")
+    omega: float = Field(description="rad/s")
+
+
+class Mode(str, Enum):
+    STOPPED = "stopped"  # waiting for Peace (the start state, and after Palm)
+    ARMED = "armed"  # stopped, Fist seen: the next C or L changes cohesion
+    MOVING = "moving"  # following waypoints towards the goal
+    DONE = "done"  # reached the last waypoint
+    STALE = "stale"  # odometry too old: holding still until it returns
+
+
+class RobotState(Message):
+    """A robot agent's sequence-machine and controller state, published on change."""
+
+    robot: int = Field(ge=0)
+    stamp: float
+    mode: Mode
+    cohesion_step: int = Field(description="net C minus L steps applied so far")
+    spacing: float = Field(description="m, the lateral spacing this robot is holding")
+    waypoint: int = Field(ge=0, description="index of the waypoint being tracked")
+    x: float = Field(description="m, pose when the state was published")
+    y: float = Field(description="m")
+    cause: str = Field("", description="what caused the change, e.g. the gesture")

@@ -1,0 +1,71 @@
+"""The scripted operator: watches the swarm's odometry, as a person would, and shows the
+planned gestures to its `Eyes` at the camera's frame rate; what the eyes emit goes on the bus."""
+
+from __future__ import annotations
+
+import logging
+from collections import deque
+
+from hsi.clock import Clock
+from hsi.config import Operator
+from hsi.messages import GestureEvent, Odom
+from hsi.operator.eyes import Eyes
+from hsi.operator.plan import PlanStep
+from hsi.transport import Bus, Keys
+
+log = logging.getLogger("hsi.operator")
+
+
+class Hand:
+    """What the hand shows over time: each queued gesture for ``hold_s``, then ``gap_s`` of nothing."""
+
+    def __init__(self, hold_s: float, gap_s: float) -> None:
+        self.hold_s, self.gap_s = hold_s, gap_s
+        self._queue: deque[str] = deque()
+        self._current, self._until = "None", 0.0
+
+    @property
+    def busy(self) -> bool:
+        return bool(self._queue) or self._current != "None"
+
+    def show(self, gestures: tuple[str, ...]) -> None:
+        self._queue.extend(gestures)
+
+    def at(self, t: float) -> str:
+        while t >= self._until and (self._queue or self._current != "None"):
+            if self._current != "None" and self.gap_s > 0:
+                self._current, self._until = "None", self._until + self.gap_s
+            elif self._queue:
+                self._current, self._until = self._queue.popleft(), max(self._until, t) + self.hold_s
+            else:
+                self._current = "None"
+        return self._current
+
+
+async def run_scripted_operator(
+    bus: Bus, keys: Keys, clock: Clock, plan: list[PlanStep], eyes: Eyes, cfg: Operator,
+    *, robots: int, start_x: float,
+) -> None:
+    """Runs the plan to its end (then keeps the hand down until cancelled)."""
+    odom = bus.subscribe({keys.odom("*"): Odom}, maxsize=4 * robots + 16)
+    latest: dict[int, float] = {}
+    hand, steps, seq = Hand(cfg.hold_s, cfg.gap_s), deque(plan), 0
+    period, k, t0 = 1.0 / eyes.fps, 0, clock.now()
+    try:
+        while True:
+            t = t0 + k * period
+            await clock.sleep_until(t)
+            k += 1
+            while (item := odom.get_nowait()) is not None:
+                latest[item[1].robot] = item[1].x
+            if steps and not hand.busy and len(latest) == robots:
+                progress = sum(latest.values()) / robots - start_x
+                if progress >= steps[0].at:
+                    step = steps.popleft()
+                    log.info("t=%.2f s progress %.2f m: showing %s", t, progress, ",".join(step.gestures))
+                    hand.show(step.gestures)
+            for det in eyes.see(hand.at(t), t):
+                bus.put(keys.gesture, GestureEvent(gesture=det.gesture, stamp=det.t, seq=seq, confidence=det.confidence))
+                seq += 1
+    finally:
+        odom.close()

@@ -1,0 +1,36 @@
+"""Cohesion: the lateral place of each robot in the formation, and how C and L change it.
+
+The paper (Section III) gives, for three robots with centre y_c and step ``y_offset``,
+``y_n = y_i - y_offset`` above the centre, ``y_i + y_offset`` below it, ``y_i`` for the middle
+robot (C; signs reversed for L). We generalise it to N robots by holding a lateral *spacing*
+``s`` between neighbours: robot i of N sits at ``y_c + rank_i * s`` with
+``rank_i = i - (N - 1) / 2``, and each step changes ``s`` by ``y_offset``. For three robots
+this is exactly the paper's rule. ``s`` is clamped to ``[min_spacing, max_spacing]``, so robots
+never cross the centreline, never come closer than a safe spacing and never leave the arena.
+"""
+
+from __future__ import annotations
+
+from hsi.swarm.grammar import Action
+
+
+def lateral_target(rank: float, centre_y: float, spacing: float) -> float:
+    """y (m) of the robot with signed ``rank`` in a formation of the given spacing."""
+    return centre_y + rank * spacing
+
+
+def max_spacing(count: int, centre_y: float, width: float, inset: float) -> float:
+    """The widest spacing that keeps every robot at least ``inset`` (m) inside the arena."""
+    if count < 2:
+        return float("inf")
+    room = min(centre_y - inset, width - inset - centre_y)
+    return max(0.0, 2.0 * room / (count - 1))
+
+
+def next_spacing(spacing: float, action: Action, y_offset: float, lo: float, hi: float) -> float:
+    """One cohesion step: CLOSER shrinks the spacing by ``y_offset``, FARTHER widens it."""
+    if action is Action.CLOSER:
+        spacing -= y_offset
+    elif action is Action.FARTHER:
+        spacing += y_offset
+    return min(max(spacing, lo), max(hi, lo))

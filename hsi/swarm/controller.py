@@ -1,0 +1,35 @@
+"""The paper's heading controller for a unicycle: constant forward speed, proportional turn.
+
+``e = atan2(sin(phi - theta), cos(phi - theta))`` with ``phi`` the bearing to the target,
+``omega = Kp * e``, both outputs saturated to the robot's actuator limits.
+A controller is a pure function ``(pose, target) -> (v, omega)``, built by a factory.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+Pose = tuple[float, float, float]  # x (m), y (m), theta (rad)
+Controller = Callable[[Pose, tuple[float, float]], tuple[float, float]]
+
+
+def wrap(angle: float) -> float:
+    """An angle in radians, wrapped to (-pi, pi]."""
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+def clip(value: float, limit: float) -> float:
+    return max(-limit, min(limit, value))
+
+
+def unicycle(v0: float, kp: float, max_v: float, max_omega: float) -> Controller:
+    """The paper's controller with speed ``v0`` (m/s) and heading gain ``kp`` (1/s)."""
+    v = clip(v0, max_v)
+
+    def control(pose: Pose, target: tuple[float, float]) -> tuple[float, float]:
+        x, y, theta = pose
+        error = wrap(math.atan2(target[1] - y, target[0] - x) - theta)
+        return v, clip(kp * error, max_omega)
+
+    return control

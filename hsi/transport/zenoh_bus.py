@@ -1,0 +1,111 @@
+"""The zenoh transport: one zenoh session per component, on explicit loopback endpoints.
+
+zenoh-python has no asyncio API: a subscriber's callback runs on a zenoh-owned thread and
+hands each sample to the event loop with ``call_soon_threadsafe``. Multicast scouting is off
+in every configuration built here; a user who wants it turns it on in their own config file.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import socket
+from pathlib import Path
+
+import zenoh
+
+from hsi.transport.base import Bus
+
+log = logging.getLogger("hsi.transport")
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that is free right now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def zenoh_config(
+    mode: str = "peer",
+    *,
+    listen: list[str] | None = None,
+    connect: list[str] | None = None,
+    file: str | Path | None = None,
+    connect_timeout_ms: int | None = 2000,
+) -> zenoh.Config:
+    """A zenoh config: from ``file`` when given (taken as the user wrote it), else built here.
+
+    A built config never scouts by multicast and never listens on every interface: a peer
+    or router with no ``listen`` listens on an ephemeral port of 127.0.0.1 only.
+    """
+    if file is not None:
+        try:
+            conf = zenoh.Config.from_file(str(file))
+        except Exception as e:  # zenoh raises its own ZError with a readable message
+            raise ValueError(f"zenoh config {file}: {e}") from None
+    else:
+        conf = zenoh.Config()
+        conf.insert_json5("scouting/multicast/enabled", "false")
+        conf.insert_json5("scouting/delay", "0")
+    conf.insert_json5("mode", json.dumps(mode))
+    if listen is None and file is None and mode != "client":
+        listen = ["tcp/127.0.0.1:0"]
+    if listen is not None:
+        conf.insert_json5("listen/endpoints", json.dumps(listen))
+    if connect is not None:
+        conf.insert_json5("connect/endpoints", json.dumps(connect))
+        if connect_timeout_ms is not None and mode != "client":
+            conf.insert_json5("connect/timeout_ms", str(connect_timeout_ms))
+    return conf
+
+
+class ZenohBus(Bus):
+    """A `Bus` over one zenoh session (opened here, closed by `close`)."""
+
+    def __init__(self, conf: zenoh.Config) -> None:
+        super().__init__()
+        self._loop = asyncio.get_running_loop()
+        try:
+            self.session = zenoh.open(conf)
+        except Exception as e:
+            raise ConnectionError(f"cannot open a zenoh session: {e}") from None
+        self._publishers: dict[str, zenoh.Publisher] = {}
+        self._subscribers: list[zenoh.Subscriber] = []
+
+    def put_bytes(self, key: str, payload: bytes) -> None:
+        pub = self._publishers.get(key)
+        if pub is None:
+            pub = self._publishers[key] = self.session.declare_publisher(key)
+        self.stats.published += 1
+        pub.put(payload)
+
+    def _subscribe(self, key_expr: str, deliver) -> callable:
+        loop = self._loop
+
+        def on_sample(sample: zenoh.Sample) -> None:  # on a zenoh thread
+            try:
+                loop.call_soon_threadsafe(deliver, str(sample.key_expr), sample.payload.to_bytes())
+            except RuntimeError:  # the loop closed under us: the sample has nowhere to go
+                pass
+
+        sub = self.session.declare_subscriber(key_expr, on_sample)
+        self._subscribers.append(sub)
+
+        def undeclare() -> None:
+            if sub in self._subscribers:
+                self._subscribers.remove(sub)
+                sub.undeclare()
+
+        return undeclare
+
+    async def _close(self) -> None:
+        for sub in list(self._subscribers):
+            sub.undeclare()
+        self._subscribers.clear()
+        for pub in self._publishers.values():
+            pub.undeclare()
+        self._publishers.clear()
+        if not self.session.is_closed():
+            self.session.close()

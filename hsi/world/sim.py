@@ -1,0 +1,189 @@
+"""A 2D pymunk world of differential-drive robots and static walls (Gymnasium-like surface).
+
+``reset(seed=...)`` places the robots, ``step(commands)`` advances one physics step of ``dt``
+seconds under a ``(N, 2)`` array of ``(v, omega)`` commands, ``poses()`` returns a copy of the
+``(N, 3)`` array of ``(x, y, theta)``; ``close()`` frees the space. No asyncio, no transport.
+
+Like the Robotarium simulator it counts, every step: robot-wall, robot-robot and boundary
+contacts (a contact that begins is one collision), actuator-limit violations (commands beyond
+the robot's limits are clipped and counted), and the minimum clearance between a robot's body
+and anything else (sampled at every odometry tick by `measure_clearance`).
+
+Units: metres, seconds, radians. The arena spans ``[0, length] x [0, width]``; robots travel
+towards +x.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pymunk
+
+from hsi.config import WorldConfig
+
+ROBOT, WALL, BOUNDARY = 1, 2, 3
+
+
+@dataclass
+class Metrics:
+    robot_wall: int = 0
+    robot_robot: int = 0
+    boundary: int = 0
+    actuator: int = 0  # commands clipped to the robot's limits
+    min_clearance: float = math.inf  # m, body to nearest wall, boundary or robot body
+    events: list[dict] = field(default_factory=list)  # one per collision, with time and who
+
+    @property
+    def collisions(self) -> int:
+        return self.robot_wall + self.robot_robot + self.boundary
+
+
+def wall_boxes(cfg: WorldConfig) -> list[tuple[float, float, float, float]]:
+    """The solid parts of every wall as axis-aligned boxes ``(x0, y0, x1, y1)``."""
+    boxes = []
+    for w in cfg.walls:
+        y = 0.0
+        for lo, hi in [*w.openings, (cfg.width, cfg.width)]:
+            if lo > y:
+                boxes.append((w.x - w.thickness / 2, y, w.x + w.thickness / 2, min(lo, cfg.width)))
+            y = max(y, hi)
+    return boxes
+
+
+class World:
+    def __init__(self, cfg: WorldConfig) -> None:
+        self.cfg = cfg
+        self.n = cfg.swarm.count
+        self.dt = cfg.dt
+        r = cfg.robot
+        self._limits = np.array([r.max_v, r.max_omega])
+        self._commands = np.zeros((self.n, 2))
+        self.boxes = np.array(wall_boxes(cfg)).reshape(-1, 4)
+        self.space: pymunk.Space | None = None
+        self.bodies: list[pymunk.Body] = []
+        self.time = 0.0
+        self.metrics = Metrics()
+
+    # -- building -------------------------------------------------------------------------
+    def _build(self, starts: np.ndarray) -> None:
+        cfg, space = self.cfg, pymunk.Space()
+        space.collision_slop = 0.001  # metres: the default 0.1 lets a robot sink 10 cm into a wall
+        space.iterations = 20
+        for x0, y0, x1, y1 in self.boxes:
+            self._box(space, x0, y0, x1, y1, WALL)
+        L, W, t = cfg.arena.length, cfg.width, 0.2
+        for box in ((-t, -t, L + t, 0), (-t, W, L + t, W + t), (-t, 0, 0, W), (L, 0, L + t, W)):
+            self._box(space, *box, BOUNDARY)
+        commands = self._commands
+
+        self.bodies = []
+        for i, (x, y, theta) in enumerate(starts):
+            body = pymunk.Body(1.0, pymunk.moment_for_circle(1.0, 0, cfg.robot.radius))
+            body.position, body.angle = (float(x), float(y)), float(theta)
+
+            # Impose the unicycle's (v, omega) inside the velocity update: setting body.velocity
+            # before space.step() fights the contact solver (tens of mm of penetration).
+            def impose(b: pymunk.Body, _gravity, _damping, _dt, i=i) -> None:
+                v, w = commands[i]
+                b.velocity = (v * math.cos(b.angle), v * math.sin(b.angle))
+                b.angular_velocity = w
+
+            body.velocity_func = impose
+            shape = pymunk.Circle(body, cfg.robot.radius)
+            shape.collision_type, shape.friction, shape.elasticity = ROBOT, 0.0, 0.0
+            shape.robot = i
+            space.add(body, shape)
+            self.bodies.append(body)
+
+        space.on_collision(ROBOT, WALL, begin=self._contact, data="robot_wall")
+        space.on_collision(ROBOT, BOUNDARY, begin=self._contact, data="boundary")
+        space.on_collision(ROBOT, ROBOT, begin=self._contact, data="robot_robot")
+        self.space = space
+
+    @staticmethod
+    def _box(space: pymunk.Space, x0: float, y0: float, x1: float, y1: float, kind: int) -> None:
+        shape = pymunk.Poly(space.static_body, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
+        shape.collision_type, shape.friction, shape.elasticity = kind, 0.0, 0.0
+        space.add(shape)
+
+    def _contact(self, arbiter: pymunk.Arbiter, _space: pymunk.Space, kind: str) -> None:
+        setattr(self.metrics, kind, getattr(self.metrics, kind) + 1)
+        robots = sorted(s.robot for s in arbiter.shapes if hasattr(s, "robot"))
+        x, y = arbiter.contact_point_set.points[0].point_a if arbiter.contact_point_set.points else (0, 0)
+        self.metrics.events.append({"t": round(self.time, 4), "kind": kind, "robots": robots, "x": x, "y": y})
+
+    # -- the surface ----------------------------------------------------------------------
+    def start_poses(self, rng: np.random.Generator) -> np.ndarray:
+        s = self.cfg.swarm
+        ys = np.array([self.cfg.start_y(i) for i in range(self.n)])
+        xs = np.full(self.n, s.start_x)
+        if s.jitter > 0:
+            xs = xs + rng.normal(0, s.jitter, self.n)
+            ys = ys + rng.normal(0, s.jitter, self.n)
+        return np.stack([xs, ys, np.zeros(self.n)], axis=1)
+
+    def reset(self, *, seed: int | None = None) -> np.ndarray:
+        """Place the robots on the start line (seeded jitter); returns their poses."""
+        self.close()
+        self.rng = np.random.default_rng(seed)
+        self.time, self.metrics = 0.0, Metrics()
+        self._commands[:] = 0.0
+        self._build(self.start_poses(self.rng))
+        return self.poses()
+
+    def step(self, commands: np.ndarray) -> None:
+        """One physics step of ``dt`` s; ``commands`` is ``(N, 2)`` of (v m/s, omega rad/s)."""
+        if self.space is None:
+            raise RuntimeError("call reset() before step()")
+        commands = np.asarray(commands, dtype=float)
+        if commands.shape != (self.n, 2):
+            raise ValueError(f"commands must have shape ({self.n}, 2), got {commands.shape}")
+        over = np.abs(commands) > self._limits + 1e-9
+        self.metrics.actuator += int(over.any(axis=1).sum())
+        np.clip(commands, -self._limits, self._limits, out=self._commands)
+        self.space.step(self.dt)
+        self.time += self.dt
+
+    def poses(self) -> np.ndarray:
+        return np.array([(b.position.x, b.position.y, b.angle) for b in self.bodies]).reshape(-1, 3)
+
+    def velocities(self) -> np.ndarray:
+        """``(N, 2)`` measured (forward speed m/s, turn rate rad/s)."""
+        out = np.empty((self.n, 2))
+        for i, b in enumerate(self.bodies):
+            out[i] = (b.velocity.x * math.cos(b.angle) + b.velocity.y * math.sin(b.angle), b.angular_velocity)
+        return out
+
+    def measure_clearance(self, poses: np.ndarray | None = None) -> float:
+        """Minimum gap (m) between a robot's body and any wall, boundary or other robot; also
+        folded into ``metrics.min_clearance``."""
+        p = self.poses() if poses is None else poses
+        r, xy = self.cfg.robot.radius, p[:, :2]
+        gaps = [np.minimum.reduce([xy[:, 0], xy[:, 1], self.cfg.arena.length - xy[:, 0], self.cfg.width - xy[:, 1]])]
+        if len(self.boxes):
+            b = self.boxes
+            dx = np.maximum.reduce([b[None, :, 0] - xy[:, None, 0], np.zeros((len(xy), len(b))), xy[:, None, 0] - b[None, :, 2]])
+            dy = np.maximum.reduce([b[None, :, 1] - xy[:, None, 1], np.zeros((len(xy), len(b))), xy[:, None, 1] - b[None, :, 3]])
+            gaps.append(np.hypot(dx, dy).min(axis=1))
+        clearance = float(np.min(gaps)) - r
+        if self.n > 1:
+            clearance = min(clearance, _nearest_pair(xy) - 2 * r)
+        self.metrics.min_clearance = min(self.metrics.min_clearance, clearance)
+        return clearance
+
+    def close(self) -> None:
+        self.space, self.bodies = None, []
+
+
+def _nearest_pair(xy: np.ndarray, block: int = 512) -> float:
+    """Smallest centre distance between two points, in blocks so memory stays O(N * block)."""
+    best = math.inf
+    for start in range(0, len(xy), block):
+        a = xy[start : start + block]
+        d2 = ((a[:, None, :] - xy[None, :, :]) ** 2).sum(axis=-1)
+        idx = np.arange(start, start + len(a))
+        d2[np.arange(len(a)), idx] = np.inf
+        best = min(best, float(d2.min()))
+    return math.sqrt(best)
