@@ -80,7 +80,7 @@ async def run(opts: RunOptions) -> dict:
             await asyncio.sleep(0.05 if opts.transport.kind == "zenoh" else 0)  # let subscriptions propagate
             helpers.append(tg.create_task(
                 run_scripted_operator(op_bus, keys, clock, plan, opts.eyes(), cfg.operator,
-                                      robots=cfg.swarm.count, start_x=cfg.swarm.start_x),
+                                      robots=cfg.swarm.count),
                 name="operator",
             ))
             outcome = await tg.create_task(run_world(world, world_bus, keys, clock, seed=opts.seed), name="world")

@@ -63,23 +63,28 @@ class SimClock:
 
     async def sleep_until(self, t: float) -> None:
         task = asyncio.current_task()
-        self._release(task)
-        if t <= self._now:
+        if t <= self._now:  # due already: stay busy, just let others run
+            self._busy_add(task)
             await asyncio.sleep(0)
             return
         fut = asyncio.get_running_loop().create_future()
         heapq.heappush(self._sleepers, (t, next(self._seq), fut))
+        self._release(task)
         try:
             await fut
         except asyncio.CancelledError:
             fut.cancel()
             raise
-        if task is not None and not task.done():
-            if task not in self._watched:
-                self._watched.add(task)
-                task.add_done_callback(self._forget)
-            self._busy.add(task)
-            self._idle.clear()
+        self._busy_add(task)
+
+    def _busy_add(self, task: asyncio.Task | None) -> None:
+        if task is None or task.done():
+            return
+        if task not in self._watched:
+            self._watched.add(task)
+            task.add_done_callback(self._forget)
+        self._busy.add(task)
+        self._idle.clear()
 
     def _forget(self, task: asyncio.Task) -> None:
         self._watched.discard(task)
@@ -98,9 +103,8 @@ class SimClock:
             if not fut.done():
                 fut.set_result(None)
                 woke = True
-        if woke:
-            self._idle.clear()
-            await asyncio.sleep(0)  # let the woken tasks resume and mark themselves busy
+        await asyncio.sleep(0)  # let woken (and newly started) tasks resume and mark themselves busy
+        if woke or self._busy:
             try:
                 await asyncio.wait_for(self._idle.wait(), self._settle_timeout_s)
             except TimeoutError:

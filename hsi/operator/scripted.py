@@ -44,11 +44,15 @@ class Hand:
 
 async def run_scripted_operator(
     bus: Bus, keys: Keys, clock: Clock, plan: list[PlanStep], eyes: Eyes, cfg: Operator,
-    *, robots: int, start_x: float,
+    *, robots: int,
 ) -> None:
-    """Runs the plan to its end (then keeps the hand down until cancelled)."""
+    """Runs the plan to its end (then keeps the hand down until cancelled).
+
+    Progress is the mean distance the robots have travelled along +x since the operator first
+    saw them (the start line, give or take the start-pose noise)."""
     odom = bus.subscribe({keys.odom("*"): Odom}, maxsize=4 * robots + 16)
     latest: dict[int, float] = {}
+    first: dict[int, float] = {}  # where each robot was first seen: progress counts from there
     hand, steps, seq = Hand(cfg.hold_s, cfg.gap_s), deque(plan), 0
     period, k, t0 = 1.0 / eyes.fps, 0, clock.now()
     try:
@@ -58,8 +62,9 @@ async def run_scripted_operator(
             k += 1
             while (item := odom.get_nowait()) is not None:
                 latest[item[1].robot] = item[1].x
+                first.setdefault(item[1].robot, item[1].x)
             if steps and not hand.busy and len(latest) == robots:
-                progress = sum(latest.values()) / robots - start_x
+                progress = (sum(latest.values()) - sum(first.values())) / robots
                 if progress >= steps[0].at:
                     step = steps.popleft()
                     log.info("t=%.2f s progress %.2f m: showing %s", t, progress, ",".join(step.gestures))

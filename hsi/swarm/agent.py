@@ -27,7 +27,7 @@ class RobotAgent:
     def __init__(self, params: AgentParams) -> None:
         self.p = params
         c = params.controller
-        self.control = unicycle(c.v0, c.kp, c.max_v, c.max_omega)
+        self.control = unicycle(c.v0, c.kp, c.max_v, c.max_omega, c.slow_turns)
         self.seq = grammar.Sequence()
         self.spacing = params.spacing
         self.cohesion_step = 0
@@ -114,11 +114,10 @@ async def run_agent(bus: Bus, keys: Keys, params: AgentParams, clock: Clock) -> 
 
     def publish_state() -> None:
         nonlocal last_published
-        st = agent.state(clock.now())
-        key = (st.mode, st.cohesion_step, st.spacing)
+        key = (agent.mode, agent.cohesion_step, agent.spacing)
         if key != last_published:
             last_published = key
-            bus.put(keys.state(me), st)
+            bus.put(keys.state(me), agent.state(clock.now()))
 
     try:
         publish_state()

@@ -23,13 +23,19 @@ def clip(value: float, limit: float) -> float:
     return max(-limit, min(limit, value))
 
 
-def unicycle(v0: float, kp: float, max_v: float, max_omega: float) -> Controller:
-    """The paper's controller with speed ``v0`` (m/s) and heading gain ``kp`` (1/s)."""
+def unicycle(v0: float, kp: float, max_v: float, max_omega: float, slow_turns: bool = False) -> Controller:
+    """The paper's controller with speed ``v0`` (m/s) and heading gain ``kp`` (1/s).
+
+    With ``slow_turns`` the forward speed is ``v0 * max(cos e, 0)``: the robot turns on the spot
+    towards a waypoint behind or beside it instead of sweeping an arc past it. Small lateral
+    moves (cohesion steps in a large swarm) then land where they should, without overshoot.
+    """
     v = clip(v0, max_v)
 
     def control(pose: Pose, target: tuple[float, float]) -> tuple[float, float]:
         x, y, theta = pose
         error = wrap(math.atan2(target[1] - y, target[0] - x) - theta)
-        return v, clip(kp * error, max_omega)
+        speed = v * max(math.cos(error), 0.0) if slow_turns else v
+        return speed, clip(kp * error, max_omega)
 
     return control

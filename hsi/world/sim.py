@@ -24,6 +24,8 @@ import pymunk
 from hsi.config import WorldConfig
 
 ROBOT, WALL, BOUNDARY = 1, 2, 3
+set_velocity = pymunk.Body.velocity.fset
+set_angular_velocity = pymunk.Body.angular_velocity.fset
 
 
 @dataclass
@@ -87,8 +89,9 @@ class World:
             # before space.step() fights the contact solver (tens of mm of penetration).
             def impose(b: pymunk.Body, _gravity, _damping, _dt, i=i) -> None:
                 v, w = commands[i]
-                b.velocity = (v * math.cos(b.angle), v * math.sin(b.angle))
-                b.angular_velocity = w
+                c, s = b.rotation_vector
+                set_velocity(b, (v * c, v * s))  # the property setters, minus pymunk's __setattr__ hook
+                set_angular_velocity(b, w)
 
             body.velocity_func = impose
             shape = pymunk.Circle(body, cfg.robot.radius)

@@ -1,0 +1,3 @@
+from hsi.cli import main
+
+main()
