@@ -139,10 +139,6 @@ class FilterConfig(_Frozen):
     window: int = Field(6, ge=1, description="frames in the sliding window (6 frames = 200 ms at 30 fps)")
     min_votes: int = Field(5, ge=1, description="frames of the window that must name the same label")
     min_confidence: float = Field(0.6, ge=0, le=1, description="mean confidence of those votes")
-    release_votes: int = Field(
-        4, ge=1, description="frames of the window naming another label (None included) that count as "
-        "'the hand changed', re-arming the filter for the held gesture"
-    )
 
 
 class RenderConfig(_Frozen):

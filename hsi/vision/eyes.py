@@ -1,0 +1,184 @@
+"""Eyes that see frames: scripted hand -> frames -> pipeline -> classifier -> filter -> events.
+
+`VisionEyes` implements `hsi.operator.eyes.Eyes`. For the label the scripted hand shows it makes
+frames at `fps`, either rendered (`hsi.vision.render.Hand`, with the hand entering, leaving and
+morphing between gestures) or real silhouettes from a folder (`FrameBank`: subfolders named by
+label or dataset-prefixed files; consecutive frames of a class are played in order, like video,
+with a short morph or slide as transition). Every frame goes through the classifier and the
+`GestureFilter`; `see` returns the events. Deterministic for a given seed.
+
+For live sources, `see_frame(frame, t)` takes one camera or video frame; with
+`silhouette="background"` the first `background_frames` frames are learnt as the empty scene.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Literal
+
+import numpy as np
+
+from hsi import GESTURES
+from hsi.operator.eyes import Detection, Eyes, LabelEyes
+from hsi.vision.augment import affine
+from hsi.vision.classifier import GestureClassifier, Prediction
+from hsi.vision.config import FilterConfig, PreprocessConfig, RenderConfig
+from hsi.vision.dataset import DatasetError, Sample, list_samples, none_silhouette, read_image
+from hsi.vision.filter import GestureFilter
+from hsi.vision.preprocess import BackgroundSubtractor, silhouette
+from hsi.vision.render import Hand, morph
+
+
+class FrameBank:
+    """Real silhouettes by label, played like video: each time a label is shown again the bank
+    starts at a random frame of that class and walks forward through consecutive frames."""
+
+    def __init__(self, samples: list[Sample], *, seed: int = 0, transition_frames: int = 4,
+                 pre: PreprocessConfig = PreprocessConfig(), name: str = "frames") -> None:
+        self.pre = pre
+        self.by_label: dict[str, list[Path]] = {}
+        for s in sorted(samples, key=lambda s: (s.label, s.frame)):
+            self.by_label.setdefault(s.label, []).append(s.path)
+        missing = [g for g in GESTURES[:-1] if g not in self.by_label]
+        if missing:
+            raise DatasetError(f"{name}: no frames for {', '.join(missing)}")
+        self.rng = np.random.default_rng(seed)
+        self.transition_frames = transition_frames
+        self._shown = "None"
+        self._pos = 0
+        self._last: np.ndarray | None = None
+        self._from: np.ndarray | None = None
+        self._k = transition_frames  # frames since the last change
+        self._cache: dict[Path, np.ndarray] = {}
+
+    @classmethod
+    def from_folder(cls, root: str | Path, **kw) -> FrameBank:
+        """Every labelled image under `root` (subfolders by label or dataset-prefixed files)."""
+        return cls(list_samples(root), name=str(root), **kw)
+
+    def _sil(self, p: Path) -> np.ndarray:
+        if p not in self._cache:
+            self._cache[p] = silhouette(read_image(p), self.pre)
+        return self._cache[p]
+
+    def _next_of(self, label: str) -> np.ndarray:
+        if label == "None" and "None" not in self.by_label:
+            return none_silhouette(self.rng, self.pre)
+        paths = self.by_label[label]
+        img = self._sil(paths[self._pos % len(paths)])
+        self._pos += 1
+        return img
+
+    def frame(self, shown: str, t: float) -> np.ndarray:
+        if shown not in GESTURES:
+            raise ValueError(f"unknown gesture {shown!r}; expected one of {GESTURES}")
+        if shown != self._shown:
+            self._from = self._last if self._last is not None else np.zeros_like(self._next_of("None"))
+            prev, self._shown, self._k = self._shown, shown, 0
+            self._prev = prev
+            if shown != "None" and shown in self.by_label:
+                self._pos = int(self.rng.integers(len(self.by_label[shown])))
+        target = self._next_of(shown)
+        n = self.transition_frames
+        if self._k < n:
+            u = (self._k + 1) / (n + 1)
+            size = target.shape[0]
+            if self._prev == "None" and shown != "None":  # slide in from below
+                img = affine(target, scale=1.0, angle_deg=0.0, shift=(0.0, (1 - u) * size * 0.6), anchor=(0, 0))
+            elif shown == "None" and self._from is not None and self._from.any():  # slide out downwards
+                img = affine(self._from, scale=1.0, angle_deg=0.0, shift=(0.0, u * size * 0.6), anchor=(0, 0))
+            elif self._from is not None and self._from.any():
+                img = morph(self._from, target, u)
+            else:
+                img = target
+        else:
+            img = target
+        self._k += 1
+        self._last = img if shown != "None" else None
+        return img
+
+
+Silhouetting = Literal["threshold", "background"]
+
+
+@dataclass
+class FrameLog:
+    """What the eyes saw, for benches and debugging (kept only when `keep_log` is set)."""
+
+    t: list[float] = field(default_factory=list)
+    shown: list[str] = field(default_factory=list)
+    predicted: list[str] = field(default_factory=list)
+    confidence: list[float] = field(default_factory=list)
+
+
+class VisionEyes:
+    """`Eyes` through the camera pipeline: frames -> classifier -> temporal filter -> events."""
+
+    def __init__(self, classifier: GestureClassifier | None = None, *, fps: float = 30.0,
+                 frames: FrameBank | None = None, seed: int = 0, filter_cfg: FilterConfig = FilterConfig(),
+                 render_cfg: RenderConfig = RenderConfig(), silhouette: Silhouetting = "threshold",
+                 background_frames: int = 30, keep_log: bool = False) -> None:
+        if fps <= 0:
+            raise ValueError(f"fps must be positive, got {fps}")
+        self.classifier = classifier or GestureClassifier.load()
+        self.fps = float(fps)
+        self.filter = GestureFilter(filter_cfg)
+        self._source: Callable[[str, float], np.ndarray] = (frames.frame if frames is not None
+                                                           else Hand(seed, render_cfg).frame)
+        self._next_t: float | None = None
+        self._silhouetting = silhouette
+        self._bg = BackgroundSubtractor(self.classifier.preprocess_cfg) if silhouette == "background" else None
+        self._bg_left = background_frames
+        self.log: FrameLog | None = FrameLog() if keep_log else None
+
+    def see(self, shown: str, t: float) -> list[Detection]:
+        """Frames at 1/fps intervals up to `t` (s) showing `shown`; returns the emitted events."""
+        if shown not in GESTURES:
+            raise ValueError(f"unknown gesture {shown!r}; expected one of {GESTURES}")
+        if self._next_t is None:
+            self._next_t = t
+        out: list[Detection] = []
+        dt = 1.0 / self.fps
+        while self._next_t <= t + 1e-9:
+            tf = self._next_t
+            out += self._classify(self._source(shown, tf), tf, shown)
+            self._next_t = tf + dt
+        return out
+
+    def see_frame(self, frame: np.ndarray, t: float) -> list[Detection]:
+        """One live frame (any size, greyscale or BGR) taken at `t` (s) -> events."""
+        if self._bg is not None:
+            if self._bg_left > 0:  # still learning the empty scene
+                self._bg.learn(frame)
+                self._bg_left -= 1
+                return []
+            frame = self._bg(frame)
+        return self._classify(frame, t, None)
+
+    def _classify(self, frame: np.ndarray, t: float, shown: str | None) -> list[Detection]:
+        p: Prediction = self.classifier.predict(frame)
+        if self.log is not None:
+            self.log.t.append(t)
+            self.log.shown.append(shown or "")
+            self.log.predicted.append(p.gesture)
+            self.log.confidence.append(p.confidence)
+        d = self.filter.update(p.gesture, p.confidence, t)
+        return [d] if d is not None else []
+
+
+def make_eyes(kind: str = "render", *, frames_dir: str | Path | None = None, weights: str | Path | None = None,
+              seed: int = 0, fps: float = 30.0, filter_cfg: FilterConfig = FilterConfig(),
+              silhouette: Silhouetting = "threshold") -> Eyes:
+    """Eyes by name: "label" (perfect, no vision), "render" (rendered frames; with `frames_dir`
+    real frames instead), "frames" (real frames from `frames_dir`), "live" (for `see_frame`).
+    `ValueError` with one line on a bad kind, folder or weights file."""
+    if kind == "label":
+        return LabelEyes(fps)
+    if kind not in ("render", "frames", "live", "vision"):
+        raise ValueError(f"unknown eyes {kind!r}: use label, render, frames or live")
+    if kind == "frames" and frames_dir is None:
+        raise ValueError("frames eyes need a folder of silhouettes (frames_dir)")
+    clf = GestureClassifier.load(weights)
+    bank = FrameBank.from_folder(frames_dir, seed=seed, pre=clf.preprocess_cfg) if frames_dir is not None and kind != "live" else None
+    return VisionEyes(clf, fps=fps, frames=bank, seed=seed, filter_cfg=filter_cfg, silhouette=silhouette)

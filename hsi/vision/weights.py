@@ -1,0 +1,72 @@
+"""Weights on disk: one torch file holding the model config, labels and a BN-fused fp16 state dict.
+
+Format (`torch.save` of a plain dict, readable with `weights_only=True`):
+    {"format": "hsi-gesture-squeezenet/1", "labels": [...], "model": ModelConfig dict,
+     "preprocess": PreprocessConfig dict, "dtype": "float16" | "float32", "state_dict": {...}}
+BatchNorm is folded into the convolutions before saving, so the file loads into a fused model.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+import torch
+
+from hsi import GESTURES
+from hsi.vision.config import ModelConfig, PreprocessConfig
+from hsi.vision.model import SqueezeNet, build_model, fuse_batchnorm
+
+FORMAT = "hsi-gesture-squeezenet/1"
+WEIGHTS_DIR = Path(__file__).resolve().parents[2] / "weights"
+DEFAULT_WEIGHTS = WEIGHTS_DIR / "gesture_squeezenet.pt"
+ENV_VAR = "HSI_WEIGHTS"
+
+
+def default_weights_path() -> Path:
+    return Path(os.environ[ENV_VAR]) if os.environ.get(ENV_VAR) else DEFAULT_WEIGHTS
+
+
+def sha256(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def save_weights(model: SqueezeNet, path: str | Path, preprocess: PreprocessConfig, *,
+                 dtype: torch.dtype = torch.float16) -> Path:
+    """Fuse a copy of `model` and write it to `path`; returns the path."""
+    import copy
+
+    fused = fuse_batchnorm(copy.deepcopy(model).eval())
+    state = {k: v.detach().to(dtype) for k, v in fused.state_dict().items()}
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    torch.save({"format": FORMAT, "labels": list(GESTURES), "model": model.cfg.model_dump(),
+                "preprocess": preprocess.model_dump(), "dtype": str(dtype).removeprefix("torch."),
+                "state_dict": state}, path)
+    return path
+
+
+def load_weights(path: str | Path) -> tuple[SqueezeNet, PreprocessConfig]:
+    """(fused fp32 model in eval mode, its preprocessing config). `ValueError` with one line on a
+    missing, unreadable or foreign file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"weights file not found: {path} (train with `hsi train` or pass --weights)")
+    try:
+        blob = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # torch raises many types for a corrupt file
+        raise ValueError(f"{path}: not a readable weights file ({type(e).__name__})") from None
+    if not isinstance(blob, dict) or blob.get("format") != FORMAT:
+        raise ValueError(f"{path}: not an hsi gesture weights file (expected format {FORMAT})")
+    if tuple(blob["labels"]) != GESTURES:
+        raise ValueError(f"{path}: labels {blob['labels']} differ from hsi.GESTURES {GESTURES}")
+    cfg = ModelConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in blob["model"].items()})
+    pre = PreprocessConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in blob["preprocess"].items()})
+    model = fuse_batchnorm(build_model(cfg).eval())
+    model.load_state_dict({k: v.float() for k, v in blob["state_dict"].items()})
+    return model.eval(), pre
