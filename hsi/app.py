@@ -15,9 +15,9 @@ import time
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
-from typing import Callable
+from typing import Awaitable, Callable
 
-from hsi.clock import SimClock, WallClock
+from hsi.clock import Clock, SimClock, WallClock
 from hsi.config import AgentParams, TransportConfig, WorldConfig
 from hsi.messages import GestureEvent, RobotState
 from hsi.operator.eyes import Eyes, LabelEyes
@@ -40,6 +40,8 @@ class RunOptions:
     out: Path | None = None  # where to write the picture and the logs; None: nowhere
     eyes: Callable[[], Eyes] = LabelEyes  # what turns the hand into gesture events
     operator_label: str = "scripted labels"
+    components: tuple[Callable[[Bus, Keys, Clock], Awaitable[None]], ...] = ()
+    """More coroutines to run beside the others, each on its own bus (a logger, a fault injector)."""
 
 
 @dataclass
@@ -77,6 +79,8 @@ async def run(opts: RunOptions) -> dict:
             helpers = [tg.create_task(recorder.run(rec_bus, keys), name="recorder")]
             for i, bus in enumerate(agent_buses):
                 helpers.append(tg.create_task(run_agent(bus, keys, AgentParams.from_world(cfg, i), clock), name=f"agent-{i}"))
+            for j, component in enumerate(opts.components):
+                helpers.append(tg.create_task(component(open_bus(), keys, clock), name=f"component-{j}"))
             await asyncio.sleep(0.05 if opts.transport.kind == "zenoh" else 0)  # let subscriptions propagate
             helpers.append(tg.create_task(
                 run_scripted_operator(op_bus, keys, clock, plan, opts.eyes(), cfg.operator,
@@ -87,7 +91,7 @@ async def run(opts: RunOptions) -> dict:
             await asyncio.sleep(0.05 if opts.transport.kind == "zenoh" else 0)  # last states in flight
             for task in helpers:
                 task.cancel()
-        buses = [world_bus, op_bus, rec_bus, *agent_buses]
+        buses = [world_bus, op_bus, rec_bus, *agent_buses]  # (components' buses are theirs to count)
         invalid = sum(sum(b.stats.invalid.values()) for b in buses)
         overflow = sum(sum(b.stats.overflow.values()) for b in buses)
     m = world.metrics

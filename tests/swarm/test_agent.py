@@ -1,0 +1,103 @@
+import asyncio
+
+import pytest
+
+from hsi.clock import WallClock
+from hsi.config import AgentParams, load_world
+from hsi.messages import CmdVel, GestureEvent, Mode, Odom, RobotState
+from hsi.swarm.agent import RobotAgent, run_agent
+from hsi.transport import Keys, MemoryHub
+
+
+@pytest.fixture
+def params():
+    return AgentParams.from_world(load_world("testbed3"), 0)  # the lower outer robot, y = 0.65
+
+
+def odom(x, y=0.65, theta=0.0, stamp=0.0):
+    return Odom(robot=0, stamp=stamp, x=x, y=y, theta=theta)
+
+
+def test_params_come_from_the_world(params):
+    assert params.rank == -1 and params.centre_y == pytest.approx(1.25)
+    assert params.spacing == pytest.approx(0.6) and params.y_offset == pytest.approx(0.3)
+
+
+def test_starts_stopped_and_moves_on_peace(params):
+    a = RobotAgent(params)
+    assert a.mode is Mode.STOPPED
+    assert a.on_odom(odom(0.5)) == (0.0, 0.0)
+    a.on_gesture("Peace", 0.0)
+    v, omega = a.on_odom(odom(0.5))
+    assert v > 0 and omega == pytest.approx(0.0, abs=1e-6)
+
+
+def test_palm_stops_and_cohesion_moves_the_lateral_target(params):
+    a = RobotAgent(params)
+    a.on_gesture("Peace", 0.0)
+    a.on_odom(odom(0.9))
+    for g in ("Palm", "Fist", "C"):
+        a.on_gesture(g, 0.0)
+    assert a.mode is Mode.STOPPED and a.on_odom(odom(0.9)) == (0.0, 0.0)
+    assert a.cohesion_step == 1 and a.spacing == pytest.approx(0.3)
+    # new waypoints start where the robot stands and lie at y = 1.25 - 0.3
+    assert a.path[0] == pytest.approx((0.9, 0.95)) and a.path[-1] == pytest.approx((2.0, 0.95))
+    a.on_gesture("Peace", 0.0)
+    v, omega = a.on_odom(odom(0.9))
+    assert omega > 0  # turns left, towards the centre
+
+
+def test_clamped_steps_are_not_counted(params):
+    a = RobotAgent(params)
+    for g in ("Fist", "C", "Fist", "C"):  # the second C would go below min_spacing
+        a.on_gesture(g, 0.0)
+    assert a.cohesion_step == 1 and a.spacing == pytest.approx(0.3)
+
+
+def test_done_at_the_goal(params):
+    a = RobotAgent(params)
+    a.on_gesture("Peace", 0.0)
+    for x, y in a.path[:-1]:  # drive it along its waypoints
+        assert a.on_odom(odom(x, y))[0] > 0
+    assert a.on_odom(odom(1.99)) == (0.0, 0.0)
+    assert a.mode is Mode.DONE
+    a.on_gesture("Fist", 0.0)
+    assert a.mode is Mode.DONE
+
+
+async def test_agent_on_the_bus_answers_odometry_and_stops_when_it_goes_stale(params):
+    params = params.model_copy(update={"controller": params.controller.model_copy(update={"stale_odom_s": 0.2})})
+    hub, keys, clock = MemoryHub(), Keys(), WallClock()
+    me, world = hub.bus(), hub.bus()
+    out = world.subscribe({keys.cmd_vel(0): CmdVel, keys.state(0): RobotState})
+    task = asyncio.create_task(run_agent(me, keys, params, clock), name="agent-0")
+
+    seen = []
+
+    async def next_of(kind):
+        """The next message of that kind, in order: the ones of other kinds stay for later."""
+        async with asyncio.timeout(2.0):
+            while True:
+                for i, msg in enumerate(seen):
+                    if isinstance(msg, kind):
+                        return seen.pop(i)
+                seen.append((await out.get())[1])
+
+    try:
+        assert (await next_of(RobotState)).mode is Mode.STOPPED
+        world.put(keys.gesture, GestureEvent(gesture="Peace", stamp=clock.now(), seq=0))
+        assert (await next_of(RobotState)).mode is Mode.MOVING
+        world.put(keys.odom(0), odom(0.5, stamp=clock.now()))
+        assert (await next_of(CmdVel)).v > 0
+        # no more odometry: after 0.2 s the agent holds still and says so
+        stale = await next_of(RobotState)
+        assert stale.mode is Mode.STALE and stale.cause == "odom stale"
+        assert (await next_of(CmdVel)).v == 0.0
+        world.put(keys.odom(0), odom(0.6, stamp=clock.now()))
+        back = await next_of(RobotState)
+        assert back.mode is Mode.MOVING and back.cause == "odom back"
+        assert (await next_of(CmdVel)).v > 0
+    finally:
+        task.cancel()
+        with pytest.raises(asyncio.CancelledError):
+            await task

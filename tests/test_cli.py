@@ -1,0 +1,79 @@
+"""The command line as a user meets it: a subprocess, its stdout, stderr and exit code."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+
+def hsi(*args, timeout=120):
+    return subprocess.run([sys.executable, "-m", "hsi", *args], capture_output=True, text=True, timeout=timeout)
+
+
+def test_run_prints_a_summary_and_json_last(tmp_path):
+    p = hsi("run", "--world", "testbed3", "--transport", "memory", "--json", "--out", str(tmp_path / "r"))
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.strip().splitlines()
+    assert "testbed3: SUCCESS" in lines[0]
+    summary = json.loads(lines[-1])
+    for field in ("world", "success", "reached", "collisions", "min_clearance_m", "sim_time_s", "wall_time_s", "gestures"):
+        assert field in summary
+    assert summary["success"] is True and summary["world"] == "testbed3"
+    assert (tmp_path / "r" / "trajectory.png").stat().st_size > 1000
+
+
+def test_a_failed_scenario_still_exits_zero():
+    p = hsi("run", "--world", "testbed3", "--transport", "memory", "--plan", "0:Peace", "--json", "--no-out")
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout.strip().splitlines()[-1])["success"] is False
+
+
+def bad_world(tmp_path: Path, text: str) -> str:
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    return str(path)
+
+
+TB3 = (Path(__file__).parents[1] / "configs" / "worlds" / "testbed3.toml").read_text()
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--world", "atlantis"], "unknown world 'atlantis'"),
+        (["--plan", "0:Peace;0.3:Palm,Fits"], "unknown gesture 'Fits'"),
+        (["--plan", "soon:Peace"], "is not a distance"),
+        (["--plan", "1:Peace;0.5:Palm"], "must not decrease"),
+        (["--transport", "carrier-pigeon"], "unknown transport"),
+        (["--robots", "0", "--world", "field"], "--robots must be at least 1"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(args, message):
+    p = hsi("run", "--no-out", *args)
+    assert p.returncode == 2
+    assert message in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda t: t.replace("spacing = 0.6", "spacing = -0.6"), "swarm.spacing"),
+        (lambda t: t.replace("[arena]", "[arena\n"), "invalid TOML"),
+        (lambda t: t.replace('profile = "burger"', 'profile = "burger"\nv0 = 9.0'), "v0"),
+        (lambda t: t.replace("x = 1.5", "x = 3.5"), "wall at x = 3.5"),
+    ],
+)
+def test_invalid_config_values_are_one_line_errors(tmp_path, edit, message):
+    p = hsi("run", "--no-out", "--world", bad_world(tmp_path, edit(TB3)))
+    assert p.returncode == 2, p.stdout
+    assert message in p.stderr and "Traceback" not in p.stderr
+
+
+def test_help_on_every_command():
+    p = hsi("--help")
+    assert p.returncode == 0 and "run" in p.stdout
+    p = hsi("run", "--help")
+    assert p.returncode == 0 and "--world" in p.stdout and "--transport" in p.stdout

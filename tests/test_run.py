@@ -1,0 +1,108 @@
+"""The whole loop in one process: worlds, plans, transports, negative controls, junk on the bus."""
+
+import json
+
+import numpy as np
+import pytest
+
+from hsi.app import RunOptions, run
+from hsi.clock import Clock
+from hsi.config import TransportConfig, load_world
+from hsi.operator.plan import parse_plan
+from hsi.transport import Bus, Keys
+
+
+def planned_gestures(world):
+    return [g for step in parse_plan(world.plan) for g in step.gestures]
+
+
+@pytest.mark.parametrize("name", ["testbed1", "testbed2", "testbed3"])
+async def test_each_testbed_succeeds_with_its_plan(name):
+    world = load_world(name)
+    s = await run(RunOptions(world=world, transport=TransportConfig(kind="memory")))
+    assert s["success"], s
+    assert s["reached"] == [True, True, True]
+    assert s["collisions"] == 0 and s["min_clearance_m"] > 0
+    assert s["gestures"] == planned_gestures(world)
+    assert s["dropped_messages"] == {"invalid": 0, "overflow": 0}
+
+
+async def test_testbed3_over_zenoh():
+    s = await run(RunOptions(world=load_world("testbed3"), transport=TransportConfig(kind="zenoh")))
+    assert s["success"], s
+    assert s["gestures"] == planned_gestures(load_world("testbed3"))
+
+
+@pytest.mark.parametrize("name", ["testbed3", "testbed2"])
+async def test_negative_control_peace_alone_hits_the_wall(name):
+    s = await run(RunOptions(world=load_world(name, plan="0:Peace"), transport=TransportConfig(kind="memory")))
+    assert not s["success"]
+    assert s["collisions_by_kind"]["robot_wall"] >= 2  # both outer robots
+    assert s["reached"][1]  # the middle robot goes through the opening
+    assert s["min_clearance_m"] < 0.005
+
+
+async def test_one_cohesion_step_is_not_enough_for_testbed2():
+    s = await run(RunOptions(world=load_world("testbed2", plan="0:Peace;1.2:Palm,Fist,C,Peace"),
+                             transport=TransportConfig(kind="memory")))
+    assert not s["success"] and s["collisions_by_kind"]["robot_wall"] >= 2
+
+
+async def test_the_papers_constant_speed_controller_also_passes_testbed3():
+    world = load_world("testbed3")
+    world = world.model_copy(update={"robot": world.robot.model_copy(update={"slow_turns": False})})
+    s = await run(RunOptions(world=world, transport=TransportConfig(kind="memory")))
+    assert s["success"], s
+
+
+async def test_memory_runs_with_one_seed_repeat_exactly(tmp_path):
+    def opts(seed, out):
+        return RunOptions(world=load_world("testbed3"), transport=TransportConfig(kind="memory"), seed=seed, out=out)
+
+    a = await run(opts(7, tmp_path / "a"))
+    b = await run(opts(7, tmp_path / "b"))
+    c = await run(opts(8, tmp_path / "c"))
+    for s in (a, b, c):
+        s.pop("wall_time_s"), s.pop("out")
+    assert a == b
+    assert (tmp_path / "a" / "events.jsonl").read_text() == (tmp_path / "b" / "events.jsonl").read_text()
+    assert (tmp_path / "a" / "events.jsonl").read_text() != (tmp_path / "c" / "events.jsonl").read_text()
+
+
+async def junk_on_every_key(bus: Bus, keys: Keys, clock: Clock) -> None:
+    """Publishes malformed payloads on every key of the key space, twice a second."""
+    t = 0.0
+    while True:
+        t += 0.5
+        await clock.sleep_until(t)
+        for key in (keys.gesture, keys.odom(0), keys.odom(2), keys.cmd_vel(1), keys.state(0)):
+            bus.put_bytes(key, b'{"robot": "zero", "gesture": 12}')
+            bus.put_bytes(key, b"\xff\xfe not json")
+
+
+async def test_malformed_payloads_on_every_key_are_dropped_and_counted():
+    s = await run(RunOptions(world=load_world("testbed3"), transport=TransportConfig(kind="memory"),
+                             components=(junk_on_every_key,)))
+    assert s["success"], s
+    ticks = int(s["sim_time_s"] / 0.5)
+    # each key has one subscriber here (odom: its agent and the operator), each junk put is 2 payloads
+    assert s["dropped_messages"]["invalid"] >= 2 * 5 * ticks
+    assert s["gestures"] == planned_gestures(load_world("testbed3"))
+
+
+async def test_outputs_are_written(tmp_path):
+    s = await run(RunOptions(world=load_world("testbed3"), transport=TransportConfig(kind="memory"), out=tmp_path))
+    import cv2
+
+    img = cv2.imread(str(tmp_path / "trajectory.png"))
+    assert img is not None and img.shape[0] > 300 and img.shape[1] > 300
+    events = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text().splitlines()]
+    assert [e["gesture"] for e in events if e["kind"] == "gesture"] == s["gestures"]
+    assert any(e["kind"] == "state" and e["cause"] == "C" for e in events)
+    assert json.loads((tmp_path / "summary.json").read_text())["success"] is True
+
+
+async def test_a_larger_field_swarm_keeps_its_spacing():
+    s = await run(RunOptions(world=load_world("field", robots=12), transport=TransportConfig(kind="memory")))
+    assert s["success"], s
+    assert 0.05 < s["min_clearance_m"] < 0.3 - 0.21 + 0.01  # it did close to the minimum spacing (0.3 m)

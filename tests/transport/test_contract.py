@@ -1,0 +1,107 @@
+"""The bus contract, run against both transports."""
+
+import asyncio
+
+import pytest
+
+from hsi.messages import CmdVel, GestureEvent, Odom
+from hsi.transport import Keys
+
+K = Keys()
+
+
+async def receive(inbox, n, timeout=3.0):
+    out = []
+    async with asyncio.timeout(timeout):
+        while len(out) < n:
+            out.append(await inbox.get())
+    return out
+
+
+async def settle(kind):
+    await asyncio.sleep(0.2 if kind == "zenoh" else 0)  # zenoh: let the subscription reach the router
+
+
+def odom(i, x=1.0):
+    return Odom(robot=i, stamp=0.5, x=x, y=2.0, theta=0.1)
+
+
+async def test_a_message_crosses_between_two_components(network):
+    async with network() as open_bus:
+        a, b = open_bus(), open_bus()
+        inbox = b.subscribe({K.odom(0): Odom})
+        await settle(network.kind)
+        a.put(K.odom(0), odom(0))
+        [(key, msg)] = await receive(inbox, 1)
+        assert key == "hsi/robot/0/odom" and msg == odom(0)
+
+
+async def test_wildcards_match_like_zenoh(network):
+    async with network() as open_bus:
+        a, b = open_bus(), open_bus()
+        one = b.subscribe({"hsi/robot/*/odom": Odom})
+        every = b.subscribe({"hsi/**": Odom})
+        await settle(network.kind)
+        for i in (0, 7, 12):
+            a.put(K.odom(i), odom(i))
+        a.put("other/robot/1/odom", odom(1))
+        got = await receive(one, 3)
+        assert sorted(m.robot for _, m in got) == [0, 7, 12]
+        got_all = await receive(every, 3)
+        assert len(got_all) == 3
+        await asyncio.sleep(0.1)
+        assert one.pending() == 0 and every.pending() == 0  # nothing from outside the prefix
+
+
+async def test_fan_out_to_every_subscriber(network):
+    async with network() as open_bus:
+        pub = open_bus()
+        inboxes = [open_bus().subscribe({K.gesture: GestureEvent}) for _ in range(3)]
+        await settle(network.kind)
+        pub.put(K.gesture, GestureEvent(gesture="Palm", stamp=1.0, seq=0))
+        for inbox in inboxes:
+            [(_, msg)] = await receive(inbox, 1)
+            assert msg.gesture == "Palm"
+
+
+@pytest.mark.parametrize(
+    "payload",
+    [b"not json", b'{"robot": 0}', b'{"robot": -1, "stamp": 0, "v": 0, "omega": 0}',
+     b'{"robot": 0, "stamp": 0, "v": 0, "omega": 0, "extra": 1}', b'{"robot": 0, "stamp": 0, "v": "fast", "omega": 0}'],
+)
+async def test_a_malformed_payload_is_dropped_and_counted(network, payload):
+    async with network() as open_bus:
+        a, b = open_bus(), open_bus()
+        inbox = b.subscribe({K.cmd_vel(0): CmdVel})
+        await settle(network.kind)
+        a.put_bytes(K.cmd_vel(0), payload)
+        good = CmdVel(robot=0, stamp=1.0, v=0.1, omega=0.0)
+        a.put(K.cmd_vel(0), good)
+        [(_, msg)] = await receive(inbox, 1)
+        assert msg == good
+        assert b.stats.invalid[K.cmd_vel(0)] == 1
+
+
+async def test_a_full_inbox_drops_the_oldest(network):
+    async with network() as open_bus:
+        a, b = open_bus(), open_bus()
+        inbox = b.subscribe({K.odom(0): Odom}, maxsize=3)
+        await settle(network.kind)
+        for x in range(6):
+            a.put(K.odom(0), odom(0, x=float(x)))
+        await asyncio.sleep(0.3 if network.kind == "zenoh" else 0)
+        got = [m.x for _, m in await receive(inbox, 3)]
+        assert got == [3.0, 4.0, 5.0]
+        assert b.stats.overflow[K.odom(0)] == 3
+
+
+async def test_close_is_idempotent_and_stops_delivery(network):
+    async with network() as open_bus:
+        a, b = open_bus(), open_bus()
+        inbox = b.subscribe({K.odom(0): Odom})
+        await settle(network.kind)
+        await b.close()
+        await b.close()
+        a.put(K.odom(0), odom(0))
+        await asyncio.sleep(0.2 if network.kind == "zenoh" else 0)
+        assert inbox.closed and inbox.pending() == 0

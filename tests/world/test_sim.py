@@ -1,0 +1,89 @@
+import math
+
+import numpy as np
+import pytest
+
+from hsi.config import load_world
+from hsi.world.sim import World, wall_boxes
+
+
+@pytest.fixture
+def tb3():
+    return load_world("testbed3")
+
+
+def test_reset_places_robots_on_the_start_line(tb3):
+    world = World(tb3.model_copy(update={"swarm": tb3.swarm.model_copy(update={"jitter": 0.0})}))
+    poses = world.reset(seed=1)
+    assert poses[:, 0] == pytest.approx([0.5, 0.5, 0.5])
+    assert poses[:, 1] == pytest.approx([0.65, 1.25, 1.85])  # 0.6 m apart, centred
+    assert poses[:, 2] == pytest.approx([0.0, 0.0, 0.0])
+
+
+def test_start_noise_is_seeded(tb3):
+    a, b, c = (World(tb3).reset(seed=s) for s in (3, 3, 4))
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+def test_walls_have_their_openings(tb3):
+    boxes = wall_boxes(tb3)
+    # testbed3: one wall at x = 1.5 m with an opening from y = 0.75 to 1.75 m
+    assert np.allclose(boxes, [(1.475, 0.0, 1.525, 0.75), (1.475, 1.75, 1.525, 2.5)])
+
+
+def test_a_robot_driven_into_a_wall_stops_there_and_counts_one_collision(tb3):
+    world = World(tb3.model_copy(update={"swarm": tb3.swarm.model_copy(update={"jitter": 0.0})}))
+    world.reset(seed=0)
+    cmd = np.array([[0.2, 0.0], [0.0, 0.0], [0.0, 0.0]])  # only robot 0 (y = 0.65, behind the wall)
+    for _ in range(1000):  # 10 s at 0.2 m/s: it would travel 2 m without the wall
+        world.step(cmd)
+    x = world.poses()[0, 0]
+    face = 1.5 - 0.025 - tb3.robot.radius  # the wall's near face, minus the body radius
+    assert face - 0.005 < x < face + 0.003  # stopped at the wall, at most 3 mm inside it
+    assert world.metrics.robot_wall == 1
+    assert world.measure_clearance() < 0.003
+
+
+def test_two_robots_meeting_count_a_robot_robot_collision(tb3):
+    world = World(tb3.model_copy(update={"swarm": tb3.swarm.model_copy(update={"jitter": 0.0})}))
+    world.reset(seed=0)
+    # robots 0 and 1 turn towards each other (+y and -y) and drive
+    for _ in range(60):
+        world.step(np.array([[0.0, math.pi / 2 / 0.6], [0.0, -math.pi / 2 / 0.6], [0.0, 0.0]]))
+    for _ in range(300):
+        world.step(np.array([[0.2, 0.0], [0.2, 0.0], [0.0, 0.0]]))
+    assert world.metrics.robot_robot == 1
+    assert world.metrics.robot_wall == 0
+
+
+def test_commands_beyond_the_limits_are_clipped_and_counted(tb3):
+    world = World(tb3)
+    world.reset(seed=0)
+    start = world.poses()[1, 0]
+    for _ in range(100):  # 1 s
+        world.step(np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 9.0]]))
+    # Chipmunk integrates positions before velocities: the first step moves nothing, so 1 s of
+    # commands moves the robots for 99 steps of 0.01 s at the clipped limits
+    assert world.poses()[1, 0] - start == pytest.approx(0.22 * 0.99, abs=1e-3)  # max_v
+    assert world.poses()[2, 2] == pytest.approx(2.84 * 0.99, abs=1e-3)  # max_omega
+    assert world.metrics.actuator == 200  # two robots over their limits for 100 steps
+
+
+def test_clearance_of_a_known_placement(tb3):
+    world = World(tb3.model_copy(update={"swarm": tb3.swarm.model_copy(update={"jitter": 0.0})}))
+    world.reset(seed=0)
+    # at the start: neighbours 0.6 m apart (gap 0.39), the wall 0.975 m ahead, the lower
+    # edge 0.65 m away: the nearest thing is the other robot
+    assert world.measure_clearance() == pytest.approx(0.6 - 2 * 0.105)
+    poses = np.array([[1.2, 0.65, 0.0], [0.5, 1.25, 0.0], [0.5, 1.85, 0.0]])
+    assert world.measure_clearance(poses) == pytest.approx(1.475 - 1.2 - 0.105)
+
+
+def test_step_before_reset_and_wrong_shapes_are_clear_errors(tb3):
+    world = World(tb3)
+    with pytest.raises(RuntimeError, match="reset"):
+        world.step(np.zeros((3, 2)))
+    world.reset(seed=0)
+    with pytest.raises(ValueError, match=r"\(3, 2\)"):
+        world.step(np.zeros((2, 2)))
