@@ -80,29 +80,32 @@ class World:
             self._box(space, *box, BOUNDARY)
         commands = self._commands
 
-        self.bodies = []
+        self.bodies, self._impose = [], []
         for i, (x, y, theta) in enumerate(starts):
             body = pymunk.Body(1.0, pymunk.moment_for_circle(1.0, 0, cfg.robot.radius))
             body.position, body.angle = (float(x), float(y)), float(theta)
 
-            # Impose the unicycle's (v, omega) inside the velocity update: setting body.velocity
-            # before space.step() fights the contact solver (tens of mm of penetration).
+            # For a robot in contact, impose the unicycle's (v, omega) inside the velocity update:
+            # setting body.velocity before space.step() fights the contact solver (tens of mm of
+            # penetration). A free robot does not need it (see step()).
             def impose(b: pymunk.Body, _gravity, _damping, _dt, i=i) -> None:
                 v, w = commands[i]
                 c, s = b.rotation_vector
-                set_velocity(b, (v * c, v * s))  # the property setters, minus pymunk's __setattr__ hook
+                set_velocity(b, (v * c, v * s))
                 set_angular_velocity(b, w)
 
-            body.velocity_func = impose
             shape = pymunk.Circle(body, cfg.robot.radius)
             shape.collision_type, shape.friction, shape.elasticity = ROBOT, 0.0, 0.0
             shape.robot = i
             space.add(body, shape)
             self.bodies.append(body)
+            self._impose.append(impose)
+        self._contacts = np.zeros(self.n, dtype=int)  # touching shapes per robot
+        self._default_velocity = self.bodies[0].velocity_func if self.bodies else None
+        self._changed: set[int] = set()
 
-        space.on_collision(ROBOT, WALL, begin=self._contact, data="robot_wall")
-        space.on_collision(ROBOT, BOUNDARY, begin=self._contact, data="boundary")
-        space.on_collision(ROBOT, ROBOT, begin=self._contact, data="robot_robot")
+        for kind, other in (("robot_wall", WALL), ("boundary", BOUNDARY), ("robot_robot", ROBOT)):
+            space.on_collision(ROBOT, other, begin=self._contact, separate=self._separate, data=kind)
         self.space = space
 
     @staticmethod
@@ -111,11 +114,23 @@ class World:
         shape.collision_type, shape.friction, shape.elasticity = kind, 0.0, 0.0
         space.add(shape)
 
+    def _robots(self, arbiter: pymunk.Arbiter) -> list[int]:
+        return sorted(s.robot for s in arbiter.shapes if hasattr(s, "robot"))
+
     def _contact(self, arbiter: pymunk.Arbiter, _space: pymunk.Space, kind: str) -> None:
         setattr(self.metrics, kind, getattr(self.metrics, kind) + 1)
-        robots = sorted(s.robot for s in arbiter.shapes if hasattr(s, "robot"))
-        x, y = arbiter.contact_point_set.points[0].point_a if arbiter.contact_point_set.points else (0, 0)
+        robots = self._robots(arbiter)
+        for i in robots:
+            self._contacts[i] += 1
+            self._changed.add(i)
+        points = arbiter.contact_point_set.points
+        x, y = points[0].point_a if points else self.bodies[robots[0]].position
         self.metrics.events.append({"t": round(self.time, 4), "kind": kind, "robots": robots, "x": x, "y": y})
+
+    def _separate(self, arbiter: pymunk.Arbiter, _space: pymunk.Space, _kind: str) -> None:
+        for i in self._robots(arbiter):
+            self._contacts[i] -= 1
+            self._changed.add(i)
 
     # -- the surface ----------------------------------------------------------------------
     def start_poses(self, rng: np.random.Generator) -> np.ndarray:
@@ -146,8 +161,19 @@ class World:
         over = np.abs(commands) > self._limits + 1e-9
         self.metrics.actuator += int(over.any(axis=1).sum())
         np.clip(commands, -self._limits, self._limits, out=self._commands)
+        # Free robots: set the velocity before the step (cheap, and what the default velocity
+        # update keeps). Robots in contact: their velocity_func imposes it after the solver.
+        for i in np.flatnonzero(self._contacts == 0):
+            b = self.bodies[i]
+            v, w = self._commands[i]
+            c, s = b.rotation_vector
+            set_velocity(b, (v * c, v * s))
+            set_angular_velocity(b, w)
         self.space.step(self.dt)
         self.time += self.dt
+        for i in self._changed:  # contacts began or ended during the step
+            self.bodies[i].velocity_func = self._impose[i] if self._contacts[i] > 0 else self._default_velocity
+        self._changed.clear()
 
     def poses(self) -> np.ndarray:
         return np.array([(b.position.x, b.position.y, b.angle) for b in self.bodies]).reshape(-1, 3)
@@ -180,13 +206,16 @@ class World:
         self.space, self.bodies = None, []
 
 
-def _nearest_pair(xy: np.ndarray, block: int = 512) -> float:
-    """Smallest centre distance between two points, in blocks so memory stays O(N * block)."""
+def _nearest_pair(xy: np.ndarray) -> float:
+    """Smallest distance between two of the points: sort along the wider axis and compare
+    each point with its k-th successor for k = 1, 2, ... until even the closest k-th
+    successors are farther apart along that axis than the best pair found (exact)."""
+    axis = int(np.argmax(np.ptp(xy, axis=0)))
+    p = xy[np.argsort(xy[:, axis], kind="stable")]
     best = math.inf
-    for start in range(0, len(xy), block):
-        a = xy[start : start + block]
-        d2 = ((a[:, None, :] - xy[None, :, :]) ** 2).sum(axis=-1)
-        idx = np.arange(start, start + len(a))
-        d2[np.arange(len(a)), idx] = np.inf
-        best = min(best, float(d2.min()))
-    return math.sqrt(best)
+    for k in range(1, len(p)):
+        d = p[k:] - p[:-k]
+        if np.abs(d[:, axis]).min() >= best:
+            break
+        best = min(best, float(np.sqrt((d * d).sum(axis=1)).min()))
+    return best

@@ -63,10 +63,9 @@ def test_commands_beyond_the_limits_are_clipped_and_counted(tb3):
     start = world.poses()[1, 0]
     for _ in range(100):  # 1 s
         world.step(np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 9.0]]))
-    # Chipmunk integrates positions before velocities: the first step moves nothing, so 1 s of
-    # commands moves the robots for 99 steps of 0.01 s at the clipped limits
-    assert world.poses()[1, 0] - start == pytest.approx(0.22 * 0.99, abs=1e-3)  # max_v
-    assert world.poses()[2, 2] == pytest.approx(2.84 * 0.99, abs=1e-3)  # max_omega
+    # 1 s at the clipped limits, to within one step of 0.01 s
+    assert 0.22 * 0.99 - 1e-6 <= world.poses()[1, 0] - start <= 0.22 + 1e-6  # max_v
+    assert 2.84 * 0.99 - 1e-6 <= world.poses()[2, 2] <= 2.84 + 1e-6  # max_omega
     assert world.metrics.actuator == 200  # two robots over their limits for 100 steps
 
 
@@ -87,3 +86,15 @@ def test_step_before_reset_and_wrong_shapes_are_clear_errors(tb3):
     world.reset(seed=0)
     with pytest.raises(ValueError, match=r"\(3, 2\)"):
         world.step(np.zeros((2, 2)))
+
+
+def test_nearest_pair_matches_brute_force():
+    from hsi.world.sim import _nearest_pair
+
+    rng = np.random.default_rng(0)
+    for n, spread in ((2, 1.0), (50, 1.0), (400, 30.0), (300, 0.5)):
+        xy = rng.uniform(0, spread, (n, 2))
+        xy[: n // 4, 0] = 0.0  # many points on one line, as in a formation
+        d = np.sqrt(((xy[:, None] - xy[None]) ** 2).sum(-1))
+        d[np.diag_indices(n)] = np.inf
+        assert _nearest_pair(xy) == pytest.approx(d.min())
