@@ -126,8 +126,26 @@ class TrainConfig(_Frozen):
         )
 
     @classmethod
+    def squeezenet11(cls) -> TrainConfig:
+        """The fast recipe on plain SqueezeNet 1.1 (the comparison the issue asks for)."""
+        return cls(name="squeezenet11", model=ModelConfig.squeezenet11())
+
+    @classmethod
+    def no_user_augment(cls) -> TrainConfig:
+        """Ablation: the fast recipe without the second-user augmentations (mirror and the paper's
+        rotations only), to judge their value on held-out blocks."""
+        return cls(name="no-user-augment", augment=AugmentConfig(
+            scale=(1.0, 1.0), shift=0.0, rotate_deg=0.0, morph_p=0.0, ragged_p=0.0, wrist_cut_p=0.0))
+
+    @classmethod
+    def no_render(cls) -> TrainConfig:
+        """Ablation: the fast recipe without rendered silhouettes."""
+        return cls(name="no-render", rendered_fraction=0.0)
+
+    @classmethod
     def preset(cls, name: str) -> TrainConfig:
-        presets = {"fast": cls.fast, "paper": cls.paper}
+        presets = {"fast": cls.fast, "paper": cls.paper, "squeezenet11": cls.squeezenet11,
+                   "no-user-augment": cls.no_user_augment, "no-render": cls.no_render}
         if name not in presets:
             raise ValueError(f"unknown training preset {name!r}; choose one of {sorted(presets)}")
         return presets[name]()
@@ -136,9 +154,9 @@ class TrainConfig(_Frozen):
 class FilterConfig(_Frozen):
     """Temporal filter over per-frame predictions (replaces the paper's 0.5 s throttle)."""
 
-    window: int = Field(6, ge=1, description="frames in the sliding window (6 frames = 200 ms at 30 fps)")
-    min_votes: int = Field(5, ge=1, description="frames of the window that must name the same label")
-    min_confidence: float = Field(0.6, ge=0, le=1, description="mean confidence of those votes")
+    window: int = Field(5, ge=1, description="frames in the sliding window (5 frames = 167 ms at 30 fps)")
+    min_votes: int = Field(4, ge=1, description="frames of the window that must name the same label")
+    min_confidence: float = Field(0.5, ge=0, le=1, description="mean confidence (0..1) of those votes")
 
 
 class RenderConfig(_Frozen):

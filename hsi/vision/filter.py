@@ -9,7 +9,9 @@ gives one event, `Fist, C, Fist, C` gives four, and `Fist, (hand away), Fist` gi
 of a transition, which rarely agree with each other or with confidence, give none.
 
 Latency: the event comes `min_votes - 1` frame periods after the first frame that the classifier
-reads correctly (133 ms at 30 frames/s with the defaults).
+reads correctly (100 ms at 30 frames/s with the defaults:
+4 of 5 frames, mean confidence >= 0.5, chosen on the scripted bench of `hsi.vision.bench`: 3 of 4
+already gave false events there).
 """
 
 from __future__ import annotations

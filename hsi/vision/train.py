@@ -25,7 +25,7 @@ import torch.nn.functional as F
 from hsi import GESTURES
 from hsi.vision import render as R
 from hsi.vision.augment import dihedral, random_augment
-from hsi.vision.config import PreprocessConfig, TrainConfig
+from hsi.vision.config import AugmentConfig, PreprocessConfig, TrainConfig
 from hsi.vision.dataset import Sample, find_data_dir, list_samples, load_silhouettes, none_silhouette, split_blocks
 from hsi.vision.metrics import accuracy, confusion, per_class
 from hsi.vision.model import SqueezeNet, build_model, count_parameters
@@ -80,6 +80,16 @@ def evaluate(model: SqueezeNet, data: Data, size: int) -> dict:
     m = confusion([GESTURES[i] for i in data.labels], [GESTURES[i] for i in pred])
     return {"accuracy": accuracy(m), "n": int(len(data.labels)), "per_class": per_class(m),
             "confusion": m.tolist()}
+
+
+def stress_set(data: Data, seed: int = 777) -> Data:
+    """`data` as a second user might show it: each image once through `random_augment` (scale,
+    position, small rotation, finger width, ragged edges, wrist cut; no 90-degree rotations),
+    seeded. Evaluating on it judges the second-user augmentations on held-out blocks."""
+    rng = np.random.default_rng(seed)
+    cfg = AugmentConfig(dihedral_p=0.0)
+    return Data(np.stack([random_augment(x, rng, cfg) for x in data.images]) if len(data.labels) else data.images,
+                data.labels, data.samples)
 
 
 class Sampler:
@@ -205,12 +215,14 @@ def train(cfg: TrainConfig, *, data_dir: str | Path | None = None, out: str | Pa
         "val": evaluate(model, val_d, size),
         "test": evaluate(model, test_d, size),
         "rendered": evaluate(model, rend_d, size),
+        "val_second_user_stress": evaluate(model, stress_set(val_d), size),
         "history": history,
         "train_seconds": round(time.perf_counter() - t_start, 1),
         "torch": torch.__version__,
         "python": platform.python_version(),
     }
-    result["val_per_class_accuracy"] = {k: v["recall"] for k, v in result["val"].get("per_class", {}).items()}
+    result["val_per_class_accuracy"] = {k: v["recall"] for k, v in result["val"].get("per_class", {}).items()
+                                        if v["support"] > 0}
     if out is not None:
         out = Path(out)
         wpath = save_weights(model, out / weights_name, pre)

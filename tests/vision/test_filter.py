@@ -1,6 +1,5 @@
 """The temporal filter on scripted per-frame predictions (no classifier involved)."""
 
-import numpy as np
 import pytest
 
 from hsi.vision.config import FilterConfig
@@ -34,8 +33,8 @@ def test_the_hand_leaving_re_arms_the_same_gesture():
 
 
 def test_short_blips_and_a_wobbly_transition_give_no_event():
-    rng = np.random.default_rng(0)
-    mess = list(rng.choice(["L", "Ok", "Palm", "Peace", "None"], size=12))
+    # a transition: no label holds more than 2 of any 5 consecutive frames
+    mess = ["L", "Ok", "L", "Palm", "Peace", "Ok", "None", "Palm", "L", "Peace", "Ok", "None"]
     seq = ["Fist"] * 15 + ["Ok"] * 3 + ["Fist"] * 10 + mess + ["C"] * 15
     assert [d.gesture for d in _run(seq)] == ["Fist", "C"]
 

@@ -1,0 +1,59 @@
+"""Training on a tiny rendered stand-in dataset: it runs, writes a manifest, and is reproducible."""
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from hsi.vision.config import ModelConfig, TrainConfig
+from hsi.vision.render import render
+from hsi.vision.train import train
+from hsi.vision.weights import sha256
+
+PREFIX = {"C": "C", "Fist": "fist", "L": "L", "Ok": "okay", "Palm": "palm", "Peace": "peace"}
+
+
+@pytest.fixture(scope="module")
+def tiny_dataset(tmp_path_factory):
+    root = tmp_path_factory.mktemp("sil")
+    rng = np.random.default_rng(0)
+    for g, p in PREFIX.items():
+        for i in range(1, 9):
+            frame = np.zeros((576, 640), np.uint8)
+            frame[3:573, 35:605] = cv2.resize(render(g, rng), (570, 570), interpolation=cv2.INTER_NEAREST)
+            cv2.imwrite(str(root / f"{p}_{i:03d}.jpg"), frame)
+    return root
+
+
+def _tiny(**kw):
+    base = dict(model=ModelConfig(input_size=48, width=0.25), epochs=1, samples_per_epoch=48, batch_size=16,
+                block_frames=2, guard_frames=0, val_fraction=0.25, test_fraction=0.25)
+    return TrainConfig(**(base | kw))
+
+
+def test_training_is_reproducible_and_writes_a_manifest(tiny_dataset, tmp_path):
+    a = train(_tiny(), data_dir=tiny_dataset, out=tmp_path / "a", progress=False, log=lambda *_: None)
+    b = train(_tiny(), data_dir=tiny_dataset, out=tmp_path / "b", progress=False, log=lambda *_: None)
+    wa, wb = tmp_path / "a" / "gesture_squeezenet.pt", tmp_path / "b" / "gesture_squeezenet.pt"
+    assert a["history"] == b["history"]
+    m = json.loads((tmp_path / "a" / "manifest.json").read_text())
+    assert m["weights"]["sha256"] == sha256(wa)
+    assert m["input_size"] == 48 and m["data"]["split"].startswith("contiguous blocks")
+    assert m["data"]["val_frames"] > 0 and m["data"]["test_frames"] > 0
+    from hsi.vision import GestureClassifier
+
+    clf_a, clf_b = GestureClassifier.load(wa), GestureClassifier.load(wb)
+    x = [render("Palm", np.random.default_rng(1))]
+    assert np.array_equal(clf_a.probabilities(x), clf_b.probabilities(x))
+
+
+def test_paper_preset_runs_its_fixed_augmentation(tiny_dataset):
+    cfg = TrainConfig.paper()
+    assert (cfg.optimizer, cfg.lr, cfg.momentum, cfg.weight_decay, cfg.batch_size, cfg.epochs) == \
+        ("sgd", 1e-3, 0.9, 2e-4, 2, 10)
+    assert cfg.model.input_size == 240 and cfg.val_fraction == 0.1
+    small = cfg.model_copy(update={"epochs": 1, "batch_size": 16, "block_frames": 2, "guard_frames": 0,
+                                   "val_fraction": 0.25, "model": ModelConfig.squeezenet11(input_size=48)})
+    r = train(small, data_dir=tiny_dataset, out=None, progress=False, log=lambda *_: None)
+    assert r["data"]["train_frames"] > 0 and len(r["history"]) == 1
