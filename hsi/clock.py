@@ -3,7 +3,8 @@
 Tasks only ever ``await clock.sleep_until(t)`` and read ``clock.now()``. The world owns time:
 it calls ``await clock.advance_to(t)`` once per control tick. On the wall clock that sleeps
 until ``t`` (fixed-rate loops sleep until ``start + n * period``, never ``time.sleep``); on the
-simulated clock it jumps to ``t``, wakes every task whose deadline has come, and returns only
+simulated clock it jumps to ``t``, runs the callbacks that have come due (``call_at``), wakes every task whose
+deadline has come, and returns only
 when each woken task is waiting on the clock again (or has finished), so that what a task does
 at simulated time ``t`` is done before time moves on.
 """
@@ -14,13 +15,15 @@ import asyncio
 import heapq
 import itertools
 import time
-from typing import Protocol
+from typing import Any, Callable, Protocol
 
 
 class Clock(Protocol):
     def now(self) -> float: ...
     async def sleep_until(self, t: float) -> None: ...
     async def advance_to(self, t: float) -> None: ...
+    def call_at(self, t: float, callback: Callable[..., None], *args: Any) -> None:
+        """Run ``callback(*args)`` on the loop at time ``t`` (a delayed delivery, say)."""
 
 
 class WallClock:
@@ -41,6 +44,9 @@ class WallClock:
     async def advance_to(self, t: float) -> None:
         await self.sleep_until(t)
 
+    def call_at(self, t: float, callback: Callable[..., None], *args: Any) -> None:
+        asyncio.get_running_loop().call_later(max(0.0, t - time.time()), callback, *args)
+
 
 class SimClock:
     """Simulated time, starting at 0 s. ``settle_timeout_s`` bounds (in wall time) how long
@@ -57,6 +63,10 @@ class SimClock:
         self._idle = asyncio.Event()
         self._idle.set()
         self._settle_timeout_s = settle_timeout_s
+        self._calls: list[tuple[float, int, Callable[..., None], tuple]] = []
+
+    def call_at(self, t: float, callback: Callable[..., None], *args: Any) -> None:
+        heapq.heappush(self._calls, (t, next(self._seq), callback, args))
 
     def now(self) -> float:
         return self._now
@@ -97,6 +107,9 @@ class SimClock:
 
     async def advance_to(self, t: float) -> None:
         self._now = max(self._now, t)
+        while self._calls and self._calls[0][0] <= self._now:  # due callbacks first, in order
+            _, _, callback, args = heapq.heappop(self._calls)
+            callback(*args)
         woke = False
         while self._sleepers and self._sleepers[0][0] <= self._now:
             _, _, fut = heapq.heappop(self._sleepers)

@@ -12,13 +12,47 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import random
 from collections import Counter, deque
 from dataclasses import dataclass, field
-from typing import AsyncIterator
-
-from pydantic import ValidationError
+from typing import TYPE_CHECKING, AsyncIterator, Callable, Union
 
 from hsi.messages import Message
+
+if TYPE_CHECKING:
+    from hsi.clock import Clock
+
+Decoder = Callable[[bytes], Message]
+"""Turns a payload into a message; raises (anything) when the payload is malformed."""
+Encoder = Callable[[Message], bytes]
+
+
+def decoder_for(spec: Union[type[Message], Decoder]) -> Decoder:
+    """A message class means JSON (validated by pydantic); anything else is a decoder already."""
+    if isinstance(spec, type) and issubclass(spec, Message):
+        return spec.model_validate_json
+    return spec
+
+
+class Presence(Message):
+    """A liveliness change seen by `Bus.watch_presence` (local, never on the wire as such)."""
+
+    key: str
+    alive: bool
+
+
+@dataclass
+class Faults:
+    """Fault injection on receive: every message is delayed by ``delay_s`` (on the given clock)
+    and dropped with probability ``loss`` (seeded)."""
+
+    clock: "Clock"
+    delay_s: float = 0.0
+    loss: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        self.rng = random.Random(self.seed)
 
 log = logging.getLogger("hsi.transport")
 
@@ -50,31 +84,31 @@ class Inbox:
 
     def __init__(self, stats: BusStats, maxsize: int) -> None:
         self._stats = stats
-        self._items: deque[tuple[str, bytes, type[Message]]] = deque()
+        self._items: deque[tuple[str, bytes, Decoder]] = deque()
         self._maxsize = maxsize
         self._ready = asyncio.Event()
         self._closers: list = []
         self.closed = False
 
-    def offer(self, key: str, payload: bytes, model: type[Message]) -> None:
+    def offer(self, key: str, payload: bytes, decode: Decoder) -> None:
         """Called on the event loop's thread by a backend."""
         if self.closed:
             return
         if len(self._items) >= self._maxsize:
             old_key, _, _ = self._items.popleft()
             self._stats.overflow[old_key] += 1
-        self._items.append((key, payload, model))
+        self._items.append((key, payload, decode))
         self._ready.set()
 
     def get_nowait(self) -> tuple[str, Message] | None:
         """The next valid message, or None when the inbox is empty."""
         while self._items:
-            key, payload, model = self._items.popleft()
+            key, payload, decode = self._items.popleft()
             try:
-                msg = model.model_validate_json(payload)
-            except ValidationError as e:
+                msg = decode(payload)
+            except Exception as e:  # a malformed message is dropped and counted, never fatal
                 if not self._stats.invalid[key]:
-                    log.warning("dropped invalid %s on %s: %s", model.__name__, key, e.errors()[0]["msg"])
+                    log.warning("dropped a malformed message on %s (%s); counting the rest", key, str(e).splitlines()[0])
                 self._stats.invalid[key] += 1
                 continue
             self._stats.delivered += 1
@@ -113,38 +147,99 @@ class Bus:
 
     def __init__(self) -> None:
         self.stats = BusStats()
+        self.faults: Faults | None = None
         self._inboxes: list[Inbox] = []
+        self._closers: list[Callable[[], None]] = []
 
     # -- what backends implement ---------------------------------------------------------
     def put_bytes(self, key: str, payload: bytes) -> None:
         raise NotImplementedError
 
-    def _subscribe(self, key_expr: str, deliver) -> callable:
+    def _subscribe(self, key_expr: str, deliver: Callable[[str, bytes], None]) -> Callable[[], None]:
         """Call ``deliver(key, payload)`` on the loop's thread for every sample; return an undeclare function."""
+        raise NotImplementedError
+
+    def _declare_token(self, key: str) -> Callable[[], None]:
+        raise NotImplementedError
+
+    def _watch_tokens(self, key_expr: str, deliver: Callable[[str, bool], None]) -> Callable[[], None]:
+        """Call ``deliver(key, alive)`` for every token present now and every later change."""
+        raise NotImplementedError
+
+    def _serve(self, key: str, reply: Callable[[], bytes]) -> Callable[[], None]:
+        raise NotImplementedError
+
+    async def _query(self, key_expr: str, timeout_s: float) -> list[bytes]:
         raise NotImplementedError
 
     async def _close(self) -> None:
         pass
 
     # -- the contract ---------------------------------------------------------------------
-    def put(self, key: str, msg: Message) -> None:
-        self.put_bytes(key, msg.encode())
+    def put(self, key: str, msg: Message, encode: Encoder | None = None) -> None:
+        self.put_bytes(key, encode(msg) if encode else msg.encode())
 
-    def subscribe(self, topics: dict[str, type[Message]], *, maxsize: int = 1024) -> Inbox:
-        """One inbox for several key expressions, each decoded as its message type."""
+    def subscribe(self, topics: dict[str, Union[type[Message], Decoder]], *, maxsize: int = 1024) -> Inbox:
+        """One inbox for several key expressions, each with its message class (JSON) or decoder."""
         inbox = Inbox(self.stats, maxsize)
-        for key_expr, model in topics.items():
-            inbox._closers.append(
-                self._subscribe(key_expr, lambda key, payload, m=model: inbox.offer(key, payload, m))
-            )
+        for key_expr, spec in topics.items():
+            decode = decoder_for(spec)
+            inbox._closers.append(self._subscribe(key_expr, self._receiver(inbox, decode)))
         self._inboxes.append(inbox)
         return inbox
 
+    def _receiver(self, inbox: Inbox, decode: Decoder) -> Callable[[str, bytes], None]:
+        faults = self.faults
+        if faults is None or (faults.delay_s == 0 and faults.loss == 0):
+            return lambda key, payload: inbox.offer(key, payload, decode)
+
+        def receive(key: str, payload: bytes) -> None:
+            if faults.loss and faults.rng.random() < faults.loss:
+                self.stats.lost += 1
+                return
+            if faults.delay_s:
+                faults.clock.call_at(faults.clock.now() + faults.delay_s, inbox.offer, key, payload, decode)
+            else:
+                inbox.offer(key, payload, decode)
+
+        return receive
+
+    def inject(self, faults: Faults) -> None:
+        """Delay and lose what this bus receives from now on (subscriptions made after this call)."""
+        self.faults = faults
+
+    def declare_presence(self, key: str) -> Callable[[], None]:
+        """A liveliness token under ``key`` until the returned function is called or the bus closes."""
+        undeclare = self._declare_token(key)
+        self._closers.append(undeclare)
+        return undeclare
+
+    def watch_presence(self, key_expr: str) -> Inbox:
+        """An inbox of `Presence` messages: the tokens present now, then every join and leave."""
+        inbox = Inbox(self.stats, 4096)
+        inbox._closers.append(self._watch_tokens(
+            key_expr, lambda key, alive: inbox.offer(key, Presence(key=key, alive=alive).encode(), Presence.model_validate_json)
+        ))
+        self._inboxes.append(inbox)
+        return inbox
+
+    def serve(self, key: str, reply: Callable[[], bytes]) -> None:
+        """Answer queries on ``key`` with ``reply()`` (called on the loop's thread for memory,
+        on a zenoh thread for zenoh: it must only read)."""
+        self._closers.append(self._serve(key, reply))
+
+    async def query(self, key_expr: str, timeout_s: float = 1.0) -> list[bytes]:
+        """Every reply to a query on ``key_expr`` within ``timeout_s`` (possibly none)."""
+        return await self._query(key_expr, timeout_s)
+
     async def close(self) -> None:
-        """Idempotent: undeclares every subscription, then closes the backend."""
+        """Idempotent: undeclares every subscription, token and queryable, then closes the backend."""
         for inbox in self._inboxes:
             inbox.close()
         self._inboxes.clear()
+        for close in reversed(self._closers):
+            close()
+        self._closers.clear()
         await self._close()
 
     async def __aenter__(self) -> "Bus":

@@ -8,7 +8,7 @@ matched with zenoh's own ``KeyExpr.intersects`` so both transports agree on wild
 
 from __future__ import annotations
 
-from collections import defaultdict
+from collections import Counter, defaultdict
 from functools import lru_cache
 
 import zenoh
@@ -31,6 +31,9 @@ class MemoryHub:
     def __init__(self) -> None:
         self._exact: dict[str, list] = defaultdict(list)
         self._wild: list[tuple[str, object]] = []
+        self._tokens: Counter[str] = Counter()
+        self._watchers: list[tuple[str, object]] = []
+        self._queryables: list[tuple[str, object]] = []
 
     def bus(self) -> "MemoryBus":
         return MemoryBus(self)
@@ -52,6 +55,45 @@ class MemoryHub:
         return lambda: self._exact[key_expr].remove(deliver)
 
 
+    def declare_token(self, key: str) -> callable:
+        self._tokens[key] += 1
+        if self._tokens[key] == 1:
+            self._notify(key, True)
+        done = [False]
+
+        def undeclare() -> None:
+            if done[0]:
+                return
+            done[0] = True
+            self._tokens[key] -= 1
+            if self._tokens[key] == 0:
+                del self._tokens[key]
+                self._notify(key, False)
+
+        return undeclare
+
+    def _notify(self, key: str, alive: bool) -> None:
+        for key_expr, deliver in list(self._watchers):
+            if _matches(key_expr, key):
+                deliver(key, alive)
+
+    def watch_tokens(self, key_expr: str, deliver) -> callable:
+        entry = (key_expr, deliver)
+        self._watchers.append(entry)
+        for key in list(self._tokens):
+            if _matches(key_expr, key):
+                deliver(key, True)
+        return lambda: self._watchers.remove(entry) if entry in self._watchers else None
+
+    def serve(self, key: str, reply) -> callable:
+        entry = (key, reply)
+        self._queryables.append(entry)
+        return lambda: self._queryables.remove(entry) if entry in self._queryables else None
+
+    def query(self, key_expr: str) -> list[bytes]:
+        return [reply() for key, reply in list(self._queryables) if _matches(key_expr, key)]
+
+
 class MemoryBus(Bus):
     def __init__(self, hub: MemoryHub | None = None) -> None:
         super().__init__()
@@ -63,3 +105,15 @@ class MemoryBus(Bus):
 
     def _subscribe(self, key_expr: str, deliver) -> callable:
         return self.hub.add(key_expr, deliver)
+
+    def _declare_token(self, key: str) -> callable:
+        return self.hub.declare_token(key)
+
+    def _watch_tokens(self, key_expr: str, deliver) -> callable:
+        return self.hub.watch_tokens(key_expr, deliver)
+
+    def _serve(self, key: str, reply) -> callable:
+        return self.hub.serve(key, reply)
+
+    async def _query(self, key_expr: str, timeout_s: float) -> list[bytes]:
+        return self.hub.query(key_expr)

@@ -100,6 +100,63 @@ class ZenohBus(Bus):
 
         return undeclare
 
+    def _declare_token(self, key: str) -> callable:
+        token = self.session.liveliness().declare_token(key)
+        done = [False]
+
+        def undeclare() -> None:
+            if not done[0]:
+                done[0] = True
+                token.undeclare()
+
+        return undeclare
+
+    def _watch_tokens(self, key_expr: str, deliver) -> callable:
+        loop = self._loop
+
+        def on_sample(sample: zenoh.Sample) -> None:  # on a zenoh thread
+            alive = sample.kind == zenoh.SampleKind.PUT
+            try:
+                loop.call_soon_threadsafe(deliver, str(sample.key_expr), alive)
+            except RuntimeError:
+                pass
+
+        sub = self.session.liveliness().declare_subscriber(key_expr, on_sample, history=True)
+        self._subscribers.append(sub)
+        return lambda: (self._subscribers.remove(sub), sub.undeclare()) if sub in self._subscribers else None
+
+    def _serve(self, key: str, reply) -> callable:
+        def on_query(query: zenoh.Query) -> None:  # on a zenoh thread
+            try:
+                query.reply(key, reply())
+            except Exception as e:  # a failing reply must not take the session down
+                log.warning("query on %s failed: %s", key, e)
+
+        queryable = self.session.declare_queryable(key, on_query)
+        return queryable.undeclare
+
+    async def _query(self, key_expr: str, timeout_s: float) -> list[bytes]:
+        loop = self._loop
+        replies: list[bytes] = []
+        finished = loop.create_future()
+
+        def on_reply(reply: zenoh.Reply) -> None:  # on a zenoh thread
+            if reply.ok is not None:
+                payload = reply.ok.payload.to_bytes()
+                loop.call_soon_threadsafe(replies.append, payload)
+
+        def on_done() -> None:
+            loop.call_soon_threadsafe(lambda: finished.done() or finished.set_result(None))
+
+        self.session.get(key_expr, zenoh.handlers.Callback(on_reply, on_done), timeout=timeout_s)
+        try:
+            async with asyncio.timeout(timeout_s + 0.5):
+                await finished
+        except TimeoutError:
+            pass
+        await asyncio.sleep(0)  # replies queued just before the end
+        return replies
+
     async def _close(self) -> None:
         for sub in list(self._subscribers):
             sub.undeclare()

@@ -105,3 +105,55 @@ async def test_close_is_idempotent_and_stops_delivery(network):
         a.put(K.odom(0), odom(0))
         await asyncio.sleep(0.2 if network.kind == "zenoh" else 0)
         assert inbox.closed and inbox.pending() == 0
+
+
+async def test_presence_sees_joins_and_leaves(network):
+    async with network() as open_bus:
+        a, b, watcher = open_bus(), open_bus(), open_bus()
+        a.declare_presence("hsi/alive/robot/0")
+        await settle(network.kind)
+        seen = watcher.watch_presence("hsi/alive/robot/*")
+        [(_, first)] = await receive(seen, 1)  # already there: reported on watching
+        assert first.key == "hsi/alive/robot/0" and first.alive
+        undeclare = b.declare_presence("hsi/alive/robot/1")
+        [(_, joined)] = await receive(seen, 1)
+        assert joined.key == "hsi/alive/robot/1" and joined.alive
+        undeclare()
+        [(_, left)] = await receive(seen, 1)
+        assert left.key == "hsi/alive/robot/1" and not left.alive
+        await a.close()  # closing the bus withdraws its tokens
+        [(_, gone)] = await receive(seen, 1)
+        assert gone.key == "hsi/alive/robot/0" and not gone.alive
+
+
+async def test_queries_reach_the_queryable(network):
+    async with network() as open_bus:
+        server, client = open_bus(), open_bus()
+        log = [b"first"]
+        server.serve("hsi/gesture/log", lambda: b"|".join(log))
+        await settle(network.kind)
+        log.append(b"second")
+        assert await client.query("hsi/gesture/log", timeout_s=1.0) == [b"first|second"]
+        assert await client.query("hsi/nobody/home", timeout_s=0.3) == []
+
+
+async def test_injected_delay_and_loss(network):
+    from hsi.clock import WallClock
+    from hsi.transport.base import Faults
+
+    async with network() as open_bus:
+        a, slow, lossy = open_bus(), open_bus(), open_bus()
+        slow.inject(Faults(WallClock(), delay_s=0.3))
+        lossy.inject(Faults(WallClock(), loss=0.5, seed=1))
+        late = slow.subscribe({K.odom(0): Odom})
+        some = lossy.subscribe({K.odom(0): Odom}, maxsize=1000)
+        await settle(network.kind)
+        loop = asyncio.get_running_loop()
+        sent = loop.time()
+        for i in range(200):
+            a.put(K.odom(0), odom(0, x=float(i)))
+        await receive(late, 1, timeout=2.0)
+        assert loop.time() - sent >= 0.29
+        await asyncio.sleep(0.3)
+        got = some.pending()
+        assert lossy.stats.lost + got == 200 and 60 < got < 140
