@@ -1,0 +1,226 @@
+"""The ROS 2 profile: real TurtleBot3s reached through zenoh-bridge-ros2dds.
+
+The bridge maps a robot's ROS topics to zenoh keys without the leading slash (its
+``namespace`` option, if set, prefixes them) and forwards payloads as plain CDR: little-endian,
+a 4-byte encapsulation header, then the message. Per robot ``N`` (namespace ``tb3_N``):
+
+| key (default)    | ROS type                                                           | direction       |
+|------------------|--------------------------------------------------------------------|-----------------|
+| ``tb3_N/cmd_vel``| ``geometry_msgs/msg/Twist`` (Humble) or ``TwistStamped`` (Jazzy+)   | agent -> robot  |
+| ``tb3_N/odom``   | ``nav_msgs/msg/Odometry``, frame ``odom``, child ``base_footprint`` | robot -> agent  |
+
+Only the planar parts carry our messages: ``linear.x`` is `CmdVel.v` (m/s), ``angular.z`` is
+`CmdVel.omega` (rad/s); an odometry pose is ``position.x, y`` (m) and the yaw of its orientation
+quaternion, its twist ``linear.x`` and ``angular.z``. ROS stamps are ``sec`` + ``nanosec``.
+
+Encoding and decoding go through the maintained ``rosbags`` library (its typestores hold the
+message definitions of each distro; no ROS install needed). A payload that does not decode,
+or decodes to non-finite numbers, raises `Ros2DecodeError` and nothing else, so a subscriber
+can drop and count it.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from hsi.messages import CmdVel, Odom
+
+TWIST = "geometry_msgs/msg/Twist"
+TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
+ODOMETRY = "nav_msgs/msg/Odometry"
+
+
+class Ros2DecodeError(ValueError):
+    """A payload that is not the CDR of the expected ROS message (one-line message)."""
+
+
+class Ros2Profile(BaseModel):
+    """How our robots appear on a ROS 2 system bridged into zenoh."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    namespace: str = Field("tb3_{id}", description="robot namespace; {id} is our robot id (0..N-1)")
+    distro: Literal["humble", "jazzy"] = Field("humble", description="ROS 2 distro of the robots")
+    stamped: bool | None = Field(None, description="cmd_vel as TwistStamped; None: per distro (jazzy: yes)")
+    cmd_vel_topic: str = Field("cmd_vel", description="topic under the namespace")
+    odom_topic: str = Field("odom", description="topic under the namespace")
+    odom_frame: str = Field("odom", description="frame_id of the Odometry we publish")
+    base_frame: str = Field("base_footprint", description="child_frame_id of the Odometry we publish")
+    cmd_vel_frame: str = Field("", description="frame_id of a TwistStamped command")
+
+    @field_validator("namespace")
+    @classmethod
+    def _pattern(cls, v: str) -> str:
+        if v.count("{id}") != 1 or v.replace("{id}", "").count("{") or v.replace("{id}", "").count("}"):
+            raise ValueError(f"namespace {v!r} must contain {{id}} exactly once and no other braces")
+        if v.startswith("/") or v.endswith("/") or "//" in v or any(c in v for c in "*$?# "):
+            raise ValueError(f"namespace {v!r} must be a zenoh key without wildcards or leading/trailing '/'")
+        return v
+
+    @field_validator("cmd_vel_topic", "odom_topic")
+    @classmethod
+    def _topic(cls, v: str) -> str:
+        if not v or v.startswith("/") or v.endswith("/") or any(c in v for c in "*$?# {}"):
+            raise ValueError(f"topic {v!r} must be a relative zenoh key without wildcards")
+        return v
+
+    @property
+    def twist_type(self) -> str:
+        """The ROS type of cmd_vel under this profile."""
+        stamped = self.distro != "humble" if self.stamped is None else self.stamped
+        return TWIST_STAMPED if stamped else TWIST
+
+    # -- keys ------------------------------------------------------------------------------
+    def cmd_vel_key(self, robot: int | None) -> str:
+        """``tb3_<robot>/cmd_vel``; ``robot=None``: the key expression matching every robot."""
+        return f"{self._ns(robot)}/{self.cmd_vel_topic}"
+
+    def odom_key(self, robot: int | None) -> str:
+        """``tb3_<robot>/odom``; ``robot=None``: the key expression matching every robot."""
+        return f"{self._ns(robot)}/{self.odom_topic}"
+
+    def _ns(self, robot: int | None) -> str:
+        if robot is not None:
+            return self.namespace.format(id=int(robot))
+        # zenoh's ``*`` must be a whole chunk; ``$*`` matches part of one (``tb3_$*``).
+        return "/".join("*" if c == "{id}" else c.replace("{id}", "$*") for c in self.namespace.split("/"))
+
+    def robot_of(self, key: str) -> int | None:
+        """Our robot id in a cmd_vel or odom key of this profile, or None."""
+        head, _, tail = self.namespace.partition("{id}")
+        for topic in (self.cmd_vel_topic, self.odom_topic):
+            suffix = f"{tail}/{topic}"
+            if key.startswith(head) and key.endswith(suffix):
+                middle = key[len(head) : len(key) - len(suffix)]
+                if middle.isdigit() and middle.isascii():
+                    return int(middle)
+        return None
+
+
+@lru_cache(maxsize=4)
+def typestore(distro: str):
+    """The rosbags typestore of a distro (message definitions as the robots have them)."""
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore({"humble": Stores.ROS2_HUMBLE, "jazzy": Stores.ROS2_JAZZY}[distro])
+
+
+# -- helpers -------------------------------------------------------------------------------
+def ros_time(stamp: float) -> tuple[int, int]:
+    """Seconds -> ``(sec, nanosec)`` of ``builtin_interfaces/Time`` (int32, uint32)."""
+    if not math.isfinite(stamp) or not 0 <= stamp < 2**31:
+        raise ValueError(f"stamp {stamp} s does not fit a ROS time (0 <= stamp < 2**31)")
+    sec = math.floor(stamp)
+    nanosec = round((stamp - sec) * 1e9)
+    if nanosec >= 1_000_000_000:  # rounding carried into the next second
+        sec, nanosec = sec + 1, nanosec - 1_000_000_000
+    return sec, nanosec
+
+
+def yaw_to_quaternion(yaw: float) -> tuple[float, float, float, float]:
+    """``(x, y, z, w)`` of a rotation by ``yaw`` rad about +z."""
+    return 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)
+
+
+def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
+    """The heading (rad, about +z, in [-pi, pi]) of a quaternion; any non-zero scale is fine."""
+    # The rotated +x axis, projected on the floor: atan2 of its components. Both components
+    # scale with |q|^2, so an unnormalised quaternion gives the same yaw.
+    return math.atan2(2 * (w * z + x * y), w * w + x * x - y * y - z * z)
+
+
+def _header(t, stamp: float, frame_id: str):
+    sec, nanosec = ros_time(stamp)
+    return t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec), frame_id=frame_id)
+
+
+def _decode(payload: bytes, typename: str, distro: str):
+    try:
+        return typestore(distro).deserialize_cdr(payload, typename)
+    # rosbags raises SerdeError for what it recognises; the rest guard its lower layers
+    # (struct, numpy, utf-8) so that one exception type reaches the caller whatever the bytes.
+    except Exception as e:  # noqa: BLE001 - rewrapped, never swallowed
+        reason = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise Ros2DecodeError(f"not a CDR {typename} ({len(payload)} bytes): {reason}") from None
+
+
+def _finite(typename: str, **values: float) -> None:
+    bad = [k for k, v in values.items() if not math.isfinite(v)]
+    if bad:
+        raise Ros2DecodeError(f"{typename} has non-finite {', '.join(bad)}")
+
+
+# -- cmd_vel -------------------------------------------------------------------------------
+def encode_cmd_vel(cmd: CmdVel, stamp: float, profile: Ros2Profile = Ros2Profile()) -> bytes:
+    """CDR of the profile's twist type: ``linear.x = cmd.v``, ``angular.z = cmd.omega``; a
+    TwistStamped carries ``stamp`` (s, the ROS clock: `CmdVel.stamp` is our odometry stamp)."""
+    t = typestore(profile.distro).types
+    vec = t["geometry_msgs/msg/Vector3"]
+    twist = t[TWIST](linear=vec(x=float(cmd.v), y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=float(cmd.omega)))
+    msg = twist if profile.twist_type == TWIST else t[TWIST_STAMPED](header=_header(t, stamp, profile.cmd_vel_frame), twist=twist)
+    return bytes(typestore(profile.distro).serialize_cdr(msg, profile.twist_type))
+
+
+def decode_cmd_vel(payload: bytes, robot: int, profile: Ros2Profile = Ros2Profile(), *, stamp: float = 0.0) -> CmdVel:
+    """A `CmdVel` from the CDR of the profile's twist type. Its stamp is the TwistStamped's
+    header stamp, or ``stamp`` for a plain Twist (which has none)."""
+    msg = _decode(payload, profile.twist_type, profile.distro)
+    if profile.twist_type == TWIST_STAMPED:
+        stamp, twist = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, msg.twist
+    else:
+        twist = msg
+    _finite(profile.twist_type, v=twist.linear.x, omega=twist.angular.z)
+    return CmdVel(robot=robot, stamp=stamp, v=twist.linear.x, omega=twist.angular.z)
+
+
+# -- odom ----------------------------------------------------------------------------------
+def encode_odom(odom: Odom, profile: Ros2Profile = Ros2Profile()) -> bytes:
+    """CDR ``nav_msgs/msg/Odometry``: header stamp ``odom.stamp``, frame ``odom``, child
+    ``base_footprint``, position ``(x, y, 0)``, orientation the quaternion of ``theta``,
+    twist ``linear.x = v``, ``angular.z = omega``; covariances zero (unknown)."""
+    t = typestore(profile.distro).types
+    qx, qy, qz, qw = yaw_to_quaternion(odom.theta)
+    vec = t["geometry_msgs/msg/Vector3"]
+    msg = t[ODOMETRY](
+        header=_header(t, odom.stamp, profile.odom_frame),
+        child_frame_id=profile.base_frame,
+        pose=t["geometry_msgs/msg/PoseWithCovariance"](
+            pose=t["geometry_msgs/msg/Pose"](
+                position=t["geometry_msgs/msg/Point"](x=float(odom.x), y=float(odom.y), z=0.0),
+                orientation=t["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw),
+            ),
+            covariance=np.zeros(36, dtype=np.float64),
+        ),
+        twist=t["geometry_msgs/msg/TwistWithCovariance"](
+            twist=t[TWIST](linear=vec(x=float(odom.v), y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=float(odom.omega))),
+            covariance=np.zeros(36, dtype=np.float64),
+        ),
+    )
+    return bytes(typestore(profile.distro).serialize_cdr(msg, ODOMETRY))
+
+
+def decode_odom(payload: bytes, robot: int, profile: Ros2Profile = Ros2Profile()) -> Odom:
+    """An `Odom` from CDR ``nav_msgs/msg/Odometry``: header stamp (s), position x, y, the yaw
+    of the orientation, twist ``linear.x`` and ``angular.z``. A zero quaternion is an error."""
+    msg = _decode(payload, ODOMETRY, profile.distro)
+    p, q, tw = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
+    _finite(ODOMETRY, x=p.x, y=p.y, qx=q.x, qy=q.y, qz=q.z, qw=q.w, v=tw.linear.x, omega=tw.angular.z)
+    if q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w < 1e-12:
+        raise Ros2DecodeError(f"{ODOMETRY} has a zero orientation quaternion")
+    return Odom(
+        robot=robot,
+        stamp=msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9,
+        x=p.x, y=p.y, theta=quaternion_to_yaw(q.x, q.y, q.z, q.w),
+        v=tw.linear.x, omega=tw.angular.z,
+    )
+
+
+__all__ = [
+    "ODOMETRY", "TWIST", "TWIST_STAMPED", "Ros2DecodeError", "Ros2Profile", "decode_cmd_vel", "decode_odom",
+    "encode_cmd_vel", "encode_odom", "quaternion_to_yaw", "ros_time", "typestore", "yaw_to_quaternion",
+]
