@@ -74,8 +74,9 @@ def pipeline_fps(clf: GestureClassifier, frames: int) -> dict:
     for i in range(frames):
         hand_only.frame(GESTURES[(i // 30) % 6], i / 30)
     render_only = frames / (time.perf_counter() - t)
-    # the camera path: a 640x480 frame through predict + filter, without rendering
+    # the camera path: a 640x480 frame with a hand through predict + filter, without rendering
     frame = np.zeros((480, 640, 3), np.uint8)
+    frame[:, 80:560] = cv2_resize(render("Palm", np.random.default_rng(1)), 480)[:, :, None]
     live = VisionEyes(clf, seed=0)
     t = time.perf_counter()
     for i in range(frames):
@@ -126,6 +127,7 @@ def main(argv: list[str] | None = None) -> int:
             r = evaluate_heldout(clf, args.data, which)
             res[f"heldout_{which}"] = {"accuracy": r["accuracy"], "n": r["n"],
                                       "recall": {k: v["recall"] for k, v in r["per_class"].items()},
+                                      "support": {k: v["support"] for k, v in r["per_class"].items()},
                                       "precision": {k: v["precision"] for k, v in r["per_class"].items()}}
     except DatasetError as e:
         res["heldout_test"] = {"error": str(e)}
@@ -150,6 +152,8 @@ def main(argv: list[str] | None = None) -> int:
         if "accuracy" in h:
             t.add_row(f"held-out {which} blocks accuracy (n={h['n']})", f"{h['accuracy']:.3f}")
             for k, v in h["recall"].items():
+                if h["support"].get(k, 0) == 0:
+                    continue  # e.g. None: predicted for some frame but never true here
                 t.add_row(f"  {k} recall / precision", f"{v:.3f} / {h['precision'][k]:.3f}")
         elif h:
             t.add_row(f"held-out {which}", h["error"])
