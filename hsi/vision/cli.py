@@ -32,7 +32,7 @@ def _load_classifier(weights: Optional[Path]):
 
 
 def train_cmd(
-    preset: str = typer.Option("fast", help="training preset: fast (shipped default) or paper"),
+    preset: str = typer.Option("fast", help="training preset: fast (shipped default), paper, squeezenet11, no-user-augment, no-render"),
     data: Optional[Path] = typer.Option(None, help="dataset folder (default: $HSI_DATA or ../shared/datasets/silhouettes)"),
     out: Path = typer.Option(Path("weights"), help="folder for the weights file and manifest.json"),
     epochs: Optional[int] = typer.Option(None, min=1, help="override the preset's epoch count"),

@@ -169,16 +169,17 @@ class VisionEyes:
 
 def make_eyes(kind: str = "render", *, frames_dir: str | Path | None = None, weights: str | Path | None = None,
               seed: int = 0, fps: float = 30.0, filter_cfg: FilterConfig = FilterConfig(),
-              silhouette: Silhouetting = "threshold") -> Eyes:
+              silhouette: Silhouetting = "threshold", threads: int | None = 1) -> Eyes:
     """Eyes by name: "label" (perfect, no vision), "render" (rendered frames; with `frames_dir`
     real frames instead), "frames" (real frames from `frames_dir`), "live" (for `see_frame`).
-    `ValueError` with one line on a bad kind, folder or weights file."""
+    `threads` sets torch's (process-wide) thread count; one thread is the fastest for batch-1
+    inference at 80 px here. `ValueError` with one line on a bad kind, folder or weights file."""
     if kind == "label":
         return LabelEyes(fps)
     if kind not in ("render", "frames", "live", "vision"):
         raise ValueError(f"unknown eyes {kind!r}: use label, render, frames or live")
     if kind == "frames" and frames_dir is None:
         raise ValueError("frames eyes need a folder of silhouettes (frames_dir)")
-    clf = GestureClassifier.load(weights)
+    clf = GestureClassifier.load(weights, threads=threads)
     bank = FrameBank.from_folder(frames_dir, seed=seed, pre=clf.preprocess_cfg) if frames_dir is not None and kind != "live" else None
     return VisionEyes(clf, fps=fps, frames=bank, seed=seed, filter_cfg=filter_cfg, silhouette=silhouette)
