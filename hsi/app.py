@@ -25,6 +25,7 @@ from hsi.operator.plan import format_plan, parse_plan
 from hsi.operator.scripted import run_scripted_operator
 from hsi.swarm.agent import run_agent
 from hsi.transport import Bus, Keys, local_network
+from hsi.transport.base import Faults
 from hsi.world.node import run_world
 from hsi.world.sim import World
 
@@ -40,6 +41,8 @@ class RunOptions:
     out: Path | None = None  # where to write the picture and the logs; None: nowhere
     eyes: Callable[[], Eyes] = LabelEyes  # what turns the hand into gesture events
     operator_label: str = "scripted labels"
+    delay_s: float = 0.0  # added to every message each component receives (fault injection)
+    loss: float = 0.0  # fraction of received messages dropped (fault injection)
     components: tuple[Callable[[Bus, Keys, Clock], Awaitable[None]], ...] = ()
     """More coroutines to run beside the others, each on its own bus (a logger, a fault injector)."""
 
@@ -53,9 +56,13 @@ class Recorder:
 
     async def run(self, bus: Bus, keys: Keys) -> None:
         inbox = bus.subscribe({keys.gesture: GestureEvent, keys.state("*"): RobotState}, maxsize=1 << 16)
+        seen: set[tuple[str, int]] = set()
         try:
             async for _, msg in inbox:
                 if isinstance(msg, GestureEvent):
+                    if (msg.source, msg.seq) in seen:
+                        continue  # a repeat
+                    seen.add((msg.source, msg.seq))
                     self.gestures.append({"t": msg.stamp, "kind": "gesture", **msg.model_dump(exclude={"stamp"})})
                 else:
                     self.states.append({"t": msg.stamp, "kind": "state", **msg.model_dump(mode="json", exclude={"stamp"})})
@@ -71,8 +78,18 @@ async def run(opts: RunOptions) -> dict:
     clock = WallClock() if opts.realtime else SimClock()
     recorder = Recorder()
     started = time.perf_counter()
-    async with local_network(opts.transport) as open_bus:
-        world_bus, op_bus, rec_bus = open_bus(), open_bus(), open_bus()
+    faulty = opts.delay_s > 0 or opts.loss > 0
+    async with local_network(opts.transport) as open_plain_bus:
+        count = iter(range(1 << 30))
+
+        def open_bus() -> Bus:
+            bus = open_plain_bus()
+            if faulty:
+                bus.inject(Faults(clock, opts.delay_s, opts.loss, seed=opts.seed * 1000 + next(count)))
+            return bus
+
+        world_bus, op_bus = open_bus(), open_bus()
+        rec_bus = open_plain_bus()  # the recorder watches; it is not on the faulty network
         agent_buses = [open_bus() for _ in range(cfg.swarm.count)]
         world = World(cfg)
         async with asyncio.TaskGroup() as tg:
@@ -84,10 +101,13 @@ async def run(opts: RunOptions) -> dict:
             await asyncio.sleep(0.05 if opts.transport.kind == "zenoh" else 0)  # let subscriptions propagate
             helpers.append(tg.create_task(
                 run_scripted_operator(op_bus, keys, clock, plan, opts.eyes(), cfg.operator,
-                                      robots=cfg.swarm.count),
+                                      robots=cfg.swarm.count, source="scripted"),
                 name="operator",
             ))
-            outcome = await tg.create_task(run_world(world, world_bus, keys, clock, seed=opts.seed), name="world")
+            # With delays or losses the world cannot wait for every answer: it runs on, as on a real network
+            outcome = await tg.create_task(
+                run_world(world, world_bus, keys, clock, seed=opts.seed, lockstep=False if faulty else None), name="world"
+            )
             await asyncio.sleep(0.05 if opts.transport.kind == "zenoh" else 0)  # last states in flight
             for task in helpers:
                 task.cancel()
@@ -114,6 +134,9 @@ async def run(opts: RunOptions) -> dict:
         "operator": opts.operator_label,
         "dropped_messages": {"invalid": invalid, "overflow": overflow},
         "late_ticks": outcome.late_ticks,
+        "delay_s": opts.delay_s,
+        "loss": opts.loss,
+        "lost_messages": sum(b.stats.lost for b in buses),
     }
     if opts.out is not None:
         summary["out"] = str(opts.out)
@@ -125,7 +148,8 @@ def write_outputs(out: Path, cfg: WorldConfig, outcome, recorder: Recorder, worl
     from hsi.world.draw import draw_run, save_png
 
     out.mkdir(parents=True, exist_ok=True)
-    events = sorted(recorder.gestures + recorder.states + world.metrics.events, key=lambda e: e["t"])
+    events = sorted(recorder.gestures + recorder.states + world.metrics.events + outcome.extra.get("presence", []),
+                    key=lambda e: e["t"])
     with (out / "events.jsonl").open("w") as f:
         for e in events:
             f.write(json.dumps(e) + "\n")

@@ -59,6 +59,9 @@ def run(
     realtime: bool = typer.Option(False, "--realtime", help="run on the wall clock instead of the fast simulated clock"),
     seed: int = typer.Option(0, help="seed of the world's start-pose noise"),
     robots: Optional[int] = typer.Option(None, help="swarm size (the field world scales to any N)"),
+    delay: float = typer.Option(0.0, help="s of delay added to every message received (fault injection)"),
+    loss: float = typer.Option(0.0, help="fraction of received messages dropped, 0..1 (fault injection)"),
+    robot: Optional[str] = typer.Option(None, help="robot profile from configs/robots (e.g. burger-slow-network) or a .toml"),
     out: Optional[Path] = typer.Option(None, help="output folder [default: runs/<world>-<timestamp>]"),
     no_out: bool = typer.Option(False, "--no-out", help="write no files"),
     as_json: bool = typer.Option(False, "--json", help="print the summary as one JSON object on the last line"),
@@ -73,10 +76,12 @@ def run(
         raise UserError(f"unknown transport {transport!r}; use memory or zenoh")
     if robots is not None and robots < 1:
         raise UserError("--robots must be at least 1")
-    cfg = load_world(world, robots=robots, plan=plan)
+    if delay < 0 or not 0 <= loss < 1:
+        raise UserError("--delay must be >= 0 and --loss in [0, 1)")
+    cfg = load_world(world, robots=robots, plan=plan, robot=robot)
     parse_plan(cfg.plan)
     opts = RunOptions(
-        world=cfg, transport=TransportConfig(kind=transport), realtime=realtime, seed=seed,
+        world=cfg, transport=TransportConfig(kind=transport), realtime=realtime, seed=seed, delay_s=delay, loss=loss,
         out=None if no_out else (out or default_out(cfg.name)),
     )
     summary = asyncio.run(run_app(opts))

@@ -91,6 +91,7 @@ class Operator(Frozen):
     hold_s: float = Field(1.0, gt=0, description="s, each planned gesture is shown this long")
     gap_s: float = Field(0.4, ge=0, description="s, hand out of view between two gestures")
     fps: float = Field(30.0, gt=0, description="frames/s of the (simulated) camera")
+    repeat_s: float = Field(1.0, gt=0, description="s between repeats of the latest gesture event (for lossy links)")
 
 
 class WorldConfig(Frozen):
@@ -174,6 +175,9 @@ def load_robot(name_or_path: str | Path, **overrides: object) -> RobotConfig:
     path = Path(name_or_path)
     if path.suffix != ".toml":
         path = CONFIG_DIR / "robots" / f"{name_or_path}.toml"
+        if not path.exists():
+            known = ", ".join(sorted(p.stem for p in (CONFIG_DIR / "robots").glob("*.toml")))
+            raise ConfigError(f"unknown robot profile {str(name_or_path)!r}; known: {known}")
     data = _read_toml(path) | overrides
     try:
         return RobotConfig.model_validate(data)
@@ -181,10 +185,13 @@ def load_robot(name_or_path: str | Path, **overrides: object) -> RobotConfig:
         raise _one_line(e, str(path)) from None
 
 
-def load_world(name_or_path: str | Path, *, robots: int | None = None, plan: str | None = None) -> WorldConfig:
+def load_world(
+    name_or_path: str | Path, *, robots: int | None = None, plan: str | None = None, robot: str | Path | None = None
+) -> WorldConfig:
     """Load a world by name (``configs/worlds/<name>.toml``) or by path.
 
-    ``robots`` overrides the swarm size, ``plan`` the scripted operator's plan.
+    ``robots`` overrides the swarm size, ``plan`` the scripted operator's plan, ``robot`` the
+    robot profile (a name in ``configs/robots`` or a path; the world's own overrides still apply).
     """
     path = Path(name_or_path)
     if path.suffix != ".toml":
@@ -192,11 +199,12 @@ def load_world(name_or_path: str | Path, *, robots: int | None = None, plan: str
         if not path.exists():
             raise ConfigError(f"unknown world {str(name_or_path)!r}; known: {', '.join(world_names())}")
     data = _read_toml(path)
-    robot = data.pop("robot", {})
-    if not isinstance(robot, dict):
+    robot_table = data.pop("robot", {})
+    if not isinstance(robot_table, dict):
         raise ConfigError(f"{path}: robot: expected a table")
-    robot = dict(robot)
-    data["robot"] = load_robot(robot.pop("profile", "burger"), **robot)
+    robot_table = dict(robot_table)
+    profile = robot_table.pop("profile", "burger")
+    data["robot"] = load_robot(robot if robot is not None else profile, **robot_table)
     if robots is not None:
         data.setdefault("swarm", {})["count"] = robots
     if plan is not None:

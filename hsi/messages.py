@@ -8,6 +8,8 @@ Key space (the prefix is configurable, default ``hsi``; robot ids are 0..N-1):
 | ``hsi/robot/<id>/odom``   | Odom         | the world's odometry rate (10 Hz)      |
 | ``hsi/robot/<id>/cmd_vel``| CmdVel       | one per Odom received                  |
 | ``hsi/robot/<id>/state``  | RobotState   | on every change of mode or cohesion    |
+| ``hsi/gesture/log``       | (queryable)  | the operator's events so far, a JSON list of GestureEvent |
+| ``hsi/alive/<role>[/<id>]``| (liveliness)| one token per running process: world, operator, robot/<id> |
 
 Everything is SI: metres, seconds, radians; ``stamp`` is seconds on the sender's clock
 (simulated time in a simulated run, Unix time in a real-time run).
@@ -40,6 +42,7 @@ class GestureEvent(Message):
     stamp: float = Field(description="s, when the gesture was recognised")
     seq: int = Field(ge=0, description="counts events from one operator, from 0")
     confidence: float = Field(1.0, ge=0.0, le=1.0)
+    source: str = Field("", max_length=64, description="the operator's id, new at every start")
 
 
 class Odom(Message):

@@ -106,3 +106,19 @@ async def test_a_larger_field_swarm_keeps_its_spacing():
     s = await run(RunOptions(world=load_world("field", robots=12), transport=TransportConfig(kind="memory")))
     assert s["success"], s
     assert 0.05 < s["min_clearance_m"] < 0.3 - 0.21 + 0.01  # it did close to the minimum spacing (0.3 m)
+
+
+async def test_half_a_second_of_delay_with_the_slow_network_profile():
+    world = load_world("testbed3", robot="burger-slow-network")
+    s = await run(RunOptions(world=world, transport=TransportConfig(kind="memory"), delay_s=0.5))
+    assert s["success"], s
+    assert s["sim_time_s"] > 40  # slower robots: the paper's remedy too
+
+
+async def test_lost_gestures_are_recovered_from_the_operators_log():
+    s = await run(RunOptions(world=load_world("testbed3"), transport=TransportConfig(kind="memory"), loss=0.3, seed=2))
+    assert s["lost_messages"] > 100
+    assert s["success"], s
+    # through the wall with every robot in step (the last step may be cut short: the run ends
+    # when all robots are past the goal line)
+    assert s["gestures"][:5] == planned_gestures(load_world("testbed3"))[:5]

@@ -3,7 +3,9 @@ planned gestures to its `Eyes` at the camera's frame rate; what the eyes emit go
 
 from __future__ import annotations
 
+import json
 import logging
+import uuid
 from collections import deque
 
 from hsi.clock import Clock
@@ -12,6 +14,7 @@ from hsi.messages import GestureEvent, Odom
 from hsi.operator.eyes import Eyes
 from hsi.operator.plan import PlanStep
 from hsi.transport import Bus, Keys
+from hsi.transport.wire import NativeWire, Wire
 
 log = logging.getLogger("hsi.operator")
 
@@ -44,17 +47,23 @@ class Hand:
 
 async def run_scripted_operator(
     bus: Bus, keys: Keys, clock: Clock, plan: list[PlanStep], eyes: Eyes, cfg: Operator,
-    *, robots: int,
+    *, robots: int, wire: Wire | None = None, source: str | None = None,
 ) -> None:
     """Runs the plan to its end (then keeps the hand down until cancelled).
 
     Progress is the mean distance the robots have travelled along +x since the operator first
     saw them (the start line, give or take the start-pose noise)."""
-    odom = bus.subscribe({keys.odom("*"): Odom}, maxsize=4 * robots + 16)
+    wire = wire or NativeWire(keys)
+    source = source or uuid.uuid4().hex[:12]  # new at every start, so robots tell restarts apart
+    shown: list[dict] = []  # every event published, served to late-joining robots
+    bus.declare_presence(keys.alive("operator"))
+    bus.serve(keys.gesture_log, lambda: json.dumps(shown).encode())
+    odom = bus.subscribe({wire.odom_key("*"): wire.odom_decoder}, maxsize=4 * robots + 16)
     latest: dict[int, float] = {}
     first: dict[int, float] = {}  # where each robot was first seen: progress counts from there
     hand, steps, seq = Hand(cfg.hold_s, cfg.gap_s), deque(plan), 0
     period, k, t0 = 1.0 / eyes.fps, 0, clock.now()
+    repeat_every = max(1, round(cfg.repeat_s / period))  # frames between repeats of the latest event
     try:
         while True:
             t = t0 + k * period
@@ -70,7 +79,13 @@ async def run_scripted_operator(
                     log.info("t=%.2f s progress %.2f m: showing %s", t, progress, ",".join(step.gestures))
                     hand.show(step.gestures)
             for det in eyes.see(hand.at(t), t):
-                bus.put(keys.gesture, GestureEvent(gesture=det.gesture, stamp=det.t, seq=seq, confidence=det.confidence))
+                event = GestureEvent(gesture=det.gesture, stamp=det.t, seq=seq, confidence=det.confidence, source=source)
+                shown.append(event.model_dump())
+                bus.put(keys.gesture, event)
                 seq += 1
+            if shown and k % repeat_every == 0:
+                # The latest event again: a robot that lost it (or any before it: it sees the gap
+                # and asks for the log) catches up; the others drop it as a duplicate.
+                bus.put(keys.gesture, GestureEvent.model_validate(shown[-1]))
     finally:
         odom.close()

@@ -8,6 +8,7 @@ holds the logic and does no I/O; `run_agent` is the coroutine that connects it t
 from __future__ import annotations
 
 import asyncio
+import json
 import logging
 
 from hsi.clock import Clock
@@ -17,6 +18,7 @@ from hsi.swarm import cohesion, grammar
 from hsi.swarm.controller import unicycle
 from hsi.swarm.waypoints import Point, advance, waypoints
 from hsi.transport import Bus, Keys
+from hsi.transport.wire import NativeWire, Wire
 
 log = logging.getLogger("hsi.agent")
 
@@ -34,6 +36,7 @@ class RobotAgent:
         self.pose: tuple[float, float, float] | None = None
         self.odom_stamp: float | None = None
         self.path: list[Point] = self._plan(params.start_x)
+        self.planned_from_pose = False  # replanned from the first odometry: a restarted robot is not at the start
         self.index = 0
         self.stale = False
         self.last_cause = "start"
@@ -89,6 +92,10 @@ class RobotAgent:
     def on_odom(self, odom: Odom) -> tuple[float, float]:
         """New odometry: returns the (v, omega) command to send."""
         self.pose, self.odom_stamp = (odom.x, odom.y, odom.theta), odom.stamp
+        if not self.planned_from_pose:
+            self.planned_from_pose = True
+            if not self.done:
+                self.path, self.index = self._plan(odom.x), 0
         if self.seq.mode is not Mode.MOVING or self.done:
             return 0.0, 0.0
         self.index = advance(self.index, odom.x, odom.y, self.path, self.p.controller.accept_radius)
@@ -105,11 +112,62 @@ class RobotAgent:
         )
 
 
-async def run_agent(bus: Bus, keys: Keys, params: AgentParams, clock: Clock) -> None:
-    """The agent's coroutine: runs until cancelled."""
+def replay(agent: RobotAgent, log_replies: list[bytes]) -> dict[str, int]:
+    """Bring a late or restarted agent up to date with the operator's gesture log.
+
+    Returns the last sequence number replayed per operator (so live duplicates are skipped).
+    A malformed log is ignored: the agent then starts from scratch, stopped, which is safe.
+    """
+    seen: dict[str, int] = {}
+    events: list[GestureEvent] = []
+    for payload in log_replies:
+        try:
+            events.extend(GestureEvent.model_validate(e) for e in json.loads(payload))
+        except (ValueError, TypeError) as e:
+            log.warning("robot %d: ignoring a malformed gesture log (%s)", agent.p.robot, e)
+    for ev in sorted(events, key=lambda e: e.stamp):
+        if ev.seq > seen.get(ev.source, -1):
+            agent.seq, action = grammar.on_gesture(agent.seq, ev.gesture, ev.stamp)
+            agent._apply(action, ev.gesture)
+            seen[ev.source] = ev.seq
+    return seen
+
+
+async def missing_events(bus: Bus, keys: Keys, source: str, after: int, before: int, timeout_s: float) -> list[GestureEvent]:
+    """The operator's events with ``after < seq < before``, from its log (empty if unreachable)."""
+    found: dict[int, GestureEvent] = {}
+    for payload in await bus.query(keys.gesture_log, timeout_s):
+        try:
+            for e in json.loads(payload):
+                ev = GestureEvent.model_validate(e)
+                if ev.source == source and after < ev.seq < before:
+                    found[ev.seq] = ev
+        except (ValueError, TypeError):
+            continue
+    if len(found) < before - after - 1:
+        log.warning("lost gesture events %d..%d from %s and could not fetch them all", after + 1, before - 1, source)
+    return [found[s] for s in sorted(found)]
+
+
+async def run_agent(
+    bus: Bus, keys: Keys, params: AgentParams, clock: Clock, *, wire: Wire | None = None, join_timeout_s: float = 1.0
+) -> None:
+    """The agent's coroutine: runs until cancelled.
+
+    It declares its presence, subscribes, then asks the operator for the gestures shown so far
+    (``hsi/gesture/log``) and replays them through its own grammar, so a robot that joins late
+    or restarts holds the same mode and cohesion as the others. ``wire`` chooses the odometry
+    and command keys and encodings (ours, or a ROS 2 robot's through zenoh-bridge-ros2dds).
+    """
     agent = RobotAgent(params)
     me = params.robot
-    inbox = bus.subscribe({keys.gesture: GestureEvent, keys.odom(me): Odom})
+    wire = wire or NativeWire(keys)
+    bus.declare_presence(keys.alive("robot", me))
+    inbox = bus.subscribe({keys.gesture: GestureEvent, wire.odom_key(me): wire.odom_decoder})
+    seen = replay(agent, await bus.query(keys.gesture_log, join_timeout_s))
+    if seen:
+        log.info("robot %d joined late: replayed the gesture log, now %s, cohesion step %d", me, agent.mode.value, agent.cohesion_step)
+        agent.last_cause = "joined"
     last_published = None
 
     def publish_state() -> None:
@@ -119,6 +177,9 @@ async def run_agent(bus: Bus, keys: Keys, params: AgentParams, clock: Clock) -> 
             last_published = key
             bus.put(keys.state(me), agent.state(clock.now()))
 
+    def command(stamp: float, v: float, omega: float) -> None:
+        bus.put(wire.cmd_vel_key(me), CmdVel(robot=me, stamp=stamp, v=v, omega=omega), wire.cmd_vel_encoder)
+
     try:
         publish_state()
         while True:
@@ -127,17 +188,23 @@ async def run_agent(bus: Bus, keys: Keys, params: AgentParams, clock: Clock) -> 
                     key, msg = await inbox.get()
             except TimeoutError:  # nothing heard for a while: maybe odometry went stale
                 if agent.on_tick(clock.now()) and agent.stale:
-                    bus.put(keys.cmd_vel(me), CmdVel(robot=me, stamp=clock.now(), v=0.0, omega=0.0))
+                    command(clock.now(), 0.0, 0.0)
                 publish_state()
                 continue
             if isinstance(msg, GestureEvent):
+                last = seen.get(msg.source, -1)
+                if msg.seq <= last:
+                    continue  # replayed already, or a repeat
+                if msg.seq > last + 1 and last >= 0:  # lost some: fetch them, apply in order
+                    for missed in await missing_events(bus, keys, msg.source, last, msg.seq, join_timeout_s):
+                        agent.on_gesture(missed.gesture, clock.now())
+                seen[msg.source] = msg.seq
                 agent.on_gesture(msg.gesture, clock.now())
             elif msg.robot != me:
                 bus.stats.invalid[key] += 1  # odometry for somebody else on my key
                 continue
             else:
-                v, omega = agent.on_odom(msg)
-                bus.put(keys.cmd_vel(me), CmdVel(robot=me, stamp=msg.stamp, v=v, omega=omega))
+                command(msg.stamp, *agent.on_odom(msg))
             agent.on_tick(clock.now())
             publish_state()
     finally:

@@ -22,15 +22,16 @@ from hsi.messages import Message
 if TYPE_CHECKING:
     from hsi.clock import Clock
 
-Decoder = Callable[[bytes], Message]
-"""Turns a payload into a message; raises (anything) when the payload is malformed."""
+Decoder = Callable[[str, bytes], Message]
+"""Turns (key, payload) into a message; raises (anything) when the payload is malformed."""
 Encoder = Callable[[Message], bytes]
 
 
 def decoder_for(spec: Union[type[Message], Decoder]) -> Decoder:
     """A message class means JSON (validated by pydantic); anything else is a decoder already."""
     if isinstance(spec, type) and issubclass(spec, Message):
-        return spec.model_validate_json
+        validate = spec.model_validate_json
+        return lambda _key, payload: validate(payload)
     return spec
 
 
@@ -105,7 +106,7 @@ class Inbox:
         while self._items:
             key, payload, decode = self._items.popleft()
             try:
-                msg = decode(payload)
+                msg = decode(key, payload)
             except Exception as e:  # a malformed message is dropped and counted, never fatal
                 if not self._stats.invalid[key]:
                     log.warning("dropped a malformed message on %s (%s); counting the rest", key, str(e).splitlines()[0])
@@ -218,7 +219,7 @@ class Bus:
         """An inbox of `Presence` messages: the tokens present now, then every join and leave."""
         inbox = Inbox(self.stats, 4096)
         inbox._closers.append(self._watch_tokens(
-            key_expr, lambda key, alive: inbox.offer(key, Presence(key=key, alive=alive).encode(), Presence.model_validate_json)
+            key_expr, lambda key, alive: inbox.offer(key, Presence(key=key, alive=alive).encode(), decoder_for(Presence))
         ))
         self._inboxes.append(inbox)
         return inbox

@@ -13,6 +13,13 @@ class Keys:
     def gesture(self) -> str:
         return f"{self.prefix}/gesture"
 
+    @property
+    def gesture_log(self) -> str:
+        return f"{self.prefix}/gesture/log"
+
+    def alive(self, role: str, robot: int | str | None = None) -> str:
+        return f"{self.prefix}/alive/{role}" + ("" if robot is None else f"/{robot}")
+
     def odom(self, robot: int | str) -> str:
         return f"{self.prefix}/robot/{robot}/odom"
 

@@ -18,6 +18,7 @@ import numpy as np
 from hsi.clock import Clock
 from hsi.messages import CmdVel, Odom
 from hsi.transport import Bus, Keys
+from hsi.transport.wire import NativeWire, Wire
 from hsi.world.sim import World
 
 log = logging.getLogger("hsi.world")
@@ -36,27 +37,47 @@ class Outcome:
 
 
 async def run_world(
-    world: World, bus: Bus, keys: Keys, clock: Clock, *, seed: int | None, cmd_timeout_s: float = 2.0,
+    world: World, bus: Bus, keys: Keys, clock: Clock, *, seed: int | None, lockstep: bool | None = None,
+    wire: Wire | None = None, cmd_timeout_s: float = 2.0, command_timeout_s: float = 0.5,
     keep_trajectory: bool = True,
 ) -> Outcome:
+    """Run the world until every robot is past the goal line or the time limit.
+
+    ``lockstep`` (default: on the simulated clock) waits, at most ``cmd_timeout_s`` of wall
+    time per tick, for every robot's answer. Without it, a robot that has sent no command for
+    ``command_timeout_s`` (on the run's clock) is stopped, as a real base's watchdog would.
+    """
     cfg, n = world.cfg, world.n
-    lockstep = not getattr(clock, "realtime", False)
+    wire = wire or NativeWire(keys)
+    if lockstep is None:
+        lockstep = not getattr(clock, "realtime", False)
     commands = np.zeros((n, 2))
+    last_command = np.full(n, -np.inf)  # when each robot's latest command arrived
     answered = np.zeros(n, dtype=bool)
     all_answered = asyncio.Event()
     tick_stamp = [0.0]
-    inbox = bus.subscribe({keys.cmd_vel("*"): CmdVel}, maxsize=8 * n + 64)
+    presence_events: list[dict] = []
+    bus.declare_presence(keys.alive("world"))
+    inbox = bus.subscribe({wire.cmd_vel_key("*"): wire.cmd_vel_decoder}, maxsize=8 * n + 64)
+    robots_alive = bus.watch_presence(keys.alive("robot", "*"))
 
     async def listen() -> None:
         async for key, cmd in inbox:
-            if keys.robot_of(key) != cmd.robot or cmd.robot >= n:
+            if wire.robot_of(key) != cmd.robot or cmd.robot >= n:
                 bus.stats.invalid[key] += 1
                 continue
             commands[cmd.robot] = (cmd.v, cmd.omega)
+            last_command[cmd.robot] = clock.now()
             if cmd.stamp == tick_stamp[0] and not answered[cmd.robot]:
                 answered[cmd.robot] = True
                 if answered.all():
                     all_answered.set()
+
+    async def watch() -> None:
+        async for key, p in robots_alive:
+            robot = keys.robot_of(key.replace("/alive/", "/"))
+            presence_events.append({"t": round(clock.now(), 4), "kind": "presence", "robot": robot, "alive": p.alive})
+            log.info("robot %s %s", robot, "is up" if p.alive else "is gone")
 
     poses = world.reset(seed=seed)
     traj, times = [], []
@@ -65,6 +86,7 @@ async def run_world(
     period = cfg.control_steps * cfg.dt
     t0 = clock.now()
     listener = asyncio.create_task(listen(), name="world-cmd-listener")
+    watcher = asyncio.create_task(watch(), name="world-presence")
     try:
         tick = 0
         while True:
@@ -75,7 +97,7 @@ async def run_world(
             vel = world.velocities()
             for i in range(n):
                 x, y, th = poses[i]
-                bus.put(keys.odom(i), Odom(robot=i, stamp=stamp, x=x, y=y, theta=th, v=vel[i, 0], omega=vel[i, 1]))
+                bus.put(wire.odom_key(i), Odom(robot=i, stamp=stamp, x=x, y=y, theta=th, v=vel[i, 0], omega=vel[i, 1]), wire.odom_encoder)
             world.measure_clearance(poses)
             if keep_trajectory:
                 traj.append(poses)
@@ -90,6 +112,8 @@ async def run_world(
                     late += 1
                     if late == 1:
                         log.warning("t=%.2f s: robots %s did not answer in %.1f s", stamp, np.flatnonzero(~answered).tolist(), cmd_timeout_s)
+            else:
+                commands[clock.now() - last_command > command_timeout_s] = 0.0  # the base's watchdog
             for _ in range(cfg.control_steps):
                 world.step(commands)
             poses = world.poses()
@@ -97,8 +121,10 @@ async def run_world(
             await clock.advance_to(t0 + tick * period)
     finally:
         listener.cancel()
-        await asyncio.gather(listener, return_exceptions=True)  # re-raises if *we* are cancelled
+        watcher.cancel()
+        await asyncio.gather(listener, watcher, return_exceptions=True)  # re-raises if *we* are cancelled
         inbox.close()
+        robots_alive.close()
     final = poses
     return Outcome(
         reached=[bool(x >= goal) for x in final[:, 0]],
@@ -106,4 +132,5 @@ async def run_world(
         trajectory=np.array(traj) if traj else final[None],
         times=np.array(times),
         late_ticks=late,
+        extra={"presence": presence_events},
     )

@@ -101,3 +101,71 @@ async def test_agent_on_the_bus_answers_odometry_and_stops_when_it_goes_stale(pa
         task.cancel()
         with pytest.raises(asyncio.CancelledError):
             await task
+
+
+def events(*gestures, source="op"):
+    return [GestureEvent(gesture=g, stamp=float(i), seq=i, source=source) for i, g in enumerate(gestures)]
+
+
+async def started_agent(hub, keys, params, log_events):
+    import json
+
+    operator = hub.bus()
+    operator.serve(keys.gesture_log, lambda: json.dumps([e.model_dump() for e in log_events]).encode())
+    watch = hub.bus().subscribe({keys.state(0): RobotState})
+    task = asyncio.create_task(run_agent(hub.bus(), keys, params, WallClock()), name="agent-0")
+    return operator, watch, task
+
+
+async def last_state(watch, settle=0.05):
+    await asyncio.sleep(settle)
+    state = None
+    while (item := watch.get_nowait()) is not None:
+        state = item[1]
+    return state
+
+
+async def test_a_late_robot_replays_the_operators_log(params):
+    hub, keys = MemoryHub(), Keys()
+    shown = events("Peace", "Palm", "Fist", "C", "Fist", "C", "Peace")
+    _, watch, task = await started_agent(hub, keys, params.model_copy(update={"spacing": 1.2}), shown)
+    try:
+        state = await last_state(watch)
+        assert state.mode is Mode.MOVING and state.cohesion_step == 2 and state.cause == "joined"
+        assert state.spacing == pytest.approx(0.6)
+    finally:
+        task.cancel()
+        await asyncio.gather(task, return_exceptions=True)
+
+
+async def test_a_gap_in_the_sequence_is_filled_from_the_log(params):
+    hub, keys = MemoryHub(), Keys()
+    shown = events("Palm", "Fist", "C")
+    served = []  # the operator's log, as it grows
+    operator, watch, task = await started_agent(hub, keys, params, served)
+    try:
+        await asyncio.sleep(0.02)
+        served.append(shown[0])
+        operator.put(keys.gesture, shown[0])
+        served.extend(shown[1:])  # Fist is logged, but lost on the way to the robot
+        operator.put(keys.gesture, shown[2])
+        state = await last_state(watch)
+        assert state.cohesion_step == 1 and state.mode is Mode.STOPPED  # Fist was applied before C
+    finally:
+        task.cancel()
+        await asyncio.gather(task, return_exceptions=True)
+
+
+async def test_without_the_log_a_lost_fist_leaves_cohesion_alone(params):
+    hub, keys = MemoryHub(), Keys()
+    operator, watch, task = await started_agent(hub, keys, params, [])
+    try:
+        shown = events("Palm", "Fist", "C")
+        await asyncio.sleep(0.02)
+        operator.put(keys.gesture, shown[0])
+        operator.put(keys.gesture, shown[2])  # Fist lost, and the log is empty
+        state = await last_state(watch)
+        assert state.cohesion_step == 0
+    finally:
+        task.cancel()
+        await asyncio.gather(task, return_exceptions=True)
