@@ -1,0 +1,165 @@
+"""The tracker node on a memory bus: what it publishes, what it skips, and its sources."""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from hsi.clock import WallClock
+from hsi.config import TransportConfig
+from hsi.messages import Odom
+from hsi.tracker.calibration import CalibrationError
+from hsi.tracker.node import run_tracker, track_command
+from hsi.tracker.render import render_world
+from hsi.tracker.sources import SourceError, open_source
+from hsi.transport import Keys, MemoryBus
+
+KEYS = Keys("hsi")
+
+
+class JumpClock:
+    """Simulated time for one task: sleeping until t jumps there at once."""
+
+    realtime = False
+
+    def __init__(self, start: float = 100.0) -> None:
+        self.t = start
+
+    def now(self) -> float:
+        return self.t
+
+    async def sleep_until(self, t: float) -> None:
+        self.t = max(self.t, t)
+        await asyncio.sleep(0)
+
+    async def advance_to(self, t: float) -> None:
+        await self.sleep_until(t)
+
+
+def drain(inbox) -> list[tuple[str, Odom]]:
+    out = []
+    while (item := inbox.get_nowait()) is not None:
+        out.append(item)
+    return out
+
+
+def trajectory(k: int) -> np.ndarray:
+    """Robot 0 drives at 0.2 m/s heading 0.4 rad; robot 1 turns on the spot at 1 rad/s (10 Hz)."""
+    t = 0.1 * k
+    return np.array([(0.6 + 0.2 * t * math.cos(0.4), 0.5 + 0.2 * t * math.sin(0.4), 0.4), (1.8, 1.9, -1.0 + t)])
+
+
+async def test_publishes_odom_and_skips_bad_frames(world, camera, calib):
+    rng = np.random.default_rng(5)
+    frames = [render_world(world, trajectory(k), camera, rng=rng) for k in range(8)]
+    frames[2] = None  # unreadable
+    frames[5] = np.zeros((960, 1280), np.float64)  # not an image
+    frames[6] = render_world(world, trajectory(6), camera, rng=rng, hidden={1})  # robot 1 occluded
+    bus = MemoryBus()
+    inbox = bus.subscribe({KEYS.odom("*"): Odom})
+    stats = await run_tracker(bus, KEYS, frames, calib, JumpClock(), rate_hz=10.0)
+    assert (stats.frames, stats.skipped) == (8, 2)
+    got = drain(inbox)
+    assert stats.published == len(got) == 2 * 6 - 1
+    by_robot = {r: [m for k, m in got if m.robot == r and k == KEYS.odom(r)] for r in (0, 1)}
+    good = [0, 1, 3, 4, 6, 7]
+    assert [round(m.stamp, 6) for m in by_robot[0]] == [round(100 + 0.1 * k, 6) for k in good]
+    assert [round(m.stamp, 6) for m in by_robot[1]] == [round(100 + 0.1 * k, 6) for k in good if k != 6]
+    gsd = 0.0047  # m per pixel at most across this arena (the calibration tests measure it)
+    side_px = calib.marker_size_m / gsd
+    for m in by_robot[0] + by_robot[1]:
+        x, y, _ = trajectory(round((m.stamp - 100) / 0.1))[m.robot]
+        assert math.hypot(m.x - x, m.y - y) < 0.5 * gsd
+    # Finite differences: positions within 0.5 px each -> speed within 1 px / dt; headings within
+    # atan(1 px / side) each -> turn rate within twice that over dt. The first sighting has none.
+    assert by_robot[0][0].v == 0.0 and by_robot[1][0].omega == 0.0
+    for m, k in zip(by_robot[0][1:], good[1:]):
+        dt = 0.1 * (k - good[good.index(k) - 1])
+        assert m.v == pytest.approx(0.2, abs=gsd / dt)
+        assert m.omega == pytest.approx(0.0, abs=2 * math.atan(1 / side_px) / dt)
+    for m in by_robot[1][1:]:
+        assert m.omega == pytest.approx(1.0, abs=2 * math.atan(1 / side_px) / 0.1)
+        assert m.v == pytest.approx(0.0, abs=gsd / 0.1)
+    await bus.close()
+
+
+async def test_duration_and_frame_limits_bound_a_callable_source(world, camera, calib):
+    frame = render_world(world, trajectory(0), camera)
+    calls = []
+
+    def grab():
+        calls.append(1)
+        return frame
+
+    bus = MemoryBus()
+    stats = await run_tracker(bus, KEYS, grab, calib, JumpClock(), rate_hz=10.0, duration_s=0.5)
+    assert stats.frames == 5 and stats.published == 10
+    stats = await run_tracker(bus, KEYS, grab, calib, JumpClock(), rate_hz=None, max_frames=3)
+    assert stats.frames == 3 and len(calls) == 8
+
+
+def write_folder(folder, world, camera) -> None:
+    folder.mkdir()
+    for k in range(3):
+        assert cv2.imwrite(str(folder / f"f{k}.png"), render_world(world, trajectory(k), camera))
+    good = (folder / "f0.png").read_bytes()
+    (folder / "f1.png").write_bytes(good[: len(good) // 3])  # truncated mid-file
+    (folder / "f3.png").write_text("not a picture")
+    (folder / "notes.txt").write_text("ignored: not an image suffix")
+
+
+async def test_a_folder_with_corrupt_files(tmp_path, world, camera, calib, caplog):
+    write_folder(tmp_path / "frames", world, camera)
+    bus = MemoryBus()
+    inbox = bus.subscribe({KEYS.odom("*"): Odom})
+    with caplog.at_level(logging.WARNING, logger="hsi.tracker"):
+        stats = await run_tracker(bus, KEYS, open_source(str(tmp_path / "frames")), calib, WallClock(), rate_hz=None)
+    assert (stats.frames, stats.skipped, stats.published) == (4, 2, 4)
+    assert sorted({m.robot for _, m in drain(inbox)}) == [0, 1]
+    assert sum("skipped frame" in r.message for r in caplog.records) == 1  # warned once, then counted
+
+
+def test_track_command_dry_run_and_its_errors(tmp_path, world, camera, calib):
+    write_folder(tmp_path / "frames", world, camera)
+    calib.save(tmp_path / "cam.json")
+    out = track_command(str(tmp_path / "frames"), tmp_path / "cam.json", transport=TransportConfig(kind="memory"),
+                        rate_hz=None)
+    assert (out["frames"], out["skipped"], out["published"], out["sightings"]) == (4, 2, 4, {0: 2, 1: 2})
+    with pytest.raises(SourceError, match="not found"):
+        track_command(str(tmp_path / "nope"), tmp_path / "cam.json", transport=TransportConfig(kind="memory"))
+    with pytest.raises(CalibrationError, match="not found"):
+        track_command(str(tmp_path / "frames"), tmp_path / "cam.toml", transport=TransportConfig(kind="memory"))
+
+
+def test_video_file_source(tmp_path, world, camera, calib):
+    path = tmp_path / "run.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 10, (camera.width, camera.height))
+    assert writer.isOpened()
+    for k in range(3):
+        writer.write(render_world(world, trajectory(k), camera))
+    writer.release()
+    frames = list(open_source(str(path)))
+    assert len(frames) == 3
+    from hsi.tracker.aruco import MarkerTracker
+
+    seen = MarkerTracker(calib).detect(frames[2])
+    assert sorted(seen) == [0, 1]  # through JPEG compression
+    assert math.hypot(seen[0].x - trajectory(2)[0, 0], seen[0].y - trajectory(2)[0, 1]) < 0.005
+
+
+def test_source_specs(tmp_path):
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(SourceError, match="no image files"):
+        open_source(str(tmp_path / "empty"))
+    (tmp_path / "bad.png").write_text("x")
+    assert list(open_source(str(tmp_path / "bad.png"))) == [None]
+    (tmp_path / "bad.avi").write_text("x")
+    with pytest.raises(SourceError, match="cannot open"):
+        open_source(str(tmp_path / "bad.avi"))
+    with pytest.raises(SourceError, match="cannot open camera 57"):
+        open_source("57")
