@@ -27,8 +27,11 @@ Making one (also in ``docs/tracking.md``):
      (e.g. 46..49), lay them flat at measured floor positions (centre x, y and, when squared to
      the arena, their heading), take one frame. A marker with a known heading gives four point
      pairs (its corners), one without gives one (its centre), so four markers are needed then.
-3. Write the references in a TOML file and run `calibrate_command` (see its docstring); check
-   the printed RMS residual: a few millimetres is good, centimetres mean a mismeasured point.
+3. Write the references in a TOML file (`load_references`) and run `calibrate_command`
+   (``python -m hsi.tracker calibrate REFS.toml OUT.toml --image FRAME.png``). Check the RMS
+   residual: with markers, half to one ground pixel is normal (the detector puts corners about
+   half a pixel inside a marker's border, the same for every marker, so the map itself is
+   better than that); several pixels mean a mismeasured reference.
 
 Every problem with a file or a reference set raises `CalibrationError`, a one-line message.
 """
@@ -305,8 +308,8 @@ def _one_line(e: ValidationError, where: str) -> CalibrationError:
 def load_references(path: str | Path) -> tuple[list, list, dict[int, tuple[float, float, float | None]], dict]:
     """Read a reference file (TOML) for `calibrate_command`::
 
-        marker_size_m = 0.127        # optional, also written into the calibration
-        dictionary = "DICT_4X4_50"   # optional
+        marker_size_m = 0.127        # optional, also written into the calibration, as are
+        dictionary = "DICT_4X4_50"   # dictionary, robots, heading_offset_deg and image_size
         [[point]]                    # a measured point: its pixel in the image, its floor place
         pixel = [412.5, 230.0]
         floor = [0.0, 2.5]           # m
@@ -325,7 +328,8 @@ def load_references(path: str | Path) -> tuple[list, list, dict[int, tuple[float
         raise CalibrationError(f"reference file not found: {path}") from None
     except (tomllib.TOMLDecodeError, OSError, UnicodeDecodeError) as e:
         raise CalibrationError(f"{path}: cannot read references: {e}") from None
-    known = {"point", "marker", "marker_size_m", "dictionary", "robots", "heading_offset_deg"}
+    passed_on = ("marker_size_m", "dictionary", "robots", "heading_offset_deg", "image_size")
+    known = {"point", "marker", *passed_on}
     if unknown := set(data) - known:
         raise CalibrationError(f"{path}: unknown key(s) {sorted(unknown)}; known: {sorted(known)}")
     pixels, floor, markers = [], [], {}
@@ -343,7 +347,7 @@ def load_references(path: str | Path) -> tuple[list, list, dict[int, tuple[float
             markers[int(m["id"])] = (float(m["x"]), float(m["y"]), None if theta is None else math.radians(float(theta)))
     except (KeyError, TypeError, ValueError) as e:
         raise CalibrationError(f"{path}: {where}: {e.__class__.__name__}: {e}") from None
-    fields = {k: data[k] for k in ("marker_size_m", "dictionary", "robots", "heading_offset_deg") if k in data}
+    fields = {k: data[k] for k in passed_on if k in data}
     return pixels, floor, markers, fields
 
 
@@ -379,3 +383,4 @@ def _read_image(path: str | Path) -> np.ndarray:
     if frame is None:
         raise CalibrationError(f"{path}: not a readable image")
     return frame
+

@@ -22,17 +22,13 @@ from typing import Iterable, Sequence
 
 import cv2
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
-from hsi.config import WorldConfig
+from hsi.config import Frozen, WorldConfig
 from hsi.tracker.aruco import aruco_dictionary
 from hsi.tracker.calibration import Calibration, apply_homography
 from hsi.tracker.marker import marker_corners
 from hsi.world.sim import wall_boxes
-
-
-class Frozen(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
 
 
 class Camera(Frozen):

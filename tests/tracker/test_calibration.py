@@ -189,3 +189,17 @@ def test_calibrate_command_errors(tmp_path):
     refs.write_text("points = 3\n")
     with pytest.raises(CalibrationError, match="unknown key"):
         calibrate_command(refs, tmp_path / "out.json")
+
+
+def test_python_m_hsi_tracker_calibrate(tmp_path, world, camera, capsys):
+    from hsi.tracker.__main__ import main
+
+    image = tmp_path / "ref.png"
+    assert cv2.imwrite(str(image), reference_frame(world, camera))
+    refs = tmp_path / "refs.toml"
+    refs.write_text("".join(f"[[marker]]\nid = {i}\nx = {x}\ny = {y}\n" for i, (x, y, _) in REFERENCES.items()))
+    assert main(["calibrate", str(refs), str(tmp_path / "cam.json"), "--image", str(image)]) == 0
+    assert floor_grid_error(Calibration.load(tmp_path / "cam.json"), camera) < ground_pixel(camera)
+    assert main(["calibrate", str(refs), str(tmp_path / "cam.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1
