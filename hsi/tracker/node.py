@@ -144,6 +144,29 @@ async def run_tracker(
     return stats
 
 
+async def track(
+    source_spec: str,
+    calib_path: str | Path,
+    bus: Bus,
+    keys: Keys,
+    clock: Clock,
+    *,
+    rate_hz: float | None = 10.0,
+    max_frames: int | None = None,
+    duration_s: float | None = None,
+) -> TrackerStats:
+    """`run_tracker` on a bus you opened, from a source spec (`open_source`: a camera index, a
+    folder, an image or a video file) and a calibration file; releases the source at the end.
+    Bad input raises `CalibrationError` / `SourceError` (`ConfigError`s, one line)."""
+    calib = Calibration.load(calib_path)
+    source = open_source(source_spec)
+    try:
+        return await run_tracker(bus, keys, source, calib, clock, rate_hz=rate_hz, max_frames=max_frames,
+                                 duration_s=duration_s)
+    finally:
+        _close(source)
+
+
 def track_command(
     source_spec: str,
     calib_path: str | Path,
@@ -153,31 +176,32 @@ def track_command(
     max_frames: int | None = None,
     duration_s: float | None = None,
 ) -> dict:
-    """What ``hsi track`` runs: one standalone process on the wall clock.
+    """What ``hsi track`` runs: one standalone process on the wall clock, until the source ends,
+    a limit is reached or it is interrupted.
 
-    ``source_spec`` names the frames (`hsi.tracker.sources.open_source`: a camera index, a
-    folder, an image or a video file), ``calib_path`` the calibration file. The bus comes from
-    ``transport``: zenoh, a session in ``transport.mode`` on its listen/connect endpoints or
-    config file, keys under ``transport.prefix``; memory, publishes to nobody (a dry run).
-    Bad input raises `CalibrationError` / `SourceError` (`ConfigError`s, one line) before
-    any session opens. Returns the counts of `TrackerStats.as_dict`.
+    The bus comes from ``transport``: zenoh, this process's session as every standalone node
+    opens it (`hsi.processes.open_node_bus`: a client of the ``hsi world`` hub unless
+    ``--connect``/``--listen``/a config file say otherwise), keys under ``transport.prefix``;
+    memory, publishes to nobody (a dry run). The calibration file and the source are checked
+    before any session opens: bad input raises `CalibrationError` / `SourceError`
+    (`ConfigError`s, one line). Returns the counts of `TrackerStats.as_dict`.
     """
     calib = Calibration.load(calib_path)
     source = open_source(source_spec)
 
     async def main() -> TrackerStats:
+        clock, keys = WallClock(), Keys(transport.prefix)
         if transport.kind == "memory":
             from hsi.transport import MemoryBus
 
             bus: Bus = MemoryBus()
         else:
-            from hsi.transport.zenoh_bus import ZenohBus, zenoh_config
+            from hsi.processes import open_node_bus
 
-            bus = ZenohBus(zenoh_config(transport.mode, listen=transport.listen, connect=transport.connect,
-                                        file=transport.zenoh_config))
+            bus = await open_node_bus(transport, hub=False, clock=clock)
         async with bus:
-            return await run_tracker(bus, Keys(transport.prefix), source, calib, WallClock(),
-                                     rate_hz=rate_hz, max_frames=max_frames, duration_s=duration_s)
+            return await run_tracker(bus, keys, source, calib, clock, rate_hz=rate_hz, max_frames=max_frames,
+                                     duration_s=duration_s)
 
     try:
         return asyncio.run(main()).as_dict()

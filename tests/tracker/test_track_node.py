@@ -14,7 +14,7 @@ from hsi.clock import WallClock
 from hsi.config import TransportConfig
 from hsi.messages import Odom
 from hsi.tracker.calibration import CalibrationError
-from hsi.tracker.node import run_tracker, track_command
+from hsi.tracker.node import run_tracker, track, track_command
 from hsi.tracker.render import render_world
 from hsi.tracker.sources import SourceError, open_source
 from hsi.transport import Keys, MemoryBus
@@ -163,3 +163,21 @@ def test_source_specs(tmp_path):
         open_source(str(tmp_path / "bad.avi"))
     with pytest.raises(SourceError, match="cannot open camera 57"):
         open_source("57")
+
+
+async def test_track_over_zenoh_on_loopback(tmp_path, world, camera, calib):
+    from hsi.transport import local_network
+
+    write_folder(tmp_path / "frames", world, camera)
+    calib.save(tmp_path / "cam.toml")
+    async with local_network(TransportConfig(kind="zenoh")) as open_bus:  # a router on 127.0.0.1
+        listener, tracker_bus = open_bus(), open_bus()
+        inbox = listener.subscribe({KEYS.odom("*"): Odom})
+        await asyncio.sleep(0.2)  # let the subscription reach the router
+        stats = await track(str(tmp_path / "frames"), tmp_path / "cam.toml", tracker_bus, KEYS, WallClock(), rate_hz=50.0)
+        got = []
+        async with asyncio.timeout(5):
+            while len(got) < stats.published:
+                got.append(await inbox.get())
+    assert stats.published == 4 and sorted(m.robot for _, m in got) == [0, 0, 1, 1]
+
