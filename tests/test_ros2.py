@@ -18,6 +18,7 @@ from hsi.transport.ros2 import (
     TWIST_STAMPED,
     Ros2DecodeError,
     Ros2Profile,
+    Ros2Wire,
     decode_cmd_vel,
     decode_odom,
     encode_cmd_vel,
@@ -223,3 +224,38 @@ def test_ros_time():
     for bad in (-0.5, math.nan, 2.0**31):
         with pytest.raises(ValueError):
             ros_time(bad)
+
+
+# -- the wire the agent and the world use ----------------------------------------------------------
+def test_ros2_wire_on_a_bus_speaks_cdr():
+    from hsi.transport import MemoryBus
+
+    wire = Ros2Wire.for_distro("jazzy")
+    bus = MemoryBus()
+    raw = []
+    bus.hub.add(wire.cmd_vel_key("*"), lambda key, payload: raw.append((key, payload)))
+    inbox = bus.subscribe({wire.cmd_vel_key("*"): wire.cmd_vel_decoder, wire.odom_key("*"): wire.odom_decoder})
+    bus.put(wire.cmd_vel_key(2), CmdVel(robot=2, stamp=1700000000.5, v=0.1, omega=-0.2), wire.cmd_vel_encoder)
+    bus.put(wire.odom_key(1), Odom(robot=1, stamp=3.0, x=0.5, y=0.25, theta=1.0), wire.odom_encoder)
+    bus.put_bytes(wire.odom_key(0), b"\x00\x01\x00\x00garbage")  # dropped and counted
+    assert raw[0][0] == "tb3_2/cmd_vel"
+    msg = JAZZY.deserialize_cdr(raw[0][1], TWIST_STAMPED)  # what a Jazzy TurtleBot3 would read
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.twist.linear.x, msg.twist.angular.z) == (
+        1700000000, 500_000_000, 0.1, -0.2)
+    key, cmd = inbox.get_nowait()
+    assert (key, cmd.robot, cmd.stamp, cmd.v, cmd.omega) == ("tb3_2/cmd_vel", 2, 1700000000.5, 0.1, -0.2)
+    key, odom = inbox.get_nowait()
+    assert (key, odom.robot, odom.x, odom.y) == ("tb3_1/odom", 1, 0.5, 0.25)
+    assert odom.theta == pytest.approx(1.0, abs=1e-12)
+    assert inbox.get_nowait() is None and bus.stats.invalid["tb3_0/odom"] == 1
+
+
+def test_ros2_wire_keys_and_errors():
+    from hsi.config import ConfigError
+
+    wire = Ros2Wire.for_distro("humble")
+    assert (wire.odom_key(3), wire.cmd_vel_key("*"), wire.robot_of("tb3_3/odom")) == ("tb3_3/odom", "tb3_$*/cmd_vel", 3)
+    with pytest.raises(Ros2DecodeError, match="names no robot"):
+        wire.odom_decoder("hsi/robot/0/odom", encode_odom(Odom(robot=0, stamp=0.0, x=0.0, y=0.0, theta=0.0)))
+    with pytest.raises(ConfigError, match="distro"):
+        Ros2Wire.for_distro("iron")

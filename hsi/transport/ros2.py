@@ -220,7 +220,64 @@ def decode_odom(payload: bytes, robot: int, profile: Ros2Profile = Ros2Profile()
     )
 
 
+# -- the wire ------------------------------------------------------------------------------
+class Ros2Wire:
+    """The `hsi.transport.wire.Wire` of ROS 2 robots: the profile's keys, CDR payloads.
+
+    Keys accept ``"*"`` for every robot (made a valid zenoh expression, ``tb3_$*/odom``). The
+    decoders take the robot id from the key and raise `Ros2DecodeError` for a payload, or a
+    key, that is not the profile's. The cmd_vel encoder stamps a TwistStamped with the
+    command's own stamp (the stamp of the odometry it answers, which on this wire is ROS time).
+    """
+
+    def __init__(self, profile: Ros2Profile = Ros2Profile()) -> None:
+        self.profile = profile
+
+    @classmethod
+    def for_distro(cls, distro: str, **fields: object) -> "Ros2Wire":
+        """The default TurtleBot3 profile of ``distro`` ("humble" or "jazzy"), fields overridden."""
+        from pydantic import ValidationError
+
+        from hsi.config import ConfigError
+
+        try:
+            return cls(Ros2Profile(distro=distro, **fields))
+        except ValidationError as e:
+            err = e.errors()[0]
+            raise ConfigError(f"ROS 2 profile: {'.'.join(map(str, err['loc']))}: {err['msg']}") from None
+
+    def _robot(self, robot: int | str) -> int | None:
+        return None if robot == "*" else int(robot)
+
+    def odom_key(self, robot: int | str) -> str:
+        return self.profile.odom_key(self._robot(robot))
+
+    def cmd_vel_key(self, robot: int | str) -> str:
+        return self.profile.cmd_vel_key(self._robot(robot))
+
+    def robot_of(self, key: str) -> int | None:
+        return self.profile.robot_of(key)
+
+    def _robot_in(self, key: str) -> int:
+        robot = self.profile.robot_of(key)
+        if robot is None:
+            raise Ros2DecodeError(f"key {key!r} names no robot of namespace {self.profile.namespace!r}")
+        return robot
+
+    def odom_decoder(self, key: str, payload: bytes) -> Odom:
+        return decode_odom(payload, self._robot_in(key), self.profile)
+
+    def cmd_vel_decoder(self, key: str, payload: bytes) -> CmdVel:
+        return decode_cmd_vel(payload, self._robot_in(key), self.profile)
+
+    def odom_encoder(self, msg: Odom) -> bytes:
+        return encode_odom(msg, self.profile)
+
+    def cmd_vel_encoder(self, msg: CmdVel) -> bytes:
+        return encode_cmd_vel(msg, msg.stamp, self.profile)
+
+
 __all__ = [
-    "ODOMETRY", "TWIST", "TWIST_STAMPED", "Ros2DecodeError", "Ros2Profile", "decode_cmd_vel", "decode_odom",
+    "ODOMETRY", "TWIST", "TWIST_STAMPED", "Ros2DecodeError", "Ros2Profile", "Ros2Wire", "decode_cmd_vel", "decode_odom",
     "encode_cmd_vel", "encode_odom", "quaternion_to_yaw", "ros_time", "typestore", "yaw_to_quaternion",
 ]
