@@ -11,7 +11,7 @@ robot's `Odom`.
 | `aruco`         | detection: frame -> {robot: (x, y, theta)} -> `Odom`                 |
 | `calibration`   | the pixel -> floor homography file; making one from points or markers |
 | `sources`       | frames from a folder, an image, a video file or a camera            |
-| `node`          | `run_tracker` (asyncio, any bus) and `track_command` (the CLI's)     |
+| `node`          | `run_tracker` (asyncio, any bus), `track` and `track_command` (CLI)  |
 | `render`        | synthetic overhead frames of a world, for tests and the benchmark    |
 
 How to calibrate a camera: ``docs/tracking.md``.
@@ -19,10 +19,10 @@ How to calibrate a camera: ``docs/tracking.md``.
 
 from hsi.tracker.aruco import FrameError, MarkerPose, MarkerTracker
 from hsi.tracker.calibration import Calibration, CalibrationError, calibrate_command
-from hsi.tracker.node import TrackerStats, run_tracker, track_command
+from hsi.tracker.node import TrackerStats, run_tracker, track, track_command
 from hsi.tracker.sources import SourceError, open_source
 
 __all__ = [
     "Calibration", "CalibrationError", "FrameError", "MarkerPose", "MarkerTracker", "SourceError",
-    "TrackerStats", "calibrate_command", "open_source", "run_tracker", "track_command",
+    "TrackerStats", "calibrate_command", "open_source", "run_tracker", "track", "track_command",
 ]

@@ -61,9 +61,10 @@ class _Motion:
         prev = self._last.get(pose.robot)
         if prev is not None and 0 < stamp - prev[0] <= self.max_gap_s:
             dt, p = stamp - prev[0], prev[1]
-            heading = (pose.theta + p.theta) / 2 if abs(pose.theta - p.theta) < math.pi else pose.theta
+            turn = wrap_angle(pose.theta - p.theta)
+            heading = p.theta + turn / 2  # the mean heading over the interval, across +-pi too
             v = ((pose.x - p.x) * math.cos(heading) + (pose.y - p.y) * math.sin(heading)) / dt
-            omega = wrap_angle(pose.theta - p.theta) / dt
+            omega = turn / dt
         self._last[pose.robot] = (stamp, pose)
         return pose.odom(stamp, v=v, omega=omega)
 

@@ -181,3 +181,18 @@ async def test_track_over_zenoh_on_loopback(tmp_path, world, camera, calib):
                 got.append(await inbox.get())
     assert stats.published == 4 and sorted(m.robot for _, m in got) == [0, 0, 1, 1]
 
+
+
+def test_speed_and_turn_rate_across_the_pi_seam():
+    from hsi.tracker.aruco import MarkerPose
+    from hsi.tracker.node import _Motion
+
+    motion = _Motion(max_gap_s=1.0)
+    a = MarkerPose(0, 0, 1.0, 1.0, 3.1, 0.127, (0.0, 0.0))
+    # 0.02 m towards -x (heading ~pi) while turning from 3.1 to -3.1 rad: +0.0832 rad.
+    b = MarkerPose(0, 0, 0.98, 1.0, -3.1, 0.127, (0.0, 0.0))
+    assert motion.odom(a, 10.0).v == 0.0
+    odom = motion.odom(b, 10.1)
+    assert odom.v == pytest.approx(0.2, rel=1e-3)
+    assert odom.omega == pytest.approx((2 * math.pi - 6.2) / 0.1)
+    assert motion.odom(a, 12.0).v == 0.0  # more than max_gap_s later: no difference taken
