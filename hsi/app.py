@@ -112,10 +112,25 @@ async def run(opts: RunOptions) -> dict:
             for task in helpers:
                 task.cancel()
         buses = [world_bus, op_bus, rec_bus, *agent_buses]  # (components' buses are theirs to count)
-        invalid = sum(sum(b.stats.invalid.values()) for b in buses)
-        overflow = sum(sum(b.stats.overflow.values()) for b in buses)
+    summary = summarise(cfg, world, outcome, recorder, buses, started=started) | {
+        "plan": format_plan(plan),
+        "transport": opts.transport.kind,
+        "realtime": opts.realtime,
+        "seed": opts.seed,
+        "operator": opts.operator_label,
+        "delay_s": opts.delay_s,
+        "loss": opts.loss,
+    }
+    if opts.out is not None:
+        summary["out"] = str(opts.out)
+        write_outputs(opts.out, cfg, outcome, recorder, world, summary)
+    return summary
+
+
+def summarise(cfg: WorldConfig, world: World, outcome, recorder: Recorder, buses: list[Bus], *, started: float) -> dict:
+    """The run's summary: what the JSON line of ``hsi run`` and ``hsi world`` holds."""
     m = world.metrics
-    summary = {
+    return {
         "world": cfg.name,
         "success": all(outcome.reached) and m.collisions == 0,
         "reached": outcome.reached,
@@ -126,22 +141,12 @@ async def run(opts: RunOptions) -> dict:
         "sim_time_s": round(outcome.sim_time_s, 3),
         "wall_time_s": round(time.perf_counter() - started, 3),
         "gestures": [g["gesture"] for g in recorder.gestures],
-        "plan": format_plan(plan),
         "robots": cfg.swarm.count,
-        "transport": opts.transport.kind,
-        "realtime": opts.realtime,
-        "seed": opts.seed,
-        "operator": opts.operator_label,
-        "dropped_messages": {"invalid": invalid, "overflow": overflow},
-        "late_ticks": outcome.late_ticks,
-        "delay_s": opts.delay_s,
-        "loss": opts.loss,
+        "dropped_messages": {"invalid": sum(sum(b.stats.invalid.values()) for b in buses),
+                             "overflow": sum(sum(b.stats.overflow.values()) for b in buses)},
         "lost_messages": sum(b.stats.lost for b in buses),
+        "late_ticks": outcome.late_ticks,
     }
-    if opts.out is not None:
-        summary["out"] = str(opts.out)
-        write_outputs(opts.out, cfg, outcome, recorder, world, summary)
-    return summary
 
 
 def write_outputs(out: Path, cfg: WorldConfig, outcome, recorder: Recorder, world: World, summary: dict) -> None:

@@ -90,6 +90,156 @@ def run(
         print(json.dumps(summary))
 
 
+# -- the deployment: one process per part, over zenoh ----------------------------------------
+def _net(connect, listen, zenoh_config, mode, prefix, delay, loss) -> TransportConfig:
+    if delay < 0 or not 0 <= loss < 1:
+        raise UserError("--delay must be >= 0 and --loss in [0, 1)")
+    if zenoh_config is not None and not Path(zenoh_config).is_file():
+        raise UserError(f"zenoh config file not found: {zenoh_config}")
+    for endpoint in (connect or []) + (listen or []):
+        if "/" not in endpoint:
+            raise UserError(f"bad zenoh endpoint {endpoint!r}: use e.g. tcp/127.0.0.1:7447")
+    try:
+        return TransportConfig(kind="zenoh", connect=connect or None, listen=listen or None,
+                               zenoh_config=zenoh_config, mode=mode, prefix=prefix, delay_s=delay, loss=loss)
+    except ValueError as e:
+        raise UserError(str(e).splitlines()[-1]) from None
+
+
+CONNECT = typer.Option(None, "--connect", help="zenoh endpoint to connect to (repeatable) [default for all but world: tcp/127.0.0.1:7447]")
+LISTEN = typer.Option(None, "--listen", help="zenoh endpoint to listen on (repeatable) [default for world: tcp/127.0.0.1:7447]")
+ZCONF = typer.Option(None, "--zenoh-config", help="a zenoh JSON5 config file, used as written")
+MODE = typer.Option(None, "--mode", help="zenoh mode: peer, client or router [default: router for world, client otherwise]")
+PREFIX = typer.Option("hsi", "--prefix", help="key prefix")
+DELAY = typer.Option(0.0, "--delay", help="s of delay added to every message received")
+LOSS = typer.Option(0.0, "--loss", help="fraction of received messages dropped")
+ROS2 = typer.Option(False, "--ros2", help="odometry and commands as a ROS 2 TurtleBot3 through zenoh-bridge-ros2dds")
+
+
+def _wire(ros2: bool, prefix: str, ros2_distro: str = "humble"):
+    if not ros2:
+        return None
+    from hsi.transport.ros2 import Ros2Wire
+
+    return Ros2Wire.for_distro(ros2_distro)
+
+
+@app.command("world")
+def world_cmd(
+    world: str = typer.Option("testbed3", "--world", "-w", help="a world name or a .toml path"),
+    seed: int = typer.Option(0, help="seed of the start-pose noise"),
+    robots_wait: float = typer.Option(60.0, "--wait", help="s to wait for every robot agent before starting"),
+    ros2: bool = ROS2,
+    out: Optional[Path] = typer.Option(None, help="output folder [default: none]"),
+    as_json: bool = typer.Option(False, "--json", help="print the summary as one JSON object on the last line"),
+    connect: Optional[list[str]] = CONNECT, listen: Optional[list[str]] = LISTEN, zenoh_config: Optional[Path] = ZCONF,
+    mode: Optional[str] = MODE, prefix: str = PREFIX, delay: float = DELAY, loss: float = LOSS,
+    verbose: bool = typer.Option(False, "--verbose", "-v"),
+) -> None:
+    """The simulator alone: robots' cmd_vel in, odom out; ends when all reach the goal or time runs out."""
+    from hsi.processes import run_until_signalled, world_node
+
+    _logging(verbose)
+    cfg = load_world(world)
+    net = _net(connect, listen, zenoh_config, mode, prefix, delay, loss)
+    summary = run_until_signalled(world_node(cfg, net, seed=seed, wire=_wire(ros2, prefix), wait_for_robots_s=robots_wait, out=out))
+    if summary is None:
+        print("world: stopped")
+        return
+    _print_summary(summary)
+    if as_json:
+        print(json.dumps(summary))
+
+
+@app.command("robot")
+def robot_cmd(
+    robot_id: int = typer.Option(..., "--id", help="this robot's id, 0..N-1"),
+    world: str = typer.Option("testbed3", "--world", "-w", help="the world whose parameter files give start, goal, y_offset, gains"),
+    params: Optional[Path] = typer.Option(None, "--params", help="a TOML file overriding this robot's parameters"),
+    robot_profile: Optional[str] = typer.Option(None, "--robot", help="robot profile from configs/robots or a .toml"),
+    ros2: bool = ROS2,
+    connect: Optional[list[str]] = CONNECT, listen: Optional[list[str]] = LISTEN, zenoh_config: Optional[Path] = ZCONF,
+    mode: Optional[str] = MODE, prefix: str = PREFIX, delay: float = DELAY, loss: float = LOSS,
+    verbose: bool = typer.Option(False, "--verbose", "-v"),
+) -> None:
+    """One robot agent: its own grammar and controller (the process for a Raspberry Pi)."""
+    from hsi.config import load_agent_params
+    from hsi.processes import robot_node, run_until_signalled
+
+    _logging(verbose)
+    cfg = load_world(world, robot=robot_profile)
+    agent_params = load_agent_params(cfg, robot_id, params)
+    net = _net(connect, listen, zenoh_config, mode, prefix, delay, loss)
+    run_until_signalled(robot_node(agent_params, net, wire=_wire(ros2, prefix), seed=robot_id))
+    print(f"robot {robot_id}: stopped")
+
+
+@app.command("operator")
+def operator_cmd(
+    world: str = typer.Option("testbed3", "--world", "-w", help="the world whose plan the scripted operator follows"),
+    plan: Optional[str] = typer.Option(None, help="override the world's plan"),
+    source: str = typer.Option("scripted", help="scripted, camera:N, video:FILE or folder:DIR"),
+    eyes: str = typer.Option("label", help="for the scripted operator: label (no vision), render (rendered frames through the CNN)"),
+    frames: Optional[Path] = typer.Option(None, help="real silhouettes for the scripted operator (subfolders by label, or dataset names)"),
+    weights: Optional[Path] = typer.Option(None, help="classifier weights [default: the shipped ones]"),
+    trigger: Optional[str] = typer.Option(None, help="plan steps fire on the swarm's 'mean' progress or on the 'last' robot's"),
+    ros2: bool = ROS2,
+    connect: Optional[list[str]] = CONNECT, listen: Optional[list[str]] = LISTEN, zenoh_config: Optional[Path] = ZCONF,
+    mode: Optional[str] = MODE, prefix: str = PREFIX, delay: float = DELAY, loss: float = LOSS,
+    verbose: bool = typer.Option(False, "--verbose", "-v"),
+) -> None:
+    """The gesture node: a scripted plan or a live camera, through the classifier, onto hsi/gesture."""
+    from hsi.processes import operator_node, run_until_signalled
+
+    _logging(verbose)
+    cfg = load_world(world, plan=plan)
+    parse_plan(cfg.plan)
+    if trigger is not None:
+        if trigger not in ("mean", "last"):
+            raise UserError(f"unknown trigger {trigger!r}; use mean or last")
+        cfg = cfg.model_copy(update={"operator": cfg.operator.model_copy(update={"trigger": trigger})})
+    net = _net(connect, listen, zenoh_config, mode, prefix, delay, loss)
+    if source == "scripted":
+        the_eyes = _make_eyes("frames" if frames else eyes, frames, weights, cfg.operator.fps)
+        run_until_signalled(operator_node(cfg, net, the_eyes, wire=_wire(ros2, prefix)))
+    else:
+        run_until_signalled(_live(source, net, weights))
+    print("operator: stopped")
+
+
+def _make_eyes(kind: str, frames: Optional[Path], weights: Optional[Path], fps: float, seed: int = 0):
+    from hsi.operator.eyes import LabelEyes
+
+    if kind == "label":
+        return LabelEyes(fps)
+    from hsi.vision.eyes import make_eyes
+
+    try:
+        return make_eyes(kind, frames_dir=frames, weights=weights, seed=seed, fps=fps)
+    except (ValueError, OSError) as e:
+        raise UserError(str(e).splitlines()[0]) from None
+
+
+async def _live(spec: str, net: TransportConfig, weights: Optional[Path]) -> None:
+    from hsi.clock import WallClock
+    from hsi.operator.live import run_live_operator
+    from hsi.processes import open_node_bus
+    from hsi.transport import Keys
+    from hsi.vision.sources import SourceError, open_source
+
+    try:
+        frames = open_source(spec)
+    except SourceError as e:
+        raise UserError(str(e)) from None
+    eyes = _make_eyes("live", None, weights, frames.fps)
+    bus = await open_node_bus(net, hub=False, clock=WallClock())
+    try:
+        await run_live_operator(bus, Keys(net.prefix), frames, eyes)
+    finally:
+        frames.close()
+        await bus.close()
+
+
 def _register_optional() -> None:
     """Commands whose modules may be absent from a partial install."""
     if importlib.util.find_spec("hsi.vision.cli") is not None:

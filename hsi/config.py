@@ -92,6 +92,8 @@ class Operator(Frozen):
     gap_s: float = Field(0.4, ge=0, description="s, hand out of view between two gestures")
     fps: float = Field(30.0, gt=0, description="frames/s of the (simulated) camera")
     repeat_s: float = Field(1.0, gt=0, description="s between repeats of the latest gesture event (for lossy links)")
+    trigger: Literal["mean", "last"] = Field(
+        "mean", description="a plan step fires on the swarm's mean progress, or on the progress of the robot furthest behind")
 
 
 class WorldConfig(Frozen):
@@ -221,7 +223,8 @@ class TransportConfig(Frozen):
 
     kind: Literal["memory", "zenoh"] = "zenoh"
     prefix: str = Field("hsi", pattern=r"^[A-Za-z0-9_\-]+(/[A-Za-z0-9_\-]+)*$", description="key prefix")
-    mode: Literal["peer", "client", "router"] = Field("peer", description="zenoh mode of a standalone process")
+    mode: Literal["peer", "client", "router"] | None = Field(
+        None, description="zenoh mode of a standalone process; default: router for `hsi world`, client for the others")
     listen: list[str] | None = Field(None, description="zenoh endpoints to listen on, e.g. tcp/127.0.0.1:7447")
     connect: list[str] | None = Field(None, description="zenoh endpoints to connect to")
     zenoh_config: Path | None = Field(None, description="a zenoh JSON5 config file, used as written")
@@ -265,3 +268,23 @@ class AgentParams(Frozen):
             max_spacing=max(s.spacing, max_spacing(s.count, world.centre_y, world.width, inset)),
             controller=world.robot,
         )
+
+
+def load_agent_params(world: WorldConfig, robot: int, params_file: str | Path | None = None) -> AgentParams:
+    """A robot's parameters from its world, overridden by a per-robot TOML file (any
+    `AgentParams` field at the top level; a ``[controller]`` table overrides the robot profile)."""
+    params = AgentParams.from_world(world, robot)
+    if params_file is None:
+        return params
+    path = Path(params_file)
+    data = _read_toml(path)
+    controller = data.pop("controller", {})
+    if not isinstance(controller, dict):
+        raise ConfigError(f"{path}: controller: expected a table")
+    merged = params.model_dump() | data
+    merged["controller"] = params.controller.model_dump() | controller
+    merged["robot"] = robot
+    try:
+        return AgentParams.model_validate(merged)
+    except ValidationError as e:
+        raise _one_line(e, str(path)) from None

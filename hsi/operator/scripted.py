@@ -51,8 +51,10 @@ async def run_scripted_operator(
 ) -> None:
     """Runs the plan to its end (then keeps the hand down until cancelled).
 
-    Progress is the mean distance the robots have travelled along +x since the operator first
-    saw them (the start line, give or take the start-pose noise)."""
+    Progress is the distance the robots have travelled along +x since the operator first saw
+    them (the start line, give or take the start-pose noise): their mean, or with
+    ``cfg.trigger == "last"`` that of the robot furthest behind, as a careful person would
+    wait for the last robot to clear an obstacle."""
     wire = wire or NativeWire(keys)
     source = source or uuid.uuid4().hex[:12]  # new at every start, so robots tell restarts apart
     shown: list[dict] = []  # every event published, served to late-joining robots
@@ -73,7 +75,8 @@ async def run_scripted_operator(
                 latest[item[1].robot] = item[1].x
                 first.setdefault(item[1].robot, item[1].x)
             if steps and not hand.busy and len(latest) == robots:
-                progress = (sum(latest.values()) - sum(first.values())) / robots
+                travelled = [latest[i] - first[i] for i in latest]
+                progress = min(travelled) if cfg.trigger == "last" else sum(travelled) / robots
                 if progress >= steps[0].at:
                     step = steps.popleft()
                     log.info("t=%.2f s progress %.2f m: showing %s", t, progress, ",".join(step.gestures))

@@ -1,0 +1,59 @@
+"""The live operator: a camera or a recording, through the eyes, onto the bus.
+
+Frames are read and classified on a worker thread (a blocking ``cv2.VideoCapture.read`` and
+a few milliseconds of CNN must not stall the event loop); events are published from the loop.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import time
+import uuid
+from typing import Iterator, Protocol
+
+import numpy as np
+
+from hsi.messages import GestureEvent
+from hsi.operator.eyes import Detection
+from hsi.transport import Bus, Keys
+
+log = logging.getLogger("hsi.operator")
+
+
+class FrameEyes(Protocol):
+    def see_frame(self, frame: np.ndarray, t: float) -> list[Detection]: ...
+
+
+async def run_live_operator(bus: Bus, keys: Keys, frames: Iterator, eyes: FrameEyes, *, frame_timeout_s: float = 5.0) -> int:
+    """Publishes what the eyes see in ``frames`` (objects with ``.image``) until the source
+    ends; returns the number of events. A source that yields nothing for ``frame_timeout_s``
+    is taken as ended."""
+    source, seq, shown = uuid.uuid4().hex[:12], 0, []
+    bus.declare_presence(keys.alive("operator"))
+    bus.serve(keys.gesture_log, lambda: json.dumps(shown).encode())
+    it = iter(frames)
+    t0 = time.time()
+
+    def next_events() -> list[Detection] | None:  # on a worker thread
+        frame = next(it, None)
+        if frame is None:
+            return None
+        return eyes.see_frame(frame.image, time.time() - t0)
+
+    while True:
+        try:
+            dets = await asyncio.wait_for(asyncio.to_thread(next_events), frame_timeout_s)
+        except TimeoutError:
+            log.warning("no frame for %.0f s: stopping", frame_timeout_s)
+            break
+        if dets is None:
+            break
+        for det in dets:
+            event = GestureEvent(gesture=det.gesture, stamp=t0 + det.t, seq=seq, confidence=det.confidence, source=source)
+            shown.append(event.model_dump())
+            bus.put(keys.gesture, event)
+            log.info("gesture %s (%.2f)", det.gesture, det.confidence)
+            seq += 1
+    return seq

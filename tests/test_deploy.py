@@ -1,0 +1,92 @@
+"""The decentralized deployment: world, three robot agents and the operator as five OS
+processes over zenoh on 127.0.0.1, each started and cleaned up here, also when a test fails."""
+
+import contextlib
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from hsi.transport.zenoh_bus import free_port
+
+
+@contextlib.contextmanager
+def processes():
+    started: list[subprocess.Popen] = []
+
+    def start(*args: str) -> subprocess.Popen:
+        p = subprocess.Popen([sys.executable, "-m", "hsi", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        started.append(p)
+        return p
+
+    try:
+        yield start
+    finally:
+        for p in started:
+            if p.poll() is None:
+                p.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + 5
+        for p in started:
+            try:
+                p.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(timeout=5)
+
+
+def world_summary(world: subprocess.Popen, timeout: float = 120) -> dict:
+    out, err = world.communicate(timeout=timeout)
+    assert world.returncode == 0, err
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def test_five_processes_run_testbed3_to_success():
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    with processes() as start:
+        world = start("world", "--world", "testbed3", "--listen", endpoint, "--json")
+        robots = [start("robot", "--id", str(i), "--world", "testbed3", "--connect", endpoint) for i in range(3)]
+        operator = start("operator", "--world", "testbed3", "--connect", endpoint)
+        s = world_summary(world)
+        assert s["success"], s
+        assert s["gestures"] == ["Peace", "Palm", "Fist", "C", "Peace", "Palm", "Fist", "L", "Peace"]
+        assert s["realtime"] and s["transport"] == "zenoh"
+        assert {p["robot"] for p in s["presence"] if p["alive"]} == {0, 1, 2}
+        # the others stop cleanly on SIGTERM
+        for p in (*robots, operator):
+            p.send_signal(signal.SIGTERM)
+            assert p.wait(timeout=10) == 0
+
+
+def test_a_robot_agent_killed_mid_run_and_restarted_rejoins():
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    with processes() as start:
+        world = start("world", "--world", "testbed3", "--listen", endpoint, "--json", "-v")
+        robots = [start("robot", "--id", str(i), "--world", "testbed3", "--connect", endpoint) for i in range(3)]
+        # The operator waits for the last robot: the restarted one lags ~0.4 m behind the others,
+        # and a plan step on mean progress would spread the swarm while it is still in the opening.
+        start("operator", "--world", "testbed3", "--connect", endpoint, "--trigger", "last")
+        time.sleep(10)  # past the first cohesion step: robot 0 has moved sideways and is on its way
+        assert world.poll() is None
+        robots[0].kill()
+        robots[0].wait(timeout=5)
+        time.sleep(2)
+        again = start("robot", "--id", "0", "--world", "testbed3", "--connect", endpoint, "-v")
+        s = world_summary(world)
+        assert s["success"], s
+        ups = [p for p in s["presence"] if p["robot"] == 0]
+        assert [p["alive"] for p in ups] == [True, False, True]
+        again.send_signal(signal.SIGTERM)
+        _, err = again.communicate(timeout=10)
+        assert "joined late: replayed the gesture log, now moving, cohesion step 1" in err
+
+
+def test_bad_endpoints_and_missing_hub_are_one_line_errors():
+    p = subprocess.run([sys.executable, "-m", "hsi", "robot", "--id", "0", "--connect", "nonsense"],
+                       capture_output=True, text=True, timeout=30)
+    assert p.returncode == 2 and "bad zenoh endpoint" in p.stderr and "Traceback" not in p.stderr
+    p = subprocess.run([sys.executable, "-m", "hsi", "robot", "--id", "7", "--world", "testbed3"],
+                       capture_output=True, text=True, timeout=30)
+    assert p.returncode == 2 and "out of range" in p.stderr
