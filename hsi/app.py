@@ -22,6 +22,7 @@ from hsi.config import AgentParams, TransportConfig, WorldConfig
 from hsi.messages import GestureEvent, RobotState
 from hsi.operator.eyes import Eyes, LabelEyes
 from hsi.operator.plan import format_plan, parse_plan
+from hsi.operator.live import run_live_operator
 from hsi.operator.scripted import run_scripted_operator
 from hsi.swarm.agent import run_agent
 from hsi.transport import Bus, Keys, local_network
@@ -41,6 +42,7 @@ class RunOptions:
     out: Path | None = None  # where to write the picture and the logs; None: nowhere
     eyes: Callable[[], Eyes] = LabelEyes  # what turns the hand into gesture events
     operator_label: str = "scripted labels"
+    live: tuple | None = None  # (frames, eyes with see_frame): a camera or a video instead of the plan
     delay_s: float = 0.0  # added to every message each component receives (fault injection)
     loss: float = 0.0  # fraction of received messages dropped (fault injection)
     components: tuple[Callable[[Bus, Keys, Clock], Awaitable[None]], ...] = ()
@@ -75,7 +77,7 @@ async def run(opts: RunOptions) -> dict:
     cfg = opts.world
     plan = parse_plan(cfg.plan)
     keys = Keys(opts.transport.prefix)
-    clock = WallClock() if opts.realtime else SimClock()
+    clock = WallClock() if opts.realtime or opts.live is not None else SimClock()
     recorder = Recorder()
     started = time.perf_counter()
     faulty = opts.delay_s > 0 or opts.loss > 0
@@ -99,11 +101,13 @@ async def run(opts: RunOptions) -> dict:
             for j, component in enumerate(opts.components):
                 helpers.append(tg.create_task(component(open_bus(), keys, clock), name=f"component-{j}"))
             await asyncio.sleep(0.05 if opts.transport.kind == "zenoh" else 0)  # let subscriptions propagate
-            helpers.append(tg.create_task(
-                run_scripted_operator(op_bus, keys, clock, plan, opts.eyes(), cfg.operator,
-                                      robots=cfg.swarm.count, source="scripted"),
-                name="operator",
-            ))
+            if opts.live is not None:
+                frames, eyes = opts.live
+                operator = run_live_operator(op_bus, keys, frames, eyes)
+            else:
+                operator = run_scripted_operator(op_bus, keys, clock, plan, opts.eyes(), cfg.operator,
+                                                 robots=cfg.swarm.count, source="scripted")
+            helpers.append(tg.create_task(operator, name="operator"))
             # With delays or losses the world cannot wait for every answer: it runs on, as on a real network
             outcome = await tg.create_task(
                 run_world(world, world_bus, keys, clock, seed=opts.seed, lockstep=False if faulty else None), name="world"

@@ -18,6 +18,8 @@ import typer
 
 from hsi.config import ConfigError, TransportConfig, load_world
 from hsi.operator.plan import PlanError, parse_plan
+from hsi.transport.keys import Keys
+from hsi.transport.wire import NativeWire, SplitWire
 
 app = typer.Typer(
     help="Steer a swarm of robots with a sequence of hand gestures.",
@@ -62,6 +64,10 @@ def run(
     delay: float = typer.Option(0.0, help="s of delay added to every message received (fault injection)"),
     loss: float = typer.Option(0.0, help="fraction of received messages dropped, 0..1 (fault injection)"),
     robot: Optional[str] = typer.Option(None, help="robot profile from configs/robots (e.g. burger-slow-network) or a .toml"),
+    operator: str = typer.Option("scripted", help="scripted (the world's plan), camera:N or video:FILE (a real hand, in real time)"),
+    eyes: str = typer.Option("render", help="how the scripted operator's hand is seen: render (frames through the CNN) or label (no vision)"),
+    frames: Optional[Path] = typer.Option(None, help="real silhouettes for the scripted hand: subfolders by label, or dataset file names"),
+    weights: Optional[Path] = typer.Option(None, help="classifier weights [default: weights/gesture_squeezenet.pt]"),
     out: Optional[Path] = typer.Option(None, help="output folder [default: runs/<world>-<timestamp>]"),
     no_out: bool = typer.Option(False, "--no-out", help="write no files"),
     as_json: bool = typer.Option(False, "--json", help="print the summary as one JSON object on the last line"),
@@ -78,10 +84,26 @@ def run(
         raise UserError("--robots must be at least 1")
     if delay < 0 or not 0 <= loss < 1:
         raise UserError("--delay must be >= 0 and --loss in [0, 1)")
+    if eyes not in ("render", "label"):
+        raise UserError(f"unknown eyes {eyes!r}; use render or label")
+    if frames is not None and not frames.is_dir():
+        raise UserError(f"--frames: not a folder: {frames}")
     cfg = load_world(world, robots=robots, plan=plan, robot=robot)
     parse_plan(cfg.plan)
+    seen_as = f"real frames from {frames}" if frames else "rendered frames" if eyes == "render" else "labels"
+    live, label = None, f"scripted, {seen_as}"
+    if operator != "scripted":
+        from hsi.vision.sources import SourceError, open_source
+
+        try:
+            source = open_source(operator)
+        except SourceError as e:
+            raise UserError(str(e)) from None
+        live, label = (source, _make_eyes("live", None, weights, source.fps)), operator
+    the_eyes = _make_eyes("frames" if frames else eyes, frames, weights, cfg.operator.fps, seed) if live is None else None
     opts = RunOptions(
         world=cfg, transport=TransportConfig(kind=transport), realtime=realtime, seed=seed, delay_s=delay, loss=loss,
+        eyes=lambda: the_eyes, operator_label=label, live=live,
         out=None if no_out else (out or default_out(cfg.name)),
     )
     summary = asyncio.run(run_app(opts))
@@ -113,15 +135,15 @@ MODE = typer.Option(None, "--mode", help="zenoh mode: peer, client or router [de
 PREFIX = typer.Option("hsi", "--prefix", help="key prefix")
 DELAY = typer.Option(0.0, "--delay", help="s of delay added to every message received")
 LOSS = typer.Option(0.0, "--loss", help="fraction of received messages dropped")
-ROS2 = typer.Option(False, "--ros2", help="odometry and commands as a ROS 2 TurtleBot3 through zenoh-bridge-ros2dds")
+ROS2 = typer.Option(False, "--ros2", help="talk to ROS 2 TurtleBot3s through zenoh-bridge-ros2dds (tb3_N/cmd_vel, tb3_N/odom, CDR)")
+DISTRO = typer.Option("humble", "--ros2-distro", help="humble (Twist) or jazzy (TwistStamped)")
+NAMESPACE = typer.Option("tb3_{id}", "--ros2-namespace", help="the robots' ROS namespace, {id} = robot id")
 
 
-def _wire(ros2: bool, prefix: str, ros2_distro: str = "humble"):
-    if not ros2:
-        return None
+def _ros2_wire(distro: str, namespace: str):
     from hsi.transport.ros2 import Ros2Wire
 
-    return Ros2Wire.for_distro(ros2_distro)
+    return Ros2Wire.for_distro(distro, namespace=namespace)
 
 
 @app.command("world")
@@ -129,20 +151,26 @@ def world_cmd(
     world: str = typer.Option("testbed3", "--world", "-w", help="a world name or a .toml path"),
     seed: int = typer.Option(0, help="seed of the start-pose noise"),
     robots_wait: float = typer.Option(60.0, "--wait", help="s to wait for every robot agent before starting"),
-    ros2: bool = ROS2,
+    ros2: bool = ROS2, ros2_distro: str = DISTRO, ros2_namespace: str = NAMESPACE,
     out: Optional[Path] = typer.Option(None, help="output folder [default: none]"),
     as_json: bool = typer.Option(False, "--json", help="print the summary as one JSON object on the last line"),
     connect: Optional[list[str]] = CONNECT, listen: Optional[list[str]] = LISTEN, zenoh_config: Optional[Path] = ZCONF,
     mode: Optional[str] = MODE, prefix: str = PREFIX, delay: float = DELAY, loss: float = LOSS,
     verbose: bool = typer.Option(False, "--verbose", "-v"),
 ) -> None:
-    """The simulator alone: robots' cmd_vel in, odom out; ends when all reach the goal or time runs out."""
+    """The simulator alone: robots' cmd_vel in, odom out; ends when all reach the goal or time runs out.
+
+    With --ros2 it plays ROS 2 TurtleBot3s (cmd_vel in and odom out on tb3_N/..., CDR) and the
+    overhead tracker (odom on hsi/robot/N/odom) at once.
+    """
     from hsi.processes import run_until_signalled, world_node
 
     _logging(verbose)
     cfg = load_world(world)
     net = _net(connect, listen, zenoh_config, mode, prefix, delay, loss)
-    summary = run_until_signalled(world_node(cfg, net, seed=seed, wire=_wire(ros2, prefix), wait_for_robots_s=robots_wait, out=out))
+    wire = _ros2_wire(ros2_distro, ros2_namespace) if ros2 else None
+    also = NativeWire(Keys(prefix)) if ros2 else None
+    summary = run_until_signalled(world_node(cfg, net, seed=seed, wire=wire, also_odom=also, wait_for_robots_s=robots_wait, out=out))
     if summary is None:
         print("world: stopped")
         return
@@ -157,7 +185,8 @@ def robot_cmd(
     world: str = typer.Option("testbed3", "--world", "-w", help="the world whose parameter files give start, goal, y_offset, gains"),
     params: Optional[Path] = typer.Option(None, "--params", help="a TOML file overriding this robot's parameters"),
     robot_profile: Optional[str] = typer.Option(None, "--robot", help="robot profile from configs/robots or a .toml"),
-    ros2: bool = ROS2,
+    ros2: bool = ROS2, ros2_distro: str = DISTRO, ros2_namespace: str = NAMESPACE,
+    ros2_odom: bool = typer.Option(False, "--ros2-odom", help="with --ros2, steer by the robot's own tb3_N/odom instead of the tracker's"),
     connect: Optional[list[str]] = CONNECT, listen: Optional[list[str]] = LISTEN, zenoh_config: Optional[Path] = ZCONF,
     mode: Optional[str] = MODE, prefix: str = PREFIX, delay: float = DELAY, loss: float = LOSS,
     verbose: bool = typer.Option(False, "--verbose", "-v"),
@@ -170,7 +199,11 @@ def robot_cmd(
     cfg = load_world(world, robot=robot_profile)
     agent_params = load_agent_params(cfg, robot_id, params)
     net = _net(connect, listen, zenoh_config, mode, prefix, delay, loss)
-    run_until_signalled(robot_node(agent_params, net, wire=_wire(ros2, prefix), seed=robot_id))
+    wire = None
+    if ros2:  # commands to the ROS 2 base; odometry from the overhead tracker unless --ros2-odom
+        ros = _ros2_wire(ros2_distro, ros2_namespace)
+        wire = ros if ros2_odom else SplitWire(odom=NativeWire(Keys(prefix)), cmd_vel=ros)
+    run_until_signalled(robot_node(agent_params, net, wire=wire, seed=robot_id))
     print(f"robot {robot_id}: stopped")
 
 
@@ -183,7 +216,6 @@ def operator_cmd(
     frames: Optional[Path] = typer.Option(None, help="real silhouettes for the scripted operator (subfolders by label, or dataset names)"),
     weights: Optional[Path] = typer.Option(None, help="classifier weights [default: the shipped ones]"),
     trigger: Optional[str] = typer.Option(None, help="plan steps fire on the swarm's 'mean' progress or on the 'last' robot's"),
-    ros2: bool = ROS2,
     connect: Optional[list[str]] = CONNECT, listen: Optional[list[str]] = LISTEN, zenoh_config: Optional[Path] = ZCONF,
     mode: Optional[str] = MODE, prefix: str = PREFIX, delay: float = DELAY, loss: float = LOSS,
     verbose: bool = typer.Option(False, "--verbose", "-v"),
@@ -201,10 +233,48 @@ def operator_cmd(
     net = _net(connect, listen, zenoh_config, mode, prefix, delay, loss)
     if source == "scripted":
         the_eyes = _make_eyes("frames" if frames else eyes, frames, weights, cfg.operator.fps)
-        run_until_signalled(operator_node(cfg, net, the_eyes, wire=_wire(ros2, prefix)))
+        run_until_signalled(operator_node(cfg, net, the_eyes))
     else:
         run_until_signalled(_live(source, net, weights))
     print("operator: stopped")
+
+
+@app.command("track")
+def track_cmd(
+    source: str = typer.Option(..., "--source", help="overhead camera index, video file, image or folder of frames"),
+    calib: Path = typer.Option(..., "--calib", help="calibration file (python -m hsi.tracker calibrate; see docs/tracking.md)"),
+    rate: float = typer.Option(10.0, "--rate", help="Hz of odometry published (0: as fast as frames come)"),
+    max_frames: Optional[int] = typer.Option(None, "--frames", help="stop after this many frames"),
+    duration: Optional[float] = typer.Option(None, "--duration", help="stop after this many seconds"),
+    as_json: bool = typer.Option(False, "--json", help="print the counts as one JSON object"),
+    connect: Optional[list[str]] = CONNECT, listen: Optional[list[str]] = LISTEN, zenoh_config: Optional[Path] = ZCONF,
+    mode: Optional[str] = MODE, prefix: str = PREFIX,
+    verbose: bool = typer.Option(False, "--verbose", "-v"),
+) -> None:
+    """The overhead-camera node: ArUco markers (one per robot) -> floor poses -> hsi/robot/N/odom."""
+    from hsi.clock import WallClock
+    from hsi.processes import open_node_bus, run_until_signalled
+    from hsi.tracker.calibration import Calibration
+    from hsi.tracker.node import track
+
+    _logging(verbose)
+    if rate < 0:
+        raise UserError("--rate must be >= 0")
+    Calibration.load(calib)  # a bad file is a one-line error before any session opens
+    net = _net(connect, listen, zenoh_config, mode, prefix, 0.0, 0.0)
+
+    async def main():
+        clock, keys = WallClock(), Keys(prefix)
+        bus = await open_node_bus(net, hub=False, clock=clock)
+        async with bus:
+            bus.declare_presence(keys.alive("tracker"))
+            return await track(source, calib, bus, keys, clock, rate_hz=rate or None, max_frames=max_frames, duration_s=duration)
+
+    stats = run_until_signalled(main())
+    counts = stats.as_dict() if stats is not None else {}
+    print("tracker: " + ", ".join(f"{k} {v}" for k, v in counts.items()) if counts else "tracker: stopped")
+    if as_json:
+        print(json.dumps(counts))
 
 
 def _make_eyes(kind: str, frames: Optional[Path], weights: Optional[Path], fps: float, seed: int = 0):

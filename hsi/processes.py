@@ -80,8 +80,8 @@ async def wait_for_robots(bus: Bus, keys: Keys, count: int, timeout_s: float) ->
 
 
 async def world_node(
-    cfg: WorldConfig, net: TransportConfig, *, seed: int = 0, wire: Wire | None = None, wait_for_robots_s: float = 60.0,
-    out=None,
+    cfg: WorldConfig, net: TransportConfig, *, seed: int = 0, wire: Wire | None = None, also_odom: Wire | None = None,
+    wait_for_robots_s: float = 60.0, out=None,
 ) -> dict:
     """The simulator alone: robots' commands in, odometry out, until all reach the goal or the
     time limit (counted from when every robot is up). Returns the same summary as ``hsi run``."""
@@ -93,7 +93,7 @@ async def world_node(
         recording = asyncio.create_task(recorder.run(bus, keys), name="recorder")
         await wait_for_robots(bus, keys, cfg.swarm.count, wait_for_robots_s)
         world = World(cfg)
-        outcome = await run_world(world, bus, keys, clock, seed=seed, lockstep=False, wire=wire)
+        outcome = await run_world(world, bus, keys, clock, seed=seed, lockstep=False, wire=wire, also_odom=also_odom)
         await asyncio.sleep(0.2)  # the last states in flight
         recording.cancel()
         await asyncio.gather(recording, return_exceptions=True)

@@ -43,11 +43,14 @@ def world_summary(world: subprocess.Popen, timeout: float = 120) -> dict:
     return json.loads(out.strip().splitlines()[-1])
 
 
-def test_five_processes_run_testbed3_to_success():
+@pytest.mark.parametrize("wire", [[], ["--ros2"]], ids=["native", "ros2"])
+def test_five_processes_run_testbed3_to_success(wire):
+    """With --ros2 the world plays ROS 2 TurtleBot3s (CDR Twist in on tb3_N/cmd_vel) and the
+    overhead tracker (odometry on hsi/robot/N/odom); the agents command the tb3 keys."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     with processes() as start:
-        world = start("world", "--world", "testbed3", "--listen", endpoint, "--json")
-        robots = [start("robot", "--id", str(i), "--world", "testbed3", "--connect", endpoint) for i in range(3)]
+        world = start("world", "--world", "testbed3", "--listen", endpoint, "--json", *wire)
+        robots = [start("robot", "--id", str(i), "--world", "testbed3", "--connect", endpoint, *wire) for i in range(3)]
         operator = start("operator", "--world", "testbed3", "--connect", endpoint)
         s = world_summary(world)
         assert s["success"], s

@@ -43,3 +43,17 @@ class NativeWire:
 
     odom_decoder = staticmethod(decoder_for(Odom))
     cmd_vel_decoder = staticmethod(decoder_for(CmdVel))
+
+
+class SplitWire:
+    """Odometry from one wire, commands on another: a real TurtleBot3 steered by the overhead
+    tracker's odometry (ours, in arena coordinates) while its base takes ROS 2 ``cmd_vel``. A
+    robot's own ``odom`` is wheel odometry in its own frame, zeroed at boot: not the arena's."""
+
+    def __init__(self, odom: Wire, cmd_vel: Wire) -> None:
+        self.odom, self.cmd = odom, cmd_vel
+        self.odom_key, self.odom_decoder, self.odom_encoder = odom.odom_key, odom.odom_decoder, odom.odom_encoder
+        self.cmd_vel_key, self.cmd_vel_decoder, self.cmd_vel_encoder = cmd_vel.cmd_vel_key, cmd_vel.cmd_vel_decoder, cmd_vel.cmd_vel_encoder
+
+    def robot_of(self, key: str) -> int | None:
+        return self.cmd.robot_of(key) if self.cmd.robot_of(key) is not None else self.odom.robot_of(key)

@@ -38,7 +38,7 @@ class Outcome:
 
 async def run_world(
     world: World, bus: Bus, keys: Keys, clock: Clock, *, seed: int | None, lockstep: bool | None = None,
-    wire: Wire | None = None, cmd_timeout_s: float = 2.0, command_timeout_s: float = 0.5,
+    wire: Wire | None = None, also_odom: Wire | None = None, cmd_timeout_s: float = 2.0, command_timeout_s: float = 0.5,
     keep_trajectory: bool = True,
 ) -> Outcome:
     """Run the world until every robot is past the goal line or the time limit.
@@ -46,6 +46,8 @@ async def run_world(
     ``lockstep`` (default: on the simulated clock) waits, at most ``cmd_timeout_s`` of wall
     time per tick, for every robot's answer. Without it, a robot that has sent no command for
     ``command_timeout_s`` (on the run's clock) is stopped, as a real base's watchdog would.
+    ``also_odom`` publishes the odometry a second time on another wire (a ROS 2 world also
+    plays the overhead tracker, whose odometry is on our keys).
     """
     cfg, n = world.cfg, world.n
     wire = wire or NativeWire(keys)
@@ -97,7 +99,10 @@ async def run_world(
             vel = world.velocities()
             for i in range(n):
                 x, y, th = poses[i]
-                bus.put(wire.odom_key(i), Odom(robot=i, stamp=stamp, x=x, y=y, theta=th, v=vel[i, 0], omega=vel[i, 1]), wire.odom_encoder)
+                odom = Odom(robot=i, stamp=stamp, x=x, y=y, theta=th, v=vel[i, 0], omega=vel[i, 1])
+                bus.put(wire.odom_key(i), odom, wire.odom_encoder)
+                if also_odom is not None:
+                    bus.put(also_odom.odom_key(i), odom, also_odom.odom_encoder)
             world.measure_clearance(poses)
             if keep_trajectory:
                 traj.append(poses)

@@ -1,0 +1,39 @@
+"""A robot agent on a ROS 2 TurtleBot3's wire: what it publishes, decoded by rosbags itself."""
+
+import asyncio
+
+from rosbags.typesys import Stores, get_typestore
+
+from hsi.clock import WallClock
+from hsi.config import AgentParams, load_world
+from hsi.messages import GestureEvent, Odom
+from hsi.swarm.agent import run_agent
+from hsi.transport import Keys, MemoryHub
+from hsi.transport.ros2 import Ros2Wire
+from hsi.transport.wire import NativeWire, SplitWire
+
+
+async def test_commands_go_to_the_bridge_keys_as_cdr_twists():
+    hub, keys = MemoryHub(), Keys()
+    wire = SplitWire(odom=NativeWire(keys), cmd_vel=Ros2Wire.for_distro("humble"))
+    params = AgentParams.from_world(load_world("testbed3"), 2)
+    raw = []
+    hub.add("tb3_2/cmd_vel", lambda key, payload: raw.append((key, payload)))
+    world = hub.bus()
+    task = asyncio.create_task(run_agent(hub.bus(), keys, params, WallClock(), wire=wire), name="agent-2")
+    try:
+        await asyncio.sleep(0.02)
+        world.put(keys.gesture, GestureEvent(gesture="Peace", stamp=0.0, seq=0))
+        world.put(keys.odom(2), Odom(robot=2, stamp=1.0, x=0.5, y=1.85, theta=0.3))  # heading a bit left of the path
+        async with asyncio.timeout(2.0):
+            while not raw:
+                await asyncio.sleep(0.01)
+    finally:
+        task.cancel()
+        await asyncio.gather(task, return_exceptions=True)
+    key, payload = raw[0]
+    twist = get_typestore(Stores.ROS2_HUMBLE).deserialize_cdr(payload, "geometry_msgs/msg/Twist")
+    assert key == "tb3_2/cmd_vel"
+    assert 0 < twist.linear.x <= 0.15
+    assert twist.angular.z < 0  # turns right, back towards y = 1.85
+    assert twist.linear.y == twist.linear.z == twist.angular.x == twist.angular.y == 0.0
