@@ -102,6 +102,34 @@ def filter_bench(clf: GestureClassifier, data_dir: str | None) -> dict:
     return out
 
 
+def hsi_run_wall_times(data: str | None, repeats: int = 3) -> dict:
+    """`hsi run --world testbed3` as a user types it (zenoh, rendered frames through the classifier),
+    and with real silhouettes (--frames): median wall time of the whole command, and its summary."""
+    import subprocess
+
+    from hsi.vision.dataset import find_data_dir
+
+    out = {}
+    try:
+        frames = find_data_dir(data)
+    except DatasetError:
+        frames = None
+    for name, extra in (("rendered", []), ("real_frames", ["--frames", str(frames)] if frames else None)):
+        if extra is None:
+            out[name] = {"error": "no dataset folder"}
+            continue
+        walls, summary = [], {}
+        for _ in range(repeats):
+            t = time.perf_counter()
+            p = subprocess.run([sys.executable, "-m", "hsi", "run", "--world", "testbed3", "--no-out", "--json", *extra],
+                               capture_output=True, text=True, timeout=300)
+            walls.append(time.perf_counter() - t)
+            summary = json.loads(p.stdout.strip().splitlines()[-1]) if p.returncode == 0 else {"error": p.stderr.strip()}
+        out[name] = {"wall_time_s": round(float(np.median(walls)), 2), "success": summary.get("success"),
+                     "gestures": summary.get("gestures")}
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--weights", default=None)
@@ -140,6 +168,7 @@ def main(argv: list[str] | None = None) -> int:
     res["latency"] = [latency(clf, 1, n), latency(clf, 2, n)]
     res["pipeline"] = pipeline_fps(clf, n)
     res["filter"] = filter_bench(clf, args.data)
+    res["hsi_run"] = hsi_run_wall_times(args.data)
 
     from rich.console import Console
     from rich.table import Table
@@ -172,6 +201,9 @@ def main(argv: list[str] | None = None) -> int:
             continue
         t.add_row(f"filter ({name}): expected / false / missed", f"{f['expected']} / {f['false']} / {f['missed']}")
         t.add_row(f"filter ({name}): latency median / max", f"{f['latency_median_ms']:.0f} / {f['latency_max_ms']:.0f} ms")
+    for name, r in res["hsi_run"].items():
+        value = f"{r['wall_time_s']:.2f} s, {'success' if r['success'] else 'FAILED'}" if "wall_time_s" in r else r["error"]
+        t.add_row(f"hsi run --world testbed3 ({name}), whole command", value)
     Console().print(t)
     out = Path(args.json_out)
     out.parent.mkdir(parents=True, exist_ok=True)
