@@ -44,7 +44,7 @@ async def open_node_bus(net: TransportConfig, *, hub: bool, clock: Clock, wait_s
     ``wait_s`` while the hub is not up yet). ``net.delay_s``/``net.loss`` are injected on receive."""
     from hsi.transport.zenoh_bus import ZenohBus, zenoh_config
 
-    mode = net.mode or ("router" if hub else "client")
+    mode = net.mode or (None if net.zenoh_config else "router" if hub else "client")  # a file says its own mode
     listen = net.listen if net.listen is not None else ([DEFAULT_ENDPOINT] if hub and not net.zenoh_config else None)
     connect = net.connect if net.connect is not None else (None if hub or net.zenoh_config else [DEFAULT_ENDPOINT])
     deadline = time.monotonic() + wait_s

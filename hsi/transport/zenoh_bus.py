@@ -28,14 +28,15 @@ def free_port() -> int:
 
 
 def zenoh_config(
-    mode: str = "peer",
+    mode: str | None = "peer",
     *,
     listen: list[str] | None = None,
     connect: list[str] | None = None,
     file: str | Path | None = None,
     connect_timeout_ms: int | None = 2000,
 ) -> zenoh.Config:
-    """A zenoh config: from ``file`` when given (taken as the user wrote it), else built here.
+    """A zenoh config: from ``file`` when given (taken as the user wrote it; ``mode``, ``listen``
+    and ``connect`` override it only when not None), else built here.
 
     A built config never scouts by multicast and never listens on every interface: a peer
     or router with no ``listen`` listens on an ephemeral port of 127.0.0.1 only.
@@ -49,9 +50,12 @@ def zenoh_config(
         conf = zenoh.Config()
         conf.insert_json5("scouting/multicast/enabled", "false")
         conf.insert_json5("scouting/delay", "0")
-    conf.insert_json5("mode", json.dumps(mode))
-    if listen is None and file is None and mode != "client":
-        listen = ["tcp/127.0.0.1:0"]
+    if mode is not None:
+        conf.insert_json5("mode", json.dumps(mode))
+    elif file is None:
+        raise ValueError("a zenoh mode is needed when no config file gives one")
+    if listen is None and file is None:
+        listen = [] if mode == "client" else ["tcp/127.0.0.1:0"]  # zenoh's own default is every interface
     if listen is not None:
         conf.insert_json5("listen/endpoints", json.dumps(listen))
     if connect is not None:

@@ -1,0 +1,42 @@
+"""The zenoh configurations users get: never multicast, never every interface."""
+
+import json
+from pathlib import Path
+
+import pytest
+import zenoh
+
+from hsi.transport.zenoh_bus import zenoh_config
+
+def endpoints(conf: zenoh.Config, key: str) -> list[str]:
+    """The endpoints that apply to the config's own mode (zenoh keeps a list per mode by default)."""
+    value = json.loads(conf.get_json(key))
+    return value if isinstance(value, list) else value.get(json.loads(conf.get_json("mode")), [])
+
+
+FILES = sorted((Path(__file__).parents[2] / "configs" / "zenoh").glob("*.json5"))
+
+
+def test_there_are_shipped_configs():
+    assert {f.name for f in FILES} >= {"hub.json5", "robot.json5"}
+
+
+@pytest.mark.parametrize("path", FILES, ids=lambda p: p.name)
+def test_shipped_configs_scout_no_multicast_and_stay_on_loopback(path):
+    conf = zenoh.Config.from_file(str(path))
+    assert json.loads(conf.get_json("scouting/multicast/enabled")) is False
+    for key in ("listen/endpoints", "connect/endpoints"):
+        assert all("127.0.0.1" in e for e in endpoints(conf, key)), key
+
+
+@pytest.mark.parametrize("mode", ["peer", "client", "router"])
+def test_built_configs_scout_no_multicast_and_listen_on_loopback_only(mode):
+    conf = zenoh_config(mode)
+    assert json.loads(conf.get_json("scouting/multicast/enabled")) is False
+    assert all(e.startswith("tcp/127.0.0.1:") for e in endpoints(conf, "listen/endpoints"))
+
+
+def test_a_file_keeps_its_own_mode_unless_told(tmp_path):
+    conf = zenoh_config(None, file=FILES[0])
+    assert json.loads(conf.get_json("mode")) == json.loads(zenoh.Config.from_file(str(FILES[0])).get_json("mode"))
+    assert json.loads(zenoh_config("peer", file=FILES[0]).get_json("mode")) == "peer"
