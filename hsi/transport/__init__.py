@@ -22,32 +22,27 @@ async def local_network(cfg: TransportConfig) -> AsyncIterator[Callable[[], Bus]
     Every bus opened through it is closed on exit, the hub last.
     """
     buses: list[Bus] = []
+    hub_bus: Bus | None = None
     if cfg.kind == "memory":
         hub = MemoryHub()
 
         def open_bus() -> Bus:
             buses.append(MemoryBus(hub))
             return buses[-1]
+    else:
+        from hsi.transport.zenoh_bus import ZenohBus, free_port, zenoh_config
 
-        try:
-            yield open_bus
-        finally:
-            for bus in reversed(buses):
-                await bus.close()
-        return
+        endpoint = f"tcp/127.0.0.1:{free_port()}"
+        hub_bus = ZenohBus(zenoh_config("router", listen=[endpoint], file=cfg.zenoh_config))
 
-    from hsi.transport.zenoh_bus import ZenohBus, free_port, zenoh_config
-
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    hub = ZenohBus(zenoh_config("router", listen=[endpoint], file=cfg.zenoh_config))
-
-    def open_bus() -> Bus:
-        buses.append(ZenohBus(zenoh_config("client", connect=[endpoint])))
-        return buses[-1]
+        def open_bus() -> Bus:
+            buses.append(ZenohBus(zenoh_config("client", connect=[endpoint])))
+            return buses[-1]
 
     try:
         yield open_bus
     finally:
         for bus in reversed(buses):
             await bus.close()
-        await hub.close()
+        if hub_bus is not None:
+            await hub_bus.close()
