@@ -38,6 +38,7 @@ class RobotConfig(Frozen):
     v0: float = Field(0.15, gt=0, description="m/s, the constant forward speed of the paper's controller")
     kp: float = Field(4.0, gt=0, description="1/s, heading gain: omega = kp * heading error")
     slow_turns: bool = Field(True, description="scale v0 by max(cos(heading error), 0); false = the paper's constant v0")
+    predict_latency: bool = Field(False, description="steer from the pose predicted for when the command lands (dead reckoning over the odometry's age)")
     accept_radius: float = Field(0.05, gt=0, description="m, a waypoint counts as reached within this distance")
     waypoints: int = Field(10, ge=1, description="M: waypoints between the robot and the goal line")
     arm_timeout_s: float = Field(5.0, gt=0, description="s, an armed Fist without C or L expires after this")

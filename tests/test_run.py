@@ -112,7 +112,7 @@ async def test_half_a_second_of_delay_with_the_slow_network_profile():
     world = load_world("testbed3", robot="burger-slow-network")
     s = await run(RunOptions(world=world, transport=TransportConfig(kind="memory"), delay_s=0.5))
     assert s["success"], s
-    assert s["sim_time_s"] > 40  # slower robots: the paper's remedy too
+    assert s["gestures"] == planned_gestures(load_world("testbed3"))  # the whole plan, despite a 1 s-late operator
 
 
 async def test_lost_gestures_are_recovered_from_the_operators_log():
@@ -122,3 +122,15 @@ async def test_lost_gestures_are_recovered_from_the_operators_log():
     # through the wall with every robot in step (the last step may be cut short: the run ends
     # when all robots are past the goal line)
     assert s["gestures"][:5] == planned_gestures(load_world("testbed3"))[:5]
+
+
+async def test_latency_compensation_keeps_the_burger_at_full_speed_under_delay():
+    def world(predict):
+        w = load_world("testbed3")
+        return w.model_copy(update={"robot": w.robot.model_copy(update={"predict_latency": predict, "stale_odom_s": 2.0})})
+
+    paper = await run(RunOptions(world=world(False), transport=TransportConfig(kind="memory"), delay_s=0.5))
+    ours = await run(RunOptions(world=world(True), transport=TransportConfig(kind="memory"), delay_s=0.5))
+    assert not paper["success"]  # the control: v0 = 0.15 m/s, kp = 4 oscillates in a 1 s loop
+    assert ours["success"], ours
+    assert ours["gestures"][:5] == planned_gestures(load_world("testbed3"))[:5]  # through the wall as planned

@@ -16,6 +16,7 @@ from hsi.config import AgentParams
 from hsi.messages import CmdVel, GestureEvent, Mode, Odom, RobotState
 from hsi.swarm import cohesion, grammar
 from hsi.swarm.controller import unicycle
+from hsi.swarm.predict import CommandHistory
 from hsi.swarm.waypoints import Point, advance, waypoints
 from hsi.transport import Bus, Keys
 from hsi.transport.wire import NativeWire, Wire
@@ -40,6 +41,7 @@ class RobotAgent:
         self.index = 0
         self.stale = False
         self.last_cause = "start"
+        self.sent = CommandHistory()
 
     # -- decisions ---------------------------------------------------------------------------
     @property
@@ -89,20 +91,31 @@ class RobotAgent:
             self.stale, self.last_cause, changed = stale, "odom stale" if stale else "odom back", True
         return changed
 
-    def on_odom(self, odom: Odom) -> tuple[float, float]:
-        """New odometry: returns the (v, omega) command to send."""
+    def on_odom(self, odom: Odom, now: float | None = None) -> tuple[float, float]:
+        """New odometry (``now``: this agent's clock, for latency compensation): returns the
+        (v, omega) command to send."""
         self.pose, self.odom_stamp = (odom.x, odom.y, odom.theta), odom.stamp
+        now = odom.stamp if now is None else now
         if not self.planned_from_pose:
             self.planned_from_pose = True
             if not self.done:
                 self.path, self.index = self._plan(odom.x), 0
+        v, omega = self._command(now)
+        self.sent.record(now, v, omega)
+        return v, omega
+
+    def _command(self, now: float) -> tuple[float, float]:
         if self.seq.mode is not Mode.MOVING or self.done:
             return 0.0, 0.0
-        self.index = advance(self.index, odom.x, odom.y, self.path, self.p.controller.accept_radius)
+        pose = self.pose
+        if self.p.controller.predict_latency:
+            lag = max(0.0, now - self.odom_stamp)
+            pose = self.sent.predict(pose, self.odom_stamp, now, lag)
+        self.index = advance(self.index, pose[0], pose[1], self.path, self.p.controller.accept_radius)
         if self.done:
             self.last_cause = "goal"
             return 0.0, 0.0
-        return self.control(self.pose, self.path[self.index])
+        return self.control(pose, self.path[self.index])
 
     def state(self, stamp: float) -> RobotState:
         x, y, _ = self.pose or (self.p.start_x, self.path[0][1], 0.0)
@@ -204,7 +217,7 @@ async def run_agent(
                 bus.stats.invalid[key] += 1  # odometry for somebody else on my key
                 continue
             else:
-                command(msg.stamp, *agent.on_odom(msg))
+                command(msg.stamp, *agent.on_odom(msg, clock.now()))
             agent.on_tick(clock.now())
             publish_state()
     finally:
