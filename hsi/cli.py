@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Optional
 
 import typer
+from pydantic import ValidationError
 
 from hsi.config import ConfigError, TransportConfig, load_world
 from hsi.operator.plan import PlanError, parse_plan
@@ -118,14 +119,17 @@ def _net(connect, listen, zenoh_config, mode, prefix, delay, loss) -> TransportC
         raise UserError("--delay must be >= 0 and --loss in [0, 1)")
     if zenoh_config is not None and not Path(zenoh_config).is_file():
         raise UserError(f"zenoh config file not found: {zenoh_config}")
+    if mode not in (None, "peer", "client", "router"):
+        raise UserError(f"unknown zenoh mode {mode!r}; use peer, client or router")
     for endpoint in (connect or []) + (listen or []):
         if "/" not in endpoint:
             raise UserError(f"bad zenoh endpoint {endpoint!r}: use e.g. tcp/127.0.0.1:7447")
     try:
         return TransportConfig(kind="zenoh", connect=connect or None, listen=listen or None,
                                zenoh_config=zenoh_config, mode=mode, prefix=prefix, delay_s=delay, loss=loss)
-    except ValueError as e:
-        raise UserError(str(e).splitlines()[-1]) from None
+    except ValidationError as e:
+        err = e.errors()[0]
+        raise UserError(f"--{err['loc'][0]}: {err['msg']}") from None
 
 
 CONNECT = typer.Option(None, "--connect", help="zenoh endpoint to connect to (repeatable) [default for all but world: tcp/127.0.0.1:7447]")

@@ -86,19 +86,24 @@ def throughput(n: int, sim_seconds: float) -> dict:
             "late_ticks": s["late_ticks"]}
 
 
-def five_processes() -> dict:
+def five_processes(delay: float = 0.0) -> dict:
+    """World, three robots and the operator; with ``delay``, every process delays what it
+    receives and the robots use the slow-network profile."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
+    net = ["--connect", endpoint, "--delay", str(delay)]
+    profile = ["--robot", "burger-slow-network"] if delay else []
     started = time.perf_counter()
-    world = hsi("world", "--world", "testbed3", "--listen", endpoint, "--json")
-    others = [hsi("robot", "--id", str(i), "--world", "testbed3", "--connect", endpoint) for i in range(3)]
-    others.append(hsi("operator", "--world", "testbed3", "--connect", endpoint))
+    world = hsi("world", "--world", "testbed3", "--listen", endpoint, "--delay", str(delay), "--json")
+    others = [hsi("robot", "--id", str(i), "--world", "testbed3", *net, *profile) for i in range(3)]
+    others.append(hsi("operator", "--world", "testbed3", *net))
     try:
         out, _ = world.communicate(timeout=180)
         wall = time.perf_counter() - started
         s = json.loads(out.strip().splitlines()[-1])
     finally:
         stop(world, *others)
-    return {"success": s["success"], "wall_time_s": round(wall, 2), "sim_time_s": s["sim_time_s"]}
+    return {"delay_s": delay, "success": s["success"], "wall_time_s": round(wall, 2), "sim_time_s": s["sim_time_s"],
+            "gestures": s["gestures"]}
 
 
 def main() -> None:
@@ -116,9 +121,11 @@ def main() -> None:
     print(f"\n{'robots':>7}{'msgs/s':>10}{'x real time':>13}{'wall s':>9}")
     for r in rows:
         print(f"{r['robots']:>7}{r['messages_per_s']:>10,}{r['realtime_factor']:>13.2f}{r['wall_time_s']:>9.2f}")
-    five = five_processes()
-    print(f"\nfive processes, testbed3 on the wall clock: {'success' if five['success'] else 'FAILED'} "
-          f"in {five['wall_time_s']:.1f} s wall ({five['sim_time_s']:.1f} s of scenario)")
+    five = [five_processes(0.0), five_processes(0.5)]
+    for f in five:
+        print(f"\nfive processes, testbed3 on the wall clock, {f['delay_s']:g} s delay per message: "
+              f"{'success' if f['success'] else 'FAILED'} in {f['wall_time_s']:.1f} s wall ({f['sim_time_s']:.1f} s of scenario, "
+              f"{len(f['gestures'])} gestures)")
     result = {"round_trip": rtt, "world_throughput": rows, "five_processes": five}
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(result, indent=2) + "\n")
