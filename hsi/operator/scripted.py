@@ -10,7 +10,7 @@ from collections import deque
 
 from hsi.clock import Clock
 from hsi.config import Operator
-from hsi.messages import GestureEvent, Odom
+from hsi.messages import GestureEvent
 from hsi.operator.eyes import Eyes
 from hsi.operator.plan import PlanStep
 from hsi.transport import Bus, Keys

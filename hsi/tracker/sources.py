@@ -21,30 +21,13 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Iterator
 
-import cv2
 import numpy as np
 
-from hsi.config import ConfigError
-
-
-IMAGE_SUFFIXES = frozenset({".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm", ".ppm"})
+from hsi.camera import IMAGE_SUFFIXES, SourceError, open_capture, read_frames, read_image
 
 Frame = np.ndarray | None
 
-
-class SourceError(ConfigError):
-    """A frame source that cannot be opened or has stopped delivering (one-line message)."""
-
-
-def read_image(path: Path) -> Frame:
-    """One image file as BGR, or None when it is missing, truncated or not an image."""
-    try:
-        data = np.fromfile(str(path), dtype=np.uint8)
-    except OSError:
-        return None
-    # imdecode (not imread): same decoders, but no path encoding issues, and a corrupt file
-    # gives None instead of a half-decoded picture.
-    return cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
+__all__ = ["Frame", "SourceError", "capture_frames", "folder_frames", "open_source", "read_image"]
 
 
 def folder_frames(folder: Path) -> Iterator[Frame]:
@@ -61,35 +44,8 @@ def capture_frames(
     """Frames of a video file (``live=False``: ends at the first failed read) or a camera
     (``live=True``: a failed read yields None; ``max_failures`` in a row raise `SourceError`).
     Opened now (so a bad target fails here), read lazily."""
-    timeouts = [cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, int(open_timeout_s * 1000),
-                cv2.CAP_PROP_READ_TIMEOUT_MSEC, int(read_timeout_s * 1000)]
-    what = f"camera {target}" if live else str(target)
-    cap = cv2.VideoCapture(target, cv2.CAP_ANY, timeouts)
-    if not cap.isOpened():
-        cap.release()
-        raise SourceError(f"cannot open {what}")
-    if live:
-        cap.set(cv2.CAP_PROP_BUFFERSIZE, 1)  # where supported: the newest frame, not a queued one
-    return _read(cap, what, live, max_failures)
-
-
-def _read(cap: cv2.VideoCapture, what: str, live: bool, max_failures: int) -> Iterator[Frame]:
-    try:
-        failures = 0
-        while True:
-            ok, frame = cap.read()
-            if ok and frame is not None:
-                failures = 0
-                yield frame
-                continue
-            if not live:
-                return
-            failures += 1
-            if failures >= max_failures:
-                raise SourceError(f"{what}: no frame in {failures} reads in a row")
-            yield None
-    finally:
-        cap.release()
+    cap = open_capture(target, open_timeout_s=open_timeout_s, read_timeout_s=read_timeout_s)
+    return read_frames(cap, f"camera {target}" if live else str(target), live=live, max_failures=max_failures)
 
 
 def open_source(spec: str) -> Iterator[Frame]:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 
 from hsi.vision.classifier import GestureClassifier
 from hsi.vision.config import TrainConfig

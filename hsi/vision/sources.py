@@ -19,11 +19,8 @@ from typing import Iterator, Protocol
 import numpy as np
 
 from hsi import GESTURES
+from hsi.camera import SourceError, open_capture, read_frames  # one error for every frame source
 from hsi.vision.dataset import iter_images, label_from_path, read_image, label_of
-
-
-class SourceError(ValueError):
-    """A frame source could not be opened; the message is one line."""
 
 
 @dataclass(frozen=True)
@@ -54,7 +51,7 @@ class _Closing:
 
 
 class CaptureSource(_Closing):
-    """A `cv2.VideoCapture`: a camera index or a video file."""
+    """A camera index or a video file (opened and read by `hsi.camera`, with bounded waits)."""
 
     def __init__(self, target: int | str, *, width: int | None = None, height: int | None = None,
                  max_frames: int | None = None) -> None:
@@ -63,10 +60,8 @@ class CaptureSource(_Closing):
         self.is_camera = isinstance(target, int)
         if not self.is_camera and not Path(target).is_file():
             raise SourceError(f"video file not found: {target}")
-        self._cap = cv2.VideoCapture(target)
-        if not self._cap.isOpened():
-            what = f"camera {target}" if self.is_camera else f"video {target}"
-            raise SourceError(f"could not open {what}")
+        self._what = f"camera {target}" if self.is_camera else f"video {target}"
+        self._cap = open_capture(target)
         if width:
             self._cap.set(cv2.CAP_PROP_FRAME_WIDTH, width)
         if height:
@@ -78,10 +73,11 @@ class CaptureSource(_Closing):
     def __iter__(self) -> Iterator[Frame]:
         t0 = time.monotonic()
         n = 0
-        while self.max_frames is None or n < self.max_frames:
-            ok, img = self._cap.read()
-            if not ok or img is None:
+        for img in read_frames(self._cap, self._what, live=self.is_camera):
+            if self.max_frames is not None and n >= self.max_frames:
                 return
+            if img is None:  # a camera hiccup: the next read may work
+                continue
             t = time.monotonic() - t0 if self.is_camera else n / self.fps
             yield Frame(img, t)
             n += 1

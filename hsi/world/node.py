@@ -10,13 +10,12 @@ from __future__ import annotations
 
 import asyncio
 import logging
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from hsi.clock import Clock
-from hsi.messages import CmdVel, Odom
+from hsi.messages import Odom
 from hsi.transport import Bus, Keys
 from hsi.transport.wire import NativeWire, Wire
 from hsi.world.sim import World
