@@ -25,7 +25,7 @@ def test_run_prints_a_summary_and_json_last(tmp_path):
 
 
 def test_a_failed_scenario_still_exits_zero():
-    p = hsi("run", "--world", "testbed3", "--transport", "memory", "--plan", "0:Peace", "--json", "--no-out")
+    p = hsi("run", "--world", "testbed3", "--transport", "memory", "--plan", "0:Peace", "--eyes", "label", "--json", "--no-out")
     assert p.returncode == 0, p.stderr
     assert json.loads(p.stdout.strip().splitlines()[-1])["success"] is False
 
