@@ -26,30 +26,40 @@ class FrameEyes(Protocol):
     def see_frame(self, frame: np.ndarray, t: float) -> list[Detection]: ...
 
 
-async def run_live_operator(bus: Bus, keys: Keys, frames: Iterator, eyes: FrameEyes, *, frame_timeout_s: float = 5.0) -> int:
-    """Publishes what the eyes see in ``frames`` (objects with ``.image``) until the source
-    ends; returns the number of events. A source that yields nothing for ``frame_timeout_s``
-    is taken as ended."""
+async def run_live_operator(
+    bus: Bus, keys: Keys, frames: Iterator, eyes: FrameEyes, *, pace: bool | None = None, frame_timeout_s: float = 5.0
+) -> int:
+    """Publishes what the eyes see in ``frames`` (objects with ``.image`` and ``.t``, seconds
+    since the source started) until the source ends; returns the number of events.
+
+    A recording (``pace``, default: any source that is not a camera) is played at its own speed,
+    as if a person were in front of the camera. A source that yields nothing for
+    ``frame_timeout_s`` is taken as ended.
+    """
     source, seq, shown = uuid.uuid4().hex[:12], 0, []
     bus.declare_presence(keys.alive("operator"))
     bus.serve(keys.gesture_log, lambda: json.dumps(shown).encode())
+    pace = not getattr(frames, "is_camera", False) if pace is None else pace
     it = iter(frames)
     t0 = time.time()
 
-    def next_events() -> list[Detection] | None:  # on a worker thread
+    def next_events() -> tuple[float, list[Detection]] | None:  # on a worker thread
         frame = next(it, None)
         if frame is None:
             return None
-        return eyes.see_frame(frame.image, time.time() - t0)
+        return frame.t, eyes.see_frame(frame.image, frame.t)
 
     while True:
         try:
-            dets = await asyncio.wait_for(asyncio.to_thread(next_events), frame_timeout_s)
+            item = await asyncio.wait_for(asyncio.to_thread(next_events), frame_timeout_s)
         except TimeoutError:
             log.warning("no frame for %.0f s: stopping", frame_timeout_s)
             break
-        if dets is None:
+        if item is None:
             break
+        t, dets = item
+        if pace:
+            await asyncio.sleep(max(0.0, t0 + t - time.time()))
         for det in dets:
             event = GestureEvent(gesture=det.gesture, stamp=t0 + det.t, seq=seq, confidence=det.confidence, source=source)
             shown.append(event.model_dump())
