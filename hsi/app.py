@@ -157,14 +157,16 @@ def write_outputs(out: Path, cfg: WorldConfig, outcome, recorder: Recorder, worl
     from hsi.world.draw import draw_run, save_png
 
     out.mkdir(parents=True, exist_ok=True)
-    events = sorted(recorder.gestures + recorder.states + world.metrics.events + outcome.extra.get("presence", []),
-                    key=lambda e: e["t"])
+    # messages carry stamps on the run's clock (Unix time on the wall clock); the world counts
+    # from its start: one time axis, seconds since the world started
+    on_clock = recorder.gestures + recorder.states + outcome.extra.get("presence", [])
+    events = [e | {"t": round(e["t"] - outcome.t0, 4)} for e in on_clock] + world.metrics.events
+    events.sort(key=lambda e: e["t"])
     with (out / "events.jsonl").open("w") as f:
         for e in events:
             f.write(json.dumps(e) + "\n")
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    effects = [s for s in recorder.states]
-    save_png(out / "trajectory.png", draw_run(cfg, outcome.trajectory, effects, world.metrics.events))
+    save_png(out / "trajectory.png", draw_run(cfg, outcome.trajectory, recorder.states, world.metrics.events))
 
 
 def default_out(world: str) -> Path:

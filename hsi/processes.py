@@ -99,7 +99,7 @@ async def world_node(
         await asyncio.gather(recording, return_exceptions=True)
         summary = summarise(cfg, world, outcome, recorder, [bus], started=started) | {
             "transport": "zenoh", "realtime": True, "seed": seed, "delay_s": net.delay_s, "loss": net.loss,
-            "presence": outcome.extra.get("presence", []),
+            "presence": [p | {"t": round(p["t"] - outcome.t0, 3)} for p in outcome.extra.get("presence", [])],
         }
         if out is not None:
             summary["out"] = str(out)

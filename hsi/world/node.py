@@ -32,6 +32,7 @@ class Outcome:
     trajectory: np.ndarray  # (T, N, 3) poses at every odometry tick
     times: np.ndarray  # (T,) s
     late_ticks: int = 0  # lockstep ticks where some robot did not answer in time
+    t0: float = 0.0  # s on the run's clock when the world started (times above count from it)
     extra: dict = field(default_factory=dict)
 
 
@@ -136,5 +137,6 @@ async def run_world(
         trajectory=np.array(traj) if traj else final[None],
         times=np.array(times),
         late_ticks=late,
+        t0=t0,
         extra={"presence": presence_events},
     )
