@@ -13,7 +13,7 @@ install: $(STAMP)
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install --quiet --disable-pip-version-check -e '.[test,ros2]'
+	$(BIN)/pip install --quiet --disable-pip-version-check -e '.[vision,ros2,test]'
 	touch $(STAMP)
 
 run: $(STAMP)

@@ -331,6 +331,12 @@ def main() -> None:
     except (UserError, ConfigError, PlanError, ConnectionError) as e:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(2)
+    except ModuleNotFoundError as e:
+        extra = {"torch": "vision", "rosbags": "ros2"}.get((e.name or "").split(".")[0])
+        if extra is None:
+            raise
+        print(f"error: this needs {e.name}, in the optional '{extra}' extra: pip install -e '.[{extra}]'", file=sys.stderr)
+        sys.exit(2)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         sys.exit(130)
