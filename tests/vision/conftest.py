@@ -9,12 +9,12 @@ from hsi.vision.dataset import DatasetError, find_data_dir
 
 @pytest.fixture(scope="session")
 def data_dir():
-    """The real silhouettes ($HSI_DATA or ../shared/datasets/silhouettes); tests that need them
-    are skipped only where the dataset is not on disk at all."""
+    """The real silhouettes ($HSI_DATA or ../shared/datasets/silhouettes). Missing data fails the
+    tests that need it (a skip would hide a broken set-up); point HSI_DATA at the folder."""
     try:
         return find_data_dir()
     except DatasetError as e:
-        pytest.skip(str(e))
+        pytest.fail(str(e), pytrace=False)
 
 
 @pytest.fixture(scope="session")
