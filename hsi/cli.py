@@ -281,6 +281,32 @@ def track_cmd(
         print(json.dumps(counts))
 
 
+@app.command("status")
+def status_cmd(
+    duration: float = typer.Option(2.0, "--duration", help="s to listen for robot states"),
+    as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
+    connect: Optional[list[str]] = CONNECT, zenoh_config: Optional[Path] = ZCONF, mode: Optional[str] = MODE,
+    prefix: str = PREFIX,
+) -> None:
+    """Who is up (world, operator, robots, tracker), what each robot last said, and the gestures so far."""
+    from hsi.processes import run_until_signalled, status_node
+
+    if not 0 < duration <= 600:
+        raise UserError("--duration must be in (0, 600] s")
+    net = _net(connect, None, zenoh_config, mode, prefix, 0.0, 0.0)
+    report = run_until_signalled(status_node(net, duration_s=duration))
+    if report is None:
+        return
+    if as_json:
+        print(json.dumps(report))
+        return
+    print(f"up: {', '.join(report['alive']) or 'nobody'}")
+    for robot, st in sorted(report["states"].items()):
+        print(f"  robot {robot}: {st['mode']}, cohesion step {st['cohesion_step']}, spacing {st['spacing']:.2f} m, "
+              f"at ({st['x']:.2f}, {st['y']:.2f}) m, last cause {st['cause']}")
+    print(f"gestures so far: {' '.join(report['gestures']) or '(none)'}")
+
+
 def _make_eyes(kind: str, frames: Optional[Path], weights: Optional[Path], fps: float, seed: int = 0):
     from hsi.operator.eyes import LabelEyes
 

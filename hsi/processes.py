@@ -16,6 +16,7 @@ the wall clock; SIGINT or SIGTERM stops it cleanly (tokens withdrawn, sessions c
 from __future__ import annotations
 
 import asyncio
+import json
 import logging
 import signal
 import time
@@ -24,6 +25,7 @@ from typing import Awaitable, TypeVar
 from hsi.app import Recorder, summarise, write_outputs
 from hsi.clock import Clock, WallClock
 from hsi.config import AgentParams, TransportConfig, WorldConfig
+from hsi.messages import RobotState
 from hsi.operator.eyes import Eyes
 from hsi.operator.plan import parse_plan
 from hsi.operator.scripted import run_scripted_operator
@@ -90,6 +92,7 @@ async def world_node(
     bus = await open_node_bus(net, hub=True, clock=clock, seed=seed)
     recorder = Recorder()
     try:
+        bus.declare_presence(keys.alive("world"))  # up while it waits for the robots, too
         recording = asyncio.create_task(recorder.run(bus, keys), name="recorder")
         await wait_for_robots(bus, keys, cfg.swarm.count, wait_for_robots_s)
         world = World(cfg)
@@ -128,6 +131,45 @@ async def operator_node(cfg: WorldConfig, net: TransportConfig, eyes: Eyes, *, w
         await wait_for_robots(bus, keys, cfg.swarm.count, 60.0)
         await run_scripted_operator(bus, keys, clock, parse_plan(cfg.plan), eyes, cfg.operator,
                                     robots=cfg.swarm.count, wire=wire)
+    finally:
+        await bus.close()
+
+
+async def status_node(net: TransportConfig, *, duration_s: float = 2.0) -> dict:
+    """Who is up and what each robot says: the liveliness tokens present, each agent's current
+    state (asked for, then any change within ``duration_s``), and the operator's gesture log."""
+    clock, keys = WallClock(), Keys(net.prefix)
+    bus = await open_node_bus(net, hub=False, clock=clock, wait_s=5.0)
+    try:
+        alive: dict[str, bool] = {}
+        states: dict[int, dict] = {}
+        tokens = bus.watch_presence(keys.alive("**"))
+        inbox = bus.subscribe({keys.state("*"): RobotState})
+        log_replies = await bus.query(keys.gesture_log, timeout_s=1.0)
+        for payload in await bus.query(keys.state("*"), timeout_s=1.0):  # every agent's current state
+            try:
+                st = RobotState.model_validate_json(payload)
+                states[st.robot] = st.model_dump(mode="json")
+            except ValueError:
+                pass
+        deadline = time.monotonic() + duration_s
+        while (left := deadline - time.monotonic()) > 0:
+            try:
+                async with asyncio.timeout(min(left, 0.1)):
+                    await asyncio.sleep(0.05)
+            except TimeoutError:
+                pass
+            while (item := tokens.get_nowait()) is not None:
+                alive[item[1].key.removeprefix(keys.alive("")).strip("/")] = item[1].alive
+            while (item := inbox.get_nowait()) is not None:
+                states[item[1].robot] = item[1].model_dump(mode="json")
+        gestures = []
+        for payload in log_replies:
+            try:
+                gestures = [e["gesture"] for e in json.loads(payload)]
+            except (ValueError, TypeError, KeyError):
+                pass
+        return {"alive": sorted(k for k, up in alive.items() if up), "states": states, "gestures": gestures}
     finally:
         await bus.close()
 

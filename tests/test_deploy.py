@@ -93,3 +93,21 @@ def test_bad_endpoints_and_missing_hub_are_one_line_errors():
     p = subprocess.run([sys.executable, "-m", "hsi", "robot", "--id", "7", "--world", "testbed3"],
                        capture_output=True, text=True, timeout=30)
     assert p.returncode == 2 and "out of range" in p.stderr
+
+
+def test_status_reports_who_is_up():
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    with processes() as start:
+        world = start("world", "--world", "testbed3", "--listen", endpoint, "--wait", "60")
+        start("robot", "--id", "0", "--world", "testbed3", "--connect", endpoint)
+        start("robot", "--id", "2", "--world", "testbed3", "--connect", endpoint)
+        time.sleep(3)
+        p = subprocess.run([sys.executable, "-m", "hsi", "status", "--connect", endpoint, "--json", "--duration", "1"],
+                           capture_output=True, text=True, timeout=30)
+        assert p.returncode == 0, p.stderr
+        report = json.loads(p.stdout.strip().splitlines()[-1])
+        assert report["alive"] == ["robot/0", "robot/2", "world"]
+        assert sorted(report["states"]) == ["0", "2"]  # asked for: JSON keys
+        assert {st["mode"] for st in report["states"].values()} == {"stopped"}  # waiting for Peace
+        assert report["gestures"] == []  # no operator yet
+        assert world.poll() is None  # still waiting for robot 1

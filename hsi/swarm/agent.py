@@ -176,6 +176,7 @@ async def run_agent(
     me = params.robot
     wire = wire or NativeWire(keys)
     bus.declare_presence(keys.alive("robot", me))
+    bus.serve(keys.state(me), lambda: agent.state(clock.now()).encode())  # for `hsi status`: read only
     inbox = bus.subscribe({keys.gesture: GestureEvent, wire.odom_key(me): wire.odom_decoder})
     seen = replay(agent, await bus.query(keys.gesture_log, join_timeout_s))
     if seen:
