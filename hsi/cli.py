@@ -281,6 +281,21 @@ def track_cmd(
         print(json.dumps(counts))
 
 
+@app.command("hub")
+def hub_cmd(
+    listen: Optional[list[str]] = LISTEN, zenoh_config: Optional[Path] = ZCONF, mode: Optional[str] = MODE,
+    prefix: str = PREFIX,
+) -> None:
+    """A zenoh router for a real testbed (where no simulated world is the hub), until Ctrl-C."""
+    from hsi.processes import hub_node, run_until_signalled
+
+    net = _net(None, listen, zenoh_config, mode, prefix, 0.0, 0.0)
+    where = "as its config file says" if net.zenoh_config and not net.listen else f"on {', '.join(net.listen or ['tcp/127.0.0.1:7447'])}"
+    print(f"hub: listening {where}", flush=True)
+    run_until_signalled(hub_node(net))
+    print("hub: stopped")
+
+
 @app.command("status")
 def status_cmd(
     duration: float = typer.Option(2.0, "--duration", help="s to listen for robot states"),

@@ -135,6 +135,18 @@ async def operator_node(cfg: WorldConfig, net: TransportConfig, eyes: Eyes, *, w
         await bus.close()
 
 
+async def hub_node(net: TransportConfig) -> None:
+    """A zenoh router and nothing else, until cancelled: the hub of a real testbed, where no
+    simulated world runs (``zenohd`` does the same job)."""
+    clock, keys = WallClock(), Keys(net.prefix)
+    bus = await open_node_bus(net, hub=True, clock=clock)
+    try:
+        bus.declare_presence(keys.alive("hub"))
+        await asyncio.Event().wait()
+    finally:
+        await bus.close()
+
+
 async def status_node(net: TransportConfig, *, duration_s: float = 2.0) -> dict:
     """Who is up and what each robot says: the liveliness tokens present, each agent's current
     state (asked for, then any change within ``duration_s``), and the operator's gesture log."""

@@ -111,3 +111,17 @@ def test_status_reports_who_is_up():
         assert {st["mode"] for st in report["states"].values()} == {"stopped"}  # waiting for Peace
         assert report["gestures"] == []  # no operator yet
         assert world.poll() is None  # still waiting for robot 1
+
+
+def test_a_hub_alone_joins_robots_and_status():
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    with processes() as start:
+        hub = start("hub", "--listen", endpoint)
+        start("robot", "--id", "1", "--world", "testbed3", "--connect", endpoint)
+        time.sleep(2.5)
+        p = subprocess.run([sys.executable, "-m", "hsi", "status", "--connect", endpoint, "--json", "--duration", "0.5"],
+                           capture_output=True, text=True, timeout=30)
+        assert p.returncode == 0, p.stderr
+        assert json.loads(p.stdout.strip().splitlines()[-1])["alive"] == ["hub", "robot/1"]
+        hub.send_signal(signal.SIGTERM)
+        assert hub.wait(timeout=10) == 0
