@@ -6,7 +6,7 @@ ends with the recording. `open_source` turns a command-line spec into one:
 
 | spec                 | source                                                   |
 |----------------------|----------------------------------------------------------|
-| ``0``, ``1``, ...    | camera by index (`cv2.VideoCapture`), never ends by itself |
+| ``0``, ``camera:0``  | camera by index (`cv2.VideoCapture`), never ends by itself |
 | a folder             | its image files in name order                             |
 | an image file        | that one frame                                           |
 | any other file       | a video file, frame by frame                              |
@@ -49,7 +49,15 @@ def capture_frames(
 
 
 def open_source(spec: str) -> Iterator[Frame]:
-    """A frame source from a command-line spec (see the module docstring)."""
+    """A frame source from a command-line spec (see the module docstring). The operator's
+    spelling works too: ``camera:N``, ``video:FILE``, ``folder:DIR``, ``image:FILE``."""
+    kind, sep, arg = spec.partition(":")
+    if sep and kind in ("camera", "video", "folder", "image"):
+        if kind == "camera" and not arg.strip().isdigit():
+            raise SourceError(f"bad camera index {arg!r} in {spec!r} (camera:0, camera:1, ...)")
+        if kind != "camera" and not Path(arg).exists():
+            raise SourceError(f"frame source not found: {arg}")
+        spec = arg
     if spec.strip().isdigit():
         return capture_frames(int(spec), live=True)
     path = Path(spec)

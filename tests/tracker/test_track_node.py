@@ -196,3 +196,17 @@ def test_speed_and_turn_rate_across_the_pi_seam():
     assert odom.v == pytest.approx(0.2, rel=1e-3)
     assert odom.omega == pytest.approx((2 * math.pi - 6.2) / 0.1)
     assert motion.odom(a, 12.0).v == 0.0  # more than max_gap_s later: no difference taken
+
+
+def test_the_operators_source_spelling_works_too(tmp_path):
+    import cv2
+    import numpy as np
+
+    for i in range(3):
+        cv2.imwrite(str(tmp_path / f"f{i}.png"), np.full((20, 20, 3), 40 * i, np.uint8))
+    assert len(list(open_source(f"folder:{tmp_path}"))) == 3
+    assert open_source(f"image:{tmp_path / 'f1.png'}").__next__().shape == (20, 20, 3)
+    with pytest.raises(SourceError, match="bad camera index"):
+        open_source("camera:front")
+    with pytest.raises(SourceError, match="not found"):
+        open_source(f"video:{tmp_path / 'missing.avi'}")
