@@ -109,6 +109,7 @@ class WorldConfig(Frozen):
     dt: float = Field(0.01, gt=0, le=0.1, description="s, physics step")
     odom_rate: float = Field(10.0, gt=0, description="Hz, odometry and control rate")
     time_limit_s: float = Field(240.0, gt=0, description="s of simulated time before the run ends")
+    clearance_every: int = Field(1, ge=1, description="physics steps between two measurements of the minimum clearance")
     goal_tolerance: float = Field(0.08, ge=0, description="m, a robot has reached the goal line within this")
 
     @property

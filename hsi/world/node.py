@@ -103,7 +103,6 @@ async def run_world(
                 bus.put(wire.odom_key(i), odom, wire.odom_encoder)
                 if also_odom is not None:
                     bus.put(also_odom.odom_key(i), odom, also_odom.odom_encoder)
-            world.measure_clearance(poses)
             if keep_trajectory:
                 traj.append(poses)
                 times.append(world.time)

@@ -7,7 +7,8 @@ seconds under a ``(N, 2)`` array of ``(v, omega)`` commands, ``poses()`` returns
 Like the Robotarium simulator it counts, every step: robot-wall, robot-robot and boundary
 contacts (a contact that begins is one collision), actuator-limit violations (commands beyond
 the robot's limits are clipped and counted), and the minimum clearance between a robot's body
-and anything else (sampled at every odometry tick by `measure_clearance`).
+and anything else (every ``clearance_every`` steps: 1 for the testbeds; the big field measures
+every 10th step, at the odometry rate, to keep 1000 robots at real time).
 
 Units: metres, seconds, radians. The arena spans ``[0, length] x [0, width]``; robots travel
 towards +x.
@@ -146,7 +147,7 @@ class World:
         """Place the robots on the start line (seeded jitter); returns their poses."""
         self.close()
         self.rng = np.random.default_rng(seed)
-        self.time, self.metrics = 0.0, Metrics()
+        self.time, self.metrics, self._steps = 0.0, Metrics(), 0
         self._commands[:] = 0.0
         self._build(self.start_poses(self.rng))
         return self.poses()
@@ -171,6 +172,9 @@ class World:
             set_angular_velocity(b, w)
         self.space.step(self.dt)
         self.time += self.dt
+        self._steps += 1
+        if self._steps % self.cfg.clearance_every == 0:
+            self.measure_clearance()
         for i in self._changed:  # contacts began or ended during the step
             self.bodies[i].velocity_func = self._impose[i] if self._contacts[i] > 0 else self._default_velocity
         self._changed.clear()
