@@ -22,8 +22,12 @@ run: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest $(ARGS)
 
-bench: $(STAMP)
+bench: $(STAMP)   # every figure of the README: tables on stdout, JSON under runs/
 	$(BIN)/python scripts/bench_sim.py
+	$(BIN)/python scripts/bench_vision.py
+	$(BIN)/python scripts/bench_transport.py
+	$(BIN)/python scripts/bench_delay.py
+	$(BIN)/python scripts/bench_tracker.py
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache
