@@ -37,6 +37,9 @@ def read_image(path: str | Path) -> np.ndarray | None:
 def open_capture(target: str | int, *, open_timeout_s: float = 5.0, read_timeout_s: float = 2.0) -> cv2.VideoCapture:
     """A camera (an index) or a video file, opened now so a bad target fails here."""
     live = isinstance(target, int)
+    # OpenCV's own warnings for a missing camera ("can't open camera by index") are noise next to
+    # our one-line error; real errors still show.
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
     timeouts = [cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, int(open_timeout_s * 1000),
                 cv2.CAP_PROP_READ_TIMEOUT_MSEC, int(read_timeout_s * 1000)]
     cap = cv2.VideoCapture(target, cv2.CAP_ANY, timeouts)

@@ -69,6 +69,7 @@ def run(
     eyes: str = typer.Option("render", help="how the scripted operator's hand is seen: render (frames through the CNN) or label (no vision)"),
     frames: Optional[Path] = typer.Option(None, help="real silhouettes for the scripted hand: subfolders by label, or dataset file names"),
     weights: Optional[Path] = typer.Option(None, help="classifier weights [default: weights/gesture_squeezenet.pt]"),
+    silhouette: str = typer.Option("threshold", help="for a camera: threshold (the paper's black background) or background (subtraction of the empty scene, learnt from the first 30 frames)"),
     out: Optional[Path] = typer.Option(None, help="output folder [default: runs/<world>-<timestamp>]"),
     no_out: bool = typer.Option(False, "--no-out", help="write no files"),
     as_json: bool = typer.Option(False, "--json", help="print the summary as one JSON object on the last line"),
@@ -87,6 +88,8 @@ def run(
         raise UserError("--delay must be >= 0 and --loss in [0, 1)")
     if eyes not in ("render", "label"):
         raise UserError(f"unknown eyes {eyes!r}; use render or label")
+    if silhouette not in ("threshold", "background"):
+        raise UserError(f"unknown silhouette method {silhouette!r}; use threshold or background")
     if frames is not None and not frames.is_dir():
         raise UserError(f"--frames: not a folder: {frames}")
     cfg = load_world(world, robots=robots, plan=plan, robot=robot)
@@ -100,7 +103,7 @@ def run(
             source = open_source(operator)
         except SourceError as e:
             raise UserError(str(e)) from None
-        live, label = (source, _make_eyes("live", None, weights, source.fps)), operator
+        live, label = (source, _make_eyes("live", None, weights, source.fps, silhouette=silhouette)), operator
     the_eyes = _make_eyes("frames" if frames else eyes, frames, weights, cfg.operator.fps, seed) if live is None else None
     opts = RunOptions(
         world=cfg, transport=TransportConfig(kind=transport), realtime=realtime, seed=seed, delay_s=delay, loss=loss,
@@ -219,6 +222,7 @@ def operator_cmd(
     eyes: str = typer.Option("label", help="for the scripted operator: label (no vision), render (rendered frames through the CNN)"),
     frames: Optional[Path] = typer.Option(None, help="real silhouettes for the scripted operator (subfolders by label, or dataset names)"),
     weights: Optional[Path] = typer.Option(None, help="classifier weights [default: the shipped ones]"),
+    silhouette: str = typer.Option("threshold", help="for a camera: threshold (the paper's black background) or background (subtraction of the empty scene, learnt from the first 30 frames)"),
     trigger: Optional[str] = typer.Option(None, help="plan steps fire on the swarm's 'mean' progress or on the 'last' robot's"),
     connect: Optional[list[str]] = CONNECT, listen: Optional[list[str]] = LISTEN, zenoh_config: Optional[Path] = ZCONF,
     mode: Optional[str] = MODE, prefix: str = PREFIX, delay: float = DELAY, loss: float = LOSS,
@@ -228,6 +232,8 @@ def operator_cmd(
     from hsi.processes import operator_node, run_until_signalled
 
     _logging(verbose)
+    if silhouette not in ("threshold", "background"):
+        raise UserError(f"unknown silhouette method {silhouette!r}; use threshold or background")
     cfg = load_world(world, plan=plan)
     parse_plan(cfg.plan)
     if trigger is not None:
@@ -239,7 +245,7 @@ def operator_cmd(
         the_eyes = _make_eyes("frames" if frames else eyes, frames, weights, cfg.operator.fps)
         run_until_signalled(operator_node(cfg, net, the_eyes))
     else:
-        run_until_signalled(_live(source, net, weights))
+        run_until_signalled(_live(source, net, weights, silhouette))
     print("operator: stopped")
 
 
@@ -322,20 +328,23 @@ def status_cmd(
     print(f"gestures so far: {' '.join(report['gestures']) or '(none)'}")
 
 
-def _make_eyes(kind: str, frames: Optional[Path], weights: Optional[Path], fps: float, seed: int = 0):
+def _make_eyes(kind: str, frames: Optional[Path], weights: Optional[Path], fps: float, seed: int = 0,
+               silhouette: str = "threshold"):
     from hsi.operator.eyes import LabelEyes
 
     if kind == "label":
         return LabelEyes(fps)
+    if silhouette not in ("threshold", "background"):
+        raise UserError(f"unknown silhouette method {silhouette!r}; use threshold or background")
     from hsi.vision.eyes import make_eyes
 
     try:
-        return make_eyes(kind, frames_dir=frames, weights=weights, seed=seed, fps=fps)
+        return make_eyes(kind, frames_dir=frames, weights=weights, seed=seed, fps=fps, silhouette=silhouette)
     except (ValueError, OSError) as e:
         raise UserError(str(e).splitlines()[0]) from None
 
 
-async def _live(spec: str, net: TransportConfig, weights: Optional[Path]) -> None:
+async def _live(spec: str, net: TransportConfig, weights: Optional[Path], silhouette: str) -> None:
     from hsi.clock import WallClock
     from hsi.operator.live import run_live_operator
     from hsi.processes import open_node_bus
@@ -346,7 +355,7 @@ async def _live(spec: str, net: TransportConfig, weights: Optional[Path]) -> Non
         frames = open_source(spec)
     except SourceError as e:
         raise UserError(str(e)) from None
-    eyes = _make_eyes("live", None, weights, frames.fps)
+    eyes = _make_eyes("live", None, weights, frames.fps, silhouette=silhouette)
     bus = await open_node_bus(net, hub=False, clock=WallClock())
     try:
         await run_live_operator(bus, Keys(net.prefix), frames, eyes)

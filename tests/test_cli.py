@@ -77,3 +77,20 @@ def test_help_on_every_command():
     assert p.returncode == 0 and "run" in p.stdout
     p = hsi("run", "--help")
     assert p.returncode == 0 and "--world" in p.stdout and "--transport" in p.stdout
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["run", "--no-out", "--operator", "camera:7"], "cannot open camera 7"),
+        (["operator", "--source", "camera:7"], "cannot open camera 7"),
+        (["operator", "--source", "camera:0", "--silhouette", "chroma"], "unknown silhouette method"),
+        (["run", "--no-out", "--eyes", "telepathy"], "unknown eyes"),
+        (["track", "--source", "camera:7", "--calib", "missing.toml"], "calibration file not found"),
+    ],
+)
+def test_camera_and_vision_errors_are_one_line(args, message):
+    p = hsi(*args)
+    assert p.returncode == 2
+    assert message in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1, p.stderr  # no OpenCV warnings, no traceback
