@@ -70,6 +70,7 @@ def run(
     frames: Optional[Path] = typer.Option(None, help="real silhouettes for the scripted hand: subfolders by label, or dataset file names"),
     weights: Optional[Path] = typer.Option(None, help="classifier weights [default: weights/gesture_squeezenet.pt]"),
     silhouette: str = typer.Option("threshold", help="for a camera: threshold (the paper's black background) or background (subtraction of the empty scene, learnt from the first 30 frames)"),
+    trigger: Optional[str] = typer.Option(None, help="plan steps fire on the swarm's 'mean' progress or on the 'last' robot's"),
     out: Optional[Path] = typer.Option(None, help="output folder [default: runs/<world>-<timestamp>]"),
     no_out: bool = typer.Option(False, "--no-out", help="write no files"),
     as_json: bool = typer.Option(False, "--json", help="print the summary as one JSON object on the last line"),
@@ -92,7 +93,7 @@ def run(
         raise UserError(f"unknown silhouette method {silhouette!r}; use threshold or background")
     if frames is not None and not frames.is_dir():
         raise UserError(f"--frames: not a folder: {frames}")
-    cfg = load_world(world, robots=robots, plan=plan, robot=robot)
+    cfg = _with_trigger(load_world(world, robots=robots, plan=plan, robot=robot), trigger)
     parse_plan(cfg.plan)
     seen_as = f"real frames from {frames}" if frames else "rendered frames" if eyes == "render" else "labels"
     live, label = None, f"scripted, {seen_as}"
@@ -234,12 +235,8 @@ def operator_cmd(
     _logging(verbose)
     if silhouette not in ("threshold", "background"):
         raise UserError(f"unknown silhouette method {silhouette!r}; use threshold or background")
-    cfg = load_world(world, plan=plan)
+    cfg = _with_trigger(load_world(world, plan=plan), trigger)
     parse_plan(cfg.plan)
-    if trigger is not None:
-        if trigger not in ("mean", "last"):
-            raise UserError(f"unknown trigger {trigger!r}; use mean or last")
-        cfg = cfg.model_copy(update={"operator": cfg.operator.model_copy(update={"trigger": trigger})})
     net = _net(connect, listen, zenoh_config, mode, prefix, delay, loss)
     if source == "scripted":
         the_eyes = _make_eyes("frames" if frames else eyes, frames, weights, cfg.operator.fps)
@@ -326,6 +323,14 @@ def status_cmd(
         print(f"  robot {robot}: {st['mode']}, cohesion step {st['cohesion_step']}, spacing {st['spacing']:.2f} m, "
               f"at ({st['x']:.2f}, {st['y']:.2f}) m, last cause {st['cause']}")
     print(f"gestures so far: {' '.join(report['gestures']) or '(none)'}")
+
+
+def _with_trigger(cfg, trigger: Optional[str]):
+    if trigger is None:
+        return cfg
+    if trigger not in ("mean", "last"):
+        raise UserError(f"unknown trigger {trigger!r}; use mean or last")
+    return cfg.model_copy(update={"operator": cfg.operator.model_copy(update={"trigger": trigger})})
 
 
 def _make_eyes(kind: str, frames: Optional[Path], weights: Optional[Path], fps: float, seed: int = 0,
