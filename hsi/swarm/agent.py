@@ -198,8 +198,7 @@ async def run_agent(
         publish_state()
         while True:
             try:
-                async with asyncio.timeout(params.controller.stale_odom_s / 2):
-                    key, msg = await inbox.get()
+                key, msg = await inbox.get(timeout_s=params.controller.stale_odom_s / 2)
             except TimeoutError:  # nothing heard for a while: maybe odometry went stale
                 if agent.on_tick(clock.now()) and agent.stale:
                     command(clock.now(), 0.0, 0.0)

@@ -116,13 +116,31 @@ class Inbox:
             return key, msg
         return None
 
-    async def get(self) -> tuple[str, Message]:
+    async def get(self, timeout_s: float | None = None) -> tuple[str, Message]:
+        """The next valid message; with ``timeout_s``, `TimeoutError` when none comes in time
+        (wall time). Cheaper than wrapping the call in ``asyncio.timeout``: one timer handle, which
+        matters for a thousand agents waiting ten times a second."""
+        if timeout_s is None:
+            while True:
+                item = self.get_nowait()
+                if item is not None:
+                    return item
+                self._ready.clear()
+                await self._ready.wait()
+        deadline = asyncio.get_running_loop().time() + timeout_s
         while True:
             item = self.get_nowait()
             if item is not None:
                 return item
+            left = deadline - asyncio.get_running_loop().time()
+            if left <= 0:
+                raise TimeoutError
             self._ready.clear()
-            await self._ready.wait()
+            timer = asyncio.get_running_loop().call_later(left, self._ready.set)
+            try:
+                await self._ready.wait()
+            finally:
+                timer.cancel()
 
     def __aiter__(self) -> AsyncIterator[tuple[str, Message]]:
         return self._iter()

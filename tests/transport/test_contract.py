@@ -157,3 +157,18 @@ async def test_injected_delay_and_loss(network):
         await asyncio.sleep(0.3)
         got = some.pending()
         assert lossy.stats.lost + got == 200 and 60 < got < 140
+
+
+async def test_get_with_a_timeout(network):
+    async with network() as open_bus:
+        a, b = open_bus(), open_bus()
+        inbox = b.subscribe({K.odom(0): Odom})
+        await settle(network.kind)
+        loop = asyncio.get_running_loop()
+        t = loop.time()
+        with pytest.raises(TimeoutError):
+            await inbox.get(timeout_s=0.2)
+        assert 0.19 <= loop.time() - t < 1.0
+        a.put(K.odom(0), odom(0))
+        _, msg = await inbox.get(timeout_s=2.0)
+        assert msg == odom(0)
