@@ -242,7 +242,12 @@ def operator_cmd(
         the_eyes = _make_eyes("frames" if frames else eyes, frames, weights, cfg.operator.fps)
         run_until_signalled(operator_node(cfg, net, the_eyes))
     else:
-        run_until_signalled(_live(source, net, weights, silhouette))
+        from hsi.processes import live_operator_node
+        from hsi.vision.sources import open_source
+
+        frames = open_source(source)  # a bad spec: one line, before any session opens
+        eyes = _make_eyes("live", None, weights, frames.fps, silhouette=silhouette)
+        run_until_signalled(live_operator_node(frames, eyes, net))
     print("operator: stopped")
 
 
@@ -259,25 +264,15 @@ def track_cmd(
     verbose: bool = typer.Option(False, "--verbose", "-v"),
 ) -> None:
     """The overhead-camera node: ArUco markers (one per robot) -> floor poses -> hsi/robot/N/odom."""
-    from hsi.clock import WallClock
-    from hsi.processes import open_node_bus, run_until_signalled
+    from hsi.processes import run_until_signalled, tracker_node
     from hsi.tracker.calibration import Calibration
-    from hsi.tracker.node import track
 
     _logging(verbose)
     if rate < 0:
         raise UserError("--rate must be >= 0")
     Calibration.load(calib)  # a bad file is a one-line error before any session opens
     net = _net(connect, listen, zenoh_config, mode, prefix, 0.0, 0.0)
-
-    async def main():
-        clock, keys = WallClock(), Keys(prefix)
-        bus = await open_node_bus(net, hub=False, clock=clock)
-        async with bus:
-            bus.declare_presence(keys.alive("tracker"))
-            return await track(source, calib, bus, keys, clock, rate_hz=rate or None, max_frames=max_frames, duration_s=duration)
-
-    stats = run_until_signalled(main())
+    stats = run_until_signalled(tracker_node(source, calib, net, rate_hz=rate or None, max_frames=max_frames, duration_s=duration))
     counts = stats.as_dict() if stats is not None else {}
     print("tracker: " + ", ".join(f"{k} {v}" for k, v in counts.items()) if counts else "tracker: stopped")
     if as_json:
@@ -347,26 +342,6 @@ def _make_eyes(kind: str, frames: Optional[Path], weights: Optional[Path], fps: 
         return make_eyes(kind, frames_dir=frames, weights=weights, seed=seed, fps=fps, silhouette=silhouette)
     except (ValueError, OSError) as e:
         raise UserError(str(e).splitlines()[0]) from None
-
-
-async def _live(spec: str, net: TransportConfig, weights: Optional[Path], silhouette: str) -> None:
-    from hsi.clock import WallClock
-    from hsi.operator.live import run_live_operator
-    from hsi.processes import open_node_bus
-    from hsi.transport import Keys
-    from hsi.vision.sources import SourceError, open_source
-
-    try:
-        frames = open_source(spec)
-    except SourceError as e:
-        raise UserError(str(e)) from None
-    eyes = _make_eyes("live", None, weights, frames.fps, silhouette=silhouette)
-    bus = await open_node_bus(net, hub=False, clock=WallClock())
-    try:
-        await run_live_operator(bus, Keys(net.prefix), frames, eyes)
-    finally:
-        frames.close()
-        await bus.close()
 
 
 def _register_optional() -> None:

@@ -135,6 +135,33 @@ async def operator_node(cfg: WorldConfig, net: TransportConfig, eyes: Eyes, *, w
         await bus.close()
 
 
+async def live_operator_node(frames, eyes, net: TransportConfig) -> int:
+    """The gesture node on a camera or a recording (frames from `hsi.vision.sources`); returns
+    the number of events published when the source ends."""
+    from hsi.operator.live import run_live_operator
+
+    bus = await open_node_bus(net, hub=False, clock=WallClock())
+    try:
+        return await run_live_operator(bus, Keys(net.prefix), frames, eyes)
+    finally:
+        frames.close()
+        await bus.close()
+
+
+async def tracker_node(source: str, calib, net: TransportConfig, **limits):
+    """The overhead-camera node (`hsi.tracker.node.track`) with its presence token; returns its
+    counts when the source ends or a limit (``rate_hz``, ``max_frames``, ``duration_s``) is reached."""
+    from hsi.tracker.node import track
+
+    clock, keys = WallClock(), Keys(net.prefix)
+    bus = await open_node_bus(net, hub=False, clock=clock)
+    try:
+        bus.declare_presence(keys.alive("tracker"))
+        return await track(source, calib, bus, keys, clock, **limits)
+    finally:
+        await bus.close()
+
+
 async def hub_node(net: TransportConfig) -> None:
     """A zenoh router and nothing else, until cancelled: the hub of a real testbed, where no
     simulated world runs (``zenohd`` does the same job)."""

@@ -210,3 +210,37 @@ def test_the_operators_source_spelling_works_too(tmp_path):
         open_source("camera:front")
     with pytest.raises(SourceError, match="not found"):
         open_source(f"video:{tmp_path / 'missing.avi'}")
+
+
+async def test_hsi_track_as_a_process(tmp_path, world, camera, calib):
+    """`hsi track` as a user starts it: a folder of overhead frames, a calibration file, a hub."""
+    import json
+    import subprocess
+    import sys
+
+    from hsi.transport.base import Presence
+    from hsi.transport.zenoh_bus import ZenohBus, free_port, zenoh_config
+
+    write_folder(tmp_path / "frames", world, camera)
+    calib.save(tmp_path / "cam.toml")
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    hub = ZenohBus(zenoh_config("router", listen=[endpoint]))
+    try:
+        inbox = hub.subscribe({KEYS.odom("*"): Odom})
+        present = hub.watch_presence(KEYS.alive("tracker"))
+        p = await asyncio.to_thread(
+            subprocess.run, [sys.executable, "-m", "hsi", "track", "--source", f"folder:{tmp_path / 'frames'}",
+                             "--calib", str(tmp_path / "cam.toml"), "--rate", "20", "--connect", endpoint, "--json"],
+            capture_output=True, text=True, timeout=60)
+        assert p.returncode == 0, p.stderr
+        counts = json.loads(p.stdout.strip().splitlines()[-1])
+        assert (counts["frames"], counts["skipped"], counts["published"]) == (4, 2, 4)
+        await asyncio.sleep(0.2)
+        got = drain(inbox)
+        assert sorted(m.robot for _, m in got) == [0, 0, 1, 1]
+        truth = trajectory(2)  # the last good frame, f2
+        last0 = [m for _, m in got if m.robot == 0][-1]
+        assert math.hypot(last0.x - truth[0, 0], last0.y - truth[0, 1]) < 0.005
+        assert [p.alive for _, p in drain(present) if isinstance(p, Presence)] == [True, False]
+    finally:
+        await hub.close()
