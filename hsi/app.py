@@ -43,6 +43,7 @@ class RunOptions:
     eyes: Callable[[], Eyes] = LabelEyes  # what turns the hand into gesture events
     operator_label: str = "scripted labels"
     live: tuple | None = None  # (frames, eyes with see_frame): a camera or a video instead of the plan
+    video: bool = True  # also write run.mp4 (swarms of up to 60 robots)
     delay_s: float = 0.0  # added to every message each component receives (fault injection)
     loss: float = 0.0  # fraction of received messages dropped (fault injection)
     components: tuple[Callable[[Bus, Keys, Clock], Awaitable[None]], ...] = ()
@@ -127,7 +128,7 @@ async def run(opts: RunOptions) -> dict:
     }
     if opts.out is not None:
         summary["out"] = str(opts.out)
-        write_outputs(opts.out, cfg, outcome, recorder, world, summary)
+        write_outputs(opts.out, cfg, outcome, recorder, world, summary, video=opts.video)
     return summary
 
 
@@ -153,8 +154,11 @@ def summarise(cfg: WorldConfig, world: World, outcome, recorder: Recorder, buses
     }
 
 
-def write_outputs(out: Path, cfg: WorldConfig, outcome, recorder: Recorder, world: World, summary: dict) -> None:
-    from hsi.world.draw import draw_run, save_png
+def write_outputs(out: Path, cfg: WorldConfig, outcome, recorder: Recorder, world: World, summary: dict,
+                  *, video: bool = False) -> None:
+    """``trajectory.png``, ``events.jsonl``, ``summary.json``, and with ``video`` (and at most 60
+    robots) ``run.mp4``."""
+    from hsi.world.draw import draw_run, save_png, write_video
 
     out.mkdir(parents=True, exist_ok=True)
     # messages carry stamps on the run's clock (Unix time on the wall clock); the world counts
@@ -167,6 +171,9 @@ def write_outputs(out: Path, cfg: WorldConfig, outcome, recorder: Recorder, worl
             f.write(json.dumps(e) + "\n")
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     save_png(out / "trajectory.png", draw_run(cfg, outcome.trajectory, recorder.states, world.metrics.events))
+    if video and cfg.swarm.count <= 60 and len(outcome.times) > 1:
+        gestures = [e for e in events if e["kind"] == "gesture"]
+        write_video(out / "run.mp4", cfg, outcome.trajectory, outcome.times, gestures, world.metrics.events)
 
 
 def default_out(world: str) -> Path:

@@ -51,7 +51,8 @@ def _print_summary(s: dict) -> None:
     print(f"  simulated {s['sim_time_s']:.1f} s in {s['wall_time_s']:.2f} s wall ({s['transport']} transport, seed {s['seed']})")
     print(f"  gestures: {' '.join(s['gestures']) or '(none)'}")
     if s.get("out"):
-        print(f"  wrote {s['out']}/trajectory.png, events.jsonl, summary.json")
+        files = ["trajectory.png", *(["run.mp4"] if (Path(s["out"]) / "run.mp4").exists() else []), "events.jsonl", "summary.json"]
+        print(f"  wrote {s['out']}/{', '.join(files)}")
 
 
 @app.command()
@@ -73,6 +74,7 @@ def run(
     trigger: Optional[str] = typer.Option(None, help="plan steps fire on the swarm's 'mean' progress or on the 'last' robot's"),
     out: Optional[Path] = typer.Option(None, help="output folder [default: runs/<world>-<timestamp>]"),
     no_out: bool = typer.Option(False, "--no-out", help="write no files"),
+    video: bool = typer.Option(True, "--video/--no-video", help="also write run.mp4, the run seen from above (up to 60 robots)"),
     as_json: bool = typer.Option(False, "--json", help="print the summary as one JSON object on the last line"),
     verbose: bool = typer.Option(False, "--verbose", "-v"),
 ) -> None:
@@ -108,7 +110,7 @@ def run(
     the_eyes = _make_eyes("frames" if frames else eyes, frames, weights, cfg.operator.fps, seed) if live is None else None
     opts = RunOptions(
         world=cfg, transport=TransportConfig(kind=transport), realtime=realtime, seed=seed, delay_s=delay, loss=loss,
-        eyes=lambda: the_eyes, operator_label=label, live=live,
+        eyes=lambda: the_eyes, operator_label=label, live=live, video=video,
         out=None if no_out else (out or default_out(cfg.name)),
     )
     summary = asyncio.run(run_app(opts))

@@ -99,6 +99,10 @@ async def test_outputs_are_written(tmp_path):
     assert [e["gesture"] for e in events if e["kind"] == "gesture"] == s["gestures"]
     assert any(e["kind"] == "state" and e["cause"] == "C" for e in events)
     assert json.loads((tmp_path / "summary.json").read_text())["success"] is True
+    video = cv2.VideoCapture(str(tmp_path / "run.mp4"))  # one frame per odometry tick
+    assert video.isOpened() and video.get(cv2.CAP_PROP_FRAME_COUNT) == round(s["sim_time_s"] * 10) + 1
+    ok, frame = video.read()
+    assert ok and frame.shape[0] > 300
 
 
 async def test_a_larger_field_swarm_keeps_its_spacing():

@@ -1,5 +1,5 @@
-"""Top-down picture of a run, drawn with OpenCV: arena, walls, paths, collisions, and the
-places where each gesture command took effect."""
+"""Top-down picture and video of a run, drawn with OpenCV: arena, walls, paths, collisions, and
+the places where each gesture command took effect."""
 
 from __future__ import annotations
 
@@ -14,25 +14,36 @@ from hsi.world.sim import wall_boxes
 _COLOURS = [(230, 120, 40), (60, 170, 60), (40, 60, 220), (180, 60, 180), (30, 160, 200), (120, 120, 120)]
 
 
+class Canvas:
+    """The arena drawn once (walls, start and goal lines), and the world-to-pixel map."""
+
+    def __init__(self, cfg: WorldConfig, max_px: int = 900) -> None:
+        self.L, self.W = cfg.arena.length, cfg.width
+        self.scale = max_px / max(self.L, self.W)
+        self.margin = 20
+        w_px = int(self.L * self.scale) + 2 * self.margin
+        h_px = int(self.W * self.scale) + 2 * self.margin + 30
+        w_px, h_px = w_px + w_px % 2, h_px + h_px % 2  # even sizes, which video codecs want
+        self.background = np.full((h_px, w_px, 3), 255, np.uint8)
+        img = self.background
+        cv2.rectangle(img, self.px(0, self.W), self.px(self.L, 0), (0, 0, 0), 2)
+        for x in (cfg.swarm.start_x, cfg.swarm.goal_x):
+            cv2.line(img, self.px(x, 0), self.px(x, self.W), (160, 160, 160), 1, cv2.LINE_AA)
+        for x0, y0, x1, y1 in wall_boxes(cfg):
+            cv2.rectangle(img, self.px(x0, y1), self.px(x1, y0), (40, 40, 40), -1)
+        self.r_px = max(2, int(cfg.robot.radius * self.scale))
+
+    def px(self, x: float, y: float) -> tuple[int, int]:  # y up in the world, down in the image
+        return int(self.margin + x * self.scale), int(self.margin + (self.W - y) * self.scale)
+
+
 def draw_run(
     cfg: WorldConfig, trajectory: np.ndarray, effects: list[dict], collisions: list[dict], *, max_px: int = 900
 ) -> np.ndarray:
     """``trajectory`` is ``(T, N, 3)``; ``effects`` are state changes with x, y, robot, cause."""
-    L, W = cfg.arena.length, cfg.width
-    scale = max_px / max(L, W)
-    margin = 20
-    w_px, h_px = int(L * scale) + 2 * margin, int(W * scale) + 2 * margin + 30
-
-    def px(x: float, y: float) -> tuple[int, int]:  # y up in the world, down in the image
-        return int(margin + x * scale), int(margin + (W - y) * scale)
-
-    img = np.full((h_px, w_px, 3), 255, np.uint8)
-    cv2.rectangle(img, px(0, W), px(L, 0), (0, 0, 0), 2)
-    for x in (cfg.swarm.start_x, cfg.swarm.goal_x):
-        cv2.line(img, px(x, 0), px(x, W), (160, 160, 160), 1, cv2.LINE_AA)
-    for x0, y0, x1, y1 in wall_boxes(cfg):
-        cv2.rectangle(img, px(x0, y1), px(x1, y0), (40, 40, 40), -1)
-    r_px = max(2, int(cfg.robot.radius * scale))
+    canvas = Canvas(cfg, max_px)
+    img, px, r_px, margin = canvas.background.copy(), canvas.px, canvas.r_px, canvas.margin
+    h_px = img.shape[0]
     n = trajectory.shape[1]
     stride = max(1, n // 60)  # a legible picture for a big swarm: draw at most ~60 paths
     for i in range(0, n, stride):
@@ -59,6 +70,44 @@ def draw_run(
     title = f"{cfg.name}: {n} robots, {len(collisions)} collisions"
     cv2.putText(img, title, (margin, h_px - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
     return img
+
+
+def write_video(
+    path: Path, cfg: WorldConfig, trajectory: np.ndarray, times: np.ndarray, gestures: list[dict], collisions: list[dict],
+    *, speed: float = 2.0, max_px: int = 720,
+) -> None:
+    """An MP4 of the run seen from above at ``speed`` times real time: robots with their
+    headings and trails, the gesture last shown, collisions as they happen. ``gestures`` and
+    ``collisions`` carry ``t`` in seconds since the world started, like ``times``."""
+    canvas = Canvas(cfg, max_px)
+    h, w = canvas.background.shape[:2]
+    period = float(np.median(np.diff(times))) if len(times) > 1 else 0.1
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), speed / period, (w, h))
+    if not writer.isOpened():
+        raise OSError(f"could not write {path}")
+    n = trajectory.shape[1]
+    trails = [np.array([canvas.px(x, y) for x, y in trajectory[:, i, :2]], np.int32) for i in range(n)]
+    try:
+        for k, t in enumerate(times):
+            img = canvas.background.copy()
+            for i in range(n):
+                colour = _COLOURS[i % len(_COLOURS)]
+                if k > 0:
+                    cv2.polylines(img, [trails[i][: k + 1]], False, colour, 1, cv2.LINE_AA)
+                x, y, th = trajectory[k, i]
+                centre = canvas.px(x, y)
+                cv2.circle(img, centre, canvas.r_px, colour, -1, cv2.LINE_AA)
+                tip = canvas.px(x + cfg.robot.radius * np.cos(th), y + cfg.robot.radius * np.sin(th))
+                cv2.line(img, centre, tip, (255, 255, 255), 2, cv2.LINE_AA)
+            for c in collisions:
+                if c["t"] <= t:
+                    cv2.circle(img, canvas.px(c["x"], c["y"]), 6, (0, 0, 255), 2, cv2.LINE_AA)
+            shown = [g["gesture"] for g in gestures if g["t"] <= t]
+            caption = f"t = {t:5.1f} s   gestures: {' '.join(shown[-6:]) or '-'}"
+            cv2.putText(img, caption, (canvas.margin, h - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+            writer.write(img)
+    finally:
+        writer.release()
 
 
 def save_png(path: Path, img: np.ndarray) -> None:
