@@ -7,7 +7,6 @@ holds the logic and does no I/O; `run_agent` is the coroutine that connects it t
 
 from __future__ import annotations
 
-import asyncio
 import json
 import logging
 
