@@ -9,6 +9,7 @@ the others only on the key space, exactly as it would as a separate process.
 from __future__ import annotations
 
 import asyncio
+import itertools
 import json
 import logging
 import time
@@ -83,7 +84,7 @@ async def run(opts: RunOptions) -> dict:
     started = time.perf_counter()
     faulty = opts.delay_s > 0 or opts.loss > 0
     async with local_network(opts.transport) as open_plain_bus:
-        count = iter(range(1 << 30))
+        count = itertools.count()  # a seed per faulty bus
 
         def open_bus() -> Bus:
             bus = open_plain_bus()
@@ -120,7 +121,7 @@ async def run(opts: RunOptions) -> dict:
     summary = summarise(cfg, world, outcome, recorder, buses, started=started) | {
         "plan": format_plan(plan),
         "transport": opts.transport.kind,
-        "realtime": opts.realtime,
+        "realtime": clock.realtime,
         "seed": opts.seed,
         "operator": opts.operator_label,
         "delay_s": opts.delay_s,
