@@ -55,6 +55,12 @@ def _print_summary(s: dict) -> None:
         print(f"  wrote {s['out']}/{', '.join(files)}")
 
 
+FRAMES = typer.Option(None, "--frames", help="real silhouettes for the scripted hand: subfolders by label, or dataset file names")
+WEIGHTS = typer.Option(None, "--weights", help="classifier weights [default: weights/gesture_squeezenet.pt]")
+SILHOUETTE = typer.Option("threshold", "--silhouette", help="for a camera: threshold (the paper's black background) or background (subtraction of the empty scene, learnt from the first 30 frames)")
+TRIGGER = typer.Option(None, "--trigger", help="plan steps fire on the swarm's 'mean' progress or on the 'last' robot's")
+
+
 @app.command()
 def run(
     world: str = typer.Option("testbed3", "--world", "-w", help="a world name from configs/worlds, or a .toml path"),
@@ -68,10 +74,8 @@ def run(
     robot: Optional[str] = typer.Option(None, help="robot profile from configs/robots (e.g. burger-slow-network) or a .toml"),
     operator: str = typer.Option("scripted", help="scripted (the world's plan), camera:N or video:FILE (a real hand, in real time)"),
     eyes: str = typer.Option("render", help="how the scripted operator's hand is seen: render (frames through the CNN) or label (no vision)"),
-    frames: Optional[Path] = typer.Option(None, help="real silhouettes for the scripted hand: subfolders by label, or dataset file names"),
-    weights: Optional[Path] = typer.Option(None, help="classifier weights [default: weights/gesture_squeezenet.pt]"),
-    silhouette: str = typer.Option("threshold", help="for a camera: threshold (the paper's black background) or background (subtraction of the empty scene, learnt from the first 30 frames)"),
-    trigger: Optional[str] = typer.Option(None, help="plan steps fire on the swarm's 'mean' progress or on the 'last' robot's"),
+    frames: Optional[Path] = FRAMES, weights: Optional[Path] = WEIGHTS, silhouette: str = SILHOUETTE,
+    trigger: Optional[str] = TRIGGER,
     out: Optional[Path] = typer.Option(None, help="output folder [default: runs/<world>-<timestamp>]"),
     no_out: bool = typer.Option(False, "--no-out", help="write no files"),
     video: bool = typer.Option(True, "--video/--no-video", help="also write run.mp4, the run seen from above (up to 60 robots)"),
@@ -91,8 +95,7 @@ def run(
         raise UserError("--delay must be >= 0 and --loss in [0, 1)")
     if eyes not in ("render", "label"):
         raise UserError(f"unknown eyes {eyes!r}; use render or label")
-    if silhouette not in ("threshold", "background"):
-        raise UserError(f"unknown silhouette method {silhouette!r}; use threshold or background")
+    _check_silhouette(silhouette)
     if frames is not None and not frames.is_dir():
         raise UserError(f"--frames: not a folder: {frames}")
     cfg = _with_trigger(load_world(world, robots=robots, plan=plan, robot=robot), trigger)
@@ -223,10 +226,8 @@ def operator_cmd(
     plan: Optional[str] = typer.Option(None, help="override the world's plan"),
     source: str = typer.Option("scripted", help="scripted, camera:N, video:FILE or folder:DIR"),
     eyes: str = typer.Option("label", help="for the scripted operator: label (no vision), render (rendered frames through the CNN)"),
-    frames: Optional[Path] = typer.Option(None, help="real silhouettes for the scripted operator (subfolders by label, or dataset names)"),
-    weights: Optional[Path] = typer.Option(None, help="classifier weights [default: the shipped ones]"),
-    silhouette: str = typer.Option("threshold", help="for a camera: threshold (the paper's black background) or background (subtraction of the empty scene, learnt from the first 30 frames)"),
-    trigger: Optional[str] = typer.Option(None, help="plan steps fire on the swarm's 'mean' progress or on the 'last' robot's"),
+    frames: Optional[Path] = FRAMES, weights: Optional[Path] = WEIGHTS, silhouette: str = SILHOUETTE,
+    trigger: Optional[str] = TRIGGER,
     connect: Optional[list[str]] = CONNECT, listen: Optional[list[str]] = LISTEN, zenoh_config: Optional[Path] = ZCONF,
     mode: Optional[str] = MODE, prefix: str = PREFIX, delay: float = DELAY, loss: float = LOSS,
     verbose: bool = typer.Option(False, "--verbose", "-v"),
@@ -235,8 +236,7 @@ def operator_cmd(
     from hsi.processes import operator_node, run_until_signalled
 
     _logging(verbose)
-    if silhouette not in ("threshold", "background"):
-        raise UserError(f"unknown silhouette method {silhouette!r}; use threshold or background")
+    _check_silhouette(silhouette)
     cfg = _with_trigger(load_world(world, plan=plan), trigger)
     parse_plan(cfg.plan)
     net = _net(connect, listen, zenoh_config, mode, prefix, delay, loss)
@@ -322,6 +322,11 @@ def status_cmd(
     print(f"gestures so far: {' '.join(report['gestures']) or '(none)'}")
 
 
+def _check_silhouette(silhouette: str) -> None:
+    if silhouette not in ("threshold", "background"):
+        raise UserError(f"unknown silhouette method {silhouette!r}; use threshold or background")
+
+
 def _with_trigger(cfg, trigger: Optional[str]):
     if trigger is None:
         return cfg
@@ -336,8 +341,6 @@ def _make_eyes(kind: str, frames: Optional[Path], weights: Optional[Path], fps: 
 
     if kind == "label":
         return LabelEyes(fps)
-    if silhouette not in ("threshold", "background"):
-        raise UserError(f"unknown silhouette method {silhouette!r}; use threshold or background")
     from hsi.vision.eyes import make_eyes
 
     try:
