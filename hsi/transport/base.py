@@ -55,6 +55,7 @@ class Faults:
     def __post_init__(self) -> None:
         self.rng = random.Random(self.seed)
 
+
 log = logging.getLogger("hsi.transport")
 
 
@@ -65,15 +66,6 @@ class BusStats:
     invalid: Counter[str] = field(default_factory=Counter)  # key -> payloads that did not validate
     overflow: Counter[str] = field(default_factory=Counter)  # key -> messages dropped by a full inbox
     lost: int = 0  # dropped on purpose by fault injection
-
-    def as_dict(self) -> dict:
-        return {
-            "published": self.published,
-            "delivered": self.delivered,
-            "invalid": sum(self.invalid.values()),
-            "overflow": sum(self.overflow.values()),
-            "lost": self.lost,
-        }
 
 
 class Inbox:

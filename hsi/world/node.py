@@ -39,7 +39,6 @@ class Outcome:
 async def run_world(
     world: World, bus: Bus, keys: Keys, clock: Clock, *, seed: int | None, lockstep: bool | None = None,
     wire: Wire | None = None, also_odom: Wire | None = None, cmd_timeout_s: float = 2.0, command_timeout_s: float = 0.5,
-    keep_trajectory: bool = True,
 ) -> Outcome:
     """Run the world until every robot is past the goal line or the time limit.
 
@@ -103,9 +102,8 @@ async def run_world(
                 bus.put(wire.odom_key(i), odom, wire.odom_encoder)
                 if also_odom is not None:
                     bus.put(also_odom.odom_key(i), odom, also_odom.odom_encoder)
-            if keep_trajectory:
-                traj.append(poses)
-                times.append(world.time)
+            traj.append(poses)
+            times.append(world.time)
             if (poses[:, 0] >= goal).all() or world.time >= cfg.time_limit_s - 1e-9:
                 break
             if lockstep:
