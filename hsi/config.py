@@ -135,6 +135,17 @@ class WorldConfig(Frozen):
         """Signed place in the formation: -1, 0, 1 for three robots (0 is the middle)."""
         return robot - (self.swarm.count - 1) / 2
 
+    def wall_boxes(self) -> list[tuple[float, float, float, float]]:
+        """The solid parts of every wall as axis-aligned boxes ``(x0, y0, x1, y1)`` (m)."""
+        boxes = []
+        for w in self.walls:
+            y = 0.0
+            for lo, hi in [*w.openings, (self.width, self.width)]:
+                if lo > y:
+                    boxes.append((w.x - w.thickness / 2, y, w.x + w.thickness / 2, min(lo, self.width)))
+                y = max(y, hi)
+        return boxes
+
     @model_validator(mode="after")
     def _geometry(self) -> "WorldConfig":
         s, r = self.swarm, self.robot
@@ -233,6 +244,37 @@ class TransportConfig(Frozen):
     delay_s: float = Field(0.0, ge=0, description="s, added to every received message (fault injection)")
     loss: float = Field(0.0, ge=0, lt=1, description="fraction of received messages dropped (fault injection)")
 
+    @field_validator("listen", "connect")
+    @classmethod
+    def _endpoints(cls, v: list[str] | None) -> list[str] | None:
+        for endpoint in v or []:
+            if "/" not in endpoint:
+                raise ValueError(f"bad zenoh endpoint {endpoint!r}: use e.g. tcp/127.0.0.1:7447")
+        return v
+
+    @field_validator("zenoh_config")
+    @classmethod
+    def _config_file(cls, v: Path | None) -> Path | None:
+        if v is not None and not v.is_file():
+            raise ValueError(f"zenoh config file not found: {v}")
+        return v
+
+
+def max_spacing(count: int, centre_y: float, width: float, inset: float) -> float:
+    """The widest spacing of a line of ``count`` robots centred at ``centre_y`` that keeps every
+    robot at least ``inset`` (m) inside an arena ``width`` (m) wide."""
+    if count < 2:
+        return float("inf")
+    room = min(centre_y - inset, width - inset - centre_y)
+    return max(0.0, 2.0 * room / (count - 1))
+
+
+class Ros2Config(Frozen):
+    """How to reach ROS 2 TurtleBot3s through zenoh-bridge-ros2dds."""
+
+    distro: Literal["humble", "jazzy"] = Field("humble", description="humble: Twist commands; jazzy: TwistStamped")
+    namespace: str = Field("tb3_{id}", description="each robot's ROS namespace, {id} = robot id")
+
 
 class AgentParams(Frozen):
     """Everything one robot agent needs, and nothing about the other robots but the formation's
@@ -252,8 +294,6 @@ class AgentParams(Frozen):
 
     @classmethod
     def from_world(cls, world: WorldConfig, robot: int) -> "AgentParams":
-        from hsi.swarm.cohesion import max_spacing
-
         if not 0 <= robot < world.swarm.count:
             raise ConfigError(f"robot id {robot} is out of range for {world.name} (0..{world.swarm.count - 1})")
         s = world.swarm

@@ -20,8 +20,8 @@ import itertools
 import json
 from pathlib import Path
 
-from hsi.app import RunOptions, run
-from hsi.config import load_world
+from hsi.nodes.run import RunOptions, run
+from hsi.config import TransportConfig, load_world
 from hsi.operator.plan import parse_plan
 
 
@@ -47,7 +47,7 @@ def main() -> None:
                 world = load_world(args.world)
                 robot = world.robot.model_copy(update={"v0": v0, "kp": kp, "predict_latency": predict,
                                                        "stale_odom_s": max(world.robot.stale_odom_s, 4 * delay)})
-                s = asyncio.run(run(RunOptions(world=world.model_copy(update={"robot": robot}), delay_s=delay, seed=args.seed)))
+                s = asyncio.run(run(RunOptions(world=world.model_copy(update={"robot": robot}), transport=TransportConfig(kind="memory", delay_s=delay), seed=args.seed)))
                 complete = s["gestures"] == planned
                 rows.append({"predict_latency": predict, "delay_s": delay, "v0": v0, "kp": kp, "success": s["success"],
                              "plan_complete": complete, "reached": sum(s["reached"]), "collisions": s["collisions"],

@@ -21,7 +21,7 @@ import statistics
 import time
 from pathlib import Path
 
-from hsi.app import RunOptions, run
+from hsi.nodes.run import RunOptions, run
 from hsi.config import TransportConfig, load_world
 
 

@@ -32,7 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from hsi.config import WorldConfig, load_world  # noqa: E402
 from hsi.tracker.aruco import MarkerTracker  # noqa: E402
 from hsi.tracker.calibration import Calibration  # noqa: E402
-from hsi.tracker.marker import wrap_angle  # noqa: E402
+from hsi.geometry import wrap  # noqa: E402
 from hsi.tracker.render import PlacedMarker, arena_camera, random_poses, render, render_world, true_calibration  # noqa: E402
 
 CAMERAS = {  # name -> (yaw deg, tilt deg): straight down, then two oblique mountings
@@ -81,7 +81,7 @@ def bench_camera(world: WorldConfig, name: str, frames: int, robots: int, seed: 
             for robot, p in seen.items():
                 x, y, theta = truth[robot]
                 pos.append(math.hypot(p.x - x, p.y - y) * 1000)
-                head.append(abs(math.degrees(wrap_angle(p.theta - theta))))
+                head.append(abs(math.degrees(wrap(p.theta - theta))))
         pos, head = np.array(pos), np.array(head)
         rows.append({
             "camera": name, "calibration": calib_name, "frames": frames, "robots": robots,

@@ -22,7 +22,7 @@ import sys
 import time
 from pathlib import Path
 
-from hsi.app import RunOptions, run
+from hsi.nodes.run import RunOptions, run
 from hsi.config import TransportConfig, load_world
 from hsi.messages import CmdVel, GestureEvent, Odom
 from hsi.transport import Keys

@@ -72,11 +72,29 @@ def test_invalid_config_values_are_one_line_errors(tmp_path, edit, message):
     assert message in p.stderr and "Traceback" not in p.stderr
 
 
+# every command a user can call, with an option only its own help shows
+COMMANDS = {
+    "run": "--transport", "world": "--wait", "robot": "--ros2-odom", "operator": "--source", "track": "--calib",
+    "hub": "--listen", "status": "--duration", "train": "--preset", "eval": "--weights", "classify": "--json",
+}
+
+
 def test_help_on_every_command():
-    p = hsi("--help")
-    assert p.returncode == 0 and "run" in p.stdout
-    p = hsi("run", "--help")
-    assert p.returncode == 0 and "--world" in p.stdout and "--transport" in p.stdout
+    import typer
+    from typer.testing import CliRunner
+
+    from hsi.cli import app
+
+    runner = CliRunner()
+    top = runner.invoke(app, ["--help"], terminal_width=200)
+    assert top.exit_code == 0
+    assert set(typer.main.get_command(app).commands) == set(COMMANDS)  # none missing from this test
+    for command in COMMANDS:
+        assert f"│ {command} " in top.output  # each listed, with its summary
+    for command, option in COMMANDS.items():
+        r = runner.invoke(app, [command, "--help"], terminal_width=200)
+        assert r.exit_code == 0, (command, r.output)
+        assert option in r.output, command
 
 
 @pytest.mark.parametrize(

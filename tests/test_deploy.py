@@ -63,27 +63,58 @@ def test_five_processes_run_testbed3_to_success(wire):
             assert p.wait(timeout=10) == 0
 
 
+@contextlib.contextmanager
+def robot_states(endpoint: str):
+    """Every `RobotState` published on the hub at ``endpoint``, as it arrives (a zenoh client)."""
+    import zenoh
+
+    from hsi.messages import RobotState
+    from hsi.transport.zenoh_bus import zenoh_config
+
+    states: list[RobotState] = []
+    session = zenoh.open(zenoh_config("client", connect=[endpoint]))
+    try:
+        session.declare_subscriber("hsi/robot/*/state", lambda s: states.append(RobotState.model_validate_json(s.payload.to_bytes())))
+        yield states
+    finally:
+        session.close()
+
+
+def wait_for(condition, timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.1)
+
+
 def test_a_robot_agent_killed_mid_run_and_restarted_rejoins():
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     with processes() as start:
         world = start("world", "--world", "testbed3", "--listen", endpoint, "--json", "-v")
-        robots = [start("robot", "--id", str(i), "--world", "testbed3", "--connect", endpoint) for i in range(3)]
-        # The operator waits for the last robot: the restarted one lags ~0.4 m behind the others,
-        # and a plan step on mean progress would spread the swarm while it is still in the opening.
-        start("operator", "--world", "testbed3", "--connect", endpoint, "--trigger", "last")
-        time.sleep(10)  # past the first cohesion step: robot 0 has moved sideways and is on its way
-        assert world.poll() is None
-        robots[0].kill()
-        robots[0].wait(timeout=5)
-        time.sleep(2)
-        again = start("robot", "--id", "0", "--world", "testbed3", "--connect", endpoint, "-v")
+        time.sleep(0.5)  # the hub listens
+        with robot_states(endpoint) as states:
+            robots = [start("robot", "--id", str(i), "--world", "testbed3", "--connect", endpoint) for i in range(3)]
+            # The operator waits for the last robot: the restarted one lags ~0.4 m behind the others,
+            # and a plan step on mean progress would spread the swarm while it is still in the opening.
+            start("operator", "--world", "testbed3", "--connect", endpoint, "--trigger", "last")
+            # past the first cohesion step: robot 0 has moved sideways and is on its way
+            wait_for(lambda: any(st.robot == 0 and st.cohesion_step == 1 and st.mode == "moving" for st in states), 60,
+                     "robot 0 moving after the first cohesion step")
+            assert world.poll() is None
+            robots[0].kill()
+            robots[0].wait(timeout=5)
+            before = len(states)
+            again = start("robot", "--id", "0", "--world", "testbed3", "--connect", endpoint)
+            # the new agent replays the operator's log: it holds the others' mode and cohesion at once
+            wait_for(lambda: any(st.robot == 0 for st in states[before:]), 30, "the restarted robot's state")
+            first = next(st for st in states[before:] if st.robot == 0)
+            assert (first.mode, first.cohesion_step, first.cause) == ("moving", 1, "joined")
         s = world_summary(world)
         assert s["success"], s
         ups = [p for p in s["presence"] if p["robot"] == 0]
         assert [p["alive"] for p in ups] == [True, False, True]
         again.send_signal(signal.SIGTERM)
-        _, err = again.communicate(timeout=10)
-        assert "joined late: replayed the gesture log, now moving, cohesion step 1" in err
+        assert again.wait(timeout=10) == 0
 
 
 def test_bad_endpoints_and_missing_hub_are_one_line_errors():

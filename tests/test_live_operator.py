@@ -11,7 +11,7 @@ import cv2
 from hsi.messages import GestureEvent
 from hsi.transport import Keys
 from hsi.transport.zenoh_bus import ZenohBus, free_port, zenoh_config
-from hsi.vision.sources import open_source
+from hsi.sources import open_source
 
 
 def write_clip(path, script: str) -> None:

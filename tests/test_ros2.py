@@ -190,10 +190,6 @@ def test_non_finite_values_and_a_zero_quaternion_are_rejected():
         decode_odom(robot_odometry((0, 0, 0, 0)), 0)
 
 
-def test_decode_error_is_a_value_error():
-    assert issubclass(Ros2DecodeError, ValueError)
-
-
 # -- keys and stamps -----------------------------------------------------------------------------
 def test_keys_follow_the_bridge_mapping():
     p = Ros2Profile()

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from hsi.app import RunOptions, run
+from hsi.nodes.run import RunOptions, run
 from hsi.clock import Clock
 from hsi.config import TransportConfig, load_world
 from hsi.operator.plan import parse_plan
@@ -99,8 +99,9 @@ async def test_outputs_are_written(tmp_path):
     assert [e["gesture"] for e in events if e["kind"] == "gesture"] == s["gestures"]
     assert any(e["kind"] == "state" and e["cause"] == "C" for e in events)
     assert json.loads((tmp_path / "summary.json").read_text())["success"] is True
-    video = cv2.VideoCapture(str(tmp_path / "run.mp4"))  # one frame per odometry tick
-    assert video.isOpened() and video.get(cv2.CAP_PROP_FRAME_COUNT) == round(s["sim_time_s"] * 10) + 1
+    video = cv2.VideoCapture(str(tmp_path / "run.mp4"))  # one frame per odometry tick, the first at 0 s
+    ticks = round(s["sim_time_s"] * load_world("testbed3").odom_rate) + 1
+    assert video.isOpened() and video.get(cv2.CAP_PROP_FRAME_COUNT) == ticks
     ok, frame = video.read()
     assert ok and frame.shape[0] > 300
 
@@ -113,14 +114,16 @@ async def test_a_larger_field_swarm_keeps_its_spacing():
 
 async def test_half_a_second_of_delay_with_the_slow_network_profile():
     world = load_world("testbed3", robot="burger-slow-network")
-    s = await run(RunOptions(world=world, transport=TransportConfig(kind="memory"), delay_s=0.5))
+    s = await run(RunOptions(world=world, transport=TransportConfig(kind="memory", delay_s=0.5)))
     assert s["success"], s
     assert s["gestures"] == planned_gestures(load_world("testbed3"))  # the whole plan, despite a 1 s-late operator
 
 
-async def test_lost_gestures_are_recovered_from_the_operators_log():
-    s = await run(RunOptions(world=load_world("testbed3"), transport=TransportConfig(kind="memory"), loss=0.3, seed=2))
-    assert s["lost_messages"] > 100
+@pytest.mark.parametrize("seed", [2, 5])
+async def test_lost_gestures_are_recovered_from_the_operators_log(seed):
+    s = await run(RunOptions(world=load_world("testbed3"), transport=TransportConfig(kind="memory", loss=0.3), seed=seed))
+    received = s["lost_messages"] + s["delivered_messages"]  # (the recorder's few, on a loss-free bus, included)
+    assert 0.2 < s["lost_messages"] / received < 0.35  # the network did lose about 30 %
     assert s["success"], s
     # through the wall with every robot in step (the last step may be cut short: the run ends
     # when all robots are past the goal line)
@@ -132,8 +135,8 @@ async def test_latency_compensation_keeps_the_burger_at_full_speed_under_delay()
         w = load_world("testbed3")
         return w.model_copy(update={"robot": w.robot.model_copy(update={"predict_latency": predict, "stale_odom_s": 2.0})})
 
-    paper = await run(RunOptions(world=world(False), transport=TransportConfig(kind="memory"), delay_s=0.5))
-    ours = await run(RunOptions(world=world(True), transport=TransportConfig(kind="memory"), delay_s=0.5))
+    paper = await run(RunOptions(world=world(False), transport=TransportConfig(kind="memory", delay_s=0.5)))
+    ours = await run(RunOptions(world=world(True), transport=TransportConfig(kind="memory", delay_s=0.5)))
     assert not paper["success"]  # the control: v0 = 0.15 m/s, kp = 4 oscillates in a 1 s loop
     assert ours["success"], ours
     assert ours["gestures"][:5] == planned_gestures(load_world("testbed3"))[:5]  # through the wall as planned

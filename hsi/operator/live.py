@@ -7,46 +7,45 @@ a few milliseconds of CNN must not stall the event loop); events are published f
 from __future__ import annotations
 
 import asyncio
-import json
 import logging
 import time
 import uuid
-from typing import Iterator, Protocol
-
-import numpy as np
-
 from hsi.messages import GestureEvent
-from hsi.operator.eyes import Detection
+from hsi.sources import FrameSource
+from hsi.swarm.gesture_log import GestureLog
 from hsi.transport import Bus, Keys
+from hsi.vision.eyes import Detection, FrameEyes
 
 log = logging.getLogger("hsi.operator")
 
 
-class FrameEyes(Protocol):
-    def see_frame(self, frame: np.ndarray, t: float) -> list[Detection]: ...
-
-
 async def run_live_operator(
-    bus: Bus, keys: Keys, frames: Iterator, eyes: FrameEyes, *, pace: bool | None = None, frame_timeout_s: float = 5.0
+    bus: Bus, keys: Keys, frames: FrameSource, eyes: FrameEyes, *, pace: bool | None = None, frame_timeout_s: float = 5.0
 ) -> int:
-    """Publishes what the eyes see in ``frames`` (objects with ``.image`` and ``.t``, seconds
-    since the source started) until the source ends; returns the number of events.
+    """Publishes what the eyes see in ``frames`` (`hsi.sources`) until the source ends; returns
+    the number of events. Frames that could not be read are skipped (and counted in the log).
 
     A recording (``pace``, default: any source that is not a camera) is played at its own speed,
     as if a person were in front of the camera. A source that yields nothing for
     ``frame_timeout_s`` is taken as ended.
     """
-    source, seq, shown = uuid.uuid4().hex[:12], 0, []
+    source, seq, shown = uuid.uuid4().hex[:12], 0, GestureLog()
     bus.declare_presence(keys.alive("operator"))
-    bus.serve(keys.gesture_log, lambda: json.dumps(shown).encode())
-    pace = not getattr(frames, "is_camera", False) if pace is None else pace
+    bus.serve(keys.gesture_log, shown.encode)
+    pace = not frames.is_camera if pace is None else pace
     it = iter(frames)
     t0 = time.time()
 
+    unreadable = 0
+
     def next_events() -> tuple[float, list[Detection]] | None:  # on a worker thread
+        nonlocal unreadable
         frame = next(it, None)
         if frame is None:
             return None
+        if frame.image is None:  # a camera hiccup or a broken file
+            unreadable += 1
+            return frame.t, []
         return frame.t, eyes.see_frame(frame.image, frame.t)
 
     while True:
@@ -62,8 +61,10 @@ async def run_live_operator(
             await asyncio.sleep(max(0.0, t0 + t - time.time()))
         for det in dets:
             event = GestureEvent(gesture=det.gesture, stamp=t0 + det.t, seq=seq, confidence=det.confidence, source=source)
-            shown.append(event.model_dump())
+            shown.add(event)
             bus.put(keys.gesture, event)
             log.info("gesture %s (%.2f)", det.gesture, det.confidence)
             seq += 1
+    if unreadable:
+        log.warning("skipped %d frames that could not be read", unreadable)
     return seq

@@ -1,7 +1,8 @@
 """Scripted plans: ``X:G1,G2,...;X:...``.
 
-When the swarm's mean progress along the direction of travel first reaches ``X`` metres from
-the start line, the operator shows ``G1, G2, ...`` in order. Steps run in the order written and
+When the swarm's progress along the direction of travel first reaches ``X`` metres from the
+start line, the operator shows ``G1, G2, ...`` in order. Progress is the robots' mean, or that of
+the robot furthest behind (the operator's ``trigger``: `hsi.config.Operator`). Steps run in the order written and
 their distances may not decrease. Gesture names are matched without regard to case.
 """
 
@@ -20,7 +21,7 @@ class PlanError(ValueError):
 
 @dataclass(frozen=True)
 class PlanStep:
-    at: float  # m of mean progress from the start line
+    at: float  # m of progress from the start line (mean or last robot, as the operator's trigger says)
     gestures: tuple[str, ...]
 
 

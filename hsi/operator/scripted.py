@@ -3,7 +3,6 @@ planned gestures to its `Eyes` at the camera's frame rate; what the eyes emit go
 
 from __future__ import annotations
 
-import json
 import logging
 import uuid
 from collections import deque
@@ -11,10 +10,11 @@ from collections import deque
 from hsi.clock import Clock
 from hsi.config import Operator
 from hsi.messages import GestureEvent
-from hsi.operator.eyes import Eyes
 from hsi.operator.plan import PlanStep
+from hsi.swarm.gesture_log import GestureLog
 from hsi.transport import Bus, Keys
 from hsi.transport.wire import NativeWire, Wire
+from hsi.vision.eyes import Eyes
 
 log = logging.getLogger("hsi.operator")
 
@@ -56,10 +56,10 @@ async def run_scripted_operator(
     ``cfg.trigger == "last"`` that of the robot furthest behind, as a careful person would
     wait for the last robot to clear an obstacle."""
     wire = wire or NativeWire(keys)
-    source = source or uuid.uuid4().hex[:12]  # new at every start, so robots tell restarts apart
-    shown: list[dict] = []  # every event published, served to late-joining robots
+    source = source or uuid.uuid4().hex[:12]  # by default new at every start, so robots tell restarts apart
+    shown = GestureLog()  # every event published, served to late-joining robots
     bus.declare_presence(keys.alive("operator"))
-    bus.serve(keys.gesture_log, lambda: json.dumps(shown).encode())
+    bus.serve(keys.gesture_log, shown.encode)
     odom = bus.subscribe({wire.odom_key("*"): wire.odom_decoder}, maxsize=4 * robots + 16)
     latest: dict[int, float] = {}
     first: dict[int, float] = {}  # where each robot was first seen: progress counts from there
@@ -83,12 +83,12 @@ async def run_scripted_operator(
                     hand.show(step.gestures)
             for det in eyes.see(hand.at(t), t):
                 event = GestureEvent(gesture=det.gesture, stamp=det.t, seq=seq, confidence=det.confidence, source=source)
-                shown.append(event.model_dump())
+                shown.add(event)
                 bus.put(keys.gesture, event)
                 seq += 1
-            if shown and k % repeat_every == 0:
+            if shown.latest is not None and k % repeat_every == 0:
                 # The latest event again: a robot that lost it (or any before it: it sees the gap
                 # and asks for the log) catches up; the others drop it as a duplicate.
-                bus.put(keys.gesture, GestureEvent.model_validate(shown[-1]))
+                bus.put(keys.gesture, shown.latest)
     finally:
         odom.close()

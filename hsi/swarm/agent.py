@@ -7,7 +7,6 @@ holds the logic and does no I/O; `run_agent` is the coroutine that connects it t
 
 from __future__ import annotations
 
-import json
 import logging
 
 from hsi.clock import Clock
@@ -15,6 +14,7 @@ from hsi.config import AgentParams
 from hsi.messages import CmdVel, GestureEvent, Mode, Odom, RobotState
 from hsi.swarm import cohesion, grammar
 from hsi.swarm.controller import unicycle
+from hsi.swarm.gesture_log import GestureLog
 from hsi.swarm.predict import CommandHistory
 from hsi.swarm.waypoints import Point, advance, waypoints
 from hsi.transport import Bus, Keys
@@ -30,7 +30,7 @@ class RobotAgent:
         self.p = params
         c = params.controller
         self.control = unicycle(c.v0, c.kp, c.max_v, c.max_omega, c.slow_turns)
-        self.seq = grammar.Sequence()
+        self.grammar = grammar.GrammarState()
         self.spacing = params.spacing
         self.cohesion_step = 0
         self.pose: tuple[float, float, float] | None = None
@@ -53,7 +53,7 @@ class RobotAgent:
             return Mode.DONE
         if self.stale:
             return Mode.STALE
-        return self.seq.mode
+        return self.grammar.mode
 
     def _plan(self, x_from: float) -> list[Point]:
         y_n = cohesion.lateral_target(self.p.rank, self.p.centre_y, self.spacing)
@@ -78,12 +78,12 @@ class RobotAgent:
         """Apply one gesture event; True when the state changed."""
         if self.done:
             return False
-        self.seq, action = grammar.on_gesture(self.seq, gesture, now)
+        self.grammar, action = grammar.on_gesture(self.grammar, gesture, now)
         return self._apply(action, gesture)
 
     def on_tick(self, now: float) -> bool:
         """Time passing: an armed behaviour may expire, odometry may go stale."""
-        self.seq, action = grammar.on_tick(self.seq, now, self.p.controller.arm_timeout_s)
+        self.grammar, action = grammar.on_tick(self.grammar, now, self.p.controller.arm_timeout_s)
         changed = self._apply(action, "timeout")
         stale = self.odom_stamp is None or now - self.odom_stamp > self.p.controller.stale_odom_s
         if stale != self.stale and self.pose is not None:
@@ -104,7 +104,7 @@ class RobotAgent:
         return v, omega
 
     def _command(self, now: float) -> tuple[float, float]:
-        if self.seq.mode is not Mode.MOVING or self.done:
+        if self.grammar.mode is not Mode.MOVING or self.done:
             return 0.0, 0.0
         pose = self.pose
         if self.p.controller.predict_latency:
@@ -124,41 +124,19 @@ class RobotAgent:
         )
 
 
-def replay(agent: RobotAgent, log_replies: list[bytes]) -> dict[str, int]:
-    """Bring a late or restarted agent up to date with the operator's gesture log.
-
-    Returns the last sequence number replayed per operator (so live duplicates are skipped).
-    A malformed log is ignored: the agent then starts from scratch, stopped, which is safe.
-    """
-    seen: dict[str, int] = {}
-    events: list[GestureEvent] = []
-    for payload in log_replies:
-        try:
-            events.extend(GestureEvent.model_validate(e) for e in json.loads(payload))
-        except (ValueError, TypeError) as e:
-            log.warning("robot %d: ignoring a malformed gesture log (%s)", agent.p.robot, e)
-    for ev in sorted(events, key=lambda e: e.stamp):
-        if ev.seq > seen.get(ev.source, -1):
-            agent.seq, action = grammar.on_gesture(agent.seq, ev.gesture, ev.stamp)
-            agent._apply(action, ev.gesture)
-            seen[ev.source] = ev.seq
-    return seen
+def replay(agent: RobotAgent, events: GestureLog) -> None:
+    """Bring a late or restarted agent up to date: the operator's events so far, oldest first,
+    through its own grammar."""
+    for event in events.in_order():
+        agent.on_gesture(event.gesture, event.stamp)
 
 
-async def missing_events(bus: Bus, keys: Keys, source: str, after: int, before: int, timeout_s: float) -> list[GestureEvent]:
-    """The operator's events with ``after < seq < before``, from its log (empty if unreachable)."""
-    found: dict[int, GestureEvent] = {}
-    for payload in await bus.query(keys.gesture_log, timeout_s):
-        try:
-            for e in json.loads(payload):
-                ev = GestureEvent.model_validate(e)
-                if ev.source == source and after < ev.seq < before:
-                    found[ev.seq] = ev
-        except (ValueError, TypeError):
-            continue
-    if len(found) < before - after - 1:
-        log.warning("lost gesture events %d..%d from %s and could not fetch them all", after + 1, before - 1, source)
-    return [found[s] for s in sorted(found)]
+async def fetch_log(bus: Bus, keys: Keys, timeout_s: float, robot: int) -> GestureLog:
+    """The gesture log of every operator that answers within ``timeout_s`` (empty if none)."""
+    served, bad = GestureLog.from_replies(await bus.query(keys.gesture_log, timeout_s))
+    if bad:
+        log.warning("robot %d: ignored %d malformed gesture log replies", robot, bad)
+    return served
 
 
 async def run_agent(
@@ -177,8 +155,9 @@ async def run_agent(
     bus.declare_presence(keys.alive("robot", me))
     bus.serve(keys.state(me), lambda: agent.state(clock.now()).encode())  # for `hsi status`: read only
     inbox = bus.subscribe({keys.gesture: GestureEvent, wire.odom_key(me): wire.odom_decoder})
-    seen = replay(agent, await bus.query(keys.gesture_log, join_timeout_s))
-    if seen:
+    applied = await fetch_log(bus, keys, join_timeout_s, me)  # what this agent has applied
+    replay(agent, applied)
+    if len(applied):
         log.info("robot %d joined late: replayed the gesture log, now %s, cohesion step %d", me, agent.mode.value, agent.cohesion_step)
         agent.last_cause = "joined"
     last_published = None
@@ -204,13 +183,18 @@ async def run_agent(
                 publish_state()
                 continue
             if isinstance(msg, GestureEvent):
-                last = seen.get(msg.source, -1)
-                if msg.seq <= last:
+                if not applied.is_new(msg):
                     continue  # replayed already, or a repeat
-                if msg.seq > last + 1 and last >= 0:  # lost some: fetch them, apply in order
-                    for missed in await missing_events(bus, keys, msg.source, last, msg.seq, join_timeout_s):
+                if lost := applied.gap(msg):  # fetch the lost events from the log, apply in order
+                    served = await fetch_log(bus, keys, join_timeout_s, me)
+                    found = [e for e in served.in_order() if e.source == msg.source and e.seq in lost]
+                    if len(found) < len(lost):
+                        log.warning("robot %d: lost gesture events %d..%d from %s and could not fetch them all",
+                                    me, lost.start, lost.stop - 1, msg.source)
+                    for missed in found:
+                        applied.add(missed)
                         agent.on_gesture(missed.gesture, clock.now())
-                seen[msg.source] = msg.seq
+                applied.add(msg)
                 agent.on_gesture(msg.gesture, clock.now())
             elif msg.robot != me:
                 bus.stats.invalid[key] += 1  # odometry for somebody else on my key

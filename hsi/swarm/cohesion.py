@@ -6,7 +6,8 @@ robot (C; signs reversed for L). We generalise it to N robots by holding a later
 ``s`` between neighbours: robot i of N sits at ``y_c + rank_i * s`` with
 ``rank_i = i - (N - 1) / 2``, and each step changes ``s`` by ``y_offset``. For three robots
 this is exactly the paper's rule. ``s`` is clamped to ``[min_spacing, max_spacing]``, so robots
-never cross the centreline, never come closer than a safe spacing and never leave the arena.
+never cross the centreline, never come closer than a safe spacing and never leave the arena
+(the bound comes with the robot's parameters: `hsi.config.max_spacing`).
 """
 
 from __future__ import annotations
@@ -17,14 +18,6 @@ from hsi.swarm.grammar import Action
 def lateral_target(rank: float, centre_y: float, spacing: float) -> float:
     """y (m) of the robot with signed ``rank`` in a formation of the given spacing."""
     return centre_y + rank * spacing
-
-
-def max_spacing(count: int, centre_y: float, width: float, inset: float) -> float:
-    """The widest spacing that keeps every robot at least ``inset`` (m) inside the arena."""
-    if count < 2:
-        return float("inf")
-    room = min(centre_y - inset, width - inset - centre_y)
-    return max(0.0, 2.0 * room / (count - 1))
 
 
 def next_spacing(spacing: float, action: Action, y_offset: float, lo: float, hi: float) -> float:

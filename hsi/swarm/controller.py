@@ -10,13 +10,10 @@ from __future__ import annotations
 import math
 from typing import Callable
 
+from hsi.geometry import wrap
+
 Pose = tuple[float, float, float]  # x (m), y (m), theta (rad)
 Controller = Callable[[Pose, tuple[float, float]], tuple[float, float]]
-
-
-def wrap(angle: float) -> float:
-    """An angle in radians, wrapped to (-pi, pi]."""
-    return math.atan2(math.sin(angle), math.cos(angle))
 
 
 def clip(value: float, limit: float) -> float:

@@ -30,27 +30,27 @@ class Action(str, Enum):
 
 
 @dataclass(frozen=True)
-class Sequence:
+class GrammarState:
     mode: Mode = Mode.STOPPED  # only STOPPED, ARMED or MOVING
     armed_at: float | None = None  # s, when Fist armed the cohesion behaviour
 
 
-def on_gesture(state: Sequence, gesture: str, now: float) -> tuple[Sequence, Action | None]:
+def on_gesture(state: GrammarState, gesture: str, now: float) -> tuple[GrammarState, Action | None]:
     """The grammar's transition for one gesture event at time ``now`` (s)."""
     if gesture == "Palm":
         action = Action.STOP if state.mode is Mode.MOVING else None
-        return Sequence(Mode.STOPPED), action
+        return GrammarState(Mode.STOPPED), action
     if gesture == "Peace" and state.mode is not Mode.MOVING:
-        return Sequence(Mode.MOVING), Action.RESUME
+        return GrammarState(Mode.MOVING), Action.RESUME
     if gesture == "Fist" and state.mode is not Mode.MOVING:
-        return Sequence(Mode.ARMED, armed_at=now), Action.ARM
+        return GrammarState(Mode.ARMED, armed_at=now), Action.ARM
     if state.mode is Mode.ARMED and gesture in ("C", "L"):
-        return Sequence(Mode.STOPPED), Action.CLOSER if gesture == "C" else Action.FARTHER
+        return GrammarState(Mode.STOPPED), Action.CLOSER if gesture == "C" else Action.FARTHER
     return state, None
 
 
-def on_tick(state: Sequence, now: float, arm_timeout_s: float) -> tuple[Sequence, Action | None]:
+def on_tick(state: GrammarState, now: float, arm_timeout_s: float) -> tuple[GrammarState, Action | None]:
     """Expire an armed behaviour that has waited longer than ``arm_timeout_s``."""
     if state.mode is Mode.ARMED and state.armed_at is not None and now - state.armed_at > arm_timeout_s:
-        return Sequence(Mode.STOPPED), Action.EXPIRE
+        return GrammarState(Mode.STOPPED), Action.EXPIRE
     return state, None

@@ -8,10 +8,10 @@ robot's `Odom`.
 | module          | what it holds                                                      |
 |-----------------|--------------------------------------------------------------------|
 | `marker`        | how a marker sits on a robot (corner order <-> pose)                |
-| `aruco`         | detection: frame -> {robot: (x, y, theta)} -> `Odom`                 |
+| `detect`        | raw ArUco detection: frame -> pixel corners of each marker          |
 | `calibration`   | the pixel -> floor homography file; making one from points or markers |
-| `sources`       | frames from a folder, an image, a video file or a camera            |
-| `node`          | `run_tracker` (asyncio, any bus), `track` and `track_command` (CLI)  |
+| `aruco`         | the tracker: frame -> {robot: (x, y, theta)} -> `Odom`               |
+| `node`          | `run_tracker`: frames -> odometry on any bus (the process: `hsi.nodes`) |
 | `render`        | synthetic overhead frames of a world, for tests and the benchmark    |
 
 How to calibrate a camera: ``docs/tracking.md``.
@@ -19,10 +19,9 @@ How to calibrate a camera: ``docs/tracking.md``.
 
 from hsi.tracker.aruco import FrameError, MarkerPose, MarkerTracker
 from hsi.tracker.calibration import Calibration, CalibrationError, calibrate_command
-from hsi.tracker.node import TrackerStats, run_tracker, track, track_command
-from hsi.tracker.sources import SourceError, open_source
+from hsi.tracker.node import TrackerStats, run_tracker
 
 __all__ = [
-    "Calibration", "CalibrationError", "FrameError", "MarkerPose", "MarkerTracker", "SourceError",
-    "TrackerStats", "calibrate_command", "open_source", "run_tracker", "track", "track_command",
+    "Calibration", "CalibrationError", "FrameError", "MarkerPose", "MarkerTracker", "TrackerStats",
+    "calibrate_command", "run_tracker",
 ]

@@ -4,7 +4,7 @@
 fitting the marker's sides) on one frame, maps the four corners of every marker to the floor
 with the calibration's homography and reads the pose off them (`hsi.tracker.marker`: the
 marker's top edge faces the robot's front). Returned per robot: ``x``, ``y`` in metres, ``theta`` in rad
-(counter-clockwise from +x, in ``[-pi, pi)``).
+(counter-clockwise from +x, in ``(-pi, pi]``).
 
 What is dropped, and counted in `DetectionStats`: markers that belong to no robot (reference
 markers left on the floor), a robot seen twice in one frame (which one is real is unknowable),
@@ -18,74 +18,16 @@ from __future__ import annotations
 import math
 from collections import Counter
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
-import cv2
 import numpy as np
 
+from hsi.geometry import wrap
 from hsi.messages import Odom
-from hsi.tracker.marker import pose_from_corners, wrap_angle
+from hsi.tracker.calibration import Calibration
+from hsi.tracker.detect import FrameError, aruco_dictionary, as_grey, detector, raw_markers
+from hsi.tracker.marker import pose_from_corners
 
-if TYPE_CHECKING:
-    from hsi.tracker.calibration import Calibration
-
-
-class FrameError(ValueError):
-    """A frame that cannot be searched for markers (empty, wrong shape, dtype or size)."""
-
-
-def aruco_dictionary(name: str) -> "cv2.aruco.Dictionary":
-    """An OpenCV predefined ArUco dictionary by name, e.g. ``DICT_4X4_50``."""
-    code = getattr(cv2.aruco, name, None) if name.startswith("DICT_") else None
-    if not isinstance(code, int):
-        raise ValueError(f"unknown ArUco dictionary {name!r} (e.g. DICT_4X4_50)")
-    return cv2.aruco.getPredefinedDictionary(code)
-
-
-def detector(dictionary: "cv2.aruco.Dictionary") -> "cv2.aruco.ArucoDetector":
-    params = cv2.aruco.DetectorParameters()
-    # Contour refinement fits a line to each side of the marker and intersects them. Measured on
-    # rendered 1280x960 frames with 27-45 px markers (scripts/bench_tracker.py): median position
-    # error 0.2 mm vs 0.45 (SUBPIX) and 1.0 (NONE), the worst heading 1.6 deg vs 2.3 and 3.3, at
-    # the same cost. Its corners sit about half a pixel inside the black border, so a marker's
-    # side reads ~1 px short; that shrink is symmetric and moves neither centre nor heading.
-    # (Straight synthetic edges flatter line fitting; a real lens must be undistorted first in
-    # any case, see docs/tracking.md.)
-    params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_CONTOUR
-    return cv2.aruco.ArucoDetector(dictionary, params)
-
-
-def as_grey(frame: object) -> np.ndarray:
-    """A uint8 ``(H, W)`` view of a grey, BGR or BGRA uint8 frame; `FrameError` otherwise."""
-    if not isinstance(frame, np.ndarray):
-        raise FrameError(f"a frame is a numpy array, got {type(frame).__name__}")
-    if frame.dtype != np.uint8:
-        raise FrameError(f"a frame is uint8, got {frame.dtype}")
-    if frame.ndim == 3 and frame.shape[2] == 1:
-        frame = frame[:, :, 0]
-    if frame.ndim == 2:
-        grey = frame
-    elif frame.ndim == 3 and frame.shape[2] in (3, 4):
-        grey = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY if frame.shape[2] == 3 else cv2.COLOR_BGRA2GRAY)
-    else:
-        raise FrameError(f"a frame is (H, W) or (H, W, 3), got shape {frame.shape}")
-    if min(grey.shape) < 16:
-        raise FrameError(f"frame of {grey.shape[1]}x{grey.shape[0]} px is too small")
-    return grey
-
-
-def _raw(det: "cv2.aruco.ArucoDetector", grey: np.ndarray) -> list[tuple[int, np.ndarray]]:
-    corners, ids, _rejected = det.detectMarkers(grey)
-    if ids is None:
-        return []
-    return [(int(i), c.reshape(4, 2).astype(np.float64)) for i, c in zip(ids.ravel(), corners)]
-
-
-def detect_corners(frame: np.ndarray, dictionary: "cv2.aruco.Dictionary") -> dict[int, np.ndarray]:
-    """Marker id -> ``(4, 2)`` pixel corners (TL, TR, BR, BL) of every marker seen exactly once."""
-    found = _raw(detector(dictionary), as_grey(frame))
-    count = Counter(i for i, _ in found)
-    return {i: c for i, c in found if count[i] == 1}
+__all__ = ["DetectionStats", "FrameError", "MarkerPose", "MarkerTracker"]
 
 
 @dataclass(frozen=True)
@@ -96,7 +38,7 @@ class MarkerPose:
     marker: int
     x: float  # m
     y: float  # m
-    theta: float  # rad, [-pi, pi), counter-clockwise from +x
+    theta: float  # rad, (-pi, pi], counter-clockwise from +x
     side_m: float  # measured marker side; reads ~1 px short (corners sit ~0.5 px inside the border)
     pixel: tuple[float, float]  # where the marker's centre is in the image (px)
 
@@ -122,7 +64,7 @@ class MarkerTracker:
     """Detects the robots' markers in frames of one calibrated camera (not thread-safe: one
     caller at a time)."""
 
-    def __init__(self, calib: "Calibration", *, size_tolerance: float = 0.25) -> None:
+    def __init__(self, calib: Calibration, *, size_tolerance: float = 0.25) -> None:
         self.calib = calib
         self.size_tolerance = size_tolerance
         self.stats = DetectionStats()
@@ -138,7 +80,7 @@ class MarkerTracker:
         self.stats.frames += 1
         poses: dict[int, MarkerPose] = {}
         twice: set[int] = set()
-        for marker, corners in _raw(self._detector, grey):
+        for marker, corners in raw_markers(self._detector, grey):
             robot = self.calib.robot_of(marker)
             if robot is None:
                 self.stats.unknown += 1
@@ -151,7 +93,7 @@ class MarkerTracker:
                 twice.add(robot)
                 continue
             u, v = corners.mean(axis=0)
-            poses[robot] = MarkerPose(robot, marker, x, y, wrap_angle(theta + self._offset), side, (float(u), float(v)))
+            poses[robot] = MarkerPose(robot, marker, x, y, wrap(theta + self._offset), side, (float(u), float(v)))
         for robot in twice:
             poses.pop(robot, None)
             self.stats.duplicates += 1

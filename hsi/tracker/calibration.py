@@ -49,7 +49,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from hsi.config import ConfigError
-from hsi.tracker.aruco import aruco_dictionary, detect_corners
+from hsi.tracker.detect import aruco_dictionary, detect_corners
 from hsi.tracker.marker import marker_corners
 
 

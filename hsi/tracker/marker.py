@@ -46,7 +46,3 @@ def pose_from_corners(corners: np.ndarray) -> tuple[float, float, float, float]:
     side = (np.linalg.norm(up) + np.linalg.norm(right)) / 4
     return float(x), float(y), math.atan2(forward[1], forward[0]), float(side)
 
-
-def wrap_angle(a: float) -> float:
-    """``a`` (rad) wrapped to ``[-pi, pi)``."""
-    return (a + math.pi) % (2 * math.pi) - math.pi

@@ -20,21 +20,17 @@ import logging
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable, Iterator
+from typing import Iterable
 
-from hsi.clock import Clock, WallClock
-from hsi.config import TransportConfig
+from hsi.clock import Clock
 from hsi.messages import Odom
 from hsi.tracker.aruco import DetectionStats, FrameError, MarkerPose, MarkerTracker
 from hsi.tracker.calibration import Calibration
-from hsi.tracker.marker import wrap_angle
-from hsi.tracker.sources import Frame, open_source
+from hsi.sources import Frame
+from hsi.geometry import wrap
 from hsi.transport import Bus, Keys
 
 log = logging.getLogger("hsi.tracker")
-
-FrameSource = Iterable[Frame] | Callable[[], Frame]
-
 
 @dataclass
 class TrackerStats:
@@ -61,7 +57,7 @@ class _Motion:
         prev = self._last.get(pose.robot)
         if prev is not None and 0 < stamp - prev[0] <= self.max_gap_s:
             dt, p = stamp - prev[0], prev[1]
-            turn = wrap_angle(pose.theta - p.theta)
+            turn = wrap(pose.theta - p.theta)
             heading = p.theta + turn / 2  # the mean heading over the interval, across +-pi too
             v = ((pose.x - p.x) * math.cos(heading) + (pose.y - p.y) * math.sin(heading)) / dt
             omega = turn / dt
@@ -69,21 +65,13 @@ class _Motion:
         return pose.odom(stamp, v=v, omega=omega)
 
 
-_END = object()
-
-
-def _frames(source: FrameSource) -> Callable[[], object]:
-    """A blocking ``next frame`` function: a frame, None (unreadable) or _END."""
-    if callable(source) and not isinstance(source, Iterator):
-        return source
-    it = iter(source)
-    return lambda: next(it, _END)
+_END = Frame(None, float("nan"))  # the source has ended
 
 
 async def run_tracker(
     bus: Bus,
     keys: Keys,
-    source: FrameSource,
+    source: Iterable[Frame],
     calib: Calibration,
     clock: Clock,
     *,
@@ -93,27 +81,27 @@ async def run_tracker(
     max_gap_s: float = 1.0,
 ) -> TrackerStats:
     """Track until the source ends, ``max_frames`` frames were taken or ``duration_s`` passed
-    on ``clock``; returns the counts. ``source`` is an iterable of frames or a callable that
-    returns the next one (None: unreadable)."""
+    on ``clock``; returns the counts. ``source`` is an iterable of `hsi.sources.Frame`s (one
+    with ``image=None`` could not be read: counted and skipped), e.g. `hsi.sources.open_source`."""
     if rate_hz is not None and not rate_hz > 0:
         raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
     tracker = MarkerTracker(calib)
     stats = TrackerStats(detection=tracker.stats)
     motion = _Motion(max_gap_s)
-    grab = _frames(source)
+    frames = iter(source)
     period = None if rate_hz is None else 1.0 / rate_hz
 
-    def work() -> tuple[object, float, dict[int, MarkerPose] | str]:  # in a worker thread
-        frame = grab()
+    def work() -> tuple[Frame, float, dict[int, MarkerPose] | str]:  # in a worker thread
+        frame = next(frames, _END)
         stamp = clock.now()
         if frame is _END:
             return _END, stamp, {}
-        if frame is None:
-            return None, stamp, "unreadable frame"
+        if frame.image is None:
+            return frame, stamp, "unreadable frame"
         try:
-            return frame, stamp, tracker.detect(frame)
+            return frame, stamp, tracker.detect(frame.image)
         except FrameError as e:
-            return None, stamp, str(e)
+            return frame, stamp, str(e)
 
     t0 = clock.now()
     tick = 0
@@ -143,76 +131,3 @@ async def run_tracker(
             due = t0 + tick * period
         await clock.sleep_until(due)
     return stats
-
-
-async def track(
-    source_spec: str,
-    calib_path: str | Path,
-    bus: Bus,
-    keys: Keys,
-    clock: Clock,
-    *,
-    rate_hz: float | None = 10.0,
-    max_frames: int | None = None,
-    duration_s: float | None = None,
-) -> TrackerStats:
-    """`run_tracker` on a bus you opened, from a source spec (`open_source`: a camera index, a
-    folder, an image or a video file) and a calibration file; releases the source at the end.
-    Bad input raises `CalibrationError` / `SourceError` (`ConfigError`s, one line)."""
-    calib = Calibration.load(calib_path)
-    source = open_source(source_spec)
-    try:
-        return await run_tracker(bus, keys, source, calib, clock, rate_hz=rate_hz, max_frames=max_frames,
-                                 duration_s=duration_s)
-    finally:
-        _close(source)
-
-
-def track_command(
-    source_spec: str,
-    calib_path: str | Path,
-    *,
-    transport: TransportConfig = TransportConfig(),
-    rate_hz: float | None = 10.0,
-    max_frames: int | None = None,
-    duration_s: float | None = None,
-) -> dict:
-    """What ``hsi track`` runs: one standalone process on the wall clock, until the source ends,
-    a limit is reached or it is interrupted.
-
-    The bus comes from ``transport``: zenoh, this process's session as every standalone node
-    opens it (`hsi.processes.open_node_bus`: a client of the ``hsi world`` hub unless
-    ``--connect``/``--listen``/a config file say otherwise), keys under ``transport.prefix``;
-    memory, publishes to nobody (a dry run). The calibration file and the source are checked
-    before any session opens: bad input raises `CalibrationError` / `SourceError`
-    (`ConfigError`s, one line). Returns the counts of `TrackerStats.as_dict`.
-    """
-    calib = Calibration.load(calib_path)
-    source = open_source(source_spec)
-
-    async def main() -> TrackerStats:
-        clock, keys = WallClock(), Keys(transport.prefix)
-        if transport.kind == "memory":
-            from hsi.transport import MemoryBus
-
-            bus: Bus = MemoryBus()
-        else:
-            from hsi.processes import open_node_bus
-
-            bus = await open_node_bus(transport, hub=False, clock=clock)
-        async with bus:
-            return await run_tracker(bus, keys, source, calib, clock, rate_hz=rate_hz, max_frames=max_frames,
-                                     duration_s=duration_s)
-
-    try:
-        return asyncio.run(main()).as_dict()
-    finally:
-        _close(source)
-
-
-def _close(source: object) -> None:
-    """Release a camera or video file (a generator's ``finally``)."""
-    try:
-        getattr(source, "close", lambda: None)()
-    except ValueError:  # "generator already executing": a worker thread still blocks in a read
-        pass            # bounded by the read timeout; the capture is released when it returns

@@ -25,10 +25,9 @@ import numpy as np
 from pydantic import Field
 
 from hsi.config import Frozen, WorldConfig
-from hsi.tracker.aruco import aruco_dictionary
+from hsi.tracker.detect import aruco_dictionary
 from hsi.tracker.calibration import Calibration, apply_homography
 from hsi.tracker.marker import marker_corners
-from hsi.world.sim import wall_boxes
 
 
 class Camera(Frozen):
@@ -177,7 +176,7 @@ def render(
     if world is not None:
         L, W = world.arena.length, world.width
         _fill(img, h, np.array([(0, 0), (L, 0), (L, W), (0, W)], float), style.floor)
-        for x0, y0, x1, y1 in wall_boxes(world):
+        for x0, y0, x1, y1 in world.wall_boxes():
             _fill(img, h, np.array([(x0, y0), (x1, y0), (x1, y1), (x0, y1)]), style.wall)
         radius = world.robot.radius
     if bodies is not None:
@@ -240,7 +239,7 @@ def random_poses(
     tries do not place them all."""
     r = world.robot.radius
     L, W = world.arena.length, world.width
-    boxes = np.array(wall_boxes(world)).reshape(-1, 4)
+    boxes = np.array(world.wall_boxes()).reshape(-1, 4)
     placed: list[tuple[float, float, float]] = []
     for _ in range(attempts):
         if len(placed) == n:

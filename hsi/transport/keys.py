@@ -29,6 +29,10 @@ class Keys:
     def state(self, robot: int | str) -> str:
         return f"{self.prefix}/robot/{robot}/state"
 
+    def robot_of_token(self, key: str) -> int | None:
+        """The robot id in a robot's liveliness token ``<prefix>/alive/robot/<id>``, or None."""
+        return self.robot_of(key.replace(f"{self.prefix}/alive/", f"{self.prefix}/", 1))
+
     def robot_of(self, key: str) -> int | None:
         """The robot id in ``<prefix>/robot/<id>/...``, or None when the key has none."""
         parts = key[len(self.prefix) + 1 :].split("/") if key.startswith(self.prefix + "/") else []

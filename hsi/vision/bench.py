@@ -14,7 +14,7 @@ from itertools import permutations
 import numpy as np
 
 from hsi import GESTURES
-from hsi.operator.eyes import Detection, Eyes
+from hsi.vision.eyes import Detection, Eyes
 
 HANDS = GESTURES[:-1]
 Script = list[tuple[str, float]]

@@ -12,36 +12,21 @@ and black images with Gaussian noise), through the same pipeline as every other 
 from __future__ import annotations
 
 import os
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from hsi import GESTURES
+from hsi.sources import frame_number, iter_images, label_from_path, label_of, read_image  # noqa: F401 (re-exported)
 from hsi.vision.config import PreprocessConfig
 from hsi.vision.preprocess import binarize, silhouette
 
 ENV_VAR = "HSI_DATA"
 DEFAULT_RELATIVE = Path("..") / "shared" / "datasets" / "silhouettes"
-IMAGE_SUFFIXES = {".jpg", ".jpeg", ".png", ".bmp", ".pgm", ".tif", ".tiff", ".webp"}
-
-# dataset file prefixes and folder names (lower case) -> label
-_ALIASES = {
-    "c": "C", "fist": "Fist", "l": "L", "ok": "Ok", "okay": "Ok", "palm": "Palm", "peace": "Peace",
-    "none": "None", "nothing": "None", "blank": "None",
-}
-_NAME = re.compile(r"^(?P<prefix>[A-Za-z]+)[_\-]?(?P<frame>\d+)$")
-
 
 class DatasetError(ValueError):
     """A dataset problem a user can fix (missing folder, no images); the message is one line."""
-
-
-def label_of(name: str) -> str | None:
-    """'okay', 'Ok', 'palm' ... -> project label, or None if the name is no label."""
-    return _ALIASES.get(name.strip().lower())
 
 
 def find_data_dir(explicit: str | os.PathLike | None = None) -> Path:
@@ -71,21 +56,6 @@ class Sample:
     frame: int  # frame number within its class (from the file name; else the sorted position)
 
 
-def label_from_path(path: Path, root: Path | None = None) -> str | None:
-    """Label of an image from its parent folder names (nearest first) or its file-name prefix."""
-    parents = path.parent.relative_to(root).parts if root is not None and path.is_relative_to(root) else path.parent.parts[-1:]
-    for part in reversed(parents):
-        if (lab := label_of(part)) is not None:
-            return lab
-    m = _NAME.match(path.stem)
-    return label_of(m.group("prefix")) if m else label_of(path.stem.split("_")[0])
-
-
-def iter_images(root: Path) -> list[Path]:
-    """Every image file under `root`, recursively, in sorted order."""
-    return sorted(p for p in root.rglob("*") if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES)
-
-
 def list_samples(root: str | os.PathLike) -> list[Sample]:
     """Labelled images under `root` (subfolders named by label or files with dataset prefixes)."""
     root = Path(root)
@@ -97,9 +67,9 @@ def list_samples(root: str | os.PathLike) -> list[Sample]:
         lab = label_from_path(p, root)
         if lab is None:
             continue
-        m = _NAME.match(p.stem)
         counters[lab] = counters.get(lab, 0) + 1
-        out.append(Sample(p, lab, int(m.group("frame")) if m else counters[lab]))
+        number = frame_number(p)
+        out.append(Sample(p, lab, number if number is not None else counters[lab]))
     if not out:
         raise DatasetError(f"no labelled images under {root} (expected e.g. fist_001.jpg or Fist/001.png)")
     return out
@@ -150,20 +120,6 @@ def split_blocks(samples: list[Sample], *, val_fraction: float, test_fraction: f
             elif held_arr.size == 0 or np.abs(held_arr - s.frame).min() > guard_frames:
                 train.append(s)
     return Split(train, val, test)
-
-
-def read_image(path: str | os.PathLike) -> np.ndarray:
-    """Read an image file as uint8 (greyscale or BGR); a clear `ValueError` if it cannot be read."""
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"{path}: no such file")
-    data = np.fromfile(str(path), dtype=np.uint8)
-    img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
-    if img is None:
-        raise ValueError(f"{path}: not a readable image")
-    if img.dtype != np.uint8:  # 16-bit PNG and the like
-        img = cv2.convertScaleAbs(img, alpha=255.0 / max(1.0, float(img.max())))
-    return img
 
 
 def load_silhouettes(samples: list[Sample], cfg: PreprocessConfig = PreprocessConfig()) -> np.ndarray:

@@ -1,7 +1,17 @@
-"""Eyes that see frames: scripted hand -> frames -> pipeline -> classifier -> filter -> events.
+"""The operator's eyes: what turns a hand into gesture events (`Detection`s), in one place.
 
-`VisionEyes` implements `hsi.operator.eyes.Eyes`. For the label the scripted hand shows it makes
-frames at `fps`, either rendered (`hsi.vision.render.Hand`, with the hand entering, leaving and
+The scripted operator decides *what the hand shows* at every instant and asks its `Eyes` what
+they make of it (`see(shown, t)`); the live operator hands camera frames to `FrameEyes`
+(`see_frame(frame, t)`). Either way the swarm sees only the events, so any eyes plug in:
+
+| eyes (`make_eyes(kind)`) | what they do                                                         |
+|--------------------------|----------------------------------------------------------------------|
+| `label`                  | `LabelEyes`: perfect, no vision (an event per change of hand); no torch |
+| `render`                 | `VisionEyes`: rendered silhouettes through the classifier and the filter |
+| `frames`                 | `VisionEyes` on real silhouettes from a folder (`FrameBank`)            |
+| `live`                   | `VisionEyes` for `see_frame`: camera or recorded frames                 |
+
+`VisionEyes`: for the label the scripted hand shows it makes frames at `fps`, either rendered (`hsi.vision.render.Hand`, with the hand entering, leaving and
 morphing between gestures) or real silhouettes from a folder (`FrameBank`: subfolders named by
 label or dataset-prefixed files; consecutive frames of a class are played in order, like video,
 with a short morph or slide as transition). Every frame goes through the classifier and the
@@ -15,19 +25,56 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Literal
+from typing import TYPE_CHECKING, Callable, Literal, Protocol
 
 import numpy as np
 
 from hsi import GESTURES
-from hsi.operator.eyes import Detection, Eyes, LabelEyes
+from hsi.sources import read_image
 from hsi.vision.augment import affine
-from hsi.vision.classifier import GestureClassifier, Prediction
 from hsi.vision.config import FilterConfig, PreprocessConfig, RenderConfig
-from hsi.vision.dataset import DatasetError, Sample, list_samples, none_silhouette, read_image
-from hsi.vision.filter import GestureFilter
+from hsi.vision.dataset import DatasetError, Sample, list_samples, none_silhouette
+from hsi.vision.filter import Detection, GestureFilter
 from hsi.vision.preprocess import BackgroundSubtractor, silhouette
 from hsi.vision.render import Hand, morph
+
+if TYPE_CHECKING:  # the classifier needs torch, imported only when vision eyes are made
+    from hsi.vision.classifier import GestureClassifier
+
+__all__ = ["Detection", "Eyes", "FrameBank", "FrameEyes", "LabelEyes", "VisionEyes", "make_eyes"]
+KINDS = ("label", "render", "frames", "live")
+
+
+class Eyes(Protocol):
+    """Eyes for a scripted hand."""
+
+    fps: float
+    """Frames per second at which `see` wants to be called."""
+
+    def see(self, shown: str, t: float) -> list[Detection]:
+        """Advance to time `t` (s): the hand has shown `shown` ("None" = no hand) since the
+        previous call. Returns the events emitted in (previous t, t], oldest first."""
+        ...
+
+
+class FrameEyes(Protocol):
+    """Eyes for real frames (a camera or a recording)."""
+
+    def see_frame(self, frame: np.ndarray, t: float) -> list[Detection]:
+        """One frame taken at `t` (s) -> the events it triggers."""
+        ...
+
+
+class LabelEyes:
+    """Perfect eyes: an event each time the hand starts showing a gesture other than "None"."""
+
+    def __init__(self, fps: float = 30.0) -> None:
+        self.fps = fps
+        self._last = "None"
+
+    def see(self, shown: str, t: float) -> list[Detection]:
+        changed, self._last = shown != self._last, shown
+        return [Detection(shown, 1.0, t)] if changed and shown != "None" else []
 
 
 class FrameBank:
@@ -115,13 +162,13 @@ class FrameLog:
 class VisionEyes:
     """`Eyes` through the camera pipeline: frames -> classifier -> temporal filter -> events."""
 
-    def __init__(self, classifier: GestureClassifier | None = None, *, fps: float = 30.0,
+    def __init__(self, classifier: GestureClassifier, *, fps: float = 30.0,
                  frames: FrameBank | None = None, seed: int = 0, filter_cfg: FilterConfig = FilterConfig(),
                  render_cfg: RenderConfig = RenderConfig(), silhouette: Silhouetting = "threshold",
                  background_frames: int = 30, keep_log: bool = False) -> None:
         if fps <= 0:
             raise ValueError(f"fps must be positive, got {fps}")
-        self.classifier = classifier or GestureClassifier.load()
+        self.classifier = classifier
         self.fps = float(fps)
         self.filter = GestureFilter(filter_cfg)
         self._source: Callable[[str, float], np.ndarray] = (frames.frame if frames is not None
@@ -157,7 +204,7 @@ class VisionEyes:
         return self._classify(frame, t, None)
 
     def _classify(self, frame: np.ndarray, t: float, shown: str | None) -> list[Detection]:
-        p: Prediction = self.classifier.predict(frame)
+        p = self.classifier.predict(frame)
         if self.log is not None:
             self.log.t.append(t)
             self.log.shown.append(shown or "")
@@ -170,16 +217,18 @@ class VisionEyes:
 def make_eyes(kind: str = "render", *, frames_dir: str | Path | None = None, weights: str | Path | None = None,
               seed: int = 0, fps: float = 30.0, filter_cfg: FilterConfig = FilterConfig(),
               silhouette: Silhouetting = "threshold", threads: int | None = 1) -> Eyes:
-    """Eyes by name: "label" (perfect, no vision), "render" (rendered frames; with `frames_dir`
-    real frames instead), "frames" (real frames from `frames_dir`), "live" (for `see_frame`).
-    `threads` sets torch's (process-wide) thread count; one thread is the fastest for batch-1
-    inference at 80 px here. `ValueError` with one line on a bad kind, folder or weights file."""
+    """Eyes by name (see the module docstring): "label", "render" (with `frames_dir`: real frames
+    instead), "frames" (real frames from `frames_dir`) or "live". `threads` sets torch's
+    (process-wide) thread count; one thread is the fastest for batch-1 inference at 80 px here.
+    `ValueError` with one line on a bad kind, folder or weights file."""
+    if kind not in KINDS:
+        raise ValueError(f"unknown eyes {kind!r}: use {', '.join(KINDS)}")
     if kind == "label":
         return LabelEyes(fps)
-    if kind not in ("render", "frames", "live", "vision"):
-        raise ValueError(f"unknown eyes {kind!r}: use label, render, frames or live")
     if kind == "frames" and frames_dir is None:
         raise ValueError("frames eyes need a folder of silhouettes (frames_dir)")
+    from hsi.vision.classifier import GestureClassifier
+
     clf = GestureClassifier.load(weights, threads=threads)
     bank = FrameBank.from_folder(frames_dir, seed=seed, pre=clf.preprocess_cfg) if frames_dir is not None and kind != "live" else None
     return VisionEyes(clf, fps=fps, frames=bank, seed=seed, filter_cfg=filter_cfg, silhouette=silhouette)

@@ -17,9 +17,17 @@ already gave false events there).
 from __future__ import annotations
 
 from collections import Counter, deque
+from typing import NamedTuple
 
-from hsi.operator.eyes import Detection
 from hsi.vision.config import FilterConfig
+
+
+class Detection(NamedTuple):
+    """One gesture event as the eyes emit it (`hsi.vision.eyes`)."""
+
+    gesture: str  # one of hsi.GESTURES, never "None"
+    confidence: float  # 0..1
+    t: float  # s, on the operator's clock: when the event was emitted
 
 
 class GestureFilter:
@@ -30,10 +38,6 @@ class GestureFilter:
             raise ValueError(f"min_votes ({cfg.min_votes}) cannot exceed window ({cfg.window})")
         self.cfg = cfg
         self._window: deque[tuple[str, float]] = deque(maxlen=cfg.window)
-        self.held = "None"
-
-    def reset(self) -> None:
-        self._window.clear()
         self.held = "None"
 
     def dominant(self) -> tuple[str, float] | None:

@@ -9,7 +9,6 @@ import cv2
 import numpy as np
 
 from hsi.config import WorldConfig
-from hsi.world.sim import wall_boxes
 
 _COLOURS = [(230, 120, 40), (60, 170, 60), (40, 60, 220), (180, 60, 180), (30, 160, 200), (120, 120, 120)]
 
@@ -29,7 +28,7 @@ class Canvas:
         cv2.rectangle(img, self.px(0, self.W), self.px(self.L, 0), (0, 0, 0), 2)
         for x in (cfg.swarm.start_x, cfg.swarm.goal_x):
             cv2.line(img, self.px(x, 0), self.px(x, self.W), (160, 160, 160), 1, cv2.LINE_AA)
-        for x0, y0, x1, y1 in wall_boxes(cfg):
+        for x0, y0, x1, y1 in cfg.wall_boxes():
             cv2.rectangle(img, self.px(x0, y1), self.px(x1, y0), (40, 40, 40), -1)
         self.r_px = max(2, int(cfg.robot.radius * self.scale))
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import asyncio
 import logging
 from dataclasses import dataclass, field
+from typing import Literal, TypedDict
 
 import numpy as np
 
@@ -23,6 +24,15 @@ from hsi.world.sim import World
 log = logging.getLogger("hsi.world")
 
 
+class PresenceEvent(TypedDict):
+    """A robot agent's liveliness token appearing (``alive``) or going, as the world saw it."""
+
+    t: float  # s on the run's clock
+    kind: Literal["presence"]
+    robot: int | None
+    alive: bool
+
+
 @dataclass
 class Outcome:
     """What a run of the world produced."""
@@ -33,31 +43,31 @@ class Outcome:
     times: np.ndarray  # (T,) s
     late_ticks: int = 0  # lockstep ticks where some robot did not answer in time
     t0: float = 0.0  # s on the run's clock when the world started (times above count from it)
-    extra: dict = field(default_factory=dict)
+    presence: list[PresenceEvent] = field(default_factory=list)  # robots coming and going, in order
 
 
 async def run_world(
     world: World, bus: Bus, keys: Keys, clock: Clock, *, seed: int | None, lockstep: bool | None = None,
-    wire: Wire | None = None, also_odom: Wire | None = None, cmd_timeout_s: float = 2.0, command_timeout_s: float = 0.5,
+    wire: Wire | None = None, also_odom: Wire | None = None, answer_wait_s: float = 2.0, watchdog_s: float = 0.5,
 ) -> Outcome:
     """Run the world until every robot is past the goal line or the time limit.
 
-    ``lockstep`` (default: on the simulated clock) waits, at most ``cmd_timeout_s`` of wall
+    ``lockstep`` (default: on the simulated clock) waits, at most ``answer_wait_s`` of wall
     time per tick, for every robot's answer. Without it, a robot that has sent no command for
-    ``command_timeout_s`` (on the run's clock) is stopped, as a real base's watchdog would.
+    ``watchdog_s`` (on the run's clock) is stopped, as a real base's watchdog would.
     ``also_odom`` publishes the odometry a second time on another wire (a ROS 2 world also
     plays the overhead tracker, whose odometry is on our keys).
     """
     cfg, n = world.cfg, world.n
     wire = wire or NativeWire(keys)
     if lockstep is None:
-        lockstep = not getattr(clock, "realtime", False)
+        lockstep = not clock.realtime
     commands = np.zeros((n, 2))
     last_command = np.full(n, -np.inf)  # when each robot's latest command arrived
     answered = np.zeros(n, dtype=bool)
     all_answered = asyncio.Event()
     tick_stamp = [0.0]
-    presence_events: list[dict] = []
+    presence_events: list[PresenceEvent] = []
     bus.declare_presence(keys.alive("world"))
     inbox = bus.subscribe({wire.cmd_vel_key("*"): wire.cmd_vel_decoder}, maxsize=8 * n + 64)
     robots_alive = bus.watch_presence(keys.alive("robot", "*"))
@@ -76,7 +86,7 @@ async def run_world(
 
     async def watch() -> None:
         async for key, p in robots_alive:
-            robot = keys.robot_of(key.replace("/alive/", "/"))
+            robot = keys.robot_of_token(key)
             presence_events.append({"t": round(clock.now(), 4), "kind": "presence", "robot": robot, "alive": p.alive})
             log.info("robot %s %s", robot, "is up" if p.alive else "is gone")
 
@@ -108,14 +118,14 @@ async def run_world(
                 break
             if lockstep:
                 try:
-                    async with asyncio.timeout(cmd_timeout_s):
+                    async with asyncio.timeout(answer_wait_s):
                         await all_answered.wait()
                 except TimeoutError:
                     late += 1
                     if late == 1:
-                        log.warning("t=%.2f s: robots %s did not answer in %.1f s", stamp, np.flatnonzero(~answered).tolist(), cmd_timeout_s)
+                        log.warning("t=%.2f s: robots %s did not answer in %.1f s", stamp, np.flatnonzero(~answered).tolist(), answer_wait_s)
             else:
-                commands[clock.now() - last_command > command_timeout_s] = 0.0  # the base's watchdog
+                commands[clock.now() - last_command > watchdog_s] = 0.0  # the base's watchdog
             for _ in range(cfg.control_steps):
                 world.step(commands)
             poses = world.poses()
@@ -135,5 +145,5 @@ async def run_world(
         times=np.array(times),
         late_ticks=late,
         t0=t0,
-        extra={"presence": presence_events},
+        presence=presence_events,
     )

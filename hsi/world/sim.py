@@ -43,18 +43,6 @@ class Metrics:
         return self.robot_wall + self.robot_robot + self.boundary
 
 
-def wall_boxes(cfg: WorldConfig) -> list[tuple[float, float, float, float]]:
-    """The solid parts of every wall as axis-aligned boxes ``(x0, y0, x1, y1)``."""
-    boxes = []
-    for w in cfg.walls:
-        y = 0.0
-        for lo, hi in [*w.openings, (cfg.width, cfg.width)]:
-            if lo > y:
-                boxes.append((w.x - w.thickness / 2, y, w.x + w.thickness / 2, min(lo, cfg.width)))
-            y = max(y, hi)
-    return boxes
-
-
 class World:
     def __init__(self, cfg: WorldConfig) -> None:
         self.cfg = cfg
@@ -63,7 +51,7 @@ class World:
         r = cfg.robot
         self._limits = np.array([r.max_v, r.max_omega])
         self._commands = np.zeros((self.n, 2))
-        self.boxes = np.array(wall_boxes(cfg)).reshape(-1, 4)
+        self.boxes = np.array(cfg.wall_boxes()).reshape(-1, 4)
         self.space: pymunk.Space | None = None
         self.bodies: list[pymunk.Body] = []
         self.time = 0.0

@@ -2,8 +2,10 @@ import math
 
 import pytest
 
-from hsi.swarm.cohesion import lateral_target, max_spacing, next_spacing
-from hsi.swarm.controller import clip, unicycle, wrap
+from hsi.config import max_spacing
+from hsi.swarm.cohesion import lateral_target, next_spacing
+from hsi.geometry import wrap
+from hsi.swarm.controller import clip, unicycle
 from hsi.swarm.grammar import Action
 from hsi.swarm.waypoints import advance, waypoints
 
@@ -62,7 +64,9 @@ def test_max_spacing_keeps_the_outer_robots_inside():
 
 
 # -- controller --------------------------------------------------------------------------
-@pytest.mark.parametrize("angle, wrapped", [(0.0, 0.0), (3 * math.pi / 2, -math.pi / 2), (-3 * math.pi / 2, math.pi / 2), (7.0, 7.0 - 2 * math.pi)])
+@pytest.mark.parametrize("angle, wrapped", [(0.0, 0.0), (-0.25, -0.25), (3 * math.pi / 2, -math.pi / 2),
+                                            (-3 * math.pi / 2, math.pi / 2), (7.0, 7.0 - 2 * math.pi),
+                                            (math.pi, math.pi), (3 * math.pi, math.pi)])  # (-pi, pi]
 def test_wrap(angle, wrapped):
     assert wrap(angle) == pytest.approx(wrapped)
 

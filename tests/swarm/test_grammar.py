@@ -1,9 +1,9 @@
 import pytest
 
 from hsi.messages import Mode
-from hsi.swarm.grammar import Action, Sequence, on_gesture, on_tick
+from hsi.swarm.grammar import Action, GrammarState, on_gesture, on_tick
 
-STOPPED, ARMED, MOVING = Sequence(Mode.STOPPED), Sequence(Mode.ARMED, armed_at=0.0), Sequence(Mode.MOVING)
+STOPPED, ARMED, MOVING = GrammarState(Mode.STOPPED), GrammarState(Mode.ARMED, armed_at=0.0), GrammarState(Mode.MOVING)
 
 
 @pytest.mark.parametrize(

@@ -47,5 +47,8 @@ def test_a_stop_in_the_pipe_is_predicted_too():
 def test_old_commands_are_forgotten():
     h = CommandHistory(horizon_s=1.0)
     for k in range(100):
-        h.record(k / 10, 0.1, 0.0)
-    assert len(h._sent) <= 11
+        h.record(k / 10, 0.1, 0.0)  # moving at 0.1 m/s from 0.0 to 9.9 s
+    # predicting from a pose seen at 0 s: only the last second of commands is still known, so
+    # the base is taken to stand still before them (kept forever, it would have moved ~1 m)
+    x, _, _ = h.predict((0.0, 0.0, 0.0), stamp=0.0, now=9.9, lag=0.0)
+    assert x == pytest.approx(0.1, abs=0.015)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from hsi.tracker.aruco import FrameError, MarkerTracker
-from hsi.tracker.marker import wrap_angle
+from hsi.geometry import wrap
 from hsi.tracker.render import PlacedMarker, random_poses, render, render_world, true_calibration
 
 
@@ -33,7 +33,7 @@ def test_recovers_known_poses_through_a_tilted_camera(world, camera, calib):
             gsd = local_scale(calib, pose.pixel)  # m per pixel at this marker (~4-5 mm)
             side_px = calib.marker_size_m / gsd
             pos_err.append(math.hypot(pose.x - x, pose.y - y))
-            head_err.append(abs(wrap_angle(pose.theta - theta)))
+            head_err.append(abs(wrap(pose.theta - theta)))
             # Tolerances: each corner found within half a pixel. The centre is the mean of four
             # corners, so it is within 0.5 px; an edge whose two ends are each off by 0.5 px
             # turns by at most atan(1 px / side), so the heading is within that.
@@ -51,7 +51,7 @@ def test_heading_covers_the_full_circle(world, camera, calib):
     tracker = MarkerTracker(calib)
     for theta in np.linspace(-math.pi, math.pi, 12, endpoint=False):
         pose = tracker.detect(render_world(world, np.array([(1.0, 1.2, theta)]), camera))[0]
-        assert abs(wrap_angle(pose.theta - theta)) < math.radians(3)
+        assert abs(wrap(pose.theta - theta)) < math.radians(3)
 
 
 def test_a_hidden_marker_gives_no_pose_for_that_robot(world, camera, calib):
@@ -85,7 +85,7 @@ def test_a_robot_seen_twice_is_dropped(world, camera, calib):
 def test_heading_offset_is_applied(world, camera):
     tracker = MarkerTracker(true_calibration(camera, heading_offset_deg=90.0))
     pose = tracker.detect(render_world(world, np.array([(1.0, 1.0, 0.2)]), camera))[0]
-    assert wrap_angle(pose.theta - (0.2 + math.pi / 2)) == pytest.approx(0.0, abs=math.radians(3))
+    assert wrap(pose.theta - (0.2 + math.pi / 2)) == pytest.approx(0.0, abs=math.radians(3))
 
 
 def test_an_empty_arena_gives_nothing(world, camera, calib):

@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from hsi.tracker.marker import marker_corners, pose_from_corners, wrap_angle
+from hsi.geometry import wrap
+from hsi.tracker.marker import marker_corners, pose_from_corners
 
 
 def test_corners_of_a_marker_facing_plus_x():
@@ -27,10 +28,4 @@ def test_pose_from_corners_inverts_marker_corners():
         x, y, theta, side = rng.uniform(-5, 5), rng.uniform(-5, 5), rng.uniform(-math.pi, math.pi), rng.uniform(0.05, 0.5)
         px, py, pt, ps = pose_from_corners(marker_corners(x, y, theta, side))
         assert (px, py, ps) == pytest.approx((x, y, side), abs=1e-12)
-        assert wrap_angle(pt - theta) == pytest.approx(0.0, abs=1e-12)
-
-
-def test_wrap_angle():
-    assert wrap_angle(math.pi) == pytest.approx(-math.pi)
-    assert wrap_angle(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
-    assert wrap_angle(-0.25) == -0.25
+        assert wrap(pt - theta) == pytest.approx(0.0, abs=1e-12)

@@ -13,10 +13,9 @@ import pytest
 from hsi.clock import WallClock
 from hsi.config import TransportConfig
 from hsi.messages import Odom
-from hsi.tracker.calibration import CalibrationError
-from hsi.tracker.node import run_tracker, track, track_command
+from hsi.sources import Frame, open_source
+from hsi.tracker.node import run_tracker
 from hsi.tracker.render import render_world
-from hsi.tracker.sources import SourceError, open_source
 from hsi.transport import Keys, MemoryBus
 
 KEYS = Keys("hsi")
@@ -62,7 +61,7 @@ async def test_publishes_odom_and_skips_bad_frames(world, camera, calib):
     frames[6] = render_world(world, trajectory(6), camera, rng=rng, hidden={1})  # robot 1 occluded
     bus = MemoryBus()
     inbox = bus.subscribe({KEYS.odom("*"): Odom})
-    stats = await run_tracker(bus, KEYS, frames, calib, JumpClock(), rate_hz=10.0)
+    stats = await run_tracker(bus, KEYS, [Frame(f, k / 10) for k, f in enumerate(frames)], calib, JumpClock(), rate_hz=10.0)
     assert (stats.frames, stats.skipped) == (8, 2)
     got = drain(inbox)
     assert stats.published == len(got) == 2 * 6 - 1
@@ -88,18 +87,19 @@ async def test_publishes_odom_and_skips_bad_frames(world, camera, calib):
     await bus.close()
 
 
-async def test_duration_and_frame_limits_bound_a_callable_source(world, camera, calib):
+async def test_duration_and_frame_limits_bound_an_endless_source(world, camera, calib):
     frame = render_world(world, trajectory(0), camera)
     calls = []
 
-    def grab():
-        calls.append(1)
-        return frame
+    def endless():
+        while True:
+            calls.append(1)
+            yield Frame(frame, 0.1 * len(calls))
 
     bus = MemoryBus()
-    stats = await run_tracker(bus, KEYS, grab, calib, JumpClock(), rate_hz=10.0, duration_s=0.5)
+    stats = await run_tracker(bus, KEYS, endless(), calib, JumpClock(), rate_hz=10.0, duration_s=0.5)
     assert stats.frames == 5 and stats.published == 10
-    stats = await run_tracker(bus, KEYS, grab, calib, JumpClock(), rate_hz=None, max_frames=3)
+    stats = await run_tracker(bus, KEYS, endless(), calib, JumpClock(), rate_hz=None, max_frames=3)
     assert stats.frames == 3 and len(calls) == 8
 
 
@@ -124,18 +124,6 @@ async def test_a_folder_with_corrupt_files(tmp_path, world, camera, calib, caplo
     assert sum("skipped frame" in r.message for r in caplog.records) == 1  # warned once, then counted
 
 
-def test_track_command_dry_run_and_its_errors(tmp_path, world, camera, calib):
-    write_folder(tmp_path / "frames", world, camera)
-    calib.save(tmp_path / "cam.json")
-    out = track_command(str(tmp_path / "frames"), tmp_path / "cam.json", transport=TransportConfig(kind="memory"),
-                        rate_hz=None)
-    assert (out["frames"], out["skipped"], out["published"], out["sightings"]) == (4, 2, 4, {0: 2, 1: 2})
-    with pytest.raises(SourceError, match="not found"):
-        track_command(str(tmp_path / "nope"), tmp_path / "cam.json", transport=TransportConfig(kind="memory"))
-    with pytest.raises(CalibrationError, match="not found"):
-        track_command(str(tmp_path / "frames"), tmp_path / "cam.toml", transport=TransportConfig(kind="memory"))
-
-
 def test_video_file_source(tmp_path, world, camera, calib):
     path = tmp_path / "run.avi"
     writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 10, (camera.width, camera.height))
@@ -143,26 +131,13 @@ def test_video_file_source(tmp_path, world, camera, calib):
     for k in range(3):
         writer.write(render_world(world, trajectory(k), camera))
     writer.release()
-    frames = list(open_source(str(path)))
+    frames = list(open_source(f"video:{path}"))
     assert len(frames) == 3
     from hsi.tracker.aruco import MarkerTracker
 
-    seen = MarkerTracker(calib).detect(frames[2])
+    seen = MarkerTracker(calib).detect(frames[2].image)
     assert sorted(seen) == [0, 1]  # through JPEG compression
     assert math.hypot(seen[0].x - trajectory(2)[0, 0], seen[0].y - trajectory(2)[0, 1]) < 0.005
-
-
-def test_source_specs(tmp_path):
-    (tmp_path / "empty").mkdir()
-    with pytest.raises(SourceError, match="no image files"):
-        open_source(str(tmp_path / "empty"))
-    (tmp_path / "bad.png").write_text("x")
-    assert list(open_source(str(tmp_path / "bad.png"))) == [None]
-    (tmp_path / "bad.avi").write_text("x")
-    with pytest.raises(SourceError, match="cannot open"):
-        open_source(str(tmp_path / "bad.avi"))
-    with pytest.raises(SourceError, match="cannot open camera 57"):
-        open_source("57")
 
 
 async def test_track_over_zenoh_on_loopback(tmp_path, world, camera, calib):
@@ -174,7 +149,7 @@ async def test_track_over_zenoh_on_loopback(tmp_path, world, camera, calib):
         listener, tracker_bus = open_bus(), open_bus()
         inbox = listener.subscribe({KEYS.odom("*"): Odom})
         await asyncio.sleep(0.2)  # let the subscription reach the router
-        stats = await track(str(tmp_path / "frames"), tmp_path / "cam.toml", tracker_bus, KEYS, WallClock(), rate_hz=50.0)
+        stats = await run_tracker(tracker_bus, KEYS, open_source(str(tmp_path / "frames")), calib, WallClock(), rate_hz=50.0)
         got = []
         async with asyncio.timeout(5):
             while len(got) < stats.published:
@@ -196,20 +171,6 @@ def test_speed_and_turn_rate_across_the_pi_seam():
     assert odom.v == pytest.approx(0.2, rel=1e-3)
     assert odom.omega == pytest.approx((2 * math.pi - 6.2) / 0.1)
     assert motion.odom(a, 12.0).v == 0.0  # more than max_gap_s later: no difference taken
-
-
-def test_the_operators_source_spelling_works_too(tmp_path):
-    import cv2
-    import numpy as np
-
-    for i in range(3):
-        cv2.imwrite(str(tmp_path / f"f{i}.png"), np.full((20, 20, 3), 40 * i, np.uint8))
-    assert len(list(open_source(f"folder:{tmp_path}"))) == 3
-    assert open_source(f"image:{tmp_path / 'f1.png'}").__next__().shape == (20, 20, 3)
-    with pytest.raises(SourceError, match="bad camera index"):
-        open_source("camera:front")
-    with pytest.raises(SourceError, match="not found"):
-        open_source(f"video:{tmp_path / 'missing.avi'}")
 
 
 async def test_hsi_track_as_a_process(tmp_path, world, camera, calib):
@@ -244,3 +205,16 @@ async def test_hsi_track_as_a_process(tmp_path, world, camera, calib):
         assert [p.alive for _, p in drain(present) if isinstance(p, Presence)] == [True, False]
     finally:
         await hub.close()
+
+
+def test_hsi_track_input_errors_are_one_line(tmp_path, calib):
+    import subprocess
+    import sys
+
+    calib.save(tmp_path / "cam.toml")
+    for args, message in [(["--source", f"folder:{tmp_path / 'nope'}", "--calib", str(tmp_path / "cam.toml")], "not a folder"),
+                          (["--source", f"folder:{tmp_path}", "--calib", str(tmp_path / "cam.json")], "not found"),
+                          (["--source", "camera:x", "--calib", str(tmp_path / "cam.toml")], "bad camera index")]:
+        p = subprocess.run([sys.executable, "-m", "hsi", "track", *args], capture_output=True, text=True, timeout=60)
+        assert p.returncode == 2 and message in p.stderr, (args, p.stderr)
+        assert len(p.stderr.strip().splitlines()) == 1

@@ -95,16 +95,43 @@ async def test_a_full_inbox_drops_the_oldest(network):
         assert b.stats.overflow[K.odom(0)] == 3
 
 
-async def test_close_is_idempotent_and_stops_delivery(network):
+def spy_on_backend(bus) -> list[str]:
+    """Keys of every sample the bus's backend hands over, before any inbox sees it."""
+    heard: list[str] = []
+    real = bus._subscribe
+    bus._subscribe = lambda key_expr, deliver: real(key_expr, lambda k, p: (heard.append(k), deliver(k, p)))
+    return heard
+
+
+async def test_closing_an_inbox_unsubscribes_in_the_backend(network):
     async with network() as open_bus:
         a, b = open_bus(), open_bus()
+        heard = spy_on_backend(b)
+        closed, kept = b.subscribe({K.odom(0): Odom}), b.subscribe({K.odom(1): Odom})
+        await settle(network.kind)
+        a.put(K.odom(0), odom(0))
+        await receive(kept, 0)
+        await asyncio.sleep(0.2 if network.kind == "zenoh" else 0)
+        assert heard == [K.odom(0)]
+        closed.close()
+        await settle(network.kind)
+        a.put(K.odom(0), odom(0))
+        a.put(K.odom(1), odom(1))
+        assert (await receive(kept, 1))[0][0] == K.odom(1)
+        assert heard == [K.odom(0), K.odom(1)]  # the backend no longer delivers odom 0 at all
+
+
+async def test_close_is_idempotent_and_unsubscribes_in_the_backend(network):
+    async with network() as open_bus:
+        a, b = open_bus(), open_bus()
+        heard = spy_on_backend(b)
         inbox = b.subscribe({K.odom(0): Odom})
         await settle(network.kind)
         await b.close()
         await b.close()
         a.put(K.odom(0), odom(0))
         await asyncio.sleep(0.2 if network.kind == "zenoh" else 0)
-        assert inbox.closed and inbox.pending() == 0
+        assert heard == [] and inbox.closed and inbox.pending() == 0
 
 
 async def test_presence_sees_joins_and_leaves(network):

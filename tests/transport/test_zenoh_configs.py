@@ -33,7 +33,11 @@ def test_shipped_configs_scout_no_multicast_and_stay_on_loopback(path):
 def test_built_configs_scout_no_multicast_and_listen_on_loopback_only(mode):
     conf = zenoh_config(mode)
     assert json.loads(conf.get_json("scouting/multicast/enabled")) is False
-    assert all(e.startswith("tcp/127.0.0.1:") for e in endpoints(conf, "listen/endpoints"))
+    listen = endpoints(conf, "listen/endpoints")
+    if mode == "client":
+        assert listen == []  # a client listens nowhere
+    else:
+        assert listen == ["tcp/127.0.0.1:0"]  # an ephemeral port on loopback, never every interface
 
 
 def test_a_file_keeps_its_own_mode_unless_told(tmp_path):

@@ -3,9 +3,8 @@
 import numpy as np
 import pytest
 
-from hsi.operator.eyes import LabelEyes
 from hsi.vision.bench import play, run_bench, score, transition_scripts
-from hsi.vision.eyes import FrameBank, VisionEyes, make_eyes
+from hsi.vision.eyes import Detection, FrameBank, LabelEyes, VisionEyes, make_eyes
 
 
 def test_every_transition_of_the_rendered_bench(classifier):
@@ -76,8 +75,6 @@ def test_make_eyes_kinds(data_dir):
 
 
 def test_score_counts_false_and_missed():
-    from hsi.operator.eyes import Detection
-
     script = [("None", 0.5), ("Fist", 1.0), ("C", 1.0)]
     s = score(script, [Detection("Fist", 0.9, 0.7), Detection("L", 0.9, 1.2)])
     assert (s.expected, s.false, s.missed) == (2, 1, 1)

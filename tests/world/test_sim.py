@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from hsi.config import load_world
-from hsi.world.sim import World, wall_boxes
+from hsi.world.sim import World
 
 
 @pytest.fixture
@@ -27,7 +27,7 @@ def test_start_noise_is_seeded(tb3):
 
 
 def test_walls_have_their_openings(tb3):
-    boxes = wall_boxes(tb3)
+    boxes = tb3.wall_boxes()
     # testbed3: one wall at x = 1.5 m with an opening from y = 0.75 to 1.75 m
     assert np.allclose(boxes, [(1.475, 0.0, 1.525, 0.75), (1.475, 1.75, 1.525, 2.5)])
 

@@ -1,0 +1,94 @@
+"""The run report: what a run showed (the recorder), its summary, and its output files.
+
+    summary.json   the summary (`summarise`): success, collisions, clearance, gestures, counts
+    events.jsonl   every gesture, state change, presence change and collision, one time axis
+    trajectory.png the top-down picture; run.mp4 the run seen from above (up to 60 robots)
+
+Shared by ``hsi run`` (`hsi.nodes.run`) and ``hsi world`` (`hsi.nodes.processes`).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+
+from hsi.config import WorldConfig
+from hsi.messages import GestureEvent, RobotState
+from hsi.swarm.gesture_log import GestureLog
+from hsi.transport import Bus, Keys
+from hsi.world.node import Outcome
+from hsi.world.sim import World
+
+
+@dataclass
+class Recorder:
+    """Keeps what the run's gesture and state messages said, for the summary and the logs."""
+
+    gestures: list[dict] = field(default_factory=list)  # in the order they arrived, each once
+    states: list[dict] = field(default_factory=list)
+    log: GestureLog = field(default_factory=GestureLog)
+
+    async def run(self, bus: Bus, keys: Keys) -> None:
+        inbox = bus.subscribe({keys.gesture: GestureEvent, keys.state("*"): RobotState}, maxsize=1 << 16)
+        try:
+            async for _, msg in inbox:
+                if isinstance(msg, GestureEvent):
+                    if not self.log.add(msg):
+                        continue  # a repeat
+                    self.gestures.append({"t": msg.stamp, "kind": "gesture", **msg.model_dump(exclude={"stamp"})})
+                else:
+                    self.states.append({"t": msg.stamp, "kind": "state", **msg.model_dump(mode="json", exclude={"stamp"})})
+        finally:
+            inbox.close()
+
+
+def summarise(cfg: WorldConfig, world: World, outcome: Outcome, recorder: Recorder, buses: list[Bus], *, started: float) -> dict:
+    """The run's summary: what the JSON line of ``hsi run`` and ``hsi world`` holds."""
+    m = world.metrics
+    return {
+        "world": cfg.name,
+        "success": all(outcome.reached) and m.collisions == 0,
+        "reached": outcome.reached,
+        "collisions": m.collisions,
+        "collisions_by_kind": {"robot_wall": m.robot_wall, "robot_robot": m.robot_robot, "boundary": m.boundary},
+        "actuator_violations": m.actuator,
+        "min_clearance_m": round(m.min_clearance, 4),
+        "sim_time_s": round(outcome.sim_time_s, 3),
+        "wall_time_s": round(time.perf_counter() - started, 3),
+        "gestures": [g["gesture"] for g in recorder.gestures],
+        "robots": cfg.swarm.count,
+        "dropped_messages": {"invalid": sum(sum(b.stats.invalid.values()) for b in buses),
+                             "overflow": sum(sum(b.stats.overflow.values()) for b in buses)},
+        "lost_messages": sum(b.stats.lost for b in buses),
+        "delivered_messages": sum(b.stats.delivered for b in buses),
+        "late_ticks": outcome.late_ticks,
+    }
+
+
+def write_outputs(out: Path, cfg: WorldConfig, outcome: Outcome, recorder: Recorder, world: World, summary: dict,
+                  *, video: bool = False) -> None:
+    """``trajectory.png``, ``events.jsonl``, ``summary.json``, and with ``video`` (and at most 60
+    robots) ``run.mp4``."""
+    from hsi.world.draw import draw_run, save_png, write_video
+
+    out.mkdir(parents=True, exist_ok=True)
+    # messages carry stamps on the run's clock (Unix time on the wall clock); the world counts
+    # from its start: one time axis, seconds since the world started
+    on_clock = recorder.gestures + recorder.states + outcome.presence
+    events = [e | {"t": round(e["t"] - outcome.t0, 4)} for e in on_clock] + world.metrics.events
+    events.sort(key=lambda e: e["t"])
+    with (out / "events.jsonl").open("w") as f:
+        for e in events:
+            f.write(json.dumps(e) + "\n")
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    save_png(out / "trajectory.png", draw_run(cfg, outcome.trajectory, recorder.states, world.metrics.events))
+    if video and cfg.swarm.count <= 60 and len(outcome.times) > 1:
+        gestures = [e for e in events if e["kind"] == "gesture"]
+        write_video(out / "run.mp4", cfg, outcome.trajectory, outcome.times, gestures, world.metrics.events)
+
+
+def default_out(world: str) -> Path:
+    return Path("runs") / f"{world}-{datetime.now():%Y%m%d-%H%M%S}"

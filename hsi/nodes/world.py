@@ -1,0 +1,51 @@
+"""``hsi world``: the simulator alone, the hub of a simulated testbed."""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from pathlib import Path
+
+from hsi.clock import WallClock
+from hsi.config import Ros2Config, TransportConfig, WorldConfig
+from hsi.nodes.common import ros2_wire, wait_for_robots
+from hsi.nodes.report import Recorder, summarise, write_outputs
+from hsi.transport import Keys, open_node_bus
+from hsi.transport.wire import NativeWire
+from hsi.world.node import run_world
+from hsi.world.sim import World
+
+
+async def world_node(
+    cfg: WorldConfig, net: TransportConfig, *, seed: int = 0, ros2: Ros2Config | None = None,
+    wait_for_robots_s: float = 60.0, out: Path | None = None,
+) -> dict:
+    """The simulator alone: robots' commands in, odometry out, until all reach the goal or the
+    time limit (counted from when every robot is up). Returns the same summary as ``hsi run``.
+
+    With ``ros2`` it plays ROS 2 TurtleBot3s (commands in and odometry out on ``tb3_N/...``,
+    CDR) and the overhead tracker (odometry on our keys) at once."""
+    clock, keys = WallClock(), Keys(net.prefix)
+    wire, also_odom = (ros2_wire(ros2), NativeWire(keys)) if ros2 else (None, None)
+    started = time.perf_counter()
+    bus = await open_node_bus(net, hub=True, clock=clock, seed=seed)
+    recorder = Recorder()
+    try:
+        bus.declare_presence(keys.alive("world"))  # up while it waits for the robots, too
+        recording = asyncio.create_task(recorder.run(bus, keys), name="recorder")
+        await wait_for_robots(bus, keys, cfg.swarm.count, wait_for_robots_s)
+        world = World(cfg)
+        outcome = await run_world(world, bus, keys, clock, seed=seed, lockstep=False, wire=wire, also_odom=also_odom)
+        await asyncio.sleep(0.2)  # the last states in flight
+        recording.cancel()
+        await asyncio.gather(recording, return_exceptions=True)
+        summary = summarise(cfg, world, outcome, recorder, [bus], started=started) | {
+            "transport": "zenoh", "realtime": True, "seed": seed, "delay_s": net.delay_s, "loss": net.loss,
+            "presence": [p | {"t": round(p["t"] - outcome.t0, 3)} for p in outcome.presence],
+        }
+        if out is not None:
+            summary["out"] = str(out)
+            write_outputs(out, cfg, outcome, recorder, world, summary)
+        return summary
+    finally:
+        await bus.close()

@@ -1,0 +1,126 @@
+"""The architecture as the import graph shows it: no cycles, no upward imports, and a robot
+agent's process that reaches neither torch nor the vision side."""
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).parents[1]
+
+
+def import_graph() -> dict[str, set[str]]:
+    """Module -> the hsi modules it imports anywhere in its body (also inside functions)."""
+    modules = {}
+    for path in (ROOT / "hsi").rglob("*.py"):
+        parts = path.relative_to(ROOT).with_suffix("").parts
+        modules[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
+    graph = {m: set() for m in modules}
+    for name, path in modules.items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level == 0 and (node.module or "").startswith("hsi"):
+                targets = [node.module, *(f"{node.module}.{a.name}" for a in node.names)]
+            elif isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            else:
+                continue
+            graph[name] |= {t for t in targets if t in modules and t != name}
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components of more than one module (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    found: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for v in graph:
+        if v not in index:
+            visit(v)
+    return found
+
+
+def test_the_graph_sees_imports_inside_functions():
+    graph = import_graph()
+    assert "hsi.vision.classifier" in graph["hsi.vision.eyes"]  # imported lazily, inside make_eyes
+    assert "hsi.nodes.run" in graph["hsi.cli"]
+
+
+def test_no_import_cycles():
+    assert cycles(import_graph()) == []
+
+
+def test_cycle_finder_finds_a_cycle():
+    assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+# layer -> what it must never import (prefixes)
+FORBIDDEN = {
+    "hsi.messages": ["hsi.config", "hsi.transport", "hsi.swarm", "hsi.vision", "hsi.world", "hsi.operator", "hsi.nodes"],
+    "hsi.config": ["hsi.transport", "hsi.swarm", "hsi.vision", "hsi.world", "hsi.operator", "hsi.tracker", "hsi.nodes"],
+    "hsi.transport": ["hsi.swarm", "hsi.vision", "hsi.world", "hsi.operator", "hsi.tracker", "hsi.nodes", "hsi.cli"],
+    "hsi.swarm": ["hsi.vision", "hsi.world", "hsi.operator", "hsi.tracker", "hsi.sources", "hsi.nodes", "hsi.cli"],
+    "hsi.vision": ["hsi.swarm", "hsi.world", "hsi.operator", "hsi.tracker", "hsi.transport", "hsi.nodes"],
+    "hsi.world": ["hsi.swarm", "hsi.vision", "hsi.operator", "hsi.tracker", "hsi.nodes", "hsi.cli"],
+    "hsi.tracker": ["hsi.swarm", "hsi.vision", "hsi.world", "hsi.operator", "hsi.nodes", "hsi.cli"],
+    "hsi.operator": ["hsi.world", "hsi.tracker", "hsi.nodes", "hsi.cli"],
+    "hsi.sources": ["hsi.swarm", "hsi.world", "hsi.operator", "hsi.tracker", "hsi.transport", "hsi.nodes"],
+    "hsi.nodes": ["hsi.cli"],
+}
+
+
+@pytest.mark.parametrize("layer", FORBIDDEN)
+def test_no_upward_imports(layer):
+    graph = import_graph()
+    bad = [f"{m} -> {d}" for m, deps in graph.items() if m == layer or m.startswith(layer + ".")
+           for d in deps for f in FORBIDDEN[layer] if d == f or d.startswith(f + ".")]
+    assert bad == []
+
+
+def test_run_time_vision_never_reaches_training_code():
+    graph = import_graph()
+    training = [m for m in graph if m.startswith("hsi.vision.training")]
+    for m in ("hsi.vision.classifier", "hsi.vision.eyes", "hsi.vision.filter", "hsi.vision.preprocess", "hsi.sources"):
+        if m in graph:
+            assert not graph[m] & set(training), m
+
+
+def test_a_robot_agent_imports_neither_torch_nor_vision():
+    """What ``hsi robot`` imports, in a fresh interpreter: the CLI, the robot's node, its config."""
+    code = (
+        "import sys\n"
+        "import hsi.cli, hsi.nodes.robot, hsi.transport.zenoh_bus\n"
+        "from hsi.config import load_agent_params, load_world\n"
+        "load_agent_params(load_world('testbed3'), 0)\n"
+        "print(' '.join(sorted(sys.modules)))\n"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert p.returncode == 0, p.stderr
+    loaded = set(p.stdout.split())
+    assert "hsi.nodes.robot" in loaded and "hsi.swarm.agent" in loaded
+    assert not {"torch", "cv2", "pymunk"} & loaded
+    # the vision package is only where its CLI commands are registered
+    assert {m for m in loaded if m.startswith("hsi.vision")} <= {"hsi.vision", "hsi.vision.cli"}
+    assert not {m for m in loaded if m.startswith(("hsi.world", "hsi.tracker", "hsi.sources", "hsi.nodes.run"))}
