@@ -109,6 +109,22 @@ DISTRO = typer.Option("humble", "--ros2-distro", help="humble (Twist) or jazzy (
 NAMESPACE = typer.Option("tb3_{id}", "--ros2-namespace", help="the robots' ROS namespace, {id} = robot id")
 VERBOSE = typer.Option(False, "--verbose", "-v")
 AS_JSON = typer.Option(False, "--json", help="print the summary as one JSON object on the last line")
+CONSOLE = typer.Option(False, "--console", help="also serve the operator's console (a web page) in this process, and print its URL")
+CONSOLE_AT = typer.Option("127.0.0.1:8765", "--console-listen", help="HOST:PORT of the console's page (port 0: any free port)")
+
+
+def _console_options(listen: str):
+    """``HOST:PORT`` -> `ConsoleOptions`, or a one-line error."""
+    from hsi.console.server import ConsoleOptions
+
+    host, sep, port = listen.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 <= int(port) <= 65535:
+        raise UserError(f"console address {listen!r}: use HOST:PORT, e.g. 127.0.0.1:8765")
+    return ConsoleOptions(host=host.strip("[]"), port=int(port))
+
+
+def _announce(url: str) -> None:
+    print(f"console: {url}", flush=True)
 
 
 def _world(name: str, *, robots: int | None = None, plan: str | None = None, robot: str | None = None,
@@ -166,7 +182,7 @@ def _print_summary(s: dict, as_json: bool) -> None:
     print(f"  simulated {s['sim_time_s']:.1f} s in {s['wall_time_s']:.2f} s wall ({s['transport']} transport, seed {s['seed']})")
     print(f"  gestures: {' '.join(s['gestures']) or '(none)'}")
     if s.get("out"):
-        files = ["trajectory.png", *(["run.mp4"] if (Path(s["out"]) / "run.mp4").exists() else []), "events.jsonl", "summary.json"]
+        files = ["trajectory.png", *[f for f in ("run.mp4", "run.mcap") if (Path(s["out"]) / f).exists()], "events.jsonl", "summary.json"]
         print(f"  wrote {s['out']}/{', '.join(files)}")
     if as_json:
         print(json.dumps(s))
@@ -179,7 +195,7 @@ def run(
     world: str = typer.Option("testbed3", "--world", "-w", help="a world name from configs/worlds, or a .toml path"),
     plan: Optional[str] = typer.Option(None, help='override the world\'s plan, e.g. "0:Peace;0.3:Palm,Fist,C,Peace"'),
     transport: str = typer.Option("zenoh", help="memory (in-process, deterministic) or zenoh (loopback sessions)"),
-    realtime: bool = typer.Option(False, "--realtime", help="run on the wall clock instead of the fast simulated clock"),
+    realtime: Optional[bool] = typer.Option(None, "--realtime/--fast", help="run on the wall clock instead of the fast simulated clock (default: fast, but real time with --console)"),
     seed: int = typer.Option(0, help="seed of the world's start-pose noise"),
     robots: Optional[int] = typer.Option(None, help="swarm size (the field world scales to any N)"),
     robot: Optional[str] = typer.Option(None, help="robot profile from configs/robots (e.g. burger-slow-network) or a .toml"),
@@ -190,10 +206,15 @@ def run(
     out: Optional[Path] = typer.Option(None, help="output folder (default: runs/<world>-<timestamp>)"),
     no_out: bool = typer.Option(False, "--no-out", help="write no files"),
     video: bool = typer.Option(True, "--video/--no-video", help="also write run.mp4, the run seen from above (up to 60 robots)"),
+    console: bool = CONSOLE, console_listen: str = CONSOLE_AT,
     as_json: bool = AS_JSON, verbose: bool = VERBOSE,
     *, net: TransportConfig,
 ) -> None:
-    """Run a world with its robots and the scripted operator to the end, and summarise it."""
+    """Run a world with its robots and the scripted operator to the end, and summarise it.
+
+    Every run with an output folder also writes run.mcap (every message, for Foxglove and
+    `hsi replay`). With --console the run goes in real time (unless --fast) so that a person can
+    watch it; the process still ends with the run."""
     from hsi.nodes.report import default_out
     from hsi.nodes.run import LiveOperator, RunOptions
     from hsi.nodes.run import run as run_in_process
@@ -216,12 +237,30 @@ def run(
                          silhouette=silhouette)
         seen_as = f"real frames from {frames}" if frames else "rendered frames" if eyes == "render" else "labels"
         label = f"scripted, {seen_as}"
+    components = ()
+    if console:
+        from hsi.console.server import console_component
+
+        components = (console_component(_console_options(console_listen), announce=_announce),)
     opts = RunOptions(
-        world=cfg, transport=net.model_copy(update={"kind": transport}), realtime=realtime, seed=seed,
+        world=cfg, transport=net.model_copy(update={"kind": transport}),
+        realtime=console if realtime is None else realtime, seed=seed,
         eyes=lambda: the_eyes, operator_label=label, live=live, video=video,
-        out=None if no_out else (out or default_out(cfg.name)),
+        out=None if no_out else (out or default_out(cfg.name)), components=components,
     )
     _print_summary(asyncio.run(run_in_process(opts)), as_json)
+
+
+async def _beside(main, other):
+    """``main``'s result, with ``other`` (if any) running beside it until ``main`` ends."""
+    if other is None:
+        return await main
+    task = asyncio.ensure_future(other)
+    try:
+        return await main
+    finally:
+        task.cancel()
+        await asyncio.gather(task, return_exceptions=True)
 
 
 # -- the deployment: one process per part, over zenoh ----------------------------------------
@@ -286,7 +325,7 @@ def operator_cmd(
     source: str = typer.Option("scripted", help="scripted, camera:N, video:FILE or folder:DIR"),
     eyes: str = typer.Option("label", help="for the scripted operator: label (no vision), render (rendered frames through the CNN)"),
     frames: Optional[Path] = FRAMES, weights: Optional[Path] = WEIGHTS, silhouette: str = SILHOUETTE,
-    trigger: Optional[str] = TRIGGER, verbose: bool = VERBOSE,
+    trigger: Optional[str] = TRIGGER, console: bool = CONSOLE, console_listen: str = CONSOLE_AT, verbose: bool = VERBOSE,
     *, net: TransportConfig,
 ) -> None:
     """The gesture node: a scripted plan or a live camera, through the classifier, onto hsi/gesture."""
@@ -296,14 +335,19 @@ def operator_cmd(
     _logging(verbose)
     _check_silhouette(silhouette)
     cfg = _world(world, plan=plan, trigger=trigger)
+    beside = None
+    if console:
+        from hsi.nodes.console import console_node
+
+        beside = console_node(net, _console_options(console_listen), announce=_announce)
     if source == "scripted":
         the_eyes = _eyes("frames" if frames else eyes, frames=frames, weights=weights, fps=cfg.operator.fps,
                          silhouette=silhouette)
-        run_until_signalled(operator_node(cfg, net, the_eyes))
+        run_until_signalled(_beside(operator_node(cfg, net, the_eyes), beside))
     else:
         frame_source = _open_source(source)
         the_eyes = _eyes("live", frames=None, weights=weights, fps=frame_source.fps, silhouette=silhouette)
-        run_until_signalled(live_operator_node(frame_source, the_eyes, net))
+        run_until_signalled(_beside(live_operator_node(frame_source, the_eyes, net), beside))
     print("operator: stopped")
 
 
@@ -375,6 +419,66 @@ def status_cmd(
         print(f"  robot {robot}: {st['mode']}, cohesion step {st['cohesion_step']}, spacing {st['spacing']:.2f} m, "
               f"at ({st['x']:.2f}, {st['y']:.2f}) m, last cause {st['cause']}")
     print(f"gestures so far: {' '.join(report['gestures']) or '(none)'}")
+
+
+# -- the operator's console ------------------------------------------------------------------
+@app.command("console")
+@network_options("connect", "zenoh_config", "mode", "prefix")
+def console_cmd(
+    listen: str = typer.Option("127.0.0.1:8765", "--listen", help="HOST:PORT of the page (port 0: any free port)"),
+    record: Optional[Path] = typer.Option(None, "--record", help="also write everything heard to this MCAP file"),
+    verbose: bool = VERBOSE,
+    *, net: TransportConfig,
+) -> None:
+    """The operator's console: a web page showing what the swarm understood, with an emergency stop."""
+    from hsi.nodes.common import run_until_signalled
+    from hsi.nodes.console import console_node
+
+    _logging(verbose)
+    opts = _console_options(listen)
+    if record is not None and record.is_dir():
+        raise UserError(f"--record: {record} is a folder; give a file name such as run.mcap")
+    run_until_signalled(console_node(net, opts, record=record, announce=_announce))
+    print("console: stopped" + (f", wrote {record}" if record else ""))
+
+
+@app.command("replay")
+def replay_cmd(
+    file: Path = typer.Argument(..., help="an MCAP recording (run.mcap of `hsi run`, or `hsi console --record`)"),
+    console: bool = typer.Option(False, "--console", help="play it back into the console, until Ctrl-C"),
+    listen: str = typer.Option("127.0.0.1:8765", "--listen", help="HOST:PORT of the console's page"),
+    speed: float = typer.Option(1.0, "--speed", help="playback speed, > 0 (the page can change it)"),
+    prefix: str = typer.Option("hsi", "--prefix", help="key prefix of the recording"),
+    as_json: bool = typer.Option(False, "--json", help="print the summary as one JSON object"),
+) -> None:
+    """Print a recording's summary; with --console, play it back into the console (pause, speed, seek)."""
+    from hsi.console.recording import summarise_recording
+
+    if not file.is_file():
+        raise UserError(f"no such recording: {file}")
+    if not 0 < speed <= 1000:
+        raise UserError("--speed must be in (0, 1000]")
+    opts = _console_options(listen) if console else None
+    try:
+        s = summarise_recording(file, prefix)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    if as_json:
+        print(json.dumps(s))
+    else:
+        counts = ", ".join(f"{k} {v}" for k, v in s["messages"].items())
+        print(f"{file}: {s['robots']} robots, {s['duration_s']:.1f} s recorded ({counts})")
+        print(f"  gestures: {' '.join(s['gestures']) or '(none)'}")
+        if "reached" in s:
+            print(f"  {'SUCCESS' if s['success'] else 'FAILED'}: {sum(s['reached'])}/{len(s['reached'])} robots reached the goal, "
+                  f"{s['collisions']} collisions, min clearance "
+                  f"{'-' if s['min_clearance_m'] is None else format(s['min_clearance_m'], '.3f')} m"
+                  f"{'' if s['ended'] else ' (the recording stops before the run ended)'}")
+    if opts is not None:
+        from hsi.nodes.common import run_until_signalled
+        from hsi.nodes.console import replay_node
+
+        run_until_signalled(replay_node(file, opts, speed=speed, prefix=prefix, announce=_announce))
 
 
 def _register_optional() -> None:

@@ -9,7 +9,11 @@ Key space (the prefix is configurable, default ``hsi``; robot ids are 0..N-1):
 | ``hsi/robot/<id>/cmd_vel``| CmdVel       | one per Odom received                  |
 | ``hsi/robot/<id>/state``  | RobotState   | on every change of mode or cohesion    |
 | ``hsi/gesture/log``       | (queryable)  | the operator's events so far, a JSON list of GestureEvent |
-| ``hsi/alive/<role>[/<id>]``| (liveliness)| one token per running process: world, operator, robot/<id> |
+| ``hsi/alive/<role>[/<id>]``| (liveliness)| one token per running process: world, operator, console, robot/<id> |
+| ``hsi/world/status``      | WorldStatus  | per odometry tick, and once at the end |
+| ``hsi/world/config``      | (queryable)  | the world's config as JSON, for the console's map |
+| ``hsi/operator/eyes``     | EyesView     | <= 15 Hz, only while a console is up   |
+| ``hsi/operator/frame``    | JPEG bytes   | <= 15 Hz, only while a console is up   |
 
 Everything is SI: metres, seconds, radians; ``stamp`` is seconds on the sender's clock
 (simulated time in a simulated run, Unix time in a real-time run).
@@ -86,3 +90,42 @@ class RobotState(Message):
     x: float = Field(description="m, pose when the state was published")
     y: float = Field(description="m")
     cause: str = Field("", description="what caused the change, e.g. the gesture")
+    target: tuple[float, float] | None = Field(None, description="m, the waypoint being tracked when the state was published")
+    expires: float | None = Field(None, allow_inf_nan=False,
+                                  description="s on the robot's clock when an armed behaviour expires (armed only)")
+
+
+class WorldStatus(Message):
+    """The world's counters, published on ``hsi/world/status`` once per odometry tick (10 Hz on
+    the run's clock) and once more when the run ends (``final``): for the console and the recording."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+    stamp: float = Field(description="s on the run's clock")
+    sim_time_s: float = Field(ge=0, description="s since the world started")
+    collisions: int = Field(ge=0, description="contacts begun so far: robot-wall + robot-robot + boundary")
+    robot_wall: int = Field(0, ge=0)
+    robot_robot: int = Field(0, ge=0)
+    boundary: int = Field(0, ge=0)
+    min_clearance: float | None = Field(None, description="m, smallest body clearance so far; None before the first measure")
+    reached: list[bool] = Field(default_factory=list, description="per robot: past the goal line")
+    new_collisions: list[tuple[float, float]] = Field(
+        default_factory=list, description="m, (x, y) where each contact counted since the previous status began")
+    final: bool = Field(False, description="the run has ended; these are its totals")
+
+
+class EyesView(Message):
+    """What the operator's eyes make of the latest frame, on ``hsi/operator/eyes`` at most 15 times
+    a second (of the run's clock), only while a console is up (``hsi/alive/console``)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+    stamp: float = Field(description="s on the operator's clock, when the frame was taken")
+    probs: dict[str, float] = Field(default_factory=dict, description="per-class probability, 0..1 (empty for label eyes)")
+    predicted: str = Field("None", description="this frame's most probable label")
+    candidate: str = Field("None", description="the label with most votes in the filter's window")
+    votes: int = Field(0, ge=0, description="votes for the candidate in the filter's window")
+    needed: int = Field(1, ge=1, description="votes a label needs to dominate (the filter's min_votes)")
+    window: int = Field(1, ge=1, description="frames in the filter's window")
+    held: str = Field("None", description="the label the filter holds (its latest event, or None)")
+    shown: str = Field("", description="what the scripted hand shows (empty for a live hand)")

@@ -65,6 +65,8 @@ def summarise(cfg: WorldConfig, world: World, outcome: Outcome, recorder: Record
         "lost_messages": sum(b.stats.lost for b in buses),
         "delivered_messages": sum(b.stats.delivered for b in buses),
         "late_ticks": outcome.late_ticks,
+        "ticks": len(outcome.times),
+        "state_messages": len(recorder.states),
     }
 
 

@@ -52,6 +52,7 @@ class RunOptions:
     operator_label: str = "scripted labels"
     live: LiveOperator | None = None  # a camera or a video instead of the plan
     video: bool = True  # also write run.mp4 (swarms of up to 60 robots)
+    record: bool = True  # also write run.mcap, every message of the run (`hsi.console.recording`)
     components: tuple[Callable[[Bus, Keys, Clock], Awaitable[None]], ...] = ()
     """More coroutines to run beside the others, each on its own bus (a logger, a fault injector)."""
 
@@ -80,6 +81,11 @@ async def run(opts: RunOptions) -> dict:
         world = World(cfg)
         async with asyncio.TaskGroup() as tg:
             helpers = [tg.create_task(recorder.run(rec_bus, keys), name="recorder")]
+            if opts.out is not None and opts.record:
+                from hsi.console.recording import McapRecorder
+
+                mcap = McapRecorder(opts.out / "run.mcap")
+                helpers.append(tg.create_task(mcap.run(open_plain_bus(), keys, clock), name="mcap-recorder"))
             for i, bus in enumerate(agent_buses):
                 helpers.append(tg.create_task(run_agent(bus, keys, AgentParams.from_world(cfg, i), clock), name=f"agent-{i}"))
             for j, component in enumerate(opts.components):

@@ -11,6 +11,7 @@ import logging
 import time
 import uuid
 from hsi.messages import GestureEvent
+from hsi.operator.feedback import EyesFeed
 from hsi.sources import FrameSource
 from hsi.swarm.gesture_log import GestureLog
 from hsi.transport import Bus, Keys
@@ -37,6 +38,7 @@ async def run_live_operator(
     t0 = time.time()
 
     unreadable = 0
+    feed = EyesFeed(bus, keys)  # what the eyes see, while a console is up
 
     def next_events() -> tuple[float, list[Detection]] | None:  # on a worker thread
         nonlocal unreadable
@@ -65,6 +67,8 @@ async def run_live_operator(
             bus.put(keys.gesture, event)
             log.info("gesture %s (%.2f)", det.gesture, det.confidence)
             seq += 1
+        feed.tick(eyes, t0 + t)
+    feed.close()
     if unreadable:
         log.warning("skipped %d frames that could not be read", unreadable)
     return seq

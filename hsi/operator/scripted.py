@@ -10,6 +10,7 @@ from collections import deque
 from hsi.clock import Clock
 from hsi.config import Operator
 from hsi.messages import GestureEvent
+from hsi.operator.feedback import EyesFeed
 from hsi.operator.plan import PlanStep
 from hsi.swarm.gesture_log import GestureLog
 from hsi.transport import Bus, Keys
@@ -61,6 +62,7 @@ async def run_scripted_operator(
     bus.declare_presence(keys.alive("operator"))
     bus.serve(keys.gesture_log, shown.encode)
     odom = bus.subscribe({wire.odom_key("*"): wire.odom_decoder}, maxsize=4 * robots + 16)
+    feed = EyesFeed(bus, keys)  # what the eyes see, while a console is up
     latest: dict[int, float] = {}
     first: dict[int, float] = {}  # where each robot was first seen: progress counts from there
     hand, steps, seq = Hand(cfg.hold_s, cfg.gap_s), deque(plan), 0
@@ -81,14 +83,17 @@ async def run_scripted_operator(
                     step = steps.popleft()
                     log.info("t=%.2f s progress %.2f m: showing %s", t, progress, ",".join(step.gestures))
                     hand.show(step.gestures)
-            for det in eyes.see(hand.at(t), t):
+            showing = hand.at(t)
+            for det in eyes.see(showing, t):
                 event = GestureEvent(gesture=det.gesture, stamp=det.t, seq=seq, confidence=det.confidence, source=source)
                 shown.add(event)
                 bus.put(keys.gesture, event)
                 seq += 1
+            feed.tick(eyes, t, showing)
             if shown.latest is not None and k % repeat_every == 0:
                 # The latest event again: a robot that lost it (or any before it: it sees the gap
                 # and asks for the log) catches up; the others drop it as a duplicate.
                 bus.put(keys.gesture, shown.latest)
     finally:
         odom.close()
+        feed.close()

@@ -121,6 +121,9 @@ class RobotAgent:
         return RobotState(
             robot=self.p.robot, stamp=stamp, mode=self.mode, cohesion_step=self.cohesion_step,
             spacing=self.spacing, waypoint=min(self.index, len(self.path) - 1), x=x, y=y, cause=self.last_cause,
+            target=self.path[min(self.index, len(self.path) - 1)] if self.path else None,
+            expires=(self.grammar.armed_at + self.p.controller.arm_timeout_s
+                     if self.mode is Mode.ARMED and self.grammar.armed_at is not None else None),
         )
 
 

@@ -17,6 +17,24 @@ class Keys:
     def gesture_log(self) -> str:
         return f"{self.prefix}/gesture/log"
 
+    @property
+    def world_status(self) -> str:
+        return f"{self.prefix}/world/status"
+
+    @property
+    def world_config(self) -> str:
+        """Queryable: the world's config (arena, walls, goal, robot radius) as JSON."""
+        return f"{self.prefix}/world/config"
+
+    @property
+    def operator_eyes(self) -> str:
+        return f"{self.prefix}/operator/eyes"
+
+    @property
+    def operator_frame(self) -> str:
+        """JPEG bytes (frame | silhouette side by side), only while a console is up."""
+        return f"{self.prefix}/operator/frame"
+
     def alive(self, role: str, robot: int | str | None = None) -> str:
         return f"{self.prefix}/alive/{role}" + ("" if robot is None else f"/{robot}")
 

@@ -178,6 +178,7 @@ class VisionEyes:
         self._bg = BackgroundSubtractor(self.classifier.preprocess_cfg) if silhouette == "background" else None
         self._bg_left = background_frames
         self.log: FrameLog | None = FrameLog() if keep_log else None
+        self.last: tuple[np.ndarray, object, str | None] | None = None  # (frame, Prediction, shown): for a console
 
     def see(self, shown: str, t: float) -> list[Detection]:
         """Frames at 1/fps intervals up to `t` (s) showing `shown`; returns the emitted events."""
@@ -205,6 +206,7 @@ class VisionEyes:
 
     def _classify(self, frame: np.ndarray, t: float, shown: str | None) -> list[Detection]:
         p = self.classifier.predict(frame)
+        self.last = (frame, p, shown)
         if self.log is not None:
             self.log.t.append(t)
             self.log.shown.append(shown or "")

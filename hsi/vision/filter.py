@@ -58,3 +58,10 @@ class GestureFilter:
             return None
         self.held = dom[0]
         return None if dom[0] == "None" else Detection(dom[0], dom[1], t)
+
+    def tally(self) -> tuple[str, int]:
+        """(label, votes) of the label with the most votes in the window now ("None", 0 when empty):
+        how close the next event is, for the operator's console."""
+        if not self._window:
+            return "None", 0
+        return Counter(lab for lab, _ in self._window).most_common(1)[0]

@@ -9,14 +9,16 @@ it steps at the odometry rate and uses the latest command of each robot.
 from __future__ import annotations
 
 import asyncio
+import json
 import logging
+import math
 from dataclasses import dataclass, field
 from typing import Literal, TypedDict
 
 import numpy as np
 
 from hsi.clock import Clock
-from hsi.messages import Odom
+from hsi.messages import Odom, WorldStatus
 from hsi.transport import Bus, Keys
 from hsi.transport.wire import NativeWire, Wire
 from hsi.world.sim import World
@@ -46,6 +48,26 @@ class Outcome:
     presence: list[PresenceEvent] = field(default_factory=list)  # robots coming and going, in order
 
 
+def status(world: World, stamp: float, reached: np.ndarray, *, since: int = 0, final: bool = False) -> WorldStatus:
+    """The world's counters now (`WorldStatus`), with the collisions after the first ``since``."""
+    m = world.metrics
+    points = [(round(float(e["x"]), 3), round(float(e["y"]), 3)) for e in m.events[since:] if "x" in e]
+    return WorldStatus(new_collisions=points, stamp=stamp, sim_time_s=round(world.time, 6), collisions=m.collisions, robot_wall=m.robot_wall,
+                       robot_robot=m.robot_robot, boundary=m.boundary,
+                       min_clearance=round(m.min_clearance, 4) if math.isfinite(m.min_clearance) else None,
+                       reached=[bool(r) for r in reached], final=final)
+
+
+def map_config(world: World) -> bytes:
+    """What a map of the world needs (JSON): arena, wall boxes, start and goal lines, robot radius."""
+    cfg = world.cfg
+    return json.dumps({
+        "name": cfg.name, "length": cfg.arena.length, "width": cfg.width, "robots": world.n,
+        "walls": [list(map(float, b)) for b in world.boxes], "goal_x": cfg.swarm.goal_x,
+        "start_x": cfg.swarm.start_x, "radius": cfg.robot.radius, "plan": cfg.plan,
+    }).encode()
+
+
 async def run_world(
     world: World, bus: Bus, keys: Keys, clock: Clock, *, seed: int | None, lockstep: bool | None = None,
     wire: Wire | None = None, also_odom: Wire | None = None, answer_wait_s: float = 2.0, watchdog_s: float = 0.5,
@@ -69,6 +91,7 @@ async def run_world(
     tick_stamp = [0.0]
     presence_events: list[PresenceEvent] = []
     bus.declare_presence(keys.alive("world"))
+    bus.serve(keys.world_config, lambda: map_config(world))  # for the console's map
     inbox = bus.subscribe({wire.cmd_vel_key("*"): wire.cmd_vel_decoder}, maxsize=8 * n + 64)
     robots_alive = bus.watch_presence(keys.alive("robot", "*"))
 
@@ -93,6 +116,7 @@ async def run_world(
     poses = world.reset(seed=seed)
     traj, times = [], []
     late = 0
+    reported = 0  # collision events already in a status
     goal = cfg.swarm.goal_x - cfg.goal_tolerance
     period = cfg.control_steps * cfg.dt
     t0 = clock.now()
@@ -114,7 +138,10 @@ async def run_world(
                     bus.put(also_odom.odom_key(i), odom, also_odom.odom_encoder)
             traj.append(poses)
             times.append(world.time)
-            if (poses[:, 0] >= goal).all() or world.time >= cfg.time_limit_s - 1e-9:
+            ended = bool((poses[:, 0] >= goal).all() or world.time >= cfg.time_limit_s - 1e-9)
+            bus.put(keys.world_status, status(world, stamp, poses[:, 0] >= goal, since=reported, final=ended))
+            reported = len(world.metrics.events)
+            if ended:
                 break
             if lockstep:
                 try:

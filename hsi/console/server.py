@@ -1,0 +1,286 @@
+"""``hsi console``: a web page on localhost that shows what the swarm understood, live.
+
+    browser <──websocket── Console ──subscribes── hsi/** (gesture, odom, state, world status, eyes, frame)
+            ──stop/resume──> Console ──publishes── hsi/gesture (Palm or Peace, source "console-…")
+
+The server is aiohttp (HTTP and websocket in one maintained asyncio library, no thread of its
+own: it runs on the event loop of the process it watches). The page (``static/``) is plain
+HTML, CSS and JS from the package; nothing is fetched from the internet.
+
+It must not slow the loop it watches. The bus side never awaits a browser: messages update a
+`SwarmView` (pure, in memory); a broadcaster offers the snapshot to every browser at most
+``state_hz`` times a second and the operator's newest JPEG at most ``frame_hz`` times a
+second; each browser has a bounded queue that drops its oldest item, and a sender task of its
+own that may be as slow as the browser is.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import time
+import uuid
+from collections import Counter, deque
+from contextlib import asynccontextmanager
+from dataclasses import dataclass
+from importlib.resources import files
+from typing import AsyncIterator, Callable
+
+from aiohttp import WSMsgType, web
+
+from hsi.clock import Clock
+from hsi.console.state import SwarmView
+from hsi.messages import EyesView, GestureEvent, Odom, RobotState, WorldStatus
+from hsi.transport import Bus, Keys
+
+log = logging.getLogger("hsi.console")
+STATIC = files("hsi.console") / "static"
+PAGES = {"index.html": "text/html", "console.css": "text/css", "console.js": "application/javascript"}
+
+
+@dataclass(frozen=True)
+class ConsoleOptions:
+    """Where the page is served and how much it is sent."""
+
+    host: str = "127.0.0.1"
+    port: int = 8765  # 0: any free port (the URL says which)
+    state_hz: float = 10.0  # snapshots per second to each browser, at most
+    frame_hz: float = 15.0  # operator frames per second to each browser, at most
+    queue: int = 8  # items waiting per browser before the oldest is dropped
+
+
+class Client:
+    """One browser: a bounded queue (drop-oldest) and a sender task that alone awaits the socket."""
+
+    def __init__(self, ws: web.WebSocketResponse, maxsize: int) -> None:
+        self.ws = ws
+        self.items: deque[str | bytes] = deque()
+        self.maxsize = maxsize
+        self.ready = asyncio.Event()
+        self.dropped = 0
+
+    def offer(self, item: str | bytes) -> None:
+        if len(self.items) >= self.maxsize:
+            self.items.popleft()
+            self.dropped += 1
+        self.items.append(item)
+        self.ready.set()
+
+    async def pump(self, stats: Counter) -> None:
+        while not self.ws.closed:
+            await self.ready.wait()
+            self.ready.clear()
+            while self.items and not self.ws.closed:
+                item = self.items.popleft()
+                if isinstance(item, bytes):
+                    await self.ws.send_bytes(item)
+                    stats["frames_sent"] += 1
+                else:
+                    await self.ws.send_str(item)
+                    stats["states_sent"] += 1
+
+
+class Console:
+    """The console's server: a `SwarmView`, the browsers, and what the page may ask for.
+
+    ``on_gesture`` (set when on a bus) publishes the emergency stop and the resume;
+    ``on_control`` (set by a replay) takes pause, play, speed and seek."""
+
+    def __init__(self, opts: ConsoleOptions = ConsoleOptions(), keys: Keys = Keys()) -> None:
+        self.opts = opts
+        self.keys = keys
+        self.view = SwarmView(keys)
+        self.clients: set[Client] = set()
+        self.frame: bytes | None = None  # the operator's newest JPEG
+        self._frame_new = False
+        self.stats: Counter[str] = Counter()
+        self.url: str | None = None
+        self.on_gesture: Callable[[str], GestureEvent] | None = None
+        self.on_control: Callable[[dict], None] | None = None
+        self.extra: Callable[[], dict] | None = None  # more for the snapshot (the replay's position)
+
+    # -- what the bus or a replay feeds ----------------------------------------------------
+    def set_frame(self, jpeg: bytes) -> None:
+        self.frame, self._frame_new = jpeg, True
+
+    # -- the web side --------------------------------------------------------------------------
+    def app(self) -> web.Application:
+        app = web.Application()
+        app.router.add_get("/", self._page)
+        app.router.add_get("/static/{name}", self._static)
+        app.router.add_get("/ws", self._ws)
+        app.router.add_get("/api/state", self._state)
+        app.router.add_post("/api/stop", lambda _r: self._gesture_reply("Palm"))
+        app.router.add_post("/api/resume", lambda _r: self._gesture_reply("Peace"))
+        return app
+
+    async def _page(self, _request: web.Request) -> web.Response:
+        return web.Response(text=(STATIC / "index.html").read_text(), content_type="text/html")
+
+    async def _static(self, request: web.Request) -> web.Response:
+        name = request.match_info["name"]
+        if name not in PAGES:
+            raise web.HTTPNotFound()
+        return web.Response(text=(STATIC / name).read_text(), content_type=PAGES[name])
+
+    async def _state(self, _request: web.Request) -> web.Response:
+        return web.Response(text=self.snapshot_json(), content_type="application/json")
+
+    async def _gesture_reply(self, gesture: str) -> web.Response:
+        if self.on_gesture is None:
+            return web.json_response({"error": "this console is a replay: it publishes nothing"}, status=409)
+        event = self.on_gesture(gesture)
+        return web.json_response({"published": event.model_dump()})
+
+    async def _ws(self, request: web.Request) -> web.WebSocketResponse:
+        ws = web.WebSocketResponse(heartbeat=10.0)
+        await ws.prepare(request)
+        client = Client(ws, self.opts.queue)
+        self.clients.add(client)
+        client.offer(self.snapshot_json())
+        sender = asyncio.create_task(client.pump(self.stats), name="console-sender")
+        try:
+            async for msg in ws:
+                if msg.type != WSMsgType.TEXT:
+                    continue
+                try:
+                    cmd = json.loads(msg.data)
+                    kind = cmd.get("type")
+                except (ValueError, AttributeError):
+                    continue
+                if kind in ("stop", "resume") and self.on_gesture is not None:
+                    self.on_gesture("Palm" if kind == "stop" else "Peace")
+                elif kind in ("pause", "play", "speed", "seek") and self.on_control is not None:
+                    self.on_control(cmd)
+        finally:
+            self.clients.discard(client)
+            self.stats["dropped_by_browsers"] += client.dropped
+            sender.cancel()
+            await asyncio.gather(sender, return_exceptions=True)
+        return ws
+
+    def snapshot_json(self) -> str:
+        snap = self.view.snapshot()
+        snap["live"] = self.on_gesture is not None
+        snap["console"] = {"browsers": len(self.clients), **self.stats}
+        if self.extra is not None:
+            snap["replay"] = self.extra()
+        return json.dumps(snap, separators=(",", ":"))
+
+    async def broadcast(self) -> None:
+        """Offers the snapshot at ``state_hz`` and new frames at ``frame_hz`` (wall time) to every browser."""
+        period = 1.0 / self.opts.state_hz
+        frame_period = 1.0 / self.opts.frame_hz
+        start, n, last_frame = time.monotonic(), 0, -1e9
+        while True:
+            tick = min(period, frame_period)
+            n += 1
+            await asyncio.sleep(max(0.0, start + n * tick - time.monotonic()))
+            if not self.clients:
+                continue
+            now = time.monotonic()
+            if self._frame_new and now - last_frame >= frame_period - 1e-3:
+                self._frame_new, last_frame = False, now
+                for c in list(self.clients):
+                    c.offer(self.frame)
+            if now - getattr(self, "_last_state", -1e9) >= period - 1e-3:
+                self._last_state = now
+                snap = self.snapshot_json()
+                for c in list(self.clients):
+                    c.offer(snap)
+
+    @asynccontextmanager
+    async def serving(self) -> AsyncIterator[str]:
+        """The server up on ``host:port`` (and the broadcaster running) until exit; yields the URL."""
+        runner = web.AppRunner(self.app(), access_log=None, handle_signals=False)
+        await runner.setup()
+        site = web.TCPSite(runner, self.opts.host, self.opts.port, shutdown_timeout=0.5)
+        try:
+            await site.start()
+        except OSError as e:
+            await runner.cleanup()
+            raise ConnectionError(f"console: cannot listen on {self.opts.host}:{self.opts.port}: {e.strerror or e}") from None
+        port = site._server.sockets[0].getsockname()[1]  # the real port when 0 was asked for
+        self.url = f"http://{self.opts.host}:{port}/"
+        broadcaster = asyncio.create_task(self.broadcast(), name="console-broadcast")
+        try:
+            yield self.url
+        finally:
+            broadcaster.cancel()
+            await asyncio.gather(broadcaster, return_exceptions=True)
+            for c in list(self.clients):
+                await c.ws.close()
+            await runner.cleanup()
+
+
+async def run_console(bus: Bus, keys: Keys, clock: Clock, console: Console,
+                      *, announce: Callable[[str], None] | None = None) -> None:
+    """The console on a bus until cancelled: serves the page, follows the swarm, publishes the
+    operator's emergency stop and resume on ``hsi/gesture`` (its only publication)."""
+    source = f"console-{uuid.uuid4().hex[:8]}"
+    seq = [0]
+    loop = asyncio.get_running_loop()
+
+    def publish(gesture: str) -> GestureEvent:
+        # stamped on the run's clock as the console sees it (the newest stamp heard), so a
+        # simulated run's robots order it among the operator's events
+        t = console.view.t if console.view.t is not None else clock.now()
+        event = GestureEvent(gesture=gesture, stamp=t, seq=seq[0], confidence=1.0, source=source)
+        seq[0] += 1
+        bus.put(keys.gesture, event)
+        for delay in (0.1, 0.3):  # repeats of the same (source, seq): robots drop them as duplicates
+            loop.call_later(delay, bus.put, keys.gesture, event)
+        log.warning("console: published %s (%s #%d)", gesture, source, event.seq)
+        return event
+
+    console.on_gesture = publish
+    bus.declare_presence(keys.alive("console"))
+    inbox = bus.subscribe({keys.gesture: GestureEvent, keys.odom("*"): Odom, keys.state("*"): RobotState,
+                           keys.world_status: WorldStatus, keys.operator_eyes: EyesView,
+                           keys.operator_frame: lambda _k, payload: payload}, maxsize=4096)
+    presence = bus.watch_presence(keys.alive("**"))
+    stats = bus.stats
+
+    async def fetch_map() -> None:
+        while console.view.map is None:
+            for payload in await bus.query(keys.world_config, timeout_s=1.0):
+                try:
+                    console.view.map = json.loads(payload)
+                except ValueError:
+                    log.warning("console: a malformed world config")
+            await asyncio.sleep(0.5)
+
+    async def follow() -> None:
+        while True:
+            key, msg = await inbox.get()
+            if isinstance(msg, bytes):
+                console.set_frame(msg)
+            else:
+                console.view.feed(key, msg)
+            console.view.dropped = sum(stats.overflow.values()) + sum(stats.invalid.values())
+
+    async def follow_presence() -> None:
+        async for key, p in presence:
+            console.view.feed(key, p)
+
+    try:
+        async with console.serving() as url:
+            if announce is not None:
+                announce(url)
+            async with asyncio.TaskGroup() as tg:
+                tg.create_task(fetch_map(), name="console-map")
+                tg.create_task(follow(), name="console-follow")
+                tg.create_task(follow_presence(), name="console-presence")
+    finally:
+        inbox.close()
+        presence.close()
+
+
+def console_component(opts: ConsoleOptions, *, announce: Callable[[str], None] | None = None):
+    """The console as a component of ``hsi run`` or ``hsi operator`` (a ``(bus, keys, clock)`` coroutine)."""
+
+    async def component(bus: Bus, keys: Keys, clock: Clock) -> None:
+        await run_console(bus, keys, clock, Console(opts, keys), announce=announce)
+
+    return component
