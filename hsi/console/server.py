@@ -111,8 +111,8 @@ class Console:
         app.router.add_get("/static/{name}", self._static)
         app.router.add_get("/ws", self._ws)
         app.router.add_get("/api/state", self._state)
-        app.router.add_post("/api/stop", lambda _r: self._gesture_reply("Palm"))
-        app.router.add_post("/api/resume", lambda _r: self._gesture_reply("Peace"))
+        app.router.add_post("/api/stop", self._stop)
+        app.router.add_post("/api/resume", self._resume)
         return app
 
     async def _page(self, _request: web.Request) -> web.Response:
@@ -126,6 +126,12 @@ class Console:
 
     async def _state(self, _request: web.Request) -> web.Response:
         return web.Response(text=self.snapshot_json(), content_type="application/json")
+
+    async def _stop(self, _request: web.Request) -> web.Response:
+        return await self._gesture_reply("Palm")
+
+    async def _resume(self, _request: web.Request) -> web.Response:
+        return await self._gesture_reply("Peace")
 
     async def _gesture_reply(self, gesture: str) -> web.Response:
         if self.on_gesture is None:
@@ -193,9 +199,9 @@ class Console:
     @asynccontextmanager
     async def serving(self) -> AsyncIterator[str]:
         """The server up on ``host:port`` (and the broadcaster running) until exit; yields the URL."""
-        runner = web.AppRunner(self.app(), access_log=None, handle_signals=False)
+        runner = web.AppRunner(self.app(), access_log=None, handle_signals=False, shutdown_timeout=0.5)
         await runner.setup()
-        site = web.TCPSite(runner, self.opts.host, self.opts.port, shutdown_timeout=0.5)
+        site = web.TCPSite(runner, self.opts.host, self.opts.port)
         try:
             await site.start()
         except OSError as e:

@@ -19,7 +19,8 @@ from hsi.messages import EyesView, GestureEvent, Message, Odom, RobotState, Worl
 from hsi.transport import Keys
 from hsi.transport.base import Presence
 
-TRAIL = 300  # poses kept per robot for its trail (30 s at the 10 Hz odometry rate)
+TRAIL = 200  # points kept per robot for its trail
+TRAIL_STEP = 0.02  # m a robot moves before its trail gets a new point
 
 
 @dataclass
@@ -55,7 +56,8 @@ class SwarmView:
         if isinstance(msg, Odom):
             r = self.robots.setdefault(msg.robot, RobotView())
             r.pose = (msg.x, msg.y, msg.theta)
-            r.trail.append((round(msg.x, 3), round(msg.y, 3)))
+            if not r.trail or abs(msg.x - r.trail[-1][0]) + abs(msg.y - r.trail[-1][1]) >= TRAIL_STEP:
+                r.trail.append((round(msg.x, 3), round(msg.y, 3)))
             self._clock(msg.stamp)
             self.counts["odom"] += 1
         elif isinstance(msg, RobotState):

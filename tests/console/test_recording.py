@@ -1,0 +1,102 @@
+"""run.mcap: read back with the mcap reader, checked against the run's own summary."""
+
+import json
+
+import pytest
+from mcap.reader import make_reader
+
+from hsi.config import TransportConfig, load_world
+from hsi.console.recording import read_recording, summarise_recording
+from hsi.messages import GestureEvent
+from hsi.nodes.run import RunOptions, run
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    import asyncio
+
+    out = tmp_path_factory.mktemp("run")
+    # testbed2 with one cohesion step too few: collisions, so the counters are not all zero
+    world = load_world("testbed2", plan="0:Peace;1.2:Palm,Fist,C,Peace").model_copy(update={"time_limit_s": 30.0})
+    summary = asyncio.run(run(RunOptions(world=world, transport=TransportConfig(kind="memory"), out=out, video=False)))
+    return out / "run.mcap", summary
+
+
+def channels(path):
+    with path.open("rb") as f:
+        s = make_reader(f).get_summary()
+    return {c.topic: (s.schemas[c.schema_id].name, s.schemas[c.schema_id].encoding, c.message_encoding)
+            for c in s.channels.values()}, s.statistics
+
+
+def test_every_kind_of_message_has_a_channel_with_a_schema(recorded):
+    path, summary = recorded
+    found, _ = channels(path)
+    for i in range(summary["robots"]):
+        assert found[f"/hsi/robot/{i}/odom"] == ("Odom", "jsonschema", "json")
+        assert found[f"/hsi/robot/{i}/cmd_vel"] == ("CmdVel", "jsonschema", "json")
+        assert found[f"/hsi/robot/{i}/state"] == ("RobotState", "jsonschema", "json")
+        assert found[f"/hsi/robot/{i}/pose"][0] == "foxglove.PoseInFrame"
+    assert found["/hsi/gesture"][0] == "GestureEvent"
+    assert found["/hsi/world/status"][0] == "WorldStatus"
+    assert found["/hsi/alive"][0] == "Presence"
+    assert found["/hsi/world/config"][0] == "hsi.WorldMap"
+
+
+def test_message_counts_match_the_run(recorded):
+    path, summary = recorded
+    counts = summarise_recording(path)["messages"]
+    assert counts["odom"] == summary["ticks"] * summary["robots"]  # every robot, every tick
+    assert counts["world_status"] == summary["ticks"]
+    assert counts["state"] == summary["state_messages"]
+    assert counts["presence"] >= summary["robots"] + 2  # world, operator, each robot came up
+
+
+def test_gestures_decoded_from_the_file_equal_the_summary(recorded):
+    path, summary = recorded
+    seen, gestures = set(), []
+    for r in read_recording(path, topics={"/hsi/gesture"}):
+        e = GestureEvent.model_validate_json(r.data)
+        if (e.source, e.seq) not in seen:
+            seen.add((e.source, e.seq))
+            gestures.append(e.gesture)
+    assert gestures == summary["gestures"]
+    assert gestures == ["Peace", "Palm", "Fist", "C", "Peace"]  # the plan given above
+
+
+def test_the_summary_recomputed_from_the_recording(recorded):
+    path, summary = recorded
+    again = summarise_recording(path)
+    for k in ("gestures", "reached", "collisions", "collisions_by_kind", "min_clearance_m", "robots", "success", "sim_time_s"):
+        assert again[k] == summary[k], k
+    assert again["ended"] is True
+    assert summary["collisions"] > 0  # one cohesion step too few: the outer robots touch the wall
+
+
+def test_log_times_are_the_runs_simulated_clock(recorded):
+    path, summary = recorded
+    odom = read_recording(path, topics={"/hsi/robot/0/odom"})
+    stamps = [json.loads(r.data)["stamp"] for r in odom]
+    assert [round(r.t, 6) for r in odom] == [round(s, 6) for s in stamps]
+    assert odom[0].t == 0.0 and abs(odom[-1].t - summary["sim_time_s"]) < 0.11
+
+
+def test_poses_are_foxglove_poses_of_the_odometry(recorded):
+    path, _ = recorded
+    odom = read_recording(path, topics={"/hsi/robot/1/odom"})
+    poses = read_recording(path, topics={"/hsi/robot/1/pose"})
+    assert len(poses) == len(odom)
+    o, p = json.loads(odom[-1].data), json.loads(poses[-1].data)
+    assert p["frame_id"] == "world"
+    assert p["pose"]["position"]["x"] == pytest.approx(o["x"]) and p["pose"]["position"]["y"] == pytest.approx(o["y"])
+    q = p["pose"]["orientation"]
+    import math
+    assert 2 * math.atan2(q["z"], q["w"]) == pytest.approx(o["theta"], abs=1e-9)
+
+
+def test_a_file_that_is_no_recording_is_a_one_line_error(tmp_path):
+    bad = tmp_path / "x.mcap"
+    bad.write_bytes(b"not an mcap file at all")
+    with pytest.raises(ValueError) as e:
+        read_recording(bad)
+    assert "\n" not in str(e.value)

@@ -1,0 +1,124 @@
+"""The console's server on 127.0.0.1 (ephemeral port) with a memory bus: it shows what is on the
+bus, publishes only the operator's stop and resume on hsi/gesture, and a browser that does not
+read never holds anything up."""
+
+import asyncio
+import json
+
+import aiohttp
+import pytest
+
+from hsi.clock import WallClock
+from hsi.config import TransportConfig
+from hsi.console.server import Client, Console, ConsoleOptions, run_console
+from hsi.messages import GestureEvent, Mode, Odom, RobotState
+from hsi.operator.feedback import EyesFeed
+from hsi.transport import Keys, local_network
+from hsi.vision.eyes import LabelEyes
+
+KEYS = Keys()
+
+
+async def wait_until(predicate, timeout_s=5.0):
+    async with asyncio.timeout(timeout_s):
+        while not predicate():
+            await asyncio.sleep(0.02)
+
+
+@pytest.fixture
+async def console_on_bus():
+    async with local_network(TransportConfig(kind="memory")) as open_bus:
+        console = Console(ConsoleOptions(port=0), KEYS)
+        urls = []
+        task = asyncio.create_task(run_console(open_bus(), KEYS, WallClock(), console, announce=urls.append))
+        await wait_until(lambda: urls)
+        try:
+            yield console, urls[0], open_bus
+        finally:
+            task.cancel()
+            await asyncio.gather(task, return_exceptions=True)
+
+
+async def test_the_page_and_its_files_are_served_from_the_package(console_on_bus):
+    _, url, _ = console_on_bus
+    async with aiohttp.ClientSession() as http:
+        for path, kind in [("", "text/html"), ("static/console.js", "application/javascript"), ("static/console.css", "text/css")]:
+            async with http.get(url + path) as r:
+                assert r.status == 200 and r.content_type == kind
+                text = await r.text()
+                assert "http://" not in text and "https://" not in text  # nothing fetched from elsewhere
+        async with http.get(url + "static/../server.py") as r:
+            assert r.status == 404
+
+
+async def test_the_state_follows_the_bus_and_the_stop_is_a_palm_from_the_console(console_on_bus):
+    console, url, open_bus = console_on_bus
+    bus = open_bus()
+    heard = bus.subscribe({KEYS.gesture: GestureEvent})
+    bus.put(KEYS.odom(0), Odom(robot=0, stamp=3.0, x=1.0, y=2.0, theta=0.5))
+    bus.put(KEYS.state(0), RobotState(robot=0, stamp=3.0, mode=Mode.MOVING, cohesion_step=0, spacing=0.6, waypoint=1, x=1, y=2))
+    async with aiohttp.ClientSession() as http:
+        await wait_until(lambda: console.view.robots.get(0) and console.view.robots[0].state)
+        async with http.get(url + "api/state") as r:
+            snap = await r.json()
+        assert snap["robots"][0]["pose"] == [1.0, 2.0, 0.5] and snap["robots"][0]["state"]["mode"] == "moving"
+        assert snap["t"] == 3.0 and snap["live"] is True
+        async with http.post(url + "api/stop") as r:
+            assert r.status == 200
+        async with http.ws_connect(url + "ws") as ws:
+            first = json.loads((await ws.receive(timeout=5)).data)
+            assert first["type"] == "state"
+            await ws.send_str(json.dumps({"type": "resume"}))
+            events = []
+            async with asyncio.timeout(5):
+                while len({e.seq for e in events}) < 2:
+                    events.append((await heard.get())[1])
+    stop, resume = events[0], next(e for e in events if e.seq == 1)
+    assert stop.gesture == "Palm" and resume.gesture == "Peace"
+    assert stop.source.startswith("console-") and stop.source == resume.source
+    assert stop.stamp == 3.0  # on the run's clock as the console heard it
+
+
+async def test_a_replay_console_publishes_nothing():
+    console = Console(ConsoleOptions(port=0), KEYS)
+    async with console.serving() as url, aiohttp.ClientSession() as http:
+        async with http.post(url + "api/stop") as r:
+            assert r.status == 409
+
+
+async def test_a_browser_that_does_not_read_loses_its_oldest_items_and_blocks_nobody():
+    class StuckSocket:
+        closed = False
+
+        async def send_str(self, _):
+            await asyncio.Event().wait()  # never returns: a browser that stopped reading
+
+    c = Client(StuckSocket(), maxsize=3)
+    pump = asyncio.create_task(c.pump({"states_sent": 0}))
+    for i in range(10):
+        c.offer(f"state {i}")  # returns at once: the offer never awaits
+        await asyncio.sleep(0)
+    assert len(c.items) <= 3 and list(c.items)[-1] == "state 9"
+    assert c.dropped >= 6
+    pump.cancel()
+    await asyncio.gather(pump, return_exceptions=True)
+
+
+async def test_the_operator_shows_its_eyes_only_while_a_console_is_up():
+    async with local_network(TransportConfig(kind="memory")) as open_bus:
+        op_bus, watcher, console_bus = open_bus(), open_bus(), open_bus()
+        seen = watcher.subscribe({KEYS.operator_eyes: lambda _k, p: p})
+        feed, eyes = EyesFeed(op_bus, KEYS), LabelEyes()
+        for k in range(5):
+            eyes.see("Fist", k * 0.1)
+            feed.tick(eyes, k * 0.1, "Fist")
+        await asyncio.sleep(0.01)
+        assert seen.pending() == 0 and feed.published == 0
+        console_bus.declare_presence(KEYS.alive("console"))
+        await asyncio.sleep(0.01)
+        feed.tick(eyes, 1.0, "Fist")
+        await asyncio.sleep(0.01)
+        assert seen.pending() == 1
+        feed.tick(eyes, 1.01, "Fist")  # within 1/15 s of the previous one: not published
+        assert feed.published == 1
+        feed.close()

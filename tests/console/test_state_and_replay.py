@@ -1,0 +1,90 @@
+"""The console's pure parts: the swarm view it draws, and the replay's player."""
+
+import pytest
+
+from hsi.console.recording import Recorded
+from hsi.console.replay import Player
+from hsi.console.state import SwarmView
+from hsi.messages import GestureEvent, Mode, Odom, RobotState, WorldStatus
+from hsi.transport.base import Presence
+
+
+def state(robot, mode, step=0, stamp=1.0, expires=None):
+    return RobotState(robot=robot, stamp=stamp, mode=mode, cohesion_step=step, spacing=0.6, waypoint=0, x=0, y=0,
+                      expires=expires)
+
+
+def test_a_robot_that_disagrees_stands_out():
+    v = SwarmView()
+    for i, (mode, step) in enumerate([(Mode.MOVING, 1), (Mode.MOVING, 1), (Mode.STOPPED, 1), (Mode.MOVING, 0)]):
+        v.feed(f"hsi/robot/{i}/state", state(i, mode, step))
+    assert v.disagreeing() == [2, 3]
+    snap = v.snapshot()
+    assert [r["disagrees"] for r in snap["robots"]] == [False, False, True, True]
+
+
+def test_done_robots_agree_with_anyone_and_two_agreeing_robots_do_not_stand_out():
+    v = SwarmView()
+    v.feed("hsi/robot/0/state", state(0, Mode.DONE, 1))
+    v.feed("hsi/robot/1/state", state(1, Mode.MOVING, 0))
+    v.feed("hsi/robot/2/state", state(2, Mode.MOVING, 0))
+    assert v.disagreeing() == []
+
+
+def test_gestures_are_kept_once_each_in_arrival_order():
+    v = SwarmView()
+    for seq, g in [(0, "Peace"), (1, "Palm"), (1, "Palm"), (0, "Peace")]:
+        v.feed("hsi/gesture", GestureEvent(gesture=g, stamp=seq, seq=seq, source="op"))
+    v.feed("hsi/gesture", GestureEvent(gesture="Palm", stamp=5, seq=0, source="console-1"))
+    assert [g["gesture"] for g in v.snapshot()["gestures"]] == ["Peace", "Palm", "Palm"]
+    assert v.counts["gesture"] == 5
+
+
+def test_armed_seconds_left_count_on_the_runs_clock():
+    v = SwarmView()
+    v.feed("hsi/robot/0/state", state(0, Mode.ARMED, stamp=10.0, expires=15.0))
+    v.feed("hsi/robot/0/odom", Odom(robot=0, stamp=12.5, x=1, y=1, theta=0))
+    assert v.t == 12.5
+    assert v.snapshot()["robots"][0]["armed_left_s"] == 2.5
+
+
+def test_collisions_presence_and_status():
+    v = SwarmView()
+    v.feed("hsi/world/status", WorldStatus(stamp=1, sim_time_s=1, collisions=1, robot_wall=1, new_collisions=[(1.4, 0.7)]))
+    v.feed("hsi/world/status", WorldStatus(stamp=2, sim_time_s=2, collisions=1, robot_wall=1))
+    v.feed("hsi/alive/robot/3", Presence(key="hsi/alive/robot/3", alive=True))
+    v.feed("hsi/alive/world", Presence(key="hsi/alive/world", alive=True))
+    v.feed("hsi/alive/world", Presence(key="hsi/alive/world", alive=False))
+    snap = v.snapshot()
+    assert snap["collisions"] == [{"t": 1, "x": 1.4, "y": 0.7}]
+    assert snap["presence"] == {"robot/3": True, "world": False}
+    assert snap["status"]["collisions"] == 1
+
+
+def records(times):
+    return [Recorded("/hsi/x", t, b"{}") for t in times]
+
+
+def test_player_plays_at_its_speed_pauses_and_seeks():
+    p = Player(records([10.0, 10.5, 11.0, 12.0, 14.0]), speed=2.0)
+    assert [r.t for r in p.advance(0.25)] == [10.0, 10.5]  # 0.5 s of recording in 0.25 s
+    p.control({"type": "pause"})
+    assert p.advance(5.0) == []
+    p.control({"type": "play"})
+    p.control({"type": "speed", "value": 1.0})
+    assert [r.t for r in p.advance(0.6)] == [11.0]
+    assert p.control({"type": "seek", "t": 12.0})
+    assert [r.t for r in p.seek(12.0)] == [10.0, 10.5, 11.0, 12.0]
+    assert [r.t for r in p.advance(100)] == [14.0] and p.done
+    assert p.position()["t"] == 14.0
+
+
+def test_player_refuses_nonsense():
+    with pytest.raises(ValueError):
+        Player(records([0.0]), speed=0)
+    p = Player(records([0.0, 1.0]))
+    p.control({"type": "speed", "value": "fast"})
+    p.control({"type": "speed", "value": -1})
+    assert p.speed == 1.0
+    assert not p.control({"type": "seek", "t": "later"})
+    assert [r.t for r in p.seek(-5)] == [0.0]  # clamped to the start
