@@ -7,7 +7,9 @@ STAMP  := $(VENV)/.installed
 WORLD  ?= testbed3
 ARGS   ?=
 
-.PHONY: install run test bench clean
+CHROMIUM ?= /usr/bin/chromium
+
+.PHONY: install run test bench clean browser
 
 install: $(STAMP)
 
@@ -19,8 +21,15 @@ $(STAMP): pyproject.toml
 run: $(STAMP)
 	$(BIN)/hsi run --world $(WORLD) $(ARGS)
 
-test: $(STAMP)
+test: $(STAMP) browser
 	$(BIN)/python -m pytest $(ARGS)
+
+# The console's browser test drives Debian's chromium (Playwright cannot download its own here).
+# Installed when missing where we are root with apt (CI); elsewhere the test says why it skips.
+browser:
+	@test -x $(CHROMIUM) || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null \
+	  && { apt-get update -qq && apt-get install -y -qq chromium >/dev/null; } \
+	  || echo "make: could not install chromium: the console's browser test will be skipped"; }
 
 bench: $(STAMP)   # every figure of the README: tables on stdout, JSON under runs/
 	$(BIN)/python scripts/bench_sim.py
@@ -28,6 +37,7 @@ bench: $(STAMP)   # every figure of the README: tables on stdout, JSON under run
 	$(BIN)/python scripts/bench_transport.py
 	$(BIN)/python scripts/bench_delay.py
 	$(BIN)/python scripts/bench_tracker.py
+	$(BIN)/python scripts/bench_console.py
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache

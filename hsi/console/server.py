@@ -93,7 +93,8 @@ class Console:
         self.view = SwarmView(keys)
         self.clients: set[Client] = set()
         self.frame: bytes | None = None  # the operator's newest JPEG
-        self._frame_new = False
+        self._frame_ready = asyncio.Event()
+        self._urgent = asyncio.Event()
         self.stats: Counter[str] = Counter()
         self.url: str | None = None
         self.on_gesture: Callable[[str], GestureEvent] | None = None
@@ -102,7 +103,8 @@ class Console:
 
     # -- what the bus or a replay feeds ----------------------------------------------------
     def set_frame(self, jpeg: bytes) -> None:
-        self.frame, self._frame_new = jpeg, True
+        self.frame = jpeg
+        self._frame_ready.set()
 
     # -- the web side --------------------------------------------------------------------------
     def app(self) -> web.Application:
@@ -174,27 +176,42 @@ class Console:
             snap["replay"] = self.extra()
         return json.dumps(snap, separators=(",", ":"))
 
-    async def broadcast(self) -> None:
-        """Offers the snapshot at ``state_hz`` and new frames at ``frame_hz`` (wall time) to every browser."""
-        period = 1.0 / self.opts.state_hz
-        frame_period = 1.0 / self.opts.frame_hz
-        start, n, last_frame = time.monotonic(), 0, -1e9
+    def urgent(self) -> None:
+        """Something the operator waits to see (a gesture, a robot's change of mode): the next
+        snapshot goes out as soon as the rate allows, not at the next tick."""
+        self._urgent.set()
+
+    async def broadcast_states(self) -> None:
+        """The snapshot to every browser: every ``1/state_hz`` s, or sooner after `urgent`, never
+        more often than ``state_hz`` (wall time)."""
+        period, last = 1.0 / self.opts.state_hz, -1e9
         while True:
-            tick = min(period, frame_period)
-            n += 1
-            await asyncio.sleep(max(0.0, start + n * tick - time.monotonic()))
-            if not self.clients:
-                continue
-            now = time.monotonic()
-            if self._frame_new and now - last_frame >= frame_period - 1e-3:
-                self._frame_new, last_frame = False, now
-                for c in list(self.clients):
-                    c.offer(self.frame)
-            if now - getattr(self, "_last_state", -1e9) >= period - 1e-3:
-                self._last_state = now
+            try:
+                await asyncio.wait_for(self._urgent.wait(), max(0.0, last + period - time.monotonic()))
+            except TimeoutError:
+                pass
+            wait = last + period - time.monotonic()
+            if wait > 0:  # urgent, but the previous snapshot was too recent
+                await asyncio.sleep(wait)
+            self._urgent.clear()
+            last = time.monotonic()
+            if self.clients:
                 snap = self.snapshot_json()
                 for c in list(self.clients):
                     c.offer(snap)
+
+    async def broadcast_frames(self) -> None:
+        """The operator's newest frame to every browser when one comes, at most ``frame_hz`` a second."""
+        period, last = 1.0 / self.opts.frame_hz, -1e9
+        while True:
+            await self._frame_ready.wait()
+            wait = last + period - time.monotonic()
+            if wait > 0:
+                await asyncio.sleep(wait)
+            self._frame_ready.clear()
+            last = time.monotonic()
+            for c in list(self.clients):
+                c.offer(self.frame)
 
     @asynccontextmanager
     async def serving(self) -> AsyncIterator[str]:
@@ -209,12 +226,14 @@ class Console:
             raise ConnectionError(f"console: cannot listen on {self.opts.host}:{self.opts.port}: {e.strerror or e}") from None
         port = site._server.sockets[0].getsockname()[1]  # the real port when 0 was asked for
         self.url = f"http://{self.opts.host}:{port}/"
-        broadcaster = asyncio.create_task(self.broadcast(), name="console-broadcast")
+        broadcasters = [asyncio.create_task(self.broadcast_states(), name="console-states"),
+                        asyncio.create_task(self.broadcast_frames(), name="console-frames")]
         try:
             yield self.url
         finally:
-            broadcaster.cancel()
-            await asyncio.gather(broadcaster, return_exceptions=True)
+            for b in broadcasters:
+                b.cancel()
+            await asyncio.gather(*broadcasters, return_exceptions=True)
             for c in list(self.clients):
                 await c.ws.close()
             await runner.cleanup()
@@ -262,8 +281,10 @@ async def run_console(bus: Bus, keys: Keys, clock: Clock, console: Console,
             key, msg = await inbox.get()
             if isinstance(msg, bytes):
                 console.set_frame(msg)
-            else:
-                console.view.feed(key, msg)
+                continue
+            console.view.feed(key, msg)
+            if isinstance(msg, (GestureEvent, RobotState)):
+                console.urgent()
             console.view.dropped = sum(stats.overflow.values()) + sum(stats.invalid.values())
 
     async def follow_presence() -> None:

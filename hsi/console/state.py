@@ -68,7 +68,7 @@ class SwarmView:
             self.counts["gesture"] += 1
             if (msg.source, msg.seq) not in self._seen:
                 self._seen.add((msg.source, msg.seq))
-                self.gestures.append({"gesture": msg.gesture, "t": msg.stamp, "source": msg.source,
+                self.gestures.append({"gesture": msg.gesture, "t": msg.stamp, "source": msg.source, "seq": msg.seq,
                                       "confidence": round(msg.confidence, 3)})
         elif isinstance(msg, WorldStatus):
             for x, y in msg.new_collisions:

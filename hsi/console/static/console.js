@@ -9,7 +9,7 @@ function connect() {
   ws = new WebSocket(`ws://${location.host}/ws`);
   ws.binaryType = "blob";
   ws.onopen = () => { $("link").textContent = "live"; $("link").className = "badge up"; };
-  ws.onclose = () => { $("link").textContent = "disconnected"; $("link").className = "badge gone"; setTimeout(connect, 1000); };
+  ws.onclose = () => { $("link").textContent = "disconnected"; $("link").className = "badge gone"; setTimeout(connect, 250); };
   ws.onmessage = (ev) => {
     if (typeof ev.data === "string") { last = JSON.parse(ev.data); render(last); }
     else {
@@ -74,7 +74,12 @@ function renderRobots(s) {
     odd.length ? `robot ${odd.join(", ")} disagree${odd.length === 1 ? "s" : ""} with the others (highlighted)` : "all robots agree";
 }
 
+const firstShown = {};  // "source/seq" -> Date.now() when the page first showed it (read by the benchmark)
+window.hsiFirstShown = firstShown;
+
 function renderGestures(list, count) {
+  const now = Date.now();
+  for (const g of list) { const k = `${g.source}/${g.seq}`; if (!(k in firstShown)) firstShown[k] = { t: g.t, shown: now }; }
   const box = $("gestures");
   box.innerHTML = "";
   if (!list.length) { box.innerHTML = '<span class="note">none yet</span>'; return; }
@@ -157,10 +162,11 @@ function drawMap(s) {
       r.trail.forEach(([x, y], i) => (i ? ctx.lineTo(X(x), Y(y)) : ctx.moveTo(X(x), Y(y))));
       ctx.stroke(); ctx.globalAlpha = 1;
     }
-    if (r.state && r.state.target && r.state.mode !== "done") {
+    if (r.state && r.state.target && r.state.mode !== "done") {  // the waypoint: a dashed line to a small ring
       const [tx, ty] = r.state.target;
-      ctx.strokeStyle = colour; ctx.lineWidth = 1.5; ctx.beginPath();
-      ctx.moveTo(X(tx) - 5, Y(ty) - 5); ctx.lineTo(X(tx) + 5, Y(ty) + 5); ctx.moveTo(X(tx) + 5, Y(ty) - 5); ctx.lineTo(X(tx) - 5, Y(ty) + 5); ctx.stroke();
+      ctx.strokeStyle = colour; ctx.lineWidth = 1; ctx.setLineDash([3, 3]); ctx.beginPath();
+      ctx.moveTo(X(r.pose[0]), Y(r.pose[1])); ctx.lineTo(X(tx), Y(ty)); ctx.stroke(); ctx.setLineDash([]);
+      ctx.lineWidth = 1.5; ctx.beginPath(); ctx.arc(X(tx), Y(ty), 4, 0, 2 * Math.PI); ctx.stroke();
     }
     const [x, y, th] = r.pose, rad = Math.max(3, m.radius * k);
     ctx.fillStyle = colour; ctx.strokeStyle = r.disagrees ? "#ff8c00" : "#222"; ctx.lineWidth = r.disagrees ? 4 : 1.5;

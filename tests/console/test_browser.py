@@ -1,0 +1,117 @@
+"""The console in a real browser (Playwright driving Debian's chromium): a person's view.
+
+Starts ``hsi run --console`` (real time, rendered hand through the CNN, over zenoh), opens the
+page, waits for three robots on the map and for the modes to change after the plan's Palm,
+presses the emergency stop and checks that every robot reports ``stopped``. The screenshot is
+saved as runs/console.png. `make test` installs chromium where it can (root and apt, as in CI);
+elsewhere this test is skipped with the reason, except under CI, where a missing browser fails.
+"""
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).parents[2]
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+
+
+def browser_or_skip():
+    missing = []
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError:
+        missing.append("the playwright package (pip install -e '.[test]')")
+    if not os.access(CHROMIUM, os.X_OK):
+        missing.append("chromium (apt-get install -y chromium; `make test` does it as root)")
+    if missing:
+        reason = "console browser test needs " + " and ".join(missing)
+        if os.environ.get("CI"):
+            pytest.fail(reason + " (CI must run this test)")
+        pytest.skip(reason)
+
+
+class Console:
+    """``hsi run --console`` in a subprocess; its URL read from stdout (bounded)."""
+
+    def __init__(self, *args: str) -> None:
+        self.proc = subprocess.Popen([sys.executable, "-m", "hsi", "run", *args], cwd=ROOT, stdout=subprocess.PIPE,
+                                     stderr=subprocess.STDOUT, text=True)
+        self.lines: list[str] = []
+        self.reader = threading.Thread(target=lambda: self.lines.extend(self.proc.stdout), daemon=True)
+        self.reader.start()
+
+    def url(self, timeout_s: float = 60.0) -> str:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            for line in list(self.lines):
+                if m := re.match(r"console: (http://127\.0\.0\.1:\d+/)", line):
+                    return m.group(1)
+            if self.proc.poll() is not None:
+                break
+            time.sleep(0.05)
+        raise AssertionError("no console URL; output:\n" + "".join(self.lines))
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(10)
+
+
+MODES = "Array.from(document.querySelectorAll('#robots tr[data-robot]')).map(r => r.dataset.mode)"
+
+
+def test_the_operator_sees_the_swarm_and_stops_it():
+    browser_or_skip()
+    from playwright.sync_api import sync_playwright
+
+    run = Console("--console", "--console-listen", "127.0.0.1:0", "--eyes", "render", "--no-out")
+    try:
+        url = run.url()
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"], timeout=60_000)
+            try:
+                page = browser.new_page(viewport={"width": 1500, "height": 860})
+                page.goto(url, timeout=30_000)
+                page.wait_for_function("document.getElementById('map').dataset.robots === '3'", timeout=30_000)
+                # all moving after the first Peace, then the plan's Palm: the modes change
+                page.wait_for_function(f"{MODES}.length === 3 && {MODES}.every(m => m === 'moving')", timeout=30_000)
+                page.wait_for_function(
+                    "Array.from(document.querySelectorAll('#gestures .chip')).some(c => c.textContent === 'Palm')"
+                    f" && {MODES}.some(m => m !== 'moving')", timeout=60_000, polling=50)
+                seen = page.evaluate(MODES)
+                assert set(seen) & {"stopped", "armed"}, seen
+                # the chain ends with Peace: moving again, then the emergency stop
+                page.wait_for_function(f"{MODES}.every(m => m === 'moving')", timeout=30_000)
+                page.click("#stop")
+                page.wait_for_function(f"{MODES}.every(m => m === 'stopped')", timeout=10_000)
+                last = page.locator("#gestures .chip").last
+                assert last.text_content() == "Palm" and "console" in last.get_attribute("class")
+                page.wait_for_function("Number(document.body.dataset.frames || 0) > 0", timeout=10_000)
+                assert page.locator("#probs .bar").count() == 7  # the CNN's seven classes
+                (ROOT / "runs").mkdir(exist_ok=True)
+                page.screenshot(path=str(ROOT / "runs" / "console.png"), full_page=True)
+            finally:
+                browser.close()
+    finally:
+        run.stop()
+
+
+def test_run_with_the_console_still_ends_with_the_run():
+    """--fast: the simulated clock; the process exits when the run ends, after printing the URL."""
+    p = subprocess.run([sys.executable, "-m", "hsi", "run", "--console", "--console-listen", "127.0.0.1:0", "--fast",
+                        "--eyes", "label", "--no-out", "--json"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    assert lines[0].startswith("console: http://127.0.0.1:")
+    assert '"success": true' in lines[-1]

@@ -1,0 +1,76 @@
+"""`hsi console --record` as one more process beside the five of the deployment, over zenoh on
+127.0.0.1: it sees the swarm, and its recording holds the run's gestures and the world's totals."""
+
+import json
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+import urllib.request
+
+from hsi.console.recording import summarise_recording
+from hsi.transport.zenoh_bus import free_port
+
+
+def start(*args):
+    p = subprocess.Popen([sys.executable, "-m", "hsi", *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    p.lines = []
+    threading.Thread(target=lambda: p.lines.extend(p.stdout), daemon=True).start()
+    return p
+
+
+def wait_for(predicate, timeout_s, what):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if value := predicate():
+            return value
+        time.sleep(0.1)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def test_the_console_beside_the_deployment_sees_and_records_the_run(tmp_path):
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    record = tmp_path / "live.mcap"
+    started = []
+    try:
+        world = start("world", "--world", "testbed3", "--listen", endpoint, "--json")
+        started.append(world)
+        console = start("console", "--connect", endpoint, "--listen", "127.0.0.1:0", "--record", str(record))
+        started.append(console)
+        url = wait_for(lambda: next((m.group(1) for line in console.lines
+                                     if (m := re.match(r"console: (http://\S+)", line))), None), 30, "the console's URL")
+        started += [start("robot", "--id", str(i), "--world", "testbed3", "--connect", endpoint) for i in range(3)]
+        started.append(start("operator", "--world", "testbed3", "--connect", endpoint))
+
+        def state():
+            with urllib.request.urlopen(url + "api/state", timeout=5) as r:
+                return json.load(r)
+
+        seen = wait_for(lambda: (s := state())["map"] and len([r for r in s["robots"] if r["pose"]]) == 3 and s, 60,
+                        "three robots and the map on the console")
+        assert seen["map"]["name"] == "testbed3" and len(seen["map"]["walls"]) >= 2
+        assert {"world", "robot/0", "robot/1", "robot/2"} <= {k for k, up in seen["presence"].items() if up}
+        world.wait(timeout=120)
+        assert world.returncode == 0, "".join(world.lines)
+        summary = json.loads(world.lines[-1])
+        time.sleep(0.5)  # the world's last status in flight to the console
+        console.send_signal(signal.SIGTERM)
+        assert console.wait(timeout=15) == 0, "".join(console.lines)
+        assert any("wrote" in line for line in console.lines)
+        again = summarise_recording(record)
+        assert again["gestures"] == summary["gestures"]
+        assert again["reached"] == summary["reached"] and again["collisions"] == summary["collisions"]
+        assert again["min_clearance_m"] == summary["min_clearance_m"] and again["ended"]
+        assert again["messages"]["odom"] > 0 and again["robots"] == 3
+    finally:
+        for p in started:
+            if p.poll() is None:
+                p.send_signal(signal.SIGTERM)
+        for p in started:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(timeout=5)
