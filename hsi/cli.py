@@ -117,10 +117,19 @@ def _console_options(listen: str):
     """``HOST:PORT`` -> `ConsoleOptions`, or a one-line error."""
     from hsi.console.server import ConsoleOptions
 
+    import socket
+
     host, sep, port = listen.rpartition(":")
     if not sep or not host or not port.isdigit() or not 0 <= int(port) <= 65535:
         raise UserError(f"console address {listen!r}: use HOST:PORT, e.g. 127.0.0.1:8765")
-    return ConsoleOptions(host=host.strip("[]"), port=int(port))
+    host = host.strip("[]")
+    try:  # a port in use is a one-line error now, not a traceback from inside the run
+        with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as s:
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            s.bind((host, int(port)))
+    except OSError as e:
+        raise UserError(f"console: cannot listen on {listen}: {e.strerror or e}") from None
+    return ConsoleOptions(host=host, port=int(port))
 
 
 def _announce(url: str) -> None:

@@ -72,30 +72,33 @@ async def timed(opts: RunOptions) -> tuple[float, dict]:
     return time.perf_counter() - t, s
 
 
+CONDITIONS = ("no console", "console, no browser", "console + chromium")
+
+
 async def overhead(repeats: int, page) -> list[dict]:
+    """The three conditions interleaved (A B C A B C ...), so that a change in the machine's load
+    (it is shared) falls on all three alike."""
     world = load_world("testbed3")
-    rows = []
-    for label in ("no console", "console, no browser", "console + chromium"):
-        walls, attached, cpus = [], [], []
-        for _ in range(repeats):
+    walls = {c: [] for c in CONDITIONS}
+    cpus = {c: [] for c in CONDITIONS}
+    attached = []
+    for _ in range(repeats):
+        for label in CONDITIONS:
             if label == "no console":
                 wall, s = await timed(options(world))
             else:
-                port = free_port() if label == "console, no browser" else overhead.port
-                w = Watched(port)
+                w = Watched(free_port() if label == "console, no browser" else overhead.port)
                 start = time.perf_counter()
                 wall, s = await timed(options(world, components=(w,)))
-                end = start + wall
                 if label == "console + chromium":
-                    attached.append(0.0 if w.browser_at is None else (end - w.browser_at) / wall)
+                    attached.append(0.0 if w.browser_at is None else (start + wall - w.browser_at) / wall)
             assert s["success"], s
-            walls.append(wall)
-            cpus.append(s["cpu_s"])
-        rows.append({"condition": label, "wall_s_median": round(statistics.median(walls), 3),
-                     "wall_s": [round(w, 3) for w in walls], "sim_time_s": s["sim_time_s"],
-                     "cpu_s_median": round(statistics.median(cpus), 3),
-                     "browser_attached_share": round(statistics.median(attached), 3) if attached else None})
-    return rows
+            walls[label].append(wall)
+            cpus[label].append(s["cpu_s"])
+    return [{"condition": c, "wall_s_median": round(statistics.median(walls[c]), 3), "wall_s": [round(w, 3) for w in walls[c]],
+             "cpu_s_median": round(statistics.median(cpus[c]), 3), "sim_time_s": s["sim_time_s"],
+             "browser_attached_share": round(statistics.median(attached), 3) if c == "console + chromium" else None}
+            for c in CONDITIONS]
 
 
 async def delivery(page, port: int) -> dict:

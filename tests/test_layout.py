@@ -87,6 +87,7 @@ FORBIDDEN = {
     "hsi.tracker": ["hsi.swarm", "hsi.vision", "hsi.world", "hsi.operator", "hsi.nodes", "hsi.cli"],
     "hsi.operator": ["hsi.world", "hsi.tracker", "hsi.nodes", "hsi.cli"],
     "hsi.sources": ["hsi.swarm", "hsi.world", "hsi.operator", "hsi.tracker", "hsi.transport", "hsi.nodes"],
+    "hsi.console": ["hsi.swarm", "hsi.vision", "hsi.world", "hsi.operator", "hsi.tracker", "hsi.nodes", "hsi.cli"],
     "hsi.nodes": ["hsi.cli"],
 }
 

@@ -77,7 +77,8 @@ class EyesFeed:
         if not self.consoles:
             return
         wall = time.monotonic()
-        if t - self._last_t < self.period or wall - self._last_wall < self.period:
+        slack = 1e-3  # s: frames exactly 1/15 s apart (every other frame at 30 fps) pass despite rounding
+        if t - self._last_t < self.period - slack or wall - self._last_wall < self.period - slack:
             return
         self._last_t, self._last_wall = t, wall
         view = eyes_view(eyes, t, shown)

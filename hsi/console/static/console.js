@@ -130,7 +130,8 @@ function renderEyes(e) {
   }
   if (!Object.keys(probs).length) box.innerHTML = '<p class="note">label eyes: no probabilities</p>';
   $("votes").textContent = `frame: ${e.predicted}` + (e.shown ? ` (hand shows ${e.shown})` : "") +
-    ` · filter: ${e.candidate} ${e.votes}/${e.needed} votes of ${e.window} · held: ${e.held}`;
+    ` · filter: ${e.candidate} has ${e.votes} of the last ${e.window} frames (an event needs ${e.needed})` +
+    ` · held: ${e.held}`;
 }
 
 function drawMap(s) {
