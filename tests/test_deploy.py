@@ -87,11 +87,22 @@ def wait_for(condition, timeout: float, what: str) -> None:
         time.sleep(0.1)
 
 
+def listening(endpoint: str) -> bool:
+    import socket
+
+    host, port = endpoint.removeprefix("tcp/").rsplit(":", 1)
+    try:
+        socket.create_connection((host, int(port)), timeout=0.2).close()
+        return True
+    except OSError:
+        return False
+
+
 def test_a_robot_agent_killed_mid_run_and_restarted_rejoins():
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     with processes() as start:
         world = start("world", "--world", "testbed3", "--listen", endpoint, "--json", "-v")
-        time.sleep(0.5)  # the hub listens
+        wait_for(lambda: listening(endpoint), 30, "the hub listening")  # (0.8 s or more on a loaded machine)
         with robot_states(endpoint) as states:
             robots = [start("robot", "--id", str(i), "--world", "testbed3", "--connect", endpoint) for i in range(3)]
             # The operator waits for the last robot: the restarted one lags ~0.4 m behind the others,
