@@ -6,9 +6,10 @@
 
 One MCAP channel per key (topic ``/<key>``, e.g. ``/hsi/robot/0/odom``), JSON-encoded, each
 with the JSON schema of its pydantic message, so Foxglove's Raw Messages and Plot panels read
-every field. Two derived channels use Foxglove's own schemas so its 3D and Image panels show
+every field. Derived channels use schemas Foxglove knows so its 3D and Image panels show
 them without configuration: ``/hsi/robot/<id>/pose`` (``foxglove.PoseInFrame``, frame
-``world``, from each odometry message) and ``/hsi/operator/frame`` (``foxglove.CompressedImage``,
+``world``, from each odometry message), ``/hsi/robot/<id>/twist`` (ROS 2's
+``geometry_msgs/msg/Twist``, CDR, from each velocity command) and ``/hsi/operator/frame`` (``foxglove.CompressedImage``,
 the operator's JPEG, base64 as Foxglove's JSON encoding wants bytes). Liveliness changes are on
 ``/hsi/alive`` (`Presence`). Log time is the run's clock in nanoseconds: simulated seconds from
 0 on the simulated clock, Unix time on the wall clock.
@@ -20,6 +21,7 @@ import asyncio
 import base64
 import json
 import math
+import struct
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,6 +56,22 @@ COMPRESSED_IMAGE = {
 }
 
 
+# ROS 2's geometry_msgs/msg/Twist as MCAP's ros2msg schema; CDR little-endian: a 4-byte
+# encapsulation header, then six float64 (aligned to 8 from the header's end: no padding)
+TWIST_MSG = """geometry_msgs/Vector3 linear
+geometry_msgs/Vector3 angular
+================================================================================
+MSG: geometry_msgs/Vector3
+float64 x
+float64 y
+float64 z
+"""
+
+
+def twist_cdr(v: float, omega: float) -> bytes:
+    return b"\x00\x01\x00\x00" + struct.pack("<6d", v, 0.0, 0.0, 0.0, 0.0, omega)
+
+
 def _ns(t: float) -> int:
     return max(0, int(round(t * 1e9)))
 
@@ -86,16 +104,19 @@ class McapRecorder:
         schemas: dict[str, int] = {}
         channels: dict[str, int] = {}
 
-        def channel(topic: str, schema_name: str, schema: dict | type[Message]) -> int:
+        def channel(topic: str, schema_name: str, schema: dict | type[Message] | str) -> int:
             if topic not in channels:
+                ros = isinstance(schema, str)  # a ROS 2 message definition: CDR-encoded messages
                 if schema_name not in schemas:
-                    body = schema.model_json_schema() if isinstance(schema, type) else schema
-                    schemas[schema_name] = w.register_schema(name=schema_name, encoding="jsonschema",
-                                                             data=json.dumps(body).encode())
-                channels[topic] = w.register_channel(topic=topic, message_encoding="json", schema_id=schemas[schema_name])
+                    body = schema.encode() if ros else json.dumps(
+                        schema.model_json_schema() if isinstance(schema, type) else schema).encode()
+                    schemas[schema_name] = w.register_schema(name=schema_name, encoding="ros2msg" if ros else "jsonschema",
+                                                             data=body)
+                channels[topic] = w.register_channel(topic=topic, message_encoding="cdr" if ros else "json",
+                                                     schema_id=schemas[schema_name])
             return channels[topic]
 
-        def write(topic: str, schema_name: str, schema: dict | type[Message], t: float, data: bytes) -> None:
+        def write(topic: str, schema_name: str, schema: dict | type[Message] | str, t: float, data: bytes) -> None:
             ns = _ns(t)
             w.add_message(channel_id=channel(topic, schema_name, schema), log_time=ns, publish_time=ns, data=data,
                           sequence=self.counts[topic])
@@ -128,6 +149,12 @@ class McapRecorder:
             except (ValueError, KeyError, TypeError):
                 o, t = None, now  # recorded as received (malformed), at the time it arrived
             write("/" + key, cls.__name__, cls, t, payload)
+            if cls is CmdVel and o is not None:
+                try:
+                    twist = twist_cdr(float(o["v"]), float(o["omega"]))
+                except (ValueError, KeyError, TypeError):
+                    return
+                write("/" + key.rsplit("/", 1)[0] + "/twist", "geometry_msgs/msg/Twist", TWIST_MSG, t, twist)
             if cls is Odom and o is not None:
                 try:
                     half = 0.5 * float(o["theta"])
@@ -252,7 +279,8 @@ def summarise_recording(path: Path, prefix: str = "hsi") -> dict:
             last = WorldStatus.model_validate_json(r.data)
         elif kind == "odom":
             robots.add(keys.robot_of(key))
-    counts.pop("pose", None)  # derived from odometry, not messages of the run
+    counts.pop("pose", None)  # derived from odometry and commands, not messages of the run
+    counts.pop("twist", None)
     counts.pop("config", None)
     summary = {
         "gestures": gestures, "robots": len(robots), "messages": dict(sorted(counts.items())),

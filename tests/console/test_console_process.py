@@ -1,5 +1,6 @@
-"""`hsi console --record` as one more process beside the five of the deployment, over zenoh on
-127.0.0.1: it sees the swarm, and its recording holds the run's gestures and the world's totals."""
+"""`hsi console --record` as one more process beside the five of the deployment (the operator with
+its own `--console`), over zenoh on 127.0.0.1: it sees the swarm, and its recording holds the
+run's gestures and the world's totals."""
 
 import json
 import re
@@ -42,7 +43,10 @@ def test_the_console_beside_the_deployment_sees_and_records_the_run(tmp_path):
         url = wait_for(lambda: next((m.group(1) for line in console.lines
                                      if (m := re.match(r"console: (http://\S+)", line))), None), 30, "the console's URL")
         started += [start("robot", "--id", str(i), "--world", "testbed3", "--connect", endpoint) for i in range(3)]
-        started.append(start("operator", "--world", "testbed3", "--connect", endpoint))
+        operator = start("operator", "--world", "testbed3", "--connect", endpoint, "--console", "--console-listen", "127.0.0.1:0")
+        started.append(operator)
+        op_url = wait_for(lambda: next((m.group(1) for line in operator.lines
+                                        if (m := re.match(r"console: (http://\S+)", line))), None), 30, "the operator's console")
 
         def state():
             with urllib.request.urlopen(url + "api/state", timeout=5) as r:
@@ -52,6 +56,11 @@ def test_the_console_beside_the_deployment_sees_and_records_the_run(tmp_path):
                         "three robots and the map on the console")
         assert seen["map"]["name"] == "testbed3" and len(seen["map"]["walls"]) >= 2
         assert {"world", "robot/0", "robot/1", "robot/2"} <= {k for k, up in seen["presence"].items() if up}
+        # `hsi operator --console`: its own console, and the operator shows it what its (label) eyes see
+        with urllib.request.urlopen(op_url + "api/state", timeout=5) as r:
+            assert json.load(r)["live"] is True
+        eyes = wait_for(lambda: state()["eyes"], 30, "the operator's eyes on the console")
+        assert eyes["probs"] == {} and eyes["needed"] >= 1  # label eyes: no probabilities
         world.wait(timeout=120)
         assert world.returncode == 0, "".join(world.lines)
         summary = json.loads(world.lines[-1])

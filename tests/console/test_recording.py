@@ -37,6 +37,7 @@ def test_every_kind_of_message_has_a_channel_with_a_schema(recorded):
         assert found[f"/hsi/robot/{i}/cmd_vel"] == ("CmdVel", "jsonschema", "json")
         assert found[f"/hsi/robot/{i}/state"] == ("RobotState", "jsonschema", "json")
         assert found[f"/hsi/robot/{i}/pose"][0] == "foxglove.PoseInFrame"
+        assert found[f"/hsi/robot/{i}/twist"] == ("geometry_msgs/msg/Twist", "ros2msg", "cdr")
     assert found["/hsi/gesture"][0] == "GestureEvent"
     assert found["/hsi/world/status"][0] == "WorldStatus"
     assert found["/hsi/alive"][0] == "Presence"
@@ -100,3 +101,18 @@ def test_a_file_that_is_no_recording_is_a_one_line_error(tmp_path):
     with pytest.raises(ValueError) as e:
         read_recording(bad)
     assert "\n" not in str(e.value)
+
+
+def test_commands_are_also_ros2_twists_that_a_cdr_reader_decodes(recorded):
+    path, _ = recorded
+    typesys = pytest.importorskip("rosbags.typesys", reason="the ros2 extra (rosbags) decodes CDR")
+    Stores, get_typestore = typesys.Stores, typesys.get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    cmds = read_recording(path, topics={"/hsi/robot/2/cmd_vel"})
+    twists = read_recording(path, topics={"/hsi/robot/2/twist"})
+    assert len(twists) == len(cmds) > 0
+    moving = next(i for i, c in enumerate(cmds) if json.loads(c.data)["v"] > 0)
+    c, t = json.loads(cmds[moving].data), store.deserialize_cdr(twists[moving].data, "geometry_msgs/msg/Twist")
+    assert (t.linear.x, t.angular.z) == (pytest.approx(c["v"]), pytest.approx(c["omega"]))
+    assert twists[moving].t == cmds[moving].t
