@@ -1,7 +1,8 @@
 """The console in a real browser (Playwright driving Debian's chromium): a person's view.
 
 Starts ``hsi run --console`` (real time, rendered hand through the CNN, over zenoh), opens the
-page, waits for three robots on the map and for the modes to change after the plan's Palm,
+page, waits for three robots on the map and for the modes to change after the plan's Palm (from
+the page's own log of what it rendered, so a slow poll cannot miss it),
 presses the emergency stop and checks that every robot reports ``stopped``. The screenshot is
 saved as runs/console.png. `make test` installs chromium where it can (root and apt, as in CI);
 elsewhere this test is skipped with the reason, except under CI, where a missing browser fails.
@@ -71,40 +72,41 @@ class Console:
 MODES = "Array.from(document.querySelectorAll('#robots tr[data-robot]')).map(r => r.dataset.mode)"
 
 
+SEEN = "window.hsiSeen"  # every distinct (modes, plan's Palm shown) the page rendered, in order
+PLAN = "0:Peace;0.45:Palm,Fist,C,Peace;1.3:Palm,Fist,L,Peace"  # testbed3's, its first Palm a little later
+
+
 def test_the_operator_sees_the_swarm_and_stops_it():
     browser_or_skip()
     from playwright.sync_api import sync_playwright
 
-    run = Console("--console", "--console-listen", "127.0.0.1:0", "--eyes", "render", "--no-out")
-    try:
-        url = run.url()
-        with sync_playwright() as p:
-            browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"], timeout=60_000)
-            try:
-                page = browser.new_page(viewport={"width": 1500, "height": 860})
-                page.goto(url, timeout=30_000)
-                page.wait_for_function("document.getElementById('map').dataset.robots === '3'", timeout=30_000)
-                # all moving after the first Peace, then the plan's Palm: the modes change
-                page.wait_for_function(f"{MODES}.length === 3 && {MODES}.every(m => m === 'moving')", timeout=30_000)
-                page.wait_for_function(
-                    "Array.from(document.querySelectorAll('#gestures .chip')).some(c => c.textContent === 'Palm')"
-                    f" && {MODES}.some(m => m !== 'moving')", timeout=60_000, polling=50)
-                seen = page.evaluate(MODES)
-                assert set(seen) & {"stopped", "armed"}, seen
-                # the chain ends with Peace: moving again, then the emergency stop
-                page.wait_for_function(f"{MODES}.every(m => m === 'moving')", timeout=30_000)
-                page.click("#stop")
-                page.wait_for_function(f"{MODES}.every(m => m === 'stopped')", timeout=10_000)
-                last = page.locator("#gestures .chip").last
-                assert last.text_content() == "Palm" and "console" in last.get_attribute("class")
-                page.wait_for_function("Number(document.body.dataset.frames || 0) > 0", timeout=10_000)
-                assert page.locator("#probs .bar").count() == 7  # the CNN's seven classes
-                (ROOT / "runs").mkdir(exist_ok=True)
-                page.screenshot(path=str(ROOT / "runs" / "console.png"), full_page=True)
-            finally:
-                browser.close()
-    finally:
-        run.stop()
+    with sync_playwright() as p:
+        # the browser first (seconds on a loaded machine), then the run, so the page sees it from its start
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"], timeout=60_000)
+        run = Console("--console", "--console-listen", "127.0.0.1:0", "--eyes", "render", "--no-out", "--plan", PLAN)
+        try:
+            page = browser.new_page(viewport={"width": 1500, "height": 860})
+            page.goto(run.url(), timeout=30_000)
+            page.wait_for_function("document.getElementById('map').dataset.robots === '3'", timeout=30_000)
+            # the plan's Palm: the modes change (stopped, then armed by Fist)
+            page.wait_for_function(f"{SEEN}.some(e => e.palm && e.modes.length === 3"
+                                   " && e.modes.some(m => m === 'stopped' || m === 'armed'))", timeout=60_000)
+            seen = page.evaluate(SEEN)
+            first_palm = next(i for i, e in enumerate(seen) if e["palm"])
+            assert any(e["modes"] == ["moving"] * 3 for e in seen[:first_palm]), seen  # moving before it
+            # the chain ends with Peace: moving again, then the emergency stop
+            page.wait_for_function(f"{MODES}.every(m => m === 'moving')", timeout=30_000)
+            page.click("#stop")
+            page.wait_for_function(f"{MODES}.every(m => m === 'stopped')", timeout=10_000)
+            last = page.locator("#gestures .chip").last
+            assert last.text_content() == "Palm" and "console" in last.get_attribute("class")
+            page.wait_for_function("Number(document.body.dataset.frames || 0) > 0", timeout=10_000)
+            assert page.locator("#probs .bar").count() == 7  # the CNN's seven classes
+            (ROOT / "runs").mkdir(exist_ok=True)
+            page.screenshot(path=str(ROOT / "runs" / "console.png"), full_page=True)
+        finally:
+            browser.close()
+            run.stop()
 
 
 def test_run_with_the_console_still_ends_with_the_run():

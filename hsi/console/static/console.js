@@ -16,6 +16,7 @@ function connect() {
       if (frameUrl) URL.revokeObjectURL(frameUrl);
       frameUrl = URL.createObjectURL(ev.data);
       $("frame").src = frameUrl;
+      $("frame").hidden = false; $("no-frame").hidden = true; $("frame-note").hidden = false;
       document.body.dataset.frames = String(Number(document.body.dataset.frames || 0) + 1);
     }
   };
@@ -30,8 +31,15 @@ $("seek").onchange = () => { seeking = false; send({ type: "seek", t: Number($("
 
 const fmt = (v, d = 2) => (v === null || v === undefined ? "–" : Number(v).toFixed(d));
 
+const seen = [];  // each distinct (modes, plan's Palm seen) the page has shown, in order (read by the tests)
+window.hsiSeen = seen;
+
 function render(s) {
   document.body.dataset.states = String(Number(document.body.dataset.states || 0) + 1);
+  const modes = s.robots.map((r) => (r.state ? r.state.mode : "unknown"));
+  const palm = s.gestures.some((g) => g.gesture === "Palm" && !g.source.startsWith("console"));
+  const entry = JSON.stringify({ modes, palm });
+  if (!seen.length || seen[seen.length - 1].key !== entry) seen.push({ key: entry, modes, palm });
   $("world").textContent = "world: " + (s.map ? `${s.map.name} (${s.map.robots} robots)` : "waiting for the world…");
   $("clock").textContent = s.t === null ? "t = –" : `t = ${fmt(s.status ? s.status.sim_time_s : s.t, 1)} s`;
   $("stop").disabled = !s.live; $("resume").disabled = !s.live;
@@ -47,7 +55,13 @@ function render(s) {
 function renderReplay(r) {
   $("replay").hidden = !r;
   if (!r) return;
-  $("play").textContent = r.paused ? "Play" : "Pause";
+  $("link").textContent = "replay"; $("link").className = "badge gone";
+  $("play").textContent = r.paused ? "Play" : r.done ? "At the end" : "Pause";
+  if (document.activeElement !== $("speed")) {
+    const want = String(r.speed);
+    if (![...$("speed").options].some((o) => o.value === want)) $("speed").add(new Option(want, want));
+    $("speed").value = want;
+  }
   $("seek").min = r.start; $("seek").max = r.end;
   if (!seeking) $("seek").value = r.t;
   $("replay-pos").textContent = `${fmt(r.t - r.start, 1)} / ${fmt(r.end - r.start, 1)} s at ${r.speed}×`;
@@ -163,7 +177,9 @@ function drawMap(s) {
       r.trail.forEach(([x, y], i) => (i ? ctx.lineTo(X(x), Y(y)) : ctx.moveTo(X(x), Y(y))));
       ctx.stroke(); ctx.globalAlpha = 1;
     }
-    if (r.state && r.state.target && r.state.mode !== "done") {  // the waypoint: a dashed line to a small ring
+    // the waypoint (as of the robot's last change of state: progress along the path is not
+    // published): a dashed line to a small ring, only while it is still ahead (robots go +x)
+    if (r.state && r.state.target && r.state.mode !== "done" && r.state.target[0] >= r.pose[0] - 0.05) {
       const [tx, ty] = r.state.target;
       ctx.strokeStyle = colour; ctx.lineWidth = 1; ctx.setLineDash([3, 3]); ctx.beginPath();
       ctx.moveTo(X(r.pose[0]), Y(r.pose[1])); ctx.lineTo(X(tx), Y(ty)); ctx.stroke(); ctx.setLineDash([]);
