@@ -17,6 +17,17 @@ class Keys:
     def gesture_log(self) -> str:
         return f"{self.prefix}/gesture/log"
 
+    @property
+    def estop(self) -> str:
+        """An emergency stop: any valid message here acts as ``Palm`` on every robot (the
+        console's only publication in the secure profile: this key can mean nothing but stop)."""
+        return f"{self.prefix}/estop"
+
+    @property
+    def hub_denied(self) -> str:
+        """The secure hub's count of access-control denials (a queryable, for ``hsi status``)."""
+        return f"{self.prefix}/hub/denied"
+
     def alive(self, role: str, robot: int | str | None = None) -> str:
         return f"{self.prefix}/alive/{role}" + ("" if robot is None else f"/{robot}")
 
