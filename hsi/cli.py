@@ -358,6 +358,7 @@ def _register_optional() -> None:
 
 
 _register_optional()
+app.add_typer(importlib.import_module("hsi.security.cli").app, name="keys")
 
 
 def main() -> None:

@@ -13,6 +13,13 @@ Key space (the prefix is configurable, default ``hsi``; robot ids are 0..N-1):
 
 Everything is SI: metres, seconds, radians; ``stamp`` is seconds on the sender's clock
 (simulated time in a simulated run, Unix time in a real-time run).
+
+What validates is bounded: every number is finite (``NaN`` and ``Infinity`` are refused, so
+none reaches the world or a controller), integers are bounded (a robot id up to
+`MAX_ROBOT_ID`, a sequence number below 2**53), strings have a maximum length, unknown fields
+are refused; on the wire a number must be a JSON number (`hsi.transport.base` validates
+strictly). Whether a finite value is *plausible* (a pose inside the arena, a speed the robot
+can reach) is not the message's business: see `hsi.swarm.plausible`.
 """
 
 from __future__ import annotations
@@ -24,12 +31,16 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from hsi import GESTURES
 
+MAX_ROBOT_ID = 999_999
+"""Robot ids are 0..MAX_ROBOT_ID (a swarm config allows at most 10 000 robots)."""
+MAX_SEQ = 2**53 - 1  # exact as a JSON number anywhere
+
 Gesture = Literal["C", "Fist", "L", "Ok", "Palm", "Peace", "None"]
 assert set(Gesture.__args__) == set(GESTURES)
 
 
 class Message(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     def encode(self) -> bytes:
         return self.model_dump_json().encode()
@@ -40,7 +51,7 @@ class GestureEvent(Message):
 
     gesture: Gesture
     stamp: float = Field(description="s, when the gesture was recognised")
-    seq: int = Field(ge=0, description="counts events from one operator, from 0")
+    seq: int = Field(ge=0, le=MAX_SEQ, description="counts events from one operator, from 0")
     confidence: float = Field(1.0, ge=0.0, le=1.0)
     source: str = Field("", max_length=64, description="the operator's id, new at every start")
 
@@ -48,7 +59,7 @@ class GestureEvent(Message):
 class Odom(Message):
     """Where a robot is: pose in the world frame, as measured (simulator or overhead camera)."""
 
-    robot: int = Field(ge=0)
+    robot: int = Field(ge=0, le=MAX_ROBOT_ID)
     stamp: float
     x: float = Field(description="m")
     y: float = Field(description="m")
@@ -60,7 +71,7 @@ class Odom(Message):
 class CmdVel(Message):
     """A velocity command for one robot's base (unicycle: forward speed and turn rate)."""
 
-    robot: int = Field(ge=0)
+    robot: int = Field(ge=0, le=MAX_ROBOT_ID)
     stamp: float = Field(description="s, the stamp of the Odom this command answers")
     v: float = Field(description="m/s")
     omega: float = Field(description="rad/s")
@@ -77,12 +88,13 @@ class Mode(str, Enum):
 class RobotState(Message):
     """A robot agent's sequence-machine and controller state, published on change."""
 
-    robot: int = Field(ge=0)
+    robot: int = Field(ge=0, le=MAX_ROBOT_ID)
     stamp: float
     mode: Mode
-    cohesion_step: int = Field(description="net C minus L steps applied so far")
+    cohesion_step: int = Field(ge=-10_000, le=10_000, description="net C minus L steps applied so far")
     spacing: float = Field(description="m, the lateral spacing this robot is holding")
-    waypoint: int = Field(ge=0, description="index of the waypoint being tracked")
+    waypoint: int = Field(ge=0, le=1_000_000, description="index of the waypoint being tracked")
     x: float = Field(description="m, pose when the state was published")
     y: float = Field(description="m")
-    cause: str = Field("", description="what caused the change, e.g. the gesture")
+    cause: str = Field("", max_length=64, description="what caused the change, e.g. the gesture")
+    rejected_odom: int = Field(0, ge=0, le=MAX_SEQ, description="odometry messages this agent refused as implausible so far (`hsi.swarm.plausible`)")

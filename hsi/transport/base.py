@@ -28,10 +28,11 @@ Encoder = Callable[[Message], bytes]
 
 
 def decoder_for(spec: Union[type[Message], Decoder]) -> Decoder:
-    """A message class means JSON (validated by pydantic); anything else is a decoder already."""
+    """A message class means JSON (validated by pydantic, strictly: a number must be a JSON
+    number, not ``true`` or ``"0.5"``); anything else is a decoder already."""
     if isinstance(spec, type) and issubclass(spec, Message):
         validate = spec.model_validate_json
-        return lambda _key, payload: validate(payload)
+        return lambda _key, payload: validate(payload, strict=True)
     return spec
 
 
@@ -57,6 +58,20 @@ class Faults:
 
 
 log = logging.getLogger("hsi.transport")
+
+MAX_PAYLOAD = 64 * 1024
+"""Bytes: a payload larger than this is dropped unread and counted as invalid (ours are under
+1 KiB, a ROS 2 Odometry under 1 KiB too); zenoh itself would carry up to 1 GiB."""
+MAX_COUNTED_KEYS = 1024
+"""Distinct keys counted one by one in `BusStats` counters; beyond, under ``"(other keys)"``, so
+a flood on random keys under a wildcard cannot grow the counters without bound."""
+
+
+def count(counter: Counter[str], key: str, n: int = 1) -> None:
+    """``counter[key] += n``, with at most `MAX_COUNTED_KEYS` distinct keys."""
+    if key not in counter and len(counter) >= MAX_COUNTED_KEYS:
+        key = "(other keys)"
+    counter[key] += n
 
 
 @dataclass
@@ -87,9 +102,14 @@ class Inbox:
         """Called on the event loop's thread by a backend."""
         if self.closed:
             return
+        if len(payload) > MAX_PAYLOAD:
+            if not self._stats.invalid[key]:
+                log.warning("dropped a %d-byte message on %s (more than %d); counting the rest", len(payload), key, MAX_PAYLOAD)
+            count(self._stats.invalid, key)
+            return
         if len(self._items) >= self._maxsize:
             old_key, _, _ = self._items.popleft()
-            self._stats.overflow[old_key] += 1
+            count(self._stats.overflow, old_key)
         self._items.append((key, payload, decode))
         self._ready.set()
 
@@ -101,8 +121,8 @@ class Inbox:
                 msg = decode(key, payload)
             except Exception as e:  # a malformed message is dropped and counted, never fatal
                 if not self._stats.invalid[key]:
-                    log.warning("dropped a malformed message on %s (%s); counting the rest", key, str(e).splitlines()[0])
-                self._stats.invalid[key] += 1
+                    log.warning("dropped a malformed message on %s (%s); counting the rest", key, (str(e).splitlines() or [type(e).__name__])[0])
+                count(self._stats.invalid, key)
                 continue
             self._stats.delivered += 1
             return key, msg

@@ -43,6 +43,7 @@ class Keys:
     def robot_of(self, key: str) -> int | None:
         """The robot id in ``<prefix>/robot/<id>/...``, or None when the key has none."""
         parts = key[len(self.prefix) + 1 :].split("/") if key.startswith(self.prefix + "/") else []
-        if len(parts) >= 2 and parts[0] == "robot" and parts[1].isdigit():
+        # ASCII digits only ("²".isdigit() is true) and at most 6 of them: any key is UTF-8 on the wire
+        if len(parts) >= 2 and parts[0] == "robot" and parts[1].isascii() and parts[1].isdigit() and len(parts[1]) <= 6:
             return int(parts[1])
         return None

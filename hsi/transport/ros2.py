@@ -97,7 +97,7 @@ class Ros2Profile(BaseModel):
             suffix = f"{tail}/{topic}"
             if key.startswith(head) and key.endswith(suffix):
                 middle = key[len(head) : len(key) - len(suffix)]
-                if middle.isdigit() and middle.isascii():
+                if middle.isdigit() and middle.isascii() and len(middle) <= 6:
                     return int(middle)
         return None
 
@@ -130,7 +130,11 @@ def yaw_to_quaternion(yaw: float) -> tuple[float, float, float, float]:
 def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
     """The heading (rad, about +z, in [-pi, pi]) of a quaternion; any non-zero scale is fine."""
     # The rotated +x axis, projected on the floor: atan2 of its components. Both components
-    # scale with |q|^2, so an unnormalised quaternion gives the same yaw.
+    # scale with |q|^2, so an unnormalised quaternion gives the same yaw; dividing by the
+    # largest component first keeps the squares finite for any finite quaternion.
+    scale = max(abs(x), abs(y), abs(z), abs(w))
+    if scale > 0 and math.isfinite(scale):
+        x, y, z, w = x / scale, y / scale, z / scale, w / scale
     return math.atan2(2 * (w * z + x * y), w * w + x * x - y * y - z * z)
 
 
@@ -147,6 +151,24 @@ def _decode(payload: bytes, typename: str, distro: str):
     except Exception as e:  # noqa: BLE001 - rewrapped, never swallowed
         reason = str(e).splitlines()[0] if str(e) else type(e).__name__
         raise Ros2DecodeError(f"not a CDR {typename} ({len(payload)} bytes): {reason}") from None
+
+
+def _stamp(t, typename: str) -> float:
+    """Seconds of a ``builtin_interfaces/Time``; a nanosecond field of a second or more is malformed."""
+    if not 0 <= t.nanosec < 1_000_000_000:
+        raise Ros2DecodeError(f"{typename} has a stamp with nanosec = {t.nanosec} (must be < 1e9)")
+    return t.sec + t.nanosec * 1e-9
+
+
+def _message(cls, typename: str, **fields):
+    """``cls(**fields)``; what our message refuses (a robot id out of range...) is a decode error too."""
+    from pydantic import ValidationError
+
+    try:
+        return cls(**fields)
+    except ValidationError as e:
+        err = e.errors()[0]
+        raise Ros2DecodeError(f"{typename} does not make a valid {cls.__name__}: {'.'.join(map(str, err['loc']))}: {err['msg']}") from None
 
 
 def _finite(typename: str, **values: float) -> None:
@@ -171,11 +193,11 @@ def decode_cmd_vel(payload: bytes, robot: int, profile: Ros2Profile = Ros2Profil
     header stamp, or ``stamp`` for a plain Twist (which has none)."""
     msg = _decode(payload, profile.twist_type, profile.distro)
     if profile.twist_type == TWIST_STAMPED:
-        stamp, twist = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, msg.twist
+        stamp, twist = _stamp(msg.header.stamp, TWIST_STAMPED), msg.twist
     else:
         twist = msg
     _finite(profile.twist_type, v=twist.linear.x, omega=twist.angular.z)
-    return CmdVel(robot=robot, stamp=stamp, v=twist.linear.x, omega=twist.angular.z)
+    return _message(CmdVel, profile.twist_type, robot=robot, stamp=stamp, v=twist.linear.x, omega=twist.angular.z)
 
 
 # -- odom ----------------------------------------------------------------------------------
@@ -212,11 +234,9 @@ def decode_odom(payload: bytes, robot: int, profile: Ros2Profile = Ros2Profile()
     _finite(ODOMETRY, x=p.x, y=p.y, qx=q.x, qy=q.y, qz=q.z, qw=q.w, v=tw.linear.x, omega=tw.angular.z)
     if q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w < 1e-12:
         raise Ros2DecodeError(f"{ODOMETRY} has a zero orientation quaternion")
-    return Odom(
-        robot=robot,
-        stamp=msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9,
-        x=p.x, y=p.y, theta=quaternion_to_yaw(q.x, q.y, q.z, q.w),
-        v=tw.linear.x, omega=tw.angular.z,
+    return _message(
+        Odom, ODOMETRY, robot=robot, stamp=_stamp(msg.header.stamp, ODOMETRY),
+        x=p.x, y=p.y, theta=quaternion_to_yaw(q.x, q.y, q.z, q.w), v=tw.linear.x, omega=tw.angular.z,
     )
 
 
