@@ -1,0 +1,99 @@
+"""The secure profile's table: every key of the key space has its writer and its reader, each
+role gets what the issue lists and nothing of another robot's."""
+
+import zenoh
+
+from hsi.security.acl import messages, needs, roles_for, zenoh_acl
+from hsi.transport.keys import Keys
+from hsi.transport.ros2 import Ros2Profile
+
+K = Keys()
+ROLES = roles_for([0, 1, 2])
+WRITE, READ = {"put", "serve", "token"}, {"sub", "query", "watch"}
+
+
+class Spy:
+    """A `Keys` that remembers which of its members were used."""
+
+    def __init__(self) -> None:
+        self.keys, self.used = Keys(), set()
+
+    def __getattr__(self, name):
+        self.used.add(name)
+        return getattr(self.keys, name)
+
+
+def meets(a, b):
+    return zenoh.KeyExpr(a).intersects(zenoh.KeyExpr(b))
+
+
+def test_every_member_of_the_key_space_is_in_the_table():
+    """A key added to `Keys` fails here until `hsi.security.acl.needs` grants it."""
+    spy = Spy()
+    for role in ROLES:
+        needs(role, spy)
+    members = {n for n in dir(Keys) if not n.startswith("_")} - {"prefix", "robot_of"}  # robot_of is no key
+    assert members <= spy.used, f"not in the secure profile: {sorted(members - spy.used)}"
+
+
+def test_every_key_written_is_read_by_someone_and_every_key_read_is_written():
+    table = {r: needs(r, K) for r in ROLES}
+    grants = [g for gs in table.values() for g in gs]
+    for g in grants:
+        if g.verb in WRITE:
+            other = {"put": "sub", "serve": "query", "token": "watch"}[g.verb]
+            assert any(h.verb == other and meets(h.key, g.key) for h in grants), g
+        else:
+            other = {"sub": "put", "query": "serve", "watch": "token"}[g.verb]
+            assert any(h.verb == other and meets(h.key, g.key) for h in grants), g
+
+
+def concrete_writes(role):
+    return [g for g in needs(role, K) if g.verb in WRITE]
+
+
+def test_a_robot_writes_only_its_own_keys():
+    for g in concrete_writes("robot-1"):
+        assert "*" not in g.key and ("/1/" in g.key or g.key.startswith("tb3_1/") or g.key.endswith("/1")), g
+    for other in (0, 2):
+        for key in (K.cmd_vel(other), K.odom(other), K.state(other), f"tb3_{other}/cmd_vel", K.gesture, K.estop):
+            assert not any(meets(g.key, key) for g in concrete_writes("robot-1")), key
+    assert not any(meets(g.key, K.odom(1)) for g in concrete_writes("robot-1"))  # not even its own odometry
+
+
+def test_each_role_writes_what_the_issue_says():
+    def writes(role):
+        return {(g.verb, g.key) for g in concrete_writes(role)}
+
+    assert ("put", K.gesture) in writes("operator") and ("serve", K.gesture_log) in writes("operator")
+    assert {k for v, k in writes("robot-0") if v == "put"} == {K.cmd_vel(0), K.state(0), "tb3_0/cmd_vel"}
+    assert {k for v, k in writes("world") if v == "put"} == {K.odom("*"), "tb3_$*/odom"}
+    assert {k for v, k in writes("tracker") if v == "put"} == {K.odom("*")}
+    assert {k for v, k in writes("console") if v == "put"} == {K.estop}
+    assert {v for v, _ in writes("status")} == set()  # read only
+    assert ("serve", K.hub_denied) in writes("hub")
+
+
+def test_without_ros2_no_tb3_key_is_granted():
+    for role in ROLES:
+        assert not any("tb3" in g.key for g in needs(role, K, ros2=None))
+    assert any(g.key == "bot_2/cmd" for g in needs("robot-2", K, Ros2Profile(namespace="bot_{id}", cmd_vel_topic="cmd")))
+
+
+def test_a_publisher_learns_of_every_subscriber_that_can_hear_it():
+    """Trap 1 of the platform notes: egress declare_subscriber on the subscribers' expressions."""
+    table = {r: needs(r, K) for r in ROLES}
+    allowed = messages("robot-0", table)
+    assert {"hsi/robot/*/cmd_vel", "hsi/**"} <= set(allowed[("egress", "declare_subscriber")])  # the world, the console
+    assert ("ingress", "put") in allowed and K.cmd_vel(0) in allowed[("ingress", "put")]
+
+
+def test_the_zenoh_config_is_default_deny_one_subject_per_role():
+    acl = zenoh_acl([0, 1, 2])
+    assert acl["default_permission"] == "deny" and acl["enabled"] is True
+    assert [s["cert_common_names"] for s in acl["subjects"]] == [[r] for r in ROLES]
+    assert all(r["permission"] == "allow" for r in acl["rules"])
+    ids = {r["id"] for r in acl["rules"]}
+    assert all(set(p["rules"]) <= ids for p in acl["policies"])
+    conf = zenoh.Config()
+    conf.insert_json5("access_control", __import__("json").dumps(acl))  # zenoh accepts it as written

@@ -1,0 +1,203 @@
+"""The secure hub over real zenoh sessions on 127.0.0.1, with certificates made by ``hsi keys``:
+who may connect, what is delivered, what is denied and counted."""
+
+import asyncio
+import json
+import subprocess
+import sys
+
+import pytest
+import zenoh
+
+from hsi.messages import CmdVel, GestureEvent, Odom, RobotState
+from hsi.security.hub import DenialCounter, SecureHub, serve_denials
+from hsi.security.tls import client_config
+from hsi.transport.keys import Keys
+from hsi.transport.zenoh_bus import ZenohBus, free_port
+
+K = Keys()
+
+
+@pytest.fixture(scope="module")
+def folders(tmp_path_factory):
+    """A testbed's keys, and a second authority's (an outsider with valid-looking keys)."""
+    base = tmp_path_factory.mktemp("secure")
+    for name in ("testbed", "outsider"):
+        p = subprocess.run([sys.executable, "-m", "hsi", "keys", "init", str(base / name), "--robots", "3"],
+                           capture_output=True, text=True, timeout=60)
+        assert p.returncode == 0, p.stderr
+    return base / "testbed", base / "outsider"
+
+
+@pytest.fixture
+async def hub(folders):
+    endpoint = f"tls/127.0.0.1:{free_port()}"
+    async with SecureHub(folders[0], [endpoint]) as h:
+        h.endpoint = endpoint
+        yield h
+
+
+def session(folder, role, hub) -> ZenohBus:
+    return ZenohBus(client_config(folder, role, [hub.endpoint]))
+
+
+async def drain(inbox, settle=0.5):
+    await asyncio.sleep(settle)
+    out = []
+    while (item := inbox.get_nowait()) is not None:
+        out.append(item)
+    return out
+
+
+async def test_a_robot_cannot_speak_for_another_robot_or_the_operator(folders, hub):
+    """Authenticated robot 1 publishes a gesture, robot 0's cmd_vel and robot 0's odometry:
+    nobody receives them, the hub counts each one against robot-1; its own cmd_vel gets through."""
+    tb = folders[0]
+    world, robot0, console, robot1 = (session(tb, r, hub) for r in ("world", "robot-0", "console", "robot-1"))
+    try:
+        at_world = world.subscribe({K.cmd_vel("*"): CmdVel})
+        at_robot0 = robot0.subscribe({K.gesture: GestureEvent, K.odom(0): Odom})
+        at_console = console.subscribe({"hsi/**": lambda key, payload: payload})
+        await asyncio.sleep(0.3)
+        for i in range(5):
+            robot1.put(K.gesture, GestureEvent(gesture="Peace", stamp=i, seq=i, source="rogue"))
+            robot1.put(K.cmd_vel(0), CmdVel(robot=0, stamp=i, v=0.2, omega=0.0))
+            robot1.put(K.odom(0), Odom(robot=0, stamp=i, x=1e308, y=0.0, theta=0.0))
+            robot1.put(K.cmd_vel(1), CmdVel(robot=1, stamp=i, v=0.1, omega=0.0))  # its own: allowed
+        world_got = await drain(at_world)
+        assert [key for key, _ in world_got] == [K.cmd_vel(1)] * 5
+        assert await drain(at_robot0, 0) == []
+        assert sorted({key for key, _ in await drain(at_console, 0)}) == [K.cmd_vel(1)]
+        for _ in range(50):
+            if hub.denials.total >= 15:
+                break
+            await asyncio.sleep(0.05)
+        snap = hub.denials.snapshot()
+        assert snap["total"] == 15 and snap["by_role"] == {"robot-1": 15}
+        kinds = {(d["message"], d["flow"], d["key"]): d["count"] for d in snap["top"]}
+        assert kinds == {("Put", "ingress", K.gesture): 5, ("Put", "ingress", K.cmd_vel(0)): 5, ("Put", "ingress", K.odom(0)): 5}
+    finally:
+        for b in (world, robot0, console, robot1):
+            await b.close()
+
+
+async def test_the_status_role_reads_the_denial_count_from_the_hub(folders, hub):
+    tb = folders[0]
+    own, status, tracker = session(tb, "hub", hub), session(tb, "status", hub), session(tb, "tracker", hub)
+    try:
+        serve_denials(own, K, hub)
+        await asyncio.sleep(0.2)
+        tracker.put(K.gesture, GestureEvent(gesture="Palm", stamp=0, seq=0))  # the tracker may only publish odometry
+        await asyncio.sleep(0.3)
+        [reply] = await status.query(K.hub_denied, timeout_s=2.0)
+        report = json.loads(reply)
+        assert report["total"] == 1 and report["by_role"] == {"tracker": 1}
+        status.put(K.state(0), RobotState(robot=0, stamp=0, mode="moving", cohesion_step=0, spacing=0.6, waypoint=0, x=0, y=0))
+        await asyncio.sleep(0.3)
+        [reply] = await status.query(K.hub_denied, timeout_s=2.0)
+        assert json.loads(reply)["by_role"] == {"tracker": 1, "status": 1}  # status is read only
+    finally:
+        for b in (own, status, tracker):
+            await b.close()
+
+
+def plain_client(endpoint: str, tls: dict | None = None) -> zenoh.Config:
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"client"')
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
+    if tls is not None:
+        conf.insert_json5("transport/link/tls", json.dumps(tls))
+    return conf
+
+
+async def test_a_client_without_a_certificate_or_with_another_authority_cannot_connect(folders, hub):
+    tb, outsider = folders
+    with pytest.raises(ConnectionError, match="Unable to connect"):
+        ZenohBus(plain_client(hub.endpoint, {"root_ca_certificate": str(tb / "ca.crt")}))  # trusts the hub, shows nothing
+    with pytest.raises(ConnectionError, match="Unable to connect"):
+        session(outsider, "robot-1", hub)  # a well-formed robot-1 certificate, of another authority
+    ok = session(tb, "robot-1", hub)  # the control: the testbed's own robot-1 connects
+    await ok.close()
+
+
+async def test_plain_tcp_to_the_secure_hub_is_refused(hub):
+    with pytest.raises(ConnectionError, match="Unable to connect"):
+        ZenohBus(plain_client(hub.endpoint.replace("tls/", "tcp/")))
+
+
+async def test_a_rogue_peer_cannot_reach_the_robots_around_the_hub(folders, hub):
+    """Trap 2: a peer links to other peers directly, around the hub. The robots are clients and
+    listen nowhere, so a rogue peer (even one holding robot-1's key, listening on its own port)
+    reaches them only through the hub, which denies it."""
+    tb = folders[0]
+    robot0 = session(tb, "robot-0", hub)
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"peer"')
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("scouting/gossip/enabled", "true")
+    conf.insert_json5("listen/endpoints", json.dumps([f"tcp/127.0.0.1:{free_port()}"]))
+    conf.insert_json5("connect/endpoints", json.dumps([hub.endpoint]))
+    conf.insert_json5("transport/link/tls", json.dumps({
+        "root_ca_certificate": str(tb / "ca.crt"), "connect_private_key": str(tb / "robot-1.key"),
+        "connect_certificate": str(tb / "robot-1.crt"), "enable_mtls": True}))
+    rogue = ZenohBus(conf)
+    try:
+        inbox = robot0.subscribe({K.gesture: GestureEvent, K.odom(0): Odom, K.cmd_vel(0): CmdVel})
+        await asyncio.sleep(0.5)
+        assert rogue.session.info.routers_zid(), "the rogue peer did reach the hub"
+        for i in range(5):
+            rogue.put(K.gesture, GestureEvent(gesture="Peace", stamp=i, seq=i))
+            rogue.put(K.odom(0), Odom(robot=0, stamp=i, x=1.0, y=1.0, theta=0.0))
+            await asyncio.sleep(0.05)
+        assert await drain(inbox) == []
+        assert hub.denials.by_role["robot-1"] >= 10
+    finally:
+        await rogue.close()
+        await robot0.close()
+
+
+# -- the counter on its own: lines as zenoh 1.10.2 writes them -----------------------------------
+ZID_R1, ZID_W = "5bb638278b7a1a64926f1f909bddb4ee", "6b27bbafb35deab8132e8dd806e1d5b6"
+PRE = "\x1b[2m2026-12-13T01:28:59.346787Z\x1b[0m \x1b[35mTRACE\x1b[0m rx-1 ThreadId(09) \x1b[2mzenoh::net::routing::interceptor::access_control\x1b[0m\x1b[2m:\x1b[0m "
+SUBJ = f"{ZID_R1} on Interface(lo)+CertCommonName(robot-1)+Transport(Tls)+{ZID_R1}"
+TABLE = [f"{SUBJ} is {v} to {m} on hsi/robot/0/cmd_vel" for v, m in [
+    ("unauthorized", "Query (ingress)"), ("unauthorized", "Reply (ingress)"), ("unauthorized", "Put (ingress)"),
+    ("unauthorized", "Delete (ingress)"), ("unauthorized", "Declare/Undeclare Subscriber (ingress)"),
+    ("unauthorized", "Declare/Undeclare Queryable (ingress)"), ("unauthorized", "Declare/Undeclare Liveliness Token (ingress)"),
+    ("unauthorized", "Liveliness Query (ingress)"), ("unauthorized", "Declare Liveliness Subscriber (ingress)")]]
+
+
+def feed(counter, lines):
+    return [counter.feed((PRE + line + "\n").encode()) for line in lines]
+
+
+def test_a_permission_table_is_not_a_denial_but_each_cached_refusal_is():
+    c = DenialCounter()
+    got = feed(c, ["ACL (ingress): caching permissions for `hsi/robot/0/cmd_vel` ...", *TABLE,
+                   f"Using cached result: {ZID_R1} is unauthorized to Put (ingress) on hsi/robot/0/cmd_vel",
+                   f"Using cached result: {ZID_R1} is authorized to Put (ingress) on hsi/robot/1/cmd_vel",
+                   f"Using cached result: {ZID_R1} is unauthorized to Put (ingress) on hsi/robot/0/cmd_vel",
+                   f"{ZID_W} on Interface(lo)+CertCommonName(world)+Transport(Tls)+{ZID_W} is unauthorized to Declare Subscriber (ingress) on hsi/**"])
+    assert c.total == 3 and c.by_role == {"robot-1": 2, "world": 1}
+    assert [d.key for d in got if d] == ["hsi/robot/0/cmd_vel", "hsi/robot/0/cmd_vel", "hsi/**"]
+
+
+def test_denials_are_logged_at_a_bounded_rate(caplog):
+    now = [0.0]
+    c = DenialCounter(log_every_s=2.0, clock=lambda: now[0])
+    with caplog.at_level("WARNING", logger="hsi.hub"):
+        feed(c, [SUBJ + " is unauthorized to Declare Subscriber (ingress) on hsi/x"])
+        for k in range(100):
+            now[0] = k * 0.05  # 100 denials over 5 s
+            feed(c, [f"Using cached result: {ZID_R1} is unauthorized to Put (ingress) on hsi/gesture"])
+    lines = [r.getMessage() for r in caplog.records]
+    assert c.total == 101 and len(lines) == 3  # at 0, 2 and 4 s
+    assert all("robot-1" in line for line in lines) and "40 more" in lines[1]
+
+
+def test_the_counter_stays_bounded_under_random_keys():
+    c = DenialCounter()
+    feed(c, [SUBJ + " is unauthorized to Declare Subscriber (ingress) on hsi/x"])
+    feed(c, [f"Using cached result: {ZID_R1} is unauthorized to Put (ingress) on hsi/junk/{k}" for k in range(5000)])
+    assert c.total == 5001 and len(c.kinds) == DenialCounter.MAX_KINDS
