@@ -161,13 +161,41 @@ def _read_toml(path: Path) -> dict:
         raise ConfigError(f"config file not found: {path}") from None
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: invalid TOML: {e}") from None
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{path}: invalid TOML: not UTF-8 (byte {e.start})") from None
+    except OSError as e:  # a folder, no permission...
+        raise ConfigError(f"{path}: cannot read: {e.strerror or e}") from None
 
 
-def _one_line(e: ValidationError, where: str) -> ConfigError:
+def _one_line(e: ValidationError, where: str, prefix: str = "") -> ConfigError:
     err = e.errors()[0]
-    loc = ".".join(str(p) for p in err["loc"]) or "(top level)"
+    loc = prefix + ".".join(str(p) for p in err["loc"]) or "(top level)"
     more = f" (and {e.error_count() - 1} more)" if e.error_count() > 1 else ""
     return ConfigError(f"{where}: {loc}: {err['msg']}{more}")
+
+
+def bad_number(data: object, loc: tuple = (), *, limit: float | None = 1e9) -> tuple[str, float] | None:
+    """The dotted field and value of the first number in ``data`` (a model's dump) that is not
+    finite or, with ``limit``, is non-zero and outside ``[1/limit, limit]`` in magnitude (a
+    metre, second or gain of 1e-300 or 1e300 is a typo, and breaks the physics); else None."""
+    if isinstance(data, dict):
+        items = data.items()
+    elif isinstance(data, (list, tuple)):
+        items = enumerate(data)
+    else:
+        if isinstance(data, float) and (not math.isfinite(data) or limit is not None and data != 0 and not 1 / limit <= abs(data) <= limit):
+            return ".".join(map(str, loc)), data
+        return None
+    for k, v in items:
+        if (found := bad_number(v, (*loc, k), limit=limit)) is not None:
+            return found
+    return None
+
+
+def _check_numbers(cfg: BaseModel, where: str, prefix: str = "") -> None:
+    if (found := bad_number(cfg.model_dump())) is not None:
+        field, value = found
+        raise ConfigError(f"{where}: {prefix}{field}: {value!r} is not a usable number (finite, and 0 or between 1e-9 and 1e9 in magnitude)")
 
 
 def world_names() -> list[str]:
@@ -184,9 +212,11 @@ def load_robot(name_or_path: str | Path, **overrides: object) -> RobotConfig:
             raise ConfigError(f"unknown robot profile {str(name_or_path)!r}; known: {known}")
     data = _read_toml(path) | overrides
     try:
-        return RobotConfig.model_validate(data)
+        cfg = RobotConfig.model_validate(data)
     except ValidationError as e:
         raise _one_line(e, str(path)) from None
+    _check_numbers(cfg, str(path))
+    return cfg
 
 
 def load_world(
@@ -208,15 +238,37 @@ def load_world(
         raise ConfigError(f"{path}: robot: expected a table")
     robot_table = dict(robot_table)
     profile = robot_table.pop("profile", "burger")
-    data["robot"] = load_robot(robot if robot is not None else profile, **robot_table)
+    if not isinstance(profile, str):
+        raise ConfigError(f"{path}: robot.profile: expected a profile name or a .toml path, got {profile!r}")
+    try:
+        base = load_robot(robot if robot is not None else profile)
+    except ConfigError as e:
+        if robot is not None or str(e).startswith(str(Path(profile))):
+            raise  # a --robot of the command line, or the profile file's own error: as it is
+        raise ConfigError(f"{path}: robot.profile: {e}") from None
+    try:  # the world's own overrides: their errors are this file's
+        data["robot"] = RobotConfig.model_validate(base.model_dump() | robot_table)
+    except ValidationError as e:
+        raise _one_line(e, str(path), "robot.") from None
     if robots is not None:
-        data.setdefault("swarm", {})["count"] = robots
+        if not isinstance(data.setdefault("swarm", {}), dict):
+            raise ConfigError(f"{path}: swarm: expected a table")
+        data["swarm"]["count"] = robots
     if plan is not None:
         data["plan"] = plan
     try:
-        return WorldConfig.model_validate(data)
+        cfg = WorldConfig.model_validate(data)
     except ValidationError as e:
         raise _one_line(e, str(path)) from None
+    _check_numbers(cfg, str(path))
+    if plan is None:  # a plan given on the command line is the command line's to report
+        from hsi.operator.plan import PlanError, parse_plan
+
+        try:
+            parse_plan(cfg.plan)
+        except PlanError as e:
+            raise ConfigError(f"{path}: plan: {e}") from None
+    return cfg
 
 
 class TransportConfig(Frozen):
@@ -287,6 +339,8 @@ def load_agent_params(world: WorldConfig, robot: int, params_file: str | Path | 
     merged["controller"] = params.controller.model_dump() | controller
     merged["robot"] = robot
     try:
-        return AgentParams.model_validate(merged)
+        agent = AgentParams.model_validate(merged)
     except ValidationError as e:
         raise _one_line(e, str(path)) from None
+    _check_numbers(agent, str(path))
+    return agent

@@ -48,7 +48,7 @@ import cv2
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from hsi.config import ConfigError
+from hsi.config import ConfigError, bad_number
 from hsi.tracker.aruco import aruco_dictionary, detect_corners
 from hsi.tracker.marker import marker_corners
 
@@ -86,6 +86,8 @@ class Calibration(BaseModel):
         h = np.array(v, dtype=float)
         if not np.isfinite(h).all():
             raise ValueError("homography has non-finite entries")
+        if not np.abs(h).max() > 0:
+            raise ValueError("homography is all zeros")
         # Scale-free test: a singular homography maps the image onto a line or a point.
         if abs(np.linalg.det(h / np.abs(h).max())) < 1e-12:
             raise ValueError("homography is singular")
@@ -146,9 +148,12 @@ class Calibration(BaseModel):
         if not isinstance(data, dict):
             raise CalibrationError(f"{path}: expected an object at the top level")
         try:
-            return cls.model_validate(data)
+            calib = cls.model_validate(data)
         except ValidationError as e:
             raise _one_line(e, str(path)) from None
+        if (found := bad_number(calib.model_dump(), limit=None)) is not None:
+            raise CalibrationError(f"{path}: {found[0]}: {found[1]!r} is not a finite number")
+        return calib
 
     def save(self, path: str | Path) -> Path:
         path = Path(path)

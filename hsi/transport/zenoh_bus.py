@@ -10,6 +10,7 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
+import re
 import socket
 from pathlib import Path
 
@@ -44,8 +45,10 @@ def zenoh_config(
     if file is not None:
         try:
             conf = zenoh.Config.from_file(str(file))
-        except Exception as e:  # zenoh raises its own ZError with a readable message
-            raise ValueError(f"zenoh config {file}: {e}") from None
+        except Exception as e:  # zenoh's ZError: a Rust debug string, made one readable line here
+            from hsi.config import ConfigError
+
+            raise ConfigError(f"zenoh config {file}: {zenoh_error(e)}") from None
     else:
         conf = zenoh.Config()
         conf.insert_json5("scouting/multicast/enabled", "false")
@@ -63,6 +66,22 @@ def zenoh_config(
         if connect_timeout_ms is not None and mode != "client":
             conf.insert_json5("connect/timeout_ms", str(connect_timeout_ms))
     return conf
+
+
+def zenoh_error(e: Exception) -> str:
+    """One readable line from a zenoh config error: ``line L, column C: what`` where zenoh says
+    where, without the Rust source location it appends."""
+    text = str(e) or type(e).__name__
+    if m := re.search(r'msg: "(.*?)", location: Some\(Location \{ line: (\d+), column: (\d+)', text, re.S):
+        return " ".join(f"line {m[2]}, column {m[3]}: {m[1]}".split())
+    where, what = re.search(r"-->\s*(\d+):(\d+)", text), re.findall(r"^\s*= (.+)$", text, re.M)
+    if where and what:  # a JSON5 syntax error, drawn with arrows over several lines
+        return " ".join(f"line {where[1]}, column {where[2]}: {_no_source(what[-1])}".split())
+    return " ".join(_no_source(text.splitlines()[0]).split())
+
+
+def _no_source(text: str) -> str:
+    return re.sub(r" at /\S+\.rs:\d+\.?$", "", text).strip()
 
 
 class ZenohBus(Bus):
