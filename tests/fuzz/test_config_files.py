@@ -174,7 +174,7 @@ def hsi(*args):
     ("world", lambda p: p.write_text(TB3.replace("length = 2.5", "length = inf")), ["run", "--no-out", "--world", "{p}"], "arena.length"),
     ("world", lambda p: p.write_text(TB3.replace('profile = "burger"', "profile = 3")), ["run", "--no-out", "--world", "{p}"], "robot.profile"),
     ("world", lambda p: p.write_text(TB3.replace("radius = 0.105", "radius = 5e-324")), ["robot", "--id", "0", "--world", "{p}"], "robot.radius"),
-    ("world", lambda p: p.write_text(TB3.replace("0.3:Palm", "0.3:Plam")), ["world", "--world", "{p}"], "plan"),
+    ("world", lambda p: p.write_text(TB3.replace("0.3:Palm", "0.3:Plam")), ["operator", "--world", "{p}"], "plan: plan step"),
     ("params", lambda p: p.write_text("kp = nan\n"), ["robot", "--id", "0", "--params", "{p}"], "kp"),
     ("zenoh", lambda p: p.write_text('{ mode: "client", connect: { endpoints: 5 } }'), ["status", "--zenoh-config", "{p}"], "line 1, column"),
     ("zenoh", lambda p: p.write_text('{ mdoe: "client" }'), ["robot", "--id", "0", "--zenoh-config", "{p}"], "unknown field `mdoe`"),
