@@ -32,7 +32,8 @@ def test_every_member_of_the_key_space_is_in_the_table():
     spy = Spy()
     for role in ROLES:
         needs(role, spy)
-    members = {n for n in dir(Keys) if not n.startswith("_")} - {"prefix", "robot_of"}  # robot_of is no key
+    # every member builds a key, but the prefix and the parsers (robot_of, robot_of_token...)
+    members = {n for n in dir(Keys) if not n.startswith(("_", "robot_of")) and n != "prefix"}
     assert members <= spy.used, f"not in the secure profile: {sorted(members - spy.used)}"
 
 
