@@ -61,15 +61,19 @@ class NetworkOptions:
     prefix: Annotated[str, typer.Option("--prefix", help="key prefix")] = "hsi"
     delay: Annotated[float, typer.Option("--delay", help="s of delay added to every message received (fault injection)")] = 0.0
     loss: Annotated[float, typer.Option("--loss", help="fraction of received messages dropped, 0..1 (fault injection)")] = 0.0
+    secure: Annotated[Optional[Path], typer.Option(
+        "--secure", help="a testbed's key folder (hsi keys init): mutual TLS with this process's role's certificate, "
+                         "client mode, tls/ endpoints (default tls/127.0.0.1:7447); the hub enforces access control")] = None
 
     def transport(self, kind: str = "zenoh") -> TransportConfig:
         try:
             return TransportConfig(kind=kind, connect=self.connect or None, listen=self.listen or None,
                                    zenoh_config=self.zenoh_config, mode=self.mode, prefix=self.prefix,
-                                   delay_s=self.delay, loss=self.loss)
+                                   delay_s=self.delay, loss=self.loss, secure=self.secure)
         except ValidationError as e:
             err = e.errors()[0]
-            field = {"delay_s": "delay", "loss": "loss", "zenoh_config": "zenoh-config"}.get(str(err["loc"][0]), err["loc"][0])
+            where = str(err["loc"][0]) if err["loc"] else "secure"  # the model's own check is about --secure
+            field = {"delay_s": "delay", "loss": "loss", "zenoh_config": "zenoh-config"}.get(where, where)
             raise UserError(f"--{field}: {err['msg'].removeprefix('Value error, ')}") from None
 
 
@@ -179,7 +183,7 @@ def _print_summary(s: dict, as_json: bool) -> None:
 
 # -- hsi run: everything in one process ------------------------------------------------------
 @app.command()
-@network_options("delay", "loss")
+@network_options("delay", "loss", "secure")
 def run(
     world: str = typer.Option("testbed3", "--world", "-w", help="a world name from configs/worlds, or a .toml path"),
     plan: Optional[str] = typer.Option(None, help='override the world\'s plan, e.g. "0:Peace;0.3:Palm,Fist,C,Peace"'),
@@ -313,7 +317,7 @@ def operator_cmd(
 
 
 @app.command("track")
-@network_options("connect", "listen", "zenoh_config", "mode", "prefix")
+@network_options("connect", "listen", "zenoh_config", "mode", "prefix", "secure")
 def track_cmd(
     source: str = typer.Option(..., "--source", help="overhead camera (camera:N), video:FILE, image:FILE or folder:DIR"),
     calib: Path = typer.Option(..., "--calib", help="calibration file (python -m hsi.tracker calibrate; see docs/tracking.md)"),
@@ -343,7 +347,7 @@ def track_cmd(
 
 
 @app.command("hub")
-@network_options("listen", "zenoh_config", "mode", "prefix")
+@network_options("listen", "zenoh_config", "mode", "prefix", "secure")
 def hub_cmd(*, net: TransportConfig) -> None:
     """A zenoh router for a real testbed (where no simulated world is the hub), until Ctrl-C."""
     from hsi.nodes.common import run_until_signalled
@@ -357,7 +361,7 @@ def hub_cmd(*, net: TransportConfig) -> None:
 
 
 @app.command("status")
-@network_options("connect", "zenoh_config", "mode", "prefix")
+@network_options("connect", "zenoh_config", "mode", "prefix", "secure")
 def status_cmd(
     duration: float = typer.Option(2.0, "--duration", help="s to listen for robot states"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
@@ -380,6 +384,11 @@ def status_cmd(
         print(f"  robot {robot}: {st['mode']}, cohesion step {st['cohesion_step']}, spacing {st['spacing']:.2f} m, "
               f"at ({st['x']:.2f}, {st['y']:.2f}) m, last cause {st['cause']}")
     print(f"gestures so far: {' '.join(report['gestures']) or '(none)'}")
+    if report.get("denied") is not None:
+        d = report["denied"]
+        roles = ", ".join(f"{role} {n}" for role, n in sorted(d["by_role"].items())) or "nobody"
+        last = d.get("last") or {}
+        print(f"hub denied {d['total']} attempts ({roles})" + (f"; last: {last.get('role')} {last.get('message')} on {last.get('key')}" if last else ""))
 
 
 def _register_optional() -> None:

@@ -294,6 +294,24 @@ class TransportConfig(Frozen):
     zenoh_config: Path | None = Field(None, description="a zenoh JSON5 config file, used as written")
     delay_s: float = Field(0.0, ge=0, description="s, added to every received message (fault injection)")
     loss: float = Field(0.0, ge=0, lt=1, description="fraction of received messages dropped (fault injection)")
+    secure: Path | None = Field(None, description="a testbed's key folder (`hsi keys`): mutual TLS, every process its role's certificate, the hub's access control")
+
+    @model_validator(mode="after")
+    def _secure(self) -> "TransportConfig":
+        if self.secure is None:
+            return self
+        if not self.secure.is_dir():
+            raise ValueError(f"not a key folder: {self.secure} (make one with: hsi keys init {self.secure})")
+        if self.kind != "zenoh":
+            raise ValueError("needs the zenoh transport")
+        if self.zenoh_config is not None:
+            raise ValueError("cannot be combined with --zenoh-config (the secure profile writes the whole zenoh config)")
+        if self.mode not in (None, "client"):
+            raise ValueError(f"needs client mode, not {self.mode} (a peer links to the others directly, around the hub)")
+        for endpoint in (self.listen or []) + (self.connect or []):
+            if not endpoint.startswith("tls/"):
+                raise ValueError(f"needs tls/ endpoints; {endpoint!r} is not (e.g. tls/192.168.1.10:7447)")
+        return self
 
     @field_validator("listen", "connect")
     @classmethod

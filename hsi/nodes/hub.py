@@ -13,7 +13,7 @@ async def hub_node(net: TransportConfig) -> None:
     """A zenoh router and nothing else, until cancelled: the hub of a real testbed, where no
     simulated world runs (``zenohd`` does the same job)."""
     clock, keys = WallClock(), Keys(net.prefix)
-    bus = await open_node_bus(net, hub=True, clock=clock)
+    bus = await open_node_bus(net, hub=True, clock=clock, role="hub")
     try:
         bus.declare_presence(keys.alive("hub"))
         await asyncio.Event().wait()

@@ -17,7 +17,7 @@ async def operator_node(cfg: WorldConfig, net: TransportConfig, eyes: Eyes, *, s
     """The scripted gesture node: watches the robots' odometry, runs the plan, then keeps
     serving its gesture log to robots that join late, until cancelled."""
     clock, keys = WallClock(), Keys(net.prefix)
-    bus = await open_node_bus(net, hub=False, clock=clock, seed=seed)
+    bus = await open_node_bus(net, hub=False, clock=clock, seed=seed, role="operator")
     try:
         await wait_for_robots(bus, keys, cfg.swarm.count, 60.0)
         await run_scripted_operator(bus, keys, clock, parse_plan(cfg.plan), eyes, cfg.operator, robots=cfg.swarm.count)
@@ -28,7 +28,7 @@ async def operator_node(cfg: WorldConfig, net: TransportConfig, eyes: Eyes, *, s
 async def live_operator_node(frames: FrameSource, eyes: FrameEyes, net: TransportConfig) -> int:
     """The gesture node on a camera or a recording (`hsi.sources`); returns the number of events
     published when the source ends."""
-    bus = await open_node_bus(net, hub=False, clock=WallClock())
+    bus = await open_node_bus(net, hub=False, clock=WallClock(), role="operator")
     try:
         return await run_live_operator(bus, Keys(net.prefix), frames, eyes)
     finally:

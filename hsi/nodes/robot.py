@@ -20,7 +20,7 @@ async def robot_node(params: AgentParams, net: TransportConfig, *, ros2: Ros2Con
     if ros2 is not None:
         ros = ros2_wire(ros2)
         wire = ros if ros2_odom else SplitWire(odom=NativeWire(keys), cmd_vel=ros)
-    bus = await open_node_bus(net, hub=False, clock=clock, seed=seed)
+    bus = await open_node_bus(net, hub=False, clock=clock, seed=seed, role=f"robot-{params.robot}")
     try:
         await run_agent(bus, keys, params, clock, wire=wire or NativeWire(keys))
     finally:

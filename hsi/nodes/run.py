@@ -53,7 +53,8 @@ class RunOptions:
     live: LiveOperator | None = None  # a camera or a video instead of the plan
     video: bool = True  # also write run.mp4 (swarms of up to 60 robots)
     components: tuple[Callable[[Bus, Keys, Clock], Awaitable[None]], ...] = ()
-    """More coroutines to run beside the others, each on its own bus (a logger, a fault injector)."""
+    """More coroutines to run beside the others, each on its own bus (a logger, a fault injector;
+    with ``--secure``, a session of the console role: it reads everything, writes only the e-stop)."""
 
 
 async def run(opts: RunOptions) -> dict:
@@ -68,22 +69,23 @@ async def run(opts: RunOptions) -> dict:
     async with local_network(net) as open_plain_bus:
         count = itertools.count()  # a seed per faulty bus
 
-        def open_bus() -> Bus:
-            bus = open_plain_bus()
+        def open_bus(role: str) -> Bus:
+            bus = open_plain_bus(role)
             if faulty:
                 bus.inject(Faults(clock, net.delay_s, net.loss, seed=opts.seed * 1000 + next(count)))
             return bus
 
-        world_bus, op_bus = open_bus(), open_bus()
-        rec_bus = open_plain_bus()  # the recorder watches; it is not on the faulty network
-        agent_buses = [open_bus() for _ in range(cfg.swarm.count)]
+        # with --secure each component connects with its own role's certificate
+        world_bus, op_bus = open_bus("world"), open_bus("operator")
+        rec_bus = open_plain_bus("world")  # the recorder watches (for the world); it is not on the faulty network
+        agent_buses = [open_bus(f"robot-{i}") for i in range(cfg.swarm.count)]
         world = World(cfg)
         async with asyncio.TaskGroup() as tg:
             helpers = [tg.create_task(recorder.run(rec_bus, keys), name="recorder")]
             for i, bus in enumerate(agent_buses):
                 helpers.append(tg.create_task(run_agent(bus, keys, AgentParams.from_world(cfg, i), clock), name=f"agent-{i}"))
             for j, component in enumerate(opts.components):
-                helpers.append(tg.create_task(component(open_bus(), keys, clock), name=f"component-{j}"))
+                helpers.append(tg.create_task(component(open_bus("console"), keys, clock), name=f"component-{j}"))
             await asyncio.sleep(0.05 if net.kind == "zenoh" else 0)  # let subscriptions propagate
             if opts.live is not None:
                 operator = run_live_operator(op_bus, keys, opts.live.frames, opts.live.eyes)
@@ -99,6 +101,8 @@ async def run(opts: RunOptions) -> dict:
             for task in helpers:
                 task.cancel()
         buses = [world_bus, op_bus, rec_bus, *agent_buses]  # (components' buses are theirs to count)
+        hub = getattr(open_plain_bus, "hub", None)  # the secure hub, when there is one
+        denied = hub.denials.snapshot() if hub is not None else None
     summary = summarise(cfg, world, outcome, recorder, buses, started=started) | {
         "plan": format_plan(plan),
         "transport": net.kind,
@@ -107,7 +111,10 @@ async def run(opts: RunOptions) -> dict:
         "operator": opts.operator_label,
         "delay_s": net.delay_s,
         "loss": net.loss,
+        "secure": net.secure is not None,
     }
+    if denied is not None:
+        summary["denied"] = denied
     if opts.out is not None:
         summary["out"] = str(opts.out)
         write_outputs(opts.out, cfg, outcome, recorder, world, summary, video=opts.video)

@@ -16,7 +16,7 @@ async def tracker_node(frames: FrameSource, calib: Calibration, net: TransportCo
     reached. Releases the source."""
     clock, keys = WallClock(), Keys(net.prefix)
     try:
-        bus = await open_node_bus(net, hub=False, clock=clock)
+        bus = await open_node_bus(net, hub=False, clock=clock, role="tracker")
         try:
             bus.declare_presence(keys.alive("tracker"))
             return await run_tracker(bus, keys, frames, calib, clock, **limits)

@@ -28,7 +28,7 @@ async def world_node(
     clock, keys = WallClock(), Keys(net.prefix)
     wire, also_odom = (ros2_wire(ros2), NativeWire(keys)) if ros2 else (None, None)
     started = time.perf_counter()
-    bus = await open_node_bus(net, hub=True, clock=clock, seed=seed)
+    bus = await open_node_bus(net, hub=True, clock=clock, seed=seed, role="world")
     recorder = Recorder()
     try:
         bus.declare_presence(keys.alive("world"))  # up while it waits for the robots, too
@@ -43,6 +43,8 @@ async def world_node(
             "transport": "zenoh", "realtime": True, "seed": seed, "delay_s": net.delay_s, "loss": net.loss,
             "presence": [p | {"t": round(p["t"] - outcome.t0, 3)} for p in outcome.presence],
         }
+        if (hub := getattr(bus, "hub", None)) is not None:  # the secure hub runs in this process
+            summary["denied"] = hub.denials.snapshot()
         if out is not None:
             summary["out"] = str(out)
             write_outputs(out, cfg, outcome, recorder, world, summary)

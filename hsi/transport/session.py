@@ -23,19 +23,28 @@ DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 
 
 @asynccontextmanager
-async def local_network(cfg: TransportConfig) -> AsyncIterator[Callable[[], Bus]]:
+async def local_network(cfg: TransportConfig) -> AsyncIterator[Callable[..., Bus]]:
     """Everything one process needs to give each of its components its own bus.
 
-    Yields a factory: each call opens a new bus (memory: a handle on one hub; zenoh: a
-    client session connected to a router hub that listens on an ephemeral loopback port).
+    Yields a factory: each call ``open_bus(role)`` opens a new bus (memory: a handle on one hub;
+    zenoh: a client session connected to a router hub that listens on an ephemeral loopback
+    port; with ``cfg.secure``, over mutual TLS with ``role``'s certificate, the hub enforcing
+    access control: `hsi.security.session.SecureNetwork`, whose ``hub`` counts denials).
     Every bus opened through it is closed on exit, the hub last.
     """
+    if cfg.secure is not None:
+        from hsi.security.session import SecureNetwork
+        from hsi.transport.keys import Keys
+
+        async with SecureNetwork(cfg.secure, Keys(cfg.prefix)) as network:
+            yield network
+        return
     buses: list[Bus] = []
     hub_bus: Bus | None = None
     if cfg.kind == "memory":
         hub = MemoryHub()
 
-        def open_bus() -> Bus:
+        def open_bus(role: str | None = None) -> Bus:
             buses.append(MemoryBus(hub))
             return buses[-1]
     else:
@@ -44,7 +53,7 @@ async def local_network(cfg: TransportConfig) -> AsyncIterator[Callable[[], Bus]
         endpoint = f"tcp/127.0.0.1:{free_port()}"
         hub_bus = ZenohBus(zenoh_config("router", listen=[endpoint], file=cfg.zenoh_config))
 
-        def open_bus() -> Bus:
+        def open_bus(role: str | None = None) -> Bus:
             buses.append(ZenohBus(zenoh_config("client", connect=[endpoint])))
             return buses[-1]
 
@@ -57,11 +66,26 @@ async def local_network(cfg: TransportConfig) -> AsyncIterator[Callable[[], Bus]
             await hub_bus.close()
 
 
-async def open_node_bus(net: TransportConfig, *, hub: bool, clock: Clock, wait_s: float = 30.0, seed: int = 0) -> Bus:
+async def open_node_bus(net: TransportConfig, *, hub: bool, clock: Clock, wait_s: float = 30.0, seed: int = 0,
+                        role: str | None = None) -> Bus:
     """This process's zenoh session: the hub listens, the others connect (retrying for at most
-    ``wait_s`` while the hub is not up yet). ``net.delay_s``/``net.loss`` are injected on receive."""
+    ``wait_s`` while the hub is not up yet). ``net.delay_s``/``net.loss`` are injected on receive.
+
+    With ``net.secure`` the session is ``role``'s (its certificate from the key folder, mutual
+    TLS, client mode); a hub process also runs the secure hub (`hsi.security.session`)."""
     from hsi.transport.zenoh_bus import ZenohBus, zenoh_config
 
+    if net.secure is not None:
+        from hsi.security.session import open_secure_node_bus
+        from hsi.transport.keys import Keys
+
+        if role is None:
+            raise ValueError("a secure session needs a role")
+        bus = await open_secure_node_bus(net.secure, Keys(net.prefix), role=role, hub=hub, listen=net.listen,
+                                         connect=net.connect, wait_s=wait_s)
+        if net.delay_s or net.loss:
+            bus.inject(Faults(clock, net.delay_s, net.loss, seed=seed))
+        return bus
     mode = net.mode or (None if net.zenoh_config else "router" if hub else "client")  # a file says its own mode
     listen = net.listen if net.listen is not None else ([DEFAULT_ENDPOINT] if hub and not net.zenoh_config else None)
     connect = net.connect if net.connect is not None else (None if hub or net.zenoh_config else [DEFAULT_ENDPOINT])
