@@ -281,9 +281,13 @@ def robot_cmd(
     from hsi.nodes.robot import robot_node
 
     _logging(verbose)
-    agent_params = load_agent_params(load_world(world, robot=robot_profile), robot_id, params)
+    from hsi.swarm.plausible import Limits
+
+    cfg = load_world(world, robot=robot_profile)
+    agent_params = load_agent_params(cfg, robot_id, params)
     ros = _ros2(ros2, ros2_distro, ros2_namespace)
-    run_until_signalled(robot_node(agent_params, net, ros2=ros, ros2_odom=ros2_odom, seed=robot_id))
+    run_until_signalled(robot_node(agent_params, net, ros2=ros, ros2_odom=ros2_odom, seed=robot_id,
+                                   limits=Limits.from_world(cfg, max_speed=agent_params.controller.max_v)))
     print(f"robot {robot_id}: stopped")
 
 

@@ -9,6 +9,7 @@ from hsi.operator.live import run_live_operator
 from hsi.operator.plan import parse_plan
 from hsi.operator.scripted import run_scripted_operator
 from hsi.sources import FrameSource
+from hsi.swarm.plausible import Limits
 from hsi.transport import Keys, open_node_bus
 from hsi.vision.eyes import Eyes, FrameEyes
 
@@ -20,7 +21,8 @@ async def operator_node(cfg: WorldConfig, net: TransportConfig, eyes: Eyes, *, s
     bus = await open_node_bus(net, hub=False, clock=clock, seed=seed, role="operator")
     try:
         await wait_for_robots(bus, keys, cfg.swarm.count, 60.0)
-        await run_scripted_operator(bus, keys, clock, parse_plan(cfg.plan), eyes, cfg.operator, robots=cfg.swarm.count)
+        await run_scripted_operator(bus, keys, clock, parse_plan(cfg.plan), eyes, cfg.operator, robots=cfg.swarm.count,
+                                    limits=Limits.from_world(cfg))
     finally:
         await bus.close()
 

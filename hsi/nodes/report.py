@@ -45,6 +45,14 @@ class Recorder:
             inbox.close()
 
 
+def refused_odometry(recorder: Recorder) -> dict[str, int]:
+    """Per robot, the odometry its agent refused as implausible (its latest state says)."""
+    latest: dict[str, int] = {}
+    for st in recorder.states:
+        latest[str(st["robot"])] = max(latest.get(str(st["robot"]), 0), st.get("rejected_odom", 0))
+    return latest
+
+
 def summarise(cfg: WorldConfig, world: World, outcome: Outcome, recorder: Recorder, buses: list[Bus], *, started: float) -> dict:
     """The run's summary: what the JSON line of ``hsi run`` and ``hsi world`` holds."""
     m = world.metrics
@@ -55,6 +63,8 @@ def summarise(cfg: WorldConfig, world: World, outcome: Outcome, recorder: Record
         "collisions": m.collisions,
         "collisions_by_kind": {"robot_wall": m.robot_wall, "robot_robot": m.robot_robot, "boundary": m.boundary},
         "actuator_violations": m.actuator,
+        "refused_commands": {"absurd": outcome.refused_commands, "non_finite": m.non_finite},
+        "refused_odometry": refused_odometry(recorder),
         "min_clearance_m": round(m.min_clearance, 4),
         "sim_time_s": round(outcome.sim_time_s, 3),
         "wall_time_s": round(time.perf_counter() - started, 3),

@@ -24,6 +24,7 @@ from hsi.operator.plan import format_plan, parse_plan
 from hsi.operator.scripted import run_scripted_operator
 from hsi.sources import FrameSource
 from hsi.swarm.agent import run_agent
+from hsi.swarm.plausible import Limits
 from hsi.transport import Bus, Keys, local_network
 from hsi.transport.base import Faults
 from hsi.vision.eyes import Eyes, FrameEyes, LabelEyes
@@ -64,6 +65,7 @@ async def run(opts: RunOptions) -> dict:
     keys = Keys(net.prefix)
     clock = WallClock() if opts.realtime or opts.live is not None else SimClock()
     recorder = Recorder()
+    limits, gates = Limits.from_world(cfg), {}  # what odometry may say; the operator's judgement of it
     started = time.perf_counter()
     faulty = net.delay_s > 0 or net.loss > 0
     async with local_network(net) as open_plain_bus:
@@ -83,7 +85,8 @@ async def run(opts: RunOptions) -> dict:
         async with asyncio.TaskGroup() as tg:
             helpers = [tg.create_task(recorder.run(rec_bus, keys), name="recorder")]
             for i, bus in enumerate(agent_buses):
-                helpers.append(tg.create_task(run_agent(bus, keys, AgentParams.from_world(cfg, i), clock), name=f"agent-{i}"))
+                helpers.append(tg.create_task(run_agent(bus, keys, AgentParams.from_world(cfg, i), clock, limits=limits),
+                                              name=f"agent-{i}"))
             for j, component in enumerate(opts.components):
                 helpers.append(tg.create_task(component(open_bus("console"), keys, clock), name=f"component-{j}"))
             await asyncio.sleep(0.05 if net.kind == "zenoh" else 0)  # let subscriptions propagate
@@ -91,7 +94,7 @@ async def run(opts: RunOptions) -> dict:
                 operator = run_live_operator(op_bus, keys, opts.live.frames, opts.live.eyes)
             else:
                 operator = run_scripted_operator(op_bus, keys, clock, plan, opts.eyes(), cfg.operator,
-                                                 robots=cfg.swarm.count, source="scripted")
+                                                 robots=cfg.swarm.count, source="scripted", limits=limits, gates=gates)
             helpers.append(tg.create_task(operator, name="operator"))
             # With delays or losses the world cannot wait for every answer: it runs on, as on a real network
             outcome = await tg.create_task(
@@ -113,6 +116,7 @@ async def run(opts: RunOptions) -> dict:
         "loss": net.loss,
         "secure": net.secure is not None,
     }
+    summary["refused_odometry_by_operator"] = {str(r): g.total_refused for r, g in sorted(gates.items()) if g.total_refused}
     if denied is not None:
         summary["denied"] = denied
     if opts.out is not None:

@@ -12,6 +12,7 @@ from hsi.config import Operator
 from hsi.messages import GestureEvent
 from hsi.operator.plan import PlanStep
 from hsi.swarm.gesture_log import GestureLog
+from hsi.swarm.plausible import Limits, PlausibilityGate
 from hsi.transport import Bus, Keys
 from hsi.transport.wire import NativeWire, Wire
 from hsi.vision.eyes import Eyes
@@ -47,15 +48,22 @@ class Hand:
 
 async def run_scripted_operator(
     bus: Bus, keys: Keys, clock: Clock, plan: list[PlanStep], eyes: Eyes, cfg: Operator,
-    *, robots: int, wire: Wire | None = None, source: str | None = None,
+    *, robots: int, wire: Wire | None = None, source: str | None = None, limits: Limits | None = None,
+    gates: dict[int, PlausibilityGate] | None = None,
 ) -> None:
     """Runs the plan to its end (then keeps the hand down until cancelled).
 
     Progress is the distance the robots have travelled along +x since the operator first saw
     them (the start line, give or take the start-pose noise): their mean, or with
     ``cfg.trigger == "last"`` that of the robot furthest behind, as a careful person would
-    wait for the last robot to clear an obstacle."""
+    wait for the last robot to clear an obstacle.
+
+    Odometry the robots cannot have produced is refused, as a person would not believe a robot
+    that jumped across the arena: one `PlausibilityGate` per robot (``limits``; default: the
+    check; only robots 0..robots-1, each on its own key, are believed in any case).
+    ``gates``, when given, is filled with them, for the caller to count the refusals."""
     wire = wire or NativeWire(keys)
+    gates = {} if gates is None else gates
     source = source or uuid.uuid4().hex[:12]  # by default new at every start, so robots tell restarts apart
     shown = GestureLog()  # every event published, served to late-joining robots
     bus.declare_presence(keys.alive("operator"))
@@ -72,8 +80,18 @@ async def run_scripted_operator(
             await clock.sleep_until(t)
             k += 1
             while (item := odom.get_nowait()) is not None:
-                latest[item[1].robot] = item[1].x
-                first.setdefault(item[1].robot, item[1].x)
+                key, o = item
+                if not 0 <= o.robot < robots or wire.robot_of(key) != o.robot:
+                    continue  # not one of this swarm's robots, or not on its own key
+                if limits is not None:
+                    gate = gates.setdefault(o.robot, PlausibilityGate(limits))
+                    if not gate.admit(o, clock.now()):
+                        if gate.total_refused == 1:
+                            log.warning("robot %d: refused implausible odometry (%s); counting the rest", o.robot,
+                                        next(iter(gate.refused)).value)
+                        continue
+                latest[o.robot] = o.x
+                first.setdefault(o.robot, o.x)
             if steps and not hand.busy and len(latest) == robots:
                 travelled = [latest[i] - first[i] for i in latest]
                 progress = min(travelled) if cfg.trigger == "last" else sum(travelled) / robots

@@ -3,11 +3,19 @@
 Every robot runs its own agent and never talks to the others: it listens to the operator's
 gestures and its own odometry, and publishes its own velocity commands and state. `RobotAgent`
 holds the logic and does no I/O; `run_agent` is the coroutine that connects it to a `Bus`.
+
+What it hears may be hostile or broken: odometry that the robot cannot have produced (a jump
+faster than it can drive, a stamp from the future or long past, a pose outside the arena) is
+refused by its `PlausibilityGate`, counted, and said in its state (``rejected_odom``); a flood
+of gestures neither grows its memory (the log of applied events is bounded) nor stalls it (a gap
+in an operator's sequence is fetched from the log at most once a second); any message on
+``Keys.estop`` stops it, as ``Palm`` does.
 """
 
 from __future__ import annotations
 
 import logging
+import time
 
 from hsi.clock import Clock
 from hsi.config import AgentParams
@@ -15,6 +23,7 @@ from hsi.messages import CmdVel, GestureEvent, Mode, Odom, RobotState
 from hsi.swarm import cohesion, grammar
 from hsi.swarm.controller import unicycle
 from hsi.swarm.gesture_log import GestureLog
+from hsi.swarm.plausible import Limits, PlausibilityGate
 from hsi.swarm.predict import CommandHistory
 from hsi.swarm.waypoints import Point, advance, waypoints
 from hsi.transport import Bus, Keys
@@ -26,9 +35,11 @@ log = logging.getLogger("hsi.agent")
 class RobotAgent:
     """The decision logic of one robot. Feed it gestures and odometry; it answers commands."""
 
-    def __init__(self, params: AgentParams) -> None:
+    def __init__(self, params: AgentParams, limits: Limits | None = None) -> None:
         self.p = params
         c = params.controller
+        # no arena given: the robot's speed and the stamps are still checked
+        self.gate = PlausibilityGate(limits or Limits(arena=None, max_speed=c.max_v))
         self.control = unicycle(c.v0, c.kp, c.max_v, c.max_omega, c.slow_turns)
         self.grammar = grammar.GrammarState()
         self.spacing = params.spacing
@@ -90,6 +101,11 @@ class RobotAgent:
             self.stale, self.last_cause, changed = stale, "odom stale" if stale else "odom back", True
         return changed
 
+    def admit(self, odom: Odom, now: float) -> bool:
+        """Whether ``odom`` is plausible (`PlausibilityGate`); a refusal is counted, and the
+        odometry must then be ignored, as if it never came."""
+        return self.gate.admit(odom, now)
+
     def on_odom(self, odom: Odom, now: float | None = None) -> tuple[float, float]:
         """New odometry (``now``: this agent's clock, for latency compensation): returns the
         (v, omega) command to send."""
@@ -121,6 +137,7 @@ class RobotAgent:
         return RobotState(
             robot=self.p.robot, stamp=stamp, mode=self.mode, cohesion_step=self.cohesion_step,
             spacing=self.spacing, waypoint=min(self.index, len(self.path) - 1), x=x, y=y, cause=self.last_cause,
+            rejected_odom=self.gate.total_refused,
         )
 
 
@@ -139,34 +156,45 @@ async def fetch_log(bus: Bus, keys: Keys, timeout_s: float, robot: int) -> Gestu
     return served
 
 
+MAX_APPLIED = 4096
+"""Gesture events an agent remembers as applied (to tell repeats); beyond, the oldest half goes."""
+FETCH_EVERY_S = 1.0
+"""Wall seconds between two fetches of the gesture log for a gap: a flood of gaps cannot stall the agent."""
+
+
 async def run_agent(
-    bus: Bus, keys: Keys, params: AgentParams, clock: Clock, *, wire: Wire | None = None, join_timeout_s: float = 1.0
+    bus: Bus, keys: Keys, params: AgentParams, clock: Clock, *, wire: Wire | None = None, join_timeout_s: float = 1.0,
+    limits: Limits | None = None,
 ) -> None:
     """The agent's coroutine: runs until cancelled.
 
     It declares its presence, subscribes, then asks the operator for the gestures shown so far
     (``hsi/gesture/log``) and replays them through its own grammar, so a robot that joins late
     or restarts holds the same mode and cohesion as the others. ``wire`` chooses the odometry
-    and command keys and encodings (ours, or a ROS 2 robot's through zenoh-bridge-ros2dds).
+    and command keys and encodings (ours, or a ROS 2 robot's through zenoh-bridge-ros2dds);
+    ``limits`` what its odometry may plausibly say (`hsi.swarm.plausible`; default: the robot's
+    top speed and the stamps, no arena).
     """
-    agent = RobotAgent(params)
+    agent = RobotAgent(params, limits)
     me = params.robot
     wire = wire or NativeWire(keys)
     bus.declare_presence(keys.alive("robot", me))
     bus.serve(keys.state(me), lambda: agent.state(clock.now()).encode())  # for `hsi status`: read only
-    inbox = bus.subscribe({keys.gesture: GestureEvent, wire.odom_key(me): wire.odom_decoder})
+    inbox = bus.subscribe({keys.gesture: GestureEvent, keys.estop: GestureEvent, wire.odom_key(me): wire.odom_decoder})
     applied = await fetch_log(bus, keys, join_timeout_s, me)  # what this agent has applied
     replay(agent, applied)
     if len(applied):
         log.info("robot %d joined late: replayed the gesture log, now %s, cohesion step %d", me, agent.mode.value, agent.cohesion_step)
         agent.last_cause = "joined"
-    last_published = None
+    last_published, published_at, next_fetch = None, -float("inf"), 0.0
 
     def publish_state() -> None:
-        nonlocal last_published
+        """On every change of mode or cohesion; a new refusal count at most once a second."""
+        nonlocal last_published, published_at
         key = (agent.mode, agent.cohesion_step, agent.spacing)
-        if key != last_published:
-            last_published = key
+        refusals_changed = agent.gate.total_refused != (last_published[3] if last_published else 0)
+        if key != (last_published or (None,))[:3] or refusals_changed and time.monotonic() - published_at >= 1.0:
+            last_published, published_at = (*key, agent.gate.total_refused), time.monotonic()
             bus.put(keys.state(me), agent.state(clock.now()))
 
     def command(stamp: float, v: float, omega: float) -> None:
@@ -182,10 +210,16 @@ async def run_agent(
                     command(clock.now(), 0.0, 0.0)
                 publish_state()
                 continue
-            if isinstance(msg, GestureEvent):
+            if key == keys.estop:  # whatever it says: stop, as Palm does
+                agent.on_gesture("Palm", clock.now())
+                agent.last_cause = "estop"
+            elif isinstance(msg, GestureEvent):
                 if not applied.is_new(msg):
                     continue  # replayed already, or a repeat
-                if lost := applied.gap(msg):  # fetch the lost events from the log, apply in order
+                if len(applied) >= MAX_APPLIED:
+                    applied = GestureLog(applied.in_order()[-MAX_APPLIED // 2:])
+                if (lost := applied.gap(msg)) and time.monotonic() >= next_fetch:  # fetch the lost events, apply in order
+                    next_fetch = time.monotonic() + FETCH_EVERY_S
                     served = await fetch_log(bus, keys, join_timeout_s, me)
                     found = [e for e in served.in_order() if e.source == msg.source and e.seq in lost]
                     if len(found) < len(lost):
@@ -199,9 +233,14 @@ async def run_agent(
             elif msg.robot != me:
                 bus.stats.invalid[key] += 1  # odometry for somebody else on my key
                 continue
+            elif not agent.admit(msg, clock.now()):
+                if agent.gate.total_refused == 1 or agent.gate.total_refused % 1000 == 0:
+                    log.warning("robot %d: refused implausible odometry (%s), %d so far", me,
+                                ", ".join(f"{r.value} {n}" for r, n in agent.gate.refused.items()), agent.gate.total_refused)
             else:
                 command(msg.stamp, *agent.on_odom(msg, clock.now()))
-            agent.on_tick(clock.now())
+            if agent.on_tick(clock.now()) and agent.stale:  # (also when only junk arrives)
+                command(clock.now(), 0.0, 0.0)
             publish_state()
     finally:
         inbox.close()

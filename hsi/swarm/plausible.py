@@ -48,7 +48,7 @@ class Limits(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
-    arena: tuple[float, float, float, float] = Field(description="m, (x_min, x_max, y_min, y_max) of the arena")
+    arena: tuple[float, float, float, float] | None = Field(description="m, (x_min, x_max, y_min, y_max) of the arena; None: not checked")
     arena_margin: float = Field(0.5, ge=0, description="m, how far outside the arena a pose may lie (tracker noise, a robot against a wall)")
     max_speed: float = Field(gt=0, description="m/s, the robot's top speed (its actuator limit)")
     speed_margin: float = Field(2.0, ge=1, description="factor on max_speed allowed between two poses")
@@ -78,10 +78,11 @@ class PlausibilityGate:
     def check(self, odom: Odom, now: float) -> Reason | None:
         """Why ``odom`` is implausible at the receiver's time ``now``; None if it is plausible."""
         lim = self.limits
-        x0, x1, y0, y1 = lim.arena
-        m = lim.arena_margin
-        if not (x0 - m <= odom.x <= x1 + m and y0 - m <= odom.y <= y1 + m):
-            return Reason.OUTSIDE
+        if lim.arena is not None:
+            x0, x1, y0, y1 = lim.arena
+            m = lim.arena_margin
+            if not (x0 - m <= odom.x <= x1 + m and y0 - m <= odom.y <= y1 + m):
+                return Reason.OUTSIDE
         if odom.stamp > now + lim.max_ahead_s:
             return Reason.FUTURE
         if odom.stamp < now - lim.max_age_s:

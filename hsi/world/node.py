@@ -23,6 +23,10 @@ from hsi.world.sim import World
 
 log = logging.getLogger("hsi.world")
 
+ABSURD = 10.0
+"""A command beyond this many times the robot's actuator limits is no command a controller
+meant (the world clips, and counts, anything between the limit and this): it is ignored."""
+
 
 class PresenceEvent(TypedDict):
     """A robot agent's liveliness token appearing (``alive``) or going, as the world saw it."""
@@ -42,6 +46,7 @@ class Outcome:
     trajectory: np.ndarray  # (T, N, 3) poses at every odometry tick
     times: np.ndarray  # (T,) s
     late_ticks: int = 0  # lockstep ticks where some robot did not answer in time
+    refused_commands: int = 0  # commands beyond ABSURD times the robot's limits (or not finite): ignored
     t0: float = 0.0  # s on the run's clock when the world started (times above count from it)
     presence: list[PresenceEvent] = field(default_factory=list)  # robots coming and going, in order
 
@@ -72,10 +77,19 @@ async def run_world(
     inbox = bus.subscribe({wire.cmd_vel_key("*"): wire.cmd_vel_decoder}, maxsize=8 * n + 64)
     robots_alive = bus.watch_presence(keys.alive("robot", "*"))
 
+    absurd_v, absurd_omega = ABSURD * cfg.robot.max_v, ABSURD * cfg.robot.max_omega
+    refused = [0]
+
     async def listen() -> None:
         async for key, cmd in inbox:
             if wire.robot_of(key) != cmd.robot or cmd.robot >= n:
                 bus.stats.invalid[key] += 1
+                continue
+            if not (abs(cmd.v) <= absurd_v and abs(cmd.omega) <= absurd_omega):  # also False for NaN
+                refused[0] += 1
+                if refused[0] == 1:
+                    log.warning("robot %d: ignored an absurd command (v %g m/s, omega %g rad/s); counting the rest",
+                                cmd.robot, cmd.v, cmd.omega)
                 continue
             commands[cmd.robot] = (cmd.v, cmd.omega)
             last_command[cmd.robot] = clock.now()
@@ -144,6 +158,7 @@ async def run_world(
         trajectory=np.array(traj) if traj else final[None],
         times=np.array(times),
         late_ticks=late,
+        refused_commands=refused[0],
         t0=t0,
         presence=presence_events,
     )

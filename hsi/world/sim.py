@@ -35,6 +35,7 @@ class Metrics:
     robot_robot: int = 0
     boundary: int = 0
     actuator: int = 0  # commands clipped to the robot's limits
+    non_finite: int = 0  # commands with NaN or an infinity, refused (the robot stopped for that step)
     min_clearance: float = math.inf  # m, body to nearest wall, boundary or robot body
     events: list[dict] = field(default_factory=list)  # one per collision, with time and who
 
@@ -147,6 +148,10 @@ class World:
         commands = np.asarray(commands, dtype=float)
         if commands.shape != (self.n, 2):
             raise ValueError(f"commands must have shape ({self.n}, 2), got {commands.shape}")
+        bad = ~np.isfinite(commands).all(axis=1)
+        if bad.any():  # NaN would propagate into the pose and every clearance after it
+            self.metrics.non_finite += int(bad.sum())
+            commands = np.where(bad[:, None], 0.0, commands)
         over = np.abs(commands) > self._limits + 1e-9
         self.metrics.actuator += int(over.any(axis=1).sum())
         np.clip(commands, -self._limits, self._limits, out=self._commands)

@@ -24,7 +24,8 @@ async def test_commands_go_to_the_bridge_keys_as_cdr_twists():
     try:
         await asyncio.sleep(0.02)
         world.put(keys.gesture, GestureEvent(gesture="Peace", stamp=0.0, seq=0))
-        world.put(keys.odom(2), Odom(robot=2, stamp=1.0, x=0.5, y=1.85, theta=0.3))  # heading a bit left of the path
+        # heading a bit left of the path; stamped now (the agent refuses odometry from long ago)
+        world.put(keys.odom(2), Odom(robot=2, stamp=WallClock().now(), x=0.5, y=1.85, theta=0.3))
         async with asyncio.timeout(2.0):
             while not raw:
                 await asyncio.sleep(0.01)
