@@ -1,0 +1,142 @@
+"""The secure profile as users start it: separate OS processes over mutual TLS on 127.0.0.1,
+with keys made by ``hsi keys`` in a temporary folder."""
+
+import asyncio
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from hsi.messages import CmdVel, GestureEvent, Odom
+from hsi.security.tls import client_config
+from hsi.transport.keys import Keys
+from hsi.transport.zenoh_bus import ZenohBus, free_port
+
+K = Keys()
+
+
+def hsi(*args, timeout=60):
+    return subprocess.run([sys.executable, "-m", "hsi", *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def keys(tmp_path_factory):
+    base = tmp_path_factory.mktemp("deploy")
+    for name in ("testbed", "outsider"):
+        assert hsi("keys", "init", str(base / name), "--robots", "3").returncode == 0
+    return base / "testbed", base / "outsider"
+
+
+@pytest.fixture
+def processes():
+    started: list[subprocess.Popen] = []
+
+    def start(*args: str) -> subprocess.Popen:
+        started.append(subprocess.Popen([sys.executable, "-m", "hsi", *args], stdout=subprocess.PIPE,
+                                        stderr=subprocess.PIPE, text=True))
+        return started[-1]
+
+    try:
+        yield start
+    finally:
+        for p in started:
+            if p.poll() is None:
+                p.send_signal(signal.SIGTERM)
+        for p in started:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(timeout=5)
+
+
+def test_testbed3_succeeds_as_five_secure_processes_and_nothing_is_denied(keys, processes):
+    tb = str(keys[0])
+    endpoint = f"tls/127.0.0.1:{free_port()}"
+    world = processes("world", "--world", "testbed3", "--listen", endpoint, "--secure", tb, "--json")
+    robots = [processes("robot", "--id", str(i), "--world", "testbed3", "--connect", endpoint, "--secure", tb) for i in range(3)]
+    operator = processes("operator", "--world", "testbed3", "--connect", endpoint, "--secure", tb)
+    time.sleep(6)
+    status = hsi("status", "--connect", endpoint, "--secure", tb, "--json", "--duration", "1")
+    assert status.returncode == 0, status.stderr
+    report = json.loads(status.stdout.strip().splitlines()[-1])
+    assert {"hub", "world", "operator", "robot/0", "robot/1", "robot/2"} <= set(report["alive"])
+    out, err = world.communicate(timeout=120)
+    assert world.returncode == 0, err
+    s = json.loads(out.strip().splitlines()[-1])
+    assert s["success"], s
+    assert s["gestures"] == ["Peace", "Palm", "Fist", "C", "Peace", "Palm", "Fist", "L", "Peace"]
+    assert s["denied"]["total"] == 0, s["denied"]  # the profile allows all the system needs
+    assert report["denied"]["total"] == 0
+    for p in (*robots, operator):
+        p.send_signal(signal.SIGTERM)
+        assert p.wait(timeout=10) == 0
+
+
+def test_hsi_run_secure_gives_each_component_its_own_role(keys):
+    p = hsi("run", "--secure", str(keys[0]), "--eyes", "label", "--no-out", "--json", timeout=120)
+    assert p.returncode == 0, p.stderr
+    s = json.loads(p.stdout.strip().splitlines()[-1])
+    assert s["success"] and s["secure"] and s["denied"]["total"] == 0, s
+
+
+async def test_status_shows_what_the_hub_denied_by_role(keys, processes):
+    tb = keys[0]
+    endpoint = f"tls/127.0.0.1:{free_port()}"
+    hub = processes("hub", "--listen", endpoint, "--secure", str(tb))
+    assert hub.stdout.readline().startswith("hub: listening")
+    robot1 = None
+    for _ in range(50):
+        try:
+            robot1 = ZenohBus(client_config(tb, "robot-1", [endpoint]))
+            break
+        except ConnectionError:
+            await asyncio.sleep(0.2)
+    assert robot1 is not None
+    try:
+        await asyncio.sleep(0.3)
+        for i in range(4):
+            robot1.put(K.gesture, GestureEvent(gesture="Peace", stamp=i, seq=i))
+            robot1.put(K.cmd_vel(0), CmdVel(robot=0, stamp=i, v=0.2, omega=0.0))
+            robot1.put(K.odom(0), Odom(robot=0, stamp=i, x=1.0, y=1.0, theta=0.0))
+        await asyncio.sleep(0.5)
+    finally:
+        await robot1.close()
+    p = await asyncio.to_thread(hsi, "status", "--connect", endpoint, "--secure", str(tb), "--duration", "0.5")
+    assert p.returncode == 0, p.stderr
+    line = [x for x in p.stdout.splitlines() if x.startswith("hub denied")]
+    assert line and line[0].startswith("hub denied 12 attempts (robot-1 12)"), p.stdout
+    assert "up: hub" in p.stdout
+
+
+def test_without_a_certificate_or_with_another_authority_a_process_stops_with_one_line(keys, processes, tmp_path):
+    tb, outsider = keys
+    endpoint = f"tls/127.0.0.1:{free_port()}"
+    hub = processes("hub", "--listen", endpoint, "--secure", str(tb))
+    assert hub.stdout.readline().startswith("hub: listening")
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    cases = [
+        (["robot", "--id", "1", "--secure", str(empty), "--connect", endpoint], "no certificate"),
+        (["status", "--secure", str(outsider), "--connect", endpoint], "the hub's certificate does not verify"),
+        (["robot", "--id", "1", "--secure", str(outsider), "--connect", endpoint], "another testbed"),
+        (["robot", "--id", "1", "--secure", str(tb), "--connect", endpoint.replace("tls/", "tcp/")], "needs tls/ endpoints"),
+        (["robot", "--id", "1", "--secure", str(tb), "--mode", "peer"], "needs client mode"),
+    ]
+    for args, message in cases:
+        started = time.monotonic()
+        p = hsi(*args, timeout=40)
+        assert p.returncode == 2, (args, p.stdout, p.stderr)
+        assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr and message in p.stderr, (args, p.stderr)
+        assert time.monotonic() - started < 20, args  # not the 30 s of waiting for a hub that is not up
+
+
+def test_a_plain_tcp_client_cannot_reach_a_secure_hub(keys, processes):
+    endpoint = f"tls/127.0.0.1:{free_port()}"
+    hub = processes("hub", "--listen", endpoint, "--secure", str(keys[0]))
+    assert hub.stdout.readline().startswith("hub: listening")
+    p = hsi("status", "--connect", endpoint.replace("tls/", "tcp/"), "--duration", "0.5")
+    assert p.returncode == 2 and "Unable to connect" in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
