@@ -162,6 +162,13 @@ FETCH_EVERY_S = 1.0
 """Wall seconds between two fetches of the gesture log for a gap: a flood of gaps cannot stall the agent."""
 
 
+def bounded(applied: GestureLog, limit: int | None = None) -> GestureLog:
+    """``applied``, or when it holds ``limit`` (default `MAX_APPLIED`) events or more, a log of
+    its newest half: what a flood of new events can make an agent remember is bounded."""
+    limit = MAX_APPLIED if limit is None else limit
+    return applied if len(applied) < limit else GestureLog(applied.in_order()[-(limit // 2):])
+
+
 async def run_agent(
     bus: Bus, keys: Keys, params: AgentParams, clock: Clock, *, wire: Wire | None = None, join_timeout_s: float = 1.0,
     limits: Limits | None = None,
@@ -216,8 +223,7 @@ async def run_agent(
             elif isinstance(msg, GestureEvent):
                 if not applied.is_new(msg):
                     continue  # replayed already, or a repeat
-                if len(applied) >= MAX_APPLIED:
-                    applied = GestureLog(applied.in_order()[-MAX_APPLIED // 2:])
+                applied = bounded(applied)
                 if (lost := applied.gap(msg)) and time.monotonic() >= next_fetch:  # fetch the lost events, apply in order
                     next_fetch = time.monotonic() + FETCH_EVERY_S
                     served = await fetch_log(bus, keys, join_timeout_s, me)

@@ -1,0 +1,125 @@
+"""A robot agent against what a hostile or broken network sends it: implausible odometry,
+the emergency stop, floods of gestures with gaps, odometry for another robot on its key."""
+
+import asyncio
+import json
+
+import pytest
+
+from hsi.clock import WallClock
+from hsi.config import AgentParams, load_world
+from hsi.messages import CmdVel, GestureEvent, Mode, Odom, RobotState
+from hsi.swarm import agent as agent_module
+from hsi.swarm.agent import RobotAgent, run_agent
+from hsi.swarm.plausible import Limits
+from hsi.transport import Keys, MemoryHub
+
+WORLD = load_world("testbed3")
+K = Keys()
+
+
+@pytest.fixture
+def params():
+    return AgentParams.from_world(WORLD, 0)
+
+
+def test_the_agents_state_says_how_much_odometry_it_refused(params):
+    a = RobotAgent(params, Limits.from_world(WORLD))
+    assert a.admit(Odom(robot=0, stamp=10.0, x=0.5, y=0.65, theta=0.0), 10.0)
+    assert not a.admit(Odom(robot=0, stamp=1e308, x=1e308, y=0.65, theta=0.0), 10.1)
+    assert not a.admit(Odom(robot=0, stamp=10.1, x=1.5, y=0.65, theta=0.0), 10.1)  # 1 m in 0.1 s
+    assert a.state(10.1).rejected_odom == 2
+
+
+class Agent:
+    """An agent on a memory bus, with a world's and an operator's buses beside it."""
+
+    def __init__(self, params, served=()):
+        self.hub = MemoryHub()
+        self.world, self.operator = self.hub.bus(), self.hub.bus()
+        self.queries = 0
+
+        def log():
+            self.queries += 1
+            return json.dumps([e.model_dump() for e in served]).encode()
+
+        self.operator.serve(K.gesture_log, log)
+        self.out = self.world.subscribe({K.cmd_vel(0): CmdVel, K.state(0): RobotState}, maxsize=1 << 16)
+        self.me = self.hub.bus()
+        self.task = asyncio.create_task(run_agent(self.me, K, params, WallClock(), limits=Limits.from_world(WORLD)), name="agent-0")
+
+    async def drain(self, settle=0.05):
+        await asyncio.sleep(settle)
+        got = []
+        while (item := self.out.get_nowait()) is not None:
+            got.append(item[1])
+        return got
+
+    async def stop(self):
+        self.task.cancel()
+        await asyncio.gather(self.task, return_exceptions=True)
+
+
+async def test_implausible_odometry_gets_no_command_and_is_said_in_the_state(params):
+    a = Agent(params)
+    try:
+        await asyncio.sleep(0.02)
+        now = WallClock().now()
+        a.world.put(K.gesture, GestureEvent(gesture="Peace", stamp=now, seq=0))
+        a.world.put(K.odom(0), Odom(robot=0, stamp=now, x=0.5, y=0.65, theta=0.0))
+        for k in range(5):
+            a.world.put(K.odom(0), Odom(robot=0, stamp=1e308, x=1e308, y=1e308, theta=0.0))
+        a.world.put(K.odom(0), Odom(robot=1, stamp=now + 0.05, x=0.5, y=1.25, theta=0.0))  # robot 1's, on my key
+        a.world.put(K.odom(0), Odom(robot=0, stamp=now + 0.1, x=0.51, y=0.65, theta=0.0))
+        got = await a.drain(0.1)
+        commands = [m for m in got if isinstance(m, CmdVel)]
+        assert [c.stamp for c in commands] == [now, now + 0.1]  # answered the real ones only
+        assert a.me.stats.invalid[K.odom(0)] == 1
+        await asyncio.sleep(1.05)  # a new refusal count is published at most once a second
+        a.world.put(K.odom(0), Odom(robot=0, stamp=WallClock().now(), x=9.0, y=0.65, theta=0.0))
+        states = [m for m in await a.drain(0.1) if isinstance(m, RobotState)]
+        assert states and states[-1].rejected_odom == 6
+    finally:
+        await a.stop()
+
+
+async def test_any_message_on_the_estop_key_stops_the_robot(params):
+    a = Agent(params)
+    try:
+        await asyncio.sleep(0.02)
+        a.world.put(K.gesture, GestureEvent(gesture="Peace", stamp=WallClock().now(), seq=0))
+        await asyncio.sleep(0.02)
+        a.world.put(K.estop, GestureEvent(gesture="Peace", stamp=0.0, seq=0, source="console"))  # says Peace: stops anyway
+        states = [m for m in await a.drain() if isinstance(m, RobotState)]
+        assert states[-1].mode is Mode.STOPPED and states[-1].cause == "estop"
+    finally:
+        await a.stop()
+
+
+async def test_a_flood_of_gestures_with_gaps_neither_stalls_the_agent_nor_grows_its_log(params, monkeypatch):
+    monkeypatch.setattr(agent_module, "MAX_APPLIED", 64)
+    a = Agent(params)
+    try:
+        await asyncio.sleep(0.02)
+        for i in range(2000):  # every one a gap: seq jumps by 2, from one source
+            a.operator.put(K.gesture, GestureEvent(gesture="Ok", stamp=float(i), seq=2 * i + 1, source="flood"))
+        now = WallClock().now()
+        a.world.put(K.odom(0), Odom(robot=0, stamp=now, x=0.5, y=0.65, theta=0.0))
+        got = await a.drain(0.2)
+        assert [m.stamp for m in got if isinstance(m, CmdVel)] == [now]  # it still follows its odometry
+        assert a.queries <= 2  # the join, and at most one gap fetch within the second
+    finally:
+        await a.stop()
+
+
+def test_the_log_of_applied_gestures_is_bounded():
+    from hsi.swarm.agent import bounded
+    from hsi.swarm.gesture_log import GestureLog
+
+    log = GestureLog()
+    for i in range(1000):
+        log = bounded(log, 64)
+        log.add(GestureEvent(gesture="Ok", stamp=float(i), seq=i, source=f"s{i % 7}"))
+        assert len(log) <= 64
+    newest = log.in_order()[-1]
+    assert newest.seq == 999 and not log.is_new(newest)  # the newest are kept: repeats still recognised
