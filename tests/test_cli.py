@@ -77,6 +77,7 @@ COMMANDS = {
     "run": "--transport", "world": "--wait", "robot": "--ros2-odom", "operator": "--source", "track": "--calib",
     "hub": "--listen", "status": "--duration", "train": "--preset", "eval": "--weights", "classify": "--json",
     "console": "--record", "replay": "--speed",
+    "keys": "init",
 }
 
 

@@ -91,7 +91,7 @@ class McapRecorder:
 
     async def run(self, bus: Bus, keys: Keys, clock: Clock) -> None:
         raw = lambda _key, payload: payload  # noqa: E731 (kept as bytes: written as received)
-        topics = dict.fromkeys([keys.gesture, keys.odom("*"), keys.cmd_vel("*"), keys.state("*"), keys.world_status,
+        topics = dict.fromkeys([keys.gesture, keys.estop, keys.odom("*"), keys.cmd_vel("*"), keys.state("*"), keys.world_status,
                                 keys.operator_eyes], raw)
         if self.frames:
             topics[keys.operator_frame] = raw
@@ -123,7 +123,7 @@ class McapRecorder:
             self.counts[topic] += 1
 
         def classify(key: str) -> type[Message] | None:
-            if key == keys.gesture:
+            if key in (keys.gesture, keys.estop):
                 return GestureEvent
             if key == keys.world_status:
                 return WorldStatus
@@ -248,7 +248,8 @@ def decode(record: Recorded, keys: Keys = Keys()) -> tuple[str, object] | None:
         return "map", json.loads(record.data)
     if key == keys.alive("").rstrip("/"):
         return key, Presence.model_validate_json(record.data)
-    cls = {keys.gesture: GestureEvent, keys.world_status: WorldStatus, keys.operator_eyes: EyesView}.get(key)
+    cls = {keys.gesture: GestureEvent, keys.estop: GestureEvent, keys.world_status: WorldStatus,
+           keys.operator_eyes: EyesView}.get(key)
     if cls is None and keys.robot_of(key) is not None:
         cls = {"odom": Odom, "cmd_vel": CmdVel, "state": RobotState}.get(key.rsplit("/", 1)[-1])
     return None if cls is None else (key, cls.model_validate_json(record.data))

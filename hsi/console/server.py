@@ -1,7 +1,7 @@
 """``hsi console``: a web page on localhost that shows what the swarm understood, live.
 
     browser <──websocket── Console ──subscribes── hsi/** (gesture, odom, state, world status, eyes, frame)
-            ──stop/resume──> Console ──publishes── hsi/gesture (Palm or Peace, source "console-…")
+            ──stop/resume──> Console ──publishes── hsi/estop (Palm) or hsi/gesture (Peace), source "console-…"
 
 The server is aiohttp (HTTP and websocket in one maintained asyncio library, no thread of its
 own: it runs on the event loop of the process it watches). The page (``static/``) is plain
@@ -241,8 +241,11 @@ class Console:
 
 async def run_console(bus: Bus, keys: Keys, clock: Clock, console: Console,
                       *, announce: Callable[[str], None] | None = None) -> None:
-    """The console on a bus until cancelled: serves the page, follows the swarm, publishes the
-    operator's emergency stop and resume on ``hsi/gesture`` (its only publication)."""
+    """The console on a bus until cancelled: serves the page, follows the swarm, and publishes
+    its two commands: the emergency stop as a ``Palm`` event on ``hsi/estop`` (the key every
+    agent obeys as Palm; in the secure profile the console's only right), and resume as a
+    ``Peace`` event on ``hsi/gesture`` (the operator's key: the secure hub denies it to the
+    console, so there only the operator resumes)."""
     source = f"console-{uuid.uuid4().hex[:8]}"
     seq = [0]
     loop = asyncio.get_running_loop()
@@ -253,15 +256,16 @@ async def run_console(bus: Bus, keys: Keys, clock: Clock, console: Console,
         t = console.view.t if console.view.t is not None else clock.now()
         event = GestureEvent(gesture=gesture, stamp=t, seq=seq[0], confidence=1.0, source=source)
         seq[0] += 1
-        bus.put(keys.gesture, event)
-        for delay in (0.1, 0.3):  # repeats of the same (source, seq): robots drop them as duplicates
-            loop.call_later(delay, bus.put, keys.gesture, event)
+        key = keys.estop if gesture == "Palm" else keys.gesture
+        bus.put(key, event)
+        for delay in (0.1, 0.3):  # repeats (robots drop a repeated (source, seq); a stop twice is a stop)
+            loop.call_later(delay, bus.put, key, event)
         log.warning("console: published %s (%s #%d)", gesture, source, event.seq)
         return event
 
     console.on_gesture = publish
     bus.declare_presence(keys.alive("console"))
-    inbox = bus.subscribe({keys.gesture: GestureEvent, keys.odom("*"): Odom, keys.state("*"): RobotState,
+    inbox = bus.subscribe({keys.gesture: GestureEvent, keys.estop: GestureEvent, keys.odom("*"): Odom, keys.state("*"): RobotState,
                            keys.world_status: WorldStatus, keys.operator_eyes: EyesView,
                            keys.operator_frame: lambda _k, payload: payload}, maxsize=4096)
     presence = bus.watch_presence(keys.alive("**"))

@@ -35,6 +35,17 @@ class Keys:
         """JPEG bytes (frame | silhouette side by side), only while a console is up."""
         return f"{self.prefix}/operator/frame"
 
+    @property
+    def estop(self) -> str:
+        """An emergency stop: any valid message here acts as ``Palm`` on every robot (the
+        console's only publication in the secure profile: this key can mean nothing but stop)."""
+        return f"{self.prefix}/estop"
+
+    @property
+    def hub_denied(self) -> str:
+        """The secure hub's count of access-control denials (a queryable, for ``hsi status``)."""
+        return f"{self.prefix}/hub/denied"
+
     def alive(self, role: str, robot: int | str | None = None) -> str:
         return f"{self.prefix}/alive/{role}" + ("" if robot is None else f"/{robot}")
 
@@ -54,6 +65,7 @@ class Keys:
     def robot_of(self, key: str) -> int | None:
         """The robot id in ``<prefix>/robot/<id>/...``, or None when the key has none."""
         parts = key[len(self.prefix) + 1 :].split("/") if key.startswith(self.prefix + "/") else []
-        if len(parts) >= 2 and parts[0] == "robot" and parts[1].isdigit():
+        # ASCII digits only ("²".isdigit() is true) and at most 6 of them: any key is UTF-8 on the wire
+        if len(parts) >= 2 and parts[0] == "robot" and parts[1].isascii() and parts[1].isdigit() and len(parts[1]) <= 6:
             return int(parts[1])
         return None
