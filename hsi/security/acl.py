@@ -27,11 +27,11 @@ The roles (certificate common names, `hsi.security.keys`):
 
 | role        | may                                                                                  |
 |-------------|--------------------------------------------------------------------------------------|
-| `operator`  | publish gestures, serve the gesture log; watch robots' presence and odometry (its progress trigger) |
+| `operator`  | publish gestures, serve the gesture log; watch robots' presence and odometry (its progress trigger); publish what its eyes see while a console is up |
 | `robot-<N>` | publish its own cmd_vel (native and ROS 2) and state, serve its state; subscribe to gestures, the emergency stop and its own odometry; read the gesture log |
-| `world`     | publish odometry (native and ROS 2); subscribe to every cmd_vel; record gestures and states |
+| `world`     | publish odometry (native and ROS 2) and its status, serve its map; subscribe to every cmd_vel; record gestures and states |
 | `tracker`   | publish odometry                                                                     |
-| `console`   | read everything; publish only on the emergency-stop key (`Keys.estop`), which an agent obeys as ``Palm`` whatever the payload says: the key, not the payload, carries the authority (an ACL cannot read payloads) |
+| `console`   | read everything, hold its token; publish only on the emergency-stop key (`Keys.estop`), which an agent obeys as ``Palm`` whatever the payload says: the key, not the payload, carries the authority (an ACL cannot read payloads) |
 | `status`    | read only: presence, robot states, the gesture log, the hub's denial count          |
 | `hub`       | the hub's own session: hold its token, serve its denial count                       |
 """
@@ -80,12 +80,15 @@ def needs(role: str, keys: Keys, ros2: Ros2Profile | None = Ros2Profile()) -> tu
             g("token", keys.alive("operator")), g("watch", keys.alive("robot", "*")),
             g("put", keys.gesture), g("serve", keys.gesture_log),
             g("sub", keys.odom("*")),  # the scripted operator's progress trigger watches the swarm
+            # what its eyes see, for a console, published only while one is up
+            g("watch", keys.alive("console")), g("put", keys.operator_eyes), g("put", keys.operator_frame),
         )
     if role == "world":
         grants = [
             g("token", keys.alive("world")), g("watch", keys.alive("robot", "*")),
             g("sub", keys.cmd_vel("*")), g("put", keys.odom("*")),
             g("sub", keys.gesture), g("sub", keys.state("*")),  # its recorder, for the run's summary
+            g("put", keys.world_status), g("serve", keys.world_config),  # counters and the map, for a console
         ]
         if ros2 is not None:  # `hsi world --ros2` plays the robots' bridges
             grants += [g("sub", ros2.cmd_vel_key(None)), g("put", ros2.odom_key(None))]
@@ -104,7 +107,8 @@ def needs(role: str, keys: Keys, ros2: Ros2Profile | None = Ros2Profile()) -> tu
     everything = [g("sub", f"{keys.prefix}/**")]
     if ros2 is not None:
         everything += [g("sub", ros2.cmd_vel_key(None)), g("sub", ros2.odom_key(None))]
-    return (*reads, *everything, g("put", keys.estop))
+    return (*reads, *everything, g("token", keys.alive("console")), g("query", keys.world_config),
+            g("put", keys.estop))
 
 
 def roles_for(robots: Iterable[int]) -> list[str]:

@@ -54,7 +54,7 @@ async def test_the_page_and_its_files_are_served_from_the_package(console_on_bus
 async def test_the_state_follows_the_bus_and_the_stop_is_a_palm_from_the_console(console_on_bus):
     console, url, open_bus = console_on_bus
     bus = open_bus()
-    heard = bus.subscribe({KEYS.gesture: GestureEvent})
+    heard = bus.subscribe({KEYS.gesture: GestureEvent, KEYS.estop: GestureEvent})
     bus.put(KEYS.odom(0), Odom(robot=0, stamp=3.0, x=1.0, y=2.0, theta=0.5))
     bus.put(KEYS.state(0), RobotState(robot=0, stamp=3.0, mode=Mode.MOVING, cohesion_step=0, spacing=0.6, waypoint=1, x=1, y=2))
     async with aiohttp.ClientSession() as http:
@@ -71,10 +71,11 @@ async def test_the_state_follows_the_bus_and_the_stop_is_a_palm_from_the_console
             await ws.send_str(json.dumps({"type": "resume"}))
             events = []
             async with asyncio.timeout(5):
-                while len({e.seq for e in events}) < 2:
-                    events.append((await heard.get())[1])
-    stop, resume = events[0], next(e for e in events if e.seq == 1)
-    assert stop.gesture == "Palm" and resume.gesture == "Peace"
+                while len({e.seq for _, e in events}) < 2:
+                    events.append(await heard.get())
+    (stop_key, stop), (resume_key, resume) = events[0], next(e for e in events if e[1].seq == 1)
+    assert (stop_key, stop.gesture) == (KEYS.estop, "Palm")  # the stop on the key every agent obeys as Palm
+    assert (resume_key, resume.gesture) == (KEYS.gesture, "Peace")
     assert stop.source.startswith("console-") and stop.source == resume.source
     assert stop.stamp == 3.0  # on the run's clock as the console heard it
 
