@@ -15,6 +15,8 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from hsi import formation as lattice
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CONFIG_DIR = Path(os.environ.get("HSI_CONFIGS", REPO_ROOT / "configs"))
 
@@ -52,7 +54,7 @@ class RobotConfig(Frozen):
 
 
 class Arena(Frozen):
-    length: float = Field(gt=0, description="m, along x, the direction of travel")
+    length: float = Field(gt=0, description="m, along x, the direction of travel, for a single row (a formation of several rows adds its depth)")
     width: float | Literal["auto"] = Field(description="m, along y; 'auto' fits the swarm (field world)")
 
 
@@ -84,6 +86,29 @@ class Swarm(Frozen):
     min_spacing: float = Field(0.3, gt=0, description="m, cohesion never brings neighbours closer")
     wall_margin: float = Field(0.05, ge=0, description="m, cohesion keeps outer robots this far inside the arena")
     jitter: float = Field(0.005, ge=0, description="m, std of the seeded start-position noise")
+    formation: lattice.Shape = Field("line", description="line (one row, the paper's), grid (rows and columns) or hex (odd rows shifted half a spacing)")
+    columns: int | None = Field(None, ge=1, description="robots per row of a grid or hex; default ceil(sqrt(count))")
+    row_spacing: float | None = Field(None, gt=0, description="m between rows (fixed; cohesion acts across rows); default: spacing (grid), spacing * sqrt(3) / 2 (hex)")
+
+    def place(self, robot: int) -> lattice.Place:
+        return lattice.place(robot, self.count, self.formation, self.columns)
+
+    @property
+    def reach(self) -> float:
+        """The outermost robot's |lateral rank|: it sits ``reach * spacing`` from the centre line."""
+        return lattice.reach(self.count, self.formation, self.columns)
+
+    @property
+    def row_pitch(self) -> float:
+        """m between two rows."""
+        if self.row_spacing is not None:
+            return self.row_spacing
+        return self.spacing * math.sqrt(3) / 2 if self.formation == "hex" else self.spacing
+
+    @property
+    def depth(self) -> float:
+        """m from the back row to the front row."""
+        return lattice.depth_rows(self.count, self.formation, self.columns) * self.row_pitch
 
 
 class Operator(Frozen):
@@ -114,10 +139,16 @@ class WorldConfig(Frozen):
 
     @property
     def width(self) -> float:
-        """Arena width in metres ('auto' resolved)."""
+        """Arena width in metres ('auto' resolved: the formation with 1 m each side)."""
         if self.arena.width != "auto":
             return self.arena.width
-        return (self.swarm.count - 1) * self.swarm.spacing + 2.0
+        return 2 * self.swarm.reach * self.swarm.spacing + 2.0
+
+    @property
+    def length(self) -> float:
+        """Arena length in metres: ``arena.length`` plus the formation's depth (0 for a line)."""
+        depth = self.swarm.depth
+        return self.arena.length + depth if depth else self.arena.length
 
     @property
     def centre_y(self) -> float:
@@ -131,9 +162,13 @@ class WorldConfig(Frozen):
     def start_y(self, robot: int) -> float:
         return self.centre_y + self.rank(robot) * self.swarm.spacing
 
+    def start_x(self, robot: int) -> float:
+        """The robot's row on the start line: the back row on ``start_x``, the others ahead of it."""
+        return _ahead(self.swarm.start_x, self.swarm.place(robot), self.swarm.row_pitch)
+
     def rank(self, robot: int) -> float:
-        """Signed place in the formation: -1, 0, 1 for three robots (0 is the middle)."""
-        return robot - (self.swarm.count - 1) / 2
+        """Signed lateral place in the formation: -1, 0, 1 for three robots in a line (0 is the middle)."""
+        return self.swarm.place(robot).rank
 
     def wall_boxes(self) -> list[tuple[float, float, float, float]]:
         """The solid parts of every wall as axis-aligned boxes ``(x0, y0, x1, y1)`` (m)."""
@@ -153,12 +188,14 @@ class WorldConfig(Frozen):
             raise ValueError(f"need 0 < start_x ({s.start_x}) < goal_x ({s.goal_x}) < arena length ({self.arena.length})")
         if s.min_spacing <= 2 * r.radius:
             raise ValueError(f"min_spacing {s.min_spacing} m must exceed a robot's diameter {2 * r.radius} m")
-        half = (s.count - 1) / 2 * s.spacing + r.radius
+        if s.depth and s.row_pitch <= 2 * r.radius:
+            raise ValueError(f"row spacing {s.row_pitch:.3f} m must exceed a robot's diameter {2 * r.radius} m")
+        half = s.reach * s.spacing + r.radius
         if self.centre_y - half < 0 or self.centre_y + half > self.width:
             raise ValueError(f"{s.count} robots {s.spacing} m apart do not fit in the arena's width {self.width} m")
         for w in self.walls:
-            if not s.start_x < w.x < s.goal_x:
-                raise ValueError(f"wall at x = {w.x} m must lie between the start and goal lines")
+            if not s.start_x + s.depth < w.x < s.goal_x:
+                raise ValueError(f"wall at x = {w.x} m must lie between the start line of the front row ({s.start_x + s.depth:g} m) and the goal line")
         if not math.isfinite(self.time_limit_s):
             raise ValueError("time_limit_s must be finite")
         return self
@@ -260,9 +297,16 @@ class TransportConfig(Frozen):
         return v
 
 
+def _ahead(x: float, place: lattice.Place, row_spacing: float) -> float:
+    """``x`` moved ahead by the place's distance from the back row (exactly ``x`` for one row)."""
+    ahead = place.rows_ahead_of_back
+    return x + ahead * row_spacing if ahead else x
+
+
 def max_spacing(count: int, centre_y: float, width: float, inset: float) -> float:
     """The widest spacing of a line of ``count`` robots centred at ``centre_y`` that keeps every
-    robot at least ``inset`` (m) inside an arena ``width`` (m) wide."""
+    robot at least ``inset`` (m) inside an arena ``width`` (m) wide. (A formation of several rows
+    passes the count of lattice places across it, ``2 * reach + 1``.)"""
     if count < 2:
         return float("inf")
     room = min(centre_y - inset, width - inset - centre_y)
@@ -282,15 +326,44 @@ class AgentParams(Frozen):
     config (`from_world`) or read from a per-robot TOML file (``hsi robot --params``)."""
 
     robot: int = Field(ge=0)
-    rank: float = Field(description="signed place in the formation, 0 = middle")
-    start_x: float = Field(description="m")
-    goal_x: float = Field(description="m, the goal line")
+    count: int = Field(ge=1, description="robots in the swarm: with the shape, gives this robot's place")
+    formation: lattice.Shape = Field("line", description="the formation's shape (hsi.formation)")
+    columns: int | None = Field(None, ge=1, description="robots per row of a grid or hex; default ceil(sqrt(count))")
+    row_spacing: float = Field(0.0, ge=0, description="m between two rows (unused for a line)")
+    start_x: float = Field(description="m, the start line of the back row")
+    goal_x: float = Field(description="m, the goal line (the back row's goal; rows ahead of it go as much farther)")
     centre_y: float = Field(description="m, the formation's centre line")
     spacing: float = Field(gt=0, description="m, initial spacing between neighbours")
     y_offset: float = Field(gt=0, description="m, spacing change per cohesion step")
     min_spacing: float = Field(gt=0, description="m")
     max_spacing: float = Field(gt=0, description="m")
     controller: RobotConfig = RobotConfig()
+
+    @model_validator(mode="after")
+    def _in_swarm(self) -> "AgentParams":
+        if self.robot >= self.count:
+            raise ValueError(f"robot id {self.robot} is out of range for a swarm of {self.count}")
+        return self
+
+    @property
+    def place(self) -> lattice.Place:
+        """This robot's place, from its id, the swarm's size and the shape alone."""
+        return lattice.place(self.robot, self.count, self.formation, self.columns)
+
+    @property
+    def rank(self) -> float:
+        """Signed lateral place in the formation, 0 = middle."""
+        return self.place.rank
+
+    @property
+    def own_start_x(self) -> float:
+        """m, this robot's row on the start line."""
+        return _ahead(self.start_x, self.place, self.row_spacing)
+
+    @property
+    def own_goal_x(self) -> float:
+        """m, this robot's goal: the goal line, plus its row's distance ahead of the back row."""
+        return _ahead(self.goal_x, self.place, self.row_spacing)
 
     @classmethod
     def from_world(cls, world: WorldConfig, robot: int) -> "AgentParams":
@@ -300,14 +373,17 @@ class AgentParams(Frozen):
         inset = world.robot.radius + s.wall_margin
         return cls(
             robot=robot,
-            rank=world.rank(robot),
+            count=s.count,
+            formation=s.formation,
+            columns=s.columns,
+            row_spacing=s.row_pitch if s.depth else 0.0,
             start_x=s.start_x,
             goal_x=s.goal_x,
             centre_y=world.centre_y,
             spacing=s.spacing,
             y_offset=s.y_offset,
             min_spacing=s.min_spacing,
-            max_spacing=max(s.spacing, max_spacing(s.count, world.centre_y, world.width, inset)),
+            max_spacing=max(s.spacing, max_spacing(round(2 * s.reach) + 1, world.centre_y, world.width, inset)),
             controller=world.robot,
         )
 

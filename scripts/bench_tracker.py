@@ -45,7 +45,7 @@ CAMERAS = {  # name -> (yaw deg, tilt deg): straight down, then two oblique moun
 def reference_calibration(world: WorldConfig, camera, rng: np.random.Generator) -> Calibration:
     """Calibrate as a user would: four reference markers (ids 46-49) squared to the arena,
     0.25 m in from its corners, one frame."""
-    L, W, d = world.arena.length, world.width, 0.25
+    L, W, d = world.length, world.width, 0.25
     refs = {46: (d, d, 0.0), 47: (L - d, d, 0.0), 48: (L - d, W - d, 0.0), 49: (d, W - d, 0.0)}
     frame = render(camera, [PlacedMarker(i, x, y, t) for i, (x, y, t) in refs.items()], world=world, rng=rng)
     return Calibration.from_markers(frame, refs)

@@ -174,7 +174,7 @@ def render(
     img = np.full((camera.height * ss, camera.width * ss), style.background, np.uint8)
     radius = 0.105
     if world is not None:
-        L, W = world.arena.length, world.width
+        L, W = world.length, world.width
         _fill(img, h, np.array([(0, 0), (L, 0), (L, W), (0, W)], float), style.floor)
         for x0, y0, x1, y1 in world.wall_boxes():
             _fill(img, h, np.array([(x0, y0), (x1, y0), (x1, y1), (x0, y1)]), style.wall)
@@ -220,7 +220,7 @@ def render_world(
 
 def arena_camera(world: WorldConfig, **fields: object) -> Camera:
     """A camera that sees the whole arena of ``world`` (fields as in `Camera`)."""
-    return Camera.overlooking((0.0, 0.0, world.arena.length, world.width), **fields)
+    return Camera.overlooking((0.0, 0.0, world.length, world.width), **fields)
 
 
 def true_calibration(camera: Camera, **fields: object) -> Calibration:
@@ -238,7 +238,7 @@ def random_poses(
     the walls and each other by ``gap`` (m), headings uniform. Raises ValueError if ``attempts``
     tries do not place them all."""
     r = world.robot.radius
-    L, W = world.arena.length, world.width
+    L, W = world.length, world.width
     boxes = np.array(world.wall_boxes()).reshape(-1, 4)
     placed: list[tuple[float, float, float]] = []
     for _ in range(attempts):

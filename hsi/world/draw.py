@@ -17,7 +17,7 @@ class Canvas:
     """The arena drawn once (walls, start and goal lines), and the world-to-pixel map."""
 
     def __init__(self, cfg: WorldConfig, max_px: int = 900) -> None:
-        self.L, self.W = cfg.arena.length, cfg.width
+        self.L, self.W = cfg.length, cfg.width
         self.scale = max_px / max(self.L, self.W)
         self.margin = 20
         w_px = int(self.L * self.scale) + 2 * self.margin

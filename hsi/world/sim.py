@@ -52,6 +52,7 @@ class World:
         self._limits = np.array([r.max_v, r.max_omega])
         self._commands = np.zeros((self.n, 2))
         self.boxes = np.array(cfg.wall_boxes()).reshape(-1, 4)
+        self._length, self._width = cfg.length, cfg.width
         self.space: pymunk.Space | None = None
         self.bodies: list[pymunk.Body] = []
         self.time = 0.0
@@ -64,7 +65,7 @@ class World:
         space.iterations = 20
         for x0, y0, x1, y1 in self.boxes:
             self._box(space, x0, y0, x1, y1, WALL)
-        L, W, t = cfg.arena.length, cfg.width, 0.2
+        L, W, t = cfg.length, cfg.width, 0.2
         for box in ((-t, -t, L + t, 0), (-t, W, L + t, W + t), (-t, 0, 0, W), (L, 0, L + t, W)):
             self._box(space, *box, BOUNDARY)
         commands = self._commands
@@ -125,7 +126,7 @@ class World:
     def start_poses(self, rng: np.random.Generator) -> np.ndarray:
         s = self.cfg.swarm
         ys = np.array([self.cfg.start_y(i) for i in range(self.n)])
-        xs = np.full(self.n, s.start_x)
+        xs = np.array([self.cfg.start_x(i) for i in range(self.n)])
         if s.jitter > 0:
             xs = xs + rng.normal(0, s.jitter, self.n)
             ys = ys + rng.normal(0, s.jitter, self.n)
@@ -182,7 +183,7 @@ class World:
         folded into ``metrics.min_clearance``."""
         p = self.poses() if poses is None else poses
         r, xy = self.cfg.robot.radius, p[:, :2]
-        gaps = [np.minimum.reduce([xy[:, 0], xy[:, 1], self.cfg.arena.length - xy[:, 0], self.cfg.width - xy[:, 1]])]
+        gaps = [np.minimum.reduce([xy[:, 0], xy[:, 1], self._length - xy[:, 0], self._width - xy[:, 1]])]
         if len(self.boxes):
             b = self.boxes
             dx = np.maximum.reduce([b[None, :, 0] - xy[:, None, 0], np.zeros((len(xy), len(b))), xy[:, None, 0] - b[None, :, 2]])
