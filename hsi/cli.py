@@ -224,6 +224,47 @@ def run(
     _print_summary(asyncio.run(run_in_process(opts)), as_json)
 
 
+@app.command()
+def sweep(
+    world: str = typer.Option("testbed3", "--world", "-w", help="a world name from configs/worlds, or a .toml path"),
+    seeds: str = typer.Option("0..9", "--seeds", help="seeds to run: 0..99 (inclusive), 7, 1,2,5 or a mix"),
+    robots: Optional[int] = typer.Option(None, help="swarm size (the field world scales to any N)"),
+    plan: Optional[str] = typer.Option(None, help="override the world's plan"),
+    jobs: int = typer.Option(2, "--jobs", "-j", help="runs at a time, each in its own process"),
+    out: Optional[Path] = typer.Option(None, help="output folder (default: runs/sweep-<world>-<timestamp>)"),
+    as_json: bool = AS_JSON,
+) -> None:
+    """Many seeded runs (memory transport, label eyes, simulated clock) in parallel: runs.csv and summary.json."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from hsi.nodes.report import default_out
+    from hsi.nodes.sweep import SweepOptions, parse_seeds, summarise, write_table
+    from hsi.nodes.sweep import sweep as run_sweep
+
+    if robots is not None and robots < 1:
+        raise UserError("--robots must be at least 1")
+    if jobs < 1:
+        raise UserError("--jobs must be at least 1")
+    cfg = _world(world, robots=robots, plan=plan)
+    opts = SweepOptions(world=cfg, seeds=tuple(parse_seeds(seeds)), jobs=jobs)
+    folder = out or default_out(f"sweep-{cfg.name}")
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    with Progress(*columns, transient=True) as progress:
+        task = progress.add_task(f"{cfg.name}, {cfg.swarm.count} robots", total=len(opts.seeds))
+        rows = run_sweep(opts, on_done=lambda row: progress.advance(task))
+    summary = summarise(cfg, rows)
+    write_table(folder, rows, summary)
+    clear, done = summary["min_clearance_m"], summary["completion_time_s"]
+    print(f"{cfg.name}, {cfg.swarm.count} robots, {len(rows)} seeds: success {summary['success_rate']:.0%}, "
+          f"{summary['runs_with_collisions']} runs with collisions ({summary['collisions']['total']} in all)")
+    print(f"  min clearance: p05 {clear['p05']:.3f} m, median {clear['p50']:.3f} m, worst {clear['min']:.3f} m")
+    if done:
+        print(f"  completion (successful runs): median {done['p50']:.1f} s, worst {done['max']:.1f} s simulated")
+    print(f"  wrote {folder}/runs.csv, summary.json")
+    if as_json:
+        print(json.dumps(summary))
+
+
 # -- the deployment: one process per part, over zenoh ----------------------------------------
 @app.command("world")
 @network_options()
