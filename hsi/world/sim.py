@@ -21,12 +21,50 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pymunk
+from pymunk import batch
 
 from hsi.config import WorldConfig
 
 ROBOT, WALL, BOUNDARY = 1, 2, 3
 set_velocity = pymunk.Body.velocity.fset
 set_angular_velocity = pymunk.Body.angular_velocity.fset
+F = batch.BodyFields
+POSE = F.BODY_ID | F.POSITION | F.ANGLE
+MOTION = F.BODY_ID | F.ANGLE | F.VELOCITY | F.ANGULAR_VELOCITY
+SPEEDS = F.VELOCITY | F.ANGULAR_VELOCITY
+
+
+class _Batch:
+    """Every robot's body fields in one call (`pymunk.batch`), as ``(N, k)`` arrays in robot order.
+
+    pymunk iterates the space's bodies in its own order (the static body among them); the
+    robots' rows are found by body id, and the order is checked at every read."""
+
+    def __init__(self, space: pymunk.Space, bodies: list[pymunk.Body]) -> None:
+        self.space, self._buf = space, batch.Buffer()
+        self._robot_of = {b.id: i for i, b in enumerate(bodies)}
+        self._ids: np.ndarray | None = None
+        self._layouts = {f: batch.get_body_layout(f) for f in (POSE, MOTION, SPEEDS)}
+
+    def read(self, fields: batch.BodyFields) -> tuple[np.ndarray, np.ndarray]:
+        """``(records in pymunk's order, rows of the robots 0..N-1 in it)``."""
+        self._buf.clear()
+        batch.get_space_bodies(self.space, fields, self._buf)
+        ids = np.frombuffer(self._buf.int_buf(), dtype=np.uintp)
+        if self._ids is None or not np.array_equal(ids, self._ids):
+            self._ids = ids.copy()
+            rows = [(self._robot_of[int(b)], k) for k, b in enumerate(ids) if int(b) in self._robot_of]
+            self._rows = np.array([k for _, k in sorted(rows)], dtype=np.intp)
+        records = np.frombuffer(self._buf.float_buf(), dtype=np.float64).reshape(len(ids), -1).copy()
+        return records, self._rows
+
+    def column(self, fields: batch.BodyFields, field: batch.BodyFields) -> int:
+        return self._layouts[fields][field][0]
+
+    def write(self, fields: batch.BodyFields, records: np.ndarray) -> None:
+        out = batch.Buffer()
+        out.set_float_buf(np.ascontiguousarray(records).reshape(-1))
+        batch.set_space_bodies(self.space, fields, out)
 
 
 @dataclass
@@ -90,6 +128,7 @@ class World:
             space.add(body, shape)
             self.bodies.append(body)
             self._impose.append(impose)
+        self._batch = _Batch(space, self.bodies)
         self._contacts = np.zeros(self.n, dtype=int)  # touching shapes per robot
         self._default_velocity = self.bodies[0].velocity_func if self.bodies else None
         self._changed: set[int] = set()
@@ -152,13 +191,10 @@ class World:
         self.metrics.actuator += int(over.any(axis=1).sum())
         np.clip(commands, -self._limits, self._limits, out=self._commands)
         # Free robots: set the velocity before the step (cheap, and what the default velocity
-        # update keeps). Robots in contact: their velocity_func imposes it after the solver.
-        for i in np.flatnonzero(self._contacts == 0):
-            b = self.bodies[i]
-            v, w = self._commands[i]
-            c, s = b.rotation_vector
-            set_velocity(b, (v * c, v * s))
-            set_angular_velocity(b, w)
+        # update keeps). Robots in contact keep theirs: their velocity_func imposes the command
+        # after the solver. All in one batch write.
+        if self.n:
+            self._set_free_velocities()
         self.space.step(self.dt)
         self.time += self.dt
         self._steps += 1
@@ -168,15 +204,43 @@ class World:
             self.bodies[i].velocity_func = self._impose[i] if self._contacts[i] > 0 else self._default_velocity
         self._changed.clear()
 
+    def _set_free_velocities(self) -> None:
+        rec, rows = self._batch.read(MOTION)
+        col = self._batch.column
+        a = rec[rows, col(MOTION, F.ANGLE)].tolist()
+        # math.cos/sin of the angle are bit for bit the body's rotation vector (chipmunk's cos/sin)
+        c, s = np.array([math.cos(x) for x in a]), np.array([math.sin(x) for x in a])
+        v, w = self._commands[:, 0], self._commands[:, 1]
+        speeds = np.stack([rec[:, col(MOTION, F.VELOCITY)], rec[:, col(MOTION, F.VELOCITY) + 1],
+                           rec[:, col(MOTION, F.ANGULAR_VELOCITY)]], axis=1)
+        free = self._contacts == 0
+        mine = speeds[rows]
+        mine[free] = np.stack([v * c, v * s, w], axis=1)[free]
+        speeds[rows] = mine
+        layout = self._batch._layouts[SPEEDS]
+        out = np.empty((len(rec), layout.float_stride))
+        out[:, layout[F.VELOCITY][0]:layout[F.VELOCITY][0] + 2] = speeds[:, :2]
+        out[:, layout[F.ANGULAR_VELOCITY][0]] = speeds[:, 2]
+        self._batch.write(SPEEDS, out)
+
     def poses(self) -> np.ndarray:
-        return np.array([(b.position.x, b.position.y, b.angle) for b in self.bodies]).reshape(-1, 3)
+        """``(N, 3)`` of (x m, y m, theta rad), a copy."""
+        if not self.n:
+            return np.zeros((0, 3))
+        rec, rows = self._batch.read(POSE)
+        p, a = self._batch.column(POSE, F.POSITION), self._batch.column(POSE, F.ANGLE)
+        return np.stack([rec[rows, p], rec[rows, p + 1], rec[rows, a]], axis=1)
 
     def velocities(self) -> np.ndarray:
         """``(N, 2)`` measured (forward speed m/s, turn rate rad/s)."""
-        out = np.empty((self.n, 2))
-        for i, b in enumerate(self.bodies):
-            out[i] = (b.velocity.x * math.cos(b.angle) + b.velocity.y * math.sin(b.angle), b.angular_velocity)
-        return out
+        if not self.n:
+            return np.zeros((0, 2))
+        rec, rows = self._batch.read(MOTION)
+        col = self._batch.column
+        a = rec[rows, col(MOTION, F.ANGLE)].tolist()
+        vx, vy = rec[rows, col(MOTION, F.VELOCITY)], rec[rows, col(MOTION, F.VELOCITY) + 1]
+        forward = vx * np.array([math.cos(x) for x in a]) + vy * np.array([math.sin(x) for x in a])
+        return np.stack([forward, rec[rows, col(MOTION, F.ANGULAR_VELOCITY)]], axis=1)
 
     def measure_clearance(self, poses: np.ndarray | None = None) -> float:
         """Minimum gap (m) between a robot's body and any wall, boundary or other robot; also
