@@ -31,8 +31,16 @@ def decoder_for(spec: Union[type[Message], Decoder]) -> Decoder:
     """A message class means JSON (validated by pydantic); anything else is a decoder already."""
     if isinstance(spec, type) and issubclass(spec, Message):
         validate = spec.model_validate_json
-        return lambda _key, payload: validate(payload)
+
+        def decode(_key: str, payload: bytes) -> Message:
+            return validate(payload)
+
+        decode.message_class = spec  # what a transport may hand over already validated (memory)
+        return decode
     return spec
+
+
+READY: Decoder = lambda _key, msg: msg  # noqa: E731  the payload is a validated message already
 
 
 class Presence(Message):
@@ -77,14 +85,15 @@ class Inbox:
 
     def __init__(self, stats: BusStats, maxsize: int) -> None:
         self._stats = stats
-        self._items: deque[tuple[str, bytes, Decoder]] = deque()
+        self._items: deque[tuple[str, bytes | Message, Decoder]] = deque()
         self._maxsize = maxsize
         self._ready = asyncio.Event()
         self._closers: list = []
         self.closed = False
 
-    def offer(self, key: str, payload: bytes, decode: Decoder) -> None:
-        """Called on the event loop's thread by a backend."""
+    def offer(self, key: str, payload: bytes | Message, decode: Decoder) -> None:
+        """Called on the event loop's thread by a backend (``decode`` `READY`: ``payload`` is a
+        validated message)."""
         if self.closed:
             return
         if len(self._items) >= self._maxsize:
@@ -200,19 +209,36 @@ class Bus:
         return inbox
 
     def _receiver(self, inbox: Inbox, decode: Decoder) -> Callable[[str, bytes], None]:
+        """``deliver(key, payload)`` for a backend; its ``message(key, msg)`` takes a validated
+        message instead (the memory transport: decoded once, not once per subscriber)."""
         faults = self.faults
+        message_class = getattr(decode, "message_class", None)
         if faults is None or (faults.delay_s == 0 and faults.loss == 0):
-            return lambda key, payload: inbox.offer(key, payload, decode)
-
-        def receive(key: str, payload: bytes) -> None:
-            if faults.loss and faults.rng.random() < faults.loss:
-                self.stats.lost += 1
-                return
-            if faults.delay_s:
-                faults.clock.call_at(faults.clock.now() + faults.delay_s, inbox.offer, key, payload, decode)
-            else:
+            def receive(key: str, payload: bytes) -> None:
                 inbox.offer(key, payload, decode)
 
+            def message(key: str, msg: Message) -> None:
+                if type(msg) is message_class:
+                    inbox.offer(key, msg, READY)
+                else:
+                    inbox.offer(key, msg.encode(), decode)
+        else:
+            def receive(key: str, payload: bytes, how: Decoder = decode) -> None:
+                if faults.loss and faults.rng.random() < faults.loss:
+                    self.stats.lost += 1
+                    return
+                if faults.delay_s:
+                    faults.clock.call_at(faults.clock.now() + faults.delay_s, inbox.offer, key, payload, how)
+                else:
+                    inbox.offer(key, payload, how)
+
+            def message(key: str, msg: Message) -> None:
+                if type(msg) is message_class:
+                    receive(key, msg, READY)
+                else:
+                    receive(key, msg.encode())
+
+        receive.message = message
         return receive
 
     def inject(self, faults: Faults) -> None:

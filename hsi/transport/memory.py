@@ -1,7 +1,9 @@
 """In-process transport: deterministic delivery through one hub shared by every component.
 
 Each component opens its own `MemoryBus` on the hub (as it would open its own zenoh session),
-so statistics stay per component. Delivery is synchronous and in subscription order, which,
+so statistics stay per component. A message put as an object reaches a subscriber that decodes
+it with its own class as that very object (frozen, so sharing is safe): no JSON on the way, the
+same message as decoding its JSON would give. Anything else (bytes, other decoders) goes as JSON. Delivery is synchronous and in subscription order, which,
 on a single event loop, makes a run with a fixed seed repeat exactly. Key expressions are
 matched with zenoh's own ``KeyExpr.intersects`` so both transports agree on wildcards.
 """
@@ -13,7 +15,8 @@ from functools import lru_cache
 
 import zenoh
 
-from hsi.transport.base import Bus
+from hsi.messages import Message
+from hsi.transport.base import Bus, Encoder
 
 
 @lru_cache(maxsize=65536)
@@ -23,6 +26,14 @@ def _matches(key_expr: str, key: str) -> bool:
 
 def _is_wild(key_expr: str) -> bool:
     return "*" in key_expr or "$" in key_expr
+
+
+def _hand_over(deliver, key: str, msg: Message) -> None:
+    message = getattr(deliver, "message", None)
+    if message is not None:
+        message(key, msg)
+    else:
+        deliver(key, msg.encode())
 
 
 class MemoryHub:
@@ -44,6 +55,14 @@ class MemoryHub:
         for key_expr, deliver in self._wild:
             if _matches(key_expr, key):
                 deliver(key, payload)
+
+    def route_message(self, key: str, msg: Message) -> None:
+        """`route` for a validated message: each subscriber gets the object, or its JSON."""
+        for deliver in self._exact.get(key, ()):
+            _hand_over(deliver, key, msg)
+        for key_expr, deliver in self._wild:
+            if _matches(key_expr, key):
+                _hand_over(deliver, key, msg)
 
     def add(self, key_expr: str, deliver) -> callable:
         zenoh.KeyExpr(key_expr)  # raises on a malformed expression, as zenoh would
@@ -102,6 +121,13 @@ class MemoryBus(Bus):
     def put_bytes(self, key: str, payload: bytes) -> None:
         self.stats.published += 1
         self.hub.route(key, payload)
+
+    def put(self, key: str, msg: Message, encode: Encoder | None = None) -> None:
+        if encode is not None:  # another wire's encoding (CDR): the subscribers decode it
+            self.put_bytes(key, encode(msg))
+            return
+        self.stats.published += 1
+        self.hub.route_message(key, msg)
 
     def _subscribe(self, key_expr: str, deliver) -> callable:
         return self.hub.add(key_expr, deliver)
