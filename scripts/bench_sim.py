@@ -1,12 +1,21 @@
-"""Benchmark the whole loop on the simulated clock: wall time and real-time factor.
+"""Benchmark the whole loop on the simulated clock: × real time, robot-steps/s, memory per robot.
 
-    python scripts/bench_sim.py [--sizes 3 30 300 1000] [--sim-seconds 30] [--repeats 3] [--json FILE]
+    python scripts/bench_sim.py [--sizes 10 100 1000 10000] [--sim-seconds 20] [--repeats 3]
+                                [--baseline DIR] [--json runs/bench_sim.json]
 
-Runs testbed3 to its end and the obstacle-free ``field`` world for a fixed simulated time at
-each swarm size, over the in-process memory transport (the deterministic fast path: every
-agent, the operator and the world in one asyncio loop). Reports the median of ``--repeats``
-runs; the real-time factor is simulated seconds per wall second (> 1 is faster than real
-time). Then profiles one run of the largest size and says where the time goes.
+Every measurement is one run in a fresh subprocess (so its peak RSS is its own):
+- ``testbed3`` to its end, and the ``field`` block for ``--sim-seconds`` of simulated time at
+  each size, on the fast path (memory transport, label eyes, no outputs; every agent, the
+  operator and the world in one asyncio loop); 10 000 robots for a shorter time (``--big-seconds``);
+- ``field`` at N = 100 on the default path of ``hsi run``: zenoh transport, one session per
+  component through a router on 127.0.0.1, the operator's hand rendered and read by the classifier;
+- peak RSS per robot: (RSS at the largest size - RSS at the smallest) / (difference in robots).
+
+× real time is simulated seconds per wall second; robot-steps/s is robots × physics steps per
+wall second. Medians of ``--repeats`` runs up to N = 100, one run above. With ``--baseline DIR``
+(a checkout of older code) every row is also measured with that code, interleaved with ours on
+the same machine, and the ratio printed. Then one run of N = 1000 is profiled (cProfile) and
+the time grouped by part. Prints a table; writes JSON.
 """
 
 from __future__ import annotations
@@ -15,86 +24,153 @@ import argparse
 import asyncio
 import cProfile
 import json
+import os
 import platform
 import pstats
+import resource
 import statistics
+import subprocess
+import sys
 import time
 from pathlib import Path
 
-from hsi.nodes.run import RunOptions, run
-from hsi.config import TransportConfig, load_world
+ROOT = Path(__file__).resolve().parents[1]
 
-
-def one_run(world) -> dict:
-    started = time.perf_counter()
-    s = asyncio.run(run(RunOptions(world=world, transport=TransportConfig(kind="memory"))))
-    s["wall_time_s"] = time.perf_counter() - started
-    return s
-
-
-def measure(name: str, world, repeats: int) -> dict:
-    runs = [one_run(world) for _ in range(repeats)]
-    wall = statistics.median(r["wall_time_s"] for r in runs)
-    sim = runs[0]["sim_time_s"]
-    return {
-        "world": name, "robots": world.swarm.count, "sim_time_s": sim, "wall_time_s": round(wall, 3),
-        "realtime_factor": round(sim / wall, 2), "robot_steps_per_s": round(world.swarm.count * sim / world.dt / wall),
-        "success": runs[0]["success"], "collisions": runs[0]["collisions"], "repeats": repeats,
-    }
-
-
-GROUPS = [  # (label, substrings of a profiled function's file) — first match wins
-    ("physics (pymunk step + velocity updates)", ("hsi/world/sim.py", "pymunk", "_chipmunk", "_cffi")),
-    ("robot agents (grammar, controller)", ("hsi/swarm/",)),
-    ("bus (routing, JSON encode/validate)", ("hsi/transport/", "hsi/messages.py", "pydantic")),
+GROUPS = [  # (label, substrings of a profiled function's file or name): first match wins
+    ("physics (pymunk step, batch reads and writes, contacts)", ("hsi/world/sim.py", "pymunk", "_chipmunk", "_cffi")),
+    ("robot agents (grammar, waypoints, controller, coroutine)", ("hsi/swarm/", "hsi/formation.py")),
+    ("bus (routing, inboxes, message validation)", ("hsi/transport/", "hsi/messages.py", "pydantic")),
     ("world node (odometry, lockstep)", ("hsi/world/node.py",)),
-    ("operator", ("hsi/operator/",)),
+    ("operator", ("hsi/operator/", "hsi/vision/")),
     ("asyncio scheduling", ("asyncio",)),
 ]
 
 
-def profile(world) -> list[dict]:
+def options(world: str, robots: int | None, sim_seconds: float | None, path: str):
+    from hsi.config import TransportConfig, load_world
+    from hsi.nodes.run import RunOptions
+
+    cfg = load_world(world, robots=robots)
+    if sim_seconds is not None:
+        cfg = cfg.model_copy(update={"time_limit_s": sim_seconds})
+    if path == "fast":
+        return RunOptions(world=cfg, transport=TransportConfig(kind="memory"))
+    from hsi.vision.eyes import make_eyes
+
+    eyes = make_eyes("render", frames_dir=None, weights=None, seed=0, fps=cfg.operator.fps, silhouette="threshold")
+    return RunOptions(world=cfg, transport=TransportConfig(kind="zenoh"), eyes=lambda: eyes, operator_label="rendered frames")
+
+
+def one(world: str, robots: int | None, sim_seconds: float | None, path: str) -> dict:
+    """One run in this process (the subprocess side)."""
+    from hsi.nodes.run import run
+
+    opts = options(world, robots, sim_seconds, path)
+    started = time.perf_counter()
+    s = asyncio.run(run(opts))
+    wall = time.perf_counter() - started
+    n, sim = opts.world.swarm.count, s["sim_time_s"]
+    return {"world": world, "robots": n, "path": path, "sim_time_s": sim, "wall_time_s": round(wall, 3),
+            "realtime_factor": round(sim / wall, 3), "robot_steps_per_s": round(n * sim / opts.world.dt / wall),
+            "success": s["success"], "collisions": s["collisions"],
+            "peak_rss_mib": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)}
+
+
+def measure(spec: tuple, repeats: int, code: Path) -> dict:
+    """Median of ``repeats`` runs, each in a fresh interpreter importing hsi from ``code``."""
+    world, robots, sim_seconds, path = spec
+    env = os.environ | {"PYTHONPATH": str(code)}
+    runs = []
+    for _ in range(repeats):
+        out = subprocess.run([sys.executable, __file__, "--one", json.dumps(spec)], env=env, cwd=code,
+                             capture_output=True, text=True, timeout=3600)
+        if out.returncode != 0:
+            raise RuntimeError(f"{spec}: {out.stderr.strip().splitlines()[-1] if out.stderr.strip() else out.returncode}")
+        runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
+    row = dict(runs[0])
+    row["wall_time_s"] = statistics.median(r["wall_time_s"] for r in runs)
+    row["realtime_factor"] = round(row["sim_time_s"] / row["wall_time_s"], 3)
+    row["robot_steps_per_s"] = round(row["robots"] * row["sim_time_s"] / 0.01 / row["wall_time_s"])
+    row["peak_rss_mib"] = max(r["peak_rss_mib"] for r in runs)
+    row["repeats"] = repeats
+    return row
+
+
+def profile(robots: int, sim_seconds: float) -> dict:
+    from hsi.nodes.run import run
+
+    opts = options("field", robots, sim_seconds, "fast")
     prof = cProfile.Profile()
     prof.enable()
-    asyncio.run(run(RunOptions(world=world, transport=TransportConfig(kind="memory"))))
+    asyncio.run(run(opts))
     prof.disable()
     stats = pstats.Stats(prof).stats
     totals: dict[str, float] = {}
-    for (file, _, func), (_, _, tottime, _, _) in stats.items():
+    top = []
+    for (file, line, func), (_, calls, tottime, _, _) in stats.items():
         label = next((g for g, keys in GROUPS if any(k in file or k in func for k in keys)), "other")
         totals[label] = totals.get(label, 0.0) + tottime
+        top.append((tottime, f"{Path(file).name}:{line}({func})", calls))
     whole = sum(totals.values())
-    return [{"part": k, "seconds": round(v, 3), "share": round(v / whole, 3)} for k, v in sorted(totals.items(), key=lambda kv: -kv[1])]
+    parts = [{"part": k, "seconds": round(v, 3), "share": round(v / whole, 3)} for k, v in sorted(totals.items(), key=lambda kv: -kv[1])]
+    top.sort(reverse=True)
+    return {"robots": robots, "sim_seconds": sim_seconds, "parts": parts,
+            "top": [{"function": f, "tottime_s": round(t, 3), "calls": c} for t, f, c in top[:12]]}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", type=int, nargs="+", default=[3, 30, 300, 1000])
-    ap.add_argument("--sim-seconds", type=float, default=30.0, help="simulated time of each field run")
+    ap.add_argument("--sizes", type=int, nargs="+", default=[10, 100, 1000, 10000])
+    ap.add_argument("--sim-seconds", type=float, default=20.0, help="simulated time of each field run")
+    ap.add_argument("--big-seconds", type=float, default=3.0, help="simulated time at N = 10 000 and above")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--zenoh-robots", type=int, default=100)
+    ap.add_argument("--baseline", type=Path, help="a checkout of older code, measured beside ours")
+    ap.add_argument("--profile-seconds", type=float, default=3.0)
     ap.add_argument("--json", type=Path, default=Path("runs/bench_sim.json"))
+    ap.add_argument("--one", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.one:
+        print(json.dumps(one(*json.loads(args.one))))
+        return
 
-    rows = [measure("testbed3", load_world("testbed3"), args.repeats)]
-    for n in args.sizes:
-        world = load_world("field", robots=n).model_copy(update={"time_limit_s": args.sim_seconds})
-        rows.append(measure("field", world, args.repeats if n <= 300 else 1))
-        print(f"  measured field N={n}", flush=True)
-    biggest = load_world("field", robots=max(args.sizes)).model_copy(update={"time_limit_s": min(args.sim_seconds, 10.0)})
-    parts = profile(biggest)
+    specs = [("testbed3", None, None, "fast")]
+    specs += [("field", n, args.sim_seconds if n < 10000 else args.big_seconds, "fast") for n in args.sizes]
+    specs.append(("field", args.zenoh_robots, args.sim_seconds, "zenoh"))
+    rows = []
+    for spec in specs:
+        repeats = args.repeats if (spec[1] or 3) <= 100 else 1
+        row = measure(spec, repeats, ROOT)
+        if args.baseline is not None:
+            row["baseline"] = measure(spec, repeats, args.baseline.resolve())
+            row["speedup"] = round(row["realtime_factor"] / row["baseline"]["realtime_factor"], 2)
+        rows.append(row)
+        print(f"  measured {spec}: {row['realtime_factor']}x real time", flush=True)
+    fast = [r for r in rows if r["world"] == "field" and r["path"] == "fast"]
+    lo, hi = min(fast, key=lambda r: r["robots"]), max(fast, key=lambda r: r["robots"])
+    rss_per_robot = (hi["peak_rss_mib"] - lo["peak_rss_mib"]) * 1024 / (hi["robots"] - lo["robots"]) if hi is not lo else None
+    prof = profile(1000, args.profile_seconds)
 
-    print(f"\n{'world':<10}{'robots':>7}{'sim s':>8}{'wall s':>9}{'x real time':>13}{'robot-steps/s':>15}")
+    print(f"\n{'world':<9}{'path':<7}{'robots':>7}{'sim s':>7}{'wall s':>8}{'x real':>8}{'robot-steps/s':>15}{'RSS MiB':>9}"
+          f"{'ok':>4}{'  before x real, speed-up' if args.baseline else ''}")
     for r in rows:
-        print(f"{r['world']:<10}{r['robots']:>7}{r['sim_time_s']:>8.1f}{r['wall_time_s']:>9.2f}{r['realtime_factor']:>13.2f}{r['robot_steps_per_s']:>15,}")
-    print(f"\nwhere the time goes (cProfile, field N={max(args.sizes)}, {biggest.time_limit_s:g} s simulated):")
-    for p in parts:
+        extra = f"  {r['baseline']['realtime_factor']:>8.2f}  {r['speedup']:.2f}x" if "baseline" in r else ""
+        print(f"{r['world']:<9}{r['path']:<7}{r['robots']:>7}{r['sim_time_s']:>7.1f}{r['wall_time_s']:>8.2f}"
+              f"{r['realtime_factor']:>8.2f}{r['robot_steps_per_s']:>15,}{r['peak_rss_mib']:>9.0f}{'y' if r['success'] or r['sim_time_s'] < 60 else 'n':>4}{extra}")
+    if rss_per_robot is not None:
+        print(f"\npeak RSS per robot (N = {lo['robots']} -> {hi['robots']}): {rss_per_robot:.1f} KiB")
+    print(f"\nwhere the time goes (cProfile, field N = 1000, {args.profile_seconds:g} s simulated):")
+    for p in prof["parts"]:
         print(f"  {p['share']:6.1%}  {p['part']}")
-    result = {"machine": platform.processor() or platform.machine(), "python": platform.python_version(),
-              "rows": rows, "profile": {"robots": max(args.sizes), "parts": parts}}
+    print("top functions (own time):")
+    for t in prof["top"]:
+        print(f"  {t['tottime_s']:7.3f} s  {t['calls']:>8}  {t['function']}")
+    result = {"machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(), "python": platform.python_version(),
+              "note": "shared 2-core machine: other jobs ran beside these measurements", "rows": rows,
+              "rss_per_robot_kib": rss_per_robot, "profile": prof}
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(result, indent=2) + "\n")
     print(f"\nwrote {args.json}")
-    print(json.dumps(result))
 
 
 if __name__ == "__main__":

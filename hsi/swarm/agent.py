@@ -28,6 +28,8 @@ class RobotAgent:
 
     def __init__(self, params: AgentParams) -> None:
         self.p = params
+        # this robot's place, computed once from its id, the swarm's size and the shape
+        self.rank, self.start_x, self.goal_x = params.rank, params.own_start_x, params.own_goal_x
         c = params.controller
         self.control = unicycle(c.v0, c.kp, c.max_v, c.max_omega, c.slow_turns)
         self.grammar = grammar.GrammarState()
@@ -35,7 +37,7 @@ class RobotAgent:
         self.cohesion_step = 0
         self.pose: tuple[float, float, float] | None = None
         self.odom_stamp: float | None = None
-        self.path: list[Point] = self._plan(params.own_start_x)
+        self.path: list[Point] = self._plan(self.start_x)
         self.planned_from_pose = False  # replanned from the first odometry: a restarted robot is not at the start
         self.index = 0
         self.stale = False
@@ -56,8 +58,8 @@ class RobotAgent:
         return self.grammar.mode
 
     def _plan(self, x_from: float) -> list[Point]:
-        y_n = cohesion.lateral_target(self.p.rank, self.p.centre_y, self.spacing)
-        return waypoints(x_from, y_n, self.p.own_goal_x, self.p.controller.waypoints)
+        y_n = cohesion.lateral_target(self.rank, self.p.centre_y, self.spacing)
+        return waypoints(x_from, y_n, self.goal_x, self.p.controller.waypoints)
 
     def _apply(self, action: grammar.Action | None, cause: str) -> bool:
         if action is None:
@@ -71,7 +73,7 @@ class RobotAgent:
             if self.spacing != before:
                 self.cohesion_step += 1 if action is grammar.Action.CLOSER else -1
                 if not self.done:
-                    self.path, self.index = self._plan(self.pose[0] if self.pose else self.p.own_start_x), 0
+                    self.path, self.index = self._plan(self.pose[0] if self.pose else self.start_x), 0
         return True
 
     def on_gesture(self, gesture: str, now: float) -> bool:
@@ -117,7 +119,7 @@ class RobotAgent:
         return self.control(pose, self.path[self.index])
 
     def state(self, stamp: float) -> RobotState:
-        x, y, _ = self.pose or (self.p.own_start_x, self.path[0][1], 0.0)
+        x, y, _ = self.pose or (self.start_x, self.path[0][1], 0.0)
         return RobotState(
             robot=self.p.robot, stamp=stamp, mode=self.mode, cohesion_step=self.cohesion_step,
             spacing=self.spacing, waypoint=min(self.index, len(self.path) - 1), x=x, y=y, cause=self.last_cause,

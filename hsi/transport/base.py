@@ -89,6 +89,7 @@ class Inbox:
         self._maxsize = maxsize
         self._ready = asyncio.Event()
         self._closers: list = []
+        self._timer: asyncio.TimerHandle | None = None
         self.closed = False
 
     def offer(self, key: str, payload: bytes | Message, decode: Decoder) -> None:
@@ -128,20 +129,27 @@ class Inbox:
                     return item
                 self._ready.clear()
                 await self._ready.wait()
-        deadline = asyncio.get_running_loop().time() + timeout_s
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + timeout_s
         while True:
             item = self.get_nowait()
             if item is not None:
                 return item
-            left = deadline - asyncio.get_running_loop().time()
-            if left <= 0:
+            if deadline - loop.time() <= 0:
                 raise TimeoutError
             self._ready.clear()
-            timer = asyncio.get_running_loop().call_later(left, self._ready.set)
-            try:
-                await self._ready.wait()
-            finally:
-                timer.cancel()
+            # One timer per inbox, re-armed only when it would fire after this deadline: an agent
+            # that hears from the world ten times a (simulated) second does not make and cancel a
+            # timer for every message. A timer that fires early just wakes this loop once more.
+            if self._timer is None or self._timer.when() > deadline:
+                if self._timer is not None:
+                    self._timer.cancel()
+                self._timer = loop.call_at(deadline, self._wake)
+            await self._ready.wait()
+
+    def _wake(self) -> None:
+        self._timer = None
+        self._ready.set()
 
     def __aiter__(self) -> AsyncIterator[tuple[str, Message]]:
         return self._iter()
@@ -157,6 +165,9 @@ class Inbox:
         if self.closed:
             return
         self.closed = True
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer = None
         for close in self._closers:
             close()
         self._closers.clear()

@@ -10,6 +10,7 @@ matched with zenoh's own ``KeyExpr.intersects`` so both transports agree on wild
 
 from __future__ import annotations
 
+import itertools
 from collections import Counter, defaultdict
 from functools import lru_cache
 
@@ -28,12 +29,9 @@ def _is_wild(key_expr: str) -> bool:
     return "*" in key_expr or "$" in key_expr
 
 
-def _hand_over(deliver, key: str, msg: Message) -> None:
-    message = getattr(deliver, "message", None)
-    if message is not None:
-        message(key, msg)
-    else:
-        deliver(key, msg.encode())
+def _as_json(deliver):
+    """A subscriber that takes only bytes, given a message."""
+    return lambda key, msg: deliver(key, msg.encode())
 
 
 class MemoryHub:
@@ -44,7 +42,9 @@ class MemoryHub:
         self._wild: list[tuple[str, object]] = []
         self._tokens: Counter[str] = Counter()
         self._watchers: list[tuple[str, object]] = []
-        self._queryables: list[tuple[str, object]] = []
+        self._queryables: dict[str, list] = defaultdict(list)
+        self._wild_queryables: list = []
+        self._served = itertools.count()
 
     def bus(self) -> "MemoryBus":
         return MemoryBus(self)
@@ -59,10 +59,10 @@ class MemoryHub:
     def route_message(self, key: str, msg: Message) -> None:
         """`route` for a validated message: each subscriber gets the object, or its JSON."""
         for deliver in self._exact.get(key, ()):
-            _hand_over(deliver, key, msg)
+            getattr(deliver, "message", _as_json(deliver))(key, msg)
         for key_expr, deliver in self._wild:
             if _matches(key_expr, key):
-                _hand_over(deliver, key, msg)
+                getattr(deliver, "message", _as_json(deliver))(key, msg)
 
     def add(self, key_expr: str, deliver) -> callable:
         zenoh.KeyExpr(key_expr)  # raises on a malformed expression, as zenoh would
@@ -105,12 +105,18 @@ class MemoryHub:
         return lambda: self._watchers.remove(entry) if entry in self._watchers else None
 
     def serve(self, key: str, reply) -> callable:
-        entry = (key, reply)
-        self._queryables.append(entry)
-        return lambda: self._queryables.remove(entry) if entry in self._queryables else None
+        entry = (next(self._served), key, reply)  # numbered: replies come in the order served
+        where = self._wild_queryables if _is_wild(key) else self._queryables[key]
+        where.append(entry)
+        return lambda: where.remove(entry) if entry in where else None
 
     def query(self, key_expr: str) -> list[bytes]:
-        return [reply() for key, reply in list(self._queryables) if _matches(key_expr, key)]
+        if _is_wild(key_expr):
+            exact = [e for entries in self._queryables.values() for e in entries if _matches(key_expr, e[1])]
+        else:  # (a thousand robots each serve their state: no scan of them all per query)
+            exact = list(self._queryables.get(key_expr, ()))
+        found = exact + [e for e in self._wild_queryables if _matches(key_expr, e[1])]
+        return [reply() for _, _, reply in sorted(found, key=lambda e: e[0])]
 
 
 class MemoryBus(Bus):
