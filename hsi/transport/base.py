@@ -90,6 +90,7 @@ class Inbox:
         self._ready = asyncio.Event()
         self._closers: list = []
         self._timer: asyncio.TimerHandle | None = None
+        self._deadline = 0.0  # loop time of the latest get()'s timeout
         self.closed = False
 
     def offer(self, key: str, payload: bytes | Message, decode: Decoder) -> None:
@@ -138,9 +139,10 @@ class Inbox:
             if deadline - loop.time() <= 0:
                 raise TimeoutError
             self._ready.clear()
-            # One timer per inbox, re-armed only when it would fire after this deadline: an agent
-            # that hears from the world ten times a (simulated) second does not make and cancel a
-            # timer for every message. A timer that fires early just wakes this loop once more.
+            # One timer per inbox, moved on lazily: an agent that hears from the world ten times a
+            # (simulated) second does not make and cancel a timer for every message. A timer that
+            # fires before the latest deadline re-arms itself for it and wakes nobody.
+            self._deadline = deadline
             if self._timer is None or self._timer.when() > deadline:
                 if self._timer is not None:
                     self._timer.cancel()
@@ -148,6 +150,10 @@ class Inbox:
             await self._ready.wait()
 
     def _wake(self) -> None:
+        loop = asyncio.get_running_loop()
+        if loop.time() < self._deadline:
+            self._timer = loop.call_at(self._deadline, self._wake)
+            return
         self._timer = None
         self._ready.set()
 

@@ -40,6 +40,7 @@ class MemoryHub:
     def __init__(self) -> None:
         self._exact: dict[str, list] = defaultdict(list)
         self._wild: list[tuple[str, object]] = []
+        self._routes: dict[str, tuple[list, list]] = {}  # key -> its receivers (see _receivers)
         self._tokens: Counter[str] = Counter()
         self._watchers: list[tuple[str, object]] = []
         self._queryables: dict[str, list] = defaultdict(list)
@@ -49,29 +50,33 @@ class MemoryHub:
     def bus(self) -> "MemoryBus":
         return MemoryBus(self)
 
+    def _receivers(self, key: str) -> tuple[list, list]:
+        """Who gets a put on ``key``, in subscription order (exact, then wildcards): as byte
+        receivers and as message receivers. Cached per key until a subscription changes."""
+        found = self._routes.get(key)
+        if found is None:
+            delivers = [*self._exact.get(key, ()), *(d for key_expr, d in self._wild if _matches(key_expr, key))]
+            found = self._routes[key] = (delivers, [getattr(d, "message", None) or _as_json(d) for d in delivers])
+        return found
+
     def route(self, key: str, payload: bytes) -> None:
-        for deliver in self._exact.get(key, ()):
+        for deliver in self._receivers(key)[0]:
             deliver(key, payload)
-        for key_expr, deliver in self._wild:
-            if _matches(key_expr, key):
-                deliver(key, payload)
 
     def route_message(self, key: str, msg: Message) -> None:
         """`route` for a validated message: each subscriber gets the object, or its JSON."""
-        for deliver in self._exact.get(key, ()):
-            getattr(deliver, "message", _as_json(deliver))(key, msg)
-        for key_expr, deliver in self._wild:
-            if _matches(key_expr, key):
-                getattr(deliver, "message", _as_json(deliver))(key, msg)
+        for deliver in self._receivers(key)[1]:
+            deliver(key, msg)
 
     def add(self, key_expr: str, deliver) -> callable:
         zenoh.KeyExpr(key_expr)  # raises on a malformed expression, as zenoh would
         entry = (key_expr, deliver)
+        self._routes.clear()
         if _is_wild(key_expr):
             self._wild.append(entry)
-            return lambda: self._wild.remove(entry)
+            return lambda: (self._wild.remove(entry), self._routes.clear())
         self._exact[key_expr].append(deliver)
-        return lambda: self._exact[key_expr].remove(deliver)
+        return lambda: (self._exact[key_expr].remove(deliver), self._routes.clear())
 
 
     def declare_token(self, key: str) -> callable:
