@@ -100,3 +100,42 @@ def test_a_line_world_keeps_the_old_geometry():
     assert [world.start_x(i) for i in range(3)] == [0.5] * 3
     p = AgentParams.from_world(world, 2)
     assert (p.own_start_x, p.own_goal_x, p.rank) == (0.5, 2.0, 1.0)
+
+
+def _world_file(tmp_path, swarm_extra: str, walls: str = "") -> str:
+    text = f"""name = "t"
+[arena]
+length = 8.0
+width = "auto"
+{walls}
+[swarm]
+count = 9
+start_x = 1.0
+spacing = 0.6
+goal_x = 7.0
+y_offset = 0.3
+{swarm_extra}
+"""
+    path = tmp_path / "t.toml"
+    path.write_text(text)
+    return str(path)
+
+
+@pytest.mark.parametrize(("extra", "walls", "says"), [
+    ('formation = "circle"', "", "formation"),
+    ('formation = "grid"\ncolumns = 0', "", "columns"),
+    ('formation = "grid"\nrow_spacing = 0.2', "", "row spacing"),
+    ('formation = "grid"', "[[walls]]\nx = 1.5\nopenings = [[1.0, 2.0]]", "front row"),  # the front row starts at 2.2 m
+])
+def test_bad_formations_are_one_line_errors(tmp_path, extra, walls, says):
+    from hsi.config import ConfigError
+
+    with pytest.raises(ConfigError) as e:
+        load_world(_world_file(tmp_path, extra, walls))
+    assert says in str(e.value) and "\n" not in str(e.value)
+
+
+def test_a_grid_world_from_a_file(tmp_path):
+    world = load_world(_world_file(tmp_path, 'formation = "grid"'))
+    assert world.swarm.depth == pytest.approx(2 * 0.6) and world.length == pytest.approx(8.0 + 1.2)
+    assert world.width == pytest.approx(2 * 1 * 0.6 + 2.0)
