@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Literal
 
 Shape = Literal["line", "grid", "hex"]
@@ -68,6 +69,7 @@ def place(i: int, n: int, shape: Shape = "line", requested_columns: int | None =
     return Place(rank=rank, row=row, rows=rows)
 
 
+@lru_cache(maxsize=256)  # every agent's parameters ask for it (the spacing bound); a thousand agents, one answer
 def reach(n: int, shape: Shape = "line", requested_columns: int | None = None) -> float:
     """The largest ``|rank|`` in the formation: the outermost robot is ``reach * s`` from the centre line."""
     return max(abs(place(i, n, shape, requested_columns).rank) for i in _extremes(n, shape, requested_columns))
