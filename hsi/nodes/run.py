@@ -93,7 +93,8 @@ async def run(opts: RunOptions) -> dict:
             helpers.append(tg.create_task(operator, name="operator"))
             # With delays or losses the world cannot wait for every answer: it runs on, as on a real network
             outcome = await tg.create_task(
-                run_world(world, world_bus, keys, clock, seed=opts.seed, lockstep=False if faulty else None), name="world"
+                run_world(world, world_bus, keys, clock, seed=opts.seed, lockstep=False if faulty else None,
+                          answer_wait_s=2.0 + cfg.swarm.count / 500), name="world"  # 10 000 agents need more than 2 s of wall time per tick
             )
             await asyncio.sleep(0.05 if net.kind == "zenoh" else 0)  # last states in flight
             for task in helpers:
