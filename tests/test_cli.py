@@ -74,7 +74,7 @@ def test_invalid_config_values_are_one_line_errors(tmp_path, edit, message):
 
 # every command a user can call, with an option only its own help shows
 COMMANDS = {
-    "run": "--transport", "world": "--wait", "robot": "--ros2-odom", "operator": "--source", "track": "--calib",
+    "run": "--transport", "sweep": "--seeds", "world": "--wait", "robot": "--ros2-odom", "operator": "--source", "track": "--calib",
     "hub": "--listen", "status": "--duration", "train": "--preset", "eval": "--weights", "classify": "--json",
 }
 
