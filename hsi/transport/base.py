@@ -32,8 +32,16 @@ def decoder_for(spec: Union[type[Message], Decoder]) -> Decoder:
     number, not ``true`` or ``"0.5"``); anything else is a decoder already."""
     if isinstance(spec, type) and issubclass(spec, Message):
         validate = spec.model_validate_json
-        return lambda _key, payload: validate(payload, strict=True)
+
+        def decode(_key: str, payload: bytes) -> Message:
+            return validate(payload, strict=True)
+
+        decode.message_class = spec  # what a transport may hand over already validated (memory)
+        return decode
     return spec
+
+
+READY: Decoder = lambda _key, msg: msg  # noqa: E731  the payload is a validated message already
 
 
 class Presence(Message):
@@ -92,17 +100,20 @@ class Inbox:
 
     def __init__(self, stats: BusStats, maxsize: int) -> None:
         self._stats = stats
-        self._items: deque[tuple[str, bytes, Decoder]] = deque()
+        self._items: deque[tuple[str, bytes | Message, Decoder]] = deque()
         self._maxsize = maxsize
         self._ready = asyncio.Event()
         self._closers: list = []
+        self._timer: asyncio.TimerHandle | None = None
+        self._deadline = 0.0  # loop time of the latest get()'s timeout
         self.closed = False
 
-    def offer(self, key: str, payload: bytes, decode: Decoder) -> None:
-        """Called on the event loop's thread by a backend."""
+    def offer(self, key: str, payload: bytes | Message, decode: Decoder) -> None:
+        """Called on the event loop's thread by a backend (``decode`` `READY`: ``payload`` is a
+        validated message)."""
         if self.closed:
             return
-        if len(payload) > MAX_PAYLOAD:
+        if decode is not READY and len(payload) > MAX_PAYLOAD:
             if not self._stats.invalid[key]:
                 log.warning("dropped a %d-byte message on %s (more than %d); counting the rest", len(payload), key, MAX_PAYLOAD)
             count(self._stats.invalid, key)
@@ -139,20 +150,32 @@ class Inbox:
                     return item
                 self._ready.clear()
                 await self._ready.wait()
-        deadline = asyncio.get_running_loop().time() + timeout_s
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + timeout_s
         while True:
             item = self.get_nowait()
             if item is not None:
                 return item
-            left = deadline - asyncio.get_running_loop().time()
-            if left <= 0:
+            if deadline - loop.time() <= 0:
                 raise TimeoutError
             self._ready.clear()
-            timer = asyncio.get_running_loop().call_later(left, self._ready.set)
-            try:
-                await self._ready.wait()
-            finally:
-                timer.cancel()
+            # One timer per inbox, moved on lazily: an agent that hears from the world ten times a
+            # (simulated) second does not make and cancel a timer for every message. A timer that
+            # fires before the latest deadline re-arms itself for it and wakes nobody.
+            self._deadline = deadline
+            if self._timer is None or self._timer.when() > deadline:
+                if self._timer is not None:
+                    self._timer.cancel()
+                self._timer = loop.call_at(deadline, self._wake)
+            await self._ready.wait()
+
+    def _wake(self) -> None:
+        loop = asyncio.get_running_loop()
+        if loop.time() < self._deadline:
+            self._timer = loop.call_at(self._deadline, self._wake)
+            return
+        self._timer = None
+        self._ready.set()
 
     def __aiter__(self) -> AsyncIterator[tuple[str, Message]]:
         return self._iter()
@@ -168,6 +191,9 @@ class Inbox:
         if self.closed:
             return
         self.closed = True
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer = None
         for close in self._closers:
             close()
         self._closers.clear()
@@ -220,19 +246,36 @@ class Bus:
         return inbox
 
     def _receiver(self, inbox: Inbox, decode: Decoder) -> Callable[[str, bytes], None]:
+        """``deliver(key, payload)`` for a backend; its ``message(key, msg)`` takes a validated
+        message instead (the memory transport: decoded once, not once per subscriber)."""
         faults = self.faults
+        message_class = getattr(decode, "message_class", None)
         if faults is None or (faults.delay_s == 0 and faults.loss == 0):
-            return lambda key, payload: inbox.offer(key, payload, decode)
-
-        def receive(key: str, payload: bytes) -> None:
-            if faults.loss and faults.rng.random() < faults.loss:
-                self.stats.lost += 1
-                return
-            if faults.delay_s:
-                faults.clock.call_at(faults.clock.now() + faults.delay_s, inbox.offer, key, payload, decode)
-            else:
+            def receive(key: str, payload: bytes) -> None:
                 inbox.offer(key, payload, decode)
 
+            def message(key: str, msg: Message) -> None:
+                if type(msg) is message_class:
+                    inbox.offer(key, msg, READY)
+                else:
+                    inbox.offer(key, msg.encode(), decode)
+        else:
+            def receive(key: str, payload: bytes, how: Decoder = decode) -> None:
+                if faults.loss and faults.rng.random() < faults.loss:
+                    self.stats.lost += 1
+                    return
+                if faults.delay_s:
+                    faults.clock.call_at(faults.clock.now() + faults.delay_s, inbox.offer, key, payload, how)
+                else:
+                    inbox.offer(key, payload, how)
+
+            def message(key: str, msg: Message) -> None:
+                if type(msg) is message_class:
+                    receive(key, msg, READY)
+                else:
+                    receive(key, msg.encode())
+
+        receive.message = message
         return receive
 
     def inject(self, faults: Faults) -> None:

@@ -1,19 +1,23 @@
 """In-process transport: deterministic delivery through one hub shared by every component.
 
 Each component opens its own `MemoryBus` on the hub (as it would open its own zenoh session),
-so statistics stay per component. Delivery is synchronous and in subscription order, which,
+so statistics stay per component. A message put as an object reaches a subscriber that decodes
+it with its own class as that very object (frozen, so sharing is safe): no JSON on the way, the
+same message as decoding its JSON would give. Anything else (bytes, other decoders) goes as JSON. Delivery is synchronous and in subscription order, which,
 on a single event loop, makes a run with a fixed seed repeat exactly. Key expressions are
 matched with zenoh's own ``KeyExpr.intersects`` so both transports agree on wildcards.
 """
 
 from __future__ import annotations
 
+import itertools
 from collections import Counter, defaultdict
 from functools import lru_cache
 
 import zenoh
 
-from hsi.transport.base import Bus
+from hsi.messages import Message
+from hsi.transport.base import Bus, Encoder
 
 
 @lru_cache(maxsize=65536)
@@ -25,34 +29,54 @@ def _is_wild(key_expr: str) -> bool:
     return "*" in key_expr or "$" in key_expr
 
 
+def _as_json(deliver):
+    """A subscriber that takes only bytes, given a message."""
+    return lambda key, msg: deliver(key, msg.encode())
+
+
 class MemoryHub:
     """Routes every put to the subscriptions whose key expression matches."""
 
     def __init__(self) -> None:
         self._exact: dict[str, list] = defaultdict(list)
         self._wild: list[tuple[str, object]] = []
+        self._routes: dict[str, tuple[list, list]] = {}  # key -> its receivers (see _receivers)
         self._tokens: Counter[str] = Counter()
         self._watchers: list[tuple[str, object]] = []
-        self._queryables: list[tuple[str, object]] = []
+        self._queryables: dict[str, list] = defaultdict(list)
+        self._wild_queryables: list = []
+        self._served = itertools.count()
 
     def bus(self) -> "MemoryBus":
         return MemoryBus(self)
 
+    def _receivers(self, key: str) -> tuple[list, list]:
+        """Who gets a put on ``key``, in subscription order (exact, then wildcards): as byte
+        receivers and as message receivers. Cached per key until a subscription changes."""
+        found = self._routes.get(key)
+        if found is None:
+            delivers = [*self._exact.get(key, ()), *(d for key_expr, d in self._wild if _matches(key_expr, key))]
+            found = self._routes[key] = (delivers, [getattr(d, "message", None) or _as_json(d) for d in delivers])
+        return found
+
     def route(self, key: str, payload: bytes) -> None:
-        for deliver in self._exact.get(key, ()):
+        for deliver in self._receivers(key)[0]:
             deliver(key, payload)
-        for key_expr, deliver in self._wild:
-            if _matches(key_expr, key):
-                deliver(key, payload)
+
+    def route_message(self, key: str, msg: Message) -> None:
+        """`route` for a validated message: each subscriber gets the object, or its JSON."""
+        for deliver in self._receivers(key)[1]:
+            deliver(key, msg)
 
     def add(self, key_expr: str, deliver) -> callable:
         zenoh.KeyExpr(key_expr)  # raises on a malformed expression, as zenoh would
         entry = (key_expr, deliver)
+        self._routes.clear()
         if _is_wild(key_expr):
             self._wild.append(entry)
-            return lambda: self._wild.remove(entry)
+            return lambda: (self._wild.remove(entry), self._routes.clear())
         self._exact[key_expr].append(deliver)
-        return lambda: self._exact[key_expr].remove(deliver)
+        return lambda: (self._exact[key_expr].remove(deliver), self._routes.clear())
 
 
     def declare_token(self, key: str) -> callable:
@@ -86,12 +110,18 @@ class MemoryHub:
         return lambda: self._watchers.remove(entry) if entry in self._watchers else None
 
     def serve(self, key: str, reply) -> callable:
-        entry = (key, reply)
-        self._queryables.append(entry)
-        return lambda: self._queryables.remove(entry) if entry in self._queryables else None
+        entry = (next(self._served), key, reply)  # numbered: replies come in the order served
+        where = self._wild_queryables if _is_wild(key) else self._queryables[key]
+        where.append(entry)
+        return lambda: where.remove(entry) if entry in where else None
 
     def query(self, key_expr: str) -> list[bytes]:
-        return [reply() for key, reply in list(self._queryables) if _matches(key_expr, key)]
+        if _is_wild(key_expr):
+            exact = [e for entries in self._queryables.values() for e in entries if _matches(key_expr, e[1])]
+        else:  # (a thousand robots each serve their state: no scan of them all per query)
+            exact = list(self._queryables.get(key_expr, ()))
+        found = exact + [e for e in self._wild_queryables if _matches(key_expr, e[1])]
+        return [reply() for _, _, reply in sorted(found, key=lambda e: e[0])]
 
 
 class MemoryBus(Bus):
@@ -102,6 +132,13 @@ class MemoryBus(Bus):
     def put_bytes(self, key: str, payload: bytes) -> None:
         self.stats.published += 1
         self.hub.route(key, payload)
+
+    def put(self, key: str, msg: Message, encode: Encoder | None = None) -> None:
+        if encode is not None:  # another wire's encoding (CDR): the subscribers decode it
+            self.put_bytes(key, encode(msg))
+            return
+        self.stats.published += 1
+        self.hub.route_message(key, msg)
 
     def _subscribe(self, key_expr: str, deliver) -> callable:
         return self.hub.add(key_expr, deliver)
