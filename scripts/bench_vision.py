@@ -23,10 +23,10 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from hsi import GESTURES  # noqa: E402
-from hsi.vision.bench import run_bench, transition_scripts  # noqa: E402
+from hsi.vision.training.bench import run_bench, transition_scripts  # noqa: E402
 from hsi.vision.classifier import GestureClassifier  # noqa: E402
 from hsi.vision.dataset import DatasetError  # noqa: E402
-from hsi.vision.evaluate import evaluate_heldout, heldout_split  # noqa: E402
+from hsi.vision.training.evaluate import evaluate_heldout, heldout_split  # noqa: E402
 from hsi.vision.eyes import FrameBank, VisionEyes  # noqa: E402
 from hsi.vision.render import Hand, render  # noqa: E402
 

@@ -4,9 +4,10 @@
     clf = GestureClassifier.load()      # shipped weights
     clf.predict(frame).gesture          # "C", "Fist", "L", "Ok", "Palm", "Peace" or "None"
 
-Modules, building blocks first: `config` (typed settings), `preprocess` (the one pipeline),
-`augment`, `dataset`, `render` (synthetic silhouettes), `model` (SqueezeNet 1.1), `weights`,
-`train`, `classifier`, `metrics`/`evaluate`, `filter`, `sources`, `eyes`, `cli`.
+Run-time modules, building blocks first: `config` (typed settings), `preprocess` (the one
+pipeline), `shapes` (silhouette geometry), `dataset` (labelled folders, reading images), `render`
+(synthetic silhouettes), `model` (SqueezeNet 1.1), `weights`, `classifier`, `filter`, `sources`,
+`eyes`, `cli`. Training-only code lives in `hsi.vision.training`, which none of them imports.
 Heavy imports (torch) happen on first use of a name below.
 """
 

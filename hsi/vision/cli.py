@@ -42,7 +42,7 @@ def train_cmd(
     """Train the gesture classifier (seeded, reproducible) and write weights + manifest."""
     from hsi.vision.config import TrainConfig
     from hsi.vision.dataset import DatasetError
-    from hsi.vision.train import train
+    from hsi.vision.training.train import train
 
     try:
         cfg = TrainConfig.preset(preset)
@@ -65,14 +65,14 @@ def eval_cmd(
 ) -> None:
     """Per-class precision/recall and the confusion matrix of the classifier on labelled images."""
     from hsi.vision.dataset import DatasetError
-    from hsi.vision.evaluate import evaluate_folder, evaluate_heldout
+    from hsi.vision.training.evaluate import evaluate_folder, evaluate_heldout
 
     clf = _load_classifier(weights)
     try:
         report = evaluate_folder(clf, directory) if directory is not None else evaluate_heldout(clf)
     except (DatasetError, ValueError) as e:
         _fail(str(e))
-    from hsi.vision.metrics import format_confusion, save_confusion_png
+    from hsi.vision.training.metrics import format_confusion, save_confusion_png
     import numpy as np
 
     m = np.array(report["confusion"])

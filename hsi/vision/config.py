@@ -1,8 +1,7 @@
 """Typed configuration of the vision side: preprocessing, model, training, filter, renderer.
 
-Every model is a frozen pydantic v2 model; units are in the field descriptions. `hsi.config`
-re-exports them. Two training presets exist: `TrainConfig.fast()` (the shipped default) and
-`TrainConfig.paper()` (the recipe of arXiv 2102.02439, Section III: SGD lr 0.001, momentum 0.9,
+Every model is a frozen pydantic v2 model; units are in the field descriptions. Two training
+presets exist: `TrainConfig.fast()` (the shipped default) and `TrainConfig.paper()` (the recipe of arXiv 2102.02439, Section III: SGD lr 0.001, momentum 0.9,
 weight decay 0.0002, batch 2, 10 epochs, 90/10 split at 240x240 px without normalisation layers).
 """
 

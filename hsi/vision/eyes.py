@@ -21,7 +21,7 @@ import numpy as np
 
 from hsi import GESTURES
 from hsi.operator.eyes import Detection, Eyes, LabelEyes
-from hsi.vision.augment import affine
+from hsi.vision.shapes import affine
 from hsi.vision.classifier import GestureClassifier, Prediction
 from hsi.vision.config import FilterConfig, PreprocessConfig, RenderConfig
 from hsi.vision.dataset import DatasetError, Sample, list_samples, none_silhouette, read_image

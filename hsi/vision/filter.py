@@ -10,7 +10,7 @@ of a transition, which rarely agree with each other or with confidence, give non
 
 Latency: the event comes `min_votes - 1` frame periods after the first frame that the classifier
 reads correctly (100 ms at 30 frames/s with the defaults:
-4 of 5 frames, mean confidence >= 0.5, chosen on the scripted bench of `hsi.vision.bench`: 3 of 4
+4 of 5 frames, mean confidence >= 0.5, chosen on the scripted bench of `hsi.vision.training.bench`: 3 of 4
 already gave false events there).
 """
 

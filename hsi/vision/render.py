@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from hsi import GESTURES
-from hsi.vision.augment import ragged, signed_distance
+from hsi.vision.shapes import morph, ragged
 from hsi.vision.config import RenderConfig
 
 HAND_GESTURES = GESTURES[:-1]  # the six with a hand
@@ -212,12 +212,6 @@ def _finish(img: np.ndarray, rng: np.random.Generator, cfg: RenderConfig) -> np.
 def render(gesture: str, rng: np.random.Generator, cfg: RenderConfig = _DEFAULT) -> np.ndarray:
     """One random, fully visible rendering of `gesture` (random pose, scale, position, edges)."""
     return _finish(render_pose(gesture, Pose.random(rng, cfg), rng, cfg), rng, cfg)
-
-
-def morph(a: np.ndarray, b: np.ndarray, t: float) -> np.ndarray:
-    """Shape morph from silhouette `a` (t=0) to `b` (t=1) through their signed distance fields."""
-    sdf = (1.0 - t) * signed_distance(a) + t * signed_distance(b)
-    return np.where(sdf < 0, 255, 0).astype(np.uint8)
 
 
 def _off_frame(pose: Pose, rng: np.random.Generator) -> Pose:

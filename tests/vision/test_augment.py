@@ -1,6 +1,6 @@
 import numpy as np
 
-from hsi.vision.augment import dihedral, paper_variants, random_augment, wrist_cut
+from hsi.vision.training.augment import dihedral, paper_variants, random_augment, wrist_cut
 from hsi.vision.config import AugmentConfig
 
 

@@ -35,7 +35,7 @@ def test_empty_frames_are_none(classifier):
 
 def test_held_out_real_silhouettes(classifier, data_dir):
     """Frames of blocks the model never trained on (the test blocks of the block split)."""
-    from hsi.vision.evaluate import evaluate_heldout
+    from hsi.vision.training.evaluate import evaluate_heldout
 
     r = evaluate_heldout(classifier, data_dir, "test")
     assert r["n"] > 200 and not r["errors"]

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from hsi.operator.eyes import LabelEyes
-from hsi.vision.bench import play, run_bench, score, transition_scripts
+from hsi.vision.training.bench import play, run_bench, score, transition_scripts
 from hsi.vision.eyes import FrameBank, VisionEyes, make_eyes
 
 
@@ -19,7 +19,7 @@ def test_every_transition_of_the_rendered_bench(classifier):
 
 
 def test_real_silhouettes_from_held_out_blocks(classifier, data_dir):
-    from hsi.vision.evaluate import heldout_split
+    from hsi.vision.training.evaluate import heldout_split
 
     _, split = heldout_split(data_dir)
     scripts = transition_scripts()[::3]  # a third of the pairs keeps the suite fast

@@ -8,7 +8,7 @@ import pytest
 
 from hsi.vision.config import ModelConfig, TrainConfig
 from hsi.vision.render import render
-from hsi.vision.train import train
+from hsi.vision.training.train import train
 from hsi.vision.weights import sha256
 
 PREFIX = {"C": "C", "Fist": "fist", "L": "L", "Ok": "okay", "Palm": "palm", "Peace": "peace"}

@@ -24,10 +24,11 @@ import torch.nn.functional as F
 
 from hsi import GESTURES
 from hsi.vision import render as R
-from hsi.vision.augment import dihedral, random_augment
+from hsi.vision.training.augment import dihedral, random_augment
 from hsi.vision.config import AugmentConfig, PreprocessConfig, TrainConfig
-from hsi.vision.dataset import Sample, find_data_dir, list_samples, load_silhouettes, none_silhouette, split_blocks
-from hsi.vision.metrics import accuracy, confusion, per_class
+from hsi.vision.dataset import Sample, find_data_dir, list_samples, none_silhouette
+from hsi.vision.training.data import load_silhouettes, split_blocks
+from hsi.vision.training.metrics import accuracy, confusion, per_class
 from hsi.vision.model import SqueezeNet, build_model, count_parameters
 from hsi.vision.preprocess import to_input
 from hsi.vision.weights import save_weights, sha256

@@ -7,8 +7,9 @@ from pathlib import Path
 
 from hsi.vision.classifier import GestureClassifier
 from hsi.vision.config import TrainConfig
-from hsi.vision.dataset import Sample, find_data_dir, list_samples, read_image, split_blocks
-from hsi.vision.metrics import accuracy, confusion, per_class
+from hsi.vision.dataset import Sample, find_data_dir, list_samples, read_image
+from hsi.vision.training.data import split_blocks
+from hsi.vision.training.metrics import accuracy, confusion, per_class
 
 
 def evaluate_samples(clf: GestureClassifier, samples: list[Sample], source: str, batch: int = 64) -> dict:
