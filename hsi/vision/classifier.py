@@ -1,11 +1,23 @@
-"""The classifier API: any frame in, a gesture label with its confidence and probabilities out.
+"""The classifier API: any frame in, a gesture (or an abstention) with its probabilities out.
 
     clf = GestureClassifier.load()          # shipped weights (weights/gesture_squeezenet.pt)
     p = clf.predict(frame)                  # greyscale or BGR uint8 numpy image, any size
     p.gesture, p.confidence, p.probs        # "Fist", 0.98, {"C": 0.001, ...}
+    p.raw, p.reason                         # the model's own top label; why it was rejected, if it was
     clf.predict_batch([frame, ...])         # same, batched for throughput
 
-Every frame passes `hsi.vision.preprocess.preprocess`, the pipeline the model was trained on.
+Every frame passes `hsi.vision.preprocess.preprocess_with_geometry`, the pipeline the model was
+trained on. The reject rule then turns a frame into "None" (no command) when
+
+| reason | rule (`RejectConfig`) |
+|---|---|
+| `no_hand` | the pipeline found no component large enough for a hand |
+| `two_blobs` | a second blob at least `max_second` of the hand's area (two hands, a hand and a face) |
+| `uncertain` | the top probability is under `min_confidence` |
+| `ambiguous` | the top two probabilities are closer than `min_margin` |
+
+A hand half out of the frame, or a shape like no hand, is left to the model: it was trained to
+call such frames None (soft targets by visible share) and its confidence drops on them.
 """
 
 from __future__ import annotations
@@ -18,60 +30,93 @@ import numpy as np
 import torch
 
 from hsi import GESTURES
-from hsi.vision.config import PreprocessConfig
+from hsi.vision.config import PreprocessConfig, RejectConfig
 from hsi.vision.model import SqueezeNet
-from hsi.vision.preprocess import preprocess
+from hsi.vision.preprocess import HandGeometry, preprocess_with_geometry
 from hsi.vision.weights import default_weights_path, load_weights
+
+_NONE = GESTURES.index("None")
 
 
 @dataclass(frozen=True)
 class Prediction:
-    gesture: str  # one of hsi.GESTURES
-    confidence: float  # probability of `gesture`, 0..1
+    gesture: str  # one of hsi.GESTURES: the command, "None" when there is none or the rule abstains
+    confidence: float  # probability of `raw`, 0..1
     probs: dict[str, float]  # every label's probability, summing to 1
+    raw: str = ""  # the model's most probable label, before the reject rule
+    reason: str | None = None  # why a hand's label was rejected (table above); None if accepted
+
+
+def reject_reason(p: np.ndarray, geom: HandGeometry, cfg: RejectConfig) -> str | None:
+    """The reject rule on one frame's probabilities (K,) and geometry; None = accept."""
+    if not geom.found:
+        return "no_hand"
+    if geom.second >= cfg.max_second:
+        return "two_blobs"
+    top2 = np.sort(p)[-2:]
+    if top2[1] < cfg.min_confidence:
+        return "uncertain"
+    if top2[1] - top2[0] < cfg.min_margin:
+        return "ambiguous"
+    return None
 
 
 class GestureClassifier:
-    """A trained SqueezeNet behind the shared silhouette pipeline (inference only, CPU)."""
+    """A trained SqueezeNet behind the shared silhouette pipeline and the reject rule (CPU)."""
 
     def __init__(self, model: SqueezeNet, preprocess_cfg: PreprocessConfig = PreprocessConfig(),
-                 path: Path | None = None) -> None:
+                 path: Path | None = None, reject: RejectConfig = RejectConfig()) -> None:
         self.model = model.eval()
         self.preprocess_cfg = preprocess_cfg
         self.path = path
+        self.reject = reject
 
     @classmethod
-    def load(cls, path: str | Path | None = None, *, threads: int | None = None) -> GestureClassifier:
+    def load(cls, path: str | Path | None = None, *, threads: int | None = None,
+             reject: RejectConfig | None = None) -> GestureClassifier:
         """Load weights from `path` (default: $HSI_WEIGHTS or the shipped weights). `threads` sets
         torch's intra-op thread count (process-wide) when given. `ValueError` on a bad file."""
         if threads is not None:
             torch.set_num_threads(threads)
         p = Path(path) if path is not None else default_weights_path()
-        model, pre = load_weights(p)
-        return cls(model, pre, p)
+        model, pre, rej = load_weights(p)
+        return cls(model, pre, p, reject or rej)
 
     @property
     def input_size(self) -> int:
         return self.model.cfg.input_size
 
+    def analyse(self, frames: Sequence[np.ndarray]) -> tuple[torch.Tensor, list[HandGeometry]]:
+        """Frames -> ((B, 1, S, S) model input, what the pipeline found in each)."""
+        done = [preprocess_with_geometry(f, self.input_size, self.preprocess_cfg) for f in frames]
+        return torch.from_numpy(np.stack([x for x, _ in done])[:, None]), [g for _, g in done]
+
     def inputs(self, frames: Sequence[np.ndarray]) -> torch.Tensor:
         """Frames -> (B, 1, S, S) model input through the shared pipeline."""
-        return torch.from_numpy(np.stack([preprocess(f, self.input_size, self.preprocess_cfg) for f in frames])[:, None])
+        return self.analyse(frames)[0]
 
     @torch.inference_mode()
+    def _probs(self, x: torch.Tensor) -> np.ndarray:
+        return torch.softmax(self.model(x), dim=1).numpy()
+
     def probabilities(self, frames: Sequence[np.ndarray]) -> np.ndarray:
-        """(B, 7) class probabilities of `frames`, columns in `hsi.GESTURES` order."""
+        """(B, 7) class probabilities of `frames` (no reject rule), columns in `hsi.GESTURES` order."""
         if len(frames) == 0:
             return np.zeros((0, len(GESTURES)), np.float32)
-        return torch.softmax(self.model(self.inputs(frames)), dim=1).numpy()
+        return self._probs(self.inputs(frames))
 
     def predict(self, frame: np.ndarray) -> Prediction:
         return self.predict_batch([frame])[0]
 
     def predict_batch(self, frames: Sequence[np.ndarray]) -> list[Prediction]:
-        return [_prediction(p) for p in self.probabilities(frames)]
+        if len(frames) == 0:
+            return []
+        x, geoms = self.analyse(frames)
+        return [self._prediction(p, g) for p, g in zip(self._probs(x), geoms)]
 
-
-def _prediction(p: np.ndarray) -> Prediction:
-    i = int(p.argmax())
-    return Prediction(GESTURES[i], float(p[i]), {g: float(v) for g, v in zip(GESTURES, p)})
+    def _prediction(self, p: np.ndarray, geom: HandGeometry) -> Prediction:
+        i = int(p.argmax())
+        raw = GESTURES[i]
+        reason = reject_reason(p, geom, self.reject) if i != _NONE else None
+        return Prediction("None" if reason or i == _NONE else raw, float(p[i]),
+                          {g: float(v) for g, v in zip(GESTURES, p)}, raw, reason)

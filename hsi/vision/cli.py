@@ -1,4 +1,4 @@
-"""Vision commands for the `hsi` typer app: `train`, `eval`, `classify`.
+"""Vision commands for the `hsi` typer app: `train`, `eval`, `classify`, `adapt`.
 
 `register(app)` adds them. The commands only parse arguments and call library functions; every
 user error (missing folder, unreadable file, bad weights) ends in one line on stderr and a
@@ -137,11 +137,104 @@ def classify_cmd(
         raise typer.Exit(1)
 
 
+def _camera_display(save_dir: Optional[Path]):
+    """(show callback, where frames are saved or None): a window when OpenCV can open one, else
+    the silhouettes are saved; a rich line shows the prompt either way."""
+    import os
+
+    import cv2
+    from rich.console import Console
+
+    con = Console(stderr=True)
+    window = hasattr(cv2, "imshow") and bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    status = {"last": None}
+
+    def show(prompt: str, sil, stage: str) -> None:
+        if prompt != status["last"] and (stage != "capture" or prompt.endswith((" 1 frames", "0 frames"))):
+            con.print(f"[bold]{prompt}[/bold]" if stage == "countdown" else prompt)
+        status["last"] = prompt
+        if window and sil is not None:
+            cv2.imshow("hsi adapt: your silhouette", sil)
+            cv2.waitKey(1)
+
+    return show, (None if window else save_dir)
+
+
+def adapt_cmd(
+    source: str = typer.Argument(..., help="camera:N (interactive), video:FILE (with --labels), folder:DIR or a "
+                                 "folder with one subfolder per gesture"),
+    out: Path = typer.Option(..., "--out", help="adapted weights file; its manifest is written beside it as FILE.json"),
+    labels: Optional[Path] = typer.Option(None, help="video: label file, lines 'START_S END_S LABEL' (seconds, end "
+                                          "exclusive, # comments)"),
+    weights: Optional[Path] = typer.Option(None, help="base weights (default: $HSI_WEIGHTS or shipped)"),
+    gestures: Optional[str] = typer.Option(None, help="camera: gestures to teach, comma-separated (default all six)"),
+    seconds: float = typer.Option(3.0, min=0.5, help="camera: seconds of frames per gesture"),
+    countdown: float = typer.Option(3.0, min=0.0, help="camera: seconds of countdown before each gesture"),
+    save_frames: Optional[Path] = typer.Option(None, help="camera without a display: folder for the captured "
+                                               "silhouettes (default: FILE.frames beside --out)"),
+    steps: int = typer.Option(300, min=1, help="fine-tuning steps"),
+    data: Optional[Path] = typer.Option(None, help="the dataset, for replay and the before/after check on its test "
+                                        "blocks (default: $HSI_DATA or ../shared/datasets/silhouettes if present)"),
+    threads: int = typer.Option(2, min=1, help="torch threads"),
+    seed: int = typer.Option(0, help="seed of the split, augmentation and fine-tuning"),
+) -> None:
+    """Teach the classifier your hand: a few seconds (about 40 frames) per gesture, any subset of
+    the gestures; the others are not forgotten. Writes weights usable with --weights / HSI_WEIGHTS."""
+    import torch
+
+    from hsi.config import ConfigError
+    from hsi.vision.training.adapt import AdaptConfig, AdaptError, adapt, collect_camera, collect_folder, collect_video
+
+    torch.set_num_threads(threads)
+    kind, sep, arg = source.partition(":")
+    if not sep and Path(source).is_dir():
+        kind, arg = "folder", source
+    if labels is not None and kind != "video":
+        _fail("--labels goes with a video: source")
+    try:
+        if kind == "folder":
+            user = collect_folder(arg)
+        elif kind == "video":
+            if labels is None:
+                raise AdaptError("a video: source needs --labels FILE (lines 'START_S END_S LABEL')")
+            user = collect_video(arg, labels)
+        elif kind == "camera":
+            from hsi.vision.dataset import label_of
+            from hsi.vision.sources import open_source
+
+            names = [g.strip() for g in gestures.split(",")] if gestures else list(GESTURES[:-1])
+            classes = [label_of(g) for g in names]
+            if any(c is None or c == "None" for c in classes):
+                raise AdaptError(f"--gestures {gestures!r}: use names among {', '.join(GESTURES[:-1])}")
+            show, save_dir = _camera_display(save_frames or out.with_suffix(".frames"))
+            with open_source(source) as cam:
+                user = collect_camera(iter(cam), classes, seconds=seconds, countdown_s=countdown, show=show,
+                                      save_dir=save_dir)
+        else:
+            raise AdaptError(f"bad source {source!r}: use camera:N, video:FILE --labels FILE, folder:DIR or DIR")
+        from rich.progress import Progress
+
+        with Progress(disable=not sys.stderr.isatty(), transient=True) as bar:
+            task = bar.add_task("fine-tuning", total=steps)
+            manifest = adapt(user, out=out, weights=weights, data_dir=data,
+                             cfg=AdaptConfig(steps=steps, seed=seed),
+                             progress=lambda i, n, loss: bar.update(task, completed=i))
+    except (ConfigError, ValueError, OSError) as e:
+        _fail(str(e).splitlines()[0] if str(e) else type(e).__name__)
+    h = manifest["held_out_user_frames"]
+    subj = manifest["subject_test_blocks"]
+    typer.echo(json.dumps({"weights": str(out), "manifest": str(out.with_suffix(".json")),
+                           "seconds": manifest["seconds"],
+                           "held_out_before": h["before"].get("accuracy"), "held_out_after": h["after"].get("accuracy"),
+                           "subject_test_before": subj["before"], "subject_test_after": subj["after"]}))
+
+
 def register(app: typer.Typer) -> None:
-    """Add `train`, `eval` and `classify` to `app`."""
+    """Add `train`, `eval`, `classify` and `adapt` to `app`."""
     app.command("train")(train_cmd)
     app.command("eval")(eval_cmd)
     app.command("classify")(classify_cmd)
+    app.command("adapt")(adapt_cmd)
 
 
 def make_app() -> typer.Typer:

@@ -17,13 +17,11 @@ class _Frozen(BaseModel):
 
 
 class PreprocessConfig(_Frozen):
-    """Frame -> binary silhouette -> model input (paper, Section III-A)."""
+    """Frame -> binary mask -> hand-centred silhouette -> model input (`hsi.vision.preprocess`)."""
 
-    dataset_shape: tuple[int, int] = Field(
-        (576, 640), description="(height, width) px of the dataset's frames, which get `dataset_crop`"
-    )
-    dataset_crop: int = Field(570, description="side (px) of the centre square cut from a dataset frame")
-    silhouette_size: int = Field(240, description="side (px) of the square silhouette after cropping")
+    work_size: int = Field(256, ge=32, description="longer side (px) of the working mask every frame is "
+                           "scaled to before thresholding (up for a low-resolution mask, down for a camera)")
+    silhouette_size: int = Field(240, description="side (px) of the square hand-centred silhouette")
     blur_kernel: int = Field(5, description="Gaussian blur kernel side (px, odd) before thresholding")
     threshold: int | None = Field(
         None, ge=0, le=255, description="fixed binary threshold (0..255); None = Otsu's threshold"
@@ -32,6 +30,21 @@ class PreprocessConfig(_Frozen):
         64, ge=0, le=255, description="floor (0..255) under Otsu's threshold, so that a dark, noisy, "
         "handless frame thresholds to black instead of to noise"
     )
+    min_hand_area: float = Field(0.004, ge=0, le=1, description="smallest hand: its component's share of "
+                                 "the frame's area (0..1); below it the frame has no hand")
+    hole_fill: float = Field(0.04, ge=0, description="holes of the hand smaller than this many squared palm radii "
+                             "are filled (the dataset's Ok rings enclose 0.1..0.5 r^2, a speck of skin-mask noise "
+                             "under 0.02)")
+    edge_tolerance: float = Field(0.012, ge=0, description="a hand this close to a frame edge (fraction of the "
+                                  "longer side) touches it")
+    bottom_prior: float = Field(1.5, ge=1, description="weight of the bottom edge's contact when choosing the "
+                                "edge the arm enters from")
+    palm_reach: float = Field(3.5, gt=0, description="the palm is the largest disc within this many largest-disc "
+                              "radii of the hand's far end (fingertips) from the arm's edge")
+    forearm_keep: float = Field(1.6, gt=0, description="the forearm is cut this many palm radii beyond the palm "
+                                "centre, perpendicular to the arm")
+    margin: float = Field(0.06, ge=0, lt=0.5, description="free border (fraction of the side) around the hand, "
+                          "except at the arm's cut, which lies on the bottom edge")
     bg_diff_threshold: int = Field(
         30, ge=0, le=255, description="background subtraction: grey-level difference (0..255) that counts "
         "as foreground"
@@ -55,19 +68,28 @@ class ModelConfig(_Frozen):
 
 
 class AugmentConfig(_Frozen):
-    """Random augmentations applied to 240 px training silhouettes (one draw per sample)."""
+    """`hsi.vision.training.augment.other_pipeline`: probabilities (0..1) of each transformation
+    of a real mask, drawn independently per sample (a mirror is always drawn with 1/2)."""
 
-    dihedral_p: float = Field(
-        0.25, ge=0, le=1, description="probability of one of the paper's rotations (rot90 cw/ccw, upside "
-        "down); the mirror is drawn separately with probability 0.5"
-    )
-    scale: tuple[float, float] = Field((0.6, 1.25), description="hand scale factor range")
-    shift: float = Field(0.2, ge=0, description="max translation as a fraction of the image side")
-    rotate_deg: float = Field(15.0, ge=0, description="max in-plane rotation (degrees) either way")
-    morph_p: float = Field(0.5, ge=0, le=1, description="probability of dilating or eroding (finger width)")
-    morph_max_px: int = Field(6, ge=0, description="largest dilate/erode kernel at 240 px")
-    ragged_p: float = Field(0.3, ge=0, le=1, description="probability of ragged edges and holes")
-    wrist_cut_p: float = Field(0.3, ge=0, le=1, description="probability of cutting the arm at a random height")
+    clean_p: float = Field(0.25, ge=0, le=1, description="share of real samples given exactly as captured")
+    tight_p: float = Field(0.3, ge=0, le=1, description="a region of interest the hand fills, arm cut under the wrist")
+    frame_p: float = Field(0.35, ge=0, le=1, description="the hand at another size (a fifth of the frame to all of "
+                           "it) in a frame of another aspect")
+    edge_p: float = Field(0.25, ge=0, le=1, description="the arm from the left, top or right edge")
+    wrist_cut_p: float = Field(0.12, ge=0, le=1, description="the arm already cut: a floating hand")
+    rotate_deg: float = Field(15.0, ge=0, description="max in-plane tilt (degrees) either way")
+    morph_p: float = Field(0.3, ge=0, le=1, description="thicker or thinner fingers (dilate/erode)")
+    ragged_p: float = Field(0.3, ge=0, le=1, description="ragged edges, small holes and specks")
+    holes_p: float = Field(0.3, ge=0, le=1, description="holes of every size (1..20 % of the hand)")
+    speckle_p: float = Field(0.25, ge=0, le=1, description="specks outside and pepper inside")
+    low_res_p: float = Field(0.3, ge=0, le=1, description="a 36..140 px mask, sometimes scaled up blocky")
+    texture_p: float = Field(0.12, ge=0, le=1, description="grey skin texture on a dark noisy background")
+
+    @classmethod
+    def none(cls) -> AugmentConfig:
+        """Mirror only: every other transformation off (the ablation's baseline)."""
+        return cls(clean_p=1.0, tight_p=0, frame_p=0, edge_p=0, wrist_cut_p=0, rotate_deg=0, morph_p=0,
+                   ragged_p=0, holes_p=0, speckle_p=0, low_res_p=0, texture_p=0)
 
 
 class TrainConfig(_Frozen):
@@ -83,13 +105,14 @@ class TrainConfig(_Frozen):
     weight_decay: float = Field(2e-4, ge=0, description="L2 weight decay")
     schedule: Literal["constant", "onecycle"] = "onecycle"
     batch_size: int = Field(64, ge=1)
-    epochs: int = Field(30, ge=1)
+    epochs: int = Field(36, ge=1)
     samples_per_epoch: int | None = Field(
-        4000, ge=1, description="training samples drawn per epoch (real, rendered and None together); "
+        5000, ge=1, description="training samples drawn per epoch (real, rendered and None together); "
         "None = one pass over the paper's 8-fold augmented training set"
     )
     rendered_fraction: float = Field(0.25, ge=0, lt=1, description="share of rendered silhouettes per epoch")
-    none_fraction: float = Field(0.08, ge=0, lt=1, description="share of generated None images per epoch")
+    none_fraction: float = Field(0.1, ge=0, lt=1, description="share of frames without a hand (or with a hand "
+                                 "mostly out of view) per epoch")
     val_fraction: float = Field(0.1, ge=0, lt=1, description="share of each class's frames kept for validation")
     test_fraction: float = Field(0.1, ge=0, lt=1, description="share of each class's frames held out for test")
     block_frames: int = Field(24, ge=1, description="length (frames) of the contiguous blocks of the split")
@@ -131,10 +154,9 @@ class TrainConfig(_Frozen):
 
     @classmethod
     def no_user_augment(cls) -> TrainConfig:
-        """Ablation: the fast recipe without the second-user augmentations (mirror and the paper's
-        rotations only), to judge their value on held-out blocks."""
-        return cls(name="no-user-augment", augment=AugmentConfig(
-            scale=(1.0, 1.0), shift=0.0, rotate_deg=0.0, morph_p=0.0, ragged_p=0.0, wrist_cut_p=0.0))
+        """Ablation: the fast recipe without the other-pipeline augmentations (mirror only), to
+        judge their value on the shift suites."""
+        return cls(name="no-user-augment", augment=AugmentConfig.none())
 
     @classmethod
     def no_render(cls) -> TrainConfig:
@@ -150,12 +172,31 @@ class TrainConfig(_Frozen):
         return presets[name]()
 
 
-class FilterConfig(_Frozen):
-    """Temporal filter over per-frame predictions (replaces the paper's 0.5 s throttle)."""
+class RejectConfig(_Frozen):
+    """When a frame gives no command (`hsi.vision.classifier`): abstaining costs a frame, a wrong
+    command costs the swarm. Calibrated on the validation blocks and the shift suites (see
+    `scripts/bench_vision.py`, the accuracy/coverage curve)."""
 
-    window: int = Field(5, ge=1, description="frames in the sliding window (5 frames = 167 ms at 30 fps)")
-    min_votes: int = Field(4, ge=1, description="frames of the window that must name the same label")
+    min_confidence: float = Field(0.7, ge=0, le=1, description="the most probable label's probability (0..1) "
+                                  "below which the frame abstains")
+    min_margin: float = Field(0.3, ge=0, le=1, description="least gap (0..1) between the two most probable labels")
+    max_second: float = Field(0.35, ge=0, description="a second blob at least this fraction of the hand's area: two "
+                              "hands, or a hand and a face: abstain")
+
+
+class FilterConfig(_Frozen):
+    """Temporal filter over per-frame predictions (replaces the paper's 0.5 s throttle), with
+    hysteresis: leaving a held gesture takes more evidence than entering one from no hand."""
+
+    window: int = Field(5, ge=1, description="frames in the sliding window to enter a gesture from no hand "
+                        "(5 frames = 167 ms at 30 fps)")
+    min_votes: int = Field(4, ge=1, description="frames of `window` that must name the gesture")
     min_confidence: float = Field(0.5, ge=0, le=1, description="mean confidence (0..1) of those votes")
+    switch_window: int = Field(6, ge=1, description="frames in the window to leave a held gesture for another")
+    switch_votes: int = Field(5, ge=1, description="frames of `switch_window` that must name the new gesture")
+    switch_confidence: float = Field(0.6, ge=0, le=1, description="mean confidence (0..1) of those votes")
+    release_window: int = Field(6, ge=1, description="frames in the window to let a held gesture go (no hand)")
+    release_votes: int = Field(5, ge=1, description="frames of `release_window` that must be None")
 
 
 class RenderConfig(_Frozen):

@@ -1,22 +1,29 @@
 """Temporal filter: noisy per-frame predictions in, one clean event per shown gesture out.
 
 The paper published a prediction every 0.5 s and still saw false gestures when the hand left the
-view or switched gestures (Section V). Here a label *dominates* when at least `min_votes` of the
-last `window` frames name it with a mean confidence of at least `min_confidence`. The filter holds
-the last dominant label; when a different label comes to dominate, the held label changes, and
-if the new one is a gesture (not "None") one event is emitted. So a gesture held for minutes
-gives one event, `Fist, C, Fist, C` gives four, and `Fist, (hand away), Fist` gives two; frames
-of a transition, which rarely agree with each other or with confidence, give none.
+view or switched gestures (Section V). Here the filter holds a label (initially "None") and
+changes it only on enough evidence, with hysteresis: the held label is sticky.
 
-Latency: the event comes `min_votes - 1` frame periods after the first frame that the classifier
-reads correctly (100 ms at 30 frames/s with the defaults:
-4 of 5 frames, mean confidence >= 0.5, chosen on the scripted bench of `hsi.vision.training.bench`: 3 of 4
-already gave false events there).
+| held | to | evidence needed (`FilterConfig` defaults) | event |
+|---|---|---|---|
+| None | gesture G | G in `min_votes` of the last `window` frames (4 of 5), mean confidence >= 0.5 | G |
+| gesture H | gesture G | G in `switch_votes` of the last `switch_window` (5 of 6), mean confidence >= 0.6 | G |
+| gesture H | None | None in `release_votes` of the last `release_window` (5 of 6) | none |
+
+So a gesture held for minutes gives one event, `Fist, C, Fist, C` gives four, `Fist, (hand
+away), Fist` gives two; a held gesture whose frames flicker to another label (or to None) for up
+to 4 frames in a row, or now and then, gives nothing; the frames of a transition, which rarely
+agree with each other or with confidence, give nothing. A rejected frame (`Prediction.gesture`
+"None") votes None.
+
+Latency from the first frame the classifier reads correctly: `min_votes - 1` frame periods when
+the hand comes into view (100 ms at 30 frames/s), `switch_votes - 1` when it changes gesture
+(133 ms). Chosen on the scripted bench of `hsi.vision.training.bench`, flicker cases included.
 """
 
 from __future__ import annotations
 
-from collections import Counter, deque
+from collections import deque
 
 from hsi.operator.eyes import Detection
 from hsi.vision.config import FilterConfig
@@ -26,31 +33,39 @@ class GestureFilter:
     """Feed one prediction per frame with `update`; it returns a `Detection` or None."""
 
     def __init__(self, cfg: FilterConfig = FilterConfig()) -> None:
-        if cfg.min_votes > cfg.window:
-            raise ValueError(f"min_votes ({cfg.min_votes}) cannot exceed window ({cfg.window})")
+        for votes, window, name in ((cfg.min_votes, cfg.window, "min_votes"),
+                                    (cfg.switch_votes, cfg.switch_window, "switch_votes"),
+                                    (cfg.release_votes, cfg.release_window, "release_votes")):
+            if votes > window:
+                raise ValueError(f"{name} ({votes}) cannot exceed its window ({window})")
         self.cfg = cfg
-        self._window: deque[tuple[str, float]] = deque(maxlen=cfg.window)
+        self._frames: deque[tuple[str, float]] = deque(maxlen=max(cfg.window, cfg.switch_window, cfg.release_window))
         self.held = "None"
 
     def reset(self) -> None:
-        self._window.clear()
+        self._frames.clear()
         self.held = "None"
 
-    def dominant(self) -> tuple[str, float] | None:
-        """(label, mean confidence) of the label dominating the window, or None."""
-        if not self._window:
-            return None
-        label, votes = Counter(lab for lab, _ in self._window).most_common(1)[0]
-        if votes < self.cfg.min_votes:
-            return None
-        conf = sum(c for lab, c in self._window if lab == label) / votes
-        return (label, conf) if conf >= self.cfg.min_confidence else None
+    def _support(self, label: str, window: int) -> tuple[int, float]:
+        """(votes for `label` in the last `window` frames, their mean confidence)."""
+        recent = list(self._frames)[-window:]
+        confs = [c for lab, c in recent if lab == label]
+        return len(confs), (sum(confs) / len(confs) if confs else 0.0)
 
     def update(self, label: str, confidence: float, t: float) -> Detection | None:
         """One frame's prediction at time `t` (s). Returns the event this frame triggers, if any."""
-        self._window.append((label, float(confidence)))
-        dom = self.dominant()
-        if dom is None or dom[0] == self.held:
+        self._frames.append((label, float(confidence)))
+        cfg = self.cfg
+        if label == self.held:
             return None
-        self.held = dom[0]
-        return None if dom[0] == "None" else Detection(dom[0], dom[1], t)
+        if label == "None":  # only a held gesture can be let go
+            if self._support("None", cfg.release_window)[0] >= cfg.release_votes:
+                self.held = "None"
+            return None
+        window, votes, conf = ((cfg.window, cfg.min_votes, cfg.min_confidence) if self.held == "None"
+                               else (cfg.switch_window, cfg.switch_votes, cfg.switch_confidence))
+        n, mean = self._support(label, window)
+        if n >= votes and mean >= conf:
+            self.held = label
+            return Detection(label, mean, t)
+        return None

@@ -1,18 +1,36 @@
-"""The one silhouette pipeline shared by training, evaluation and live inference.
+"""The one silhouette pipeline shared by training, evaluation and live inference: find the hand.
 
-Paper, Section III-A: dataset frames (640x576) are centre-cropped to 570x570, camera frames
-(640x480) to 480x480; both are scaled to 240x240, converted to greyscale, slightly blurred and
-binary-thresholded. The model then sees that 240 px silhouette scaled to its input size.
+    frame (H, W) or (H, W, 3) uint8 ──binarize_frame()──> mask, longer side `work_size`, {0, 255}
+                                    ──normalise()───────> (240, 240) hand-centred silhouette + HandGeometry
+                                    ──to_input()────────> (S, S) float32 in [0, 1]
 
-    frame (H, W) or (H, W, 3) uint8 ──silhouette()──> (240, 240) uint8 in {0, 255}
-                                    ──to_input()────> (S, S) float32 in [0, 1]
+`silhouette(frame)` and `preprocess(frame, S)` chain them; the classifier and every training
+sample go through exactly this code, so the model sees at run time what it saw in training.
 
-`BackgroundSubtractor` is the second way to get a silhouette from a camera: it remembers the
-empty scene and keeps what differs from it (as the dataset's author did), then hands the
-difference image to the same `silhouette()`.
+1. Mask (paper, Section III-A): greyscale, scaled so that the longer side is `work_size` px (a
+   low-resolution mask is scaled up smoothly here), 5x5 Gaussian blur, Otsu's threshold with a
+   floor (a dark, noisy, empty frame stays black). No centre crop: the hand may be anywhere.
+2. The hand: the largest connected component; every other component (speckle, a second blob)
+   is dropped but its size is recorded for the reject rule. No component of at least
+   `min_hand_area` of the frame: no hand, a black silhouette.
+3. Holes: judged by their area relative to the palm (r², r = the radius of the largest disc
+   inside the hand, from the distance transform): holes under `hole_fill` r² are filled (a
+   background model's or a skin mask's failures), larger ones kept (the `Ok` ring encloses
+   about 0.5..2 r²).
+4. Orientation: the frame edge the hand touches most is where the arm enters; the mask is turned
+   by a multiple of 90 degrees so that the arm comes from the bottom, as in the dataset.
+5. Forearm: cut perpendicular to the arm (palm centre -> where the hand touches its edge)
+   `forearm_keep` palm radii beyond the palm centre. A hand touching no edge keeps all of itself.
+6. Crop: the hand's bounding box padded to a square (the arm's cut on the bottom edge, `margin`
+   elsewhere), scaled to 240 x 240 and thresholded again.
+
+`BackgroundSubtractor` is the second way to get a mask from a camera: it remembers the empty
+scene and keeps what differs from it (as the dataset's author did), then normalises the same way.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -20,6 +38,23 @@ import numpy as np
 from hsi.vision.config import PreprocessConfig
 
 _DEFAULT = PreprocessConfig()
+EDGES = ("bottom", "left", "top", "right")  # np.rot90(mask, k) brings EDGES[k] to the bottom
+
+
+@dataclass(frozen=True)
+class HandGeometry:
+    """What the pipeline found in a frame; the reject rule reads it.
+
+    `found` False means no component reached `min_hand_area` (the silhouette is black).
+    Lengths are in palm radii, areas in fractions, so they do not depend on the frame's size."""
+
+    found: bool
+    area: float = 0.0  # hand component / frame area (before the forearm cut)
+    second: float = 0.0  # second-largest component / hand component (0 = nothing else)
+    edge: str | None = None  # where the arm enters (None: the hand touches no edge)
+    edges_touched: int = 0  # frame edges the hand touches (with more than a speck)
+    edge_gap: float = 0.0  # palm centre to the entry edge, in palm radii (1 = the palm is cut by it)
+    radius_px: float = 0.0  # palm radius in mask pixels
 
 
 def to_grey(frame: np.ndarray) -> np.ndarray:
@@ -41,14 +76,6 @@ def to_grey(frame: np.ndarray) -> np.ndarray:
     raise ValueError(f"expected a greyscale or BGR image, got an array of shape {frame.shape}")
 
 
-def centre_square(grey: np.ndarray, cfg: PreprocessConfig = _DEFAULT) -> np.ndarray:
-    """Centre square crop: 570 px for a dataset frame (576x640), the shorter side otherwise."""
-    h, w = grey.shape[:2]
-    side = cfg.dataset_crop if (h, w) == tuple(cfg.dataset_shape) else min(h, w)
-    y0, x0 = (h - side) // 2, (w - side) // 2
-    return grey[y0 : y0 + side, x0 : x0 + side]
-
-
 def binarize(grey: np.ndarray, cfg: PreprocessConfig = _DEFAULT) -> np.ndarray:
     """Blur then threshold a greyscale image: (H, W) uint8 -> (H, W) uint8 in {0, 255}."""
     k = cfg.blur_kernel
@@ -62,13 +89,115 @@ def binarize(grey: np.ndarray, cfg: PreprocessConfig = _DEFAULT) -> np.ndarray:
     return out
 
 
-def silhouette(frame: np.ndarray, cfg: PreprocessConfig = _DEFAULT) -> np.ndarray:
-    """Any frame -> (240, 240) uint8 silhouette in {0, 255} (white hand on black)."""
-    square = centre_square(to_grey(frame), cfg)
+def reduce(frame: np.ndarray, cfg: PreprocessConfig = _DEFAULT) -> np.ndarray:
+    """Halve a frame (area average, OpenCV's fast path) until one more halving would take its
+    longer side under `work_size`. Idempotent: training caches reduced dataset frames."""
+    if not isinstance(frame, np.ndarray) or frame.size == 0:
+        raise ValueError("expected a non-empty numpy image")
+    while max(frame.shape[:2]) >= 2 * cfg.work_size:
+        frame = cv2.resize(frame, (frame.shape[1] // 2, frame.shape[0] // 2), interpolation=cv2.INTER_AREA)
+    return frame
+
+
+def binarize_frame(frame: np.ndarray, cfg: PreprocessConfig = _DEFAULT) -> np.ndarray:
+    """Any frame -> binary mask, its longer side in [`work_size`, 2 `work_size`) px (aspect kept).
+
+    A large frame is halved (`reduce`); a small one is scaled up by an integer factor with linear
+    interpolation, so that a blocky low-resolution mask comes out with smooth edges after the blur."""
+    grey = to_grey(reduce(frame, cfg))
+    h, w = grey.shape
+    if max(h, w) < cfg.work_size:
+        f = -(-cfg.work_size // max(h, w))
+        grey = cv2.resize(grey, (w * f, h * f), interpolation=cv2.INTER_LINEAR)
+    return binarize(grey, cfg)
+
+
+def _no_hand(cfg: PreprocessConfig, area: float = 0.0) -> tuple[np.ndarray, HandGeometry]:
     s = cfg.silhouette_size
-    interp = cv2.INTER_AREA if square.shape[0] > s else cv2.INTER_LINEAR
-    small = cv2.resize(square, (s, s), interpolation=interp)  # (240, 240)
-    return binarize(small, cfg)
+    return np.zeros((s, s), np.uint8), HandGeometry(False, area)
+
+
+def normalise(mask: np.ndarray, cfg: PreprocessConfig = _DEFAULT) -> tuple[np.ndarray, HandGeometry]:
+    """Binary mask -> (240, 240) hand-centred silhouette in {0, 255} and what was found (steps 2-6
+    of the module docstring). Contours, not pixel labelling: a few hundred points, not 10^5 pixels."""
+    h, w = mask.shape
+    contours, hier = cv2.findContours((mask > 127).astype(np.uint8), cv2.RETR_CCOMP, cv2.CHAIN_APPROX_SIMPLE)
+    if not contours:
+        return _no_hand(cfg)
+    hier = hier[0]  # (N, 4): next, previous, first child, parent
+    outer = [i for i in range(len(contours)) if hier[i][3] < 0]
+    # polygon area through the boundary pixels' centres, plus the half pixel outside them
+    areas = np.array([cv2.contourArea(contours[i]) + 0.5 * len(contours[i]) for i in outer])
+    order = np.argsort(-areas, kind="stable")
+    hand_i, hand_area = outer[int(order[0])], float(areas[order[0]])
+    if hand_area < cfg.min_hand_area * h * w:
+        return _no_hand(cfg, hand_area / (h * w))
+    second = float(areas[order[1]] / hand_area) if len(outer) > 1 else 0.0
+
+    # the hand alone, every hole filled, on its bounding box with a 1 px black border
+    x, y, bw, bh = cv2.boundingRect(contours[hand_i])
+    off = (1 - x, 1 - y)
+    solid = np.zeros((bh + 2, bw + 2), np.uint8)
+    cv2.drawContours(solid, contours, hand_i, 1, cv2.FILLED, offset=off)
+    dist = cv2.distanceTransform(solid, cv2.DIST_L2, 5)  # the frame's border counts as background
+    r = max(float(dist.max()), 1.0)  # refined below once the arm's side is known
+    hand = solid
+    child = hier[hand_i][2]
+    while child >= 0:  # keep the holes of at least `hole_fill` r^2 (the Ok ring), fill the rest
+        if cv2.contourArea(contours[child]) >= cfg.hole_fill * r * r:
+            if hand is solid:
+                hand = solid.copy()
+            cv2.drawContours(hand, contours, child, 0, cv2.FILLED, offset=off)
+            cv2.drawContours(hand, contours, child, 1, 1, offset=off)  # the hole's rim is hand
+        child = hier[child][0]
+
+    # where the arm enters: the frame edge touched longest (more than a fingertip's worth)
+    # (within `edge_tolerance` of the side: masks often lose a pixel or two at the border)
+    tol = max(1, round(cfg.edge_tolerance * max(h, w)))
+    inner = solid[1:-1, 1:-1]
+    contact = [int(inner[-1].sum()) if y + bh > h - tol else 0, int(inner[:, 0].sum()) if x < tol else 0,
+               int(inner[0].sum()) if y < tol else 0, int(inner[:, -1].sum()) if x + bw > w - tol else 0]
+    touched = sum(c > 0.25 * r for c in contact)
+    contact[0] *= cfg.bottom_prior  # cameras mostly see the arm come from below
+    k = int(np.argmax(contact)) if max(contact) > 0.5 * r else None
+    if k:  # np.rot90 k times counter-clockwise brings EDGES[k] to the bottom
+        hand, dist = np.ascontiguousarray(np.rot90(hand, k)), np.rot90(dist, k)
+    hh, ww = hand.shape
+    # The palm: the largest disc within `palm_reach` largest-disc radii of the hand's far end
+    # (fingertips). A forearm that widens towards the camera can hold a bigger disc than the
+    # palm, but only farther from the fingers.
+    top = int(np.argmax(hand.any(axis=1))) if k is not None else 0
+    near = dist[: top + int(cfg.palm_reach * r) + 1] if k is not None else dist
+    cy, cx = np.unravel_index(int(np.argmax(near)), near.shape)
+    r = max(float(dist[cy, cx]), 1.0)
+    gap = (hh - 1 - cy) / r if k is not None else 0.0
+
+    if k is not None:  # cut the forearm across, parallel to the edge it enters from
+        hand[min(hh, cy + int(round(cfg.forearm_keep * r)) + 1) :] = 0
+    bx, by, cw, ch = cv2.boundingRect(hand)
+    if cw == 0 or ch == 0:
+        return _no_hand(cfg, hand_area / (h * w))
+    crop = hand[by : by + ch, bx : bx + cw]
+
+    # pad to a square: the arm's cut on the bottom edge, `margin` of the side elsewhere
+    side = int(np.ceil(max(ch, cw) * (1.0 + 2.0 * cfg.margin)))
+    top = side - ch if k is not None else (side - ch) // 2
+    left = (side - cw) // 2
+    square = cv2.copyMakeBorder(crop, top, side - ch - top, left, side - cw - left, cv2.BORDER_CONSTANT, value=0)
+    s = cfg.silhouette_size
+    out = cv2.resize(square * np.uint8(255), (s, s), interpolation=cv2.INTER_AREA if side > s else cv2.INTER_LINEAR)
+    _, out = cv2.threshold(out, 127, 255, cv2.THRESH_BINARY)
+    return out, HandGeometry(True, hand_area / (h * w), second, EDGES[k] if k is not None else None, touched, gap, r)
+
+
+def analyse(frame: np.ndarray, cfg: PreprocessConfig = _DEFAULT) -> tuple[np.ndarray, HandGeometry]:
+    """Any frame -> ((240, 240) silhouette, HandGeometry)."""
+    return normalise(binarize_frame(frame, cfg), cfg)
+
+
+def silhouette(frame: np.ndarray, cfg: PreprocessConfig = _DEFAULT) -> np.ndarray:
+    """Any frame -> (240, 240) uint8 hand-centred silhouette in {0, 255} (white hand on black)."""
+    return analyse(frame, cfg)[0]
 
 
 def to_input(sil: np.ndarray, size: int) -> np.ndarray:
@@ -78,9 +207,17 @@ def to_input(sil: np.ndarray, size: int) -> np.ndarray:
     return sil.astype(np.float32) * (1.0 / 255.0)
 
 
+def preprocess_with_geometry(frame: np.ndarray, size: int,
+                             cfg: PreprocessConfig = _DEFAULT) -> tuple[np.ndarray, HandGeometry]:
+    """Any frame -> (model input (size, size) float32 in [0, 1], HandGeometry). The classifier
+    calls this, every training sample goes through it (`preprocess`)."""
+    sil, geom = analyse(frame, cfg)
+    return to_input(sil, size), geom
+
+
 def preprocess(frame: np.ndarray, size: int, cfg: PreprocessConfig = _DEFAULT) -> np.ndarray:
     """Any frame -> model input (size, size) float32 in [0, 1]: `to_input(silhouette(frame))`."""
-    return to_input(silhouette(frame, cfg), size)
+    return preprocess_with_geometry(frame, size, cfg)[0]
 
 
 class BackgroundSubtractor:

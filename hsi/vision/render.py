@@ -30,6 +30,39 @@ _DEFAULT = RenderConfig()
 
 
 @dataclass(frozen=True)
+class Anatomy:
+    """The person: proportions relative to a typical hand (1 = the dataset's author, roughly)."""
+
+    finger_length: float = 1.0  # factor on every finger's and the thumb's length
+    finger_width: float = 1.0  # factor on every finger's and the thumb's width
+    spread_deg: float = 0.0  # extra fan (degrees) between extended fingers, index and pinky most
+    thumb_deg: float = 0.0  # extra outward angle (degrees) of an extended thumb
+    wrist_width: float = 1.0  # factor on the forearm's width
+
+
+@dataclass(frozen=True)
+class AnatomyRange:
+    """A box of anatomies, sampled uniformly: (low, high) per `Anatomy` field."""
+
+    finger_length: tuple[float, float]
+    finger_width: tuple[float, float]
+    spread_deg: tuple[float, float]
+    thumb_deg: tuple[float, float]
+    wrist_width: tuple[float, float]
+
+    def sample(self, rng: np.random.Generator) -> Anatomy:
+        return Anatomy(**{f: float(rng.uniform(*getattr(self, f))) for f in Anatomy.__dataclass_fields__})
+
+
+# Training draws from TRAIN_ANATOMY; UNSEEN_ANATOMY (long, thin, widely spread fingers, the thumb
+# far out, a broad wrist) lies outside it in every parameter and is only ever evaluated on.
+TRAIN_ANATOMY = AnatomyRange(finger_length=(0.8, 1.12), finger_width=(0.82, 1.25), spread_deg=(0.0, 12.0),
+                             thumb_deg=(0.0, 22.0), wrist_width=(0.75, 1.25))
+UNSEEN_ANATOMY = AnatomyRange(finger_length=(1.16, 1.3), finger_width=(0.66, 0.78), spread_deg=(14.0, 22.0),
+                              thumb_deg=(26.0, 40.0), wrist_width=(1.3, 1.45))
+
+
+@dataclass(frozen=True)
 class Pose:
     """Where and how the hand sits in the frame."""
 
@@ -40,9 +73,10 @@ class Pose:
     arm_deg: float = 0.0  # extra bend of the forearm relative to the hand
     spread: float = 1.0  # finger spread factor
     mirror: bool = False  # left hand
+    anatomy: Anatomy = Anatomy()
 
     @staticmethod
-    def random(rng: np.random.Generator, cfg: RenderConfig = _DEFAULT) -> Pose:
+    def random(rng: np.random.Generator, cfg: RenderConfig = _DEFAULT, anatomy: Anatomy | None = None) -> Pose:
         return Pose(
             x=float(rng.uniform(0.3, 0.7)),
             y=float(rng.uniform(0.62, 0.85)),
@@ -51,6 +85,7 @@ class Pose:
             arm_deg=float(rng.uniform(-20, 20)),
             spread=float(rng.uniform(0.6, 1.4)),
             mirror=bool(rng.random() < 0.5),
+            anatomy=anatomy or Anatomy(),
         )
 
 
@@ -117,7 +152,7 @@ def _arm(cv: _Canvas, pose: Pose) -> None:
     """Forearm from the wrist out past the frame edge (long enough for any pose)."""
     a = math.radians(pose.arm_deg)
     d = np.array([math.sin(a), -math.cos(a)])  # local direction, pointing away from the fingers
-    n = np.array([d[1], -d[0]])
+    n = np.array([d[1], -d[0]]) * pose.anatomy.wrist_width
     far = d * 12.0
     cv.poly([n * 0.42 + [0, 0.15], far + n * 0.6, far - n * 0.6, -n * 0.42 + [0, 0.15]])
 
@@ -129,22 +164,28 @@ def _palm(cv: _Canvas) -> None:
 
 def _draw_hand(cv: _Canvas, gesture: str, pose: Pose, rng: np.random.Generator | None) -> None:
     spec = _SPECS[gesture]
+    an = pose.anatomy
     _palm(cv)
     jit = (lambda s: float(rng.normal(0, s))) if rng is not None else (lambda s: 0.0)
-    for (bx, by, length, width), curl, fan in zip(_FINGERS, spec["curl"], spec["fan"]):
+    fan_out = (1.5, 0.5, -0.5, -1.5)  # index..pinky: how far each leans out when the hand spreads
+    for (bx, by, length, width), curl, fan, out in zip(_FINGERS, spec["curl"], spec["fan"], fan_out):
         curl = min(1.0, max(0.0, curl + abs(jit(0.08)) * (1 if curl < 0.5 else -1)))
-        proj = length * (1.0 - 0.82 * curl)  # curled towards the camera: a knuckle stub
-        ang = math.radians(fan * pose.spread + jit(3))
+        proj = length * an.finger_length * (1.0 - 0.82 * curl)  # curled towards the camera: a knuckle stub
+        extra = an.spread_deg * out / 1.5 if curl < 0.5 else 0.0
+        ang = math.radians(fan * pose.spread + extra + jit(3))
         tip = (bx - math.sin(ang) * proj, by + math.cos(ang) * proj)
-        cv.capsule((bx, by - 0.1), tip, width)
+        cv.capsule((bx, by - 0.1), tip, width * an.finger_width)
     t_ang, t_curl = spec["thumb"]
     bx, by, length, width = _THUMB
+    length, width = length * an.finger_length, width * an.finger_width
     if spec.get("ring"):
         # Ok: thumb and index touch in a ring on the index side of the hand.
-        cv.ring((-0.5, 1.08 + jit(0.03)), 0.3 * (1 + jit(0.05)), 0.17)
+        cv.ring((-0.5, 1.08 + jit(0.03)), 0.3 * (1 + jit(0.05)), 0.17 * an.finger_width)
         cv.capsule((bx, by), (-0.75, 0.85), width)
-        cv.capsule((-0.34, 0.85), (-0.35, 1.2), 0.2)
+        cv.capsule((-0.34, 0.85), (-0.35, 1.2), 0.2 * an.finger_width)
         return
+    if t_curl < 0.5:
+        t_ang += an.thumb_deg
     ang = math.radians(t_ang + jit(4))
     proj = length * (1.0 - 0.7 * t_curl)
     mid = (bx - math.sin(ang) * proj * 0.5, by + math.cos(ang) * proj * 0.5)
@@ -158,9 +199,10 @@ def _draw_c(cv: _Canvas, pose: Pose, rng: np.random.Generator | None) -> None:
     o = 1.0 + (float(rng.normal(0, 0.12)) if rng is not None else 0.0)  # openness
     cv.poly([(-0.1, 0.0), (0.45, 0.0), (0.6, 0.6), (0.55, 1.1), (0.3, 1.45), (-0.1, 1.5), (-0.2, 0.9)])
     top = [(0.2, 1.3), (-0.35, 1.45), (-0.85, 1.35), (-1.15, 1.15 + 0.05 * o), (-1.25, 0.95 + 0.1 * o)]
-    cv.polyline(top, 0.44)
+    w = pose.anatomy.finger_width
+    cv.polyline(top, 0.44 * w)
     thumb = [(0.0, 0.35), (-0.45, 0.2), (-0.85, 0.25), (-1.05, 0.38 - 0.08 * o)]
-    cv.polyline(thumb, 0.28)
+    cv.polyline(thumb, 0.28 * w)
 
 
 def render_pose(gesture: str, pose: Pose, rng: np.random.Generator | None = None,
@@ -214,6 +256,32 @@ def render(gesture: str, rng: np.random.Generator, cfg: RenderConfig = _DEFAULT)
     return _finish(render_pose(gesture, Pose.random(rng, cfg), rng, cfg), rng, cfg)
 
 
+def render_frame(gesture: str, rng: np.random.Generator, *, anatomy: Anatomy | None = None,
+                 shape: tuple[int, int] = (240, 320), edge_p: tuple[float, float, float, float] = (0.65, 0.15, 0.05, 0.15),
+                 scale: tuple[float, float] = (0.55, 2.0)) -> np.ndarray:
+    """A camera-like (H, W) frame of `gesture`: the arm enters from an edge (bottom, left, top,
+    right with probabilities `edge_p`), the hand at a random size (`scale`: 1 = palm width a
+    fifth of the shorter side, 2 = the hand fills the frame) and place."""
+    h, w = shape
+    side = min(h, w)
+    k = int(rng.choice(4, p=np.asarray(edge_p) / sum(edge_p)))
+    cfg = RenderConfig(size=side, supersample=1)
+    sc = float(rng.uniform(*scale))
+    pose = replace(Pose.random(rng, cfg, anatomy), scale=sc,
+                   y=float(rng.uniform(min(0.93, max(0.6, 0.42 * sc + 0.05)), 0.95)))
+    sq = np.ascontiguousarray(np.rot90(render_pose(gesture, pose, rng, cfg), -k))  # arm towards EDGES[k]
+    out = np.zeros(shape, np.uint8)
+    if h == w:
+        return sq
+    if w > h:  # the square sits at the arm's side, anywhere along a bottom or top arm
+        x0 = {1: 0, 3: w - side}.get(k, int(rng.integers(0, w - side + 1)))
+        out[:, x0 : x0 + side] = sq
+    else:
+        y0 = {0: h - side, 2: 0}.get(k, int(rng.integers(0, h - side + 1)))
+        out[y0 : y0 + side] = sq
+    return out
+
+
 def _off_frame(pose: Pose, rng: np.random.Generator) -> Pose:
     """Where a hand goes when it leaves: down through the bottom edge, or out at a side."""
     side = rng.random()
@@ -222,14 +290,15 @@ def _off_frame(pose: Pose, rng: np.random.Generator) -> Pose:
     return replace(pose, x=-0.35 if side < 0.8 else 1.35, y=pose.y + 0.1)
 
 
-def random_training_sample(rng: np.random.Generator, cfg: RenderConfig = _DEFAULT) -> tuple[np.ndarray, np.ndarray]:
+def random_training_sample(rng: np.random.Generator, cfg: RenderConfig = _DEFAULT,
+                           anatomy: Anatomy | None = None) -> tuple[np.ndarray, np.ndarray]:
     """A rendered training silhouette and its soft target: 50% a clean gesture, 25% a frame of a
     morph between two gestures, 25% a hand partly out of the frame (entering, leaving, partial)."""
     kind = rng.random()
     g = HAND_GESTURES[int(rng.integers(len(HAND_GESTURES)))]
-    pose = Pose.random(rng, cfg)
+    pose = Pose.random(rng, cfg, anatomy)
     if kind < 0.5:
-        return render(g, rng, cfg), one_hot(g)
+        return _finish(render_pose(g, pose, rng, cfg), rng, cfg), one_hot(g)
     if kind < 0.75:
         h = HAND_GESTURES[int(rng.integers(len(HAND_GESTURES)))]
         t = float(rng.uniform(0.0, 1.0))

@@ -15,10 +15,10 @@ from pathlib import Path
 import torch
 
 from hsi import GESTURES
-from hsi.vision.config import ModelConfig, PreprocessConfig
+from hsi.vision.config import ModelConfig, PreprocessConfig, RejectConfig
 from hsi.vision.model import SqueezeNet, build_model, fuse_batchnorm
 
-FORMAT = "hsi-gesture-squeezenet/1"
+FORMAT = "hsi-gesture-squeezenet/2"  # /2: the hand-centred pipeline; /1 files (centre crop) are refused
 WEIGHTS_DIR = Path(__file__).resolve().parents[2] / "weights"
 DEFAULT_WEIGHTS = WEIGHTS_DIR / "gesture_squeezenet.pt"
 ENV_VAR = "HSI_WEIGHTS"
@@ -37,8 +37,10 @@ def sha256(path: str | Path) -> str:
 
 
 def save_weights(model: SqueezeNet, path: str | Path, preprocess: PreprocessConfig, *,
+                 reject: RejectConfig = RejectConfig(), meta: dict | None = None,
                  dtype: torch.dtype = torch.float16) -> Path:
-    """Fuse a copy of `model` and write it to `path`; returns the path."""
+    """Fuse a copy of `model` (a no-op for an already fused one) and write it to `path`; `meta`
+    is a JSON-able dict stored with it (an adapted model names its base there). Returns the path."""
     import copy
 
     fused = fuse_batchnorm(copy.deepcopy(model).eval())
@@ -46,14 +48,14 @@ def save_weights(model: SqueezeNet, path: str | Path, preprocess: PreprocessConf
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     torch.save({"format": FORMAT, "labels": list(GESTURES), "model": model.cfg.model_dump(),
-                "preprocess": preprocess.model_dump(), "dtype": str(dtype).removeprefix("torch."),
-                "state_dict": state}, path)
+                "preprocess": preprocess.model_dump(), "reject": reject.model_dump(),
+                "dtype": str(dtype).removeprefix("torch."), "meta": meta or {}, "state_dict": state}, path)
     return path
 
 
-def load_weights(path: str | Path) -> tuple[SqueezeNet, PreprocessConfig]:
-    """(fused fp32 model in eval mode, its preprocessing config). `ValueError` with one line on a
-    missing, unreadable or foreign file."""
+def load_weights(path: str | Path) -> tuple[SqueezeNet, PreprocessConfig, RejectConfig]:
+    """(fused fp32 model in eval mode, its preprocessing config, its reject rule). `ValueError`
+    with one line on a missing, unreadable or foreign file."""
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"weights file not found: {path} (train with `hsi train` or pass --weights)")
@@ -61,12 +63,22 @@ def load_weights(path: str | Path) -> tuple[SqueezeNet, PreprocessConfig]:
         blob = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:  # torch raises many types for a corrupt file
         raise ValueError(f"{path}: not a readable weights file ({type(e).__name__})") from None
+    if isinstance(blob, dict) and blob.get("format") == "hsi-gesture-squeezenet/1":
+        raise ValueError(f"{path}: weights for the old centre-crop pipeline (format /1); retrain with `hsi train` "
+                         "or use the shipped weights")
     if not isinstance(blob, dict) or blob.get("format") != FORMAT:
         raise ValueError(f"{path}: not an hsi gesture weights file (expected format {FORMAT})")
     if tuple(blob["labels"]) != GESTURES:
         raise ValueError(f"{path}: labels {blob['labels']} differ from hsi.GESTURES {GESTURES}")
     cfg = ModelConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in blob["model"].items()})
     pre = PreprocessConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in blob["preprocess"].items()})
+    rej = RejectConfig(**blob.get("reject", {}))
     model = fuse_batchnorm(build_model(cfg).eval())
     model.load_state_dict({k: v.float() for k, v in blob["state_dict"].items()})
-    return model.eval(), pre
+    return model.eval(), pre, rej
+
+
+def read_meta(path: str | Path) -> dict:
+    """The `meta` dict stored with a weights file ({} for none)."""
+    blob = torch.load(Path(path), map_location="cpu", weights_only=True)
+    return blob.get("meta", {}) if isinstance(blob, dict) else {}

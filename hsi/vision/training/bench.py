@@ -1,9 +1,12 @@
-"""The filter's scripted bench: sequences with a transition between every pair of gestures.
+"""The filter's scripted bench: transitions between every pair of gestures, and flicker cases.
 
 A script is a list of (label, seconds). `play` drives any `Eyes` with it frame by frame; `score`
 matches the emitted events against the script: each gesture segment must produce exactly one event
 of its label while it is shown; anything else is a false event, a segment without one a missed
 event. Latency is measured from the segment's first frame (the hand starts to move) to its event.
+
+Flicker cases (`flicker_cases`, `FlickerSource`) hold a gesture while a few of its frames show
+something else (another gesture, no hand, a hand half out of view): still exactly one event.
 """
 
 from __future__ import annotations
@@ -92,4 +95,73 @@ def run_bench(make: callable, scripts: list[Script] | None = None) -> Score:
     for i, script in enumerate(scripts if scripts is not None else transition_scripts()):
         eyes = make(i)
         total = total.add(score(script, play(eyes, script)))
+    return total
+
+
+# --- flicker cases: a held gesture whose frames briefly show something else -------------------
+
+@dataclass(frozen=True)
+class Flicker:
+    """From `t` (s) on, `frames` consecutive frames (every `every`-th frame when `every` > 1,
+    `frames` of them) show `what` instead of the held gesture: another gesture's name, "black"
+    (the hand lost for a moment) or "partial" (the hand slid half out of view)."""
+
+    t: float
+    frames: int
+    what: str
+    every: int = 1
+
+
+FlickerCase = tuple[Script, list[Flicker]]
+
+
+def flicker_cases(gap_s: float = 0.5) -> list[FlickerCase]:
+    """Held gestures with 1-, 2- and 3-frame flickers, intermittent flicker, a lost hand and a
+    hand slipping half out; one with a real change after the flicker. Each held segment expects
+    exactly one event."""
+    n = ("None", gap_s)
+    return [
+        ([n, ("Palm", 2.0), n], [Flicker(gap_s + 0.8, 1, "Fist"), Flicker(gap_s + 1.4, 2, "Fist")]),
+        ([n, ("Peace", 2.0), n], [Flicker(gap_s + 1.0, 3, "Fist")]),
+        ([n, ("Fist", 2.0), n], [Flicker(gap_s + 0.6, 10, "C", every=3)]),
+        ([n, ("L", 2.0), n], [Flicker(gap_s + 1.0, 2, "black")]),
+        ([n, ("Ok", 2.0), n], [Flicker(gap_s + 1.0, 3, "partial")]),
+        ([n, ("C", 2.0), n], [Flicker(gap_s + 0.7, 2, "Ok"), Flicker(gap_s + 1.3, 2, "Palm")]),
+        ([n, ("Fist", 1.5), ("C", 1.5), n], [Flicker(gap_s + 0.7, 2, "C"), Flicker(gap_s + 2.2, 2, "Fist")]),
+    ]
+
+
+class FlickerSource:
+    """A frame source (`frame(shown, t)`, as `hsi.vision.eyes.VisionEyes` takes) that passes
+    `base` through except during the flickers, when `substitute(label)` gives another gesture's
+    frame."""
+
+    def __init__(self, base, flickers: list[Flicker], substitute, fps: float = 30.0) -> None:
+        self.base, self.substitute, self.fps = base, substitute, fps
+        self._at: dict[int, str] = {}
+        for f in flickers:
+            first = round(f.t * fps)
+            for i in range(f.frames):
+                self._at[first + i * f.every] = f.what
+
+    def frame(self, shown: str, t: float) -> np.ndarray:
+        img = self.base.frame(shown, t)
+        what = self._at.get(round(t * self.fps))
+        if what is None:
+            return img
+        if what == "black":
+            return np.zeros_like(img)
+        if what == "partial":  # slid down until about half of it is out of view
+            out = np.zeros_like(img)
+            h = img.shape[0]
+            out[h // 2 :] = img[: h - h // 2]
+            return out
+        return self.substitute(what)
+
+
+def run_flicker_bench(make, cases: list[FlickerCase] | None = None) -> Score:
+    """`make(i, flickers)` returns fresh eyes for case i whose frames flicker as given."""
+    total = Score()
+    for i, (script, flickers) in enumerate(cases if cases is not None else flicker_cases()):
+        total = total.add(score(script, play(make(i, flickers), script)))
     return total

@@ -46,3 +46,12 @@ def evaluate_heldout(clf: GestureClassifier, data_dir: str | Path | None = None,
     root, split = heldout_split(data_dir)
     samples = getattr(split, which)
     return evaluate_samples(clf, samples, f"{root} ({which} blocks)")
+
+
+def evaluate_frames(predict_batch, frames: list, labels: list[str], batch: int = 64) -> dict:
+    """Metrics of `predict_batch(frames) -> [label, ...]` on in-memory frames (a shift suite)."""
+    pred: list[str] = []
+    for i in range(0, len(frames), batch):
+        pred += list(predict_batch(frames[i : i + batch]))
+    m = confusion(labels, pred)
+    return {"n": len(labels), "accuracy": accuracy(m), "per_class": per_class(m), "confusion": m.tolist()}

@@ -1,13 +1,17 @@
 """Seeded, reproducible training of the gesture classifier; writes weights and a JSON manifest.
 
-Each epoch of the fast preset draws `samples_per_epoch` training silhouettes: real dataset frames
-(class-balanced, each through `random_augment`), rendered ones (with soft targets for transitions
-and partial hands, see `hsi.vision.render`) and generated None frames. The paper preset instead
-passes once per epoch over the paper's fixed 8-fold augmentation of every training frame.
+Every training sample is a *frame* that goes through `hsi.vision.preprocess.preprocess`, the very
+function the classifier calls at run time, so the model sees in training exactly what it will see
+live. Each epoch of the fast preset draws `samples_per_epoch` frames: real dataset frames
+(class-balanced; a share exactly as captured, the rest through `augment.other_pipeline`), rendered
+hands of varied anatomy (with soft targets for transitions and partial hands, see
+`hsi.vision.render`) and frames without a hand. The paper preset instead passes once per epoch over
+the paper's fixed 8-fold augmentation of every training frame.
 
 Validation uses the held-out validation blocks (no augmentation) plus a fixed rendered set; the
-test blocks are only evaluated at the end and recorded in the manifest. Training runs on
-`cfg.threads` torch threads (1 by default, leaving the other core free).
+test blocks are only evaluated at the end and recorded in the manifest, with the validation blocks
+through the shift suites of `hsi.vision.training.shift`. Training runs on `cfg.threads` torch
+threads (1 by default, leaving the other core free).
 """
 
 from __future__ import annotations
@@ -24,13 +28,13 @@ import torch.nn.functional as F
 
 from hsi import GESTURES
 from hsi.vision import render as R
-from hsi.vision.training.augment import dihedral, random_augment
-from hsi.vision.config import AugmentConfig, PreprocessConfig, TrainConfig
-from hsi.vision.dataset import Sample, find_data_dir, list_samples, none_silhouette
-from hsi.vision.training.data import load_silhouettes, split_blocks
-from hsi.vision.training.metrics import accuracy, confusion, per_class
+from hsi.vision.config import PreprocessConfig, TrainConfig
+from hsi.vision.dataset import Sample, find_data_dir, list_samples, read_image
 from hsi.vision.model import SqueezeNet, build_model, count_parameters
-from hsi.vision.preprocess import to_input
+from hsi.vision.preprocess import preprocess, reduce
+from hsi.vision.training.augment import binary, dihedral, none_frame, other_pipeline, partial
+from hsi.vision.training.data import split_blocks
+from hsi.vision.training.metrics import accuracy, confusion, per_class
 from hsi.vision.weights import save_weights, sha256
 
 K = len(GESTURES)
@@ -38,97 +42,128 @@ K = len(GESTURES)
 
 @dataclass
 class Data:
-    """Silhouettes (N, 240, 240) uint8 and integer labels of one split."""
+    """Frames (any sizes; dataset frames already `reduce`d, which the pipeline would do first
+    anyway) and integer labels of one split."""
 
-    images: np.ndarray
+    frames: list[np.ndarray]
     labels: np.ndarray
     samples: list[Sample] = field(default_factory=list)
 
 
-def _data(samples: list[Sample], pre: PreprocessConfig) -> Data:
-    return Data(load_silhouettes(samples, pre), np.array([GESTURES.index(s.label) for s in samples]), samples)
+def load_frames(samples: list[Sample], pre: PreprocessConfig = PreprocessConfig()) -> Data:
+    """The samples' images, reduced as the pipeline's first step reduces them."""
+    return Data([reduce(read_image(s.path), pre) for s in samples],
+                np.array([GESTURES.index(s.label) for s in samples], dtype=np.int64), samples)
 
 
 def rendered_set(n_per_class: int, seed: int) -> Data:
-    """A fixed set of clean renderings of every gesture (None = empty frame with specks)."""
+    """A fixed set of rendered camera frames of every hand gesture (training anatomies) and of
+    frames without a hand."""
     rng = np.random.default_rng(seed)
-    imgs, labels = [], []
+    frames, labels = [], []
     for i, g in enumerate(GESTURES):
         for _ in range(n_per_class):
-            imgs.append(R.render(g, rng))
+            frames.append(R.render_frame(g, rng, anatomy=R.TRAIN_ANATOMY.sample(rng)) if g != "None" else none_frame(rng))
             labels.append(i)
-    return Data(np.stack(imgs), np.array(labels))
+    return Data(frames, np.array(labels, dtype=np.int64))
 
 
-def to_batch(sils: list[np.ndarray] | np.ndarray, size: int) -> torch.Tensor:
-    """Silhouettes -> (B, 1, size, size) float tensor."""
-    return torch.from_numpy(np.stack([to_input(s, size) for s in sils])[:, None])
+def model_inputs(frames: list[np.ndarray], size: int, pre: PreprocessConfig) -> np.ndarray:
+    """Frames -> (B, 1, size, size) float32 through the shared pipeline (as the classifier does)."""
+    if not frames:
+        return np.zeros((0, 1, size, size), np.float32)
+    return np.stack([preprocess(f, size, pre) for f in frames])[:, None]
 
 
 @torch.no_grad()
-def predict_probs(model: SqueezeNet, sils: np.ndarray, size: int, batch: int = 256) -> np.ndarray:
-    """(N, 240, 240) silhouettes -> (N, K) probabilities."""
+def predict_probs(model: SqueezeNet, frames: list[np.ndarray], size: int, pre: PreprocessConfig,
+                  batch: int = 256) -> np.ndarray:
+    """Frames -> (N, K) probabilities."""
     model.eval()
-    out = [F.softmax(model(to_batch(sils[i : i + batch], size)), dim=1).numpy() for i in range(0, len(sils), batch)]
+    out = [F.softmax(model(torch.from_numpy(model_inputs(frames[i : i + batch], size, pre))), dim=1).numpy()
+           for i in range(0, len(frames), batch)]
     return np.concatenate(out) if out else np.zeros((0, K), np.float32)
 
 
-def evaluate(model: SqueezeNet, data: Data, size: int) -> dict:
+def evaluate(model: SqueezeNet, data: Data, size: int, pre: PreprocessConfig) -> dict:
     """Accuracy, per-class precision/recall and the confusion matrix of `model` on `data`."""
     if len(data.labels) == 0:
         return {"accuracy": None, "n": 0}
-    pred = predict_probs(model, data.images, size).argmax(1)
+    pred = predict_probs(model, data.frames, size, pre).argmax(1)
     m = confusion([GESTURES[i] for i in data.labels], [GESTURES[i] for i in pred])
     return {"accuracy": accuracy(m), "n": int(len(data.labels)), "per_class": per_class(m),
             "confusion": m.tolist()}
 
 
-def stress_set(data: Data, seed: int = 777) -> Data:
-    """`data` as a second user might show it: each image once through `random_augment` (scale,
-    position, small rotation, finger width, ragged edges, wrist cut; no 90-degree rotations),
-    seeded. Evaluating on it judges the second-user augmentations on held-out blocks."""
-    rng = np.random.default_rng(seed)
-    cfg = AugmentConfig(dihedral_p=0.0)
-    return Data(np.stack([random_augment(x, rng, cfg) for x in data.images]) if len(data.labels) else data.images,
-                data.labels, data.samples)
+def _soft(gesture: str, visible: float) -> np.ndarray:
+    """A hand mostly out of view is None, mostly in view the gesture, a blend in between."""
+    w = float(np.clip((visible - 0.35) / 0.45, 0.0, 1.0))
+    return w * R.one_hot(gesture) + (1.0 - w) * R.one_hot("None")
 
 
 class Sampler:
-    """Draws one epoch's training batches (silhouettes + soft targets), deterministic per seed."""
+    """Draws one epoch of training frames with soft targets; deterministic per seed. `sample()`
+    returns (frame, target); `epoch()` returns the model inputs, computed by `model_inputs`."""
 
-    def __init__(self, cfg: TrainConfig, train: Data, rng: np.random.Generator) -> None:
-        self.cfg, self.train, self.rng = cfg, train, rng
+    def __init__(self, cfg: TrainConfig, train: Data, rng: np.random.Generator,
+                 pre: PreprocessConfig = PreprocessConfig()) -> None:
+        self.cfg, self.train, self.rng, self.pre = cfg, train, rng, pre
         self.by_class = [np.nonzero(train.labels == k)[0] for k in range(K)]
         self.hand_classes = [k for k in range(K) if len(self.by_class[k])]
 
-    def _real(self) -> tuple[np.ndarray, np.ndarray]:
+    def _pick(self) -> tuple[int, np.ndarray]:
         k = self.hand_classes[int(self.rng.integers(len(self.hand_classes)))]
-        i = self.by_class[k][int(self.rng.integers(len(self.by_class[k])))]
-        return random_augment(self.train.images[i], self.rng, self.cfg.augment), R.one_hot(GESTURES[k])
+        return k, self.train.frames[self.by_class[k][int(self.rng.integers(len(self.by_class[k])))]]
 
-    def _none(self) -> tuple[np.ndarray, np.ndarray]:
-        return none_silhouette(self.rng), R.one_hot("None")
+    def real(self) -> tuple[np.ndarray, np.ndarray]:
+        k, frame = self._pick()
+        if self.rng.random() < self.cfg.augment.clean_p:
+            return frame, R.one_hot(GESTURES[k])
+        return other_pipeline(binary(frame), self.rng, self.cfg.augment), R.one_hot(GESTURES[k])
 
-    def _rendered(self) -> tuple[np.ndarray, np.ndarray]:
-        img, target = R.random_training_sample(self.rng)
-        if self.rng.random() < 0.5:  # a second, lighter pass: mirror, finger width, edges
-            img = random_augment(img, self.rng, self.cfg.augment.model_copy(update={
-                "scale": (0.9, 1.1), "shift": 0.05, "rotate_deg": 5.0, "dihedral_p": self.cfg.augment.dihedral_p / 2}))
+    def none(self) -> tuple[np.ndarray, np.ndarray]:
+        if self.hand_classes and self.rng.random() < 0.3:  # a real hand sliding out of view
+            k, frame = self._pick()
+            img, visible = partial(binary(frame), self.rng)
+            if self.rng.random() < 0.3:
+                img = np.ascontiguousarray(np.rot90(img, int(self.rng.integers(1, 4))))
+            return img, _soft(GESTURES[k], visible)
+        return none_frame(self.rng), R.one_hot("None")
+
+    def rendered(self) -> tuple[np.ndarray, np.ndarray]:
+        rng, anatomy = self.rng, R.TRAIN_ANATOMY.sample(self.rng)
+        if rng.random() < 0.55:
+            g = R.HAND_GESTURES[int(rng.integers(len(R.HAND_GESTURES)))]
+            img, target = R.render_frame(g, rng, anatomy=anatomy), R.one_hot(g)
+        else:  # transitions and partial hands, with soft targets
+            img, target = R.random_training_sample(rng, anatomy=anatomy)
+            if rng.random() < 0.25:
+                img = np.ascontiguousarray(np.rot90(img, int(rng.integers(1, 4))))
+        if rng.random() < 0.4:
+            img = other_pipeline(img, rng, self.cfg.augment.model_copy(update={"tight_p": 0.15, "frame_p": 0.15,
+                                                                               "edge_p": 0.0, "wrist_cut_p": 0.05}))
         return img, target
 
-    def epoch(self) -> list[tuple[np.ndarray, np.ndarray]]:
-        cfg = self.cfg
+    def sample(self, kind: str) -> tuple[np.ndarray, np.ndarray]:
+        return {"real": self.real, "none": self.none, "rendered": self.rendered}[kind]()
+
+    def epoch(self) -> tuple[np.ndarray, np.ndarray]:
+        """(inputs (N, 1, S, S) float32, soft targets (N, K) float32), shuffled."""
+        cfg, size = self.cfg, self.cfg.model.input_size
         if cfg.samples_per_epoch is None or cfg.augment is None:  # the paper: every fixed variant once
-            items = [(dihedral(self.train.images[i], d), R.one_hot(GESTURES[self.train.labels[i]]))
+            items = [(dihedral(self.train.frames[i], d), R.one_hot(GESTURES[self.train.labels[i]]))
                      for i in range(len(self.train.labels)) for d in range(8)]
-            items += [self._none() for _ in range(int(len(items) * cfg.none_fraction))]
+            items += [(none_frame(self.rng), R.one_hot("None")) for _ in range(int(len(items) * cfg.none_fraction))]
         else:
             n = cfg.samples_per_epoch
             n_none, n_rend = int(n * cfg.none_fraction), int(n * cfg.rendered_fraction)
-            items = ([self._none() for _ in range(n_none)] + [self._rendered() for _ in range(n_rend)]
-                     + [self._real() for _ in range(n - n_none - n_rend)])
+            kinds = ["none"] * n_none + ["rendered"] * n_rend + ["real"] * (n - n_none - n_rend)
+            items = [self.sample(k) for k in kinds]
         order = self.rng.permutation(len(items))
-        return [items[i] for i in order]
+        x = np.concatenate([model_inputs([items[i][0] for i in order[j : j + 256]], size, self.pre)
+                            for j in range(0, len(order), 256)])
+        y = np.stack([items[i][1] for i in order]).astype(np.float32)
+        return x, y
 
 
 def _optimizer(cfg: TrainConfig, model: SqueezeNet) -> torch.optim.Optimizer:
@@ -139,9 +174,11 @@ def _optimizer(cfg: TrainConfig, model: SqueezeNet) -> torch.optim.Optimizer:
 
 def train(cfg: TrainConfig, *, data_dir: str | Path | None = None, out: str | Path | None = "weights",
           weights_name: str = "gesture_squeezenet.pt", manifest_name: str = "manifest.json",
-          pre: PreprocessConfig = PreprocessConfig(), progress: bool = True, log=print) -> dict:
+          pre: PreprocessConfig = PreprocessConfig(), progress: bool = True, log=print,
+          shift_suites: bool = True) -> dict:
     """Train with `cfg`; write `out/weights_name` and `out/manifest_name` (unless `out` is None).
-    Returns the manifest dict."""
+    Returns the manifest dict. `shift_suites` adds the validation blocks through every shift suite
+    to the manifest (a minute or two)."""
     t_start = time.perf_counter()
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
@@ -151,14 +188,14 @@ def train(cfg: TrainConfig, *, data_dir: str | Path | None = None, out: str | Pa
     split = split_blocks(list_samples(root), val_fraction=cfg.val_fraction, test_fraction=cfg.test_fraction,
                          block_frames=cfg.block_frames, guard_frames=cfg.guard_frames)
     log(f"data {root}: train {len(split.train)}, val {len(split.val)}, test {len(split.test)} frames")
-    train_d, val_d, test_d = _data(split.train, pre), _data(split.val, pre), _data(split.test, pre)
+    train_d, val_d, test_d = load_frames(split.train, pre), load_frames(split.val, pre), load_frames(split.test, pre)
     rend_d = rendered_set(30, seed=cfg.seed + 1000)
     size = cfg.model.input_size
     model = build_model(cfg.model)
     opt = _optimizer(cfg, model)
-    sampler = Sampler(cfg, train_d, rng)
+    sampler = Sampler(cfg, train_d, rng, pre)
     first = sampler.epoch()
-    steps_per_epoch = (len(first) + cfg.batch_size - 1) // cfg.batch_size
+    steps_per_epoch = (len(first[0]) + cfg.batch_size - 1) // cfg.batch_size
     sched = (torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=cfg.lr, total_steps=steps_per_epoch * cfg.epochs,
                                                  pct_start=0.2)
              if cfg.schedule == "onecycle" else None)
@@ -172,13 +209,12 @@ def train(cfg: TrainConfig, *, data_dir: str | Path | None = None, out: str | Pa
     with Progress(*columns, disable=not progress, transient=False) as bar:
         task = bar.add_task("train", total=steps_per_epoch * cfg.epochs, epoch=f"1/{cfg.epochs}", loss=0.0, val="-")
         for epoch in range(cfg.epochs):
-            items = first if epoch == 0 else sampler.epoch()
+            xs, ys = first if epoch == 0 else sampler.epoch()
             model.train()
             losses = []
-            for b in range(0, len(items), cfg.batch_size):
-                chunk = items[b : b + cfg.batch_size]
-                x = to_batch([c[0] for c in chunk], size)  # (B, 1, S, S)
-                y = torch.from_numpy(np.stack([c[1] for c in chunk]))  # (B, K) soft targets
+            for b in range(0, len(xs), cfg.batch_size):
+                x = torch.from_numpy(xs[b : b + cfg.batch_size])  # (B, 1, S, S)
+                y = torch.from_numpy(ys[b : b + cfg.batch_size])  # (B, K) soft targets
                 y = y * (1 - cfg.label_smoothing) + cfg.label_smoothing / K
                 loss = -(y * F.log_softmax(model(x), dim=1)).sum(1).mean()
                 opt.zero_grad(set_to_none=True)
@@ -188,17 +224,18 @@ def train(cfg: TrainConfig, *, data_dir: str | Path | None = None, out: str | Pa
                     sched.step()
                 losses.append(loss.item())
                 bar.update(task, advance=1, loss=float(np.mean(losses[-50:])))
-            v = evaluate(model, val_d, size)
-            r = evaluate(model, rend_d, size)
+            v = evaluate(model, val_d, size, pre)
+            r = evaluate(model, rend_d, size, pre)
             history.append({"epoch": epoch + 1, "loss": float(np.mean(losses)), "val_accuracy": v["accuracy"],
                             "rendered_accuracy": r["accuracy"]})
             vs = f"{v['accuracy']:.3f}" if v["accuracy"] is not None else "-"
             bar.update(task, epoch=f"{epoch + 1}/{cfg.epochs}", val=f"{vs} rendered {r['accuracy']:.3f}")
             if not progress:
                 log(f"epoch {epoch + 1}/{cfg.epochs} loss {np.mean(losses):.4f} val {vs} rendered {r['accuracy']:.3f}")
+    train_seconds = time.perf_counter() - t_start
 
     result = {
-        "format": "hsi-gesture-manifest/1",
+        "format": "hsi-gesture-manifest/2",
         "preset": cfg.name,
         "labels": list(GESTURES),
         "input_size": size,
@@ -211,17 +248,23 @@ def train(cfg: TrainConfig, *, data_dir: str | Path | None = None, out: str | Pa
             "split": "contiguous blocks of frame numbers",
             "train_frames": len(split.train), "val_frames": len(split.val), "test_frames": len(split.test),
             "val_blocks": _ranges(split.val), "test_blocks": _ranges(split.test),
-            "generated": "None frames (black, black + Gaussian noise) and rendered silhouettes (hsi.vision.render)",
+            "generated": "frames without a hand (black, noise, blobs), real hands sliding out of view, rendered "
+                         "hands of varied anatomy (hsi.vision.render.TRAIN_ANATOMY)",
         },
-        "val": evaluate(model, val_d, size),
-        "test": evaluate(model, test_d, size),
-        "rendered": evaluate(model, rend_d, size),
-        "val_second_user_stress": evaluate(model, stress_set(val_d), size),
+        "val": evaluate(model, val_d, size, pre),
+        "test": evaluate(model, test_d, size, pre),
+        "rendered": evaluate(model, rend_d, size, pre),
         "history": history,
-        "train_seconds": round(time.perf_counter() - t_start, 1),
+        "train_seconds": round(train_seconds, 1),
         "torch": torch.__version__,
         "python": platform.python_version(),
     }
+    if shift_suites and split.val:
+        from hsi.vision.training.shift import real_suites
+
+        suites = real_suites(split.val, seed=cfg.seed + 99)
+        result["val_shift"] = {s.name: evaluate(model, Data(s.frames, np.array([GESTURES.index(g) for g in s.labels])),
+                                                size, pre)["accuracy"] for s in suites}
     result["val_per_class_accuracy"] = {k: v["recall"] for k, v in result["val"].get("per_class", {}).items()
                                         if v["support"] > 0}
     if out is not None:
