@@ -175,7 +175,7 @@ def adapt_cmd(
     steps: int = typer.Option(300, min=1, help="fine-tuning steps"),
     data: Optional[Path] = typer.Option(None, help="the dataset, for replay and the before/after check on its test "
                                         "blocks (default: $HSI_DATA or ../shared/datasets/silhouettes if present)"),
-    threads: int = typer.Option(2, min=1, help="torch threads"),
+    threads: int = typer.Option(1, min=1, help="torch threads (one is fastest on a shared 2-core machine)"),
     seed: int = typer.Option(0, help="seed of the split, augmentation and fine-tuning"),
 ) -> None:
     """Teach the classifier your hand: a few seconds (about 40 frames) per gesture, any subset of
@@ -200,7 +200,7 @@ def adapt_cmd(
             user = collect_video(arg, labels)
         elif kind == "camera":
             from hsi.vision.dataset import label_of
-            from hsi.vision.sources import open_source
+            from hsi.sources import open_source
 
             names = [g.strip() for g in gestures.split(",")] if gestures else list(GESTURES[:-1])
             classes = [label_of(g) for g in names]

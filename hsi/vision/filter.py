@@ -24,9 +24,17 @@ the hand comes into view (100 ms at 30 frames/s), `switch_votes - 1` when it cha
 from __future__ import annotations
 
 from collections import deque
+from typing import NamedTuple
 
-from hsi.operator.eyes import Detection
 from hsi.vision.config import FilterConfig
+
+
+class Detection(NamedTuple):
+    """One gesture event as the eyes emit it (`hsi.vision.eyes`)."""
+
+    gesture: str  # one of hsi.GESTURES, never "None"
+    confidence: float  # 0..1
+    t: float  # s, on the operator's clock: when the event was emitted
 
 
 class GestureFilter:

@@ -137,7 +137,7 @@ def read_label_file(path: str | Path) -> list[tuple[float, float, str]]:
 
 def collect_video(video: str | Path, labels: str | Path) -> UserFrames:
     """A video and its label file (`read_label_file`); frames outside every span are ignored."""
-    from hsi.vision.sources import SourceError, open_source
+    from hsi.sources import SourceError, open_source
 
     spans = read_label_file(labels)
     by_label: dict[str, list[np.ndarray]] = {}
