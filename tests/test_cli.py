@@ -76,6 +76,7 @@ def test_invalid_config_values_are_one_line_errors(tmp_path, edit, message):
 COMMANDS = {
     "run": "--transport", "world": "--wait", "robot": "--ros2-odom", "operator": "--source", "track": "--calib",
     "hub": "--listen", "status": "--duration", "train": "--preset", "eval": "--weights", "classify": "--json",
+    "adapt": "--labels",
 }
 
 

@@ -44,7 +44,7 @@ class Prediction:
     confidence: float  # probability of `raw`, 0..1
     probs: dict[str, float]  # every label's probability, summing to 1
     raw: str = ""  # the model's most probable label, before the reject rule
-    reason: str | None = None  # why a hand's label was rejected (table above); None if accepted
+    reason: str | None = None  # why there is no command (table above); None if accepted or the model says None
 
 
 def reject_reason(p: np.ndarray, geom: HandGeometry, cfg: RejectConfig) -> str | None:
@@ -117,6 +117,6 @@ class GestureClassifier:
     def _prediction(self, p: np.ndarray, geom: HandGeometry) -> Prediction:
         i = int(p.argmax())
         raw = GESTURES[i]
-        reason = reject_reason(p, geom, self.reject) if i != _NONE else None
+        reason = "no_hand" if not geom.found else reject_reason(p, geom, self.reject) if i != _NONE else None
         return Prediction("None" if reason or i == _NONE else raw, float(p[i]),
                           {g: float(v) for g, v in zip(GESTURES, p)}, raw, reason)
