@@ -5,9 +5,9 @@ pipeline, the reject rule's accuracy/coverage curve, the temporal filter on tran
     python scripts/bench_vision.py [--weights FILE] [--data DIR] [--json-out FILE] [--quick]
     python scripts/bench_vision.py --before-code DIR   # (re)measure the "before" column, see below
 
-Prints tables and writes JSON (default runs/vision/bench.json). Latency: median of >= 200 batch-1
-frames after warm-up, one torch thread; "predict" is the whole `GestureClassifier.predict`
-(pipeline + network + reject rule) on a camera-sized frame.
+Prints tables and writes JSON (default runs/vision/bench.json). Latency: batch 1, one torch thread,
+the lowest of five medians of 60 calls (the machine is shared); "predict" is the whole
+`GestureClassifier.predict` (pipeline + network + reject rule) on a frame of the size named.
 
 "before" = the code and weights before issue 7 (commit 2e82d55: centre crop, no hand finding,
 no reject rule) judged on the very same suite frames; it was measured with `--before-code` on a
@@ -48,14 +48,19 @@ OLD_FILTER = FilterConfig(switch_window=5, switch_votes=4, switch_confidence=0.5
 
 
 def _median_ms(fn, n: int) -> float:
+    """The lowest of five medians of n/5 timed calls each (after warm-up): on a machine shared with
+    other jobs the quietest stretch is the closest to the cost of the call itself."""
     for _ in range(20):
         fn()
-    ts = []
-    for _ in range(n):
-        t = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t)
-    return float(np.median(ts) * 1e3)
+    medians = []
+    for _ in range(5):
+        ts = []
+        for _ in range(max(1, n // 5)):
+            t = time.perf_counter()
+            fn()
+            ts.append(time.perf_counter() - t)
+        medians.append(np.median(ts))
+    return float(min(medians) * 1e3)
 
 
 # --- accuracy --------------------------------------------------------------------------------------
@@ -189,7 +194,7 @@ def adapt_bench(clf: GestureClassifier, split, threads: int = 2) -> dict:
                          "held_out_user_after": m["held_out_user_frames"]["after"],
                          "subject_test_before": m["subject_test_blocks"]["before"],
                          "subject_test_after": m["subject_test_blocks"]["after"],
-                         "subject_drop_points": m["subject_test_blocks"]["drop_points"]}
+                         "subject_drop_points": m["subject_test_blocks"]["accuracy_drop_points"]}
     torch.set_num_threads(1)
     return out
 
@@ -289,7 +294,7 @@ def print_tables(res: dict) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    con = Console()
+    con = Console(width=190)
     t = Table(title="held-out blocks of the training subject (raw argmax; commands after the reject rule)")
     for c in ("split", "n", "accuracy %", *GESTURES[:-1], "command right %", "abstained %", "command wrong %"):
         t.add_column(c, justify="right")
@@ -337,7 +342,7 @@ def print_tables(res: dict) -> None:
         t.add_row(name, f"{a['wall_s']:.1f} ({a['torch_threads']} thr)", _pct(a["suite_before"]["accuracy"]),
                   _pct(a["suite_after"]["accuracy"]),
                   f"{_pct(a['held_out_user_before'].get('accuracy'))} -> {_pct(a['held_out_user_after'].get('accuracy'))}",
-                  f"{_pct(a['subject_test_before'])} -> {_pct(a['subject_test_after'])}")
+                  f"{_pct(a['subject_test_before']['accuracy'])} -> {_pct(a['subject_test_after']['accuracy'])}")
     con.print(t)
 
     t = Table(title="speed and size (one torch thread)")
@@ -381,7 +386,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     t0 = time.perf_counter()
-    res: dict = {"machine": f"{platform.processor() or platform.machine()}, torch {torch.__version__}",
+    import os
+
+    res: dict = {"machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}",
+                 "load_average_at_start": os.getloadavg(),
                  "weights": str(clf.path), "weights_bytes": clf.path.stat().st_size, "input_size": clf.input_size,
                  "reject": clf.reject.model_dump(), "filter": {}}
     res["heldout"] = heldout(clf, split)
@@ -401,6 +409,7 @@ def main(argv: list[str] | None = None) -> int:
         res["adapt"] = adapt_bench(clf, split)
         res["hsi_run"] = hsi_run_wall_times(args.data, repeats=1)
     res["bench_seconds"] = round(time.perf_counter() - t0, 1)
+    res["load_average_at_end"] = os.getloadavg()
     print_tables(res)
     out = Path(args.json_out)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -63,7 +63,8 @@ def eval_cmd(
     png: Path = typer.Option(Path("runs/vision/confusion.png"), help="where to save the confusion matrix PNG"),
     json_out: bool = typer.Option(False, "--json", help="print the metrics as JSON instead of tables"),
 ) -> None:
-    """Per-class precision/recall and the confusion matrix of the classifier on labelled images."""
+    """Per-class precision/recall and the confusion matrix of the classifier on labelled images
+    (the model's own labels), and what the reject rule makes of them."""
     from hsi.vision.dataset import DatasetError
     from hsi.vision.training.evaluate import evaluate_folder, evaluate_heldout
 
@@ -95,6 +96,8 @@ def eval_cmd(
         t.add_row(lab, f"{v['precision']:.3f}", f"{v['recall']:.3f}", str(v["support"]))
     con.print(t)
     con.print(format_confusion(m), highlight=False)
+    con.print(f"with the reject rule: {100 * report['abstained']:.1f} % of frames give no command, "
+              f"{100 * report['command_wrong']:.1f} % a wrong one")
     for e in report.get("errors", []):
         typer.echo(f"error: {e}", err=True)
     con.print(f"confusion matrix saved to {png}")
@@ -226,7 +229,8 @@ def adapt_cmd(
     typer.echo(json.dumps({"weights": str(out), "manifest": str(out.with_suffix(".json")),
                            "seconds": manifest["seconds"],
                            "held_out_before": h["before"].get("accuracy"), "held_out_after": h["after"].get("accuracy"),
-                           "subject_test_before": subj["before"], "subject_test_after": subj["after"]}))
+                           "subject_test_before": (subj["before"] or {}).get("accuracy"),
+                           "subject_test_after": (subj["after"] or {}).get("accuracy")}))
 
 
 def register(app: typer.Typer) -> None:

@@ -177,7 +177,7 @@ class RejectConfig(_Frozen):
     command costs the swarm. Calibrated on the validation blocks and the shift suites (see
     `scripts/bench_vision.py`, the accuracy/coverage curve)."""
 
-    min_confidence: float = Field(0.7, ge=0, le=1, description="the most probable label's probability (0..1) "
+    min_confidence: float = Field(0.8, ge=0, le=1, description="the most probable label's probability (0..1) "
                                   "below which the frame abstains")
     min_margin: float = Field(0.3, ge=0, le=1, description="least gap (0..1) between the two most probable labels")
     max_second: float = Field(0.35, ge=0, description="a second blob at least this fraction of the hand's area: two "

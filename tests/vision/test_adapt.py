@@ -45,7 +45,7 @@ def test_adapt_writes_weights_and_a_manifest(adapted):
     for when in ("before", "after"):
         assert m["held_out_user_frames"][when]["n"] == 6
         assert 0 <= m["held_out_user_frames"][when]["accuracy"] <= 1
-    assert m["subject_test_blocks"]["before"] is not None  # the dataset is on this machine
+    assert m["subject_test_blocks"]["before"]["n"] > 200  # the dataset is on this machine: its test blocks
     assert "training blocks" in m["replay"]
 
 

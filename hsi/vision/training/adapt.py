@@ -254,13 +254,16 @@ def _accuracy(clf: GestureClassifier, held: dict[str, list]) -> dict:
             "accepted_accuracy": float(np.mean(acc)) if acc else None}
 
 
-def _subject_test(clf: GestureClassifier, data_dir) -> float | None:
+def _subject_test(clf: GestureClassifier, data_dir) -> dict | None:
+    """The dataset's test blocks (the training subject's unseen frames): raw accuracy, and the
+    shares of frames without a command and with a wrong one; None without the dataset."""
     try:
         from hsi.vision.training.evaluate import evaluate_heldout
 
-        return evaluate_heldout(clf, data_dir, "test")["accuracy"]
+        r = evaluate_heldout(clf, data_dir, "test")
     except DatasetError:
         return None
+    return {"n": r["n"], "accuracy": r["accuracy"], "abstained": r["abstained"], "command_wrong": r["command_wrong"]}
 
 
 def adapt(user: UserFrames, *, out: str | Path, weights: str | Path | None = None, cfg: AdaptConfig = AdaptConfig(),
@@ -355,8 +358,8 @@ def adapt(user: UserFrames, *, out: str | Path, weights: str | Path | None = Non
         "classes_not_given": [g for g in HANDS if g not in train_f],
         "held_out_user_frames": {"before": before, "after": after},
         "subject_test_blocks": {"before": subject_before, "after": subject_after,
-                                "drop_points": None if subject_before is None or subject_after is None
-                                else round(100 * (subject_before - subject_after), 2)},
+                                "accuracy_drop_points": None if subject_before is None or subject_after is None
+                                else round(100 * (subject_before["accuracy"] - subject_after["accuracy"]), 2)},
         "replay": replay_what,
         "fine_tuned": f"last {cfg.trainable_fires} Fire modules + classifier, {cfg.steps} steps of {cfg.batch_size}",
         "config": cfg.__dict__,

@@ -102,30 +102,36 @@ def run_bench(make: callable, scripts: list[Script] | None = None) -> Score:
 
 @dataclass(frozen=True)
 class Flicker:
-    """From `t` (s) on, `frames` consecutive frames (every `every`-th frame when `every` > 1,
-    `frames` of them) show `what` instead of the held gesture: another gesture's name, "black"
-    (the hand lost for a moment) or "partial" (the hand slid half out of view)."""
+    """From `t` (s) on, `frames` bursts of `run` consecutive frames, a burst every `every` frames
+    (`every` 1 and `run` 1: `frames` frames in a row), show `what` instead of the held gesture:
+    another gesture's name, "black" (the hand lost for a moment) or "partial" (the hand slid half
+    out of view)."""
 
     t: float
     frames: int
     what: str
     every: int = 1
+    run: int = 1
 
 
 FlickerCase = tuple[Script, list[Flicker]]
 
 
 def flicker_cases(gap_s: float = 0.5) -> list[FlickerCase]:
-    """Held gestures with 1-, 2- and 3-frame flickers, intermittent flicker, a lost hand and a
-    hand slipping half out; one with a real change after the flicker. Each held segment expects
-    exactly one event."""
+    """Held gestures with 1- to 4-frame flickers to another gesture, intermittent flicker (one
+    frame in three, two in three), the hand lost for two frames, the hand slipping half out for 3-4
+    frames; one with a real change after the flicker. Each held segment expects exactly one event."""
     n = ("None", gap_s)
     return [
         ([n, ("Palm", 2.0), n], [Flicker(gap_s + 0.8, 1, "Fist"), Flicker(gap_s + 1.4, 2, "Fist")]),
         ([n, ("Peace", 2.0), n], [Flicker(gap_s + 1.0, 3, "Fist")]),
+        ([n, ("Palm", 2.0), n], [Flicker(gap_s + 1.0, 4, "Fist")]),
         ([n, ("Fist", 2.0), n], [Flicker(gap_s + 0.6, 10, "C", every=3)]),
+        ([n, ("Palm", 2.0), n], [Flicker(gap_s + 0.6, 5, "Fist", every=3, run=2)]),  # F F P F F P ...
+        ([n, ("Peace", 2.0), n], [Flicker(gap_s + 0.6, 5, "C", every=3, run=2)]),
         ([n, ("L", 2.0), n], [Flicker(gap_s + 1.0, 2, "black")]),
         ([n, ("Ok", 2.0), n], [Flicker(gap_s + 1.0, 3, "partial")]),
+        ([n, ("Palm", 2.0), n], [Flicker(gap_s + 1.0, 4, "partial")]),
         ([n, ("C", 2.0), n], [Flicker(gap_s + 0.7, 2, "Ok"), Flicker(gap_s + 1.3, 2, "Palm")]),
         ([n, ("Fist", 1.5), ("C", 1.5), n], [Flicker(gap_s + 0.7, 2, "C"), Flicker(gap_s + 2.2, 2, "Fist")]),
     ]
@@ -142,7 +148,8 @@ class FlickerSource:
         for f in flickers:
             first = round(f.t * fps)
             for i in range(f.frames):
-                self._at[first + i * f.every] = f.what
+                for j in range(f.run):
+                    self._at[first + i * f.every + j] = f.what
 
     def frame(self, shown: str, t: float) -> np.ndarray:
         img = self.base.frame(shown, t)

@@ -13,8 +13,11 @@ from hsi.vision.training.metrics import accuracy, confusion, per_class
 
 
 def evaluate_samples(clf: GestureClassifier, samples: list[Sample], source: str, batch: int = 64) -> dict:
-    """Metrics dict: accuracy, per_class, confusion (rows true), n, errors (unreadable files)."""
-    true, pred, errors = [], [], []
+    """Metrics dict of the model's own labels (before the reject rule): accuracy, per_class,
+    confusion (rows true), n, errors (unreadable files); and what the reject rule makes of them:
+    `abstained` (share of frames without a command) and `command_wrong` (share commanding another
+    gesture)."""
+    true, pred, cmds, errors = [], [], [], []
     for i in range(0, len(samples), batch):
         imgs, labs = [], []
         for s in samples[i : i + batch]:
@@ -24,10 +27,15 @@ def evaluate_samples(clf: GestureClassifier, samples: list[Sample], source: str,
             except ValueError as e:
                 errors.append(str(e))
         true += labs
-        pred += [p.gesture for p in clf.predict_batch(imgs)]
+        preds = clf.predict_batch(imgs)
+        pred += [p.raw for p in preds]
+        cmds += [p.gesture for p in preds]
     m = confusion(true, pred)
+    n = max(1, len(true))
     return {"source": source, "n": len(true), "accuracy": accuracy(m), "per_class": per_class(m),
-            "confusion": m.tolist(), "errors": errors}
+            "confusion": m.tolist(), "errors": errors,
+            "abstained": sum(c == "None" and t != "None" for c, t in zip(cmds, true)) / n,
+            "command_wrong": sum(c not in (t, "None") for c, t in zip(cmds, true)) / n}
 
 
 def evaluate_folder(clf: GestureClassifier, root: str | Path) -> dict:
