@@ -78,6 +78,7 @@ COMMANDS = {
     "hub": "--listen", "status": "--duration", "train": "--preset", "eval": "--weights", "classify": "--json",
     "console": "--record", "replay": "--speed",
     "keys": "init",
+    "adapt": "--labels",
 }
 
 

@@ -26,9 +26,9 @@ def eyes_view(eyes, t: float, shown: str | None) -> EyesView | None:
     filt = getattr(eyes, "filter", None)
     if last is not None and filt is not None:
         _frame, p, shown_then = last
-        candidate, votes = filt.tally()
+        candidate, votes, needed, window = filt.tally()
         return EyesView(stamp=t, probs={g: round(float(v), 4) for g, v in p.probs.items()}, predicted=p.gesture,
-                        candidate=candidate, votes=votes, needed=filt.cfg.min_votes, window=filt.cfg.window,
+                        candidate=candidate, votes=votes, needed=needed, window=window,
                         held=filt.held, shown=shown_then or "")
     if hasattr(eyes, "_last"):  # label eyes: what the hand shows is what they see
         label = shown or "None"

@@ -31,7 +31,7 @@ import numpy as np
 
 from hsi import GESTURES
 from hsi.sources import read_image
-from hsi.vision.augment import affine
+from hsi.vision.shapes import affine
 from hsi.vision.config import FilterConfig, PreprocessConfig, RenderConfig
 from hsi.vision.dataset import DatasetError, Sample, list_samples, none_silhouette
 from hsi.vision.filter import Detection, GestureFilter
