@@ -3,10 +3,11 @@
 zenoh 1.10 denies silently: a denied ``put`` returns normally and nothing is delivered. Its only
 report is a TRACE line per decision from ``zenoh::net::routing::interceptor::access_control``,
 written by the Rust side to stdout. So `SecureHub` runs the router in a child process
-(`hsi.security.router`) and reads that stream on a thread: `DenialCounter` parses it, counts
+(`hsi.security.router`) that reads that stream itself: `DenialCounter` parses it, counts
 denials by role (the certificate common name of the offending session), and logs them at a
-bounded rate. The process that owns the hub serves the count on ``Keys.hub_denied`` for
-``hsi status`` (`serve_denials`).
+bounded rate; the child reports the counts to its parent a few times a second (`DenialTotals`),
+so a flood of denials costs the router's process, not the hub's owner. The process that owns
+the hub serves the count on ``Keys.hub_denied`` for ``hsi status`` (`serve_denials`).
 
 The lines it reads, zenoh 1.10.2 (ANSI colours stripped)::
 
@@ -18,7 +19,13 @@ The lines it reads, zenoh 1.10.2 (ANSI colours stripped)::
 
 A permission table (printed when a key expression is first seen on a session) is a
 description, not a decision: it is skipped. Every other "unauthorized" line is one message
-denied. Each decision costs the hub a formatted line on a pipe; `scripts/bench_security.py`
+denied: a message the session sent (ingress), or one the hub withheld from it (egress, e.g. the
+news of a subscriber that a role which may not publish there asked about).
+
+What never reaches the hub cannot be counted: a zenoh publisher sends only while it knows of a
+matching subscriber, and the hub tells a role only of the subscribers it may publish to, so a
+forbidden publication is often dropped in the offender's own session. The count is of attempts
+that reached the hub; in normal operation it is zero (tested). Each decision costs the hub a formatted line on a pipe; `scripts/bench_security.py`
 measures what that costs under a flood. A zenoh version that words these lines differently
 fails `tests/security/test_secure_bus.py`, which counts real denials.
 """
@@ -88,8 +95,18 @@ class DenialCounter:
 
     def feed(self, raw: bytes) -> Denial | None:
         """One line of the router's stdout; returns the denial it reports, if any."""
-        if b"access_control" not in raw or (b"Using cached" in raw and b" is authorized" in raw):
-            return None  # the bulk of the stream: allowed messages
+        if b"access_control" not in raw:
+            return None
+        if (i := raw.find(b"Using cached result: ")) >= 0:  # the bulk: one line per message routed
+            zid, _, tail = raw[i + 21:].rstrip().partition(b" is ")
+            if not tail.startswith(b"unauthorized to "):
+                return None
+            what_flow, _, key = tail[16:].rpartition(b" on ")
+            what, _, flow = what_flow.rpartition(b" (")
+            denial = Denial(self._roles.get(zid.decode("ascii", "replace"), "?"), what.decode("utf-8", "replace"),
+                            flow.rstrip(b")").decode("ascii", "replace"), key.decode("utf-8", "replace")[:200])
+            self._count(denial)
+            return denial
         line = _ANSI.sub(b"", raw).decode("utf-8", "replace")
         if m := _TABLE.search(line):
             self._table_left[m["thread"]] = TABLE_LINES
@@ -144,6 +161,27 @@ class DenialCounter:
             }
 
 
+class DenialTotals:
+    """The counts the router process last reported (`DenialCounter.snapshot`), in the hub's owner."""
+
+    def __init__(self) -> None:
+        self._snapshot = DenialCounter().snapshot()
+
+    def update(self, snapshot: dict) -> None:
+        self._snapshot = snapshot
+
+    @property
+    def total(self) -> int:
+        return self._snapshot["total"]
+
+    @property
+    def by_role(self) -> Counter[str]:
+        return Counter(self._snapshot["by_role"])
+
+    def snapshot(self) -> dict:
+        return dict(self._snapshot)
+
+
 class HubError(ConnectionError):
     """The secure hub's router did not start (one-line message)."""
 
@@ -161,7 +199,7 @@ class SecureHub:
         self.folder, self.listen = Path(folder), list(listen)
         self.robots = robots_in(self.folder) if robots is None else sorted(robots)
         self.config = hub_config(self.folder, self.listen, zenoh_acl(self.robots, keys, ros2))
-        self.denials = DenialCounter()
+        self.denials = DenialTotals()
         self.zid: str | None = None
         self._start_timeout_s = start_timeout_s
         self._proc: subprocess.Popen | None = None
@@ -194,21 +232,17 @@ class SecureHub:
     def _read(self) -> None:  # on the reader thread, until the child's stdout closes
         out = self._proc.stdout
         for raw in iter(out.readline, b""):
-            if not self._ready.is_set():
-                if raw.startswith(b"READY "):
-                    self.zid = raw[6:].decode().strip()
-                    self._ready.set()
-                    continue
-                if raw.startswith(b"FAILED "):
-                    self._failure = raw[7:].decode("utf-8", "replace").strip()
-                    self._ready.set()
-                    continue
-            try:
-                self.denials.feed(raw)
-            except Exception as e:  # a line we misread must never stop the counting
-                log.debug("unparsed hub line (%s): %r", e, raw[:200])
-            if b" ERROR " in raw or b" WARN " in raw:
-                log.warning("hub: %s", _ANSI.sub(b"", raw).decode("utf-8", "replace").strip())
+            if raw.startswith(b"READY "):
+                self.zid = raw[6:].decode().strip()
+                self._ready.set()
+            elif raw.startswith(b"FAILED "):
+                self._failure = raw[7:].decode("utf-8", "replace").strip()
+                self._ready.set()
+            elif raw.startswith(b"DENIALS "):
+                try:
+                    self.denials.update(json.loads(raw[8:]))
+                except ValueError:
+                    log.debug("unreadable denial report: %r", raw[:200])
 
     async def close(self) -> None:
         """Idempotent: stops the router (closing its stdin), at most ~5 s."""

@@ -115,8 +115,9 @@ async def open_client(folder: Path, role: str, connect: list[str], *, wait_s: fl
 
 async def open_secure_node_bus(folder: Path, keys: Keys, *, role: str, hub: bool, listen: list[str] | None,
                                connect: list[str] | None, wait_s: float) -> Bus:
-    """This process's session in the secure profile (see the module's docstring)."""
-    if not hub:
+    """This process's session in the secure profile (see the module's docstring). A hub process
+    given ``connect`` and no ``listen`` (``hsi world --connect tls/HUB``) is a client of that hub."""
+    if not hub or (connect and not listen):
         return await open_client(folder, role, connect or [DEFAULT_SECURE_ENDPOINT], wait_s=wait_s)
     listen = listen or [DEFAULT_SECURE_ENDPOINT]
     the_hub, hub_bus = await start_hub(folder, listen, keys)

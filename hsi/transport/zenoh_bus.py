@@ -12,13 +12,19 @@ import json
 import logging
 import re
 import socket
+import threading
+from collections import Counter, deque
 from pathlib import Path
 
 import zenoh
 
-from hsi.transport.base import Bus
+from hsi.transport.base import Bus, count
 
 log = logging.getLogger("hsi.transport")
+
+HANDOFF = 4096
+"""Samples of one subscription waiting for the event loop; beyond, the oldest is dropped (and
+counted as overflow): what a flood can make a process hold is bounded."""
 
 
 def free_port() -> int:
@@ -105,11 +111,36 @@ class ZenohBus(Bus):
         pub.put(payload)
 
     def _subscribe(self, key_expr: str, deliver) -> callable:
-        loop = self._loop
+        # Samples wait for the loop in a bounded hand-off, drained in batches: one loop callback
+        # per batch, not per sample. A flood faster than the loop drains loses its oldest
+        # samples here (counted as overflow) instead of growing the loop's queue without bound.
+        loop, stats = self._loop, self.stats
+        pending: deque[tuple[str, bytes]] = deque()
+        lock = threading.Lock()
+        state = {"scheduled": False, "dropped": Counter()}
+
+        def drain() -> None:  # on the loop's thread
+            with lock:
+                items = list(pending)
+                pending.clear()
+                state["scheduled"] = False
+                dropped, state["dropped"] = state["dropped"], Counter()
+            for key, n in dropped.items():
+                count(stats.overflow, key, n)
+            for key, payload in items:
+                deliver(key, payload)
 
         def on_sample(sample: zenoh.Sample) -> None:  # on a zenoh thread
+            item = (str(sample.key_expr), sample.payload.to_bytes())
+            with lock:
+                if len(pending) >= HANDOFF:
+                    state["dropped"][pending.popleft()[0]] += 1
+                pending.append(item)
+                if state["scheduled"]:
+                    return
+                state["scheduled"] = True
             try:
-                loop.call_soon_threadsafe(deliver, str(sample.key_expr), sample.payload.to_bytes())
+                loop.call_soon_threadsafe(drain)
             except RuntimeError:  # the loop closed under us: the sample has nowhere to go
                 pass
 

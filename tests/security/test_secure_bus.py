@@ -81,23 +81,40 @@ async def test_a_robot_cannot_speak_for_another_robot_or_the_operator(folders, h
             await b.close()
 
 
+async def reported(status, done, within_s=3.0) -> dict:
+    """The hub's denial report as the status role reads it, once ``done(report)`` (the router
+    process reports its counts a few times a second)."""
+    deadline = asyncio.get_running_loop().time() + within_s
+    while True:
+        [reply] = await status.query(K.hub_denied, timeout_s=2.0)
+        report = json.loads(reply)
+        if done(report) or asyncio.get_running_loop().time() > deadline:
+            return report
+        await asyncio.sleep(0.1)
+
+
 async def test_the_status_role_reads_the_denial_count_from_the_hub(folders, hub):
     tb = folders[0]
     own, status, tracker = session(tb, "hub", hub), session(tb, "status", hub), session(tb, "tracker", hub)
+    console = session(tb, "console", hub)
     try:
         serve_denials(own, K, hub)
-        await asyncio.sleep(0.2)
-        tracker.put(K.gesture, GestureEvent(gesture="Palm", stamp=0, seq=0))  # the tracker may only publish odometry
+        # A publisher sends only while it knows of a subscriber; the console's hsi/** is one that
+        # every role may know of (zenoh drops what nobody it may know of subscribes to locally,
+        # and then nothing reaches the hub to be denied or counted).
+        console.subscribe({"hsi/**": lambda key, payload: payload})
         await asyncio.sleep(0.3)
-        [reply] = await status.query(K.hub_denied, timeout_s=2.0)
-        report = json.loads(reply)
+        tracker.put(K.gesture, GestureEvent(gesture="Palm", stamp=0, seq=0))  # the tracker may only publish odometry
+        report = await reported(status, lambda r: r["total"] >= 1)
         assert report["total"] == 1 and report["by_role"] == {"tracker": 1}
         status.put(K.state(0), RobotState(robot=0, stamp=0, mode="moving", cohesion_step=0, spacing=0.6, waypoint=0, x=0, y=0))
-        await asyncio.sleep(0.3)
-        [reply] = await status.query(K.hub_denied, timeout_s=2.0)
-        assert json.loads(reply)["by_role"] == {"tracker": 1, "status": 1}  # status is read only
+        report = await reported(status, lambda r: r["total"] >= 2)
+        # status is read only: its put is denied, and so is telling it of the console's subscription
+        # (an egress declare_subscriber: the hub withholds it from a role that may not publish)
+        assert report["by_role"]["tracker"] == 1 and report["by_role"]["status"] >= 1, report
+        assert report["last"]["role"] == "status"
     finally:
-        for b in (own, status, tracker):
+        for b in (own, status, tracker, console):
             await b.close()
 
 

@@ -88,7 +88,7 @@ async def test_status_shows_what_the_hub_denied_by_role(keys, processes):
     endpoint = f"tls/127.0.0.1:{free_port()}"
     hub = processes("hub", "--listen", endpoint, "--secure", str(tb))
     assert hub.stdout.readline().startswith("hub: listening")
-    robot1 = None
+    robot1 = console = None
     for _ in range(50):
         try:
             robot1 = ZenohBus(client_config(tb, "robot-1", [endpoint]))
@@ -96,15 +96,18 @@ async def test_status_shows_what_the_hub_denied_by_role(keys, processes):
         except ConnectionError:
             await asyncio.sleep(0.2)
     assert robot1 is not None
+    console = ZenohBus(client_config(tb, "console", [endpoint]))  # a subscriber robot-1 may know of
+    console.subscribe({"hsi/**": lambda key, payload: payload})
     try:
-        await asyncio.sleep(0.3)
+        await asyncio.sleep(0.5)
         for i in range(4):
             robot1.put(K.gesture, GestureEvent(gesture="Peace", stamp=i, seq=i))
             robot1.put(K.cmd_vel(0), CmdVel(robot=0, stamp=i, v=0.2, omega=0.0))
             robot1.put(K.odom(0), Odom(robot=0, stamp=i, x=1.0, y=1.0, theta=0.0))
-        await asyncio.sleep(0.5)
+        await asyncio.sleep(0.8)
     finally:
         await robot1.close()
+        await console.close()
     p = await asyncio.to_thread(hsi, "status", "--connect", endpoint, "--secure", str(tb), "--duration", "0.5")
     assert p.returncode == 0, p.stderr
     line = [x for x in p.stdout.splitlines() if x.startswith("hub denied")]
