@@ -15,7 +15,6 @@ in an operator's sequence is fetched from the log at most once a second); any me
 from __future__ import annotations
 
 import logging
-import time
 
 from hsi.clock import Clock
 from hsi.config import AgentParams
@@ -159,7 +158,8 @@ async def fetch_log(bus: Bus, keys: Keys, timeout_s: float, robot: int) -> Gestu
 MAX_APPLIED = 4096
 """Gesture events an agent remembers as applied (to tell repeats); beyond, the oldest half goes."""
 FETCH_EVERY_S = 1.0
-"""Wall seconds between two fetches of the gesture log for a gap: a flood of gaps cannot stall the agent."""
+"""Seconds (the run's clock) between two fetches of the gesture log for a gap: a flood of gaps
+cannot stall the agent."""
 
 
 def bounded(applied: GestureLog, limit: int | None = None) -> GestureLog:
@@ -193,15 +193,15 @@ async def run_agent(
     if len(applied):
         log.info("robot %d joined late: replayed the gesture log, now %s, cohesion step %d", me, agent.mode.value, agent.cohesion_step)
         agent.last_cause = "joined"
-    last_published, published_at, next_fetch = None, -float("inf"), 0.0
+    last_published, published_at, next_fetch = None, -float("inf"), -float("inf")  # (times on the run's clock)
 
     def publish_state() -> None:
         """On every change of mode or cohesion; a new refusal count at most once a second."""
         nonlocal last_published, published_at
         key = (agent.mode, agent.cohesion_step, agent.spacing)
         refusals_changed = agent.gate.total_refused != (last_published[3] if last_published else 0)
-        if key != (last_published or (None,))[:3] or refusals_changed and time.monotonic() - published_at >= 1.0:
-            last_published, published_at = (*key, agent.gate.total_refused), time.monotonic()
+        if key != (last_published or (None,))[:3] or refusals_changed and clock.now() - published_at >= 1.0:
+            last_published, published_at = (*key, agent.gate.total_refused), clock.now()
             bus.put(keys.state(me), agent.state(clock.now()))
 
     def command(stamp: float, v: float, omega: float) -> None:
@@ -224,8 +224,8 @@ async def run_agent(
                 if not applied.is_new(msg):
                     continue  # replayed already, or a repeat
                 applied = bounded(applied)
-                if (lost := applied.gap(msg)) and time.monotonic() >= next_fetch:  # fetch the lost events, apply in order
-                    next_fetch = time.monotonic() + FETCH_EVERY_S
+                if (lost := applied.gap(msg)) and clock.now() >= next_fetch:  # fetch the lost events, apply in order
+                    next_fetch = clock.now() + FETCH_EVERY_S
                     served = await fetch_log(bus, keys, join_timeout_s, me)
                     found = [e for e in served.in_order() if e.source == msg.source and e.seq in lost]
                     if len(found) < len(lost):
