@@ -111,7 +111,7 @@ def classify_cmd(
     json_out: bool = typer.Option(False, "--json", help='one JSON object per image: {"path", "gesture", "confidence"}'),
 ) -> None:
     """Name the gesture in each image. Unreadable files: one error line each, exit code 1 at the end."""
-    from hsi.vision.dataset import iter_images, read_image
+    from hsi.sources import iter_images, read_image
 
     clf = _load_classifier(weights)
     files: list[Path] = []
@@ -202,7 +202,7 @@ def adapt_cmd(
                 raise AdaptError("a video: source needs --labels FILE (lines 'START_S END_S LABEL')")
             user = collect_video(arg, labels)
         elif kind == "camera":
-            from hsi.vision.dataset import label_of
+            from hsi.sources import label_of
             from hsi.sources import open_source
 
             names = [g.strip() for g in gestures.split(",")] if gestures else list(GESTURES[:-1])

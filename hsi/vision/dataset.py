@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from hsi import GESTURES
-from hsi.sources import frame_number, iter_images, label_from_path, label_of, read_image  # noqa: F401 (re-exported)
+from hsi.sources import frame_number, iter_images, label_from_path, read_image
 from hsi.vision.config import PreprocessConfig
 from hsi.vision.preprocess import binarize
 

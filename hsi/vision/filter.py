@@ -50,10 +50,6 @@ class GestureFilter:
         self._frames: deque[tuple[str, float]] = deque(maxlen=max(cfg.window, cfg.switch_window, cfg.release_window))
         self.held = "None"
 
-    def reset(self) -> None:
-        self._frames.clear()
-        self.held = "None"
-
     def _support(self, label: str, window: int) -> tuple[int, float]:
         """(votes for `label` in the last `window` frames, their mean confidence)."""
         recent = list(self._frames)[-window:]

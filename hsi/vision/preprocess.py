@@ -232,10 +232,6 @@ class BackgroundSubtractor:
         self._bg: np.ndarray | None = None
         self._n = 0
 
-    @property
-    def ready(self) -> bool:
-        return self._bg is not None
-
     def learn(self, frame: np.ndarray) -> None:
         grey = to_grey(frame).astype(np.float32)
         if self._bg is None or self._bg.shape != grey.shape:

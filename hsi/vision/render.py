@@ -336,10 +336,6 @@ class Hand:
         self._prev_seed = self._shape_seed
         self._off = _off_frame(self._pose, self.rng)
 
-    @property
-    def in_transition_until(self) -> float:
-        return self._t_change + self._dur
-
     def frame(self, shown: str, t: float) -> np.ndarray:
         """(size, size) uint8 silhouette of the hand at time `t` (s)."""
         if shown not in GESTURES:

@@ -118,7 +118,8 @@ def test_the_model_sees_at_run_time_exactly_what_it_saw_in_training(classifier, 
     """A dataset frame and a rendered frame: the training sample builder's model input equals the
     classifier's, bit for bit (the same function, no second blur or threshold on either side)."""
     from hsi.vision.config import TrainConfig
-    from hsi.vision.dataset import list_samples, read_image
+    from hsi.sources import read_image
+    from hsi.vision.dataset import list_samples
     from hsi.vision.training.train import Sampler, load_frames, model_inputs
 
     samples = list_samples(data_dir)[:3]

@@ -4,7 +4,8 @@ import cv2
 import numpy as np
 import pytest
 
-from hsi.vision.dataset import DatasetError, find_data_dir, label_of, list_samples, none_silhouettes
+from hsi.sources import label_of
+from hsi.vision.dataset import DatasetError, find_data_dir, list_samples, none_silhouettes
 from hsi.vision.training.data import split_blocks
 
 

@@ -48,12 +48,25 @@ def test_training_is_reproducible_and_writes_a_manifest(tiny_dataset, tmp_path):
     assert np.array_equal(clf_a.probabilities(x), clf_b.probabilities(x))
 
 
-def test_paper_preset_runs_its_fixed_augmentation(tiny_dataset):
-    cfg = TrainConfig.paper()
-    assert (cfg.optimizer, cfg.lr, cfg.momentum, cfg.weight_decay, cfg.batch_size, cfg.epochs) == \
-        ("sgd", 1e-3, 0.9, 2e-4, 2, 10)
-    assert cfg.model.input_size == 240 and cfg.val_fraction == 0.1
-    small = cfg.model_copy(update={"epochs": 1, "batch_size": 16, "block_frames": 2, "guard_frames": 0,
-                                   "val_fraction": 0.25, "model": ModelConfig.squeezenet11(input_size=48)})
+def test_the_papers_augmentation_is_the_eight_fold_symmetry_of_the_square():
+    from hsi.vision.training.augment import paper_variants
+
+    img = np.zeros((6, 6), np.uint8)
+    img[0, 1] = img[1, 1] = img[4, 2] = 255  # no symmetry of its own: its 8 images all differ
+    group = {np.ascontiguousarray(np.rot90(m, k)).tobytes() for m in (img, img[:, ::-1]) for k in range(4)}
+    made = [img, *paper_variants(img)]
+    assert len(made) == 8 and {m.tobytes() for m in made} == group
+
+
+def test_paper_preset_passes_over_every_frame_in_its_eight_variants_each_epoch(tiny_dataset):
+    from hsi.vision.training.train import Data, Sampler
+
+    cfg = TrainConfig.paper().model_copy(update={"model": ModelConfig.squeezenet11(input_size=48)})
+    frames = [cv2.resize(render(g, np.random.default_rng(i)), (120, 120)) for i, g in enumerate(["C", "Fist", "Palm"])]
+    x, y = Sampler(cfg, Data(frames=frames, labels=np.array([0, 1, 4])), np.random.default_rng(0)).epoch()
+    none = int(8 * len(frames) * cfg.none_fraction)
+    assert x.shape == (8 * len(frames) + none, 1, 48, 48)
+    assert np.bincount(y.argmax(1), minlength=7).tolist() == [8, 8, 0, 0, 8, 0, none]
+    small = cfg.model_copy(update={"epochs": 2, "batch_size": 16, "block_frames": 2, "guard_frames": 0, "val_fraction": 0.25})
     r = train(small, data_dir=tiny_dataset, out=None, progress=False, log=lambda *_: None)
-    assert r["data"]["train_frames"] > 0 and len(r["history"]) == 1
+    assert [h["epoch"] for h in r["history"]] == [1, 2]

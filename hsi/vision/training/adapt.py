@@ -41,7 +41,8 @@ from hsi.config import ConfigError
 from hsi.vision import render as R
 from hsi.vision.classifier import GestureClassifier
 from hsi.vision.config import AugmentConfig
-from hsi.vision.dataset import DatasetError, label_of, list_samples, read_image
+from hsi.vision.dataset import DatasetError, list_samples
+from hsi.sources import label_of, read_image
 from hsi.vision.preprocess import preprocess, reduce
 from hsi.vision.weights import save_weights, sha256
 from hsi.vision.training.augment import binary, none_frame, other_pipeline

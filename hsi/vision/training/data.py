@@ -12,7 +12,8 @@ import numpy as np
 
 from hsi import GESTURES
 from hsi.vision.config import PreprocessConfig
-from hsi.vision.dataset import Sample, read_image
+from hsi.vision.dataset import Sample
+from hsi.sources import read_image
 from hsi.vision.preprocess import silhouette
 
 

@@ -7,7 +7,8 @@ from pathlib import Path
 
 from hsi.vision.classifier import GestureClassifier
 from hsi.vision.config import TrainConfig
-from hsi.vision.dataset import Sample, find_data_dir, list_samples, read_image
+from hsi.vision.dataset import Sample, find_data_dir, list_samples
+from hsi.sources import read_image
 from hsi.vision.training.data import split_blocks
 from hsi.vision.training.metrics import accuracy, confusion, per_class
 

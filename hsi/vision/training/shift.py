@@ -30,7 +30,8 @@ import cv2
 import numpy as np
 
 from hsi import GESTURES
-from hsi.vision.dataset import Sample, read_image
+from hsi.vision.dataset import Sample
+from hsi.sources import read_image
 from hsi.vision.shapes import ragged, smooth_noise
 
 Frame = np.ndarray

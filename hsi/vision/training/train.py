@@ -29,7 +29,8 @@ import torch.nn.functional as F
 from hsi import GESTURES
 from hsi.vision import render as R
 from hsi.vision.config import PreprocessConfig, TrainConfig
-from hsi.vision.dataset import Sample, find_data_dir, list_samples, read_image
+from hsi.vision.dataset import Sample, find_data_dir, list_samples
+from hsi.sources import read_image
 from hsi.vision.model import SqueezeNet, build_model, count_parameters
 from hsi.vision.preprocess import preprocess, reduce
 from hsi.vision.training.augment import binary, dihedral, none_frame, other_pipeline, partial
