@@ -59,7 +59,7 @@ class Limits(BaseModel):
     @classmethod
     def from_world(cls, world, **overrides: float) -> "Limits":
         """The limits of a `hsi.config.WorldConfig`: its arena and its robot's ``max_v``."""
-        fields = {"arena": (0.0, world.arena.length, 0.0, world.width), "max_speed": world.robot.max_v}
+        fields = {"arena": (0.0, world.length, 0.0, world.width), "max_speed": world.robot.max_v}
         return cls(**(fields | overrides))
 
 

@@ -67,7 +67,7 @@ def map_config(world: World) -> bytes:
     """What a map of the world needs (JSON): arena, wall boxes, start and goal lines, robot radius."""
     cfg = world.cfg
     return json.dumps({
-        "name": cfg.name, "length": cfg.arena.length, "width": cfg.width, "robots": world.n,
+        "name": cfg.name, "length": cfg.length, "width": cfg.width, "robots": world.n,
         "walls": [list(map(float, b)) for b in world.boxes], "goal_x": cfg.swarm.goal_x,
         "start_x": cfg.swarm.start_x, "radius": cfg.robot.radius, "plan": cfg.plan,
     }).encode()
