@@ -38,6 +38,7 @@ bench: $(STAMP)   # every figure of the README: tables on stdout, JSON under run
 	$(BIN)/python scripts/bench_delay.py
 	$(BIN)/python scripts/bench_tracker.py
 	$(BIN)/python scripts/bench_console.py
+	$(BIN)/python scripts/bench_security.py
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache
