@@ -22,6 +22,12 @@ bound grows with the time since the last admitted pose, so a robot that really w
 hand, or a restarted tracker) is admitted again after ``distance / (max_speed * speed_margin)``
 seconds, never locked out; in the meantime its agent sees no fresh odometry and stops, which is
 the safe thing to do.
+
+One track at a time: the gate believes the first pose it admits and judges the next ones
+against the last it admitted. Isolated wrong poses (a marker confused for a frame, a glitch,
+absurd values) are refused; a second source that publishes a consistent track of its own from
+the first message on would be believed instead of the real one. Keeping such a source off the
+bus is the access control's job (the secure profile), not this gate's.
 """
 
 from __future__ import annotations

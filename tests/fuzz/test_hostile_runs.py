@@ -66,16 +66,18 @@ async def test_absurd_odometry_beside_the_real_one_is_refused_and_the_run_succee
 
 
 async def test_a_tracker_that_swaps_two_markers_now_and_then_does_not_break_the_run():
-    """Robot 0's odometry also claims, twice a second, robot 2's place (1.2 m to the side, a
-    marker confusion): plausible numbers, impossible motion."""
+    """Every 3 s, for one frame, robot 0's odometry claims robot 2's lane (1.2 m to the side: a
+    tracker confusing two markers): plausible numbers, impossible motion. (A second source that
+    publishes a consistent track of its own from the start is another matter: the gate believes
+    the first track it sees; `hsi.swarm.plausible` says so.)"""
     world = load_world("testbed3")
 
     def swapped(keys, t):
-        return [(keys.odom(0), Odom(robot=0, stamp=t, x=0.5 + 0.1 * t, y=1.85, theta=0.0).encode())]
+        return [(keys.odom(0), Odom(robot=0, stamp=t, x=0.5 + 0.1 * t, y=1.85, theta=0.0).encode())] if t >= 1.0 else []
 
-    s = await run(RunOptions(world=world, transport=TransportConfig(kind="memory"), components=(publisher(swapped, 2.0),)))
+    s = await run(RunOptions(world=world, transport=TransportConfig(kind="memory"), components=(publisher(swapped, 1 / 3),)))
     assert s["success"], s
-    assert s["refused_odometry"]["0"] > 0
+    assert s["refused_odometry"]["0"] >= int(s["sim_time_s"] // 3) - 1 and s["late_ticks"] == 0
 
 
 async def test_negative_control_without_the_gate_the_absurd_odometry_breaks_the_run(monkeypatch):
