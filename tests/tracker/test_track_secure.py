@@ -1,0 +1,44 @@
+"""`hsi track --secure`: the tracker's odometry over mutual TLS, as the tracker role, through
+the secure hub's access control (nothing denied), to a console that reads everything."""
+
+import asyncio
+import json
+import subprocess
+import sys
+
+from hsi.messages import Odom
+from hsi.security import keys
+from hsi.security.hub import SecureHub
+from hsi.security.tls import client_config
+from hsi.transport import Keys
+from hsi.transport.zenoh_bus import ZenohBus, free_port
+from tests.tracker.test_track_node import write_folder
+
+K = Keys()
+
+
+async def test_hsi_track_secure_publishes_as_the_tracker_role(tmp_path, world, camera, calib):
+    keys.init(tmp_path / "keys", robots=2)
+    write_folder(tmp_path / "frames", world, camera)
+    calib.save(tmp_path / "cam.toml")
+    endpoint = f"tls/127.0.0.1:{free_port()}"
+    async with SecureHub(tmp_path / "keys", [endpoint]) as hub:
+        console = ZenohBus(client_config(tmp_path / "keys", "console", [endpoint]))
+        try:
+            inbox = console.subscribe({K.odom("*"): Odom})
+            await asyncio.sleep(0.3)
+            p = await asyncio.to_thread(
+                subprocess.run, [sys.executable, "-m", "hsi", "track", "--source", f"folder:{tmp_path / 'frames'}",
+                                 "--calib", str(tmp_path / "cam.toml"), "--rate", "20", "--connect", endpoint,
+                                 "--secure", str(tmp_path / "keys"), "--json"],
+                capture_output=True, text=True, timeout=60)
+            assert p.returncode == 0, p.stderr
+            assert json.loads(p.stdout.strip().splitlines()[-1])["published"] == 4
+            await asyncio.sleep(0.5)
+            got = []
+            while (item := inbox.get_nowait()) is not None:
+                got.append(item[1].robot)
+            assert sorted(got) == [0, 0, 1, 1]
+            assert hub.denials.total == 0
+        finally:
+            await console.close()
