@@ -186,7 +186,8 @@ async def flood(kind: str | None, rate: float, seconds: float, secure: Path | No
         while time.perf_counter() - t0 < seconds:
             stamp = time.time()
             sent_at[stamp] = time.perf_counter()
-            world.put(K.odom(0), Odom(robot=0, stamp=stamp, x=0.5 + 0.01 * k, y=0.65, theta=0.0))
+            # back and forth at 0.1 m/s between x = 0.5 and 1.5 m: plausible, inside the arena, for any duration
+            world.put(K.odom(0), Odom(robot=0, stamp=stamp, x=0.5 + 0.01 * abs(k % 200 - 100), y=0.65, theta=0.0))
             k += 1
             deadline = t0 + 0.1 * k
             while (left := deadline - time.perf_counter()) > 0:
