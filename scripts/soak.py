@@ -8,8 +8,8 @@ temporary folder) for the whole soak; for each run a world (a client of that hub
 agents and the scripted operator (``--trigger last``: a restarted robot lags behind). Every
 ``--kill-every`` seconds of wall time a random robot agent is killed (SIGKILL) and started again
 a second later; it rejoins by replaying the operator's log. Each process's resident memory is
-sampled every second: the table shows it at the start (2 s in) and at the end of each process,
-and the hub's over the whole soak.
+sampled every second: the table shows it at the start (5 s in: imported and connected) and at the
+end of each process, and the hub's over the whole soak.
 """
 
 from __future__ import annotations
@@ -52,7 +52,8 @@ class Proc:
             self.samples.append((time.monotonic() - self.started, r))
 
     def rss(self) -> dict:
-        after = [r for t, r in self.samples if t >= 2.0] or [r for _, r in self.samples]
+        """At the start (the first sample 5 s in, once it has imported and connected), the end, the peak."""
+        after = [r for t, r in self.samples if t >= 5.0] or [r for _, r in self.samples[-1:]]
         return {"start": after[0] if after else None, "end": after[-1] if after else None, "peak": max(after, default=None)}
 
     def stop(self, sig=signal.SIGTERM) -> None:
@@ -63,6 +64,14 @@ class Proc:
         except subprocess.TimeoutExpired:
             self.p.kill()
             self.p.wait(timeout=5)
+
+
+def _numbered(procs):
+    """(how many of the same name came before, process): restarted robots get #1, #2..."""
+    seen: dict[str, int] = {}
+    for p in procs:
+        yield seen.get(p.name, 0), p
+        seen[p.name] = seen.get(p.name, 0) + 1
 
 
 def one_run(endpoint: str, tls: list[str], clock: dict, kill_every: float, rng: random.Random) -> dict:
@@ -104,7 +113,8 @@ def one_run(endpoint: str, tls: list[str], clock: dict, kill_every: float, rng: 
         "success": bool(summary.get("success")), "wall_s": round(time.monotonic() - started, 1),
         "sim_time_s": summary.get("sim_time_s"), "collisions": summary.get("collisions"), "kills": kills,
         "denied": (summary.get("denied") or {}).get("total"),
-        "rss_mib": {p.name + ("" if p not in restarted else " (killed)"): p.rss() for p in everyone if p is not world} | {"world": world.rss()},
+        "rss_mib": {f"{p.name}{' (killed)' if p in restarted else ''}{'' if i == 0 else f' #{i}'}": p.rss()
+                    for i, p in _numbered(p for p in everyone if p is not world)} | {"world": world.rss()},
     }
 
 
