@@ -174,6 +174,14 @@ def _print_summary(s: dict, as_json: bool) -> None:
           f"min clearance {s['min_clearance_m']:.3f} m")
     print(f"  simulated {s['sim_time_s']:.1f} s in {s['wall_time_s']:.2f} s wall ({s['transport']} transport, seed {s['seed']})")
     print(f"  gestures: {' '.join(s['gestures']) or '(none)'}")
+    refused = {k: v for k, v in s.get("refused_odometry", {}).items() if v}
+    commands = {k: v for k, v in s.get("refused_commands", {}).items() if v}
+    if refused or commands:
+        print("  refused as implausible: " + ", ".join(
+            [*(f"robot {r}'s odometry {n}x" for r, n in sorted(refused.items())), *(f"{n} {k} commands" for k, n in commands.items())]))
+    if s.get("denied") is not None:
+        roles = ", ".join(f"{role} {n}" for role, n in sorted(s["denied"]["by_role"].items()))
+        print(f"  secure: the hub denied {s['denied']['total']} attempts" + (f" ({roles})" if roles else ""))
     if s.get("out"):
         files = ["trajectory.png", *(["run.mp4"] if (Path(s["out"]) / "run.mp4").exists() else []), "events.jsonl", "summary.json"]
         print(f"  wrote {s['out']}/{', '.join(files)}")
