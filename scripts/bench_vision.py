@@ -210,9 +210,11 @@ def latency(clf: GestureClassifier, n: int) -> dict:
     data = np.zeros((576, 640), np.uint8)
     data[:, 32:608] = cv2_resize(render_frame("Palm", rng, shape=(576, 576)), 576)
     x = clf.inputs([cam_bgr])
+    net = clf._net()
     with torch.inference_mode():
-        model_ms = _median_ms(lambda: clf.model(x), n)
-    return {"threads": 1, "model_ms": model_ms,
+        model_ms = _median_ms(lambda: net(x), n)
+        eager_ms = _median_ms(lambda: clf.model(x), n)
+    return {"threads": 1, "model_ms": model_ms, "model_eager_ms": eager_ms,
             "preprocess_640x480_bgr_ms": _median_ms(lambda: clf.analyse([cam_bgr]), n),
             "predict_640x480_bgr_ms": _median_ms(lambda: clf.predict(cam_bgr), n),
             "predict_640x576_dataset_ms": _median_ms(lambda: clf.predict(data), n),

@@ -337,6 +337,7 @@ def adapt(user: UserFrames, *, out: str | Path, weights: str | Path | None = Non
     model.eval()
     for p in model.parameters():
         p.requires_grad_(True)
+    base.refresh()  # the classifier's frozen copy still holds the base weights
     tuned_seconds = time.perf_counter() - t0
 
     after = _accuracy(base, held_f)
