@@ -22,6 +22,7 @@ call such frames None (soft targets by visible share) and its confidence drops o
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -102,9 +103,14 @@ class GestureClassifier:
         than eager mode, same outputs to 1e-6), made on first use; eager if tracing fails. Call
         `refresh()` after changing `model`'s weights."""
         if self._frozen is None:
+            # TorchScript is deprecated from torch 2.13 on (it warns) but still the fastest here:
+            # torch.compile needs a C++ compiler at run time and tens of seconds at start. When
+            # tracing goes away, the fallback below keeps the classifier correct.
             try:
                 s = self.input_size
-                self._frozen = torch.jit.freeze(torch.jit.trace(self.model.eval(), torch.zeros(1, 1, s, s)))
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", DeprecationWarning)
+                    self._frozen = torch.jit.freeze(torch.jit.trace(self.model.eval(), torch.zeros(1, 1, s, s)))
             except Exception:  # an unusual torch build: eager mode is correct, only slower
                 self._frozen = self.model
         return self._frozen
