@@ -24,6 +24,7 @@ from hsi.operator.plan import format_plan, parse_plan
 from hsi.operator.scripted import run_scripted_operator
 from hsi.sources import FrameSource
 from hsi.swarm.agent import run_agent
+from hsi.swarm.plausible import Limits
 from hsi.transport import Bus, Keys, local_network
 from hsi.transport.base import Faults
 from hsi.vision.eyes import Eyes, FrameEyes, LabelEyes
@@ -52,8 +53,10 @@ class RunOptions:
     operator_label: str = "scripted labels"
     live: LiveOperator | None = None  # a camera or a video instead of the plan
     video: bool = True  # also write run.mp4 (swarms of up to 60 robots)
+    record: bool = True  # also write run.mcap, every message of the run (`hsi.console.recording`)
     components: tuple[Callable[[Bus, Keys, Clock], Awaitable[None]], ...] = ()
-    """More coroutines to run beside the others, each on its own bus (a logger, a fault injector)."""
+    """More coroutines to run beside the others, each on its own bus (a logger, a fault injector;
+    with ``--secure``, a session of the console role: it reads everything, writes only the e-stop)."""
 
 
 async def run(opts: RunOptions) -> dict:
@@ -63,42 +66,53 @@ async def run(opts: RunOptions) -> dict:
     keys = Keys(net.prefix)
     clock = WallClock() if opts.realtime or opts.live is not None else SimClock()
     recorder = Recorder()
+    limits, gates = Limits.from_world(cfg), {}  # what odometry may say; the operator's judgement of it
     started = time.perf_counter()
     faulty = net.delay_s > 0 or net.loss > 0
     async with local_network(net) as open_plain_bus:
         count = itertools.count()  # a seed per faulty bus
 
-        def open_bus() -> Bus:
-            bus = open_plain_bus()
+        def open_bus(role: str) -> Bus:
+            bus = open_plain_bus(role)
             if faulty:
                 bus.inject(Faults(clock, net.delay_s, net.loss, seed=opts.seed * 1000 + next(count)))
             return bus
 
-        world_bus, op_bus = open_bus(), open_bus()
-        rec_bus = open_plain_bus()  # the recorder watches; it is not on the faulty network
-        agent_buses = [open_bus() for _ in range(cfg.swarm.count)]
+        # with --secure each component connects with its own role's certificate
+        world_bus, op_bus = open_bus("world"), open_bus("operator")
+        rec_bus = open_plain_bus("world")  # the recorder watches (for the world); it is not on the faulty network
+        agent_buses = [open_bus(f"robot-{i}") for i in range(cfg.swarm.count)]
         world = World(cfg)
         async with asyncio.TaskGroup() as tg:
             helpers = [tg.create_task(recorder.run(rec_bus, keys), name="recorder")]
+            if opts.out is not None and opts.record:
+                from hsi.console.recording import McapRecorder
+
+                mcap = McapRecorder(opts.out / "run.mcap")
+                helpers.append(tg.create_task(mcap.run(open_plain_bus(), keys, clock), name="mcap-recorder"))
             for i, bus in enumerate(agent_buses):
-                helpers.append(tg.create_task(run_agent(bus, keys, AgentParams.from_world(cfg, i), clock), name=f"agent-{i}"))
+                helpers.append(tg.create_task(run_agent(bus, keys, AgentParams.from_world(cfg, i), clock, limits=limits),
+                                              name=f"agent-{i}"))
             for j, component in enumerate(opts.components):
-                helpers.append(tg.create_task(component(open_bus(), keys, clock), name=f"component-{j}"))
+                helpers.append(tg.create_task(component(open_bus("console"), keys, clock), name=f"component-{j}"))
             await asyncio.sleep(0.05 if net.kind == "zenoh" else 0)  # let subscriptions propagate
             if opts.live is not None:
                 operator = run_live_operator(op_bus, keys, opts.live.frames, opts.live.eyes)
             else:
                 operator = run_scripted_operator(op_bus, keys, clock, plan, opts.eyes(), cfg.operator,
-                                                 robots=cfg.swarm.count, source="scripted")
+                                                 robots=cfg.swarm.count, source="scripted", limits=limits, gates=gates)
             helpers.append(tg.create_task(operator, name="operator"))
             # With delays or losses the world cannot wait for every answer: it runs on, as on a real network
             outcome = await tg.create_task(
-                run_world(world, world_bus, keys, clock, seed=opts.seed, lockstep=False if faulty else None), name="world"
+                run_world(world, world_bus, keys, clock, seed=opts.seed, lockstep=False if faulty else None,
+                          answer_wait_s=2.0 + cfg.swarm.count / 500), name="world"  # 10 000 agents need more than 2 s of wall time per tick
             )
             await asyncio.sleep(0.05 if net.kind == "zenoh" else 0)  # last states in flight
             for task in helpers:
                 task.cancel()
         buses = [world_bus, op_bus, rec_bus, *agent_buses]  # (components' buses are theirs to count)
+        hub = getattr(open_plain_bus, "hub", None)  # the secure hub, when there is one
+        denied = hub.denials.snapshot() if hub is not None else None
     summary = summarise(cfg, world, outcome, recorder, buses, started=started) | {
         "plan": format_plan(plan),
         "transport": net.kind,
@@ -107,7 +121,11 @@ async def run(opts: RunOptions) -> dict:
         "operator": opts.operator_label,
         "delay_s": net.delay_s,
         "loss": net.loss,
+        "secure": net.secure is not None,
     }
+    summary["refused_odometry_by_operator"] = {str(r): g.total_refused for r, g in sorted(gates.items()) if g.total_refused}
+    if denied is not None:
+        summary["denied"] = denied
     if opts.out is not None:
         summary["out"] = str(opts.out)
         write_outputs(opts.out, cfg, outcome, recorder, world, summary, video=opts.video)

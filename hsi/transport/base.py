@@ -28,11 +28,20 @@ Encoder = Callable[[Message], bytes]
 
 
 def decoder_for(spec: Union[type[Message], Decoder]) -> Decoder:
-    """A message class means JSON (validated by pydantic); anything else is a decoder already."""
+    """A message class means JSON (validated by pydantic, strictly: a number must be a JSON
+    number, not ``true`` or ``"0.5"``); anything else is a decoder already."""
     if isinstance(spec, type) and issubclass(spec, Message):
         validate = spec.model_validate_json
-        return lambda _key, payload: validate(payload)
+
+        def decode(_key: str, payload: bytes) -> Message:
+            return validate(payload, strict=True)
+
+        decode.message_class = spec  # what a transport may hand over already validated (memory)
+        return decode
     return spec
+
+
+READY: Decoder = lambda _key, msg: msg  # noqa: E731  the payload is a validated message already
 
 
 class Presence(Message):
@@ -58,6 +67,20 @@ class Faults:
 
 log = logging.getLogger("hsi.transport")
 
+MAX_PAYLOAD = 64 * 1024
+"""Bytes: a payload larger than this is dropped unread and counted as invalid (ours are under
+1 KiB, a ROS 2 Odometry under 1 KiB too); zenoh itself would carry up to 1 GiB."""
+MAX_COUNTED_KEYS = 1024
+"""Distinct keys counted one by one in `BusStats` counters; beyond, under ``"(other keys)"``, so
+a flood on random keys under a wildcard cannot grow the counters without bound."""
+
+
+def count(counter: Counter[str], key: str, n: int = 1) -> None:
+    """``counter[key] += n``, with at most `MAX_COUNTED_KEYS` distinct keys."""
+    if key not in counter and len(counter) >= MAX_COUNTED_KEYS:
+        key = "(other keys)"
+    counter[key] += n
+
 
 @dataclass
 class BusStats:
@@ -77,19 +100,27 @@ class Inbox:
 
     def __init__(self, stats: BusStats, maxsize: int) -> None:
         self._stats = stats
-        self._items: deque[tuple[str, bytes, Decoder]] = deque()
+        self._items: deque[tuple[str, bytes | Message, Decoder]] = deque()
         self._maxsize = maxsize
         self._ready = asyncio.Event()
         self._closers: list = []
+        self._timer: asyncio.TimerHandle | None = None
+        self._deadline = 0.0  # loop time of the latest get()'s timeout
         self.closed = False
 
-    def offer(self, key: str, payload: bytes, decode: Decoder) -> None:
-        """Called on the event loop's thread by a backend."""
+    def offer(self, key: str, payload: bytes | Message, decode: Decoder) -> None:
+        """Called on the event loop's thread by a backend (``decode`` `READY`: ``payload`` is a
+        validated message)."""
         if self.closed:
+            return
+        if decode is not READY and len(payload) > MAX_PAYLOAD:
+            if not self._stats.invalid[key]:
+                log.warning("dropped a %d-byte message on %s (more than %d); counting the rest", len(payload), key, MAX_PAYLOAD)
+            count(self._stats.invalid, key)
             return
         if len(self._items) >= self._maxsize:
             old_key, _, _ = self._items.popleft()
-            self._stats.overflow[old_key] += 1
+            count(self._stats.overflow, old_key)
         self._items.append((key, payload, decode))
         self._ready.set()
 
@@ -101,8 +132,8 @@ class Inbox:
                 msg = decode(key, payload)
             except Exception as e:  # a malformed message is dropped and counted, never fatal
                 if not self._stats.invalid[key]:
-                    log.warning("dropped a malformed message on %s (%s); counting the rest", key, str(e).splitlines()[0])
-                self._stats.invalid[key] += 1
+                    log.warning("dropped a malformed message on %s (%s); counting the rest", key, (str(e).splitlines() or [type(e).__name__])[0])
+                count(self._stats.invalid, key)
                 continue
             self._stats.delivered += 1
             return key, msg
@@ -119,20 +150,32 @@ class Inbox:
                     return item
                 self._ready.clear()
                 await self._ready.wait()
-        deadline = asyncio.get_running_loop().time() + timeout_s
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + timeout_s
         while True:
             item = self.get_nowait()
             if item is not None:
                 return item
-            left = deadline - asyncio.get_running_loop().time()
-            if left <= 0:
+            if deadline - loop.time() <= 0:
                 raise TimeoutError
             self._ready.clear()
-            timer = asyncio.get_running_loop().call_later(left, self._ready.set)
-            try:
-                await self._ready.wait()
-            finally:
-                timer.cancel()
+            # One timer per inbox, moved on lazily: an agent that hears from the world ten times a
+            # (simulated) second does not make and cancel a timer for every message. A timer that
+            # fires before the latest deadline re-arms itself for it and wakes nobody.
+            self._deadline = deadline
+            if self._timer is None or self._timer.when() > deadline:
+                if self._timer is not None:
+                    self._timer.cancel()
+                self._timer = loop.call_at(deadline, self._wake)
+            await self._ready.wait()
+
+    def _wake(self) -> None:
+        loop = asyncio.get_running_loop()
+        if loop.time() < self._deadline:
+            self._timer = loop.call_at(self._deadline, self._wake)
+            return
+        self._timer = None
+        self._ready.set()
 
     def __aiter__(self) -> AsyncIterator[tuple[str, Message]]:
         return self._iter()
@@ -148,6 +191,9 @@ class Inbox:
         if self.closed:
             return
         self.closed = True
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer = None
         for close in self._closers:
             close()
         self._closers.clear()
@@ -200,19 +246,36 @@ class Bus:
         return inbox
 
     def _receiver(self, inbox: Inbox, decode: Decoder) -> Callable[[str, bytes], None]:
+        """``deliver(key, payload)`` for a backend; its ``message(key, msg)`` takes a validated
+        message instead (the memory transport: decoded once, not once per subscriber)."""
         faults = self.faults
+        message_class = getattr(decode, "message_class", None)
         if faults is None or (faults.delay_s == 0 and faults.loss == 0):
-            return lambda key, payload: inbox.offer(key, payload, decode)
-
-        def receive(key: str, payload: bytes) -> None:
-            if faults.loss and faults.rng.random() < faults.loss:
-                self.stats.lost += 1
-                return
-            if faults.delay_s:
-                faults.clock.call_at(faults.clock.now() + faults.delay_s, inbox.offer, key, payload, decode)
-            else:
+            def receive(key: str, payload: bytes) -> None:
                 inbox.offer(key, payload, decode)
 
+            def message(key: str, msg: Message) -> None:
+                if type(msg) is message_class:
+                    inbox.offer(key, msg, READY)
+                else:
+                    inbox.offer(key, msg.encode(), decode)
+        else:
+            def receive(key: str, payload: bytes, how: Decoder = decode) -> None:
+                if faults.loss and faults.rng.random() < faults.loss:
+                    self.stats.lost += 1
+                    return
+                if faults.delay_s:
+                    faults.clock.call_at(faults.clock.now() + faults.delay_s, inbox.offer, key, payload, how)
+                else:
+                    inbox.offer(key, payload, how)
+
+            def message(key: str, msg: Message) -> None:
+                if type(msg) is message_class:
+                    receive(key, msg, READY)
+                else:
+                    receive(key, msg.encode())
+
+        receive.message = message
         return receive
 
     def inject(self, faults: Faults) -> None:

@@ -10,14 +10,21 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
+import re
 import socket
+import threading
+from collections import Counter, deque
 from pathlib import Path
 
 import zenoh
 
-from hsi.transport.base import Bus
+from hsi.transport.base import Bus, count
 
 log = logging.getLogger("hsi.transport")
+
+HANDOFF = 4096
+"""Samples of one subscription waiting for the event loop; beyond, the oldest is dropped (and
+counted as overflow): what a flood can make a process hold is bounded."""
 
 
 def free_port() -> int:
@@ -44,8 +51,10 @@ def zenoh_config(
     if file is not None:
         try:
             conf = zenoh.Config.from_file(str(file))
-        except Exception as e:  # zenoh raises its own ZError with a readable message
-            raise ValueError(f"zenoh config {file}: {e}") from None
+        except Exception as e:  # zenoh's ZError: a Rust debug string, made one readable line here
+            from hsi.config import ConfigError
+
+            raise ConfigError(f"zenoh config {file}: {zenoh_error(e)}") from None
     else:
         conf = zenoh.Config()
         conf.insert_json5("scouting/multicast/enabled", "false")
@@ -63,6 +72,22 @@ def zenoh_config(
         if connect_timeout_ms is not None and mode != "client":
             conf.insert_json5("connect/timeout_ms", str(connect_timeout_ms))
     return conf
+
+
+def zenoh_error(e: Exception) -> str:
+    """One readable line from a zenoh config error: ``line L, column C: what`` where zenoh says
+    where, without the Rust source location it appends."""
+    text = str(e) or type(e).__name__
+    if m := re.search(r'msg: "(.*?)", location: Some\(Location \{ line: (\d+), column: (\d+)', text, re.S):
+        return " ".join(f"line {m[2]}, column {m[3]}: {m[1]}".split())
+    where, what = re.search(r"-->\s*(\d+):(\d+)", text), re.findall(r"^\s*= (.+)$", text, re.M)
+    if where and what:  # a JSON5 syntax error, drawn with arrows over several lines
+        return " ".join(f"line {where[1]}, column {where[2]}: {_no_source(what[-1])}".split())
+    return " ".join(_no_source(text.splitlines()[0]).split())
+
+
+def _no_source(text: str) -> str:
+    return re.sub(r" at /\S+\.rs:\d+\.?$", "", text).strip()
 
 
 class ZenohBus(Bus):
@@ -86,11 +111,36 @@ class ZenohBus(Bus):
         pub.put(payload)
 
     def _subscribe(self, key_expr: str, deliver) -> callable:
-        loop = self._loop
+        # Samples wait for the loop in a bounded hand-off, drained in batches: one loop callback
+        # per batch, not per sample. A flood faster than the loop drains loses its oldest
+        # samples here (counted as overflow) instead of growing the loop's queue without bound.
+        loop, stats = self._loop, self.stats
+        pending: deque[tuple[str, bytes]] = deque()
+        lock = threading.Lock()
+        state = {"scheduled": False, "dropped": Counter()}
+
+        def drain() -> None:  # on the loop's thread
+            with lock:
+                items = list(pending)
+                pending.clear()
+                state["scheduled"] = False
+                dropped, state["dropped"] = state["dropped"], Counter()
+            for key, n in dropped.items():
+                count(stats.overflow, key, n)
+            for key, payload in items:
+                deliver(key, payload)
 
         def on_sample(sample: zenoh.Sample) -> None:  # on a zenoh thread
+            item = (str(sample.key_expr), sample.payload.to_bytes())
+            with lock:
+                if len(pending) >= HANDOFF:
+                    state["dropped"][pending.popleft()[0]] += 1
+                pending.append(item)
+                if state["scheduled"]:
+                    return
+                state["scheduled"] = True
             try:
-                loop.call_soon_threadsafe(deliver, str(sample.key_expr), sample.payload.to_bytes())
+                loop.call_soon_threadsafe(drain)
             except RuntimeError:  # the loop closed under us: the sample has nowhere to go
                 pass
 

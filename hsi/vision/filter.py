@@ -23,7 +23,7 @@ the hand comes into view (100 ms at 30 frames/s), `switch_votes - 1` when it cha
 
 from __future__ import annotations
 
-from collections import deque
+from collections import Counter, deque
 from typing import NamedTuple
 
 from hsi.vision.config import FilterConfig
@@ -50,10 +50,6 @@ class GestureFilter:
         self._frames: deque[tuple[str, float]] = deque(maxlen=max(cfg.window, cfg.switch_window, cfg.release_window))
         self.held = "None"
 
-    def reset(self) -> None:
-        self._frames.clear()
-        self.held = "None"
-
     def _support(self, label: str, window: int) -> tuple[int, float]:
         """(votes for `label` in the last `window` frames, their mean confidence)."""
         recent = list(self._frames)[-window:]
@@ -77,3 +73,14 @@ class GestureFilter:
             self.held = label
             return Detection(label, mean, t)
         return None
+
+    def tally(self) -> tuple[str, int, int, int]:
+        """How close the next event is, for the operator's console: (the label other than the
+        held one with most votes, its votes, the votes it needs, in a window of how many frames)."""
+        cfg = self.cfg
+        window, needed = (cfg.window, cfg.min_votes) if self.held == "None" else (cfg.switch_window, cfg.switch_votes)
+        counts = Counter(lab for lab, _ in list(self._frames)[-window:] if lab not in (self.held, "None"))
+        if not counts:
+            return "None", 0, needed, window
+        label, votes = counts.most_common(1)[0]
+        return label, votes, needed, window

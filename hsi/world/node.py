@@ -9,19 +9,25 @@ it steps at the odometry rate and uses the latest command of each robot.
 from __future__ import annotations
 
 import asyncio
+import json
 import logging
+import math
 from dataclasses import dataclass, field
 from typing import Literal, TypedDict
 
 import numpy as np
 
 from hsi.clock import Clock
-from hsi.messages import Odom
+from hsi.messages import Odom, WorldStatus
 from hsi.transport import Bus, Keys
 from hsi.transport.wire import NativeWire, Wire
 from hsi.world.sim import World
 
 log = logging.getLogger("hsi.world")
+
+ABSURD = 10.0
+"""A command beyond this many times the robot's actuator limits is no command a controller
+meant (the world clips, and counts, anything between the limit and this): it is ignored."""
 
 
 class PresenceEvent(TypedDict):
@@ -42,8 +48,29 @@ class Outcome:
     trajectory: np.ndarray  # (T, N, 3) poses at every odometry tick
     times: np.ndarray  # (T,) s
     late_ticks: int = 0  # lockstep ticks where some robot did not answer in time
+    refused_commands: int = 0  # commands beyond ABSURD times the robot's limits (or not finite): ignored
     t0: float = 0.0  # s on the run's clock when the world started (times above count from it)
     presence: list[PresenceEvent] = field(default_factory=list)  # robots coming and going, in order
+
+
+def status(world: World, stamp: float, reached: np.ndarray, *, since: int = 0, final: bool = False) -> WorldStatus:
+    """The world's counters now (`WorldStatus`), with the collisions after the first ``since``."""
+    m = world.metrics
+    points = [(round(float(e["x"]), 3), round(float(e["y"]), 3)) for e in m.events[since:] if "x" in e]
+    return WorldStatus(new_collisions=points, stamp=stamp, sim_time_s=round(world.time, 6), collisions=m.collisions, robot_wall=m.robot_wall,
+                       robot_robot=m.robot_robot, boundary=m.boundary,
+                       min_clearance=round(m.min_clearance, 4) if math.isfinite(m.min_clearance) else None,
+                       reached=[bool(r) for r in reached], final=final)
+
+
+def map_config(world: World) -> bytes:
+    """What a map of the world needs (JSON): arena, wall boxes, start and goal lines, robot radius."""
+    cfg = world.cfg
+    return json.dumps({
+        "name": cfg.name, "length": cfg.arena.length, "width": cfg.width, "robots": world.n,
+        "walls": [list(map(float, b)) for b in world.boxes], "goal_x": cfg.swarm.goal_x,
+        "start_x": cfg.swarm.start_x, "radius": cfg.robot.radius, "plan": cfg.plan,
+    }).encode()
 
 
 async def run_world(
@@ -69,13 +96,23 @@ async def run_world(
     tick_stamp = [0.0]
     presence_events: list[PresenceEvent] = []
     bus.declare_presence(keys.alive("world"))
+    bus.serve(keys.world_config, lambda: map_config(world))  # for the console's map
     inbox = bus.subscribe({wire.cmd_vel_key("*"): wire.cmd_vel_decoder}, maxsize=8 * n + 64)
     robots_alive = bus.watch_presence(keys.alive("robot", "*"))
+
+    absurd_v, absurd_omega = ABSURD * cfg.robot.max_v, ABSURD * cfg.robot.max_omega
+    refused = [0]
 
     async def listen() -> None:
         async for key, cmd in inbox:
             if wire.robot_of(key) != cmd.robot or cmd.robot >= n:
                 bus.stats.invalid[key] += 1
+                continue
+            if not (abs(cmd.v) <= absurd_v and abs(cmd.omega) <= absurd_omega):  # also False for NaN
+                refused[0] += 1
+                if refused[0] == 1:
+                    log.warning("robot %d: ignored an absurd command (v %g m/s, omega %g rad/s); counting the rest",
+                                cmd.robot, cmd.v, cmd.omega)
                 continue
             commands[cmd.robot] = (cmd.v, cmd.omega)
             last_command[cmd.robot] = clock.now()
@@ -93,6 +130,7 @@ async def run_world(
     poses = world.reset(seed=seed)
     traj, times = [], []
     late = 0
+    reported = 0  # collision events already in a status
     goal = cfg.swarm.goal_x - cfg.goal_tolerance
     period = cfg.control_steps * cfg.dt
     t0 = clock.now()
@@ -114,7 +152,10 @@ async def run_world(
                     bus.put(also_odom.odom_key(i), odom, also_odom.odom_encoder)
             traj.append(poses)
             times.append(world.time)
-            if (poses[:, 0] >= goal).all() or world.time >= cfg.time_limit_s - 1e-9:
+            ended = bool((poses[:, 0] >= goal).all() or world.time >= cfg.time_limit_s - 1e-9)
+            bus.put(keys.world_status, status(world, stamp, poses[:, 0] >= goal, since=reported, final=ended))
+            reported = len(world.metrics.events)
+            if ended:
                 break
             if lockstep:
                 try:
@@ -144,6 +185,7 @@ async def run_world(
         trajectory=np.array(traj) if traj else final[None],
         times=np.array(times),
         late_ticks=late,
+        refused_commands=refused[0],
         t0=t0,
         presence=presence_events,
     )
