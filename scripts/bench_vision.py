@@ -35,7 +35,8 @@ sys.path.insert(0, str(ROOT))
 from hsi import GESTURES  # noqa: E402
 from hsi.vision.classifier import GestureClassifier, reject_reason  # noqa: E402
 from hsi.vision.config import FilterConfig  # noqa: E402
-from hsi.vision.dataset import DatasetError, read_image  # noqa: E402
+from hsi.sources import read_image  # noqa: E402
+from hsi.vision.dataset import DatasetError  # noqa: E402
 from hsi.vision.eyes import FrameBank, VisionEyes  # noqa: E402
 from hsi.vision.preprocess import silhouette  # noqa: E402
 from hsi.vision.render import Hand, render, render_frame  # noqa: E402
