@@ -40,7 +40,8 @@ from hsi.vision.dataset import DatasetError  # noqa: E402
 from hsi.vision.eyes import FrameBank, VisionEyes  # noqa: E402
 from hsi.vision.preprocess import silhouette  # noqa: E402
 from hsi.vision.render import Hand, render, render_frame  # noqa: E402
-from hsi.vision.training.bench import FlickerSource, flicker_cases, run_bench, run_flicker_bench, transition_scripts  # noqa: E402
+from hsi.vision.training.bench import (FlickerSource, SuiteVideo, flicker_cases, play, run_bench,  # noqa: E402
+                                      run_flicker_bench, score, transition_scripts)
 from hsi.vision.training.evaluate import heldout_split  # noqa: E402
 from hsi.vision.training.shift import Suite, abstain_suite, real_suites, rendered_suite  # noqa: E402
 
@@ -157,6 +158,26 @@ def filter_bench(clf: GestureClassifier, split) -> dict:
         s = run_flicker_bench(lambda i, fl: VisionEyes(clf, frames=FlickerSource(
             FrameBank(split.test, seed=50 + i, name="test blocks"), fl, real_sub), filter_cfg=cfg))
         r["flicker_real"] = s.summary() | {"details": s.details[:10]}
+        out[name] = r
+    return out
+
+
+def pipeline_videos(clf: GestureClassifier, suites: dict[str, Suite]) -> dict:
+    """Other pipelines' "videos": a suite's consecutive held-out frames played through the eyes,
+    cut straight between gestures. The issue's failing video (`Palm Fist Palm Fist Palm`), a held
+    `Peace`, and every transition script; events compared with the script."""
+    torch.set_num_threads(1)
+    video = [("None", 0.5)] + [(g, 1.5) for g in ("Palm", "Fist", "Palm", "Fist", "Palm")] + [("None", 0.5)]
+    held = [("None", 0.5), ("Peace", 4.0), ("None", 0.5)]
+    out = {}
+    for name in ("bg_elim", "skin_mask", "other_edge", "scale"):
+        s = suites[name]
+        r = {}
+        for case, script in (("palm_fist_video", video), ("peace_held", held)):
+            events = play(VisionEyes(clf, frames=SuiteVideo(s.frames, s.labels)), script)
+            r[case] = {"expected": [g for g, _ in script if g != "None"], "events": [e.gesture for e in events]}
+        total = run_bench(lambda i: VisionEyes(clf, frames=SuiteVideo(s.frames, s.labels)))
+        r["transitions"] = total.summary() | {"details": total.details[:6]}
         out[name] = r
     return out
 
@@ -337,6 +358,16 @@ def print_tables(res: dict) -> None:
                       f"{f['latency_max_ms']:.0f}" if f["latency_max_ms"] is not None else "-")
     con.print(t)
 
+    t = Table(title="other pipelines' videos (consecutive held-out frames through a shift suite, straight cuts): "
+                    "events emitted")
+    for c in ("suite", "Palm Fist Palm Fist Palm", "Peace held 4 s", "transitions: expected / false / missed"):
+        t.add_column(c, justify="right")
+    for name, r in res.get("pipeline_videos", {}).items():
+        tr = r["transitions"]
+        t.add_row(name, " ".join(r["palm_fist_video"]["events"]) or "-", " ".join(r["peace_held"]["events"]) or "-",
+                  f"{tr['expected']} / {tr['false']} / {tr['missed']}")
+    con.print(t)
+
     t = Table(title="hsi adapt, 40 frames per class, simulated new users")
     for c in ("user", "wall s", "suite before %", "suite after %", "held-out user before -> after %",
               "subject test before -> after %"):
@@ -408,6 +439,7 @@ def main(argv: list[str] | None = None) -> int:
     res["reject_curve"] = reject_curve(clf, pooled_f, pooled_l)
     res["latency"] = latency(clf, max(200, args.frames))
     res["filter"] = filter_bench(clf, split)
+    res["pipeline_videos"] = pipeline_videos(clf, suites)
     if not args.quick:
         res["adapt"] = adapt_bench(clf, split)
         res["hsi_run"] = hsi_run_wall_times(args.data, repeats=1)

@@ -172,3 +172,24 @@ def run_flicker_bench(make, cases: list[FlickerCase] | None = None) -> Score:
     for i, (script, flickers) in enumerate(cases if cases is not None else flicker_cases()):
         total = total.add(score(script, play(make(i, flickers), script)))
     return total
+
+
+class SuiteVideo:
+    """A frame source (`frame(shown, t)`) that plays a shift suite like a video of another
+    pipeline: each label's frames in their order (consecutive held-out frames), cut straight from
+    one gesture to the next, black for None."""
+
+    def __init__(self, frames: list[np.ndarray], labels: list[str]) -> None:
+        self.by_label: dict[str, list[np.ndarray]] = {}
+        for f, g in zip(frames, labels):
+            self.by_label.setdefault(g, []).append(f)
+        self._pos: dict[str, int] = {}
+        self._black = np.zeros((120, 160), np.uint8)
+
+    def frame(self, shown: str, t: float) -> np.ndarray:
+        if shown == "None" or shown not in self.by_label:
+            return self._black
+        i = self._pos.get(shown, 0)
+        self._pos[shown] = i + 1
+        frames = self.by_label[shown]
+        return frames[i % len(frames)]
