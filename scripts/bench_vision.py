@@ -185,7 +185,7 @@ def pipeline_videos(clf: GestureClassifier, suites: dict[str, Suite]) -> dict:
 # --- hsi adapt on simulated new users --------------------------------------------------------------
 
 
-def adapt_bench(clf: GestureClassifier, split, threads: int = 2) -> dict:
+def adapt_bench(clf: GestureClassifier, split, threads: int = 1) -> dict:
     """A new user simulated twice: (1) the background-elimination pipeline (suite `bg_elim`) on
     the *validation* blocks gives the user's 40 frames per class, judged on `bg_elim` of the test
     blocks; (2) rendered hands of the unseen anatomy, 40 per class, judged on `rendered_suite`'s

@@ -232,8 +232,8 @@ def real_suites(samples: list[Sample], seed: int = 7, names: list[str] | None = 
     masks = [raw_mask(read_image(s.path)) for s in samples]
     labels = [s.label for s in samples]
     out = []
-    for j, name in enumerate(names or list(PERTURBATIONS)):
-        rng = np.random.default_rng([seed, j])
+    for name in names or list(PERTURBATIONS):
+        rng = np.random.default_rng([seed, list(PERTURBATIONS).index(name)])  # a suite is the same alone or with others
         fn = PERTURBATIONS[name]
         out.append(Suite(name, [fn(m, rng) for m in masks], list(labels)))
     return out
