@@ -35,11 +35,13 @@ sys.path.insert(0, str(ROOT))
 from hsi import GESTURES  # noqa: E402
 from hsi.vision.classifier import GestureClassifier, reject_reason  # noqa: E402
 from hsi.vision.config import FilterConfig  # noqa: E402
-from hsi.vision.dataset import DatasetError, read_image  # noqa: E402
+from hsi.sources import read_image  # noqa: E402
+from hsi.vision.dataset import DatasetError  # noqa: E402
 from hsi.vision.eyes import FrameBank, VisionEyes  # noqa: E402
 from hsi.vision.preprocess import silhouette  # noqa: E402
 from hsi.vision.render import Hand, render, render_frame  # noqa: E402
-from hsi.vision.training.bench import FlickerSource, flicker_cases, run_bench, run_flicker_bench, transition_scripts  # noqa: E402
+from hsi.vision.training.bench import (FlickerSource, SuiteVideo, flicker_cases, play, run_bench,  # noqa: E402
+                                      run_flicker_bench, score, transition_scripts)
 from hsi.vision.training.evaluate import heldout_split  # noqa: E402
 from hsi.vision.training.shift import Suite, abstain_suite, real_suites, rendered_suite  # noqa: E402
 
@@ -160,10 +162,30 @@ def filter_bench(clf: GestureClassifier, split) -> dict:
     return out
 
 
+def pipeline_videos(clf: GestureClassifier, suites: dict[str, Suite]) -> dict:
+    """Other pipelines' "videos": a suite's consecutive held-out frames played through the eyes,
+    cut straight between gestures. The issue's failing video (`Palm Fist Palm Fist Palm`), a held
+    `Peace`, and every transition script; events compared with the script."""
+    torch.set_num_threads(1)
+    video = [("None", 0.5)] + [(g, 1.5) for g in ("Palm", "Fist", "Palm", "Fist", "Palm")] + [("None", 0.5)]
+    held = [("None", 0.5), ("Peace", 4.0), ("None", 0.5)]
+    out = {}
+    for name in ("bg_elim", "skin_mask", "other_edge", "scale"):
+        s = suites[name]
+        r = {}
+        for case, script in (("palm_fist_video", video), ("peace_held", held)):
+            events = play(VisionEyes(clf, frames=SuiteVideo(s.frames, s.labels)), script)
+            r[case] = {"expected": [g for g, _ in script if g != "None"], "events": [e.gesture for e in events]}
+        total = run_bench(lambda i: VisionEyes(clf, frames=SuiteVideo(s.frames, s.labels)))
+        r["transitions"] = total.summary() | {"details": total.details[:6]}
+        out[name] = r
+    return out
+
+
 # --- hsi adapt on simulated new users --------------------------------------------------------------
 
 
-def adapt_bench(clf: GestureClassifier, split, threads: int = 2) -> dict:
+def adapt_bench(clf: GestureClassifier, split, threads: int = 1) -> dict:
     """A new user simulated twice: (1) the background-elimination pipeline (suite `bg_elim`) on
     the *validation* blocks gives the user's 40 frames per class, judged on `bg_elim` of the test
     blocks; (2) rendered hands of the unseen anatomy, 40 per class, judged on `rendered_suite`'s
@@ -210,9 +232,11 @@ def latency(clf: GestureClassifier, n: int) -> dict:
     data = np.zeros((576, 640), np.uint8)
     data[:, 32:608] = cv2_resize(render_frame("Palm", rng, shape=(576, 576)), 576)
     x = clf.inputs([cam_bgr])
+    net = clf._net()
     with torch.inference_mode():
-        model_ms = _median_ms(lambda: clf.model(x), n)
-    return {"threads": 1, "model_ms": model_ms,
+        model_ms = _median_ms(lambda: net(x), n)
+        eager_ms = _median_ms(lambda: clf.model(x), n)
+    return {"threads": 1, "model_ms": model_ms, "model_eager_ms": eager_ms,
             "preprocess_640x480_bgr_ms": _median_ms(lambda: clf.analyse([cam_bgr]), n),
             "predict_640x480_bgr_ms": _median_ms(lambda: clf.predict(cam_bgr), n),
             "predict_640x576_dataset_ms": _median_ms(lambda: clf.predict(data), n),
@@ -334,6 +358,16 @@ def print_tables(res: dict) -> None:
                       f"{f['latency_max_ms']:.0f}" if f["latency_max_ms"] is not None else "-")
     con.print(t)
 
+    t = Table(title="other pipelines' videos (consecutive held-out frames through a shift suite, straight cuts): "
+                    "events emitted")
+    for c in ("suite", "Palm Fist Palm Fist Palm", "Peace held 4 s", "transitions: expected / false / missed"):
+        t.add_column(c, justify="right")
+    for name, r in res.get("pipeline_videos", {}).items():
+        tr = r["transitions"]
+        t.add_row(name, " ".join(r["palm_fist_video"]["events"]) or "-", " ".join(r["peace_held"]["events"]) or "-",
+                  f"{tr['expected']} / {tr['false']} / {tr['missed']}")
+    con.print(t)
+
     t = Table(title="hsi adapt, 40 frames per class, simulated new users")
     for c in ("user", "wall s", "suite before %", "suite after %", "held-out user before -> after %",
               "subject test before -> after %"):
@@ -405,6 +439,7 @@ def main(argv: list[str] | None = None) -> int:
     res["reject_curve"] = reject_curve(clf, pooled_f, pooled_l)
     res["latency"] = latency(clf, max(200, args.frames))
     res["filter"] = filter_bench(clf, split)
+    res["pipeline_videos"] = pipeline_videos(clf, suites)
     if not args.quick:
         res["adapt"] = adapt_bench(clf, split)
         res["hsi_run"] = hsi_run_wall_times(args.data, repeats=1)
