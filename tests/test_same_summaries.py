@@ -28,4 +28,7 @@ def test_the_formation_left_the_testbeds_alone():
 @pytest.mark.parametrize("case", CASES["all"], ids=[case_id(*c) for c in CASES["all"]])
 def test_the_same_summary_as_before_the_speed_ups(case):
     now = json.loads(json.dumps(summary_of(*case)))  # as the file holds it (tuples as lists)
-    assert now == BEFORE_SPEED[case_id(*case)]
+    before = BEFORE_SPEED[case_id(*case)]
+    # every field recorded then is the same now; fields added since (the security and console
+    # counters) are additions only
+    assert {k: now.get(k) for k in before} == before
