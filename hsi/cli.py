@@ -499,7 +499,7 @@ def status_cmd(
 
 # -- the operator's console ------------------------------------------------------------------
 @app.command("console")
-@network_options("connect", "zenoh_config", "mode", "prefix")
+@network_options("connect", "zenoh_config", "mode", "prefix", "secure")
 def console_cmd(
     listen: str = typer.Option("127.0.0.1:8765", "--listen", help="HOST:PORT of the page (port 0: any free port)"),
     record: Optional[Path] = typer.Option(None, "--record", help="also write everything heard to this MCAP file"),

@@ -24,8 +24,8 @@ async def console_node(net: TransportConfig, opts: ConsoleOptions, *, record: Pa
                        announce: Callable[[str], None] | None = None) -> None:
     """The console on the testbed until cancelled (and, with ``record``, an MCAP recording of it)."""
     clock, keys = WallClock(), Keys(net.prefix)
-    bus = await open_node_bus(net, hub=False, clock=clock, wait_s=10.0)
-    rec_bus = await open_node_bus(net, hub=False, clock=clock, wait_s=10.0) if record is not None else None
+    bus = await open_node_bus(net, hub=False, clock=clock, wait_s=10.0, role="console")
+    rec_bus = await open_node_bus(net, hub=False, clock=clock, wait_s=10.0, role="console") if record is not None else None
     try:
         async with asyncio.TaskGroup() as tg:
             tg.create_task(run_console(bus, keys, clock, Console(opts, keys), announce=announce), name="console")

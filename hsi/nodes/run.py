@@ -89,7 +89,8 @@ async def run(opts: RunOptions) -> dict:
                 from hsi.console.recording import McapRecorder
 
                 mcap = McapRecorder(opts.out / "run.mcap")
-                helpers.append(tg.create_task(mcap.run(open_plain_bus(), keys, clock), name="mcap-recorder"))
+                # it records everything: with --secure, the console's role (reads all, writes only the e-stop)
+                helpers.append(tg.create_task(mcap.run(open_plain_bus("console"), keys, clock), name="mcap-recorder"))
             for i, bus in enumerate(agent_buses):
                 helpers.append(tg.create_task(run_agent(bus, keys, AgentParams.from_world(cfg, i), clock, limits=limits),
                                               name=f"agent-{i}"))

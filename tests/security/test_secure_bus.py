@@ -218,3 +218,25 @@ def test_the_counter_stays_bounded_under_random_keys():
     feed(c, [SUBJ + " is unauthorized to Declare Subscriber (ingress) on hsi/x"])
     feed(c, [f"Using cached result: {ZID_R1} is unauthorized to Put (ingress) on hsi/junk/{k}" for k in range(5000)])
     assert c.total == 5001 and len(c.kinds) == DenialCounter.MAX_KINDS
+
+
+async def test_the_console_may_stop_the_robots_but_not_start_them(folders, hub):
+    """The console's one right: ``hsi/estop``, which agents obey as Palm; its Peace is denied."""
+    tb = folders[0]
+    robot0, console = session(tb, "robot-0", hub), session(tb, "console", hub)
+    try:
+        at_robot = robot0.subscribe({K.gesture: GestureEvent, K.estop: GestureEvent})
+        console.subscribe({"hsi/**": lambda key, payload: payload})
+        await asyncio.sleep(0.3)
+        console.put(K.estop, GestureEvent(gesture="Palm", stamp=1.0, seq=0, source="console"))
+        console.put(K.gesture, GestureEvent(gesture="Peace", stamp=1.0, seq=1, source="console"))
+        got = await drain(at_robot)
+        assert [key for key, _ in got] == [K.estop]
+        for _ in range(50):
+            if hub.denials.total:
+                break
+            await asyncio.sleep(0.05)
+        assert hub.denials.by_role["console"] >= 1 and hub.denials.snapshot()["last"]["key"] == K.gesture
+    finally:
+        await robot0.close()
+        await console.close()

@@ -76,11 +76,13 @@ def test_testbed3_succeeds_as_five_secure_processes_and_nothing_is_denied(keys, 
         assert p.wait(timeout=10) == 0
 
 
-def test_hsi_run_secure_gives_each_component_its_own_role(keys):
-    p = hsi("run", "--secure", str(keys[0]), "--eyes", "label", "--no-out", "--json", timeout=120)
+def test_hsi_run_secure_gives_each_component_its_own_role(keys, tmp_path):
+    """Also its recorder of everything (run.mcap), which reads as the console."""
+    p = hsi("run", "--secure", str(keys[0]), "--eyes", "label", "--out", str(tmp_path / "r"), "--no-video", "--json", timeout=120)
     assert p.returncode == 0, p.stderr
     s = json.loads(p.stdout.strip().splitlines()[-1])
     assert s["success"] and s["secure"] and s["denied"]["total"] == 0, s
+    assert (tmp_path / "r" / "run.mcap").stat().st_size > 1000
 
 
 async def test_status_shows_what_the_hub_denied_by_role(keys, processes):
@@ -143,3 +145,17 @@ def test_a_plain_tcp_client_cannot_reach_a_secure_hub(keys, processes):
     assert hub.stdout.readline().startswith("hub: listening")
     p = hsi("status", "--connect", endpoint.replace("tls/", "tcp/"), "--duration", "0.5")
     assert p.returncode == 2 and "Unable to connect" in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
+
+
+def test_hsi_console_secure_joins_as_the_console_role(keys, processes):
+    tb = str(keys[0])
+    endpoint = f"tls/127.0.0.1:{free_port()}"
+    hub = processes("hub", "--listen", endpoint, "--secure", tb)
+    assert hub.stdout.readline().startswith("hub: listening")
+    console = processes("console", "--connect", endpoint, "--secure", tb, "--listen", "127.0.0.1:0")
+    assert console.stdout.readline().startswith("console: http://127.0.0.1:")
+    time.sleep(1.0)
+    p = hsi("status", "--connect", endpoint, "--secure", tb, "--json", "--duration", "0.5")
+    assert p.returncode == 0, p.stderr
+    report = json.loads(p.stdout.strip().splitlines()[-1])
+    assert "console" in report["alive"] and report["denied"]["total"] == 0, report
