@@ -8,8 +8,9 @@ temporary folder) for the whole soak; for each run a world (a client of that hub
 agents and the scripted operator (``--trigger last``: a restarted robot lags behind). Every
 ``--kill-every`` seconds of wall time a random robot agent is killed (SIGKILL) and started again
 a second later; it rejoins by replaying the operator's log. Each process's resident memory is
-sampled every second: the table shows it at the start (5 s in: imported and connected) and at the
-end of each process, and the hub's over the whole soak.
+sampled every second (a process's children included: the secure hub's router): the table shows
+it at the start (5 s in: imported and connected) and at the end of each process, and the hub's
+over the whole soak.
 """
 
 from __future__ import annotations
@@ -27,6 +28,13 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from hsi.transport.zenoh_bus import free_port  # noqa: E402
+
+
+def children(pid: int) -> list[int]:
+    try:
+        return [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+    except OSError:
+        return []
 
 
 def rss_mib(pid: int) -> float | None:
@@ -48,8 +56,10 @@ class Proc:
         self.samples: list[tuple[float, float]] = []
 
     def sample(self) -> None:
+        """The process's resident memory, with its children's (the secure hub's router)."""
         if self.p.poll() is None and (r := rss_mib(self.p.pid)) is not None:
-            self.samples.append((time.monotonic() - self.started, r))
+            r += sum(rss_mib(c) or 0.0 for c in children(self.p.pid))
+            self.samples.append((time.monotonic() - self.started, round(r, 1)))
 
     def rss(self) -> dict:
         """At the start (the first sample 5 s in, once it has imported and connected), the end, the peak."""
