@@ -8,6 +8,8 @@ Key space (the prefix is configurable, default ``hsi``; robot ids are 0..N-1):
 | ``hsi/robot/<id>/odom``   | Odom         | the world's odometry rate (10 Hz)      |
 | ``hsi/robot/<id>/cmd_vel``| CmdVel       | one per Odom received                  |
 | ``hsi/robot/<id>/state``  | RobotState   | on every change of mode or cohesion    |
+| ``hsi/swarm/odom``        | OdomBatch    | the odometry rate, instead of per-robot Odom (``--agents vector`` only) |
+| ``hsi/swarm/cmd_vel``     | CmdVelBatch  | one per OdomBatch (``--agents vector`` only) |
 | ``hsi/gesture/log``       | (queryable)  | the operator's events so far, a JSON list of GestureEvent |
 | ``hsi/alive/<role>[/<id>]``| (liveliness)| one token per running process: world, operator, console, robot/<id> |
 | ``hsi/world/status``      | WorldStatus  | per odometry tick, and once at the end |
@@ -29,9 +31,9 @@ can reach) is not the message's business: see `hsi.swarm.plausible`.
 from __future__ import annotations
 
 from enum import Enum
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from hsi import GESTURES
 
@@ -79,6 +81,46 @@ class CmdVel(Message):
     stamp: float = Field(description="s, the stamp of the Odom this command answers")
     v: float = Field(description="m/s")
     omega: float = Field(description="rad/s")
+
+
+MAX_BATCH = 10_000
+"""Robots in one batch message: a swarm config allows at most 10 000 robots."""
+
+RobotId = Annotated[int, Field(ge=0, le=MAX_ROBOT_ID)]
+
+
+class _Batch(Message):
+    """Columns of equal length, one entry per robot (a robot id may appear more than once)."""
+
+    robot: list[RobotId] = Field(max_length=MAX_BATCH)
+
+    @model_validator(mode="after")
+    def _columns_agree(self):
+        n = len(self.robot)
+        if any(len(v) != n for k, v in self if k != "robot" and isinstance(v, list)):
+            raise ValueError(f"every column must hold {n} entries, one per robot")
+        return self
+
+
+class OdomBatch(_Batch):
+    """`Odom` of many robots at one tick, as columns: what the vectorised agent kernel
+    (`hsi.swarm.kernel`) reads, one message per tick instead of one per robot."""
+
+    stamp: float = Field(description="s, the tick's stamp (every entry's Odom.stamp)")
+    x: list[float] = Field(max_length=MAX_BATCH, description="m")
+    y: list[float] = Field(max_length=MAX_BATCH, description="m")
+    theta: list[float] = Field(max_length=MAX_BATCH, description="rad")
+    v: list[float] = Field(max_length=MAX_BATCH, description="m/s, measured")
+    omega: list[float] = Field(max_length=MAX_BATCH, description="rad/s, measured")
+
+
+class CmdVelBatch(_Batch):
+    """`CmdVel` of many robots, as columns, in the order they were decided (a later entry for
+    the same robot replaces an earlier one, as a later CmdVel would)."""
+
+    stamp: list[float] = Field(max_length=MAX_BATCH, description="s, per entry: the stamp of the odometry it answers")
+    v: list[float] = Field(max_length=MAX_BATCH, description="m/s")
+    omega: list[float] = Field(max_length=MAX_BATCH, description="rad/s")
 
 
 class Mode(str, Enum):

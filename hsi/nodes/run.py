@@ -14,7 +14,7 @@ import logging
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Awaitable, Callable
+from typing import Awaitable, Callable, Literal
 
 from hsi.clock import Clock, SimClock, WallClock
 from hsi.config import AgentParams, TransportConfig, WorldConfig
@@ -24,6 +24,7 @@ from hsi.operator.plan import format_plan, parse_plan
 from hsi.operator.scripted import run_scripted_operator
 from hsi.sources import FrameSource
 from hsi.swarm.agent import run_agent
+from hsi.swarm.kernel import run_kernel
 from hsi.swarm.plausible import Limits
 from hsi.transport import Bus, Keys, local_network
 from hsi.transport.base import Faults
@@ -54,6 +55,9 @@ class RunOptions:
     live: LiveOperator | None = None  # a camera or a video instead of the plan
     video: bool = True  # also write run.mp4 (swarms of up to 60 robots)
     record: bool = True  # also write run.mcap, every message of the run (`hsi.console.recording`)
+    agents: Literal["coroutine", "vector"] = "coroutine"
+    """One `RobotAgent` coroutine per robot on its own bus (what a deployment runs), or every
+    robot in the vectorised kernel (`hsi.swarm.kernel`) on one bus, for big swarms."""
     components: tuple[Callable[[Bus, Keys, Clock], Awaitable[None]], ...] = ()
     """More coroutines to run beside the others, each on its own bus (a logger, a fault injector;
     with ``--secure``, a session of the console role: it reads everything, writes only the e-stop)."""
@@ -62,11 +66,15 @@ class RunOptions:
 async def run(opts: RunOptions) -> dict:
     """Run one scenario to its end; returns the summary (also written to ``opts.out``)."""
     cfg, net = opts.world, opts.transport
+    vector = opts.agents == "vector"
+    if vector and (net.secure is not None or net.delay_s > 0 or net.loss > 0 or opts.live is not None):
+        raise ValueError("--agents vector runs every robot on one bus: it takes no --secure, --delay, --loss or live "
+                         "operator (use --agents coroutine)")
     plan = parse_plan(cfg.plan)
     keys = Keys(net.prefix)
     clock = WallClock() if opts.realtime or opts.live is not None else SimClock()
     recorder = Recorder()
-    limits, gates = Limits.from_world(cfg), {}  # what odometry may say; the operator's judgement of it
+    limits, refusals = Limits.from_world(cfg), {}  # what odometry may say; the operator's refusals of it
     started = time.perf_counter()
     faulty = net.delay_s > 0 or net.loss > 0
     async with local_network(net) as open_plain_bus:
@@ -81,7 +89,7 @@ async def run(opts: RunOptions) -> dict:
         # with --secure each component connects with its own role's certificate
         world_bus, op_bus = open_bus("world"), open_bus("operator")
         rec_bus = open_plain_bus("world")  # the recorder watches (for the world); it is not on the faulty network
-        agent_buses = [open_bus(f"robot-{i}") for i in range(cfg.swarm.count)]
+        agent_buses = [open_bus("robot-0")] if vector else [open_bus(f"robot-{i}") for i in range(cfg.swarm.count)]
         world = World(cfg)
         async with asyncio.TaskGroup() as tg:
             helpers = [tg.create_task(recorder.run(rec_bus, keys), name="recorder")]
@@ -91,9 +99,13 @@ async def run(opts: RunOptions) -> dict:
                 mcap = McapRecorder(opts.out / "run.mcap")
                 # it records everything: with --secure, the console's role (reads all, writes only the e-stop)
                 helpers.append(tg.create_task(mcap.run(open_plain_bus("console"), keys, clock), name="mcap-recorder"))
-            for i, bus in enumerate(agent_buses):
-                helpers.append(tg.create_task(run_agent(bus, keys, AgentParams.from_world(cfg, i), clock, limits=limits),
-                                              name=f"agent-{i}"))
+            if vector:
+                params = [AgentParams.from_world(cfg, i) for i in range(cfg.swarm.count)]
+                helpers.append(tg.create_task(run_kernel(agent_buses[0], keys, params, clock, limits=limits), name="kernel"))
+            else:
+                for i, bus in enumerate(agent_buses):
+                    helpers.append(tg.create_task(run_agent(bus, keys, AgentParams.from_world(cfg, i), clock, limits=limits),
+                                                  name=f"agent-{i}"))
             for j, component in enumerate(opts.components):
                 helpers.append(tg.create_task(component(open_bus("console"), keys, clock), name=f"component-{j}"))
             await asyncio.sleep(0.05 if net.kind == "zenoh" else 0)  # let subscriptions propagate
@@ -101,12 +113,13 @@ async def run(opts: RunOptions) -> dict:
                 operator = run_live_operator(op_bus, keys, opts.live.frames, opts.live.eyes)
             else:
                 operator = run_scripted_operator(op_bus, keys, clock, plan, opts.eyes(), cfg.operator,
-                                                 robots=cfg.swarm.count, source="scripted", limits=limits, gates=gates)
+                                                 robots=cfg.swarm.count, source="scripted", limits=limits, refusals=refusals,
+                                                 batch=opts.agents == "vector")
             helpers.append(tg.create_task(operator, name="operator"))
             # With delays or losses the world cannot wait for every answer: it runs on, as on a real network
             outcome = await tg.create_task(
                 run_world(world, world_bus, keys, clock, seed=opts.seed, lockstep=False if faulty else None,
-                          answer_wait_s=2.0 + cfg.swarm.count / 500), name="world"  # 10 000 agents need more than 2 s of wall time per tick
+                          answer_wait_s=2.0 + cfg.swarm.count / 500, batch=vector), name="world"  # 10 000 agents need more than 2 s of wall time per tick
             )
             await asyncio.sleep(0.05 if net.kind == "zenoh" else 0)  # last states in flight
             for task in helpers:
@@ -123,8 +136,9 @@ async def run(opts: RunOptions) -> dict:
         "delay_s": net.delay_s,
         "loss": net.loss,
         "secure": net.secure is not None,
+        "agents": opts.agents,
     }
-    summary["refused_odometry_by_operator"] = {str(r): g.total_refused for r, g in sorted(gates.items()) if g.total_refused}
+    summary["refused_odometry_by_operator"] = {str(r): n for r, n in sorted(refusals.items()) if n}
     if denied is not None:
         summary["denied"] = denied
     if opts.out is not None:

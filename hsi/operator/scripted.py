@@ -7,12 +7,15 @@ import logging
 import uuid
 from collections import deque
 
+import numpy as np
+
 from hsi.clock import Clock
 from hsi.config import Operator
-from hsi.messages import GestureEvent
+from hsi.messages import GestureEvent, OdomBatch
 from hsi.operator.feedback import EyesFeed
 from hsi.operator.plan import PlanStep
 from hsi.swarm.gesture_log import GestureLog
+from hsi.swarm.kernel import GateArray, by_occurrence
 from hsi.swarm.plausible import Limits, PlausibilityGate
 from hsi.transport import Bus, Keys
 from hsi.transport.wire import NativeWire, Wire
@@ -50,7 +53,7 @@ class Hand:
 async def run_scripted_operator(
     bus: Bus, keys: Keys, clock: Clock, plan: list[PlanStep], eyes: Eyes, cfg: Operator,
     *, robots: int, wire: Wire | None = None, source: str | None = None, limits: Limits | None = None,
-    gates: dict[int, PlausibilityGate] | None = None,
+    refusals: dict[int, int] | None = None, batch: bool = False,
 ) -> None:
     """Runs the plan to its end (then keeps the hand down until cancelled).
 
@@ -62,19 +65,45 @@ async def run_scripted_operator(
     Odometry the robots cannot have produced is refused, as a person would not believe a robot
     that jumped across the arena: one `PlausibilityGate` per robot (``limits``; default: the
     check; only robots 0..robots-1, each on its own key, are believed in any case).
-    ``gates``, when given, is filled with them, for the caller to count the refusals."""
+    ``refusals``, when given, is kept up to date with each robot's count of refused odometry.
+    ``batch``: the odometry comes as `OdomBatch` (a world run with the vectorised kernel), judged
+    by the same gates as arrays (`hsi.swarm.kernel.GateArray`)."""
     wire = wire or NativeWire(keys)
-    gates = {} if gates is None else gates
+    refusals = {} if refusals is None else refusals
+    gates: dict[int, PlausibilityGate] = {}
     source = source or uuid.uuid4().hex[:12]  # by default new at every start, so robots tell restarts apart
     shown = GestureLog()  # every event published, served to late-joining robots
     bus.declare_presence(keys.alive("operator"))
     bus.serve(keys.gesture_log, shown.encode)
-    odom = bus.subscribe({wire.odom_key("*"): wire.odom_decoder}, maxsize=4 * robots + 16)
+    if batch:
+        odom = bus.subscribe({keys.odom_batch: OdomBatch}, maxsize=64)
+        gate_array = GateArray(limits, robots) if limits is not None else None
+    else:
+        odom = bus.subscribe({wire.odom_key("*"): wire.odom_decoder}, maxsize=4 * robots + 16)
     feed = EyesFeed(bus, keys)  # what the eyes see, while a console is up
     latest: dict[int, float] = {}
     first: dict[int, float] = {}  # where each robot was first seen: progress counts from there
     hand, steps, seq = Hand(cfg.hold_s, cfg.gap_s), deque(plan), 0
     period, k, t0 = 1.0 / eyes.fps, 0, clock.now()
+
+    def believe_batch(b: OdomBatch) -> None:
+        """What the loop below does for each Odom, for a batch of them (robot by robot, in order)."""
+        ids = np.asarray(b.robot, dtype=np.int64)
+        mine = np.flatnonzero(ids < robots)
+        xs, ys = np.asarray(b.x, dtype=float), np.asarray(b.y, dtype=float)
+        for group in by_occurrence(ids[mine]):
+            e = mine[group]
+            if gate_array is not None:
+                before = int(gate_array.refused.sum())
+                ok = gate_array.admit(ids[e], xs[e], ys[e], np.full(len(e), b.stamp), clock.now())
+                for r in ids[e[~ok]].tolist():
+                    refusals[r] = int(gate_array.refused[r].sum())
+                if before == 0 and not ok.all():
+                    log.warning("refused implausible odometry of %d robots; counting the rest", int((~ok).sum()))
+                e = e[ok]
+            for r, x in zip(ids[e].tolist(), xs[e].tolist()):
+                latest[r] = x
+                first.setdefault(r, x)
     repeat_every = max(1, round(cfg.repeat_s / period))  # frames between repeats of the latest event
     try:
         while True:
@@ -83,11 +112,15 @@ async def run_scripted_operator(
             k += 1
             while (item := odom.get_nowait()) is not None:
                 key, o = item
+                if isinstance(o, OdomBatch):
+                    believe_batch(o)
+                    continue
                 if not 0 <= o.robot < robots or wire.robot_of(key) != o.robot:
                     continue  # not one of this swarm's robots, or not on its own key
                 if limits is not None:
                     gate = gates.setdefault(o.robot, PlausibilityGate(limits))
                     if not gate.admit(o, clock.now()):
+                        refusals[o.robot] = gate.total_refused
                         if gate.total_refused == 1:
                             log.warning("robot %d: refused implausible odometry (%s); counting the rest", o.robot,
                                         next(iter(gate.refused)).value)

@@ -145,7 +145,7 @@ class RobotAgent:
         )
 
 
-def replay(agent: RobotAgent, events: GestureLog) -> None:
+def replay(agent: "RobotAgent | SwarmKernel", events: GestureLog) -> None:
     """Bring a late or restarted agent up to date: the operator's events so far, oldest first,
     through its own grammar."""
     for event in events.in_order():

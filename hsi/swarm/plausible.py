@@ -111,3 +111,4 @@ class PlausibilityGate:
             return False
         self.last = odom
         return True
+

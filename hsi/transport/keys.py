@@ -46,6 +46,16 @@ class Keys:
         """The secure hub's count of access-control denials (a queryable, for ``hsi status``)."""
         return f"{self.prefix}/hub/denied"
 
+    @property
+    def odom_batch(self) -> str:
+        """`OdomBatch`: every robot's odometry at one tick (the vectorised agent kernel's wire)."""
+        return f"{self.prefix}/swarm/odom"
+
+    @property
+    def cmd_vel_batch(self) -> str:
+        """`CmdVelBatch`: the vectorised agent kernel's commands for every robot it runs."""
+        return f"{self.prefix}/swarm/cmd_vel"
+
     def alive(self, role: str, robot: int | str | None = None) -> str:
         return f"{self.prefix}/alive/{role}" + ("" if robot is None else f"/{robot}")
 

@@ -18,7 +18,7 @@ from typing import Literal, TypedDict
 import numpy as np
 
 from hsi.clock import Clock
-from hsi.messages import Odom, WorldStatus
+from hsi.messages import CmdVelBatch, Odom, OdomBatch, WorldStatus
 from hsi.transport import Bus, Keys
 from hsi.transport.wire import NativeWire, Wire
 from hsi.world.sim import World
@@ -76,6 +76,7 @@ def map_config(world: World) -> bytes:
 async def run_world(
     world: World, bus: Bus, keys: Keys, clock: Clock, *, seed: int | None, lockstep: bool | None = None,
     wire: Wire | None = None, also_odom: Wire | None = None, answer_wait_s: float = 2.0, watchdog_s: float = 0.5,
+    batch: bool = False,
 ) -> Outcome:
     """Run the world until every robot is past the goal line or the time limit.
 
@@ -83,7 +84,9 @@ async def run_world(
     time per tick, for every robot's answer. Without it, a robot that has sent no command for
     ``watchdog_s`` (on the run's clock) is stopped, as a real base's watchdog would.
     ``also_odom`` publishes the odometry a second time on another wire (a ROS 2 world also
-    plays the overhead tracker, whose odometry is on our keys).
+    plays the overhead tracker, whose odometry is on our keys). ``batch`` publishes each tick's
+    odometry as one `OdomBatch` instead (for the vectorised agent kernel, `hsi.swarm.kernel`)
+    and also takes its `CmdVelBatch` answers.
     """
     cfg, n = world.cfg, world.n
     wire = wire or NativeWire(keys)
@@ -97,14 +100,38 @@ async def run_world(
     presence_events: list[PresenceEvent] = []
     bus.declare_presence(keys.alive("world"))
     bus.serve(keys.world_config, lambda: map_config(world))  # for the console's map
-    inbox = bus.subscribe({wire.cmd_vel_key("*"): wire.cmd_vel_decoder}, maxsize=8 * n + 64)
+    topics = {wire.cmd_vel_key("*"): wire.cmd_vel_decoder} | ({keys.cmd_vel_batch: CmdVelBatch} if batch else {})
+    inbox = bus.subscribe(topics, maxsize=8 * n + 64)
     robots_alive = bus.watch_presence(keys.alive("robot", "*"))
 
     absurd_v, absurd_omega = ABSURD * cfg.robot.max_v, ABSURD * cfg.robot.max_omega
     refused = [0]
 
+    def take_batch(key: str, cmds: CmdVelBatch) -> None:
+        """`listen`'s checks and effects for every entry of a batch, in order."""
+        r, v, w, st = (np.asarray(c) for c in (cmds.robot, cmds.v, cmds.omega, cmds.stamp))
+        if len(r) == 0:
+            return
+        ours = r < n
+        if not ours.all():
+            bus.stats.invalid[key] += int((~ours).sum())
+        sane = ours & (np.abs(v) <= absurd_v) & (np.abs(w) <= absurd_omega)
+        if (bad := int((ours & ~sane).sum())):
+            refused[0] += bad
+            if refused[0] == bad:
+                log.warning("ignored %d absurd commands in a batch; counting the rest", bad)
+        r, v, w, st = r[sane], v[sane], w[sane], st[sane]
+        commands[r, 0], commands[r, 1] = v, w  # a later entry for the same robot wins, as a later message would
+        last_command[r] = clock.now()
+        answered[r[st == tick_stamp[0]]] = True
+        if answered.all():
+            all_answered.set()
+
     async def listen() -> None:
         async for key, cmd in inbox:
+            if isinstance(cmd, CmdVelBatch):
+                take_batch(key, cmd)
+                continue
             if wire.robot_of(key) != cmd.robot or cmd.robot >= n:
                 bus.stats.invalid[key] += 1
                 continue
@@ -144,7 +171,11 @@ async def run_world(
             answered[:] = False
             all_answered.clear()
             vel = world.velocities()
-            for i in range(n):
+            if batch:
+                bus.put(keys.odom_batch, OdomBatch(robot=list(range(n)), stamp=stamp, x=poses[:, 0].tolist(),
+                                                   y=poses[:, 1].tolist(), theta=poses[:, 2].tolist(),
+                                                   v=vel[:, 0].tolist(), omega=vel[:, 1].tolist()))
+            for i in range(0 if batch else n):
                 x, y, th = poses[i]
                 odom = Odom(robot=i, stamp=stamp, x=x, y=y, theta=th, v=vel[i, 0], omega=vel[i, 1])
                 bus.put(wire.odom_key(i), odom, wire.odom_encoder)
