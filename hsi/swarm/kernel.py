@@ -240,8 +240,9 @@ class SwarmKernel:
 
     def state(self, row: int, stamp: float) -> RobotState:
         """`RobotAgent.state` of one row."""
-        mode = MODES[int(self.modes[row])]
-        k = min(int(self.index[row]), self.m)
+        k = int(self.index[row])
+        mode = Mode.DONE if k > self.m else Mode.STALE if self.stale[row] else MODES[int(self.mode[row])]
+        k = min(k, self.m)
         x, y = (float(self.x[row]), float(self.y[row])) if self.has_pose[row] else (float(self.start_x[row]), float(self.path_y[row]))
         armed_at = self.armed_at[row]
         return RobotState(
@@ -265,10 +266,10 @@ class _Published:
         self.at = np.full(n, -np.inf)
 
     def due(self, k: SwarmKernel, now: float) -> np.ndarray:
-        refused = k.gate.total_refused
-        changed = (k.modes != self.mode) | (k.cohesion_step != self.step) | (k.spacing != self.spacing)
+        refused, modes = k.gate.total_refused, k.modes
+        changed = (modes != self.mode) | (k.cohesion_step != self.step) | (k.spacing != self.spacing)
         rows = np.flatnonzero(changed | ((refused != self.refused) & (now - self.at >= 1.0)))
-        self.mode[rows], self.step[rows], self.spacing[rows] = k.modes[rows], k.cohesion_step[rows], k.spacing[rows]
+        self.mode[rows], self.step[rows], self.spacing[rows] = modes[rows], k.cohesion_step[rows], k.spacing[rows]
         self.refused[rows], self.at[rows] = refused[rows], now
         return rows
 

@@ -198,8 +198,7 @@ async def run_world(
                         log.warning("t=%.2f s: robots %s did not answer in %.1f s", stamp, np.flatnonzero(~answered).tolist(), answer_wait_s)
             else:
                 commands[clock.now() - last_command > watchdog_s] = 0.0  # the base's watchdog
-            for _ in range(cfg.control_steps):
-                world.step(commands)
+            world.step(commands, cfg.control_steps)
             poses = world.poses()
             tick += 1
             await clock.advance_to(t0 + tick * period)

@@ -181,8 +181,9 @@ class World:
         self._build(self.start_poses(self.rng))
         return self.poses()
 
-    def step(self, commands: np.ndarray) -> None:
-        """One physics step of ``dt`` s; ``commands`` is ``(N, 2)`` of (v m/s, omega rad/s)."""
+    def step(self, commands: np.ndarray, steps: int = 1) -> None:
+        """``steps`` physics steps of ``dt`` s each, all under the same ``commands``, ``(N, 2)`` of
+        (v m/s, omega rad/s): checked and clipped once, as ``steps`` calls of one step would."""
         if self.space is None:
             raise RuntimeError("call reset() before step()")
         commands = np.asarray(commands, dtype=float)
@@ -190,11 +191,15 @@ class World:
             raise ValueError(f"commands must have shape ({self.n}, 2), got {commands.shape}")
         bad = ~np.isfinite(commands).all(axis=1)
         if bad.any():  # NaN would propagate into the pose and every clearance after it
-            self.metrics.non_finite += int(bad.sum())
+            self.metrics.non_finite += int(bad.sum()) * steps
             commands = np.where(bad[:, None], 0.0, commands)
         over = np.abs(commands) > self._limits + 1e-9
-        self.metrics.actuator += int(over.any(axis=1).sum())
+        self.metrics.actuator += int(over.any(axis=1).sum()) * steps
         np.clip(commands, -self._limits, self._limits, out=self._commands)
+        for _ in range(steps):
+            self._step()
+
+    def _step(self) -> None:
         # Free robots: set the velocity before the step (cheap, and what the default velocity
         # update keeps). Robots in contact keep theirs: their velocity_func imposes the command
         # after the solver. All in one batch write.
@@ -211,21 +216,22 @@ class World:
 
     def _set_free_velocities(self) -> None:
         rec, rows = self._batch.read(MOTION)
-        col = self._batch.column
-        a = rec[rows, col(MOTION, F.ANGLE)].tolist()
-        # math.cos/sin of the angle are bit for bit the body's rotation vector (chipmunk's cos/sin)
-        c, s = np.array([math.cos(x) for x in a]), np.array([math.sin(x) for x in a])
+        col, layout = self._batch.column, self._batch._layouts[SPEEDS]
+        a = rec[rows, col(MOTION, F.ANGLE)]
+        # the body's rotation vector is (cos, sin) of its angle, from the C library's cos and sin;
+        # numpy's are the same functions here (tests/world/test_sim.py checks it, bit for bit)
+        c, s = np.cos(a), np.sin(a)
         v, w = self._commands[:, 0], self._commands[:, 1]
-        speeds = np.stack([rec[:, col(MOTION, F.VELOCITY)], rec[:, col(MOTION, F.VELOCITY) + 1],
-                           rec[:, col(MOTION, F.ANGULAR_VELOCITY)]], axis=1)
-        free = self._contacts == 0
-        mine = speeds[rows]
-        mine[free] = np.stack([v * c, v * s, w], axis=1)[free]
-        speeds[rows] = mine
-        layout = self._batch._layouts[SPEEDS]
-        out = np.empty((len(rec), layout.float_stride))
-        out[:, layout[F.VELOCITY][0]:layout[F.VELOCITY][0] + 2] = speeds[:, :2]
-        out[:, layout[F.ANGULAR_VELOCITY][0]] = speeds[:, 2]
+        vel, ang = layout[F.VELOCITY][0], layout[F.ANGULAR_VELOCITY][0]
+        out = np.empty((len(rec), layout.float_stride))  # every body keeps its speeds...
+        out[:, vel:vel + 2] = rec[:, col(MOTION, F.VELOCITY):col(MOTION, F.VELOCITY) + 2]
+        out[:, ang] = rec[:, col(MOTION, F.ANGULAR_VELOCITY)]
+        free = self._contacts == 0  # ...but a free robot takes its command
+        if free.all():
+            out[rows, vel], out[rows, vel + 1], out[rows, ang] = v * c, v * s, w
+        else:
+            f = rows[free]
+            out[f, vel], out[f, vel + 1], out[f, ang] = (v * c)[free], (v * s)[free], w[free]
         self._batch.write(SPEEDS, out)
 
     def poses(self) -> np.ndarray:
@@ -242,9 +248,9 @@ class World:
             return np.zeros((0, 2))
         rec, rows = self._batch.read(MOTION)
         col = self._batch.column
-        a = rec[rows, col(MOTION, F.ANGLE)].tolist()
+        a = rec[rows, col(MOTION, F.ANGLE)]
         vx, vy = rec[rows, col(MOTION, F.VELOCITY)], rec[rows, col(MOTION, F.VELOCITY) + 1]
-        forward = vx * np.array([math.cos(x) for x in a]) + vy * np.array([math.sin(x) for x in a])
+        forward = vx * np.cos(a) + vy * np.sin(a)
         return np.stack([forward, rec[rows, col(MOTION, F.ANGULAR_VELOCITY)]], axis=1)
 
     def measure_clearance(self, poses: np.ndarray | None = None) -> float:
@@ -269,6 +275,44 @@ class World:
 
 
 def _nearest_pair(xy: np.ndarray) -> float:
+    """Smallest distance between two of the points (exact), from a grid: the nearest successor
+    along either axis gives a bound ``h`` on it, and a pair closer than ``h`` lies in the same
+    cell of an ``h`` grid or in two adjacent ones. Falls back to `_nearest_pair_sweep` when the
+    grid would be degenerate (a few points very close together, or many in one cell)."""
+    best = math.inf
+    for axis in (0, 1):
+        p = xy[np.argsort(xy[:, axis], kind="stable")]
+        d = p[1:] - p[:-1]
+        best = min(best, float(np.sqrt((d * d).sum(axis=1)).min()))
+    lo = xy.min(axis=0)
+    if best <= 0 or float((xy.max(axis=0) - lo).max()) / best > 1e6:
+        return _nearest_pair_sweep(xy)
+    cell = np.floor((xy - lo) / best).astype(np.int64)
+    width = int(cell[:, 1].max()) + 3  # a row of cells, with room for the neighbours at -1 and +1
+    key = cell[:, 0] * width + cell[:, 1] + 1
+    order = np.argsort(key, kind="stable")
+    key, p = key[order], xy[order]
+    start = np.searchsorted(key, key, "left")
+    most = int((np.searchsorted(key, key, "right") - start).max())
+    if most > 32:
+        return _nearest_pair_sweep(xy)
+    here = np.arange(len(p))
+    for dx, dy in ((0, 0), (0, 1), (1, -1), (1, 0), (1, 1)):  # each pair of cells once
+        target = key + dx * width + dy
+        first, last = np.searchsorted(key, target, "left"), np.searchsorted(key, target, "right")
+        if dx == dy == 0:
+            first = here + 1  # within a cell: each pair once
+        for j in range(most):
+            other = first + j
+            ok = np.flatnonzero(other < last)
+            if not len(ok):
+                break
+            d = p[other[ok]] - p[ok]
+            best = min(best, float(np.sqrt((d * d).sum(axis=1)).min()))
+    return best
+
+
+def _nearest_pair_sweep(xy: np.ndarray) -> float:
     """Smallest distance between two of the points: sort along the wider axis and compare
     each point with its k-th successor for k = 1, 2, ... until even the closest k-th
     successors are farther apart along that axis than the best pair found (exact)."""
