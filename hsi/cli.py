@@ -214,6 +214,15 @@ def _print_summary(s: dict, as_json: bool) -> None:
         print(json.dumps(s))
 
 
+AGENTS = typer.Option("coroutine", "--agents", help="coroutine: one agent per robot, as deployed (default); "
+                     "vector: every robot in one vectorised kernel, the same decisions, for big swarms")
+
+
+def _check_agents(agents: str) -> None:
+    if agents not in ("coroutine", "vector"):
+        raise UserError(f"unknown --agents {agents!r}; use coroutine or vector")
+
+
 # -- hsi run: everything in one process ------------------------------------------------------
 @app.command()
 @network_options("delay", "loss", "secure")
@@ -232,6 +241,7 @@ def run(
     out: Optional[Path] = typer.Option(None, help="output folder (default: runs/<world>-<timestamp>)"),
     no_out: bool = typer.Option(False, "--no-out", help="write no files"),
     video: bool = typer.Option(True, "--video/--no-video", help="also write run.mp4, the run seen from above (up to 60 robots)"),
+    agents: str = AGENTS,
     console: bool = CONSOLE, console_listen: str = CONSOLE_AT,
     as_json: bool = AS_JSON, verbose: bool = VERBOSE,
     *, net: TransportConfig,
@@ -252,6 +262,11 @@ def run(
         raise UserError("--robots must be at least 1")
     if eyes not in ("render", "label"):
         raise UserError(f"unknown eyes {eyes!r}; use render or label")
+    _check_agents(agents)
+    if agents == "vector" and (transport != "memory" or operator != "scripted" or console or net.secure is not None
+                               or net.delay_s or net.loss):
+        raise UserError("--agents vector runs every robot in one kernel on the in-process bus: it needs --transport memory "
+                        "and takes no --operator camera/video, --console, --secure, --delay or --loss (use --agents coroutine)")
     _check_silhouette(silhouette)
     cfg = _world(world, robots=robots, plan=plan, robot=robot, trigger=trigger)
     live, label, the_eyes = None, operator, None
@@ -272,7 +287,7 @@ def run(
         world=cfg, transport=net.model_copy(update={"kind": transport}),
         realtime=console if realtime is None else realtime, seed=seed,
         eyes=lambda: the_eyes, operator_label=label, live=live, video=video,
-        out=None if no_out else (out or default_out(cfg.name)), components=components,
+        out=None if no_out else (out or default_out(cfg.name)), components=components, agents=agents,
     )
     _print_summary(asyncio.run(run_in_process(opts)), as_json)
 
@@ -296,6 +311,7 @@ def sweep(
     robots: Optional[int] = typer.Option(None, help="swarm size (the field world scales to any N)"),
     plan: Optional[str] = typer.Option(None, help="override the world's plan"),
     jobs: int = typer.Option(2, "--jobs", "-j", help="runs at a time, each in its own process"),
+    agents: str = AGENTS,
     out: Optional[Path] = typer.Option(None, help="output folder (default: runs/sweep-<world>-<timestamp>)"),
     as_json: bool = AS_JSON,
 ) -> None:
@@ -310,8 +326,9 @@ def sweep(
         raise UserError("--robots must be at least 1")
     if jobs < 1:
         raise UserError("--jobs must be at least 1")
+    _check_agents(agents)
     cfg = _world(world, robots=robots, plan=plan)
-    opts = SweepOptions(world=cfg, seeds=tuple(parse_seeds(seeds)), jobs=jobs)
+    opts = SweepOptions(world=cfg, seeds=tuple(parse_seeds(seeds)), jobs=jobs, agents=agents)
     folder = out or default_out(f"sweep-{cfg.name}")
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     with Progress(*columns, transient=True) as progress:

@@ -1,6 +1,10 @@
 """Big swarms in a 2D formation: the field's block succeeds with its plan, and cohesion moved
 every row (memory transport, label eyes: fast)."""
 
+import json
+
+import pytest
+
 from hsi.config import TransportConfig, load_world
 from hsi.nodes.run import RunOptions, run
 
@@ -32,3 +36,37 @@ async def test_the_gate_without_cohesion_stops_the_outer_lanes_at_the_wall():
     assert s["collisions_by_kind"]["robot_wall"] > 0
     # the four outer lanes (rank +-2.5 and +-3.5: 4 lanes x 8 rows) cannot pass; the four inner ones do
     assert sum(s["reached"]) <= 64 - 4 * 8 + 4
+
+
+def states_by_robot(rows):
+    """Each robot's states in the order it published them (robots publish independently)."""
+    by = {}
+    for r in rows:
+        by.setdefault(r["robot"], []).append(r)
+    return by
+
+
+@pytest.mark.parametrize("world, robots", [("testbed3", None), ("testbed1", None), ("field", 30), ("field", 200), ("gate", None)])
+async def test_the_vector_kernel_runs_the_same_run(world, robots, tmp_path):
+    """The whole loop with every robot in the kernel: the same summary (but the message counts:
+    one batch per tick instead of one message per robot), and every robot's states the same."""
+    cfg = load_world(world, robots=robots)
+    runs = {}
+    for agents in ("coroutine", "vector"):
+        out = tmp_path / agents
+        s = await run(RunOptions(world=cfg, transport=TransportConfig(kind="memory"), agents=agents, out=out,
+                                 video=False, record=False))
+        states = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
+        runs[agents] = (s, states_by_robot([e for e in states if e.get("kind") == "state"]))
+    (a, sa), (b, sb) = runs["coroutine"], runs["vector"]
+    differ = {k for k in a.keys() | b.keys() if a.get(k) != b.get(k)}
+    assert differ == {"agents", "delivered_messages", "wall_time_s", "out"}, {k: (a.get(k), b.get(k)) for k in differ}
+    assert sa == sb and len(sa) == cfg.swarm.count
+    assert a["success"]
+
+
+async def test_the_vector_kernel_refuses_what_it_cannot_run():
+    cfg = load_world("testbed3")
+    for net in (TransportConfig(kind="memory", delay_s=0.2), TransportConfig(kind="memory", loss=0.1), TransportConfig(kind="zenoh")):
+        with pytest.raises(ValueError, match="--agents coroutine"):
+            await run(RunOptions(world=cfg, transport=net, agents="vector"))

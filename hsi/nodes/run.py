@@ -67,9 +67,9 @@ async def run(opts: RunOptions) -> dict:
     """Run one scenario to its end; returns the summary (also written to ``opts.out``)."""
     cfg, net = opts.world, opts.transport
     vector = opts.agents == "vector"
-    if vector and (net.secure is not None or net.delay_s > 0 or net.loss > 0 or opts.live is not None):
-        raise ValueError("--agents vector runs every robot on one bus: it takes no --secure, --delay, --loss or live "
-                         "operator (use --agents coroutine)")
+    if vector and (net.kind != "memory" or net.secure is not None or net.delay_s > 0 or net.loss > 0 or opts.live is not None):
+        raise ValueError("--agents vector runs every robot in one kernel on the in-process bus: it needs --transport memory "
+                         "and takes no --secure, --delay, --loss or live operator (use --agents coroutine)")
     plan = parse_plan(cfg.plan)
     keys = Keys(net.prefix)
     clock = WallClock() if opts.realtime or opts.live is not None else SimClock()

@@ -19,7 +19,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Literal
 
 from hsi.config import ConfigError, TransportConfig, WorldConfig
 
@@ -49,13 +49,14 @@ class SweepOptions:
     world: WorldConfig
     seeds: tuple[int, ...]
     jobs: int = 1  # worker processes; 1 runs in this process
+    agents: Literal["coroutine", "vector"] = "coroutine"  # `hsi.nodes.run.RunOptions.agents`
 
 
-def run_one(world: WorldConfig, seed: int) -> dict:
+def run_one(world: WorldConfig, seed: int, agents: str = "coroutine") -> dict:
     """One run with ``seed``: its row of the table. (Top level, so worker processes can run it.)"""
     from hsi.nodes.run import RunOptions, run
 
-    s = asyncio.run(run(RunOptions(world=world, transport=TransportConfig(kind="memory"), seed=seed)))
+    s = asyncio.run(run(RunOptions(world=world, transport=TransportConfig(kind="memory"), seed=seed, agents=agents)))
     kinds = s["collisions_by_kind"]
     return {
         "seed": seed, "success": s["success"], "reached": sum(s["reached"]), "robots": s["robots"],
@@ -70,12 +71,12 @@ def sweep(opts: SweepOptions, on_done: Callable[[dict], None] = lambda row: None
     rows = []
     if opts.jobs <= 1:
         for seed in opts.seeds:
-            rows.append(run_one(opts.world, seed))
+            rows.append(run_one(opts.world, seed, opts.agents))
             on_done(rows[-1])
     else:
         # spawn: a fresh interpreter per worker, nothing inherited from this process's event loop or threads
         with ProcessPoolExecutor(max_workers=opts.jobs, mp_context=get_context("spawn")) as pool:
-            for future in as_completed([pool.submit(run_one, opts.world, seed) for seed in opts.seeds]):
+            for future in as_completed([pool.submit(run_one, opts.world, seed, opts.agents) for seed in opts.seeds]):
                 rows.append(future.result())
                 on_done(rows[-1])
     return sorted(rows, key=lambda r: r["seed"])

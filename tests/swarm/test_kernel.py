@@ -1,0 +1,219 @@
+"""The vectorised kernel is `RobotAgent`, robot by robot: the same inputs give the same
+commands, the same states and the same refusals, bit for bit.
+
+Two kinds of inputs: recorded ones (every gesture and odometry message of real runs of the
+field and testbed3, with the receiver's clock at each) and hostile ones drawn by hypothesis
+(jumps, replays, stale gaps, poses outside the arena, any gesture at any time). Each input is
+given to one `RobotAgent` per robot, as `run_agent` gives it, and to one `SwarmKernel` for all.
+"""
+
+from __future__ import annotations
+
+import asyncio
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hsi.config import AgentParams, TransportConfig, load_world
+from hsi.messages import GestureEvent, Odom
+from hsi.nodes.run import RunOptions, run
+from hsi.swarm.agent import RobotAgent
+from hsi.swarm.kernel import REASONS, GateArray, SwarmKernel, by_occurrence, hypot_exact
+from hsi.swarm.plausible import Limits, PlausibilityGate
+
+# -- one input to both ------------------------------------------------------------------------
+
+
+class Pair:
+    """N `RobotAgent` and one `SwarmKernel` of the same robots, fed the same inputs."""
+
+    def __init__(self, cfg) -> None:
+        params = [AgentParams.from_world(cfg, i) for i in range(cfg.swarm.count)]
+        limits = Limits.from_world(cfg)
+        self.agents = [RobotAgent(p, limits) for p in params]
+        self.kernel = SwarmKernel(params, limits)
+        self.compared = 0
+
+    def gesture(self, gesture: str, now: float) -> None:
+        expected = [a.on_gesture(gesture, now) for a in self.agents]
+        assert self.kernel.on_gesture(gesture, now).tolist() == expected
+        self.tick(now)
+
+    def odom(self, robots: list[int], xs, ys, thetas, stamp: float, now: float) -> dict:
+        """A tick's odometry (``robots`` may repeat): each entry in order, as each agent hears it."""
+        expected = {}
+        for r, x, y, th in zip(robots, xs, ys, thetas):
+            a, o = self.agents[r], Odom(robot=r, stamp=stamp, x=x, y=y, theta=th)
+            expected.setdefault(r, []).append(a.on_odom(o, now) if a.admit(o, now) else None)
+        ids = np.array(robots, dtype=np.int64)
+        got = {}
+        for group in by_occurrence(ids):
+            r = ids[group]
+            ok = self.kernel.gate.admit(r, np.asarray(xs)[group], np.asarray(ys)[group], np.full(len(r), stamp), now)
+            v, w = self.kernel.on_odom(r[ok], np.asarray(xs)[group][ok], np.asarray(ys)[group][ok],
+                                       np.asarray(thetas)[group][ok], np.full(int(ok.sum()), stamp), now)
+            answers = iter(zip(v.tolist(), w.tolist()))
+            for robot, admitted in zip(r.tolist(), ok.tolist()):
+                got.setdefault(robot, []).append(next(answers) if admitted else None)
+        assert got == expected
+        self.tick(now)
+        return expected
+
+    def tick(self, now: float) -> None:
+        expected = [a.on_tick(now) for a in self.agents]
+        assert self.kernel.on_tick(now).tolist() == expected
+        self.same_states(now)
+
+    def same_states(self, now: float) -> None:
+        for i, a in enumerate(self.agents):
+            assert self.kernel.state(i, now) == a.state(now), f"robot {i}"
+            assert self.kernel.gate.refused_of(i) == a.gate.refused
+        self.compared += 1
+
+
+# -- recorded inputs --------------------------------------------------------------------------
+
+
+def record(world: str, robots: int | None, seconds: float) -> tuple[object, list]:
+    """Every gesture and odometry message of a run, with the receiving clock's time."""
+    cfg = load_world(world, robots=robots).model_copy(update={"time_limit_s": seconds})
+    heard: list = []
+
+    async def listen(bus, keys, clock):
+        inbox = bus.subscribe({keys.gesture: GestureEvent, keys.odom("*"): Odom}, maxsize=1 << 20)
+        while True:
+            _, msg = await inbox.get()
+            heard.append((clock.now(), msg))
+
+    asyncio.run(run(RunOptions(world=cfg, transport=TransportConfig(kind="memory"), components=(listen,))))
+    return cfg, heard
+
+
+@pytest.mark.parametrize("world, robots, seconds", [("testbed3", None, 30.0), ("field", 12, 40.0)])
+def test_recorded_runs_give_the_same_commands_and_states(world, robots, seconds):
+    cfg, heard = record(world, robots, seconds)
+    pair, seen = Pair(cfg), set()
+    pending: list = []  # one tick's odometry, handed over together
+
+    def flush():
+        if pending:
+            pair.odom([o.robot for _, o in pending], [o.x for _, o in pending], [o.y for _, o in pending],
+                      [o.theta for _, o in pending], pending[0][1].stamp, pending[0][0])
+            pending.clear()
+
+    for now, msg in heard:
+        if isinstance(msg, GestureEvent):
+            flush()
+            if (msg.source, msg.seq) not in seen:  # the agents drop repeats before their grammar
+                seen.add((msg.source, msg.seq))
+                pair.gesture(msg.gesture, now)
+        else:
+            if pending and (msg.stamp != pending[0][1].stamp or now != pending[0][0]):
+                flush()
+            pending.append((now, msg))
+    flush()
+    gestures = {g for _, m in heard if isinstance(m, GestureEvent) for g in [m.gesture]}
+    assert {"Peace", "Palm", "Fist", "C", "L"} <= gestures  # the plan was shown: cohesion both ways
+    assert pair.kernel.cohesion_step.tolist() == [a.cohesion_step for a in pair.agents]
+    assert pair.compared > 100
+    assert any(a.index > 0 for a in pair.agents)  # the robots drove
+
+
+# -- hostile inputs ---------------------------------------------------------------------------
+
+GESTURES = ["Palm", "Peace", "Fist", "C", "L", "Ok", "None"]
+coord = st.floats(-2.0, 12.0, allow_nan=False)
+step = st.one_of(
+    st.tuples(st.just("gesture"), st.sampled_from(GESTURES), st.floats(0.0, 8.0)),
+    st.tuples(st.just("tick"), st.floats(0.0, 8.0)),
+    st.tuples(st.just("odom"), st.lists(st.tuples(st.integers(0, 3), coord, coord, st.floats(-4.0, 4.0)), min_size=1, max_size=6),
+              st.floats(-1.0, 1.0), st.floats(0.0, 8.0)),
+)
+
+
+@settings(deadline=None)
+@given(st.lists(step, max_size=40))
+def test_any_inputs_give_the_same_decisions(steps):
+    cfg = load_world("field", robots=4)
+    pair, now = Pair(cfg), 0.0
+    for s in steps:
+        if s[0] == "gesture":
+            now += s[2]
+            pair.gesture(s[1], now)
+        elif s[0] == "tick":
+            now += s[1]
+            pair.tick(now)
+        else:
+            _, entries, skew, dt = s
+            now += dt
+            r, x, y, th = (list(c) for c in zip(*entries))
+            pair.odom(r, x, y, th, now + skew, now)
+
+
+def test_a_drive_to_the_goal_gives_the_same_commands_all_the_way():
+    """Robots that follow their own commands (unicycle steps) through two cohesion steps to the goal."""
+    cfg = load_world("field", robots=9)
+    pair = Pair(cfg)
+    poses = np.array([[a.start_x, a.path[0][1], 0.0] for a in pair.agents])
+    pair.gesture("Peace", 0.0)
+    plan = {30: ("Palm", "Fist", "C", "Peace"), 120: ("Palm", "Fist", "L", "Peace")}
+    for k in range(1, 1200):
+        now = k * 0.1
+        for g in plan.get(k, ()):
+            pair.gesture(g, now)
+        answers = pair.odom(list(range(9)), poses[:, 0].tolist(), poses[:, 1].tolist(), poses[:, 2].tolist(), now, now)
+        v, w = np.array([answers[r][0] for r in range(9)]).T  # (every pose here is plausible)
+        poses[:, 0] += v * np.cos(poses[:, 2]) * 0.1
+        poses[:, 1] += v * np.sin(poses[:, 2]) * 0.1
+        poses[:, 2] += w * 0.1
+        if pair.kernel.done.all():
+            break
+    assert pair.kernel.done.all() and all(a.done for a in pair.agents)
+    assert pair.kernel.cohesion_step.tolist() == [0] * 9  # closer, then farther again
+
+
+# -- the parts -------------------------------------------------------------------------------
+
+
+@settings(deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 2), coord, coord, st.floats(-10.0, 10.0), st.floats(-10.0, 10.0)), max_size=30))
+def test_the_gate_array_is_the_gate(entries):
+    limits = Limits(arena=(0.0, 8.0, 0.0, 3.0), max_speed=0.22)
+    gates, array = [PlausibilityGate(limits) for _ in range(3)], GateArray(limits, 3)
+    for r, x, y, stamp, now in entries:
+        expected = gates[r].admit(Odom(robot=r, stamp=stamp, x=x, y=y, theta=0.0), now)
+        got = array.admit(np.array([r]), np.array([x]), np.array([y]), np.array([stamp]), now)
+        assert got.tolist() == [expected]
+    for r in range(3):
+        assert array.refused_of(r) == gates[r].refused
+    assert len(REASONS) == 5
+
+
+def test_hypot_exact_is_math_hypot_where_it_matters():
+    import math
+
+    rng = np.random.default_rng(0)
+    dx, dy = rng.normal(size=100_000), rng.normal(size=100_000)
+    exact = np.array([math.hypot(a, b) for a, b in zip(dx, dy)])
+    got = hypot_exact(dx, dy, exact)  # every entry is "near" its own value: all recomputed
+    assert (got == exact).all()
+    assert np.abs(hypot_exact(dx, dy, 0.05) - exact).max() <= 1e-15 * exact.max()
+
+
+def test_by_occurrence_keeps_each_robots_order():
+    groups = by_occurrence(np.array([3, 1, 3, 3, 1, 0]))
+    assert [g.tolist() for g in groups] == [[0, 1, 5], [2, 4], [3]]
+
+
+def test_the_kernel_refuses_what_it_does_not_do():
+    cfg = load_world("testbed3")
+    params = [AgentParams.from_world(cfg, i) for i in range(3)]
+    predicting = [p.model_copy(update={"controller": p.controller.model_copy(update={"predict_latency": True})}) for p in params]
+    with pytest.raises(ValueError, match="predict"):
+        SwarmKernel(predicting)
+    with pytest.raises(ValueError, match="share"):
+        SwarmKernel([params[0], params[1].model_copy(update={"y_offset": 0.2})])
+    with pytest.raises(ValueError, match="twice"):
+        SwarmKernel([params[0], params[0]])
