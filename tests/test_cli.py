@@ -48,6 +48,9 @@ TB3 = (Path(__file__).parents[1] / "configs" / "worlds" / "testbed3.toml").read_
         (["--plan", "1:Peace;0.5:Palm"], "must not decrease"),
         (["--transport", "carrier-pigeon"], "unknown transport"),
         (["--robots", "0", "--world", "field"], "--robots must be at least 1"),
+        (["--agents", "threads"], "unknown --agents 'threads'"),
+        (["--agents", "vector"], "needs --transport memory"),  # (the default transport is zenoh)
+        (["--agents", "vector", "--transport", "memory", "--loss", "0.1"], "use --agents coroutine"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(args, message):

@@ -66,6 +66,14 @@ def test_the_cli_writes_the_table_and_refuses_bad_input(tmp_path):
     summary = json.loads(ok.stdout.strip().splitlines()[-1])
     assert summary["runs"] == 2 and summary["success_rate"] == 1.0
     assert len(list(csv.DictReader((tmp_path / "runs.csv").open()))) == 2
-    for args in (["--seeds", "9..1"], ["--jobs", "0"], ["--world", "nowhere"], ["--robots", "0"]):
+    for args in (["--seeds", "9..1"], ["--jobs", "0"], ["--world", "nowhere"], ["--robots", "0"], ["--agents", "gpu"]):
         bad = subprocess.run([*hsi, "sweep", *args], capture_output=True, text=True, timeout=60)
         assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1, (args, bad.stderr)
+
+
+def test_a_vector_sweep_gives_the_rows_of_a_coroutine_sweep():
+    world = load_world("field", robots=25)
+    rows = {agents: sweep(SweepOptions(world=world, seeds=(0, 1), jobs=1, agents=agents)) for agents in ("coroutine", "vector")}
+    strip = [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows["coroutine"]]
+    assert strip == [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows["vector"]]
+    assert all(r["success"] for r in rows["vector"])

@@ -119,7 +119,8 @@ async def run(opts: RunOptions) -> dict:
             # With delays or losses the world cannot wait for every answer: it runs on, as on a real network
             outcome = await tg.create_task(
                 run_world(world, world_bus, keys, clock, seed=opts.seed, lockstep=False if faulty else None,
-                          answer_wait_s=2.0 + cfg.swarm.count / 500, batch=vector), name="world"  # 10 000 agents need more than 2 s of wall time per tick
+                          answer_wait_s=2.0 + cfg.swarm.count / 500, batch=vector,
+                          keep_trajectory=opts.out is not None), name="world"  # 10 000 agents need more than 2 s of wall time per tick
             )
             await asyncio.sleep(0.05 if net.kind == "zenoh" else 0)  # last states in flight
             for task in helpers:

@@ -21,7 +21,7 @@ verb needs, seen from the hub (ingress: from the client; egress: to it):
 
 A key added to `Keys` and used by some component must be given a writer and a reader here, or
 the secure profile denies it: `tests/security/test_acl.py` fails for any member of `Keys` that
-this table does not use.
+this table does not use, but for those in `NOT_SECURE`, which no role may use on purpose.
 
 The roles (certificate common names, `hsi.security.keys`):
 
@@ -54,6 +54,12 @@ Verb = Literal["put", "sub", "serve", "query", "token", "watch"]
 class Grant:
     verb: Verb
     key: str  # a zenoh key expression
+
+
+NOT_SECURE = frozenset({"odom_batch", "cmd_vel_batch"})
+"""Members of `Keys` that the secure profile denies to every role: the vectorised kernel's
+batches (`hsi.swarm.kernel`), which run in one process on the in-process bus only; a secure
+swarm is one agent per robot, each with its own certificate."""
 
 
 def needs(role: str, keys: Keys, ros2: Ros2Profile | None = Ros2Profile()) -> tuple[Grant, ...]:

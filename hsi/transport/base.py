@@ -288,9 +288,9 @@ class Bus:
         self._closers.append(undeclare)
         return undeclare
 
-    def watch_presence(self, key_expr: str) -> Inbox:
+    def watch_presence(self, key_expr: str, *, maxsize: int = 4096) -> Inbox:
         """An inbox of `Presence` messages: the tokens present now, then every join and leave."""
-        inbox = Inbox(self.stats, 4096)
+        inbox = Inbox(self.stats, maxsize)
         inbox._closers.append(self._watch_tokens(
             key_expr, lambda key, alive: inbox.offer(key, Presence(key=key, alive=alive).encode(), decoder_for(Presence))
         ))

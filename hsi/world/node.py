@@ -76,7 +76,7 @@ def map_config(world: World) -> bytes:
 async def run_world(
     world: World, bus: Bus, keys: Keys, clock: Clock, *, seed: int | None, lockstep: bool | None = None,
     wire: Wire | None = None, also_odom: Wire | None = None, answer_wait_s: float = 2.0, watchdog_s: float = 0.5,
-    batch: bool = False,
+    batch: bool = False, keep_trajectory: bool = True,
 ) -> Outcome:
     """Run the world until every robot is past the goal line or the time limit.
 
@@ -86,7 +86,8 @@ async def run_world(
     ``also_odom`` publishes the odometry a second time on another wire (a ROS 2 world also
     plays the overhead tracker, whose odometry is on our keys). ``batch`` publishes each tick's
     odometry as one `OdomBatch` instead (for the vectorised agent kernel, `hsi.swarm.kernel`)
-    and also takes its `CmdVelBatch` answers.
+    and also takes its `CmdVelBatch` answers. Without ``keep_trajectory`` (nothing will draw it)
+    the outcome's trajectory holds the final poses only: 10 000 robots for 200 s would be 480 MB.
     """
     cfg, n = world.cfg, world.n
     wire = wire or NativeWire(keys)
@@ -102,7 +103,7 @@ async def run_world(
     bus.serve(keys.world_config, lambda: map_config(world))  # for the console's map
     topics = {wire.cmd_vel_key("*"): wire.cmd_vel_decoder} | ({keys.cmd_vel_batch: CmdVelBatch} if batch else {})
     inbox = bus.subscribe(topics, maxsize=8 * n + 64)
-    robots_alive = bus.watch_presence(keys.alive("robot", "*"))
+    robots_alive = bus.watch_presence(keys.alive("robot", "*"), maxsize=2 * n + 64)  # every robot joins at once
 
     absurd_v, absurd_omega = ABSURD * cfg.robot.max_v, ABSURD * cfg.robot.max_omega
     refused = [0]
@@ -181,8 +182,11 @@ async def run_world(
                 bus.put(wire.odom_key(i), odom, wire.odom_encoder)
                 if also_odom is not None:
                     bus.put(also_odom.odom_key(i), odom, also_odom.odom_encoder)
-            traj.append(poses)
-            times.append(world.time)
+            if keep_trajectory or not traj:
+                traj.append(poses)
+                times.append(world.time)
+            else:
+                traj[0], times[0] = poses, world.time
             ended = bool((poses[:, 0] >= goal).all() or world.time >= cfg.time_limit_s - 1e-9)
             bus.put(keys.world_status, status(world, stamp, poses[:, 0] >= goal, since=reported, final=ended))
             reported = len(world.metrics.events)

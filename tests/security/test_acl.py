@@ -3,7 +3,7 @@ role gets what the issue lists and nothing of another robot's."""
 
 import zenoh
 
-from hsi.security.acl import messages, needs, roles_for, zenoh_acl
+from hsi.security.acl import NOT_SECURE, messages, needs, roles_for, zenoh_acl
 from hsi.transport.keys import Keys
 from hsi.transport.ros2 import Ros2Profile
 
@@ -34,7 +34,18 @@ def test_every_member_of_the_key_space_is_in_the_table():
         needs(role, spy)
     # every member builds a key, but the prefix and the parsers (robot_of, robot_of_token...)
     members = {n for n in dir(Keys) if not n.startswith(("_", "robot_of")) and n != "prefix"}
-    assert members <= spy.used, f"not in the secure profile: {sorted(members - spy.used)}"
+    assert members - NOT_SECURE <= spy.used, f"not in the secure profile: {sorted(members - NOT_SECURE - spy.used)}"
+    assert not NOT_SECURE & spy.used  # and those left out on purpose are given to nobody
+
+
+def test_the_kernels_batches_are_denied_to_every_role():
+    batches = [getattr(K, name) for name in NOT_SECURE]
+    for role in ROLES:
+        if role == "console":
+            continue  # it reads everything under the prefix, and a batch it hears is only read
+        for g in needs(role, K):
+            assert not any(meets(g.key, key) for key in batches), (role, g)
+    assert all(g.verb in READ for g in needs("console", K) if any(meets(g.key, key) for key in batches))
 
 
 def test_every_key_written_is_read_by_someone_and_every_key_read_is_written():
