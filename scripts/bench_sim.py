@@ -6,16 +6,20 @@
 Every measurement is one run in a fresh subprocess (so its peak RSS is its own):
 - ``testbed3`` to its end, and the ``field`` block for ``--sim-seconds`` of simulated time at
   each size, on the fast path (memory transport, label eyes, no outputs; every agent, the
-  operator and the world in one asyncio loop); 10 000 robots for a shorter time (``--big-seconds``);
+  operator and the world in one asyncio loop), with one agent coroutine per robot (``fast``,
+  what a deployment runs: 10 000 robots only for ``--big-seconds``) and with the vectorised
+  kernel (``vector``, ``--agents vector``: the same decisions, `hsi.swarm.kernel`);
 - ``field`` at N = 100 on the default path of ``hsi run``: zenoh transport, one session per
   component through a router on 127.0.0.1, the operator's hand rendered and read by the classifier;
-- peak RSS per robot: (RSS at the largest size - RSS at the smallest) / (difference in robots).
+- peak RSS per robot: (RSS at the largest size - RSS at the smallest) / (difference in robots),
+  for each path.
 
 × real time is simulated seconds per wall second; robot-steps/s is robots × physics steps per
-wall second. Medians of ``--repeats`` runs up to N = 100, one run above. With ``--baseline DIR``
-(a checkout of older code) every row is also measured with that code, interleaved with ours on
-the same machine, and the ratio printed. Then one run of N = 1000 is profiled (cProfile) and
-the time grouped by part. Prints a table; writes JSON.
+wall second; both count the start (building the world, the agents' parameters). Medians of
+``--repeats`` runs up to N = 100, one run above. With ``--baseline DIR`` (a checkout of older
+code) every row is also measured with that code, interleaved with ours on the same machine, and
+the ratio printed (rows the old code cannot run are skipped). Then one run of N = 1000 on each
+fast path is profiled (cProfile) and the time grouped by part. Prints a table; writes JSON.
 """
 
 from __future__ import annotations
@@ -38,7 +42,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 GROUPS = [  # (label, substrings of a profiled function's file or name): first match wins
     ("physics (pymunk step, batch reads and writes, contacts)", ("hsi/world/sim.py", "pymunk", "_chipmunk", "_cffi")),
-    ("robot agents (grammar, waypoints, controller, coroutine)", ("hsi/swarm/", "hsi/formation.py")),
+    ("robot agents (grammar, waypoints, controller, coroutine; or the kernel)", ("hsi/swarm/", "hsi/formation.py")),
     ("bus (routing, inboxes, message validation)", ("hsi/transport/", "hsi/messages.py", "pydantic")),
     ("world node (odometry, lockstep)", ("hsi/world/node.py",)),
     ("operator", ("hsi/operator/", "hsi/vision/")),
@@ -53,8 +57,10 @@ def options(world: str, robots: int | None, sim_seconds: float | None, path: str
     cfg = load_world(world, robots=robots)
     if sim_seconds is not None:
         cfg = cfg.model_copy(update={"time_limit_s": sim_seconds})
-    if path == "fast":
+    if path == "fast":  # (no agents= here: a baseline that predates the kernel runs it too)
         return RunOptions(world=cfg, transport=TransportConfig(kind="memory"))
+    if path == "vector":
+        return RunOptions(world=cfg, transport=TransportConfig(kind="memory"), agents="vector")
     from hsi.vision.eyes import make_eyes
 
     eyes = make_eyes("render", frames_dir=None, weights=None, seed=0, fps=cfg.operator.fps, silhouette="threshold")
@@ -96,10 +102,10 @@ def measure(spec: tuple, repeats: int, code: Path) -> dict:
     return row
 
 
-def profile(robots: int, sim_seconds: float) -> dict:
+def profile(robots: int, sim_seconds: float, path: str = "fast") -> dict:
     from hsi.nodes.run import run
 
-    opts = options("field", robots, sim_seconds, "fast")
+    opts = options("field", robots, sim_seconds, path)
     prof = cProfile.Profile()
     prof.enable()
     asyncio.run(run(opts))
@@ -114,7 +120,7 @@ def profile(robots: int, sim_seconds: float) -> dict:
     whole = sum(totals.values())
     parts = [{"part": k, "seconds": round(v, 3), "share": round(v / whole, 3)} for k, v in sorted(totals.items(), key=lambda kv: -kv[1])]
     top.sort(reverse=True)
-    return {"robots": robots, "sim_seconds": sim_seconds, "parts": parts,
+    return {"robots": robots, "sim_seconds": sim_seconds, "path": path, "parts": parts,
             "top": [{"function": f, "tottime_s": round(t, 3), "calls": c} for t, f, c in top[:12]]}
 
 
@@ -134,40 +140,48 @@ def main() -> None:
         print(json.dumps(one(*json.loads(args.one))))
         return
 
-    specs = [("testbed3", None, None, "fast")]
+    specs = [("testbed3", None, None, "fast"), ("testbed3", None, None, "vector")]
     specs += [("field", n, args.sim_seconds if n < 10000 else args.big_seconds, "fast") for n in args.sizes]
+    specs += [("field", n, args.sim_seconds, "vector") for n in args.sizes]
     specs.append(("field", args.zenoh_robots, args.sim_seconds, "zenoh"))
     rows = []
     for spec in specs:
         repeats = args.repeats if (spec[1] or 3) <= 100 else 1
         row = measure(spec, repeats, ROOT)
         if args.baseline is not None:
-            row["baseline"] = measure(spec, repeats, args.baseline.resolve())
-            row["speedup"] = round(row["realtime_factor"] / row["baseline"]["realtime_factor"], 2)
+            try:
+                row["baseline"] = measure(spec, repeats, args.baseline.resolve())
+                row["speedup"] = round(row["realtime_factor"] / row["baseline"]["realtime_factor"], 2)
+            except RuntimeError as e:
+                print(f"  (the baseline cannot run {spec}: {e})", flush=True)
         rows.append(row)
         print(f"  measured {spec}: {row['realtime_factor']}x real time", flush=True)
-    fast = [r for r in rows if r["world"] == "field" and r["path"] == "fast"]
-    lo, hi = min(fast, key=lambda r: r["robots"]), max(fast, key=lambda r: r["robots"])
-    rss_per_robot = (hi["peak_rss_mib"] - lo["peak_rss_mib"]) * 1024 / (hi["robots"] - lo["robots"]) if hi is not lo else None
-    prof = profile(1000, args.profile_seconds)
+    rss_per_robot = {}
+    for path in ("fast", "vector"):
+        field = [r for r in rows if r["world"] == "field" and r["path"] == path]
+        lo, hi = min(field, key=lambda r: r["robots"]), max(field, key=lambda r: r["robots"])
+        if hi is not lo:
+            rss_per_robot[path] = round((hi["peak_rss_mib"] - lo["peak_rss_mib"]) * 1024 / (hi["robots"] - lo["robots"]), 1)
+    profiles = [profile(1000, args.profile_seconds, "fast"), profile(1000, args.sim_seconds, "vector")]
 
     print(f"\n{'world':<9}{'path':<7}{'robots':>7}{'sim s':>7}{'wall s':>8}{'x real':>8}{'robot-steps/s':>15}{'RSS MiB':>9}"
           f"{'ok':>4}{'  before x real, speed-up' if args.baseline else ''}")
     for r in rows:
-        extra = f"  {r['baseline']['realtime_factor']:>8.2f}  {r['speedup']:.2f}x" if "baseline" in r else ""
+        extra = f"  {r['baseline']['realtime_factor']:>8.2f}  {r['speedup']:.2f}x" if "baseline" in r else ("  (no baseline)" if args.baseline else "")
         print(f"{r['world']:<9}{r['path']:<7}{r['robots']:>7}{r['sim_time_s']:>7.1f}{r['wall_time_s']:>8.2f}"
               f"{r['realtime_factor']:>8.2f}{r['robot_steps_per_s']:>15,}{r['peak_rss_mib']:>9.0f}{'y' if r['success'] or r['sim_time_s'] < 60 else 'n':>4}{extra}")
-    if rss_per_robot is not None:
-        print(f"\npeak RSS per robot (N = {lo['robots']} -> {hi['robots']}): {rss_per_robot:.1f} KiB")
-    print(f"\nwhere the time goes (cProfile, field N = 1000, {args.profile_seconds:g} s simulated):")
-    for p in prof["parts"]:
-        print(f"  {p['share']:6.1%}  {p['part']}")
-    print("top functions (own time):")
-    for t in prof["top"]:
-        print(f"  {t['tottime_s']:7.3f} s  {t['calls']:>8}  {t['function']}")
+    for path, kib in rss_per_robot.items():
+        print(f"\npeak RSS per robot, {path} path (N = {min(args.sizes)} -> {max(args.sizes)}): {kib:.1f} KiB")
+    for prof in profiles:
+        print(f"\nwhere the time goes (cProfile, field N = 1000, {prof['path']} path, {prof['sim_seconds']:g} s simulated):")
+        for p in prof["parts"]:
+            print(f"  {p['share']:6.1%}  {p['part']}")
+        print("top functions (own time):")
+        for t in prof["top"][:8]:
+            print(f"  {t['tottime_s']:7.3f} s  {t['calls']:>8}  {t['function']}")
     result = {"machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(), "python": platform.python_version(),
               "note": "shared 2-core machine: other jobs ran beside these measurements", "rows": rows,
-              "rss_per_robot_kib": rss_per_robot, "profile": prof}
+              "rss_per_robot_kib": rss_per_robot, "profiles": profiles}
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(result, indent=2) + "\n")
     print(f"\nwrote {args.json}")

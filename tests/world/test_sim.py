@@ -98,3 +98,26 @@ def test_nearest_pair_matches_brute_force():
         d = np.sqrt(((xy[:, None] - xy[None]) ** 2).sum(-1))
         d[np.diag_indices(n)] = np.inf
         assert _nearest_pair(xy) == pytest.approx(d.min())
+
+
+@pytest.mark.parametrize("n, spread", [(2, 1.0), (3, 0.01), (500, 10.0), (2000, 60.0)])
+def test_the_grid_nearest_pair_is_the_sweeps_bit_for_bit(n, spread):
+    from hsi.world.sim import _nearest_pair, _nearest_pair_sweep
+
+    rng = np.random.default_rng(n)
+    lattice = np.stack(np.meshgrid(np.arange(50) * 0.6, np.arange(40) * 0.6), -1).reshape(-1, 2)[:n]
+    for xy in (rng.uniform(0, spread, (n, 2)), lattice + rng.normal(0, 0.01, lattice.shape), np.round(rng.uniform(0, spread, (n, 2)), 1)):
+        assert _nearest_pair(xy) == _nearest_pair_sweep(xy)  # exact, not approximately
+
+
+def test_numpy_cos_and_sin_are_the_bodies_rotation_vectors():
+    """The world sets a free robot's velocity from numpy's cos/sin of its angle: they must be,
+    bit for bit, what chipmunk's own rotation vector holds, or a run would differ by machine."""
+    import pymunk
+
+    angles = np.random.default_rng(0).uniform(-50.0, 50.0, 2000)
+    cos, sin = np.cos(angles), np.sin(angles)  # on an array, as the world computes them
+    body = pymunk.Body(1.0, 1.0)
+    for a, c, s in zip(angles.tolist(), cos.tolist(), sin.tolist()):
+        body.angle = a
+        assert body.rotation_vector == (c, s)
