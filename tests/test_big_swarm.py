@@ -70,3 +70,14 @@ async def test_the_vector_kernel_refuses_what_it_cannot_run():
     for net in (TransportConfig(kind="memory", delay_s=0.2), TransportConfig(kind="memory", loss=0.1), TransportConfig(kind="zenoh")):
         with pytest.raises(ValueError, match="--agents coroutine"):
             await run(RunOptions(world=cfg, transport=net, agents="vector"))
+
+
+async def test_a_vector_runs_recording_holds_its_batches_and_robots(tmp_path):
+    from hsi.console.recording import summarise_recording
+
+    cfg = load_world("field", robots=12).model_copy(update={"time_limit_s": 5.0})
+    s = await run(RunOptions(world=cfg, transport=TransportConfig(kind="memory"), agents="vector", out=tmp_path, video=False))
+    rec = summarise_recording(tmp_path / "run.mcap")
+    assert rec["robots"] == 12
+    assert rec["messages"]["odom_batch"] == s["ticks"] and rec["messages"]["cmd_vel_batch"] >= s["ticks"] - 1
+    assert "odom" not in rec["messages"]  # no per-robot odometry in a vector run

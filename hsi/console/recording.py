@@ -31,7 +31,7 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
 from hsi.clock import Clock
-from hsi.messages import CmdVel, EyesView, GestureEvent, Message, Odom, RobotState, WorldStatus
+from hsi.messages import CmdVel, CmdVelBatch, EyesView, GestureEvent, Message, Odom, OdomBatch, RobotState, WorldStatus
 from hsi.transport import Bus, Keys
 from hsi.transport.base import Presence
 
@@ -92,7 +92,7 @@ class McapRecorder:
     async def run(self, bus: Bus, keys: Keys, clock: Clock) -> None:
         raw = lambda _key, payload: payload  # noqa: E731 (kept as bytes: written as received)
         topics = dict.fromkeys([keys.gesture, keys.estop, keys.odom("*"), keys.cmd_vel("*"), keys.state("*"), keys.world_status,
-                                keys.operator_eyes], raw)
+                                keys.operator_eyes, keys.odom_batch, keys.cmd_vel_batch], raw)  # (batches: --agents vector)
         if self.frames:
             topics[keys.operator_frame] = raw
         inbox = bus.subscribe(topics, maxsize=1 << 16)
@@ -129,6 +129,8 @@ class McapRecorder:
                 return WorldStatus
             if key == keys.operator_eyes:
                 return EyesView
+            if key in (keys.odom_batch, keys.cmd_vel_batch):
+                return OdomBatch if key == keys.odom_batch else CmdVelBatch
             if keys.robot_of(key) is not None:
                 return {"odom": Odom, "cmd_vel": CmdVel, "state": RobotState}.get(key.rsplit("/", 1)[-1])
             return None
@@ -269,7 +271,8 @@ def summarise_recording(path: Path, prefix: str = "hsi") -> dict:
     for r in records:
         key = r.topic.removeprefix("/")
         kind = "gesture" if key == keys.gesture else "world_status" if key == keys.world_status else \
-            "presence" if key == keys.alive("").rstrip("/") else key.rsplit("/", 1)[-1]
+            "presence" if key == keys.alive("").rstrip("/") else "odom_batch" if key == keys.odom_batch else \
+            "cmd_vel_batch" if key == keys.cmd_vel_batch else key.rsplit("/", 1)[-1]
         counts[kind] += 1
         if kind == "gesture":
             e = GestureEvent.model_validate_json(r.data)
@@ -280,6 +283,8 @@ def summarise_recording(path: Path, prefix: str = "hsi") -> dict:
             last = WorldStatus.model_validate_json(r.data)
         elif kind == "odom":
             robots.add(keys.robot_of(key))
+        elif kind == "odom_batch":
+            robots.update(json.loads(r.data).get("robot", []))
     counts.pop("pose", None)  # derived from odometry and commands, not messages of the run
     counts.pop("twist", None)
     counts.pop("config", None)
