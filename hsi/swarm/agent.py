@@ -174,6 +174,35 @@ def bounded(applied: GestureLog, limit: int | None = None) -> GestureLog:
     return applied if len(applied) < limit else GestureLog(applied.in_order()[-(limit // 2):])
 
 
+class GestureIntake:
+    """What an agent does with each gesture event it hears, before its grammar sees it: a repeat
+    (or an event replayed already) is dropped; a gap in an operator's sequence is fetched from
+    the gesture log, at most once every `FETCH_EVERY_S` of the run's clock; the log of applied
+    events stays `bounded`. Shared by `run_agent` and the vectorised kernel's coroutine."""
+
+    def __init__(self, bus: Bus, keys: Keys, clock: Clock, applied: GestureLog, timeout_s: float, robot: int) -> None:
+        self.bus, self.keys, self.clock, self.applied = bus, keys, clock, applied
+        self.timeout_s, self.robot = timeout_s, robot
+        self.next_fetch = -float("inf")
+
+    async def take(self, msg: GestureEvent) -> list[GestureEvent] | None:
+        """The events to apply now, in order (the lost ones found, then ``msg``); None for a repeat."""
+        if not self.applied.is_new(msg):
+            return None
+        self.applied = bounded(self.applied)
+        found: list[GestureEvent] = []
+        if (lost := self.applied.gap(msg)) and self.clock.now() >= self.next_fetch:
+            self.next_fetch = self.clock.now() + FETCH_EVERY_S
+            served = await fetch_log(self.bus, self.keys, self.timeout_s, self.robot)
+            found = [e for e in served.in_order() if e.source == msg.source and e.seq in lost]
+            if len(found) < len(lost):
+                log.warning("robot %s: lost gesture events %d..%d from %s and could not fetch them all",
+                            self.robot if self.robot >= 0 else "kernel", lost.start, lost.stop - 1, msg.source)
+        for event in (*found, msg):
+            self.applied.add(event)
+        return [*found, msg]
+
+
 async def run_agent(
     bus: Bus, keys: Keys, params: AgentParams, clock: Clock, *, wire: Wire | None = None, join_timeout_s: float = 1.0,
     limits: Limits | None = None,
@@ -198,7 +227,8 @@ async def run_agent(
     if len(applied):
         log.info("robot %d joined late: replayed the gesture log, now %s, cohesion step %d", me, agent.mode.value, agent.cohesion_step)
         agent.last_cause = "joined"
-    last_published, published_at, next_fetch = None, -float("inf"), -float("inf")  # (times on the run's clock)
+    intake = GestureIntake(bus, keys, clock, applied, join_timeout_s, me)
+    last_published, published_at = None, -float("inf")  # (times on the run's clock)
 
     def publish_state() -> None:
         """On every change of mode or cohesion; a new refusal count at most once a second."""
@@ -226,21 +256,10 @@ async def run_agent(
                 agent.on_gesture("Palm", clock.now())
                 agent.last_cause = "estop"
             elif isinstance(msg, GestureEvent):
-                if not applied.is_new(msg):
+                if (events := await intake.take(msg)) is None:
                     continue  # replayed already, or a repeat
-                applied = bounded(applied)
-                if (lost := applied.gap(msg)) and clock.now() >= next_fetch:  # fetch the lost events, apply in order
-                    next_fetch = clock.now() + FETCH_EVERY_S
-                    served = await fetch_log(bus, keys, join_timeout_s, me)
-                    found = [e for e in served.in_order() if e.source == msg.source and e.seq in lost]
-                    if len(found) < len(lost):
-                        log.warning("robot %d: lost gesture events %d..%d from %s and could not fetch them all",
-                                    me, lost.start, lost.stop - 1, msg.source)
-                    for missed in found:
-                        applied.add(missed)
-                        agent.on_gesture(missed.gesture, clock.now())
-                applied.add(msg)
-                agent.on_gesture(msg.gesture, clock.now())
+                for event in events:
+                    agent.on_gesture(event.gesture, clock.now())
             elif msg.robot != me:
                 bus.stats.invalid[key] += 1  # odometry for somebody else on my key
                 continue

@@ -31,7 +31,7 @@ import numpy as np
 from hsi.clock import Clock
 from hsi.config import AgentParams
 from hsi.messages import CmdVelBatch, GestureEvent, Mode, OdomBatch, RobotState
-from hsi.swarm.agent import FETCH_EVERY_S, bounded, fetch_log, replay
+from hsi.swarm.agent import GestureIntake, fetch_log, replay
 from hsi.swarm.plausible import Limits, Reason
 from hsi.transport import Bus, Keys
 
@@ -317,7 +317,8 @@ async def run_kernel(bus: Bus, keys: Keys, params: Sequence[AgentParams], clock:
     if len(applied):
         log.info("kernel of %d robots joined late: replayed the gesture log", k.n)
         k.cause[:] = "joined"
-    published, next_fetch, warned = _Published(k.n), -float("inf"), 0
+    intake = GestureIntake(bus, keys, clock, applied, join_timeout_s, -1)
+    published, warned = _Published(k.n), 0
 
     def publish_states() -> None:
         now = clock.now()
@@ -346,21 +347,10 @@ async def run_kernel(bus: Bus, keys: Keys, params: Sequence[AgentParams], clock:
                 k.on_gesture("Palm", now)
                 k.cause[:] = "estop"
             elif isinstance(msg, GestureEvent):
-                if not applied.is_new(msg):
+                if (events := await intake.take(msg)) is None:
                     continue  # replayed already, or a repeat
-                applied = bounded(applied)
-                if (lost := applied.gap(msg)) and now >= next_fetch:
-                    next_fetch = now + FETCH_EVERY_S
-                    served = await fetch_log(bus, keys, join_timeout_s, -1)
-                    found = [e for e in served.in_order() if e.source == msg.source and e.seq in lost]
-                    if len(found) < len(lost):
-                        log.warning("kernel: lost gesture events %d..%d from %s and could not fetch them all",
-                                    lost.start, lost.stop - 1, msg.source)
-                    for missed in found:
-                        applied.add(missed)
-                        k.on_gesture(missed.gesture, clock.now())
-                applied.add(msg)
-                k.on_gesture(msg.gesture, clock.now())
+                for event in events:
+                    k.on_gesture(event.gesture, clock.now())
             else:
                 ids = np.asarray(msg.robot, dtype=np.int64)
                 known = ids < len(k.row_of)
