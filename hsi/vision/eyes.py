@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Callable, Literal, Protocol
 import numpy as np
 
 from hsi import GESTURES
+from hsi.messages import EyesView
 from hsi.sources import read_image
 from hsi.vision.shapes import affine
 from hsi.vision.config import FilterConfig, PreprocessConfig, RenderConfig
@@ -56,6 +57,14 @@ class Eyes(Protocol):
         previous call. Returns the events emitted in (previous t, t], oldest first."""
         ...
 
+    def view(self, t: float, shown: str | None) -> EyesView | None:
+        """What the eyes made of their latest frame, for a console (`hsi.operator.feedback`)."""
+        ...
+
+    def jpeg(self) -> bytes | None:
+        """The latest frame beside its silhouette, one JPEG; None for eyes without frames."""
+        ...
+
 
 class FrameEyes(Protocol):
     """Eyes for real frames (a camera or a recording)."""
@@ -63,6 +72,10 @@ class FrameEyes(Protocol):
     def see_frame(self, frame: np.ndarray, t: float) -> list[Detection]:
         """One frame taken at `t` (s) -> the events it triggers."""
         ...
+
+    def view(self, t: float, shown: str | None) -> EyesView | None: ...
+
+    def jpeg(self) -> bytes | None: ...
 
 
 class LabelEyes:
@@ -75,6 +88,14 @@ class LabelEyes:
     def see(self, shown: str, t: float) -> list[Detection]:
         changed, self._last = shown != self._last, shown
         return [Detection(shown, 1.0, t)] if changed and shown != "None" else []
+
+    def view(self, t: float, shown: str | None) -> EyesView:
+        """What the hand shows is what they see."""
+        label = shown or "None"
+        return EyesView(stamp=t, predicted=label, candidate=label, votes=1, held=self._last, shown=shown or "")
+
+    def jpeg(self) -> None:
+        return None
 
 
 class FrameBank:
@@ -203,6 +224,34 @@ class VisionEyes:
                 return []
             frame = self._bg(frame)
         return self._classify(frame, t, None)
+
+    def view(self, t: float, shown: str | None) -> EyesView | None:
+        """The latest frame's per-class probabilities, the filter's candidate, votes and held gesture."""
+        if self.last is None:
+            return None
+        _frame, p, shown_then = self.last
+        candidate, votes, needed, window = self.filter.tally()
+        return EyesView(stamp=t, probs={g: round(float(v), 4) for g, v in p.probs.items()}, predicted=p.gesture,
+                        candidate=candidate, votes=votes, needed=needed, window=window,
+                        held=self.filter.held, shown=shown_then or "")
+
+    def jpeg(self, height: int = 160) -> bytes | None:
+        """The latest frame | its silhouette, ``height`` px high, one JPEG."""
+        if self.last is None:
+            return None
+        import cv2
+
+        frame = self.last[0]
+        sil = silhouette(frame, self.classifier.preprocess_cfg)
+
+        def fit(img: np.ndarray) -> np.ndarray:
+            img = img if img.ndim == 3 else cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
+            h, w = img.shape[:2]
+            return cv2.resize(img, (max(1, round(w * height / h)), height), interpolation=cv2.INTER_AREA)
+
+        side = np.hstack([fit(frame.astype(np.uint8)), np.full((height, 4, 3), 80, np.uint8), fit(sil)])
+        ok, buf = cv2.imencode(".jpg", side, [cv2.IMWRITE_JPEG_QUALITY, 80])
+        return buf.tobytes() if ok else None
 
     def _classify(self, frame: np.ndarray, t: float, shown: str | None) -> list[Detection]:
         p = self.classifier.predict(frame)
