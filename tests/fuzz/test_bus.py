@@ -37,11 +37,23 @@ def hostile_on(key: str) -> st.SearchStrategy[bytes]:
 batch = st.lists(st.sampled_from(sorted(TOPICS)).flatmap(lambda k: hostile_on(k).map(lambda b: (k, b))), min_size=1, max_size=40)
 
 
+async def subscribed(publisher, subscriber, timeout_s: float = 10.0) -> None:
+    """Until the subscriber's subscriptions have reached the publisher (zenoh: through the
+    router): a probe subscribed last is heard. On a loaded machine that takes longer than any
+    fixed sleep would guess."""
+    probe = subscriber.subscribe({"fuzz/probe": lambda key, payload: payload})
+    async with asyncio.timeout(timeout_s):
+        while probe.get_nowait() is None:
+            publisher.put_bytes("fuzz/probe", b"?")
+            await asyncio.sleep(0.02)
+    probe.close()
+
+
 async def scenario(kind: str, hostile: list[tuple[str, bytes]]) -> None:
     async with local_network(TransportConfig(kind=kind)) as open_bus:
         attacker, victim = open_bus(), open_bus()
         inbox = victim.subscribe({key: spec for key, (spec, _) in TOPICS.items()}, maxsize=4096)
-        await asyncio.sleep(0.2 if kind == "zenoh" else 0)
+        await subscribed(attacker, victim)
         for key, payload in hostile:
             attacker.put_bytes(key, payload)
         for key, (_, sentinel) in TOPICS.items():
@@ -57,7 +69,7 @@ async def scenario(kind: str, hostile: list[tuple[str, bytes]]) -> None:
             expected[key] = expected.get(key, 0) + 1
         assert invalid == expected and inbox.pending() == 0
         if kind == "memory":
-            assert attacker.stats.published == len(hostile) + len(TOPICS)
+            assert attacker.stats.published == len(hostile) + len(TOPICS) + 1  # (and the one probe)
 
 
 @pytest.mark.parametrize("kind", ["memory", "zenoh"])
