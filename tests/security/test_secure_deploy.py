@@ -99,20 +99,26 @@ async def test_status_shows_what_the_hub_denied_by_role(keys, processes):
             await asyncio.sleep(0.2)
     assert robot1 is not None
     console = ZenohBus(client_config(tb, "console", [endpoint]))  # a subscriber robot-1 may know of
-    console.subscribe({"hsi/**": lambda key, payload: payload})
+    heard = console.subscribe({"hsi/**": lambda key, payload: payload})
     try:
-        await asyncio.sleep(0.5)
+        async with asyncio.timeout(10):  # robot-1 knows of the console's subscription once its own cmd_vel is heard
+            while heard.get_nowait() is None:
+                robot1.put(K.cmd_vel(1), CmdVel(robot=1, stamp=0, v=0.0, omega=0.0))  # allowed: not counted
+                await asyncio.sleep(0.05)
         for i in range(4):
             robot1.put(K.gesture, GestureEvent(gesture="Peace", stamp=i, seq=i))
             robot1.put(K.cmd_vel(0), CmdVel(robot=0, stamp=i, v=0.2, omega=0.0))
             robot1.put(K.odom(0), Odom(robot=0, stamp=i, x=1.0, y=1.0, theta=0.0))
-        await asyncio.sleep(0.8)
     finally:
         await robot1.close()
         await console.close()
-    p = await asyncio.to_thread(hsi, "status", "--connect", endpoint, "--secure", str(tb), "--duration", "0.5")
-    assert p.returncode == 0, p.stderr
-    line = [x for x in p.stdout.splitlines() if x.startswith("hub denied")]
+    line = []
+    for _ in range(10):  # the hub counts from its router's log, a moment later: ask until the count is in
+        p = await asyncio.to_thread(hsi, "status", "--connect", endpoint, "--secure", str(tb), "--duration", "0.5")
+        assert p.returncode == 0, p.stderr
+        line = [x for x in p.stdout.splitlines() if x.startswith("hub denied")]
+        if line and line[0].startswith("hub denied 12 "):
+            break
     assert line and line[0].startswith("hub denied 12 attempts (robot-1 12)"), p.stdout
     assert "up: hub" in p.stdout
 
