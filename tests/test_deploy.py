@@ -11,30 +11,7 @@ import time
 import pytest
 
 from hsi.transport.zenoh_bus import free_port
-
-
-@contextlib.contextmanager
-def processes():
-    started: list[subprocess.Popen] = []
-
-    def start(*args: str) -> subprocess.Popen:
-        p = subprocess.Popen([sys.executable, "-m", "hsi", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        started.append(p)
-        return p
-
-    try:
-        yield start
-    finally:
-        for p in started:
-            if p.poll() is None:
-                p.send_signal(signal.SIGTERM)
-        deadline = time.monotonic() + 5
-        for p in started:
-            try:
-                p.wait(timeout=max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(timeout=5)
+from tests.processes import hsi_processes
 
 
 def world_summary(world: subprocess.Popen, timeout: float = 120) -> dict:
@@ -48,7 +25,7 @@ def test_five_processes_run_testbed3_to_success(wire):
     """With --ros2 the world plays ROS 2 TurtleBot3s (CDR Twist in on tb3_N/cmd_vel) and the
     overhead tracker (odometry on hsi/robot/N/odom); the agents command the tb3 keys."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    with processes() as start:
+    with hsi_processes(grace_s=5.0) as start:
         world = start("world", "--world", "testbed3", "--listen", endpoint, "--json", *wire)
         robots = [start("robot", "--id", str(i), "--world", "testbed3", "--connect", endpoint, *wire) for i in range(3)]
         operator = start("operator", "--world", "testbed3", "--connect", endpoint)
@@ -107,7 +84,7 @@ def listening(endpoint: str) -> bool:
 
 def test_a_robot_agent_killed_mid_run_and_restarted_rejoins():
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    with processes() as start:
+    with hsi_processes(grace_s=5.0) as start:
         world = start("world", "--world", "testbed3", "--listen", endpoint, "--json", "-v")
         wait_for(lambda: listening(endpoint), 30, "the hub listening")  # (0.8 s or more on a loaded machine)
         with robot_states(endpoint) as states:
@@ -146,7 +123,7 @@ def test_bad_endpoints_and_missing_hub_are_one_line_errors():
 
 def test_status_reports_who_is_up():
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    with processes() as start:
+    with hsi_processes(grace_s=5.0) as start:
         world = start("world", "--world", "testbed3", "--listen", endpoint, "--wait", "60")
         start("robot", "--id", "0", "--world", "testbed3", "--connect", endpoint)
         start("robot", "--id", "2", "--world", "testbed3", "--connect", endpoint)
@@ -164,7 +141,7 @@ def test_status_reports_who_is_up():
 
 def test_a_hub_alone_joins_robots_and_status():
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    with processes() as start:
+    with hsi_processes(grace_s=5.0) as start:
         hub = start("hub", "--listen", endpoint)
         start("robot", "--id", "1", "--world", "testbed3", "--connect", endpoint)
         time.sleep(2.5)

@@ -5,21 +5,12 @@ run's gestures and the world's totals."""
 import json
 import re
 import signal
-import subprocess
-import sys
-import threading
 import time
 import urllib.request
 
 from hsi.console.recording import summarise_recording
 from hsi.transport.zenoh_bus import free_port
-
-
-def start(*args):
-    p = subprocess.Popen([sys.executable, "-m", "hsi", *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    p.lines = []
-    threading.Thread(target=lambda: p.lines.extend(p.stdout), daemon=True).start()
-    return p
+from tests.processes import hsi_processes
 
 
 def wait_for(predicate, timeout_s, what):
@@ -34,17 +25,14 @@ def wait_for(predicate, timeout_s, what):
 def test_the_console_beside_the_deployment_sees_and_records_the_run(tmp_path):
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     record = tmp_path / "live.mcap"
-    started = []
-    try:
+    with hsi_processes(merged=True) as start:
         world = start("world", "--world", "testbed3", "--listen", endpoint, "--json")
-        started.append(world)
         console = start("console", "--connect", endpoint, "--listen", "127.0.0.1:0", "--record", str(record))
-        started.append(console)
         url = wait_for(lambda: next((m.group(1) for line in console.lines
                                      if (m := re.match(r"console: (http://\S+)", line))), None), 30, "the console's URL")
-        started += [start("robot", "--id", str(i), "--world", "testbed3", "--connect", endpoint) for i in range(3)]
+        for i in range(3):
+            start("robot", "--id", str(i), "--world", "testbed3", "--connect", endpoint)
         operator = start("operator", "--world", "testbed3", "--connect", endpoint, "--console", "--console-listen", "127.0.0.1:0")
-        started.append(operator)
         op_url = wait_for(lambda: next((m.group(1) for line in operator.lines
                                         if (m := re.match(r"console: (http://\S+)", line))), None), 30, "the operator's console")
 
@@ -73,13 +61,3 @@ def test_the_console_beside_the_deployment_sees_and_records_the_run(tmp_path):
         assert again["reached"] == summary["reached"] and again["collisions"] == summary["collisions"]
         assert again["min_clearance_m"] == summary["min_clearance_m"] and again["ended"]
         assert again["messages"]["odom"] > 0 and again["robots"] == 3
-    finally:
-        for p in started:
-            if p.poll() is None:
-                p.send_signal(signal.SIGTERM)
-        for p in started:
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(timeout=5)

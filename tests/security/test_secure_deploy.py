@@ -14,6 +14,7 @@ from hsi.messages import CmdVel, GestureEvent, Odom
 from hsi.security.tls import client_config
 from hsi.transport.keys import Keys
 from hsi.transport.zenoh_bus import ZenohBus, free_port
+from tests.processes import hsi_processes
 
 K = Keys()
 
@@ -32,25 +33,8 @@ def keys(tmp_path_factory):
 
 @pytest.fixture
 def processes():
-    started: list[subprocess.Popen] = []
-
-    def start(*args: str) -> subprocess.Popen:
-        started.append(subprocess.Popen([sys.executable, "-m", "hsi", *args], stdout=subprocess.PIPE,
-                                        stderr=subprocess.PIPE, text=True))
-        return started[-1]
-
-    try:
+    with hsi_processes() as start:
         yield start
-    finally:
-        for p in started:
-            if p.poll() is None:
-                p.send_signal(signal.SIGTERM)
-        for p in started:
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(timeout=5)
 
 
 def test_testbed3_succeeds_as_five_secure_processes_and_nothing_is_denied(keys, processes):
