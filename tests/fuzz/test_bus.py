@@ -54,10 +54,15 @@ async def scenario(kind: str, hostile: list[tuple[str, bytes]]) -> None:
         attacker, victim = open_bus(), open_bus()
         inbox = victim.subscribe({key: spec for key, (spec, _) in TOPICS.items()}, maxsize=4096)
         await subscribed(attacker, victim)
+        # zenoh drops what a full transmission queue cannot take (its congestion control for
+        # data): paced, a burst of 40 payloads of up to a few hundred KiB is not a congestion test
+        pace = 0.005 if kind == "zenoh" else 0
         for key, payload in hostile:
             attacker.put_bytes(key, payload)
+            await asyncio.sleep(pace)
         for key, (_, sentinel) in TOPICS.items():
             attacker.put_bytes(key, sentinel)
+            await asyncio.sleep(pace)
         got = []
         async with asyncio.timeout(10):
             while len(got) < len(TOPICS):
