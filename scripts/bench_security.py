@@ -36,6 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from hsi.messages import CmdVel, GestureEvent, Odom  # noqa: E402
 from hsi.transport import Keys  # noqa: E402
 from hsi.transport.zenoh_bus import ZenohBus, free_port, zenoh_config  # noqa: E402
+from procmem import rss_mib  # noqa: E402  (scripts/procmem.py, beside this script)
 
 K = Keys()
 
@@ -98,15 +99,6 @@ def fuzz(cases: int) -> list[dict]:
 
 
 # -- 2. flood --------------------------------------------------------------------------------
-def rss_mib(pid: int) -> float | None:
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return round(int(line.split()[1]) / 1024, 1)
-    except OSError:
-        return None
-    return None
-
 
 def client_conf(endpoint: str, secure: Path | None, role: str):
     if secure is None:
