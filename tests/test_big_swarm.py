@@ -81,3 +81,38 @@ async def test_a_vector_runs_recording_holds_its_batches_and_robots(tmp_path):
     assert rec["robots"] == 12
     assert rec["messages"]["odom_batch"] == s["ticks"] and rec["messages"]["cmd_vel_batch"] >= s["ticks"] - 1
     assert "odom" not in rec["messages"]  # no per-robot odometry in a vector run
+
+
+async def test_the_world_takes_a_command_batch_entry_by_entry():
+    """Each robot's last entry wins (as its last CmdVel would); robots beyond the world and absurd
+    commands are counted and ignored; the batch answers the tick."""
+    import asyncio
+
+    import numpy as np
+
+    from hsi.clock import SimClock
+    from hsi.messages import CmdVelBatch, OdomBatch
+    from hsi.transport import Keys, MemoryHub
+    from hsi.world.node import run_world
+    from hsi.world.sim import World
+
+    cfg = load_world("testbed3").model_copy(update={"time_limit_s": 0.1})
+    hub, keys, clock = MemoryHub(), Keys(), SimClock()
+    world_bus, kernel_bus = hub.bus(), hub.bus()
+    heard = kernel_bus.subscribe({keys.odom_batch: OdomBatch})
+    world = World(cfg)
+
+    async def answer():
+        _, odom = await heard.get()
+        kernel_bus.put(keys.cmd_vel_batch, CmdVelBatch(robot=[0, 1, 0, 2, 7, 1], stamp=[odom.stamp] * 6,
+                                                      v=[0.2, 0.1, 0.0, 0.05, 0.1, 99.0], omega=[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]))
+
+    task = asyncio.create_task(answer())
+    out = await run_world(world, world_bus, keys, clock, seed=0, batch=True, answer_wait_s=5.0)
+    await task
+    assert out.late_ticks == 0 and out.refused_commands == 1  # robot 1's 99 m/s; robot 7 is not in the world
+    assert world_bus.stats.invalid[keys.cmd_vel_batch] == 1
+    moved = out.trajectory[-1] - out.trajectory[0]
+    assert abs(moved[0, 2]) > 0.05 and abs(moved[0, 0]) < 1e-3  # robot 0 turned on the spot: its last entry
+    assert moved[1, 0] > 0.005 and moved[2, 0] > 0.0  # robot 1 kept its sane 0.1 m/s
+    assert np.isfinite(out.trajectory).all()

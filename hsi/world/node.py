@@ -122,7 +122,11 @@ async def run_world(
             if refused[0] == bad:
                 log.warning("ignored %d absurd commands in a batch; counting the rest", bad)
         r, v, w, st = r[sane], v[sane], w[sane], st[sane]
-        commands[r, 0], commands[r, 1] = v, w  # a later entry for the same robot wins, as a later message would
+        # a later entry for the same robot wins, as a later message would (numpy does not promise
+        # which of repeated indices an assignment keeps: only each robot's last entry is assigned)
+        _, from_end = np.unique(r[::-1], return_index=True)
+        last = len(r) - 1 - from_end
+        commands[r[last], 0], commands[r[last], 1] = v[last], w[last]
         last_command[r] = clock.now()
         answered[r[st == tick_stamp[0]]] = True
         if answered.all():
