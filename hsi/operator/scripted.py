@@ -15,8 +15,8 @@ from hsi.messages import GestureEvent, OdomBatch
 from hsi.operator.feedback import EyesFeed
 from hsi.operator.plan import PlanStep
 from hsi.swarm.gesture_log import GestureLog
-from hsi.swarm.kernel import GateArray, by_occurrence
-from hsi.swarm.plausible import Limits, PlausibilityGate
+from hsi.swarm.core import by_occurrence
+from hsi.swarm.plausible import GateRows, Limits, PlausibilityGate
 from hsi.transport import Bus, Keys
 from hsi.transport.wire import NativeWire, Wire
 from hsi.vision.eyes import Eyes
@@ -67,7 +67,7 @@ async def run_scripted_operator(
     check; only robots 0..robots-1, each on its own key, are believed in any case).
     ``refusals``, when given, is kept up to date with each robot's count of refused odometry.
     ``batch``: the odometry comes as `OdomBatch` (a world run with the vectorised kernel), judged
-    by the same gates as arrays (`hsi.swarm.kernel.GateArray`)."""
+    by the same gates as rows (`hsi.swarm.plausible.GateRows`)."""
     wire = wire or NativeWire(keys)
     refusals = {} if refusals is None else refusals
     gates: dict[int, PlausibilityGate] = {}
@@ -77,7 +77,7 @@ async def run_scripted_operator(
     bus.serve(keys.gesture_log, shown.encode)
     if batch:
         odom = bus.subscribe({keys.odom_batch: OdomBatch}, maxsize=64)
-        gate_array = GateArray(limits, robots) if limits is not None else None
+        gate_array = GateRows(limits, robots) if limits is not None else None
     else:
         odom = bus.subscribe({wire.odom_key("*"): wire.odom_decoder}, maxsize=4 * robots + 16)
     feed = EyesFeed(bus, keys)  # what the eyes see, while a console is up
@@ -94,10 +94,10 @@ async def run_scripted_operator(
         for group in by_occurrence(ids[mine]):
             e = mine[group]
             if gate_array is not None:
-                before = int(gate_array.refused.sum())
+                before = int(gate_array.total_refused.sum())
                 ok = gate_array.admit(ids[e], xs[e], ys[e], np.full(len(e), b.stamp), clock.now())
                 for r in ids[e[~ok]].tolist():
-                    refusals[r] = int(gate_array.refused[r].sum())
+                    refusals[r] = int(gate_array.total_refused[r])
                 if before == 0 and not ok.all():
                     log.warning("refused implausible odometry of %d robots; counting the rest", int((~ok).sum()))
                 e = e[ok]

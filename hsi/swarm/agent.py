@@ -1,12 +1,15 @@
 """One robot agent: grammar -> cohesion -> waypoints -> controller, wired to the bus.
 
 Every robot runs its own agent and never talks to the others: it listens to the operator's
-gestures and its own odometry, and publishes its own velocity commands and state. `RobotAgent`
-holds the logic and does no I/O; `run_agent` is the coroutine that connects it to a `Bus`.
+gestures and its own odometry, and publishes its own velocity commands and state. Its decisions
+are the swarm's decision core (`hsi.swarm.core`) for one row: `RobotAgent` is that core of one
+robot, fed one message at a time, and does no I/O; `run_agent` is the coroutine that connects it
+to a `Bus` on the robot's own keys (the vectorised kernel, `hsi.swarm.kernel`, is the other
+driver of the same core, for N robots on the batch keys).
 
 What it hears may be hostile or broken: odometry that the robot cannot have produced (a jump
 faster than it can drive, a stamp from the future or long past, a pose outside the arena) is
-refused by its `PlausibilityGate`, counted, and said in its state (``rejected_odom``); a flood
+refused by its plausibility gate (`hsi.swarm.plausible`), counted, and said in its state (``rejected_odom``); a flood
 of gestures neither grows its memory (the log of applied events is bounded) nor stalls it (a gap
 in an operator's sequence is fetched from the log at most once a second); any message on
 ``Keys.estop`` stops it, as ``Palm`` does.
@@ -15,16 +18,17 @@ in an operator's sequence is fetched from the log at most once a second); any me
 from __future__ import annotations
 
 import logging
+from collections import Counter
+
+import numpy as np
 
 from hsi.clock import Clock
 from hsi.config import AgentParams
 from hsi.messages import CmdVel, GestureEvent, Mode, Odom, RobotState
-from hsi.swarm import cohesion, grammar
-from hsi.swarm.controller import unicycle
+from hsi.swarm.core import MODES, SwarmCore
 from hsi.swarm.gesture_log import GestureLog
-from hsi.swarm.plausible import Limits, PlausibilityGate
-from hsi.swarm.predict import CommandHistory
-from hsi.swarm.waypoints import Point, advance, waypoints
+from hsi.swarm.plausible import GateRows, Limits, Reason
+from hsi.swarm.waypoints import Point, waypoints
 from hsi.transport import Bus, Keys
 from hsi.transport.wire import NativeWire, Wire
 
@@ -32,120 +36,110 @@ log = logging.getLogger("hsi.agent")
 
 
 class RobotAgent:
-    """The decision logic of one robot. Feed it gestures and odometry; it answers commands."""
+    """The decisions of one robot: a `SwarmCore` of one row, fed one message at a time. Feed it
+    gestures and odometry; it answers commands."""
 
     def __init__(self, params: AgentParams, limits: Limits | None = None) -> None:
         self.p = params
-        # this robot's place, computed once from its id, the swarm's size and the shape
-        self.rank, self.start_x, self.goal_x = params.rank, params.own_start_x, params.own_goal_x
-        c = params.controller
-        # no arena given: the robot's speed and the stamps are still checked
-        self.gate = PlausibilityGate(limits or Limits(arena=None, max_speed=c.max_v))
-        self.control = unicycle(c.v0, c.kp, c.max_v, c.max_omega, c.slow_turns)
-        self.grammar = grammar.GrammarState()
-        self.spacing = params.spacing
-        self.cohesion_step = 0
-        self.pose: tuple[float, float, float] | None = None
-        self.odom_stamp: float | None = None
-        self.path: list[Point] = self._plan(self.start_x)
-        self.planned_from_pose = False  # replanned from the first odometry: a restarted robot is not at the start
-        self.index = 0
-        self.stale = False
-        self.last_cause = "start"
-        self.sent = CommandHistory()
+        self.core = SwarmCore([params], limits)
+        self.gate = PlausibilityView(self.core.gate)
+        # one odometry entry, written in place for each message (no arrays built per tick)
+        self._x, self._y, self._theta, self._stamp = np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1)
 
-    # -- decisions ---------------------------------------------------------------------------
+    # -- what it is (row 0 of its core) --------------------------------------------------------
     @property
     def done(self) -> bool:
-        return self.index >= len(self.path)
+        return bool(self.core.index[0] > self.core.m)
 
     @property
     def mode(self) -> Mode:
-        if self.done:
-            return Mode.DONE
-        if self.stale:
-            return Mode.STALE
-        return self.grammar.mode
+        return MODES[int(self.core.modes[0])]
 
-    def _plan(self, x_from: float) -> list[Point]:
-        y_n = cohesion.lateral_target(self.rank, self.p.centre_y, self.spacing)
-        return waypoints(x_from, y_n, self.goal_x, self.p.controller.waypoints)
+    @property
+    def stale(self) -> bool:
+        return bool(self.core.stale[0])
 
-    def _apply(self, action: grammar.Action | None, cause: str) -> bool:
-        if action is None:
-            return False
-        self.last_cause = cause
-        if action in (grammar.Action.CLOSER, grammar.Action.FARTHER):
-            before = self.spacing
-            self.spacing = cohesion.next_spacing(
-                self.spacing, action, self.p.y_offset, self.p.min_spacing, self.p.max_spacing
-            )
-            if self.spacing != before:
-                self.cohesion_step += 1 if action is grammar.Action.CLOSER else -1
-                if not self.done:
-                    self.path, self.index = self._plan(self.pose[0] if self.pose else self.start_x), 0
-        return True
+    @property
+    def spacing(self) -> float:
+        return float(self.core.spacing[0])
 
+    @property
+    def cohesion_step(self) -> int:
+        return int(self.core.cohesion_step[0])
+
+    @property
+    def index(self) -> int:
+        return int(self.core.index[0])
+
+    @property
+    def start_x(self) -> float:
+        return float(self.core.start_x[0])
+
+    @property
+    def path(self) -> list[Point]:
+        c = self.core
+        return waypoints(float(c.path_x[0]), float(c.path_y[0]), float(c.goal_x[0]), c.m)
+
+    @property
+    def last_cause(self) -> str:
+        return self.core.cause[0]
+
+    @last_cause.setter
+    def last_cause(self, cause: str) -> None:
+        self.core.cause[0] = cause
+
+    # -- the decisions -------------------------------------------------------------------------
     def on_gesture(self, gesture: str, now: float) -> bool:
         """Apply one gesture event; True when the state changed."""
-        if self.done:
-            return False
-        self.grammar, action = grammar.on_gesture(self.grammar, gesture, now)
-        return self._apply(action, gesture)
+        return bool(self.core.on_gesture(gesture, now)[0])
 
     def on_tick(self, now: float) -> bool:
         """Time passing: an armed behaviour may expire, odometry may go stale."""
-        self.grammar, action = grammar.on_tick(self.grammar, now, self.p.controller.arm_timeout_s)
-        changed = self._apply(action, "timeout")
-        stale = self.odom_stamp is None or now - self.odom_stamp > self.p.controller.stale_odom_s
-        if stale != self.stale and self.pose is not None:
-            self.stale, self.last_cause, changed = stale, "odom stale" if stale else "odom back", True
-        return changed
+        return bool(self.core.on_tick(now)[0])
+
+    def _entry(self, odom: Odom) -> None:
+        self._x[0], self._y[0], self._theta[0], self._stamp[0] = odom.x, odom.y, odom.theta, odom.stamp
 
     def admit(self, odom: Odom, now: float) -> bool:
-        """Whether ``odom`` is plausible (`PlausibilityGate`); a refusal is counted, and the
+        """Whether ``odom`` is plausible (`hsi.swarm.plausible`); a refusal is counted, and the
         odometry must then be ignored, as if it never came."""
-        return self.gate.admit(odom, now)
+        self._entry(odom)
+        return bool(self.core.gate.admit(ROW, self._x, self._y, self._stamp, now)[0])
 
     def on_odom(self, odom: Odom, now: float | None = None) -> tuple[float, float]:
         """New odometry (``now``: this agent's clock, for latency compensation): returns the
         (v, omega) command to send."""
-        self.pose, self.odom_stamp = (odom.x, odom.y, odom.theta), odom.stamp
-        now = odom.stamp if now is None else now
-        if not self.planned_from_pose:
-            self.planned_from_pose = True
-            if not self.done:
-                self.path, self.index = self._plan(odom.x), 0
-        v, omega = self._command(now)
-        self.sent.record(now, v, omega)
-        return v, omega
+        self._entry(odom)
+        v, omega = self.core.on_odom(ROW, self._x, self._y, self._theta, self._stamp, odom.stamp if now is None else now)
+        return float(v[0]), float(omega[0])
 
-    def _command(self, now: float) -> tuple[float, float]:
-        if self.grammar.mode is not Mode.MOVING or self.done:
-            return 0.0, 0.0
-        pose = self.pose
-        if self.p.controller.predict_latency:
-            lag = max(0.0, now - self.odom_stamp)
-            pose = self.sent.predict(pose, self.odom_stamp, now, lag)
-        self.index = advance(self.index, pose[0], pose[1], self.path, self.p.controller.accept_radius)
-        if self.done:
-            self.last_cause = "goal"
-            return 0.0, 0.0
-        return self.control(pose, self.path[self.index])
+    def due(self, now: float) -> bool:
+        """Whether its state is to be published now (`SwarmCore.due`): noted as published."""
+        return bool(self.core.due(now)[0])
 
     def state(self, stamp: float) -> RobotState:
-        x, y, _ = self.pose or (self.start_x, self.path[0][1], 0.0)
-        return RobotState(
-            robot=self.p.robot, stamp=stamp, mode=self.mode, cohesion_step=self.cohesion_step,
-            spacing=self.spacing, waypoint=min(self.index, len(self.path) - 1), x=x, y=y, cause=self.last_cause,
-            target=self.path[min(self.index, len(self.path) - 1)] if self.path else None,
-            expires=(self.grammar.armed_at + self.p.controller.arm_timeout_s
-                     if self.mode is Mode.ARMED and self.grammar.armed_at is not None else None),
-            rejected_odom=self.gate.total_refused,
-        )
+        return self.core.state(0, stamp)
 
 
-def replay(agent: "RobotAgent | SwarmKernel", events: GestureLog) -> None:
+ROW = np.zeros(1, dtype=np.int64)  # the rows of a core of one robot
+
+
+class PlausibilityView:
+    """One row of a `GateRows`, read as `PlausibilityGate` reads: refusals by reason and in all."""
+
+    def __init__(self, rows: GateRows, row: int = 0) -> None:
+        self.rows, self.row = rows, row
+
+    @property
+    def refused(self) -> Counter[Reason]:
+        return self.rows.refused_of(self.row)
+
+    @property
+    def total_refused(self) -> int:
+        return int(self.rows.total_refused[self.row])
+
+
+def replay(agent: "RobotAgent | SwarmCore", events: GestureLog) -> None:
     """Bring a late or restarted agent up to date: the operator's events so far, oldest first,
     through its own grammar."""
     for event in events.in_order():
@@ -228,16 +222,11 @@ async def run_agent(
         log.info("robot %d joined late: replayed the gesture log, now %s, cohesion step %d", me, agent.mode.value, agent.cohesion_step)
         agent.last_cause = "joined"
     intake = GestureIntake(bus, keys, clock, applied, join_timeout_s, me)
-    last_published, published_at = None, -float("inf")  # (times on the run's clock)
 
     def publish_state() -> None:
-        """On every change of mode or cohesion; a new refusal count at most once a second."""
-        nonlocal last_published, published_at
-        key = (agent.mode, agent.cohesion_step, agent.spacing)
-        refusals_changed = agent.gate.total_refused != (last_published[3] if last_published else 0)
-        if key != (last_published or (None,))[:3] or refusals_changed and clock.now() - published_at >= 1.0:
-            last_published, published_at = (*key, agent.gate.total_refused), clock.now()
-            bus.put(keys.state(me), agent.state(clock.now()))
+        """When the core says it is due (`SwarmCore.due`)."""
+        if agent.due(now := clock.now()):
+            bus.put(keys.state(me), agent.state(now))
 
     def command(stamp: float, v: float, omega: float) -> None:
         bus.put(wire.cmd_vel_key(me), CmdVel(robot=me, stamp=stamp, v=v, omega=omega), wire.cmd_vel_encoder)

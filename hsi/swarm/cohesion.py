@@ -8,22 +8,26 @@ robot (C; signs reversed for L). We generalise it to N robots by holding a later
 this is exactly the paper's rule. ``s`` is clamped to ``[min_spacing, max_spacing]``, so robots
 never cross the centreline, never come closer than a safe spacing and never leave the arena
 (the bound comes with the robot's parameters: `hsi.config.max_spacing`).
+
+Both functions take floats or arrays (one entry per robot) alike.
 """
 
 from __future__ import annotations
 
+import numpy as np
+
 from hsi.swarm.grammar import Action
 
 
-def lateral_target(rank: float, centre_y: float, spacing: float) -> float:
+def lateral_target(rank, centre_y, spacing):
     """y (m) of the robot with signed ``rank`` in a formation of the given spacing."""
     return centre_y + rank * spacing
 
 
-def next_spacing(spacing: float, action: Action, y_offset: float, lo: float, hi: float) -> float:
+def next_spacing(spacing, action: Action, y_offset: float, lo: float, hi: float):
     """One cohesion step: CLOSER shrinks the spacing by ``y_offset``, FARTHER widens it."""
     if action is Action.CLOSER:
-        spacing -= y_offset
+        spacing = spacing - y_offset
     elif action is Action.FARTHER:
-        spacing += y_offset
-    return min(max(spacing, lo), max(hi, lo))
+        spacing = spacing + y_offset
+    return np.minimum(np.maximum(spacing, lo), max(hi, lo))

@@ -2,22 +2,24 @@
 
 ``e = atan2(sin(phi - theta), cos(phi - theta))`` with ``phi`` the bearing to the target,
 ``omega = Kp * e``, both outputs saturated to the robot's actuator limits.
-A controller is a pure function ``(pose, target) -> (v, omega)``, built by a factory.
+A controller is a pure function ``(pose, target) -> (v, omega)``, built by a factory; its
+numbers are floats or arrays (one entry per robot) alike.
 """
 
 from __future__ import annotations
 
-import math
 from typing import Callable
+
+import numpy as np
 
 from hsi.geometry import wrap
 
-Pose = tuple[float, float, float]  # x (m), y (m), theta (rad)
-Controller = Callable[[Pose, tuple[float, float]], tuple[float, float]]
+Pose = tuple  # x (m), y (m), theta (rad): floats or arrays
+Controller = Callable[[Pose, tuple], tuple]
 
 
-def clip(value: float, limit: float) -> float:
-    return max(-limit, min(limit, value))
+def clip(value, limit: float):
+    return np.maximum(-limit, np.minimum(limit, value))
 
 
 def unicycle(v0: float, kp: float, max_v: float, max_omega: float, slow_turns: bool = False) -> Controller:
@@ -27,12 +29,12 @@ def unicycle(v0: float, kp: float, max_v: float, max_omega: float, slow_turns: b
     towards a waypoint behind or beside it instead of sweeping an arc past it. Small lateral
     moves (cohesion steps in a large swarm) then land where they should, without overshoot.
     """
-    v = clip(v0, max_v)
+    v = float(clip(v0, max_v))
 
-    def control(pose: Pose, target: tuple[float, float]) -> tuple[float, float]:
+    def control(pose: Pose, target: tuple) -> tuple:
         x, y, theta = pose
-        error = wrap(math.atan2(target[1] - y, target[0] - x) - theta)
-        speed = v * max(math.cos(error), 0.0) if slow_turns else v
+        error = wrap(np.arctan2(target[1] - y, target[0] - x) - theta)
+        speed = v * np.maximum(np.cos(error), 0.0) if slow_turns else v
         return speed, clip(kp * error, max_omega)
 
     return control

@@ -2,10 +2,11 @@
 
 Access control stops a rogue publisher, not a glitching source: an overhead tracker that
 confuses two markers makes a robot jump across the arena, a clock that is off stamps a pose in
-the future. Each consumer of a robot's odometry (its agent, the operator's progress trigger)
-keeps one `PlausibilityGate` per robot; `check` says why a pose is refused, `admit` also counts
-the refusal or remembers the pose. Pure: no I/O, no clock of its own (the receiver passes its
-``now``, in the same time base as the stamps).
+the future. Each consumer of robots' odometry (the robots' decisions, `hsi.swarm.core`; the
+operator's progress trigger) keeps a `GateRows`, one row per robot; `check` says why a pose is
+refused, `admit` also counts the refusal or remembers the pose. `PlausibilityGate` is one row
+of it for a receiver that judges one robot's `Odom` at a time. Pure: no I/O, no clock of its own
+(the receiver passes its ``now``, in the same time base as the stamps).
 
 A pose is refused, in this order, when:
 
@@ -32,12 +33,13 @@ bus is the access control's job (the secure profile), not this gate's.
 
 from __future__ import annotations
 
-import math
 from collections import Counter
 from enum import Enum
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from hsi.geometry import hypot_exact
 from hsi.messages import Odom
 
 
@@ -69,46 +71,105 @@ class Limits(BaseModel):
         return cls(**(fields | overrides))
 
 
-class PlausibilityGate:
-    """One robot's odometry, as one receiver judges it; counts what it refuses, by reason."""
+REASONS = tuple(Reason)
+"""The reasons by code: the order of the table above, in which they are checked."""
+OUTSIDE, FUTURE, OLD, REPLAY, JUMP = range(len(REASONS))
 
-    def __init__(self, limits: Limits) -> None:
+
+class GateRows:
+    """The gate of robots ``0..n-1``, one row each: the last admitted pose of each and its
+    refusals by reason. Entries are given as arrays, one per pose judged: ``rows`` (which robot;
+    no robot twice in one call) and its ``x``, ``y`` and ``stamp``."""
+
+    def __init__(self, limits: Limits, n: int) -> None:
         self.limits = limits
-        self.last: Odom | None = None
-        self.refused: Counter[Reason] = Counter()
+        self.has_last = np.zeros(n, dtype=bool)
+        self.last_x, self.last_y, self.last_stamp = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.refused = np.zeros((n, len(REASONS)), dtype=np.int64)  # per robot, per reason (REASONS order)
+        self.total_refused = np.zeros(n, dtype=np.int64)  # per robot, all reasons
+        self._speed = limits.max_speed * limits.speed_margin
 
-    @property
-    def total_refused(self) -> int:
-        return sum(self.refused.values())
-
-    def check(self, odom: Odom, now: float) -> Reason | None:
-        """Why ``odom`` is implausible at the receiver's time ``now``; None if it is plausible."""
+    def _refusals(self, rows: np.ndarray, x: np.ndarray, y: np.ndarray, stamp: np.ndarray, now: float) -> list[np.ndarray]:
+        """Per reason of the table (in `REASONS` order), the mask of the entries it refuses."""
         lim = self.limits
+        has = self.has_last[rows]
+        dt = stamp - self.last_stamp[rows]
+        bound = self._speed * dt + lim.jump_slack
+        masks = [np.zeros(len(rows), dtype=bool)]
         if lim.arena is not None:
             x0, x1, y0, y1 = lim.arena
             m = lim.arena_margin
-            if not (x0 - m <= odom.x <= x1 + m and y0 - m <= odom.y <= y1 + m):
-                return Reason.OUTSIDE
-        if odom.stamp > now + lim.max_ahead_s:
-            return Reason.FUTURE
-        if odom.stamp < now - lim.max_age_s:
-            return Reason.OLD
-        p = self.last
-        if p is None:
-            return None
-        dt = odom.stamp - p.stamp
-        if dt <= 0:
-            return Reason.REPLAY
-        if math.hypot(odom.x - p.x, odom.y - p.y) > lim.max_speed * lim.speed_margin * dt + lim.jump_slack:
-            return Reason.JUMP
-        return None
+            masks[0] = ~((x0 - m <= x) & (x <= x1 + m) & (y0 - m <= y) & (y <= y1 + m))
+        return [*masks, stamp > now + lim.max_ahead_s, stamp < now - lim.max_age_s, has & (dt <= 0),
+                has & (hypot_exact(x - self.last_x[rows], y - self.last_y[rows], bound) > bound)]
+
+    @staticmethod
+    def _first(masks: list[np.ndarray]) -> np.ndarray:
+        """Per entry, the code of the first reason that refuses it, or -1."""
+        why = np.full(len(masks[0]), -1, dtype=np.int64)
+        for code in range(len(masks) - 1, -1, -1):  # from the table's last line up: an earlier reason wins
+            why[masks[code]] = code
+        return why
+
+    def check(self, rows: np.ndarray, x: np.ndarray, y: np.ndarray, stamp: np.ndarray, now: float) -> np.ndarray:
+        """Per entry, the code (index in `REASONS`) of why it is implausible at the receiver's
+        time ``now``, or -1 if it is plausible."""
+        return self._first(self._refusals(rows, x, y, stamp, now))
+
+    def admit(self, rows: np.ndarray, x: np.ndarray, y: np.ndarray, stamp: np.ndarray, now: float) -> np.ndarray:
+        """A mask of the plausible entries, each remembered as its robot's latest pose; the
+        others counted, by reason."""
+        masks = self._refusals(rows, x, y, stamp, now)
+        ok = ~(masks[0] | masks[1] | masks[2] | masks[3] | masks[4])
+        if len(ok) != np.count_nonzero(ok):  # (rare: refusals to count, only some entries to remember)
+            bad = ~ok
+            self.refused[rows[bad], self._first(masks)[bad]] += 1
+            self.total_refused[rows[bad]] += 1
+            rows, x, y, stamp = rows[ok], x[ok], y[ok], stamp[ok]
+        self.has_last[rows] = True
+        self.last_x[rows], self.last_y[rows], self.last_stamp[rows] = x, y, stamp
+        return ok
+
+    def refused_of(self, row: int) -> Counter[Reason]:
+        """One robot's refusals by reason."""
+        return Counter({r: int(c) for r, c in zip(REASONS, self.refused[row]) if c})
+
+
+ONE = np.zeros(1, dtype=np.int64)  # the rows of a gate of one robot
+
+
+class PlausibilityGate:
+    """One robot's odometry, as one receiver judges it, one `Odom` at a time: a `GateRows` of
+    one row (the same rules, written once)."""
+
+    def __init__(self, limits: Limits) -> None:
+        self.rows = GateRows(limits, 1)
+        self.last: Odom | None = None
+
+    @property
+    def limits(self) -> Limits:
+        return self.rows.limits
+
+    @property
+    def refused(self) -> Counter[Reason]:
+        return self.rows.refused_of(0)
+
+    @property
+    def total_refused(self) -> int:
+        return int(self.rows.total_refused[0])
+
+    @staticmethod
+    def _entry(odom: Odom) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return np.array([odom.x]), np.array([odom.y]), np.array([odom.stamp])
+
+    def check(self, odom: Odom, now: float) -> Reason | None:
+        """Why ``odom`` is implausible at the receiver's time ``now``; None if it is plausible."""
+        code = int(self.rows.check(ONE, *self._entry(odom), now)[0])
+        return None if code < 0 else REASONS[code]
 
     def admit(self, odom: Odom, now: float) -> bool:
         """True (and remembered as the latest pose) when ``odom`` is plausible; else counted."""
-        reason = self.check(odom, now)
-        if reason is not None:
-            self.refused[reason] += 1
-            return False
-        self.last = odom
-        return True
-
+        ok = bool(self.rows.admit(ONE, *self._entry(odom), now)[0])
+        if ok:
+            self.last = odom
+        return ok

@@ -2,26 +2,45 @@
 
 ``x_offset = |x_i - x_d| / M`` and ``W = {(x_i + k * x_offset, y_n) : k = 0..M}``: the first
 waypoint moves the robot sideways to its new lateral place ``y_n``, the rest lead straight to
-the goal line ``x_d``.
+the goal line ``x_d``. A path is therefore three numbers, ``(x_i, x_offset, y_n)``, and
+waypoint ``k`` is `point` of them: the decisions (`hsi.swarm.core`) hold one path per robot as
+arrays. Every function takes floats or arrays (one entry per robot) alike.
 """
 
 from __future__ import annotations
 
-import math
+import numpy as np
+
+from hsi.geometry import hypot_exact
 
 Point = tuple[float, float]
 
 
+def step(x_i, x_d, m: int):
+    """``x_offset``: signed, so a goal behind the robot works too."""
+    return (x_d - x_i) / m
+
+
+def point(x_i, x_offset, k):
+    """x of waypoint ``k`` (its y is the path's ``y_n``)."""
+    return x_i + k * x_offset
+
+
 def waypoints(x_i: float, y_n: float, x_d: float, m: int) -> list[Point]:
-    x_offset = (x_d - x_i) / m  # signed, so a goal behind the robot works too
-    return [(x_i + k * x_offset, y_n) for k in range(m + 1)]
+    """The whole path, as points."""
+    x_offset = step(x_i, x_d, m)
+    return [(point(x_i, x_offset, k), y_n) for k in range(m + 1)]
 
 
-def advance(index: int, x: float, y: float, path: list[Point], accept_radius: float) -> int:
-    """The index of the waypoint to track: skips every waypoint already within ``accept_radius``.
-
-    Returns ``len(path)`` once the last one is reached.
-    """
-    while index < len(path) and math.hypot(path[index][0] - x, path[index][1] - y) <= accept_radius:
-        index += 1
+def advance(index: np.ndarray, x: np.ndarray, y: np.ndarray, x_i: np.ndarray, x_offset: np.ndarray,
+            y_n: np.ndarray, m: int, accept_radius: float, moving: np.ndarray) -> np.ndarray:
+    """The index of the waypoint to track, per robot of the mask ``moving`` (the others keep
+    theirs): skips every waypoint already within ``accept_radius`` of ``(x, y)``. It is ``m + 1``
+    once the last one is reached."""
+    index = index.copy()
+    pending = moving & (index <= m)
+    while np.count_nonzero(pending):
+        near = pending & (hypot_exact(point(x_i, x_offset, index) - x, y_n - y, accept_radius) <= accept_radius)
+        index += near
+        pending = near & (index <= m)
     return index

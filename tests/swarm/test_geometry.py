@@ -1,5 +1,6 @@
 import math
 
+import numpy as np
 import pytest
 
 from hsi.config import max_spacing
@@ -21,11 +22,28 @@ def test_waypoints_towards_a_goal_behind():
     assert [p[0] for p in w] == pytest.approx([2.0, 1.5, 1.0])
 
 
+def advance_one(index, x, y, path, radius=0.05, moving=True):
+    """`advance` for one robot on the path ``(x_i, x_offset, y_n, m)``."""
+    x_i, x_offset, y_n, m = path
+    a = [np.array([v], dtype=float) for v in (x, y, x_i, x_offset, y_n)]
+    return int(advance(np.array([index]), *a, m, radius, np.array([moving]))[0])
+
+
 def test_advance_skips_reached_waypoints_and_ends_past_the_last():
-    path = [(0.0, 0.0), (0.02, 0.0), (1.0, 0.0)]
-    assert advance(0, 0.0, 0.0, path, 0.05) == 2
-    assert advance(2, 0.5, 0.0, path, 0.05) == 2
-    assert advance(2, 0.99, 0.01, path, 0.05) == 3
+    path = (0.0, 0.02, 0.0, 3)  # waypoints at x = 0, 0.02, 0.04, 0.06
+    assert advance_one(0, 0.0, 0.0, path) == 3  # the first three lie within 0.05 m
+    assert advance_one(0, 0.0, 0.0, path, moving=False) == 0  # (a robot not moving keeps its index)
+    assert advance_one(3, 0.5, 0.0, path) == 3
+    assert advance_one(3, 0.07, 0.01, path) == 4  # past the last
+    far = (0.0, 1.0, 0.0, 2)
+    assert advance_one(1, 0.99, 0.01, far) == 2 and advance_one(2, 1.99, 0.01, far) == 3
+
+
+def test_advance_decides_each_robot_alone():
+    index = np.array([0, 0, 1, 2])
+    x, y = np.array([0.0, 0.5, 0.99, 0.0]), np.zeros(4)
+    got = advance(index, x, y, np.zeros(4), np.ones(4), np.zeros(4), 2, 0.05, np.array([True, True, True, False]))
+    assert got.tolist() == [1, 0, 2, 2] and index.tolist() == [0, 0, 1, 2]  # (the input is left alone)
 
 
 # -- cohesion --------------------------------------------------------------------------

@@ -1,9 +1,33 @@
+import numpy as np
 import pytest
 
 from hsi.messages import Mode
-from hsi.swarm.grammar import Action, GrammarState, on_gesture, on_tick
+from hsi.swarm.grammar import GRAMMAR_MODES, Action, on_gesture, on_tick
 
-STOPPED, ARMED, MOVING = GrammarState(Mode.STOPPED), GrammarState(Mode.ARMED, armed_at=0.0), GrammarState(Mode.MOVING)
+STOPPED, ARMED, MOVING = Mode.STOPPED, Mode.ARMED, Mode.MOVING
+
+
+class Robot:
+    """One robot's grammar state: arrays of one entry, as the decision core holds them."""
+
+    def __init__(self, mode=Mode.STOPPED, armed_at=None):
+        self.mode = np.array([GRAMMAR_MODES.index(mode)], dtype=np.int8)
+        self.armed_at = np.array([np.nan if armed_at is None else armed_at])
+
+    @property
+    def state(self):
+        return GRAMMAR_MODES[int(self.mode[0])], None if np.isnan(self.armed_at[0]) else float(self.armed_at[0])
+
+    def gesture(self, gesture, now):
+        acted, action = on_gesture(self.mode, self.armed_at, np.ones(1, dtype=bool), gesture, now)
+        return action if acted[0] else None
+
+    def tick(self, now, arm_timeout_s):
+        return Action.EXPIRE if on_tick(self.mode, self.armed_at, now, arm_timeout_s)[0] else None
+
+
+def robot(mode):
+    return Robot(mode, armed_at=0.0 if mode is Mode.ARMED else None)
 
 
 @pytest.mark.parametrize(
@@ -33,29 +57,49 @@ STOPPED, ARMED, MOVING = GrammarState(Mode.STOPPED), GrammarState(Mode.ARMED, ar
     ],
 )
 def test_every_transition(state, gesture, mode, action):
-    new, got = on_gesture(state, gesture, now=1.0)
-    assert new.mode is mode
+    r = robot(state)
+    got = r.gesture(gesture, now=1.0)
+    assert r.state[0] is mode
     assert got is action
+    assert (r.state[1] is not None) == (mode is Mode.ARMED)  # only an armed behaviour has a time
+
+
+def test_each_robot_takes_its_own_transition():
+    """Rows in every state, one gesture: each row does what the table says for its own state,
+    and a row outside ``active`` keeps its state."""
+    modes = [STOPPED, ARMED, MOVING, STOPPED, ARMED, MOVING]
+    for gesture in ("Palm", "Peace", "Fist", "C", "L", "Ok"):
+        mode = np.array([GRAMMAR_MODES.index(m) for m in modes], dtype=np.int8)
+        armed_at = np.array([0.0 if m is ARMED else np.nan for m in modes])
+        active = np.array([True, True, True, False, False, False])
+        acted, action = on_gesture(mode, armed_at, active, gesture, 1.0)
+        for k, m in enumerate(modes):
+            alone = robot(m)
+            expected = alone.gesture(gesture, 1.0) if active[k] else None
+            assert (action if acted[k] else None) is expected, (gesture, k)
+            after = alone.state if active[k] else (m, 0.0 if m is ARMED else None)
+            assert (GRAMMAR_MODES[int(mode[k])], None if np.isnan(armed_at[k]) else float(armed_at[k])) == after
 
 
 @pytest.mark.parametrize("junk", ["", "palm", "Thumbs", "PEACE", "c"])
 def test_junk_changes_nothing(junk):
     for state in (STOPPED, ARMED, MOVING):
-        assert on_gesture(state, junk, now=1.0) == (state, None)
+        r = robot(state)
+        before = r.state
+        assert r.gesture(junk, now=1.0) is None and r.state == before
 
 
 def run_chain(gestures, state=STOPPED):
-    actions = []
+    r, actions = robot(state), []
     for t, g in enumerate(gestures):
-        state, action = on_gesture(state, g, now=float(t))
-        actions.append(action)
-    return state, actions
+        actions.append(r.gesture(g, now=float(t)))
+    return r, actions
 
 
 def test_chain_applies_two_steps_then_resumes():
     state, actions = run_chain(["Peace", "Palm", "Fist", "C", "Fist", "C", "Peace"])
     assert [a for a in actions if a in (Action.CLOSER, Action.FARTHER)] == [Action.CLOSER, Action.CLOSER]
-    assert state.mode is Mode.MOVING
+    assert state.state[0] is Mode.MOVING
 
 
 def test_modifier_needs_fist_each_time():
@@ -69,20 +113,23 @@ def test_cohesion_cannot_change_while_moving():
 
 
 def test_armed_behaviour_expires():
-    armed, _ = on_gesture(STOPPED, "Fist", now=10.0)
-    assert on_tick(armed, now=14.9, arm_timeout_s=5.0) == (armed, None)
-    expired, action = on_tick(armed, now=15.1, arm_timeout_s=5.0)
-    assert expired.mode is Mode.STOPPED and action is Action.EXPIRE
-    assert on_gesture(expired, "C", now=15.2)[1] is None  # too late: C alone does nothing
+    r = robot(STOPPED)
+    r.gesture("Fist", now=10.0)
+    assert r.tick(now=14.9, arm_timeout_s=5.0) is None and r.state == (Mode.ARMED, 10.0)
+    assert r.tick(now=15.1, arm_timeout_s=5.0) is Action.EXPIRE
+    assert r.state == (Mode.STOPPED, None)
+    assert r.gesture("C", now=15.2) is None  # too late: C alone does nothing
 
 
 def test_refist_restarts_the_timer():
-    armed, _ = on_gesture(STOPPED, "Fist", now=0.0)
-    rearmed, _ = on_gesture(armed, "Fist", now=4.0)
-    assert on_tick(rearmed, now=8.0, arm_timeout_s=5.0)[1] is None
-    assert on_tick(rearmed, now=9.5, arm_timeout_s=5.0)[1] is Action.EXPIRE
+    r = robot(STOPPED)
+    r.gesture("Fist", now=0.0)
+    r.gesture("Fist", now=4.0)
+    assert r.tick(now=8.0, arm_timeout_s=5.0) is None
+    assert r.tick(now=9.5, arm_timeout_s=5.0) is Action.EXPIRE
 
 
 def test_tick_does_nothing_unless_armed():
     for state in (STOPPED, MOVING):
-        assert on_tick(state, now=1e9, arm_timeout_s=1.0) == (state, None)
+        r = robot(state)
+        assert r.tick(now=1e9, arm_timeout_s=1.0) is None and r.state == (state, None)

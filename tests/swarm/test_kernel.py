@@ -1,10 +1,14 @@
-"""The vectorised kernel is `RobotAgent`, robot by robot: the same inputs give the same
-commands, the same states and the same refusals, bit for bit.
+"""N robots in one decision core, fed as the kernel feeds it (batches, `decide_batch`), decide
+as N agents of one robot each (`RobotAgent`, fed as `run_agent` feeds it): the same commands,
+states, refusals and publications, bit for bit. There is one copy of the rules (`hsi.swarm.core`);
+what this proves is that a robot's decisions do not depend on the rows beside it, nor on which
+driver feeds it (row lookup, batches that name a robot twice, the gate's and the advance's work
+on many entries at once, numpy on one entry or on many).
 
 Two kinds of inputs: recorded ones (every gesture and odometry message of real runs of the
 field and testbed3, with the receiver's clock at each) and hostile ones drawn by hypothesis
-(jumps, replays, stale gaps, poses outside the arena, any gesture at any time). Each input is
-given to one `RobotAgent` per robot, as `run_agent` gives it, and to one `SwarmKernel` for all.
+(jumps, replays, stale gaps, poses outside the arena, any gesture at any time), with and
+without the latency prediction.
 """
 
 from __future__ import annotations
@@ -19,21 +23,28 @@ from hypothesis import strategies as st
 from hsi.config import AgentParams, TransportConfig, load_world
 from hsi.messages import GestureEvent, Odom
 from hsi.nodes.run import RunOptions, run
+from hsi.geometry import hypot_exact
 from hsi.swarm.agent import RobotAgent
-from hsi.swarm.kernel import REASONS, GateArray, SwarmKernel, by_occurrence, hypot_exact
-from hsi.swarm.plausible import Limits, PlausibilityGate
+from hsi.swarm.core import SwarmCore, by_occurrence
+from hsi.swarm.kernel import decide_batch
+from hsi.swarm.plausible import Limits
 
 # -- one input to both ------------------------------------------------------------------------
 
 
-class Pair:
-    """N `RobotAgent` and one `SwarmKernel` of the same robots, fed the same inputs."""
+def predicting(p: AgentParams) -> AgentParams:
+    return p.model_copy(update={"controller": p.controller.model_copy(update={"predict_latency": True})})
 
-    def __init__(self, cfg) -> None:
+
+class Pair:
+    """N `RobotAgent` and one `SwarmCore` of the same robots, fed the same inputs."""
+
+    def __init__(self, cfg, predict: bool = False) -> None:
         params = [AgentParams.from_world(cfg, i) for i in range(cfg.swarm.count)]
+        params = [predicting(p) for p in params] if predict else params
         limits = Limits.from_world(cfg)
         self.agents = [RobotAgent(p, limits) for p in params]
-        self.kernel = SwarmKernel(params, limits)
+        self.kernel = SwarmCore(params, limits)
         self.compared = 0
 
     def gesture(self, gesture: str, now: float) -> None:
@@ -47,16 +58,12 @@ class Pair:
         for r, x, y, th in zip(robots, xs, ys, thetas):
             a, o = self.agents[r], Odom(robot=r, stamp=stamp, x=x, y=y, theta=th)
             expected.setdefault(r, []).append(a.on_odom(o, now) if a.admit(o, now) else None)
-        ids = np.array(robots, dtype=np.int64)
+        ids = np.array(robots, dtype=np.int64)  # (rows: row i is robot i)
+        ok, v, w = decide_batch(self.kernel, ids, *(np.asarray(c, dtype=float) for c in (xs, ys, thetas)),
+                                np.full(len(ids), stamp), now)
         got = {}
-        for group in by_occurrence(ids):
-            r = ids[group]
-            ok = self.kernel.gate.admit(r, np.asarray(xs)[group], np.asarray(ys)[group], np.full(len(r), stamp), now)
-            v, w = self.kernel.on_odom(r[ok], np.asarray(xs)[group][ok], np.asarray(ys)[group][ok],
-                                       np.asarray(thetas)[group][ok], np.full(int(ok.sum()), stamp), now)
-            answers = iter(zip(v.tolist(), w.tolist()))
-            for robot, admitted in zip(r.tolist(), ok.tolist()):
-                got.setdefault(robot, []).append(next(answers) if admitted else None)
+        for robot, admitted, cv, cw in zip(ids.tolist(), ok.tolist(), v.tolist(), w.tolist()):
+            got.setdefault(robot, []).append((cv, cw) if admitted else None)
         assert got == expected
         self.tick(now)
         return expected
@@ -67,6 +74,7 @@ class Pair:
         self.same_states(now)
 
     def same_states(self, now: float) -> None:
+        assert self.kernel.due(now).tolist() == [a.due(now) for a in self.agents]  # the same states published
         for i, a in enumerate(self.agents):
             assert self.kernel.state(i, now) == a.state(now), f"robot {i}"
             assert self.kernel.gate.refused_of(i) == a.gate.refused
@@ -134,10 +142,10 @@ step = st.one_of(
 
 
 @settings(deadline=None)
-@given(st.lists(step, max_size=40))
-def test_any_inputs_give_the_same_decisions(steps):
+@given(st.lists(step, max_size=40), st.booleans())
+def test_any_inputs_give_the_same_decisions(steps, predict):
     cfg = load_world("field", robots=4)
-    pair, now = Pair(cfg), 0.0
+    pair, now = Pair(cfg, predict), 0.0
     for s in steps:
         if s[0] == "gesture":
             now += s[2]
@@ -152,18 +160,22 @@ def test_any_inputs_give_the_same_decisions(steps):
             pair.odom(r, x, y, th, now + skew, now)
 
 
-def test_a_drive_to_the_goal_gives_the_same_commands_all_the_way():
-    """Robots that follow their own commands (unicycle steps) through two cohesion steps to the goal."""
+@pytest.mark.parametrize("predict", [False, True])
+def test_a_drive_to_the_goal_gives_the_same_commands_all_the_way(predict):
+    """Robots that follow their own commands (unicycle steps) through two cohesion steps to the
+    goal; with ``predict``, their odometry arrives 0.3 s late and each steers from the pose it
+    predicts from the commands it sent."""
     cfg = load_world("field", robots=9)
-    pair = Pair(cfg)
+    pair = Pair(cfg, predict)
     poses = np.array([[a.start_x, a.path[0][1], 0.0] for a in pair.agents])
     pair.gesture("Peace", 0.0)
     plan = {30: ("Palm", "Fist", "C", "Peace"), 120: ("Palm", "Fist", "L", "Peace")}
+    lag = 0.3 if predict else 0.0
     for k in range(1, 1200):
         now = k * 0.1
         for g in plan.get(k, ()):
             pair.gesture(g, now)
-        answers = pair.odom(list(range(9)), poses[:, 0].tolist(), poses[:, 1].tolist(), poses[:, 2].tolist(), now, now)
+        answers = pair.odom(list(range(9)), poses[:, 0].tolist(), poses[:, 1].tolist(), poses[:, 2].tolist(), now - lag, now)
         v, w = np.array([answers[r][0] for r in range(9)]).T  # (every pose here is plausible)
         poses[:, 0] += v * np.cos(poses[:, 2]) * 0.1
         poses[:, 1] += v * np.sin(poses[:, 2]) * 0.1
@@ -175,20 +187,6 @@ def test_a_drive_to_the_goal_gives_the_same_commands_all_the_way():
 
 
 # -- the parts -------------------------------------------------------------------------------
-
-
-@settings(deadline=None)
-@given(st.lists(st.tuples(st.integers(0, 2), coord, coord, st.floats(-10.0, 10.0), st.floats(-10.0, 10.0)), max_size=30))
-def test_the_gate_array_is_the_gate(entries):
-    limits = Limits(arena=(0.0, 8.0, 0.0, 3.0), max_speed=0.22)
-    gates, array = [PlausibilityGate(limits) for _ in range(3)], GateArray(limits, 3)
-    for r, x, y, stamp, now in entries:
-        expected = gates[r].admit(Odom(robot=r, stamp=stamp, x=x, y=y, theta=0.0), now)
-        got = array.admit(np.array([r]), np.array([x]), np.array([y]), np.array([stamp]), now)
-        assert got.tolist() == [expected]
-    for r in range(3):
-        assert array.refused_of(r) == gates[r].refused
-    assert len(REASONS) == 5
 
 
 def test_hypot_exact_is_math_hypot_where_it_matters():
@@ -207,13 +205,14 @@ def test_by_occurrence_keeps_each_robots_order():
     assert [g.tolist() for g in groups] == [[0, 1, 5], [2, 4], [3]]
 
 
-def test_the_kernel_refuses_what_it_does_not_do():
+def test_a_core_refuses_robots_that_do_not_share_its_parameters():
     cfg = load_world("testbed3")
     params = [AgentParams.from_world(cfg, i) for i in range(3)]
-    predicting = [p.model_copy(update={"controller": p.controller.model_copy(update={"predict_latency": True})}) for p in params]
-    with pytest.raises(ValueError, match="predict"):
-        SwarmKernel(predicting)
     with pytest.raises(ValueError, match="share"):
-        SwarmKernel([params[0], params[1].model_copy(update={"y_offset": 0.2})])
+        SwarmCore([params[0], params[1].model_copy(update={"y_offset": 0.2})])
+    with pytest.raises(ValueError, match="share"):
+        SwarmCore([params[0], predicting(params[1])])
     with pytest.raises(ValueError, match="twice"):
-        SwarmKernel([params[0], params[0]])
+        SwarmCore([params[0], params[0]])
+    with pytest.raises(ValueError, match="at least one"):
+        SwarmCore([])
