@@ -185,18 +185,23 @@ def _eyes(kind: str, *, frames: Optional[Path], weights: Optional[Path], fps: fl
         raise UserError(str(e).splitlines()[0]) from None
 
 
+def _hand(seed: int):
+    from hsi.vision.render import Hand  # the renderer is the vision side's (only for render:...)
+
+    return Hand(seed)
+
+
 def _open_source(spec: str):
     from hsi.sources import open_source
 
-    return open_source(spec)  # a SourceError (one line) before any session opens
+    return open_source(spec, hand=_hand)  # a SourceError (one line) before any session opens
 
 
 def _print_summary(s: dict, as_json: bool) -> None:
     """The summary for a person, then (with ``as_json``) as one JSON line, the last."""
-    ok = "SUCCESS" if s["success"] else "FAILED"
-    reached = sum(s["reached"])
-    print(f"{s['world']}: {ok}: {reached}/{len(s['reached'])} robots reached the goal, {s['collisions']} collisions, "
-          f"min clearance {s['min_clearance_m']:.3f} m")
+    from hsi.outcome import describe
+
+    print(f"{s['world']}: {describe(s)}")
     print(f"  simulated {s['sim_time_s']:.1f} s in {s['wall_time_s']:.2f} s wall ({s['transport']} transport, seed {s['seed']})")
     print(f"  gestures: {' '.join(s['gestures']) or '(none)'}")
     refused = {k: v for k, v in s.get("refused_odometry", {}).items() if v}
@@ -218,9 +223,14 @@ AGENTS = typer.Option("coroutine", "--agents", help="coroutine: one agent per ro
                      "vector: every robot in one vectorised kernel, the same decisions, for big swarms")
 
 
-def _check_agents(agents: str) -> None:
-    if agents not in ("coroutine", "vector"):
-        raise UserError(f"unknown --agents {agents!r}; use coroutine or vector")
+def _check_agents(agents: str, net: TransportConfig, *, live: bool = False) -> None:
+    """`hsi.nodes.run.check_agents` (the one check of --agents), before anything is opened."""
+    from hsi.nodes.run import check_agents
+
+    try:
+        check_agents(agents, net, live=live)
+    except ValueError as e:
+        raise UserError(str(e)) from None
 
 
 # -- hsi run: everything in one process ------------------------------------------------------
@@ -262,11 +272,7 @@ def run(
         raise UserError("--robots must be at least 1")
     if eyes not in ("render", "label"):
         raise UserError(f"unknown eyes {eyes!r}; use render or label")
-    _check_agents(agents)
-    if agents == "vector" and (transport != "memory" or operator != "scripted" or console or net.secure is not None
-                               or net.delay_s or net.loss):
-        raise UserError("--agents vector runs every robot in one kernel on the in-process bus: it needs --transport memory "
-                        "and takes no --operator camera/video, --console, --secure, --delay or --loss (use --agents coroutine)")
+    _check_agents(agents, net.model_copy(update={"kind": transport}), live=operator != "scripted")
     _check_silhouette(silhouette)
     cfg = _world(world, robots=robots, plan=plan, robot=robot, trigger=trigger)
     live, label, the_eyes = None, operator, None
@@ -319,14 +325,14 @@ def sweep(
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from hsi.nodes.report import default_out
-    from hsi.nodes.sweep import SweepOptions, parse_seeds, summarise, write_table
+    from hsi.nodes.sweep import SweepOptions, aggregate, parse_seeds, write_table
     from hsi.nodes.sweep import sweep as run_sweep
 
     if robots is not None and robots < 1:
         raise UserError("--robots must be at least 1")
     if jobs < 1:
         raise UserError("--jobs must be at least 1")
-    _check_agents(agents)
+    _check_agents(agents, TransportConfig(kind="memory"))  # (every run of a sweep is on the in-process bus)
     cfg = _world(world, robots=robots, plan=plan)
     opts = SweepOptions(world=cfg, seeds=tuple(parse_seeds(seeds)), jobs=jobs, agents=agents)
     folder = out or default_out(f"sweep-{cfg.name}")
@@ -334,7 +340,7 @@ def sweep(
     with Progress(*columns, transient=True) as progress:
         task = progress.add_task(f"{cfg.name}, {cfg.swarm.count} robots", total=len(opts.seeds))
         rows = run_sweep(opts, on_done=lambda row: progress.advance(task))
-    summary = summarise(cfg, rows)
+    summary = aggregate(cfg, rows)
     write_table(folder, rows, summary)
     clear, done = summary["min_clearance_m"], summary["completion_time_s"]
     print(f"{cfg.name}, {cfg.swarm.count} robots, {len(rows)} seeds: success {summary['success_rate']:.0%}, "
@@ -443,7 +449,7 @@ def operator_cmd(
 @network_options("connect", "listen", "zenoh_config", "mode", "prefix", "secure")
 def track_cmd(
     source: str = typer.Option(..., "--source", help="overhead camera (camera:N), video:FILE, image:FILE or folder:DIR"),
-    calib: Path = typer.Option(..., "--calib", help="calibration file (python -m hsi.tracker calibrate; see docs/tracking.md)"),
+    calib: Path = typer.Option(..., "--calib", help="calibration file (hsi calibrate; see docs/tracking.md)"),
     rate: float = typer.Option(10.0, "--rate", help="Hz of odometry published (0: as fast as frames come)"),
     max_frames: Optional[int] = typer.Option(None, "--frames", help="stop after this many frames"),
     duration: Optional[float] = typer.Option(None, "--duration", help="stop after this many seconds"),
@@ -467,6 +473,19 @@ def track_cmd(
     print("tracker: " + ", ".join(f"{k} {v}" for k, v in counts.items()) if counts else "tracker: stopped")
     if as_json:
         print(json.dumps(counts))
+
+
+@app.command("calibrate")
+def calibrate_cmd(
+    references: Path = typer.Argument(..., help="TOML file of reference points and/or markers (docs/tracking.md)"),
+    out: Path = typer.Argument(..., help="calibration file to write (.json or .toml)"),
+    image: Optional[Path] = typer.Option(None, "--image", help="a frame of the overhead camera showing the reference markers"),
+) -> None:
+    """The overhead camera's calibration: fit the pixel -> floor homography that hsi track needs."""
+    from hsi.tracker.calibration import calibrate_command
+
+    made = calibrate_command(references, out, image=image)  # a CalibrationError is a one-line error
+    print(f"wrote {out}: RMS residual of the fit {made.rms_error_m * 1000:.2f} mm")
 
 
 @app.command("hub")
@@ -563,10 +582,9 @@ def replay_cmd(
         print(f"{file}: {s['robots']} robots, {s['duration_s']:.1f} s recorded ({counts})")
         print(f"  gestures: {' '.join(s['gestures']) or '(none)'}")
         if "reached" in s:
-            print(f"  {'SUCCESS' if s['success'] else 'FAILED'}: {sum(s['reached'])}/{len(s['reached'])} robots reached the goal, "
-                  f"{s['collisions']} collisions, min clearance "
-                  f"{'-' if s['min_clearance_m'] is None else format(s['min_clearance_m'], '.3f')} m"
-                  f"{'' if s['ended'] else ' (the recording stops before the run ended)'}")
+            from hsi.outcome import describe
+
+            print(f"  {describe(s)}{'' if s['ended'] else ' (the recording stops before the run ended)'}")
     if opts is not None:
         from hsi.nodes.common import run_until_signalled
         from hsi.nodes.console import replay_node

@@ -26,7 +26,7 @@ import re
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator, Protocol
+from typing import Callable, Iterator, Protocol
 
 import cv2
 import numpy as np
@@ -220,15 +220,17 @@ class ImageSource(_Source):
 
 
 class RenderSource(_Source):
-    """Rendered silhouettes of a scripted hand: each (label, seconds) of `script` in turn."""
+    """Rendered silhouettes of a scripted hand: each (label, seconds) of `script` in turn.
 
-    def __init__(self, script: list[tuple[str, float]], *, fps: float = 30.0, seed: int = 0) -> None:
-        from hsi.vision.render import Hand  # the renderer needs the vision side
+    ``hand(seed)`` makes the renderer (anything with ``frame(label, t) -> image``: the vision
+    side's `hsi.vision.render.Hand`, which the caller passes: sources import no vision)."""
 
+    def __init__(self, script: list[tuple[str, float]], *, hand: Callable[[int], object], fps: float = 30.0,
+                 seed: int = 0) -> None:
         for lab, _ in script:
             if lab not in GESTURES:
                 raise SourceError(f"unknown gesture {lab!r} in render script; expected one of {GESTURES}")
-        self.script, self.fps, self._hand = script, fps, Hand(seed)
+        self.script, self.fps, self._hand = script, fps, hand(seed)
 
     def __iter__(self) -> Iterator[Frame]:
         n, t_end = 0, 0.0
@@ -261,9 +263,10 @@ def render_script(arg: str) -> list[tuple[str, float]]:
 KINDS = ("camera", "video", "folder", "image", "render")
 
 
-def open_source(spec: str, *, fps: float = 30.0, seed: int = 0) -> FrameSource:
+def open_source(spec: str, *, fps: float = 30.0, seed: int = 0, hand: Callable[[int], object] | None = None) -> FrameSource:
     """A frame source from its spelling (see the module docstring); ``fps`` paces folders and the
-    renderer, ``seed`` seeds the renderer."""
+    renderer, ``seed`` seeds the renderer, ``hand`` makes it (`RenderSource`; a ``render`` spec
+    without one is a `SourceError`)."""
     kind, sep, arg = spec.partition(":")
     if not sep or kind not in KINDS:
         if sep and not Path(spec).exists() and re.fullmatch(r"[a-z]+", kind):
@@ -274,7 +277,10 @@ def open_source(spec: str, *, fps: float = 30.0, seed: int = 0) -> FrameSource:
             raise SourceError(f"bad camera index {arg!r} in {spec!r} (camera:0, camera:1, ...)")
         return CaptureSource(int(arg), width=640, height=480)
     if kind == "render":
-        return RenderSource(render_script(arg), fps=fps, seed=seed)
+        script = render_script(arg)
+        if hand is None:
+            raise SourceError(f"{spec!r}: a rendered hand needs a renderer (hand=hsi.vision.render.Hand)")
+        return RenderSource(script, hand=hand, fps=fps, seed=seed)
     if not arg:
         example = {"video": "hand.mp4", "folder": "frames/", "image": "frame.png"}[kind]
         raise SourceError(f"{kind}: needs a path, e.g. {kind}:{example}")

@@ -83,6 +83,57 @@ async def test_a_vector_runs_recording_holds_its_batches_and_robots(tmp_path):
     assert "odom" not in rec["messages"]  # no per-robot odometry in a vector run
 
 
+async def test_a_vector_recording_has_pose_channels_and_replays_with_robots(tmp_path):
+    """The batches of a vector run are read through the same table as every other kind: each
+    robot gets its Foxglove pose and twist channels, and the replay's console draws the robots
+    where the last batch put them."""
+    import json
+
+    from hsi.console.recording import read_recording
+    from hsi.console.replay import Player, feed
+    from hsi.console.server import Console
+
+    cfg = load_world("field", robots=6).model_copy(update={"time_limit_s": 3.0})
+    s = await run(RunOptions(world=cfg, transport=TransportConfig(kind="memory"), agents="vector", out=tmp_path, video=False))
+    records = read_recording(tmp_path / "run.mcap")
+    topics = {r.topic for r in records}
+    for i in range(6):
+        assert {f"/hsi/robot/{i}/pose", f"/hsi/robot/{i}/twist"} <= topics, i
+    batches = [json.loads(r.data) for r in records if r.topic == "/hsi/swarm/odom"]
+    poses = [json.loads(r.data) for r in records if r.topic == "/hsi/robot/4/pose"]
+    assert len(poses) == len(batches) == s["ticks"]
+    last, k = batches[-1], batches[-1]["robot"].index(4)
+    assert poses[-1]["pose"]["position"]["x"] == last["x"][k] and poses[-1]["pose"]["position"]["y"] == last["y"][k]
+
+    console = Console()
+    player = Player(records)
+    feed(console, player.advance(1e9))  # the whole recording, as the replay plays it
+    assert player.done
+    snap = console.view.snapshot()
+    assert [r["id"] for r in snap["robots"]] == list(range(6))
+    drawn = {r["id"]: r["pose"][:2] for r in snap["robots"]}
+    for j, robot in enumerate(last["robot"]):
+        assert drawn[robot] == [round(last["x"][j], 4), round(last["y"][j], 4)], robot
+
+
+async def test_a_live_console_follows_a_vector_run():
+    """The console on the bus of a vector run (no --console refusal any more): it hears the
+    batches and draws every robot."""
+    from hsi.console.server import Console, ConsoleOptions, run_console
+
+    consoles = []
+
+    async def component(bus, keys, clock):
+        consoles.append(Console(ConsoleOptions(port=0), keys))
+        await run_console(bus, keys, clock, consoles[-1])
+
+    cfg = load_world("field", robots=5).model_copy(update={"time_limit_s": 2.0})
+    s = await run(RunOptions(world=cfg, transport=TransportConfig(kind="memory"), agents="vector", components=(component,)))
+    view = consoles[0].view
+    assert sorted(view.robots) == list(range(5)) and all(r.pose is not None for r in view.robots.values())
+    assert view.counts["odom_batch"] >= s["ticks"] - 1 and view.t is not None
+
+
 async def test_the_world_takes_a_command_batch_entry_by_entry():
     """Each robot's last entry wins (as its last CmdVel would); robots beyond the world and absurd
     commands are counted and ignored; the batch answers the tick."""

@@ -75,10 +75,28 @@ def test_invalid_config_values_are_one_line_errors(tmp_path, edit, message):
     assert message in p.stderr and "Traceback" not in p.stderr
 
 
+def test_keys_init_into_a_folder_it_cannot_make_is_one_line(tmp_path):
+    """(As root every folder can be made, so: a folder under a file.)"""
+    (tmp_path / "a-file").write_text("")
+    p = hsi("keys", "init", str(tmp_path / "a-file" / "keys"))
+    assert p.returncode == 2, p.stdout
+    assert p.stderr == f"error: cannot make the key folder {tmp_path / 'a-file' / 'keys'}: Not a directory\n"
+
+
+def test_status_to_a_closed_port_is_one_line_in_our_words():
+    from hsi.transport.zenoh_bus import free_port
+
+    port = free_port()  # nothing listens there
+    p = hsi("status", "--connect", f"tcp/127.0.0.1:{port}", "--duration", "0.5", timeout=60)
+    assert p.returncode == 2, p.stdout
+    assert p.stderr.startswith(f"error: cannot connect to tcp/127.0.0.1:{port}: nothing there accepted the connection")
+    assert p.stderr.count("\n") == 1 and ".rs" not in p.stderr and "Traceback" not in p.stderr, p.stderr
+
+
 # every command a user can call, with an option only its own help shows
 COMMANDS = {
     "run": "--transport", "sweep": "--seeds", "world": "--wait", "robot": "--ros2-odom", "operator": "--source", "track": "--calib",
-    "hub": "--listen", "status": "--duration", "train": "--preset", "eval": "--weights", "classify": "--json",
+    "calibrate": "--image", "hub": "--listen", "status": "--duration", "train": "--preset", "eval": "--weights", "classify": "--json",
     "console": "--record", "replay": "--speed",
     "keys": "init",
     "adapt": "--labels",

@@ -80,32 +80,61 @@ def test_cycle_finder_finds_a_cycle():
 FORBIDDEN = {
     "hsi.messages": ["hsi.config", "hsi.transport", "hsi.swarm", "hsi.vision", "hsi.world", "hsi.operator", "hsi.nodes"],
     "hsi.config": ["hsi.transport", "hsi.swarm", "hsi.vision", "hsi.world", "hsi.operator", "hsi.tracker", "hsi.nodes"],
-    "hsi.transport": ["hsi.swarm", "hsi.vision", "hsi.world", "hsi.operator", "hsi.tracker", "hsi.nodes", "hsi.cli"],
+    "hsi.transport": ["hsi.security", "hsi.swarm", "hsi.vision", "hsi.world", "hsi.operator", "hsi.tracker", "hsi.nodes",
+                      "hsi.console", "hsi.sources", "hsi.cli"],
+    # the secure profile sits on the transport: keys, access control, TLS configs, the secure hub
+    "hsi.security": ["hsi.swarm", "hsi.vision", "hsi.world", "hsi.operator", "hsi.tracker", "hsi.console", "hsi.sources",
+                     "hsi.nodes", "hsi.cli"],
     "hsi.swarm": ["hsi.vision", "hsi.world", "hsi.operator", "hsi.tracker", "hsi.sources", "hsi.nodes", "hsi.cli"],
     "hsi.vision": ["hsi.swarm", "hsi.world", "hsi.operator", "hsi.tracker", "hsi.transport", "hsi.nodes"],
     "hsi.world": ["hsi.swarm", "hsi.vision", "hsi.operator", "hsi.tracker", "hsi.nodes", "hsi.cli"],
     "hsi.tracker": ["hsi.swarm", "hsi.vision", "hsi.world", "hsi.operator", "hsi.nodes", "hsi.cli"],
     "hsi.operator": ["hsi.world", "hsi.tracker", "hsi.nodes", "hsi.cli"],
-    "hsi.sources": ["hsi.swarm", "hsi.world", "hsi.operator", "hsi.tracker", "hsi.transport", "hsi.nodes"],
-    "hsi.console": ["hsi.swarm", "hsi.vision", "hsi.world", "hsi.operator", "hsi.tracker", "hsi.nodes", "hsi.cli"],
+    "hsi.sources": ["hsi.swarm", "hsi.vision", "hsi.world", "hsi.operator", "hsi.tracker", "hsi.transport", "hsi.nodes"],
+    "hsi.console": ["hsi.swarm", "hsi.vision", "hsi.world", "hsi.operator", "hsi.tracker", "hsi.security", "hsi.nodes",
+                    "hsi.cli"],
     "hsi.nodes": ["hsi.cli"],
 }
+# exceptions, by name: the gesture log is pure (messages in, messages out) and is the one place
+# that de-duplicates gesture events, for the agents, the operator, the console and its recordings
+ALLOWED = {"hsi.console": ["hsi.swarm.gesture_log"]}
+
+
+def upward_imports(graph: dict[str, set[str]], layer: str) -> list[str]:
+    return [f"{m} -> {d}" for m, deps in graph.items() if m == layer or m.startswith(layer + ".")
+            for d in deps for f in FORBIDDEN[layer] if (d == f or d.startswith(f + ".")) and d not in ALLOWED.get(layer, ())]
 
 
 @pytest.mark.parametrize("layer", FORBIDDEN)
 def test_no_upward_imports(layer):
+    assert upward_imports(import_graph(), layer) == []
+
+
+def test_the_layer_rules_see_an_upward_import():
+    """The imports this suite once let through (transport -> security, sources -> vision), put
+    back into the graph: each is found; the named exception is not."""
     graph = import_graph()
-    bad = [f"{m} -> {d}" for m, deps in graph.items() if m == layer or m.startswith(layer + ".")
-           for d in deps for f in FORBIDDEN[layer] if d == f or d.startswith(f + ".")]
-    assert bad == []
+    graph["hsi.transport.session"] = graph["hsi.transport.session"] | {"hsi.security.session"}
+    graph["hsi.sources"] = graph["hsi.sources"] | {"hsi.vision.render"}
+    assert upward_imports(graph, "hsi.transport") == ["hsi.transport.session -> hsi.security.session"]
+    assert upward_imports(graph, "hsi.sources") == ["hsi.sources -> hsi.vision.render"]
+    assert "hsi.swarm.gesture_log" in graph["hsi.console.state"] and upward_imports(graph, "hsi.console") == []
 
 
 def test_run_time_vision_never_reaches_training_code():
     graph = import_graph()
-    training = [m for m in graph if m.startswith("hsi.vision.training")]
-    for m in ("hsi.vision.classifier", "hsi.vision.eyes", "hsi.vision.filter", "hsi.vision.preprocess", "hsi.sources"):
-        if m in graph:
-            assert not graph[m] & set(training), m
+    training = {m for m in graph if m.startswith("hsi.vision.training")}
+    assert training, "no training modules found: the check below would pass for nothing"
+    run_time = ("hsi.vision.classifier", "hsi.vision.eyes", "hsi.vision.filter", "hsi.vision.preprocess", "hsi.sources")
+    missing = [m for m in run_time if m not in graph]
+    assert missing == [], f"moved or renamed: {missing} (update this list)"
+    for m in run_time:  # not only direct imports: nothing a run-time module reaches, however far
+        reached, todo = set(), [m]
+        while todo:
+            for d in graph[todo.pop()] - reached:
+                reached.add(d)
+                todo.append(d)
+        assert not reached & training, (m, sorted(reached & training))
 
 
 def test_a_robot_agent_imports_neither_torch_nor_vision():

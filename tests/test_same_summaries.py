@@ -19,16 +19,18 @@ BEFORE_FORMATION = json.loads((ROOT / "tests/data/summaries_before_formation.jso
 BEFORE_SPEED = json.loads((ROOT / "tests/data/summaries_before_speed.json").read_text())
 
 
-def test_the_formation_left_the_testbeds_alone():
+def test_the_formation_file_covers_the_testbeds():
     assert BEFORE_FORMATION.keys() == {case_id(*c) for c in CASES["testbeds"]}
-    for key, summary in BEFORE_FORMATION.items():
-        assert BEFORE_SPEED[key] == summary, key
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", CASES["all"], ids=[case_id(*c) for c in CASES["all"]])
-def test_the_same_summary_as_before_the_speed_ups(case):
-    now = json.loads(json.dumps(summary_of(*case)))  # as the file holds it (tuples as lists)
-    before = BEFORE_SPEED[case_id(*case)]
-    # every field recorded then is the same now; fields added since (the security and console
-    # counters) are additions only
-    assert {k: now.get(k) for k in before} == before
+def test_the_same_summary_as_before_the_formation_and_the_speed_ups(case):
+    """The run now, against each file that recorded it (the testbeds are in both): every field
+    recorded then is the same now; fields added since (the security and console counters) are
+    additions only."""
+    now = json.loads(json.dumps(summary_of(*case)))  # as the files hold it (tuples as lists)
+    for name, recorded in (("before the formation", BEFORE_FORMATION), ("before the speed-ups", BEFORE_SPEED)):
+        if case_id(*case) in recorded:
+            before = recorded[case_id(*case)]
+            assert {k: now.get(k) for k in before} == before, name

@@ -8,7 +8,7 @@ import sys
 import pytest
 
 from hsi.config import ConfigError, load_world
-from hsi.nodes.sweep import SweepOptions, parse_seeds, percentile, run_one, summarise, sweep, write_table
+from hsi.nodes.sweep import SweepOptions, aggregate, parse_seeds, percentile, run_one, sweep, write_table
 
 
 @pytest.mark.parametrize(("text", "seeds"), [
@@ -37,7 +37,7 @@ def test_summary_of_hand_made_rows():
         {"seed": 1, "success": False, "collisions": 3, "min_clearance_m": -0.01, "sim_time_s": 120.0, "wall_time_s": 2.0},
         {"seed": 2, "success": True, "collisions": 0, "min_clearance_m": 0.08, "sim_time_s": 22.0, "wall_time_s": 3.0},
     ]
-    s = summarise(load_world("testbed3"), rows)
+    s = aggregate(load_world("testbed3"), rows)
     assert s["success_rate"] == pytest.approx(2 / 3)
     assert s["runs_with_collisions"] == 1 and s["collisions"]["total"] == 3
     assert s["min_clearance_m"]["min"] == -0.01 and s["min_clearance_m"]["p50"] == 0.08
@@ -52,7 +52,7 @@ def test_a_parallel_sweep_equals_the_runs_one_by_one(tmp_path):
         alone = run_one(world, row["seed"])
         assert {k: v for k, v in row.items() if k != "wall_time_s"} == {k: v for k, v in alone.items() if k != "wall_time_s"}
     assert all(not r["success"] and r["collisions"] > 0 for r in rows)
-    write_table(tmp_path, rows, summarise(world, rows))
+    write_table(tmp_path, rows, aggregate(world, rows))
     table = list(csv.DictReader((tmp_path / "runs.csv").open()))
     assert [int(r["seed"]) for r in table] == [0, 1, 2]
     assert json.loads((tmp_path / "summary.json").read_text())["success_rate"] == 0.0

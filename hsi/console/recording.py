@@ -25,13 +25,14 @@ import struct
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
 
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
 from hsi.clock import Clock
-from hsi.messages import CmdVel, CmdVelBatch, EyesView, GestureEvent, Message, Odom, OdomBatch, RobotState, WorldStatus
+from hsi.messages import GestureEvent, Message, WorldStatus
+from hsi.outcome import outcome
+from hsi.swarm.gesture_log import GestureLog
 from hsi.transport import Bus, Keys
 from hsi.transport.base import Presence
 
@@ -91,10 +92,9 @@ class McapRecorder:
 
     async def run(self, bus: Bus, keys: Keys, clock: Clock) -> None:
         raw = lambda _key, payload: payload  # noqa: E731 (kept as bytes: written as received)
-        topics = dict.fromkeys([keys.gesture, keys.estop, keys.odom("*"), keys.cmd_vel("*"), keys.state("*"), keys.world_status,
-                                keys.operator_eyes, keys.odom_batch, keys.cmd_vel_batch], raw)  # (batches: --agents vector)
-        if self.frames:
-            topics[keys.operator_frame] = raw
+        # every kind published on the bus (the map is queried, presence watched, frames optional)
+        topics = {k.expr: raw for k in keys.kinds().values()
+                  if k.name not in ("map", "presence") and (self.frames or k.name != "frame")}
         inbox = bus.subscribe(topics, maxsize=1 << 16)
         presence = bus.watch_presence(keys.alive("**"))
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -122,50 +122,53 @@ class McapRecorder:
                           sequence=self.counts[topic])
             self.counts[topic] += 1
 
-        def classify(key: str) -> type[Message] | None:
-            if key in (keys.gesture, keys.estop):
-                return GestureEvent
-            if key == keys.world_status:
-                return WorldStatus
-            if key == keys.operator_eyes:
-                return EyesView
-            if key in (keys.odom_batch, keys.cmd_vel_batch):
-                return OdomBatch if key == keys.odom_batch else CmdVelBatch
-            if keys.robot_of(key) is not None:
-                return {"odom": Odom, "cmd_vel": CmdVel, "state": RobotState}.get(key.rsplit("/", 1)[-1])
-            return None
+        def pose(robot: int, t: float, x: float, y: float, theta: float) -> None:
+            half = 0.5 * theta
+            p = {"timestamp": _stamp(t), "frame_id": "world", "pose": {
+                "position": {"x": x, "y": y, "z": 0.0},
+                "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(half), "w": math.cos(half)}}}
+            write(f"/{keys.prefix}/robot/{robot}/pose", "foxglove.PoseInFrame", POSE_IN_FRAME, t, json.dumps(p).encode())
+
+        def twist(robot: int, t: float, v: float, omega: float) -> None:
+            write(f"/{keys.prefix}/robot/{robot}/twist", "geometry_msgs/msg/Twist", TWIST_MSG, t, twist_cdr(v, omega))
+
+        def derived(kind: str, key: str, o: dict, t: float) -> None:
+            """Foxglove's poses and twists: from each robot's odometry and commands, and from every
+            entry of the vectorised kernel's batches."""
+            if kind == "odom":
+                pose(keys.robot_of(key), t, float(o["x"]), float(o["y"]), float(o["theta"]))
+            elif kind == "cmd_vel":
+                twist(keys.robot_of(key), t, float(o["v"]), float(o["omega"]))
+            elif kind == "odom_batch":
+                for r, x, y, th in zip(o["robot"], o["x"], o["y"], o["theta"], strict=True):
+                    pose(int(r), t, float(x), float(y), float(th))
+            elif kind == "cmd_vel_batch":
+                for r, st, v, w in zip(o["robot"], o["stamp"], o["v"], o["omega"], strict=True):
+                    st = float(st)
+                    twist(int(r), st if math.isfinite(st) else t, float(v), float(w))
 
         def one(key: str, payload: bytes, now: float) -> None:
-            if key == keys.operator_frame:
+            kind = keys.kind(key)
+            if kind is None or kind.name in ("map", "presence"):
+                return
+            if kind.name == "frame":
                 image = {"timestamp": _stamp(now), "frame_id": "operator", "format": "jpeg",
                          "data": base64.b64encode(payload).decode()}
                 write("/" + key, "foxglove.CompressedImage", COMPRESSED_IMAGE, now, json.dumps(image).encode())
                 return
-            cls = classify(key)
-            if cls is None:
-                return
-            try:  # the message's own stamp is its time on the run's clock
+            try:  # the message's own stamp is its time on the run's clock (a command batch's: its newest entry's)
                 o = json.loads(payload)
-                t = float(o["stamp"])
+                stamp = o["stamp"]
+                t = float(max(stamp, default=now) if isinstance(stamp, list) else stamp)
                 t = t if math.isfinite(t) else now
             except (ValueError, KeyError, TypeError):
                 o, t = None, now  # recorded as received (malformed), at the time it arrived
-            write("/" + key, cls.__name__, cls, t, payload)
-            if cls is CmdVel and o is not None:
+            write("/" + key, kind.message.__name__, kind.message, t, payload)
+            if isinstance(o, dict):
                 try:
-                    twist = twist_cdr(float(o["v"]), float(o["omega"]))
+                    derived(kind.name, key, o, t)
                 except (ValueError, KeyError, TypeError):
-                    return
-                write("/" + key.rsplit("/", 1)[0] + "/twist", "geometry_msgs/msg/Twist", TWIST_MSG, t, twist)
-            if cls is Odom and o is not None:
-                try:
-                    half = 0.5 * float(o["theta"])
-                    pose = {"timestamp": _stamp(t), "frame_id": "world", "pose": {
-                        "position": {"x": float(o["x"]), "y": float(o["y"]), "z": 0.0},
-                        "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(half), "w": math.cos(half)}}}
-                except (ValueError, KeyError, TypeError):
-                    return
-                write("/" + key.rsplit("/", 1)[0] + "/pose", "foxglove.PoseInFrame", POSE_IN_FRAME, t, json.dumps(pose).encode())
+                    return  # a malformed message has no derived channel
 
         def drain() -> None:
             now = clock.now()
@@ -233,51 +236,41 @@ def read_recording(path: Path, *, topics: set[str] | None = None) -> list[Record
     return out
 
 
-def iter_recording(records: list[Recorded], *, start: float | None = None) -> Iterator[Recorded]:
-    """The records from log time ``start`` on (all by default), in order: replay's pure core."""
-    for r in records:
-        if start is None or r.t >= start:
-            yield r
-
-
 def decode(record: Recorded, keys: Keys = Keys()) -> tuple[str, object] | None:
     """A recorded message as the console takes it: (key, message), ("frame", JPEG bytes),
-    ("map", dict), or None for derived channels (poses) and unknown topics."""
+    ("map", dict), or None for derived channels (poses, twists) and unknown topics."""
     key = record.topic.removeprefix("/")
-    if key == keys.operator_frame:
+    kind = keys.kind(key)
+    if kind is None:
+        return None
+    if kind.name == "frame":
         return "frame", base64.b64decode(json.loads(record.data)["data"])
-    if key == keys.world_config:
+    if kind.name == "map":
         return "map", json.loads(record.data)
-    if key == keys.alive("").rstrip("/"):
-        return key, Presence.model_validate_json(record.data)
-    cls = {keys.gesture: GestureEvent, keys.estop: GestureEvent, keys.world_status: WorldStatus,
-           keys.operator_eyes: EyesView}.get(key)
-    if cls is None and keys.robot_of(key) is not None:
-        cls = {"odom": Odom, "cmd_vel": CmdVel, "state": RobotState}.get(key.rsplit("/", 1)[-1])
-    return None if cls is None else (key, cls.model_validate_json(record.data))
+    return key, kind.message.model_validate_json(record.data)
 
 
 def summarise_recording(path: Path, prefix: str = "hsi") -> dict:
     """The run's summary recomputed from a recording: gestures (each event once, in the order
-    recorded), per-robot reached and the collision counters (the world's final `WorldStatus`),
-    simulated time, robots, and messages per kind."""
+    recorded), the outcome (`hsi.outcome`, from the world's last `WorldStatus`; ``ended`` says
+    whether that was its final one), robots, and messages per kind (`Keys.kind`)."""
     records = read_recording(path)
     keys = Keys(prefix)
-    seen: set[tuple[str, int]] = set()
+    log = GestureLog()
     gestures: list[str] = []
     counts: Counter[str] = Counter()
     robots: set[int] = set()
     last: WorldStatus | None = None
     for r in records:
         key = r.topic.removeprefix("/")
-        kind = "gesture" if key == keys.gesture else "world_status" if key == keys.world_status else \
-            "presence" if key == keys.alive("").rstrip("/") else "odom_batch" if key == keys.odom_batch else \
-            "cmd_vel_batch" if key == keys.cmd_vel_batch else key.rsplit("/", 1)[-1]
+        k = keys.kind(key)
+        if k is None or k.name == "map":
+            continue  # derived channels (poses, twists) and the world's map are no messages of the run
+        kind = k.name
         counts[kind] += 1
         if kind == "gesture":
             e = GestureEvent.model_validate_json(r.data)
-            if (e.source, e.seq) not in seen:
-                seen.add((e.source, e.seq))
+            if log.add(e):
                 gestures.append(e.gesture)
         elif kind == "world_status":
             last = WorldStatus.model_validate_json(r.data)
@@ -285,19 +278,13 @@ def summarise_recording(path: Path, prefix: str = "hsi") -> dict:
             robots.add(keys.robot_of(key))
         elif kind == "odom_batch":
             robots.update(json.loads(r.data).get("robot", []))
-    counts.pop("pose", None)  # derived from odometry and commands, not messages of the run
-    counts.pop("twist", None)
-    counts.pop("config", None)
     summary = {
         "gestures": gestures, "robots": len(robots), "messages": dict(sorted(counts.items())),
         "duration_s": round(records[-1].t - records[0].t, 3) if records else 0.0,
-        "gesture_events": len(seen),
+        "gesture_events": len(log),
     }
     if last is not None:
-        summary |= {
-            "ended": last.final, "reached": last.reached, "collisions": last.collisions,
-            "collisions_by_kind": {"robot_wall": last.robot_wall, "robot_robot": last.robot_robot, "boundary": last.boundary},
-            "min_clearance_m": last.min_clearance, "sim_time_s": round(last.sim_time_s, 3),
-            "success": all(last.reached) and last.collisions == 0,
-        }
+        summary |= {"ended": last.final} | outcome(
+            reached=last.reached, collisions=last.collisions, robot_wall=last.robot_wall, robot_robot=last.robot_robot,
+            boundary=last.boundary, min_clearance=last.min_clearance, sim_time_s=last.sim_time_s)
     return summary

@@ -31,11 +31,13 @@ from aiohttp import WSMsgType, web
 
 from hsi.clock import Clock
 from hsi.console.state import SwarmView
-from hsi.messages import EyesView, GestureEvent, Odom, RobotState, WorldStatus
+from hsi.messages import GestureEvent, RobotState
 from hsi.transport import Bus, Keys
 
 log = logging.getLogger("hsi.console")
 STATIC = files("hsi.console") / "static"
+CONSOLE_KINDS = ("gesture", "estop", "odom", "odom_batch", "state", "world_status", "eyes", "frame")
+"""The kinds of message (`hsi.transport.keys`) the console follows on the bus."""
 PAGES = {"index.html": "text/html", "console.css": "text/css", "console.js": "application/javascript"}
 
 
@@ -265,9 +267,9 @@ async def run_console(bus: Bus, keys: Keys, clock: Clock, console: Console,
 
     console.on_gesture = publish
     bus.declare_presence(keys.alive("console"))
-    inbox = bus.subscribe({keys.gesture: GestureEvent, keys.estop: GestureEvent, keys.odom("*"): Odom, keys.state("*"): RobotState,
-                           keys.world_status: WorldStatus, keys.operator_eyes: EyesView,
-                           keys.operator_frame: lambda _k, payload: payload}, maxsize=4096)
+    kinds = keys.kinds()  # what the page shows, each kind with its message class (the frame: JPEG bytes)
+    inbox = bus.subscribe({kinds[name].expr: kinds[name].message or (lambda _k, payload: payload) for name in CONSOLE_KINDS},
+                          maxsize=4096)
     presence = bus.watch_presence(keys.alive("**"))
     stats = bus.stats
 

@@ -1,7 +1,7 @@
 """What the console shows, as one pure aggregate: feed it messages, ask it for a snapshot.
 
     view = SwarmView()
-    view.feed(key, msg)        # a GestureEvent, Odom, RobotState, WorldStatus, EyesView or Presence
+    view.feed(key, msg)        # a GestureEvent, Odom, OdomBatch, RobotState, WorldStatus, EyesView or Presence
     view.snapshot()            # a JSON-ready dict: what the page draws, at most 10 times a second
 
 No bus, no clock, no I/O: the live console (`hsi.console.server`) and the replay of a recording
@@ -15,7 +15,8 @@ import json
 from collections import Counter, deque
 from dataclasses import dataclass, field
 
-from hsi.messages import EyesView, GestureEvent, Message, Odom, RobotState, WorldStatus
+from hsi.messages import EyesView, GestureEvent, Message, Odom, OdomBatch, RobotState, WorldStatus
+from hsi.swarm.gesture_log import GestureLog
 from hsi.transport import Keys
 from hsi.transport.base import Presence
 
@@ -38,7 +39,7 @@ class SwarmView:
         self.t: float | None = None  # s, newest stamp seen on the run's clock
         self.robots: dict[int, RobotView] = {}
         self.gestures: list[dict] = []  # each event once, in arrival order
-        self._seen: set[tuple[str, int]] = set()
+        self._log = GestureLog()  # de-duplication by (source, seq)
         self.status: dict | None = None  # the world's latest WorldStatus
         self.eyes: dict | None = None
         self.presence: dict[str, bool] = {}  # role ("world", "operator", "robot/0", ...) -> up
@@ -52,22 +53,29 @@ class SwarmView:
         if self.t is None or stamp > self.t:
             self.t = stamp
 
+    def _pose(self, robot: int, x: float, y: float, theta: float) -> None:
+        r = self.robots.setdefault(robot, RobotView())
+        r.pose = (x, y, theta)
+        if not r.trail or abs(x - r.trail[-1][0]) + abs(y - r.trail[-1][1]) >= TRAIL_STEP:
+            r.trail.append((round(x, 3), round(y, 3)))
+
     def feed(self, key: str, msg: Message) -> None:
         if isinstance(msg, Odom):
-            r = self.robots.setdefault(msg.robot, RobotView())
-            r.pose = (msg.x, msg.y, msg.theta)
-            if not r.trail or abs(msg.x - r.trail[-1][0]) + abs(msg.y - r.trail[-1][1]) >= TRAIL_STEP:
-                r.trail.append((round(msg.x, 3), round(msg.y, 3)))
+            self._pose(msg.robot, msg.x, msg.y, msg.theta)
             self._clock(msg.stamp)
             self.counts["odom"] += 1
+        elif isinstance(msg, OdomBatch):  # the vectorised kernel's wire: every robot at one tick
+            for robot, x, y, theta in zip(msg.robot, msg.x, msg.y, msg.theta, strict=True):
+                self._pose(robot, x, y, theta)
+            self._clock(msg.stamp)
+            self.counts["odom_batch"] += 1
         elif isinstance(msg, RobotState):
             self.robots.setdefault(msg.robot, RobotView()).state = msg.model_dump(mode="json")
             self._clock(msg.stamp)
             self.counts["state"] += 1
         elif isinstance(msg, GestureEvent):
             self.counts["gesture"] += 1
-            if (msg.source, msg.seq) not in self._seen:
-                self._seen.add((msg.source, msg.seq))
+            if self._log.add(msg):
                 self.gestures.append({"gesture": msg.gesture, "t": msg.stamp, "source": msg.source, "seq": msg.seq,
                                       "confidence": round(msg.confidence, 3)})
         elif isinstance(msg, WorldStatus):

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from hsi.clock import WallClock
 from hsi.config import TransportConfig, WorldConfig
-from hsi.nodes.common import wait_for_robots
+from hsi.nodes.common import node_bus, wait_for_robots
 from hsi.operator.live import run_live_operator
 from hsi.operator.plan import parse_plan
 from hsi.operator.scripted import run_scripted_operator
 from hsi.sources import FrameSource
 from hsi.swarm.plausible import Limits
-from hsi.transport import Keys, open_node_bus
+from hsi.transport import Keys
 from hsi.vision.eyes import Eyes, FrameEyes
 
 
@@ -18,7 +18,7 @@ async def operator_node(cfg: WorldConfig, net: TransportConfig, eyes: Eyes, *, s
     """The scripted gesture node: watches the robots' odometry, runs the plan, then keeps
     serving its gesture log to robots that join late, until cancelled."""
     clock, keys = WallClock(), Keys(net.prefix)
-    bus = await open_node_bus(net, hub=False, clock=clock, seed=seed, role="operator")
+    bus = await node_bus(net, hub=False, clock=clock, seed=seed, role="operator")
     try:
         await wait_for_robots(bus, keys, cfg.swarm.count, 60.0)
         await run_scripted_operator(bus, keys, clock, parse_plan(cfg.plan), eyes, cfg.operator, robots=cfg.swarm.count,
@@ -30,7 +30,7 @@ async def operator_node(cfg: WorldConfig, net: TransportConfig, eyes: Eyes, *, s
 async def live_operator_node(frames: FrameSource, eyes: FrameEyes, net: TransportConfig) -> int:
     """The gesture node on a camera or a recording (`hsi.sources`); returns the number of events
     published when the source ends."""
-    bus = await open_node_bus(net, hub=False, clock=WallClock(), role="operator")
+    bus = await node_bus(net, hub=False, clock=WallClock(), role="operator")
     try:
         return await run_live_operator(bus, Keys(net.prefix), frames, eyes)
     finally:

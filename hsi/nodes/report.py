@@ -1,10 +1,11 @@
 """The run report: what a run showed (the recorder), its summary, and its output files.
 
-    summary.json   the summary (`summarise`): success, collisions, clearance, gestures, counts
+    summary.json   the summary (`summarise`): the outcome (`hsi.outcome`: success, collisions,
+                   clearance, time), gestures, message counts
     events.jsonl   every gesture, state change, presence change and collision, one time axis
     trajectory.png the top-down picture; run.mp4 the run seen from above (up to 60 robots)
 
-Shared by ``hsi run`` (`hsi.nodes.run`) and ``hsi world`` (`hsi.nodes.processes`).
+Shared by ``hsi run`` (`hsi.nodes.run`) and ``hsi world`` (`hsi.nodes.world`).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from pathlib import Path
 
 from hsi.config import WorldConfig
 from hsi.messages import GestureEvent, RobotState
+from hsi.outcome import outcome as run_outcome
 from hsi.swarm.gesture_log import GestureLog
 from hsi.transport import Bus, Keys
 from hsi.world.node import Outcome
@@ -58,15 +60,11 @@ def summarise(cfg: WorldConfig, world: World, outcome: Outcome, recorder: Record
     m = world.metrics
     return {
         "world": cfg.name,
-        "success": all(outcome.reached) and m.collisions == 0,
-        "reached": outcome.reached,
-        "collisions": m.collisions,
-        "collisions_by_kind": {"robot_wall": m.robot_wall, "robot_robot": m.robot_robot, "boundary": m.boundary},
+        **run_outcome(reached=outcome.reached, collisions=m.collisions, robot_wall=m.robot_wall, robot_robot=m.robot_robot,
+                      boundary=m.boundary, min_clearance=m.min_clearance, sim_time_s=outcome.sim_time_s),
         "actuator_violations": m.actuator,
         "refused_commands": {"absurd": outcome.refused_commands, "non_finite": m.non_finite},
         "refused_odometry": refused_odometry(recorder),
-        "min_clearance_m": round(m.min_clearance, 4),
-        "sim_time_s": round(outcome.sim_time_s, 3),
         "wall_time_s": round(time.perf_counter() - started, 3),
         "gestures": [g["gesture"] for g in recorder.gestures],
         "robots": cfg.swarm.count,

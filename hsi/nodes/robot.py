@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from hsi.clock import WallClock
 from hsi.config import AgentParams, Ros2Config, TransportConfig
-from hsi.nodes.common import ros2_wire
+from hsi.nodes.common import node_bus, ros2_wire
+from hsi.security.keys import robot_role
 from hsi.swarm.agent import run_agent
 from hsi.swarm.plausible import Limits
-from hsi.transport import Keys, open_node_bus
+from hsi.transport import Keys
 from hsi.transport.wire import NativeWire, SplitWire, Wire
 
 
@@ -22,7 +23,7 @@ async def robot_node(params: AgentParams, net: TransportConfig, *, ros2: Ros2Con
     if ros2 is not None:
         ros = ros2_wire(ros2)
         wire = ros if ros2_odom else SplitWire(odom=NativeWire(keys), cmd_vel=ros)
-    bus = await open_node_bus(net, hub=False, clock=clock, seed=seed, role=f"robot-{params.robot}")
+    bus = await node_bus(net, hub=False, clock=clock, seed=seed, role=robot_role(params.robot))
     try:
         await run_agent(bus, keys, params, clock, wire=wire or NativeWire(keys), limits=limits)
     finally:

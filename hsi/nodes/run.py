@@ -18,6 +18,8 @@ from typing import Awaitable, Callable, Literal
 
 from hsi.clock import Clock, SimClock, WallClock
 from hsi.config import AgentParams, TransportConfig, WorldConfig
+from hsi.messages import RobotState
+from hsi.nodes.common import network
 from hsi.nodes.report import Recorder, summarise, write_outputs
 from hsi.operator.live import run_live_operator
 from hsi.operator.plan import format_plan, parse_plan
@@ -26,7 +28,8 @@ from hsi.sources import FrameSource
 from hsi.swarm.agent import run_agent
 from hsi.swarm.kernel import run_kernel
 from hsi.swarm.plausible import Limits
-from hsi.transport import Bus, Keys, local_network
+from hsi.security.keys import robot_role
+from hsi.transport import Bus, Keys
 from hsi.transport.base import Faults
 from hsi.vision.eyes import Eyes, FrameEyes, LabelEyes
 from hsi.world.node import run_world
@@ -41,6 +44,20 @@ class LiveOperator:
 
     frames: FrameSource
     eyes: FrameEyes
+
+
+AGENTS = ("coroutine", "vector")
+
+
+def check_agents(agents: str, net: TransportConfig, *, live: bool = False) -> None:
+    """The one check of ``--agents`` (for `RunOptions`, and for the CLI before it opens anything):
+    `ValueError`, one line, when ``agents`` is unknown or the vectorised kernel cannot run with
+    ``net`` or a ``live`` operator (it runs every robot in one process on the in-process bus)."""
+    if agents not in AGENTS:
+        raise ValueError(f"unknown --agents {agents!r}; use coroutine or vector")
+    if agents == "vector" and (net.kind != "memory" or net.secure is not None or net.delay_s > 0 or net.loss > 0 or live):
+        raise ValueError("--agents vector runs every robot in one kernel on the in-process bus: it needs --transport memory "
+                         "and takes no --operator camera/video, --secure, --delay or --loss (use --agents coroutine)")
 
 
 @dataclass(frozen=True)
@@ -62,14 +79,35 @@ class RunOptions:
     """More coroutines to run beside the others, each on its own bus (a logger, a fault injector;
     with ``--secure``, a session of the console role: it reads everything, writes only the e-stop)."""
 
+    def __post_init__(self) -> None:
+        check_agents(self.agents, self.transport, live=self.live is not None)
+
+
+async def _states_recorded(bus: Bus, keys: Keys, recorder: Recorder, robots: int, timeout_s: float) -> bool:
+    """Until the recorder holds what every agent says its state is now (each agent serves its
+    state; it publishes every change, so once the two agree nothing of it is in flight). False
+    when some agent's last change had not arrived in ``timeout_s`` of wall time."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        latest = {st["robot"]: (st["mode"], st["cohesion_step"], st["spacing"]) for st in recorder.states}
+        now: dict[int, tuple] = {}
+        for payload in await bus.query(keys.state("*"), timeout_s=max(0.05, min(1.0, deadline - time.monotonic()))):
+            try:
+                st = RobotState.model_validate_json(payload)
+            except ValueError:
+                continue
+            now[st.robot] = (st.mode.value, st.cohesion_step, st.spacing)
+        if len(now) >= robots and all(latest.get(r) == held for r, held in now.items()):
+            return True
+        if time.monotonic() >= deadline:
+            return False
+        await asyncio.sleep(0.01)  # (a poll interval, not a guess at how long delivery takes)
+
 
 async def run(opts: RunOptions) -> dict:
     """Run one scenario to its end; returns the summary (also written to ``opts.out``)."""
     cfg, net = opts.world, opts.transport
     vector = opts.agents == "vector"
-    if vector and (net.kind != "memory" or net.secure is not None or net.delay_s > 0 or net.loss > 0 or opts.live is not None):
-        raise ValueError("--agents vector runs every robot in one kernel on the in-process bus: it needs --transport memory "
-                         "and takes no --secure, --delay, --loss or live operator (use --agents coroutine)")
     plan = parse_plan(cfg.plan)
     keys = Keys(net.prefix)
     clock = WallClock() if opts.realtime or opts.live is not None else SimClock()
@@ -77,7 +115,7 @@ async def run(opts: RunOptions) -> dict:
     limits, refusals = Limits.from_world(cfg), {}  # what odometry may say; the operator's refusals of it
     started = time.perf_counter()
     faulty = net.delay_s > 0 or net.loss > 0
-    async with local_network(net) as open_plain_bus:
+    async with network(net) as open_plain_bus:
         count = itertools.count()  # a seed per faulty bus
 
         def open_bus(role: str) -> Bus:
@@ -89,7 +127,9 @@ async def run(opts: RunOptions) -> dict:
         # with --secure each component connects with its own role's certificate
         world_bus, op_bus = open_bus("world"), open_bus("operator")
         rec_bus = open_plain_bus("world")  # the recorder watches (for the world); it is not on the faulty network
-        agent_buses = [open_bus("robot-0")] if vector else [open_bus(f"robot-{i}") for i in range(cfg.swarm.count)]
+        agent_buses = [open_bus(robot_role(0))] if vector else [open_bus(robot_role(i)) for i in range(cfg.swarm.count)]
+        # zenoh: asks the agents what their state is at the end (the status role reads states)
+        ask_bus = open_plain_bus("status") if net.kind == "zenoh" and not vector else None
         world = World(cfg)
         async with asyncio.TaskGroup() as tg:
             helpers = [tg.create_task(recorder.run(rec_bus, keys), name="recorder")]
@@ -108,7 +148,10 @@ async def run(opts: RunOptions) -> dict:
                                                   name=f"agent-{i}"))
             for j, component in enumerate(opts.components):
                 helpers.append(tg.create_task(component(open_bus("console"), keys, clock), name=f"component-{j}"))
-            await asyncio.sleep(0.05 if net.kind == "zenoh" else 0)  # let subscriptions propagate
+            # let every task started above subscribe before anything is published (on zenoh their
+            # subscriptions may still be on their way to the hub: the world sends its first
+            # odometry again to every robot that has not answered it, `run_world`)
+            await asyncio.sleep(0)
             if opts.live is not None:
                 operator = run_live_operator(op_bus, keys, opts.live.frames, opts.live.eyes)
             else:
@@ -116,16 +159,22 @@ async def run(opts: RunOptions) -> dict:
                                                  robots=cfg.swarm.count, source="scripted", limits=limits, refusals=refusals,
                                                  batch=opts.agents == "vector")
             helpers.append(tg.create_task(operator, name="operator"))
-            # With delays or losses the world cannot wait for every answer: it runs on, as on a real network
+            # With delays or losses the world cannot wait for every answer: it runs on, as on a real
+            # network; on the in-process bus without faults nothing can be lost: it waits for every answer
+            lockstep = False if faulty else "exact" if net.kind == "memory" and not clock.realtime else None
             outcome = await tg.create_task(
-                run_world(world, world_bus, keys, clock, seed=opts.seed, lockstep=False if faulty else None,
+                run_world(world, world_bus, keys, clock, seed=opts.seed, lockstep=lockstep,
                           answer_wait_s=2.0 + cfg.swarm.count / 500, batch=vector,
                           keep_trajectory=opts.out is not None), name="world"  # 10 000 agents need more than 2 s of wall time per tick
             )
-            await asyncio.sleep(0.05 if net.kind == "zenoh" else 0)  # last states in flight
+            if ask_bus is not None:  # the agents' last states, in flight on zenoh
+                if not await _states_recorded(ask_bus, keys, recorder, cfg.swarm.count, timeout_s=5.0):
+                    log.warning("the last state of some robot had not reached the recorder after 5 s")
+            else:
+                await asyncio.sleep(0)  # in process: the agents answer the last odometry
             for task in helpers:
                 task.cancel()
-        buses = [world_bus, op_bus, rec_bus, *agent_buses]  # (components' buses are theirs to count)
+        buses = [world_bus, op_bus, rec_bus, *agent_buses]  # (components' buses are theirs to count; ask_bus is no part of the run)
         hub = getattr(open_plain_bus, "hub", None)  # the secure hub, when there is one
         denied = hub.denials.snapshot() if hub is not None else None
     summary = summarise(cfg, world, outcome, recorder, buses, started=started) | {

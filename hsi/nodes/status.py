@@ -10,7 +10,8 @@ from hsi.clock import WallClock
 from hsi.config import TransportConfig
 from hsi.messages import RobotState
 from hsi.swarm.gesture_log import GestureLog
-from hsi.transport import Keys, open_node_bus
+from hsi.nodes.common import node_bus
+from hsi.transport import Keys
 
 
 async def status_node(net: TransportConfig, *, duration_s: float = 2.0) -> dict:
@@ -18,7 +19,7 @@ async def status_node(net: TransportConfig, *, duration_s: float = 2.0) -> dict:
     state (asked for, then any change within ``duration_s``), the operator's gesture log, and
     with a secure hub how many attempts its access control denied, by role."""
     clock, keys = WallClock(), Keys(net.prefix)
-    bus = await open_node_bus(net, hub=False, clock=clock, wait_s=5.0, role="status")
+    bus = await node_bus(net, hub=False, clock=clock, wait_s=5.0, role="status")
     try:
         alive: dict[str, bool] = {}
         states: dict[int, dict] = {}

@@ -4,7 +4,7 @@ Every run is ``hsi run --transport memory --eyes label --no-out`` with its own s
 poses' noise), in a worker process of its own (``jobs`` at a time). The table has one row per
 seed (``runs.csv``); ``summary.json`` says what they add up to: success rate, collisions,
 the distribution of each run's minimum clearance, and the completion time of the runs that
-succeeded.
+succeeded (`aggregate`). A run's own outcome and its success rule are `hsi.outcome`'s.
 """
 
 from __future__ import annotations
@@ -90,7 +90,10 @@ def percentile(values: list[float], q: float) -> float:
     return v[lo] + (v[hi] - v[lo]) * (k - lo)
 
 
-def summarise(world: WorldConfig, rows: list[dict]) -> dict:
+def aggregate(world: WorldConfig, rows: list[dict]) -> dict:
+    """What the runs add up to (``summary.json`` of a sweep): success rate, collisions, the
+    distribution of clearance and of completion time. Each run's success is its own summary's
+    (`hsi.outcome.succeeded`), never judged again here."""
     clear = [r["min_clearance_m"] for r in rows]
     done = [r["sim_time_s"] for r in rows if r["success"]]
     return {

@@ -7,7 +7,8 @@ from hsi.config import TransportConfig
 from hsi.sources import FrameSource
 from hsi.tracker.calibration import Calibration
 from hsi.tracker.node import TrackerStats, run_tracker
-from hsi.transport import Keys, open_node_bus
+from hsi.nodes.common import node_bus
+from hsi.transport import Keys
 
 
 async def tracker_node(frames: FrameSource, calib: Calibration, net: TransportConfig, **limits) -> TrackerStats:
@@ -16,7 +17,7 @@ async def tracker_node(frames: FrameSource, calib: Calibration, net: TransportCo
     reached. Releases the source."""
     clock, keys = WallClock(), Keys(net.prefix)
     try:
-        bus = await open_node_bus(net, hub=False, clock=clock, role="tracker")
+        bus = await node_bus(net, hub=False, clock=clock, role="tracker")
         try:
             bus.declare_presence(keys.alive("tracker"))
             return await run_tracker(bus, keys, frames, calib, clock, **limits)

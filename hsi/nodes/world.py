@@ -8,9 +8,9 @@ from pathlib import Path
 
 from hsi.clock import WallClock
 from hsi.config import Ros2Config, TransportConfig, WorldConfig
-from hsi.nodes.common import ros2_wire, wait_for_robots
+from hsi.nodes.common import node_bus, ros2_wire, wait_for_robots
 from hsi.nodes.report import Recorder, summarise, write_outputs
-from hsi.transport import Keys, open_node_bus
+from hsi.transport import Keys
 from hsi.transport.wire import NativeWire
 from hsi.world.node import run_world
 from hsi.world.sim import World
@@ -28,7 +28,7 @@ async def world_node(
     clock, keys = WallClock(), Keys(net.prefix)
     wire, also_odom = (ros2_wire(ros2), NativeWire(keys)) if ros2 else (None, None)
     started = time.perf_counter()
-    bus = await open_node_bus(net, hub=True, clock=clock, seed=seed, role="world")
+    bus = await node_bus(net, hub=True, clock=clock, seed=seed, role="world")
     recorder = Recorder()
     try:
         bus.declare_presence(keys.alive("world"))  # up while it waits for the robots, too

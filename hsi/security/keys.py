@@ -117,8 +117,11 @@ def init(folder: str | Path, *, robots: int = 3, hub_addresses: list[str] | None
         raise KeyFileError("--robots must be in 0..10000")
     if (folder / f"{CA}.key").exists() and not force:
         raise KeyFileError(f"{folder} already holds a testbed authority; --force replaces it and every key")
-    folder.mkdir(parents=True, exist_ok=True)
-    os.chmod(folder, 0o700)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        os.chmod(folder, 0o700)
+    except OSError as e:
+        raise KeyFileError(f"cannot make the key folder {folder}: {e.strerror or e}") from None
     now = dt.datetime.now(dt.timezone.utc)
     ca_key = ec.generate_private_key(ec.SECP256R1())
     ca_cert = (

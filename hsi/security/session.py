@@ -1,4 +1,5 @@
-"""Opening the secure profile's sessions: what `hsi.transport.session` does when ``--secure``.
+"""Opening the secure profile's sessions: what `hsi.nodes.common` opens instead of
+`hsi.transport.session`'s plain buses when ``--secure``.
 
 A process that is the hub (``hsi hub``, ``hsi world``) starts `SecureHub` (the router, in a child
 process) and, on the hub role's own session, serves the denial count; the process's own

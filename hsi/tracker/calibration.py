@@ -28,7 +28,7 @@ Making one (also in ``docs/tracking.md``):
      the arena, their heading), take one frame. A marker with a known heading gives four point
      pairs (its corners), one without gives one (its centre), so four markers are needed then.
 3. Write the references in a TOML file (`load_references`) and run `calibrate_command`
-   (``python -m hsi.tracker calibrate REFS.toml OUT.toml --image FRAME.png``). Check the RMS
+   (``hsi calibrate REFS.toml OUT.toml --image FRAME.png``). Check the RMS
    residual: with markers, half to one ground pixel is normal (the detector puts corners about
    half a pixel inside a marker's border, the same for every marker, so the map itself is
    better than that); several pixels mean a mismeasured reference.

@@ -5,7 +5,7 @@
 | `base`       | the `Bus` contract: bounded inboxes, decoders, fault injection, presence, queries |
 | `memory`     | the in-process hub (deterministic)                                        |
 | `zenoh_bus`  | one zenoh session per bus; configs with multicast off, loopback endpoints |
-| `keys`       | the key space                                                             |
+| `keys`       | the key space, and which message kind each key carries (one table)        |
 | `wire`, `ros2` | which keys and encodings carry odometry and commands (ours, ROS 2 CDR)  |
 | `session`    | opening buses: one per component (`local_network`), one per process (`open_node_bus`) |
 """

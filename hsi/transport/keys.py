@@ -1,8 +1,47 @@
-"""The key space, under a configurable prefix (default ``hsi``)."""
+"""The key space, under a configurable prefix (default ``hsi``), and which message kind each
+key carries (`Keys.kind`, `Keys.kinds`): the one table the recorder, the recording's reader,
+the console and the replay all read.
+
+| kind            | key                          | message        |
+|-----------------|------------------------------|----------------|
+| `gesture`       | ``hsi/gesture``              | `GestureEvent` |
+| `estop`         | ``hsi/estop``                | `GestureEvent` |
+| `world_status`  | ``hsi/world/status``         | `WorldStatus`  |
+| `map`           | ``hsi/world/config``         | JSON (a queryable's answer) |
+| `eyes`          | ``hsi/operator/eyes``        | `EyesView`     |
+| `frame`         | ``hsi/operator/frame``       | JPEG bytes     |
+| `odom_batch`    | ``hsi/swarm/odom``           | `OdomBatch`    |
+| `cmd_vel_batch` | ``hsi/swarm/cmd_vel``        | `CmdVelBatch`  |
+| `odom`          | ``hsi/robot/<id>/odom``      | `Odom`         |
+| `cmd_vel`       | ``hsi/robot/<id>/cmd_vel``   | `CmdVel`       |
+| `state`         | ``hsi/robot/<id>/state``     | `RobotState`   |
+| `presence`      | ``hsi/alive/**``             | `Presence` (liveliness, seen by `Bus.watch_presence`) |
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
+
+from hsi.messages import CmdVel, CmdVelBatch, EyesView, GestureEvent, Message, Odom, OdomBatch, RobotState, WorldStatus
+from hsi.transport.base import Presence
+
+
+@dataclass(frozen=True)
+class Kind:
+    """What a key carries: the kind's name, the key expression that covers its keys, and its
+    message class (None: raw bytes, the operator's JPEG or the world's map as JSON)."""
+
+    name: str
+    expr: str
+    message: type[Message] | None
+
+    @property
+    def per_robot(self) -> bool:
+        return "/robot/*/" in self.expr
+
+
+ROBOT_KINDS = {"odom": Odom, "cmd_vel": CmdVel, "state": RobotState}
 
 
 @dataclass(frozen=True)
@@ -67,6 +106,39 @@ class Keys:
 
     def state(self, robot: int | str) -> str:
         return f"{self.prefix}/robot/{robot}/state"
+
+    def kinds(self) -> dict[str, Kind]:
+        """Every kind of message on the key space, by name (the table in this module's docstring)."""
+        return self._kinds
+
+    @cached_property
+    def _kinds(self) -> dict[str, Kind]:
+        fixed = [("gesture", self.gesture, GestureEvent), ("estop", self.estop, GestureEvent),
+                 ("world_status", self.world_status, WorldStatus), ("map", self.world_config, None),
+                 ("eyes", self.operator_eyes, EyesView), ("frame", self.operator_frame, None),
+                 ("odom_batch", self.odom_batch, OdomBatch), ("cmd_vel_batch", self.cmd_vel_batch, CmdVelBatch)]
+        robot = [(name, f"{self.prefix}/robot/*/{name}", cls) for name, cls in ROBOT_KINDS.items()]
+        return {name: Kind(name, expr, cls) for name, expr, cls in
+                [*fixed, *robot, ("presence", self.alive("**"), Presence)]}
+
+    def kind(self, key: str) -> Kind | None:
+        """The kind of message ``key`` carries, or None for a key outside the table (a recording's
+        derived channels, ``.../pose`` and ``.../twist``, among them). The liveliness root
+        ``<prefix>/alive`` (a recording's presence channel) is `presence` too."""
+        kinds = self._kinds
+        exact = self._exact.get(key)
+        if exact is not None:
+            return exact
+        if self.robot_of(key) is not None and key.count("/") == self.prefix.count("/") + 3:
+            return kinds.get(key.rsplit("/", 1)[-1]) if key.rsplit("/", 1)[-1] in ROBOT_KINDS else None
+        root = self.alive("").rstrip("/")
+        if key == root or key.startswith(root + "/"):
+            return kinds["presence"]
+        return None
+
+    @cached_property
+    def _exact(self) -> dict[str, Kind]:
+        return {k.expr: k for k in self._kinds.values() if "*" not in k.expr}
 
     def robot_of_token(self, key: str) -> int | None:
         """The robot id in a robot's liveliness token ``<prefix>/alive/robot/<id>``, or None."""

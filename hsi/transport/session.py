@@ -28,17 +28,12 @@ async def local_network(cfg: TransportConfig) -> AsyncIterator[Callable[..., Bus
 
     Yields a factory: each call ``open_bus(role)`` opens a new bus (memory: a handle on one hub;
     zenoh: a client session connected to a router hub that listens on an ephemeral loopback
-    port; with ``cfg.secure``, over mutual TLS with ``role``'s certificate, the hub enforcing
-    access control: `hsi.security.session.SecureNetwork`, whose ``hub`` counts denials).
-    Every bus opened through it is closed on exit, the hub last.
+    port). Every bus opened through it is closed on exit, the hub last. The secure profile
+    (``cfg.secure``) is the caller's to open (`hsi.security.session.SecureNetwork`, through
+    `hsi.nodes.common.network`): this layer knows nothing of keys and roles.
     """
     if cfg.secure is not None:
-        from hsi.security.session import SecureNetwork
-        from hsi.transport.keys import Keys
-
-        async with SecureNetwork(cfg.secure, Keys(cfg.prefix)) as network:
-            yield network
-        return
+        raise ValueError("local_network opens plain buses; the secure profile is hsi.security.session.SecureNetwork")
     buses: list[Bus] = []
     hub_bus: Bus | None = None
     if cfg.kind == "memory":
@@ -66,26 +61,14 @@ async def local_network(cfg: TransportConfig) -> AsyncIterator[Callable[..., Bus
             await hub_bus.close()
 
 
-async def open_node_bus(net: TransportConfig, *, hub: bool, clock: Clock, wait_s: float = 30.0, seed: int = 0,
-                        role: str | None = None) -> Bus:
+async def open_node_bus(net: TransportConfig, *, hub: bool, clock: Clock, wait_s: float = 30.0, seed: int = 0) -> Bus:
     """This process's zenoh session: the hub listens, the others connect (retrying for at most
     ``wait_s`` while the hub is not up yet). ``net.delay_s``/``net.loss`` are injected on receive.
-
-    With ``net.secure`` the session is ``role``'s (its certificate from the key folder, mutual
-    TLS, client mode); a hub process also runs the secure hub (`hsi.security.session`)."""
+    The secure profile's session is the caller's to open (`hsi.nodes.common.node_bus`)."""
     from hsi.transport.zenoh_bus import ZenohBus, zenoh_config
 
     if net.secure is not None:
-        from hsi.security.session import open_secure_node_bus
-        from hsi.transport.keys import Keys
-
-        if role is None:
-            raise ValueError("a secure session needs a role")
-        bus = await open_secure_node_bus(net.secure, Keys(net.prefix), role=role, hub=hub, listen=net.listen,
-                                         connect=net.connect, wait_s=wait_s)
-        if net.delay_s or net.loss:
-            bus.inject(Faults(clock, net.delay_s, net.loss, seed=seed))
-        return bus
+        raise ValueError("open_node_bus opens a plain session; the secure profile is hsi.nodes.common.node_bus")
     mode = net.mode or (None if net.zenoh_config else "router" if hub else "client")  # a file says its own mode
     listen = net.listen if net.listen is not None else ([DEFAULT_ENDPOINT] if hub and not net.zenoh_config else None)
     connect = net.connect if net.connect is not None else (None if hub or net.zenoh_config else [DEFAULT_ENDPOINT])

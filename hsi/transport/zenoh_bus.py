@@ -86,6 +86,17 @@ def zenoh_error(e: Exception) -> str:
     return " ".join(_no_source(text.splitlines()[0]).split())
 
 
+def session_error(e: Exception) -> str:
+    """One line, in our words, for a session that did not open: nobody accepted the connection
+    at the endpoints (nothing listens there, or a secure hub refused this session's
+    certificate), or zenoh's own first line without the Rust source location it appends."""
+    text = str(e)
+    if "Unable to connect" in text:
+        endpoints = re.findall(r"Single\(([^)]+)\)", text) or ["the endpoints given"]
+        return f"cannot connect to {', '.join(endpoints)}: nothing there accepted the connection"
+    return f"cannot open a zenoh session: {zenoh_error(e)}"
+
+
 def _no_source(text: str) -> str:
     return re.sub(r" at /\S+\.rs:\d+\.?$", "", text).strip()
 
@@ -99,7 +110,7 @@ class ZenohBus(Bus):
         try:
             self.session = zenoh.open(conf)
         except Exception as e:
-            raise ConnectionError(f"cannot open a zenoh session: {e}") from None
+            raise ConnectionError(session_error(e)) from None
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._subscribers: list[zenoh.Subscriber] = []
 

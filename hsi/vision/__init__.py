@@ -1,4 +1,4 @@
-"""The operator's eyes: silhouette pipeline, SqueezeNet classifier, temporal filter, frame sources.
+"""The operator's eyes: silhouette pipeline, SqueezeNet classifier, temporal filter.
 
     from hsi.vision import GestureClassifier
     clf = GestureClassifier.load()      # shipped weights
@@ -6,8 +6,9 @@
 
 Run-time modules, building blocks first: `config` (typed settings), `preprocess` (the one
 pipeline), `shapes` (silhouette geometry), `dataset` (labelled folders, reading images), `render`
-(synthetic silhouettes), `model` (SqueezeNet 1.1), `weights`, `classifier`, `filter`, `sources`,
-`eyes`, `cli`. Training-only code lives in `hsi.vision.training`, which none of them imports.
+(synthetic silhouettes), `model` (SqueezeNet 1.1), `weights`, `classifier`, `filter`, `eyes`,
+`cli`. Frame sources are `hsi.sources` (which imports no vision: a rendered hand's renderer,
+`render.Hand`, is passed to it). Training-only code lives in `hsi.vision.training`, which none of them imports.
 Heavy imports (torch) happen on first use of a name below.
 """
 

@@ -1,9 +1,13 @@
 """The world on the bus: steps the physics, publishes odometry, applies velocity commands.
 
 One loop serves both clocks. On the simulated clock the world runs in lockstep: after each
-odometry tick it waits (bounded in wall time) until every robot has answered with a command,
-so a run goes as fast as the agents think and is repeatable. On the wall clock it never waits:
-it steps at the odometry rate and uses the latest command of each robot.
+odometry tick it waits until every robot has answered with a command, so a run goes as fast as
+the agents think and is repeatable. Where a message can be lost (zenoh) the wait is bounded in
+wall time and a tick without every answer is counted late; where nothing can be lost (the
+in-process bus without injected faults: ``lockstep="exact"``) a late answer is no answer that
+will never come, so the world waits for it, however loaded the machine, and an agent that never
+answers is an error, not a different run. On the wall clock it never waits: it steps at the
+odometry rate and uses the latest command of each robot.
 """
 
 from __future__ import annotations
@@ -74,14 +78,18 @@ def map_config(world: World) -> bytes:
 
 
 async def run_world(
-    world: World, bus: Bus, keys: Keys, clock: Clock, *, seed: int | None, lockstep: bool | None = None,
+    world: World, bus: Bus, keys: Keys, clock: Clock, *, seed: int | None, lockstep: bool | Literal["exact"] | None = None,
     wire: Wire | None = None, also_odom: Wire | None = None, answer_wait_s: float = 2.0, watchdog_s: float = 0.5,
-    batch: bool = False, keep_trajectory: bool = True,
+    batch: bool = False, keep_trajectory: bool = True, hang_s: float = 120.0,
 ) -> Outcome:
     """Run the world until every robot is past the goal line or the time limit.
 
     ``lockstep`` (default: on the simulated clock) waits, at most ``answer_wait_s`` of wall
-    time per tick, for every robot's answer. Without it, a robot that has sent no command for
+    time per tick, for every robot's answer; at the first tick it sends the odometry again (every
+    0.1 s of wall time) to the robots that have not answered yet, since their subscriptions may
+    still be on their way to the hub. ``lockstep="exact"`` (a bus that loses nothing) waits
+    for every answer without a deadline; after ``hang_s`` of wall time for one tick it raises
+    `RuntimeError` (a hung agent, never a late tick). Without it, a robot that has sent no command for
     ``watchdog_s`` (on the run's clock) is stopped, as a real base's watchdog would.
     ``also_odom`` publishes the odometry a second time on another wire (a ROS 2 world also
     plays the overhead tracker, whose odometry is on our keys). ``batch`` publishes each tick's
@@ -107,6 +115,42 @@ async def run_world(
 
     absurd_v, absurd_omega = ABSURD * cfg.robot.max_v, ABSURD * cfg.robot.max_omega
     refused = [0]
+
+    def publish_odometry(stamp: float, poses: np.ndarray, robots: np.ndarray | range) -> None:
+        vel = world.velocities()
+        if batch:
+            ids = [int(i) for i in robots]
+            bus.put(keys.odom_batch, OdomBatch(robot=ids, stamp=stamp, x=poses[ids, 0].tolist(), y=poses[ids, 1].tolist(),
+                                               theta=poses[ids, 2].tolist(), v=vel[ids, 0].tolist(), omega=vel[ids, 1].tolist()))
+            return
+        for i in robots:
+            x, y, th = poses[i]
+            odom = Odom(robot=int(i), stamp=stamp, x=x, y=y, theta=th, v=vel[i, 0], omega=vel[i, 1])
+            bus.put(wire.odom_key(i), odom, wire.odom_encoder)
+            if also_odom is not None:
+                bus.put(also_odom.odom_key(i), odom, also_odom.odom_encoder)
+
+    async def answers(stamp: float, first: bool) -> bool:
+        """Until every robot has answered the tick at ``stamp``; False when some did not in time."""
+        if lockstep == "exact":
+            try:
+                async with asyncio.timeout(hang_s):
+                    await all_answered.wait()
+            except TimeoutError:
+                raise RuntimeError(f"t={stamp:.2f} s: robots {np.flatnonzero(~answered).tolist()} did not answer in "
+                                   f"{hang_s:g} s of wall time on a bus that loses nothing: an agent hangs") from None
+            return True
+        try:
+            async with asyncio.timeout(answer_wait_s):
+                while not all_answered.is_set():
+                    try:
+                        async with asyncio.timeout(0.1 if first else None):
+                            await all_answered.wait()
+                    except TimeoutError:  # the first tick: the odometry again, to whoever has not answered
+                        publish_odometry(stamp, poses, np.flatnonzero(~answered))
+        except TimeoutError:
+            return False
+        return True
 
     def take_batch(key: str, cmds: CmdVelBatch) -> None:
         """`listen`'s checks and effects for every entry of a batch, in order."""
@@ -175,17 +219,7 @@ async def run_world(
             tick_stamp[0] = stamp
             answered[:] = False
             all_answered.clear()
-            vel = world.velocities()
-            if batch:
-                bus.put(keys.odom_batch, OdomBatch(robot=list(range(n)), stamp=stamp, x=poses[:, 0].tolist(),
-                                                   y=poses[:, 1].tolist(), theta=poses[:, 2].tolist(),
-                                                   v=vel[:, 0].tolist(), omega=vel[:, 1].tolist()))
-            for i in range(0 if batch else n):
-                x, y, th = poses[i]
-                odom = Odom(robot=i, stamp=stamp, x=x, y=y, theta=th, v=vel[i, 0], omega=vel[i, 1])
-                bus.put(wire.odom_key(i), odom, wire.odom_encoder)
-                if also_odom is not None:
-                    bus.put(also_odom.odom_key(i), odom, also_odom.odom_encoder)
+            publish_odometry(stamp, poses, range(n))
             if keep_trajectory or not traj:
                 traj.append(poses)
                 times.append(world.time)
@@ -197,10 +231,7 @@ async def run_world(
             if ended:
                 break
             if lockstep:
-                try:
-                    async with asyncio.timeout(answer_wait_s):
-                        await all_answered.wait()
-                except TimeoutError:
+                if not await answers(stamp, first=tick == 0):
                     late += 1
                     if late == 1:
                         log.warning("t=%.2f s: robots %s did not answer in %.1f s", stamp, np.flatnonzero(~answered).tolist(), answer_wait_s)

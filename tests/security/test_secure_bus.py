@@ -130,16 +130,16 @@ def plain_client(endpoint: str, tls: dict | None = None) -> zenoh.Config:
 
 async def test_a_client_without_a_certificate_or_with_another_authority_cannot_connect(folders, hub):
     tb, outsider = folders
-    with pytest.raises(ConnectionError, match="Unable to connect"):
+    with pytest.raises(ConnectionError, match="cannot connect to .*: nothing there accepted the connection"):
         ZenohBus(plain_client(hub.endpoint, {"root_ca_certificate": str(tb / "ca.crt")}))  # trusts the hub, shows nothing
-    with pytest.raises(ConnectionError, match="Unable to connect"):
+    with pytest.raises(ConnectionError, match="cannot connect to .*: nothing there accepted the connection"):
         session(outsider, "robot-1", hub)  # a well-formed robot-1 certificate, of another authority
     ok = session(tb, "robot-1", hub)  # the control: the testbed's own robot-1 connects
     await ok.close()
 
 
 async def test_plain_tcp_to_the_secure_hub_is_refused(hub):
-    with pytest.raises(ConnectionError, match="Unable to connect"):
+    with pytest.raises(ConnectionError, match="cannot connect to .*: nothing there accepted the connection"):
         ZenohBus(plain_client(hub.endpoint.replace("tls/", "tcp/")))
 
 

@@ -134,7 +134,7 @@ def test_a_plain_tcp_client_cannot_reach_a_secure_hub(keys, processes):
     hub = processes("hub", "--listen", endpoint, "--secure", str(keys[0]))
     assert hub.stdout.readline().startswith("hub: listening")
     p = hsi("status", "--connect", endpoint.replace("tls/", "tcp/"), "--duration", "0.5")
-    assert p.returncode == 2 and "Unable to connect" in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
+    assert p.returncode == 2 and "cannot connect to tcp/127.0.0.1:" in p.stderr and ".rs:" not in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
 
 
 def test_hsi_console_secure_joins_as_the_console_role(keys, processes):

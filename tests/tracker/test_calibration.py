@@ -191,15 +191,24 @@ def test_calibrate_command_errors(tmp_path):
         calibrate_command(refs, tmp_path / "out.json")
 
 
-def test_python_m_hsi_tracker_calibrate(tmp_path, world, camera, capsys):
-    from hsi.tracker.__main__ import main
+def test_hsi_calibrate(tmp_path, world, camera):
+    """The command as a user runs it: a calibration file that maps the floor, and a one-line
+    error (exit 2) when the markers' image is missing."""
+    import subprocess
+    import sys
 
     image = tmp_path / "ref.png"
     assert cv2.imwrite(str(image), reference_frame(world, camera))
     refs = tmp_path / "refs.toml"
     refs.write_text("".join(f"[[marker]]\nid = {i}\nx = {x}\ny = {y}\n" for i, (x, y, _) in REFERENCES.items()))
-    assert main(["calibrate", str(refs), str(tmp_path / "cam.json"), "--image", str(image)]) == 0
+
+    def hsi(*args):
+        return subprocess.run([sys.executable, "-m", "hsi", "calibrate", *args], capture_output=True, text=True, timeout=120)
+
+    p = hsi(str(refs), str(tmp_path / "cam.json"), "--image", str(image))
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.startswith(f"wrote {tmp_path / 'cam.json'}: RMS residual")
     assert floor_grid_error(Calibration.load(tmp_path / "cam.json"), camera) < ground_pixel(camera)
-    assert main(["calibrate", str(refs), str(tmp_path / "cam.json")]) == 2
-    err = capsys.readouterr().err
-    assert err.startswith("error: ") and err.count("\n") == 1
+    p = hsi(str(refs), str(tmp_path / "other.json"))
+    assert p.returncode == 2 and not (tmp_path / "other.json").exists()
+    assert p.stderr.startswith("error: ") and "give the image" in p.stderr and p.stderr.count("\n") == 1, p.stderr
