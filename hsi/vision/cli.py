@@ -35,6 +35,10 @@ def train_cmd(
     preset: str = typer.Option("fast", help="training preset: fast (shipped default), paper, squeezenet11, no-user-augment, no-render"),
     data: Optional[Path] = typer.Option(None, help="dataset folder (default: $HSI_DATA or ../shared/datasets/silhouettes)"),
     out: Path = typer.Option(Path("weights"), help="folder for the weights file and manifest.json"),
+    other_hands: Optional[Path] = typer.Option(None, "--other-hands", help="folder of other people's hands "
+                                               "(default: $HSI_OTHER_HANDS or ../shared/datasets/other-hands)"),
+    people: Optional[str] = typer.Option(None, help="hand sets to train on, comma-separated (default: the preset's, "
+                                         "kojak,emojinator,stes); kojak is required"),
     epochs: Optional[int] = typer.Option(None, min=1, help="override the preset's epoch count"),
     seed: Optional[int] = typer.Option(None, help="override the preset's seed"),
     threads: Optional[int] = typer.Option(None, min=1, help="torch threads (preset default: 1)"),
@@ -46,9 +50,11 @@ def train_cmd(
 
     try:
         cfg = TrainConfig.preset(preset)
-        update = {k: v for k, v in {"epochs": epochs, "seed": seed, "threads": threads}.items() if v is not None}
+        names = tuple(n.strip() for n in people.split(",") if n.strip()) if people is not None else None
+        update = {k: v for k, v in {"epochs": epochs, "seed": seed, "threads": threads, "people": names}.items()
+                  if v is not None}
         cfg = cfg.model_copy(update=update)
-        result = train(cfg, data_dir=data, out=out, progress=sys.stderr.isatty())
+        result = train(cfg, data_dir=data, out=out, progress=sys.stderr.isatty(), other_dir=other_hands)
     except (DatasetError, ValueError, OSError) as e:
         _fail(str(e))
     typer.echo(json.dumps({"weights": str(out / result["weights"]["file"]), "sha256": result["weights"]["sha256"],

@@ -39,6 +39,8 @@ class PreprocessConfig(_Frozen):
                                   "longer side) touches it")
     bottom_prior: float = Field(1.5, ge=1, description="weight of the bottom edge's contact when choosing the "
                                 "edge the arm enters from")
+    arm_tilt_keep: float = Field(12.0, ge=0, le=90, description="the hand is turned until its arm is at most this "
+                                 "many degrees from straight down (a smaller tilt is the hand's own and kept)")
     palm_reach: float = Field(3.5, gt=0, description="the palm is the largest disc within this many largest-disc "
                               "radii of the hand's far end (fingertips) from the arm's edge")
     forearm_keep: float = Field(1.6, gt=0, description="the forearm is cut this many palm radii beyond the palm "
@@ -72,9 +74,13 @@ class AugmentConfig(_Frozen):
     of a real mask, drawn independently per sample (a mirror is always drawn with 1/2)."""
 
     clean_p: float = Field(0.25, ge=0, le=1, description="share of real samples given exactly as captured")
-    tight_p: float = Field(0.3, ge=0, le=1, description="a region of interest the hand fills, arm cut under the wrist")
-    frame_p: float = Field(0.35, ge=0, le=1, description="the hand at another size (a fifth of the frame to all of "
+    tight_p: float = Field(0.2, ge=0, le=1, description="a region of interest the hand fills, arm cut under the wrist")
+    frame_p: float = Field(0.2, ge=0, le=1, description="the hand at another size (a fifth of the frame to all of "
                            "it) in a frame of another aspect")
+    camera_p: float = Field(0.35, ge=0, le=1, description="a 640x480 webcam frame (`framing.place`): the hand a fifth "
+                            "of the frame to all of it, anywhere, tilted up to `camera_rotate_deg`, its arm off the "
+                            "frame or ending mid-frame at a sleeve")
+    camera_rotate_deg: float = Field(45.0, ge=0, description="max tilt (degrees) either way of a webcam framing")
     edge_p: float = Field(0.25, ge=0, le=1, description="the arm from the left, top or right edge")
     wrist_cut_p: float = Field(0.12, ge=0, le=1, description="the arm already cut: a floating hand")
     rotate_deg: float = Field(15.0, ge=0, description="max in-plane tilt (degrees) either way")
@@ -88,7 +94,7 @@ class AugmentConfig(_Frozen):
     @classmethod
     def none(cls) -> AugmentConfig:
         """Mirror only: every other transformation off (the ablation's baseline)."""
-        return cls(clean_p=1.0, tight_p=0, frame_p=0, edge_p=0, wrist_cut_p=0, rotate_deg=0, morph_p=0,
+        return cls(clean_p=1.0, tight_p=0, frame_p=0, camera_p=0, edge_p=0, wrist_cut_p=0, rotate_deg=0, morph_p=0,
                    ragged_p=0, holes_p=0, speckle_p=0, low_res_p=0, texture_p=0)
 
 
@@ -110,7 +116,14 @@ class TrainConfig(_Frozen):
         5000, ge=1, description="training samples drawn per epoch (real, rendered and None together); "
         "None = one pass over the paper's 8-fold augmented training set"
     )
-    rendered_fraction: float = Field(0.25, ge=0, lt=1, description="share of rendered silhouettes per epoch")
+    rendered_fraction: float = Field(0.15, ge=0, lt=1, description="share of rendered silhouettes per epoch")
+    unknown_fraction: float = Field(0.15, ge=0, lt=1, description="share of real hands showing a gesture outside "
+                                    "our vocabulary (the `None` folders of other-hands), target None, per epoch")
+    people: tuple[str, ...] = Field(("kojak", "emojinator", "stes"), description="real hand sets trained on "
+                                    "(`hsi.vision.training.people`); kojak is the silhouettes folder, the others "
+                                    "are used when other-hands is on the machine")
+    other_people_share: float = Field(0.5, ge=0, le=1, description="share of a gesture's real frames drawn from the "
+                                      "other people (split evenly among those who show it), the rest from kojak")
     none_fraction: float = Field(0.1, ge=0, lt=1, description="share of frames without a hand (or with a hand "
                                  "mostly out of view) per epoch")
     val_fraction: float = Field(0.1, ge=0, lt=1, description="share of each class's frames kept for validation")
@@ -145,6 +158,8 @@ class TrainConfig(_Frozen):
             val_fraction=0.1,
             test_fraction=0.0,
             label_smoothing=0.0,
+            people=("kojak",),
+            unknown_fraction=0.0,
         )
 
     @classmethod

@@ -17,10 +17,13 @@ sample go through exactly this code, so the model sees at run time what it saw i
    inside the hand, from the distance transform): holes under `hole_fill` r² are filled (a
    background model's or a skin mask's failures), larger ones kept (the `Ok` ring encloses
    about 0.5..2 r²).
-4. Orientation: the frame edge the hand touches most is where the arm enters; the mask is turned
-   by a multiple of 90 degrees so that the arm comes from the bottom, as in the dataset.
-5. Forearm: cut perpendicular to the arm (palm centre -> where the hand touches its edge)
-   `forearm_keep` palm radii beyond the palm centre. A hand touching no edge keeps all of itself.
+4. Orientation: the arm enters where the hand touches a frame edge most; a hand that touches no
+   edge (the arm ends mid-frame at a sleeve, or the hand is held up in front of the body) has its
+   arm at the blunt end of its long axis (cut straight across, where fingers taper). The mask is
+   turned about the hand's centroid until the arm points down within `arm_tilt_keep` degrees,
+   as in the dataset; any angle, so a hand tilted by 45 degrees comes out upright.
+5. Forearm: cut across the arm `forearm_keep` palm radii beyond the palm centre. A compact hand
+   touching no edge (a fist cut at the wrist) is neither turned nor cut.
 6. Crop: the hand's bounding box padded to a square (the arm's cut on the bottom edge, `margin`
    elsewhere), scaled to 240 x 240 and thresholded again.
 
@@ -155,24 +158,37 @@ def normalise(mask: np.ndarray, cfg: PreprocessConfig = _DEFAULT) -> tuple[np.nd
     # (within `edge_tolerance` of the side: masks often lose a pixel or two at the border)
     tol = max(1, round(cfg.edge_tolerance * max(h, w)))
     inner = solid[1:-1, 1:-1]
-    contact = [int(inner[-1].sum()) if y + bh > h - tol else 0, int(inner[:, 0].sum()) if x < tol else 0,
-               int(inner[0].sum()) if y < tol else 0, int(inner[:, -1].sum()) if x + bw > w - tol else 0]
+    lines = (inner[-1], inner[:, 0], inner[0], inner[:, -1])
+    near_edge = (y + bh > h - tol, x < tol, y < tol, x + bw > w - tol)
+    contact = [int(line.sum()) if near else 0 for line, near in zip(lines, near_edge)]
     touched = sum(c > 0.25 * r for c in contact)
     contact[0] *= cfg.bottom_prior  # cameras mostly see the arm come from below
     k = int(np.argmax(contact)) if max(contact) > 0.5 * r else None
-    if k:  # np.rot90 k times counter-clockwise brings EDGES[k] to the bottom
-        hand, dist = np.ascontiguousarray(np.rot90(hand, k)), np.rot90(dist, k)
+    if k is not None:  # the arm leaves through edge k: turn that edge to the bottom (exactly), aim
+        if k:          # at the middle of its contact
+            hand, solid = np.ascontiguousarray(np.rot90(hand, k)), np.ascontiguousarray(np.rot90(solid, k))
+        anchor, edge = (float(np.flatnonzero(solid[-2]).mean()), float(solid.shape[0])), EDGES[k]
+    else:  # no edge: an arm that ends mid-frame (a sleeve, a hand held up), or a hand cut at the wrist
+        anchor, edge = _forearm(solid, r), "sleeve"
+    arm = anchor is not None
+    if arm:  # then turn it about its centroid until the arm points (nearly) straight down
+        mom = cv2.moments(solid, binaryImage=True)
+        centre = (mom["m10"] / mom["m00"], mom["m01"] / mom["m00"])
+        hand, dist = _arm_down(hand, solid, centre, anchor, cfg.arm_tilt_keep)
+    else:
+        edge = None
     hh, ww = hand.shape
     # The palm: the largest disc within `palm_reach` largest-disc radii of the hand's far end
     # (fingertips). A forearm that widens towards the camera can hold a bigger disc than the
     # palm, but only farther from the fingers.
-    top = int(np.argmax(hand.any(axis=1))) if k is not None else 0
-    near = dist[: top + int(cfg.palm_reach * r) + 1] if k is not None else dist
+    top = int(np.argmax(hand.any(axis=1))) if arm else 0
+    near = dist[: top + int(cfg.palm_reach * r) + 1] if arm else dist
     cy, cx = np.unravel_index(int(np.argmax(near)), near.shape)
     r = max(float(dist[cy, cx]), 1.0)
-    gap = (hh - 1 - cy) / r if k is not None else 0.0
+    bottom = int(np.flatnonzero(hand.any(axis=1))[-1]) if arm else hh - 1
+    gap = (bottom - cy) / r if arm else 0.0
 
-    if k is not None:  # cut the forearm across, parallel to the edge it enters from
+    if arm:  # cut the forearm across, perpendicular to the arm
         hand[min(hh, cy + int(round(cfg.forearm_keep * r)) + 1) :] = 0
     bx, by, cw, ch = cv2.boundingRect(hand)
     if cw == 0 or ch == 0:
@@ -181,13 +197,64 @@ def normalise(mask: np.ndarray, cfg: PreprocessConfig = _DEFAULT) -> tuple[np.nd
 
     # pad to a square: the arm's cut on the bottom edge, `margin` of the side elsewhere
     side = int(np.ceil(max(ch, cw) * (1.0 + 2.0 * cfg.margin)))
-    top = side - ch if k is not None else (side - ch) // 2
+    top = side - ch if arm else (side - ch) // 2
     left = (side - cw) // 2
     square = cv2.copyMakeBorder(crop, top, side - ch - top, left, side - cw - left, cv2.BORDER_CONSTANT, value=0)
     s = cfg.silhouette_size
     out = cv2.resize(square * np.uint8(255), (s, s), interpolation=cv2.INTER_AREA if side > s else cv2.INTER_LINEAR)
     _, out = cv2.threshold(out, 127, 255, cv2.THRESH_BINARY)
-    return out, HandGeometry(True, hand_area / (h * w), second, EDGES[k] if k is not None else None, touched, gap, r)
+    return out, HandGeometry(True, hand_area / (h * w), second, edge, touched, gap, r)
+
+
+def _forearm(solid: np.ndarray, r: float) -> tuple[float, float] | None:
+    """Where the arm is, for a hand that touches no frame edge: the blunt end of its long axis.
+
+    The arm ended mid-frame (a sleeve, a hand held up in front of the body) or was cut at the
+    wrist: either way that end is cut straight across, as wide as a forearm, while the other end
+    tapers into fingers or rounds into a fist. Each end's width is its area within 0.6 largest-disc
+    radii of the end, along the axis; the wider one is the arm when it is clearly wider (by 40 %),
+    else the lower one is (cameras mostly see the arm from below). None for a compact blob
+    (elongation under 1.5) or one with no end as wide as a largest-disc radius: no arm to turn by."""
+    ys, xs = np.nonzero(solid)
+    pts = np.stack([xs, ys], 1).astype(np.float64)
+    mean = pts.mean(0)
+    evals, evecs = np.linalg.eigh(np.cov((pts - mean).T))
+    if evals[0] <= 0 or evals[1] / evals[0] < 1.5 ** 2:
+        return None
+    u = evecs[:, 1]
+    t = (pts - mean) @ u
+    depth = max(1.0, 0.6 * r)
+    lo, hi = float(t.min()), float(t.max())
+    widths = [float((t <= lo + depth).sum()) / depth, float((t >= hi - depth).sum()) / depth]
+    if max(widths) < r:
+        return None
+    ends = [mean + lo * u, mean + hi * u]
+    if abs(widths[0] - widths[1]) <= 0.4 * max(widths):
+        k = int(ends[1][1] > ends[0][1])  # close: the lower end
+    else:
+        k = int(widths[1] > widths[0])
+    return float(ends[k][0]), float(ends[k][1])
+
+
+def _arm_down(hand: np.ndarray, solid: np.ndarray, centre: tuple[float, float],
+              anchor: tuple[float, float], keep_deg: float) -> tuple[np.ndarray, np.ndarray]:
+    """`hand` (holes kept) turned about `centre` until the arm (towards `anchor`) is at most
+    `keep_deg` from straight down, on a canvas that holds all of it; and the distance transform of
+    the turned solid hand. A tilt within `keep_deg` is left as it is, so the pipeline stays
+    idempotent and a hand's own slight tilt is the model's to read."""
+    dx, dy = anchor[0] - centre[0], anchor[1] - centre[1]
+    tilt = float(np.degrees(np.arctan2(dx, dy)))  # 0 when the arm already points down
+    angle = float(np.sign(tilt)) * max(0.0, abs(tilt) - keep_deg)
+    h, w = hand.shape
+    if abs(angle) < 0.5:
+        return hand, cv2.distanceTransform(solid, cv2.DIST_L2, 5)
+    side = int(np.ceil(np.hypot(h, w))) + 2
+    M = cv2.getRotationMatrix2D(centre, -angle, 1.0)
+    M[:, 2] += (side / 2 - centre[0], side / 2 - centre[1])
+    both = cv2.warpAffine(np.dstack([hand, solid]) * np.uint8(255), M, (side, side), flags=cv2.INTER_LINEAR)
+    hand_r = (both[:, :, 0] > 127).astype(np.uint8)
+    solid_r = (both[:, :, 1] > 127).astype(np.uint8)
+    return hand_r, cv2.distanceTransform(solid_r, cv2.DIST_L2, 5)
 
 
 def analyse(frame: np.ndarray, cfg: PreprocessConfig = _DEFAULT) -> tuple[np.ndarray, HandGeometry]:

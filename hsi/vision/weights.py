@@ -76,9 +76,3 @@ def load_weights(path: str | Path) -> tuple[SqueezeNet, PreprocessConfig, Reject
     model = fuse_batchnorm(build_model(cfg).eval())
     model.load_state_dict({k: v.float() for k, v in blob["state_dict"].items()})
     return model.eval(), pre, rej
-
-
-def read_meta(path: str | Path) -> dict:
-    """The `meta` dict stored with a weights file ({} for none)."""
-    blob = torch.load(Path(path), map_location="cpu", weights_only=True)
-    return blob.get("meta", {}) if isinstance(blob, dict) else {}

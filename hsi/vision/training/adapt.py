@@ -6,16 +6,18 @@
 What it does, on one CPU thread:
 
 1. Split the user's frames per class: the last `holdout` share of each class (in capture order,
-   a contiguous run, so neighbouring video frames do not leak) is kept for judging.
+   a contiguous run, so neighbouring video frames do not leak) is kept for judging. Frames
+   labelled `None` (the user's own scene with no hand in view, or hands doing something else)
+   are taught as "no command" like any class.
 2. Build a training set: each remaining user frame `copies` times (as given, then through a light
-   `augment.other_pipeline`: tilt, finger width, edges; nothing that changes the person), plus a
-   replay set of every class (rendered hands of the training anatomies and frames without a hand,
-   and real frames from the dataset's *training* blocks when the dataset is on the machine), so that
-   classes the user did not show are not forgotten.
-3. Fine-tune only the last `trainable_fires` Fire modules and the classifier of the shipped model
-   (the trunk's features are computed once), with a loss on the user's frames, the replay's labels,
-   the base model's own predictions on the replay (distillation) and a pull towards the base weights
-   (L2-SP); seeded.
+   `augment.other_pipeline`: tilt, finger width, ragged edges, holes, low resolution; nothing that
+   changes the person), plus a replay set of every class: real frames from the training blocks of
+   every person on the machine (`hsi.vision.training.people`, unknown gestures included), rendered
+   hands and frames without a hand.
+3. Fine-tune the whole network (every layer: a new person's hand differs in its shapes, not only
+   in its class boundaries) on batches that are half the user's frames and half replay, with a
+   loss on the labels, the base model's own predictions on the replay (distillation) and a pull
+   towards the base weights (L2-SP), so it learns the user without forgetting the rest; seeded.
 4. Judge before and after on the held-out user frames (and on the dataset's test blocks when
    present), write the weights (same format, BatchNorm already folded, fp16) and a JSON manifest
    beside them (`FILE` with suffix `.json`).
@@ -34,7 +36,6 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 import torch
 import torch.nn.functional as F
-from torch import nn
 
 from hsi import GESTURES
 from hsi.config import ConfigError
@@ -46,6 +47,7 @@ from hsi.sources import label_of, read_image
 from hsi.vision.preprocess import preprocess, reduce
 from hsi.vision.weights import save_weights, sha256
 from hsi.vision.training.augment import binary, none_frame, other_pipeline
+from hsi.vision.training.framing import arm_down
 
 HANDS = GESTURES[:-1]
 K = len(GESTURES)
@@ -69,14 +71,13 @@ class AdaptConfig:
     max_per_class: int = 60  # frames kept per class (evenly spaced over the capture)
     holdout: float = 0.25  # share of each class kept for judging (the last frames)
     copies: int = 6  # training copies of each user frame (the first as given)
-    replay_per_class: int = 50  # rendered replay frames per class
-    replay_real_per_class: int = 40  # dataset replay frames per class (when the dataset is here)
-    trainable_fires: int = 2  # the last Fire modules fine-tuned, with the classifier
-    steps: int = 300
+    replay_per_class: int = 30  # rendered replay frames per class (None: frames without a hand)
+    replay_real_per_class: int = 60  # real replay frames per class, from every person's training blocks
+    steps: int = 200
     batch_size: int = 64
-    lr: float = 2e-3
+    lr: float = 1e-3  # peak learning rate (one cycle)
     distill: float = 1.0  # weight of the base model's predictions on the replay
-    l2sp: float = 1e-2  # pull towards the base weights
+    l2sp: float = 1e-3  # pull towards the base weights
     seed: int = 0
 
 
@@ -86,9 +87,9 @@ class AdaptConfig:
 def _check_labels(by_label: dict[str, list[np.ndarray]], source: str) -> dict[str, list[np.ndarray]]:
     by_label = {k: v for k, v in by_label.items() if v}
     if not by_label:
-        raise AdaptError(f"{source}: no labelled frames (expected subfolders named C, Fist, L, Ok, Palm, Peace)")
-    if "None" in by_label:
-        raise AdaptError(f"{source}: frames labelled None are not taught; give hand gestures only")
+        raise AdaptError(f"{source}: no labelled frames (expected subfolders named C, Fist, L, Ok, Palm, Peace, None)")
+    if set(by_label) == {"None"}:
+        raise AdaptError(f"{source}: only None frames; give at least one hand gesture beside them")
     few = [f"{k} ({len(v)})" for k, v in by_label.items() if len(v) < 4]
     if few:
         raise AdaptError(f"{source}: too few frames for {', '.join(few)}; give at least 4 per gesture (about 40 is best)")
@@ -127,9 +128,9 @@ def read_label_file(path: str | Path) -> list[tuple[float, float, str]]:
         except (ValueError, IndexError):
             raise AdaptError(f"{path}:{n}: expected 'START_S END_S LABEL', got {line!r}") from None
         lab = label_of(parts[2]) if len(parts) == 3 else None
-        if lab is None or lab == "None" or end <= start:
+        if lab is None or end <= start:
             raise AdaptError(f"{path}:{n}: expected 'START_S END_S LABEL' with END > START and LABEL one of "
-                             f"{', '.join(HANDS)}; got {line!r}")
+                             f"{', '.join(GESTURES)}; got {line!r}")
         spans.append((start, end, lab))
     if not spans:
         raise AdaptError(f"{path}: no labelled spans")
@@ -217,8 +218,8 @@ def split_user(user: UserFrames, cfg: AdaptConfig) -> tuple[dict[str, list], dic
 
 
 def _replay(cfg: AdaptConfig, rng: np.random.Generator, data_dir) -> tuple[list[np.ndarray], list[int], str]:
-    """Replay frames of every class: rendered (training anatomies) and none; plus dataset
-    training-block frames when the dataset is found."""
+    """Replay frames of every class: real frames from the training blocks of every person on the
+    machine (only the chosen files are read), rendered hands and frames without a hand."""
     frames, labels = [], []
     for i, g in enumerate(GESTURES):
         for _ in range(cfg.replay_per_class):
@@ -226,18 +227,20 @@ def _replay(cfg: AdaptConfig, rng: np.random.Generator, data_dir) -> tuple[list[
             labels.append(i)
     what = f"{cfg.replay_per_class} rendered frames per class"
     if cfg.replay_real_per_class > 0:
-        try:
-            from hsi.vision.training.evaluate import heldout_split
+        from hsi.vision.training.people import available_sets
 
-            root, split = heldout_split(data_dir)
-            for g in HANDS:
-                cls = [s for s in split.train if s.label == g]
-                for j in rng.choice(len(cls), size=min(cfg.replay_real_per_class, len(cls)), replace=False):
-                    frames.append(reduce(read_image(cls[int(j)].path)))
-                    labels.append(GESTURES.index(g))
-            what += f" + {cfg.replay_real_per_class} per hand class from the training blocks of {root}"
+        try:
+            sets = available_sets(data_dir)
         except DatasetError:
-            what += " (no dataset found: no real replay)"
+            sets = []
+        pool = [s for ps in sets for s in ps.split.train]
+        for g in GESTURES:
+            cls = [s for s in pool if s.label == g]
+            for j in rng.choice(len(cls), size=min(cfg.replay_real_per_class, len(cls)), replace=False) if cls else []:
+                frames.append(reduce(read_image(cls[int(j)].path)))
+                labels.append(GESTURES.index(g))
+        what += (f" + {cfg.replay_real_per_class} per class from the training blocks of "
+                 f"{', '.join(ps.name for ps in sets)}" if sets else " (no dataset found: no real replay)")
     return frames, labels, what
 
 
@@ -282,49 +285,39 @@ def adapt(user: UserFrames, *, out: str | Path, weights: str | Path | None = Non
     subject_before = _subject_test(base, data_dir)
 
     # training set: user frames (as given + light augmentation) and replay of every class
-    light = AugmentConfig(clean_p=0.0, tight_p=0.0, frame_p=0.0, edge_p=0.0, wrist_cut_p=0.0, rotate_deg=10.0,
-                          morph_p=0.3, ragged_p=0.3, holes_p=0.15, speckle_p=0.15, low_res_p=0.15, texture_p=0.0)
+    light = AugmentConfig(clean_p=0.0, tight_p=0.0, frame_p=0.0, camera_p=0.0, edge_p=0.0, wrist_cut_p=0.0,
+                          rotate_deg=10.0, morph_p=0.3, ragged_p=0.3, holes_p=0.15, speckle_p=0.15, low_res_p=0.15,
+                          texture_p=0.0)
     u_frames, u_labels = [], []
     for g, frames in train_f.items():
         for f in frames:
             u_frames.append(f)
             u_labels.append(GESTURES.index(g))
             for _ in range(cfg.copies - 1):
-                mask = binary(preprocess_mask(f, pre))
-                u_frames.append(other_pipeline(mask, rng, light))
+                u_frames.append(other_pipeline(arm_down(binary(preprocess_mask(f, pre))), rng, light))
                 u_labels.append(GESTURES.index(g))
     r_frames, r_labels, replay_what = _replay(cfg, rng, data_dir)
 
+    def inputs(frames: list[np.ndarray]) -> torch.Tensor:
+        return torch.from_numpy(np.stack([preprocess(f, size, pre) for f in frames])[:, None])  # (N, 1, S, S)
+
     model = base.model
-    model_base = [p.detach().clone() for p in model.parameters()]
-    cut = len(model.features) - cfg.trainable_fires
-    trunk, head = model.features[:cut], nn.Sequential(*model.features[cut:], model.classifier)
-
-    def features(frames: list[np.ndarray]) -> torch.Tensor:
-        x = torch.from_numpy(np.stack([preprocess(f, size, pre) for f in frames])[:, None])
-        with torch.no_grad():
-            return torch.cat([trunk(x[i : i + 256]) for i in range(0, len(x), 256)])
-
-    fu, fr = features(u_frames), features(r_frames)
+    xu, xr = inputs(u_frames), inputs(r_frames)
     yu, yr = torch.tensor(u_labels), torch.tensor(r_labels)
     with torch.no_grad():
-        teacher = torch.softmax(head(fr).mean(dim=(2, 3)), dim=1)  # the base model on the replay
-
-    for p in trunk.parameters():
-        p.requires_grad_(False)
-    params = [p for p in head.parameters()]
-    anchors = [b for p, b in zip(model.parameters(), model_base) if any(p is q for q in params)]
+        teacher = torch.softmax(model.eval()(xr), dim=1)  # the base model on the replay
+    anchors = [p.detach().clone() for p in model.parameters()]
+    params = list(model.parameters())
     opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=0.0)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=cfg.lr, total_steps=cfg.steps, pct_start=0.15)
     half = cfg.batch_size // 2
     gen = torch.Generator().manual_seed(cfg.seed)
-    head.train()
-    loss_v = 0.0
+    model.train()
     for step in range(cfg.steps):
-        iu = torch.randint(len(fu), (half,), generator=gen)
-        ir = torch.randint(len(fr), (cfg.batch_size - half,), generator=gen)
-        lu = head(fu[iu]).mean(dim=(2, 3))
-        lr_ = head(fr[ir]).mean(dim=(2, 3))
+        iu = torch.randint(len(xu), (half,), generator=gen)
+        ir = torch.randint(len(xr), (cfg.batch_size - half,), generator=gen)
+        logits = model(torch.cat([xu[iu], xr[ir]]))
+        lu, lr_ = logits[:half], logits[half:]
         loss = F.cross_entropy(lu, yu[iu], label_smoothing=0.05) + F.cross_entropy(lr_, yr[ir], label_smoothing=0.05)
         loss = loss + cfg.distill * F.kl_div(F.log_softmax(lr_, dim=1), teacher[ir], reduction="batchmean")
         loss = loss + cfg.l2sp * sum(((p - a) ** 2).sum() for p, a in zip(params, anchors))
@@ -332,12 +325,9 @@ def adapt(user: UserFrames, *, out: str | Path, weights: str | Path | None = Non
         loss.backward()
         opt.step()
         sched.step()
-        loss_v = float(loss.item())
         if progress is not None:
-            progress(step + 1, cfg.steps, loss_v)
+            progress(step + 1, cfg.steps, float(loss.item()))
     model.eval()
-    for p in model.parameters():
-        p.requires_grad_(True)
     base.refresh()  # the classifier's frozen copy still holds the base weights
     tuned_seconds = time.perf_counter() - t0
 
@@ -357,13 +347,13 @@ def adapt(user: UserFrames, *, out: str | Path, weights: str | Path | None = Non
         "base_weights": {"file": str(base_path), "sha256": meta["base_sha256"]},
         "source": user.source,
         "frames_per_class": {g: {"train": len(train_f[g]), "held_out": len(held_f[g])} for g in train_f},
-        "classes_not_given": [g for g in HANDS if g not in train_f],
+        "classes_not_given": [g for g in GESTURES if g not in train_f],
         "held_out_user_frames": {"before": before, "after": after},
         "subject_test_blocks": {"before": subject_before, "after": subject_after,
                                 "accuracy_drop_points": None if subject_before is None or subject_after is None
                                 else round(100 * (subject_before["accuracy"] - subject_after["accuracy"]), 2)},
         "replay": replay_what,
-        "fine_tuned": f"last {cfg.trainable_fires} Fire modules + classifier, {cfg.steps} steps of {cfg.batch_size}",
+        "fine_tuned": f"the whole network, {cfg.steps} steps of {cfg.batch_size} (half user, half replay)",
         "config": cfg.__dict__,
         "seconds": round(time.perf_counter() - t0, 1),
         "fine_tune_seconds": round(tuned_seconds, 1),

@@ -8,7 +8,9 @@ clockwise, 90 degrees counter-clockwise and flipped upside down: seven new image
 pipeline could deliver, which then goes through the shared preprocessing like any frame:
 
 - framing: the hand small in a wide frame, or filling a tight region of interest with the arm
-  cut just under the wrist, or the arm already cut (a floating hand); the arm from another edge
+  cut just under the wrist, or the arm already cut (a floating hand); a webcam's 640x480 frame
+  with the hand anywhere, tilted up to 45 degrees, its arm off the frame or ending mid-frame at a
+  sleeve (`hsi.vision.training.framing`); the arm from another edge
   (the pipeline turns it back, but not perfectly); a left hand; a small tilt;
 - the mask: low resolution scaled up blocky, thicker or thinner fingers, ragged edges, holes of
   every size where a background model or a skin detector failed, specks, grey skin texture.
@@ -29,6 +31,7 @@ import cv2
 import numpy as np
 
 from hsi.vision.config import AugmentConfig
+from hsi.vision.training.framing import place, random_placement
 from hsi.vision.shapes import affine, ragged, smooth_noise, thicken
 
 
@@ -184,6 +187,8 @@ def other_pipeline(mask: np.ndarray, rng: np.random.Generator, cfg: AugmentConfi
         out = tight_roi(out, rng)
     elif u < cfg.tight_p + cfg.frame_p:
         out = in_frame(out, rng)
+    elif u < cfg.tight_p + cfg.frame_p + cfg.camera_p:
+        out = place(out, random_placement(rng, max_angle=cfg.camera_rotate_deg, height=(0.2, 1.0)))
     if rng.random() < cfg.edge_p:  # the arm from the left, the top or the right
         out = np.ascontiguousarray(np.rot90(out, int(rng.integers(1, 4))))
     if rng.random() < cfg.morph_p:

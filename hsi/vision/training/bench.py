@@ -48,18 +48,22 @@ def play(eyes: Eyes, script: Script, t0: float = 0.0) -> list[Detection]:
 @dataclass
 class Score:
     expected: int = 0
-    false: int = 0
+    false: int = 0  # = wrong + extra
     missed: int = 0
     latencies: list[float] = field(default_factory=list)
     details: list[str] = field(default_factory=list)
+    wrong: int = 0  # an event of another label while a gesture is shown
+    extra: int = 0  # a second event during one shown gesture, or an event while no hand is shown
 
     def add(self, other: Score) -> Score:
         return Score(self.expected + other.expected, self.false + other.false, self.missed + other.missed,
-                     self.latencies + other.latencies, self.details + other.details)
+                     self.latencies + other.latencies, self.details + other.details,
+                     self.wrong + other.wrong, self.extra + other.extra)
 
     def summary(self) -> dict:
         lat = np.array(self.latencies) if self.latencies else np.zeros(0)
         return {"expected": self.expected, "false": self.false, "missed": self.missed,
+                "wrong": self.wrong, "extra": self.extra,
                 "latency_median_ms": float(np.median(lat) * 1e3) if lat.size else None,
                 "latency_max_ms": float(lat.max() * 1e3) if lat.size else None}
 
@@ -69,7 +73,9 @@ def score(script: Script, events: list[Detection], t0: float = 0.0) -> Score:
     s = Score()
     start = t0
     used = set()
+    spans = []
     for label, secs in script:
+        spans.append((start, start + secs, label))
         end = start + secs
         inside = [i for i, e in enumerate(events) if start - 1e-9 <= e.t < end - 1e-9]
         if label != "None":
@@ -85,7 +91,12 @@ def score(script: Script, events: list[Detection], t0: float = 0.0) -> Score:
     for i, e in enumerate(events):
         if i not in used:
             s.false += 1
-            s.details.append(f"false {e.gesture} at {e.t:.2f}s in {[g for g, _ in script]}")
+            shown = next((lab for a, b, lab in spans if a - 1e-9 <= e.t < b - 1e-9), "None")
+            if shown not in ("None", e.gesture):
+                s.wrong += 1
+            else:
+                s.extra += 1
+            s.details.append(f"false {e.gesture} at {e.t:.2f}s (showing {shown}) in {[g for g, _ in script]}")
     return s
 
 

@@ -1,4 +1,4 @@
-"""The dataset for training: the block split and loading a split through the shared pipeline.
+"""The dataset for training: the block split.
 
 Consecutive frame numbers are near-identical video frames, so the split is by contiguous blocks of
 frame numbers with a guard band dropped around every held-out block: never at random.
@@ -11,10 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hsi import GESTURES
-from hsi.vision.config import PreprocessConfig
 from hsi.vision.dataset import Sample
-from hsi.sources import read_image
-from hsi.vision.preprocess import silhouette
 
 
 @dataclass(frozen=True)
@@ -62,12 +59,3 @@ def split_blocks(samples: list[Sample], *, val_fraction: float, test_fraction: f
             elif held_arr.size == 0 or np.abs(held_arr - s.frame).min() > guard_frames:
                 train.append(s)
     return Split(train, val, test)
-
-
-def load_silhouettes(samples: list[Sample], cfg: PreprocessConfig = PreprocessConfig()) -> np.ndarray:
-    """(N, 240, 240) uint8 silhouettes of `samples`, through the shared pipeline."""
-    s = cfg.silhouette_size
-    out = np.zeros((len(samples), s, s), np.uint8)
-    for i, smp in enumerate(samples):
-        out[i] = silhouette(read_image(smp.path), cfg)
-    return out

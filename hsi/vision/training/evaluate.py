@@ -57,10 +57,18 @@ def evaluate_heldout(clf: GestureClassifier, data_dir: str | Path | None = None,
     return evaluate_samples(clf, samples, f"{root} ({which} blocks)")
 
 
-def evaluate_frames(predict_batch, frames: list, labels: list[str], batch: int = 64) -> dict:
-    """Metrics of `predict_batch(frames) -> [label, ...]` on in-memory frames (a shift suite)."""
-    pred: list[str] = []
-    for i in range(0, len(frames), batch):
-        pred += list(predict_batch(frames[i : i + batch]))
-    m = confusion(labels, pred)
-    return {"n": len(labels), "accuracy": accuracy(m), "per_class": per_class(m), "confusion": m.tolist()}
+def commands(clf: GestureClassifier, frames: list, labels: list[str], batch: int = 64) -> dict:
+    """What the classifier commands on in-memory frames, under its reject rule (the figures that
+    matter to a swarm): on hand frames the share `right`, `abstained` and `wrong` (another
+    gesture), per class the share right; on `None` frames (no hand, or a gesture outside our
+    vocabulary) `unknown_wrong`, the share that commands anything."""
+    cmds = [p.gesture for i in range(0, len(frames), batch) for p in clf.predict_batch(frames[i : i + batch])]
+    hand = [(c, t) for c, t in zip(cmds, labels) if t != "None"]
+    none = [c for c, t in zip(cmds, labels) if t == "None"]
+    n = max(1, len(hand))
+    per = {g: round(sum(c == t for c, t in hand if t == g) / max(1, sum(t == g for _, t in hand)), 4)
+           for g in sorted({t for _, t in hand})}
+    return {"hand_frames": len(hand), "right": sum(c == t for c, t in hand) / n,
+            "abstained": sum(c == "None" for c, _ in hand) / n, "wrong": sum(c not in (t, "None") for c, t in hand) / n,
+            "per_class_right": per, "unknown_frames": len(none),
+            "unknown_wrong": sum(c != "None" for c in none) / len(none) if none else None}

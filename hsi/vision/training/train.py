@@ -29,16 +29,18 @@ import torch.nn.functional as F
 from hsi import GESTURES
 from hsi.vision import render as R
 from hsi.vision.config import PreprocessConfig, TrainConfig
-from hsi.vision.dataset import Sample, find_data_dir, list_samples
+from hsi.vision.dataset import Sample
 from hsi.sources import read_image
 from hsi.vision.model import SqueezeNet, build_model, count_parameters
 from hsi.vision.preprocess import preprocess, reduce
 from hsi.vision.training.augment import binary, dihedral, none_frame, other_pipeline, partial
-from hsi.vision.training.data import split_blocks
+from hsi.vision.training.framing import arm_down
+from hsi.vision.training.people import OTHER_ENV, OTHER_SETS, PersonSet, available_sets, kojak
 from hsi.vision.training.metrics import accuracy, confusion, per_class
 from hsi.vision.weights import save_weights, sha256
 
 K = len(GESTURES)
+_NONE = GESTURES.index("None")
 
 
 @dataclass
@@ -49,12 +51,25 @@ class Data:
     frames: list[np.ndarray]
     labels: np.ndarray
     samples: list[Sample] = field(default_factory=list)
+    person: np.ndarray | None = None  # index of each frame's person (None: all one person, 0)
+
+    def persons(self) -> np.ndarray:
+        return self.person if self.person is not None else np.zeros(len(self.labels), np.int64)
 
 
-def load_frames(samples: list[Sample], pre: PreprocessConfig = PreprocessConfig()) -> Data:
+def load_frames(samples: list[Sample], pre: PreprocessConfig = PreprocessConfig(), person: int = 0) -> Data:
     """The samples' images, reduced as the pipeline's first step reduces them."""
     return Data([reduce(read_image(s.path), pre) for s in samples],
-                np.array([GESTURES.index(s.label) for s in samples], dtype=np.int64), samples)
+                np.array([GESTURES.index(s.label) for s in samples], dtype=np.int64), samples,
+                np.full(len(samples), person, np.int64))
+
+
+def concat(parts: list[Data]) -> Data:
+    """Several people's frames as one training set (each keeps its person index)."""
+    return Data([f for d in parts for f in d.frames],
+                np.concatenate([d.labels for d in parts]) if parts else np.zeros(0, np.int64),
+                [s for d in parts for s in d.samples],
+                np.concatenate([d.persons() for d in parts]) if parts else np.zeros(0, np.int64))
 
 
 def rendered_set(n_per_class: int, seed: int) -> Data:
@@ -109,23 +124,48 @@ class Sampler:
     def __init__(self, cfg: TrainConfig, train: Data, rng: np.random.Generator,
                  pre: PreprocessConfig = PreprocessConfig()) -> None:
         self.cfg, self.train, self.rng, self.pre = cfg, train, rng, pre
+        person = train.persons()
         self.by_class = [np.nonzero(train.labels == k)[0] for k in range(K)]
-        self.hand_classes = [k for k in range(K) if len(self.by_class[k])]
+        self.hand_classes = [k for k in range(K) if k != _NONE and len(self.by_class[k])]
+        # per gesture: [(person, that person's frames of it)], person 0 (kojak) first
+        self.by_person = {k: [(int(p), self.by_class[k][person[self.by_class[k]] == p])
+                              for p in np.unique(person[self.by_class[k]])] for k in self.hand_classes}
+        self.unknown = self.by_class[_NONE]  # real hands showing a gesture outside our vocabulary
 
     def _pick(self) -> tuple[int, np.ndarray]:
+        """A gesture (uniform), then a person who shows it: kojak `1 - other_people_share` of the
+        time when others show it too, the others evenly."""
         k = self.hand_classes[int(self.rng.integers(len(self.hand_classes)))]
-        return k, self.train.frames[self.by_class[k][int(self.rng.integers(len(self.by_class[k])))]]
+        people = self.by_person[k]
+        if len(people) == 1:
+            idx = people[0][1]
+        elif people[0][0] == 0 and self.rng.random() >= self.cfg.other_people_share:
+            idx = people[0][1]
+        else:
+            others = [ix for p, ix in people if p != 0] or [people[0][1]]
+            idx = others[int(self.rng.integers(len(others)))]
+        return k, self.train.frames[idx[int(self.rng.integers(len(idx)))]]
+
+    def _augmented(self, frame: np.ndarray) -> np.ndarray:
+        if self.rng.random() < self.cfg.augment.clean_p:
+            return frame
+        return other_pipeline(arm_down(binary(frame)), self.rng, self.cfg.augment)
 
     def real(self) -> tuple[np.ndarray, np.ndarray]:
         k, frame = self._pick()
-        if self.rng.random() < self.cfg.augment.clean_p:
-            return frame, R.one_hot(GESTURES[k])
-        return other_pipeline(binary(frame), self.rng, self.cfg.augment), R.one_hot(GESTURES[k])
+        return self._augmented(frame), R.one_hot(GESTURES[k])
+
+    def unknown_hand(self) -> tuple[np.ndarray, np.ndarray]:
+        """A real hand showing a gesture that is not ours: no command."""
+        if not len(self.unknown):
+            return self.none()
+        frame = self.train.frames[self.unknown[int(self.rng.integers(len(self.unknown)))]]
+        return self._augmented(frame), R.one_hot("None")
 
     def none(self) -> tuple[np.ndarray, np.ndarray]:
         if self.hand_classes and self.rng.random() < 0.3:  # a real hand sliding out of view
             k, frame = self._pick()
-            img, visible = partial(binary(frame), self.rng)
+            img, visible = partial(arm_down(binary(frame)), self.rng)
             if self.rng.random() < 0.3:
                 img = np.ascontiguousarray(np.rot90(img, int(self.rng.integers(1, 4))))
             return img, _soft(GESTURES[k], visible)
@@ -146,7 +186,7 @@ class Sampler:
         return img, target
 
     def sample(self, kind: str) -> tuple[np.ndarray, np.ndarray]:
-        return {"real": self.real, "none": self.none, "rendered": self.rendered}[kind]()
+        return {"real": self.real, "none": self.none, "rendered": self.rendered, "unknown": self.unknown_hand}[kind]()
 
     def epoch(self) -> tuple[np.ndarray, np.ndarray]:
         """(inputs (N, 1, S, S) float32, soft targets (N, K) float32), shuffled."""
@@ -158,7 +198,9 @@ class Sampler:
         else:
             n = cfg.samples_per_epoch
             n_none, n_rend = int(n * cfg.none_fraction), int(n * cfg.rendered_fraction)
-            kinds = ["none"] * n_none + ["rendered"] * n_rend + ["real"] * (n - n_none - n_rend)
+            n_unk = int(n * cfg.unknown_fraction) if len(self.unknown) else 0
+            kinds = (["none"] * n_none + ["rendered"] * n_rend + ["unknown"] * n_unk
+                     + ["real"] * (n - n_none - n_rend - n_unk))
             items = [self.sample(k) for k in kinds]
         order = self.rng.permutation(len(items))
         x = np.concatenate([model_inputs([items[i][0] for i in order[j : j + 256]], size, self.pre)
@@ -173,10 +215,29 @@ def _optimizer(cfg: TrainConfig, model: SqueezeNet) -> torch.optim.Optimizer:
     return torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
 
 
+def training_sets(cfg: TrainConfig, data_dir, other_dir, log) -> list[PersonSet]:
+    """The people of `cfg.people` that are on this machine, kojak (required) first."""
+    if "kojak" not in cfg.people:
+        raise ValueError("training needs the silhouettes (people must include 'kojak')")
+    unknown = [n for n in cfg.people if n not in ("kojak",) + OTHER_SETS]
+    if unknown:
+        raise ValueError(f"unknown hand set(s) {', '.join(unknown)}; known: kojak, {', '.join(OTHER_SETS)}")
+    sets = [kojak(data_dir, val_fraction=cfg.val_fraction, test_fraction=cfg.test_fraction,
+                  block=cfg.block_frames, guard=cfg.guard_frames)]
+    others = [n for n in cfg.people if n != "kojak"]
+    if others:
+        found = {ps.name: ps for ps in available_sets(data_dir, other_dir, names=None) if ps.name in others}
+        missing = [n for n in others if n not in found]
+        if missing:
+            log(f"not on this machine, trained without: {', '.join(missing)} (other-hands; set {OTHER_ENV})")
+        sets += [found[n] for n in others if n in found]
+    return sets
+
+
 def train(cfg: TrainConfig, *, data_dir: str | Path | None = None, out: str | Path | None = "weights",
           weights_name: str = "gesture_squeezenet.pt", manifest_name: str = "manifest.json",
           pre: PreprocessConfig = PreprocessConfig(), progress: bool = True, log=print,
-          shift_suites: bool = True) -> dict:
+          shift_suites: bool = True, other_dir: str | Path | None = None) -> dict:
     """Train with `cfg`; write `out/weights_name` and `out/manifest_name` (unless `out` is None).
     Returns the manifest dict. `shift_suites` adds the validation blocks through every shift suite
     to the manifest (a minute or two)."""
@@ -185,11 +246,16 @@ def train(cfg: TrainConfig, *, data_dir: str | Path | None = None, out: str | Pa
     torch.manual_seed(cfg.seed)
     torch.use_deterministic_algorithms(True)
     rng = np.random.default_rng(cfg.seed)
-    root = find_data_dir(data_dir)
-    split = split_blocks(list_samples(root), val_fraction=cfg.val_fraction, test_fraction=cfg.test_fraction,
-                         block_frames=cfg.block_frames, guard_frames=cfg.guard_frames)
+    sets = training_sets(cfg, data_dir, other_dir, log)
+    split = sets[0].split  # kojak: the paper's subject, every class
+    root = sets[0].root
     log(f"data {root}: train {len(split.train)}, val {len(split.val)}, test {len(split.test)} frames")
-    train_d, val_d, test_d = load_frames(split.train, pre), load_frames(split.val, pre), load_frames(split.test, pre)
+    loaded = {ps.name: {part: load_frames(getattr(ps.split, part), pre, person=i) for part in ("train", "val", "test")}
+              for i, ps in enumerate(sets)}
+    for ps in sets[1:]:
+        log(f"{ps.name} {ps.root}: train {len(ps.split.train)}, val {len(ps.split.val)}, test {len(ps.split.test)} frames")
+    train_d = concat([parts["train"] for parts in loaded.values()])
+    val_d, test_d = loaded[sets[0].name]["val"], loaded[sets[0].name]["test"]
     rend_d = rendered_set(30, seed=cfg.seed + 1000)
     size = cfg.model.input_size
     model = build_model(cfg.model)
@@ -249,12 +315,16 @@ def train(cfg: TrainConfig, *, data_dir: str | Path | None = None, out: str | Pa
             "split": "contiguous blocks of frame numbers",
             "train_frames": len(split.train), "val_frames": len(split.val), "test_frames": len(split.test),
             "val_blocks": _ranges(split.val), "test_blocks": _ranges(split.test),
+            "people": {ps.name: {"dir": str(ps.root), "train_frames": len(ps.split.train), "val_frames": len(ps.split.val),
+                                 "test_frames": len(ps.split.test)} for ps in sets},
             "generated": "frames without a hand (black, noise, blobs), real hands sliding out of view, rendered "
                          "hands of varied anatomy (hsi.vision.render.TRAIN_ANATOMY)",
         },
         "val": evaluate(model, val_d, size, pre),
         "test": evaluate(model, test_d, size, pre),
         "rendered": evaluate(model, rend_d, size, pre),
+        "people": {name: {part: evaluate(model, parts[part], size, pre) for part in ("val", "test")}
+                   for name, parts in loaded.items()},
         "history": history,
         "train_seconds": round(train_seconds, 1),
         "torch": torch.__version__,
