@@ -1,7 +1,4 @@
-"""Plane geometry shared by the robots' decisions (`hsi.swarm.core`) and the overhead tracker.
-
-Every function takes floats or numpy arrays (one entry per robot) alike.
-"""
+"""Plane geometry shared by the robots' decisions (`hsi.swarm.core`) and the overhead tracker."""
 
 from __future__ import annotations
 
@@ -10,9 +7,10 @@ import math
 import numpy as np
 
 
-def wrap(angle):
-    """An angle in radians, wrapped to (-pi, pi]."""
-    return np.arctan2(np.sin(angle), np.cos(angle))
+def wrap(angle, xp=math):
+    """An angle in radians, wrapped to (-pi, pi]. ``xp``: what computes it, ``math`` for a
+    number (the default) or a `hsi.swarm.rows` namespace for row values."""
+    return xp.atan2(xp.sin(angle), xp.cos(angle))
 
 
 def hypot_exact(dx: np.ndarray, dy: np.ndarray, near) -> np.ndarray:
@@ -21,6 +19,8 @@ def hypot_exact(dx: np.ndarray, dy: np.ndarray, near) -> np.ndarray:
     scalar), the only place where an ulp can change a comparison with it. So a distance compared
     with a bound decides as ``math.hypot`` would, on any numpy."""
     d = np.hypot(dx, dy)
-    for k in np.nonzero(np.abs(d - near) <= 1e-9)[0]:
-        d[k] = math.hypot(float(dx[k]), float(dy[k]))
+    close = np.abs(d - near) <= 1e-9
+    if np.count_nonzero(close):  # (rare)
+        for k in np.flatnonzero(close).tolist():
+            d[k] = math.hypot(float(dx[k]), float(dy[k]))
     return d

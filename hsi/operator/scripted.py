@@ -95,7 +95,7 @@ async def run_scripted_operator(
             e = mine[group]
             if gate_array is not None:
                 before = int(gate_array.total_refused.sum())
-                ok = gate_array.admit(ids[e], xs[e], ys[e], np.full(len(e), b.stamp), clock.now())
+                ok = gate_array.admit_entries(ids[e], xs[e], ys[e], np.full(len(e), b.stamp), clock.now())
                 for r in ids[e[~ok]].tolist():
                     refusals[r] = int(gate_array.total_refused[r])
                 if before == 0 and not ok.all():

@@ -20,14 +20,13 @@ from __future__ import annotations
 import logging
 from collections import Counter
 
-import numpy as np
-
 from hsi.clock import Clock
 from hsi.config import AgentParams
 from hsi.messages import CmdVel, GestureEvent, Mode, Odom, RobotState
 from hsi.swarm.core import MODES, SwarmCore
 from hsi.swarm.gesture_log import GestureLog
 from hsi.swarm.plausible import GateRows, Limits, Reason
+from hsi.swarm.rows import ONE
 from hsi.swarm.waypoints import Point, waypoints
 from hsi.transport import Bus, Keys
 from hsi.transport.wire import NativeWire, Wire
@@ -36,96 +35,87 @@ log = logging.getLogger("hsi.agent")
 
 
 class RobotAgent:
-    """The decisions of one robot: a `SwarmCore` of one row, fed one message at a time. Feed it
-    gestures and odometry; it answers commands."""
+    """The decisions of one robot: a `SwarmCore` of one row, held as one robot's numbers
+    (`hsi.swarm.rows.ONE`), fed one message at a time. Feed it gestures and odometry; it answers
+    commands."""
 
     def __init__(self, params: AgentParams, limits: Limits | None = None) -> None:
         self.p = params
-        self.core = SwarmCore([params], limits)
+        self.core = SwarmCore([params], limits, ONE)
         self.gate = PlausibilityView(self.core.gate)
-        # one odometry entry, written in place for each message (no arrays built per tick)
-        self._x, self._y, self._theta, self._stamp = np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1)
 
-    # -- what it is (row 0 of its core) --------------------------------------------------------
+    # -- what it is (its core's one row) -------------------------------------------------------
     @property
     def done(self) -> bool:
-        return bool(self.core.index[0] > self.core.m)
+        return self.core.done
 
     @property
     def mode(self) -> Mode:
-        return MODES[int(self.core.modes[0])]
+        return MODES[self.core.modes]
 
     @property
     def stale(self) -> bool:
-        return bool(self.core.stale[0])
+        return self.core.stale
 
     @property
     def spacing(self) -> float:
-        return float(self.core.spacing[0])
+        return self.core.spacing
 
     @property
     def cohesion_step(self) -> int:
-        return int(self.core.cohesion_step[0])
+        return self.core.cohesion_step
 
     @property
     def index(self) -> int:
-        return int(self.core.index[0])
+        return self.core.index
 
     @property
     def start_x(self) -> float:
-        return float(self.core.start_x[0])
+        return self.core.start_x
 
     @property
     def path(self) -> list[Point]:
         c = self.core
-        return waypoints(float(c.path_x[0]), float(c.path_y[0]), float(c.goal_x[0]), c.m)
+        return waypoints(c.path_x, c.path_y, c.goal_x, c.m)
 
     @property
     def last_cause(self) -> str:
-        return self.core.cause[0]
+        return self.core.cause
 
     @last_cause.setter
     def last_cause(self, cause: str) -> None:
-        self.core.cause[0] = cause
+        self.core.cause = cause
 
     # -- the decisions -------------------------------------------------------------------------
     def on_gesture(self, gesture: str, now: float) -> bool:
         """Apply one gesture event; True when the state changed."""
-        return bool(self.core.on_gesture(gesture, now)[0])
+        return self.core.on_gesture(gesture, now)
 
     def on_tick(self, now: float) -> bool:
         """Time passing: an armed behaviour may expire, odometry may go stale."""
-        return bool(self.core.on_tick(now)[0])
-
-    def _entry(self, odom: Odom) -> None:
-        self._x[0], self._y[0], self._theta[0], self._stamp[0] = odom.x, odom.y, odom.theta, odom.stamp
+        return self.core.on_tick(now)
 
     def admit(self, odom: Odom, now: float) -> bool:
         """Whether ``odom`` is plausible (`hsi.swarm.plausible`); a refusal is counted, and the
         odometry must then be ignored, as if it never came."""
-        self._entry(odom)
-        return bool(self.core.gate.admit(ROW, self._x, self._y, self._stamp, now)[0])
+        return self.core.gate.admit(True, odom.x, odom.y, odom.stamp, now)
 
     def on_odom(self, odom: Odom, now: float | None = None) -> tuple[float, float]:
         """New odometry (``now``: this agent's clock, for latency compensation): returns the
         (v, omega) command to send."""
-        self._entry(odom)
-        v, omega = self.core.on_odom(ROW, self._x, self._y, self._theta, self._stamp, odom.stamp if now is None else now)
-        return float(v[0]), float(omega[0])
+        v, omega = self.core.on_odom(True, odom.x, odom.y, odom.theta, odom.stamp, odom.stamp if now is None else now)
+        return float(v), float(omega)
 
     def due(self, now: float) -> bool:
         """Whether its state is to be published now (`SwarmCore.due`): noted as published."""
-        return bool(self.core.due(now)[0])
+        return self.core.due(now)
 
     def state(self, stamp: float) -> RobotState:
         return self.core.state(0, stamp)
 
 
-ROW = np.zeros(1, dtype=np.int64)  # the rows of a core of one robot
-
-
 class PlausibilityView:
-    """One row of a `GateRows`, read as `PlausibilityGate` reads: refusals by reason and in all."""
+    """The gate of an agent's core, read as `PlausibilityGate` reads: refusals by reason and in all."""
 
     def __init__(self, rows: GateRows, row: int = 0) -> None:
         self.rows, self.row = rows, row
@@ -136,7 +126,7 @@ class PlausibilityView:
 
     @property
     def total_refused(self) -> int:
-        return int(self.rows.total_refused[self.row])
+        return int(self.rows.xp.get(self.rows.total_refused, self.row))
 
 
 def replay(agent: "RobotAgent | SwarmCore", events: GestureLog) -> None:

@@ -9,14 +9,13 @@ this is exactly the paper's rule. ``s`` is clamped to ``[min_spacing, max_spacin
 never cross the centreline, never come closer than a safe spacing and never leave the arena
 (the bound comes with the robot's parameters: `hsi.config.max_spacing`).
 
-Both functions take floats or arrays (one entry per robot) alike.
+Both functions take row values (`hsi.swarm.rows`: arrays of N robots, or one robot's numbers).
 """
 
 from __future__ import annotations
 
-import numpy as np
-
 from hsi.swarm.grammar import Action
+from hsi.swarm.rows import MANY, Rows
 
 
 def lateral_target(rank, centre_y, spacing):
@@ -24,10 +23,10 @@ def lateral_target(rank, centre_y, spacing):
     return centre_y + rank * spacing
 
 
-def next_spacing(spacing, action: Action, y_offset: float, lo: float, hi: float):
+def next_spacing(spacing, action: Action, y_offset: float, lo: float, hi: float, xp: Rows = MANY):
     """One cohesion step: CLOSER shrinks the spacing by ``y_offset``, FARTHER widens it."""
     if action is Action.CLOSER:
         spacing = spacing - y_offset
     elif action is Action.FARTHER:
         spacing = spacing + y_offset
-    return np.minimum(np.maximum(spacing, lo), max(hi, lo))
+    return xp.minimum(xp.maximum(spacing, lo), max(hi, lo))

@@ -30,9 +30,10 @@ from hsi.config import AgentParams
 from hsi.messages import Mode, RobotState
 from hsi.swarm import cohesion, grammar
 from hsi.swarm.controller import unicycle
-from hsi.swarm.grammar import MOVING, Action
+from hsi.swarm.grammar import MOVING, STOPPED, Action
 from hsi.swarm.plausible import GateRows, Limits
 from hsi.swarm.predict import CommandHistory
+from hsi.swarm.rows import MANY, Rows
 from hsi.swarm.waypoints import advance, point, step
 
 MODES = (*grammar.GRAMMAR_MODES, Mode.DONE, Mode.STALE)
@@ -55,162 +56,174 @@ def by_occurrence(rows: np.ndarray) -> list[np.ndarray]:
 
 
 class SwarmCore:
-    """The decisions of ``len(params)`` robots, one row each (row ``i``: ``params[i]``). Feed it
-    gestures, time and odometry; it answers commands and says which states changed."""
+    """The decisions of ``len(params)`` robots, one row each (row ``i``: ``params[i]``), held as
+    ``xp`` says (`hsi.swarm.rows`: `MANY`, arrays, or `ONE`, one robot's numbers). Feed it
+    gestures, time and odometry; it answers commands and says which states changed. Every
+    input and output is a row value: odometry comes for the rows of ``fresh``."""
 
-    def __init__(self, params: Sequence[AgentParams], limits: Limits | None = None) -> None:
+    def __init__(self, params: Sequence[AgentParams], limits: Limits | None = None, xp: Rows = MANY) -> None:
         if not params:
             raise ValueError("the core needs at least one robot")
         p = params[0]
         for q in params:
             if any(getattr(q, f) != getattr(p, f) for f in SHARED):
                 raise ValueError(f"robot {q.robot}: every robot of one core must share {', '.join(SHARED)}")
-        self.robots = np.array([q.robot for q in params], dtype=np.int64)
-        if len(set(self.robots.tolist())) != len(params):
+        robots = [q.robot for q in params]
+        if len(set(robots)) != len(params):
             raise ValueError("a robot id appears twice")
+        self.xp = xp
+        self.n = n = len(params)
+        self.robots = np.array(robots, dtype=np.int64)
         c = self.c = p.controller
         self.m = c.waypoints
         self.centre_y, self.y_offset, self.lo, self.hi = p.centre_y, p.y_offset, p.min_spacing, p.max_spacing
-        self.control = unicycle(c.v0, c.kp, c.max_v, c.max_omega, c.slow_turns)
-        self.n = n = len(params)
-        self.all = np.arange(n)
+        self.control = unicycle(c.v0, c.kp, c.max_v, c.max_omega, c.slow_turns, xp)
         # each robot's place, from its id, the swarm's size and the shape
-        self.rank = np.array([q.rank for q in params], dtype=float)
-        self.start_x = np.array([q.own_start_x for q in params])
-        self.goal_x = np.array([q.own_goal_x for q in params])
+        self.rank = xp.of([float(q.rank) for q in params])
+        self.start_x = xp.of([q.own_start_x for q in params])
+        self.goal_x = xp.of([q.own_goal_x for q in params])
         # no arena given: the robot's speed and the stamps are still checked
-        self.gate = GateRows(limits or Limits(arena=None, max_speed=c.max_v), n)
-        self.mode, self.armed_at = grammar.initial(n)
-        self.spacing = np.array([q.spacing for q in params])
-        self.cohesion_step = np.zeros(n, dtype=np.int64)
-        self.has_pose = np.zeros(n, dtype=bool)
-        self.x, self.y, self.theta = np.zeros(n), np.zeros(n), np.zeros(n)
-        self.odom_stamp = np.full(n, np.nan)  # nan: none yet
-        self.path_x, self.path_dx, self.path_y = np.zeros(n), np.zeros(n), np.zeros(n)  # `waypoints`: (x_i, x_offset, y_n)
-        self.index = np.zeros(n, dtype=np.int64)
-        self.planned_from_pose = np.zeros(n, dtype=bool)  # replanned from the first odometry: a restarted robot is not at the start
-        self.stale = np.zeros(n, dtype=bool)
-        self.cause = np.full(n, "start", dtype=object)
+        self.gate = GateRows(limits or Limits(arena=None, max_speed=c.max_v), n, xp)
+        self.mode, self.armed_at = xp.full(n, STOPPED, np.int8), xp.full(n, float("nan"))
+        self.spacing = xp.of([q.spacing for q in params])
+        self.cohesion_step = xp.full(n, 0, np.int64)
+        self.has_pose = xp.full(n, False, bool)
+        self.x, self.y, self.theta = xp.full(n, 0.0), xp.full(n, 0.0), xp.full(n, 0.0)
+        self.odom_stamp = xp.full(n, float("nan"))  # nan: none yet
+        self.path_x, self.path_dx, self.path_y = xp.full(n, 0.0), xp.full(n, 0.0), xp.full(n, 0.0)  # `waypoints`: (x_i, x_offset, y_n)
+        self.index = xp.full(n, 0, np.int64)
+        self.planned_from_pose = xp.full(n, False, bool)  # replanned from the first odometry: a restarted robot is not at the start
+        self.stale = xp.full(n, False, bool)
+        self.cause = xp.full(n, "start", object)
         self.sent = [CommandHistory() for _ in range(n)] if c.predict_latency else None  # `hsi.swarm.predict`, per row
         # what each row last published (`due`): mode code, cohesion step, spacing, refusals, when
-        self.pub_mode = np.full(n, -1, dtype=np.int64)
-        self.pub_step = np.zeros(n, dtype=np.int64)
-        self.pub_spacing = np.full(n, np.nan)
-        self.pub_refused = np.zeros(n, dtype=np.int64)
-        self.pub_at = np.full(n, -np.inf)
-        self._plan(self.all, self.start_x)
+        self.pub_mode = xp.full(n, -1, np.int64)
+        self.pub_step = xp.full(n, 0, np.int64)
+        self.pub_spacing = xp.full(n, float("nan"))
+        self.pub_refused = xp.full(n, 0, np.int64)
+        self.pub_at = xp.full(n, -float("inf"))
+        self._plan(True, self.start_x)
 
     # -- what a row is ----------------------------------------------------------------------
     @property
-    def done(self) -> np.ndarray:
+    def done(self):
         return self.index > self.m  # past the last of the M + 1 waypoints
 
     @property
-    def modes(self) -> np.ndarray:
+    def modes(self):
         """Each row's mode, as codes into `MODES`: DONE over STALE over the grammar's."""
-        modes = self.mode.astype(np.int64)
-        modes[self.stale] = STALE
-        modes[self.index > self.m] = DONE
-        return modes
+        xp = self.xp
+        return xp.where(self.index > self.m, DONE, xp.where(self.stale, STALE, self.mode))
 
-    def _plan(self, rows: np.ndarray, x_from: np.ndarray) -> None:
-        """New waypoints for ``rows``, from ``x_from`` to the goal at the lateral target."""
-        self.path_x[rows] = x_from
-        self.path_y[rows] = cohesion.lateral_target(self.rank[rows], self.centre_y, self.spacing[rows])
-        self.path_dx[rows] = step(x_from, self.goal_x[rows], self.m)
-        self.index[rows] = 0
+    def _plan(self, rows, x_from) -> None:
+        """New waypoints for ``rows`` (a row mask), from ``x_from`` to the goal at the lateral target."""
+        where = self.xp.where
+        self.path_x = where(rows, x_from, self.path_x)
+        self.path_y = where(rows, cohesion.lateral_target(self.rank, self.centre_y, self.spacing), self.path_y)
+        self.path_dx = where(rows, step(x_from, self.goal_x, self.m), self.path_dx)
+        self.index = where(rows, 0, self.index)
+
+    def _say(self, rows, cause: str) -> None:
+        """``cause`` is why the state of ``rows`` changed."""
+        if self.xp.any(rows):
+            self.cause = self.xp.where(rows, cause, self.cause)
 
     # -- the decisions ----------------------------------------------------------------------
-    def on_gesture(self, gesture: str, now: float) -> np.ndarray:
-        """Apply one gesture event to every robot not done: the mask of the rows whose state
-        changed (they took an action of the grammar)."""
-        acted, action = grammar.on_gesture(self.mode, self.armed_at, ~self.done, gesture, now)
-        if action in (Action.CLOSER, Action.FARTHER):
-            rows = np.flatnonzero(acted)
-            before = self.spacing[rows]
-            after = cohesion.next_spacing(before, action, self.y_offset, self.lo, self.hi)
-            self.spacing[rows] = after
-            moved = rows[after != before]  # a clamped step is no step
-            self.cohesion_step[moved] += 1 if action is Action.CLOSER else -1
-            self._plan(moved, np.where(self.has_pose[moved], self.x[moved], self.start_x[moved]))
-        self.cause[acted] = gesture
+    def on_gesture(self, gesture: str, now: float):
+        """Apply one gesture event to every robot not done: the rows whose state changed (they
+        took an action of the grammar)."""
+        xp = self.xp
+        self.mode, self.armed_at, acted, action = grammar.on_gesture(self.mode, self.armed_at, xp.not_(self.done), gesture, now, xp)
+        if action in (Action.CLOSER, Action.FARTHER) and xp.any(acted):
+            before = self.spacing
+            self.spacing = xp.where(acted, cohesion.next_spacing(before, action, self.y_offset, self.lo, self.hi, xp), before)
+            moved = acted & (self.spacing != before)  # a clamped step is no step
+            self.cohesion_step = self.cohesion_step + moved * (1 if action is Action.CLOSER else -1)
+            self._plan(moved, xp.where(self.has_pose, self.x, self.start_x))
+        self._say(acted, gesture)
         return acted
 
-    def on_tick(self, now: float) -> np.ndarray:
+    def on_tick(self, now: float):
         """Time passing: armed behaviours may expire, odometry may go stale (older than
-        ``stale_odom_s``, or none yet) or be fresh again; the mask of the rows that changed.
-        A row with no pose yet is not said stale: it has not started."""
-        expired = grammar.on_tick(self.mode, self.armed_at, now, self.c.arm_timeout_s)
-        self.cause[expired] = "timeout"
-        stale = ~(now - self.odom_stamp <= self.c.stale_odom_s)  # (nan: no odometry yet, stale)
+        ``stale_odom_s``, or none yet) or be fresh again; the rows that changed. A row with no
+        pose yet is not said stale: it has not started."""
+        xp = self.xp
+        self.mode, self.armed_at, expired = grammar.on_tick(self.mode, self.armed_at, now, self.c.arm_timeout_s, xp)
+        self._say(expired, "timeout")
+        stale = xp.not_(now - self.odom_stamp <= self.c.stale_odom_s)  # (nan: no odometry yet, stale)
         flip = (stale != self.stale) & self.has_pose
-        if np.count_nonzero(flip):
-            self.stale[flip] = stale[flip]
-            self.cause[flip & stale] = "odom stale"
-            self.cause[flip & ~stale] = "odom back"
+        if xp.any(flip):
+            self.stale = xp.where(flip, stale, self.stale)
+            self._say(flip & stale, "odom stale")
+            self._say(flip & xp.not_(stale), "odom back")
         return expired | flip
 
-    def on_odom(self, rows: np.ndarray, x: np.ndarray, y: np.ndarray, theta: np.ndarray, stamp: np.ndarray,
-                now: float) -> tuple[np.ndarray, np.ndarray]:
-        """New odometry for ``rows``, admitted by the gate (``now``: the receiver's clock, for
-        the latency prediction): their (v, omega) commands, one entry per row."""
-        self.x[rows], self.y[rows], self.theta[rows], self.odom_stamp[rows] = x, y, theta, stamp
-        self.has_pose[rows] = True
-        first = ~self.planned_from_pose[rows]
-        if np.count_nonzero(first):
-            first = rows[first]
-            self.planned_from_pose[first] = True
-            first = first[self.index[first] <= self.m]
-            self._plan(first, self.x[first])
-        return self._command(rows, x, y, theta, stamp, now)
+    def on_odom(self, fresh, x, y, theta, stamp, now: float):
+        """New odometry for the rows of ``fresh``, admitted by the gate (``now``: the receiver's
+        clock, for the latency prediction): the (v, omega) commands (0 outside ``fresh``)."""
+        xp = self.xp
+        where = xp.where
+        self.x, self.y, self.theta = where(fresh, x, self.x), where(fresh, y, self.y), where(fresh, theta, self.theta)
+        self.odom_stamp = where(fresh, stamp, self.odom_stamp)
+        self.has_pose = self.has_pose | fresh
+        first = fresh & xp.not_(self.planned_from_pose)
+        if xp.any(first):
+            self.planned_from_pose = self.planned_from_pose | first
+            self._plan(first & (self.index <= self.m), self.x)
+        return self._command(fresh, stamp, now)
 
-    def _command(self, rows, x, y, theta, stamp, now) -> tuple[np.ndarray, np.ndarray]:
-        index = self.index[rows]
-        go = (self.mode[rows] == MOVING) & (index <= self.m)
-        if self.sent is not None:  # steer from the pose predicted for when the command lands
-            x, y, theta = x.copy(), y.copy(), theta.copy()
-            for e in np.flatnonzero(go).tolist():
-                s = float(stamp[e])
-                x[e], y[e], theta[e] = self.sent[rows[e]].predict((float(x[e]), float(y[e]), float(theta[e])), s, now,
-                                                                  max(0.0, now - s))
-        x0, dx, yn = self.path_x[rows], self.path_dx[rows], self.path_y[rows]
-        index = advance(index, x, y, x0, dx, yn, self.m, self.c.accept_radius, go)
-        self.index[rows] = index
-        arrived = go & (index > self.m)
-        if np.count_nonzero(arrived):
-            self.cause[rows[arrived]] = "goal"
-            go &= ~arrived
-        v, omega = self.control((x, y, theta), (point(x0, dx, index), yn))
-        if np.count_nonzero(go) != len(go) or not isinstance(v, np.ndarray):  # (v: a number without slow turns)
-            v, omega = np.where(go, v, 0.0), np.where(go, omega, 0.0)
-        if self.sent is not None:
-            for r, cv, cw in zip(rows.tolist(), v.tolist(), omega.tolist()):
-                self.sent[r].record(now, cv, cw)
+    def _command(self, fresh, stamp, now: float):
+        xp, m = self.xp, self.m
+        go = fresh & (self.mode == MOVING) & (self.index <= m)
+        v = omega = 0.0 * fresh
+        if xp.any(go):
+            x, y, theta = self.x, self.y, self.theta
+            if self.sent is not None:  # steer from the pose predicted for when the command lands
+                x, y, theta = xp.copy(x), xp.copy(y), xp.copy(theta)
+                for r in xp.each(go):
+                    s = float(xp.get(stamp, r))
+                    pose = (float(xp.get(x, r)), float(xp.get(y, r)), float(xp.get(theta, r)))
+                    px, py, pth = self.sent[r].predict(pose, s, now, max(0.0, now - s))
+                    x, y, theta = xp.set(x, r, px), xp.set(y, r, py), xp.set(theta, r, pth)
+            self.index = advance(self.index, x, y, self.path_x, self.path_dx, self.path_y, m, self.c.accept_radius, go, xp)
+            arrived = go & (self.index > m)
+            if xp.any(arrived):
+                self._say(arrived, "goal")
+                go = go & xp.not_(arrived)
+            v, omega = self.control((x, y, theta), (point(self.path_x, self.path_dx, self.index), self.path_y))
+            v, omega = xp.where(go, v, 0.0), xp.where(go, omega, 0.0)
+        if self.sent is not None:  # the commands sent, for the prediction
+            for r in xp.each(fresh):
+                self.sent[r].record(now, float(xp.get(v, r)), float(xp.get(omega, r)))
         return v, omega
 
-    def due(self, now: float) -> np.ndarray:
-        """The mask of the rows whose state is to be published now (and noted as published):
-        on every change of mode, cohesion step or spacing; a new refusal count at most once a
-        second (``now``: the run's clock)."""
+    def due(self, now: float):
+        """The rows whose state is to be published now (and noted as published): on every change
+        of mode, cohesion step or spacing; a new refusal count at most once a second (``now``:
+        the run's clock)."""
+        xp = self.xp
         modes, refused = self.modes, self.gate.total_refused
         due = (modes != self.pub_mode) | (self.cohesion_step != self.pub_step) | (self.spacing != self.pub_spacing)
-        due |= (refused != self.pub_refused) & (now - self.pub_at >= 1.0)
-        if np.count_nonzero(due):
-            self.pub_mode[due], self.pub_step[due], self.pub_spacing[due] = modes[due], self.cohesion_step[due], self.spacing[due]
-            self.pub_refused[due], self.pub_at[due] = refused[due], now
+        due = due | ((refused != self.pub_refused) & (now - self.pub_at >= 1.0))
+        if xp.any(due):
+            where = xp.where
+            self.pub_mode, self.pub_step = where(due, modes, self.pub_mode), where(due, self.cohesion_step, self.pub_step)
+            self.pub_spacing, self.pub_refused = where(due, self.spacing, self.pub_spacing), where(due, refused, self.pub_refused)
+            self.pub_at = where(due, now, self.pub_at)
         return due
 
     def state(self, row: int, stamp: float) -> RobotState:
         """What row ``row`` says of itself (`RobotState`)."""
-        k = int(self.index[row])
-        mode = MODES[DONE if k > self.m else STALE if self.stale[row] else int(self.mode[row])]
+        get = self.xp.get
+        k = int(get(self.index, row))
+        mode = MODES[DONE if k > self.m else STALE if get(self.stale, row) else int(get(self.mode, row))]
         k = min(k, self.m)
-        x, y = (float(self.x[row]), float(self.y[row])) if self.has_pose[row] else (float(self.start_x[row]), float(self.path_y[row]))
-        armed_at = float(self.armed_at[row])
+        x, y = (get(self.x, row), get(self.y, row)) if get(self.has_pose, row) else (get(self.start_x, row), get(self.path_y, row))
+        armed_at = float(get(self.armed_at, row))
         return RobotState(
-            robot=int(self.robots[row]), stamp=stamp, mode=mode, cohesion_step=int(self.cohesion_step[row]),
-            spacing=float(self.spacing[row]), waypoint=k, x=x, y=y, cause=self.cause[row],
-            target=(float(point(self.path_x[row], self.path_dx[row], k)), float(self.path_y[row])),
+            robot=int(self.robots[row]), stamp=stamp, mode=mode, cohesion_step=int(get(self.cohesion_step, row)),
+            spacing=float(get(self.spacing, row)), waypoint=k, x=float(x), y=float(y), cause=get(self.cause, row),
+            target=(float(point(get(self.path_x, row), get(self.path_dx, row), k)), float(get(self.path_y, row))),
             expires=armed_at + self.c.arm_timeout_s if mode is Mode.ARMED and armed_at == armed_at else None,
-            rejected_odom=int(self.gate.total_refused[row]),
+            rejected_odom=int(get(self.gate.total_refused, row)),
         )

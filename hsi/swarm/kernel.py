@@ -69,16 +69,20 @@ class Rows:
 
 def decide_batch(core: SwarmCore, rows: np.ndarray, x: np.ndarray, y: np.ndarray, theta: np.ndarray, stamp: np.ndarray,
                  now: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """One batch of odometry entries for ``rows`` (a row may repeat: its entries are decided in
-    order, as its agent would hear them): per entry, whether the gate admitted it and, where it
-    did, the (v, omega) command (0 where it did not)."""
+    """One batch of odometry entries for ``rows`` of a core of `MANY` (a row may repeat: its
+    entries are decided in order, as its agent would hear them): per entry, whether the gate
+    admitted it and, where it did, the (v, omega) command (0 where it did not)."""
     ok, v, omega = np.zeros(len(rows), dtype=bool), np.zeros(len(rows)), np.zeros(len(rows))
+    fresh, cols = np.zeros(core.n, dtype=bool), [np.zeros(core.n) for _ in range(4)]
     for group in by_occurrence(rows):
         r = rows[group]
-        admitted = core.gate.admit(r, x[group], y[group], stamp[group], now)
-        e = group[admitted]
-        ok[e] = True
-        v[e], omega[e] = core.on_odom(rows[e], x[e], y[e], theta[e], stamp[e], now)
+        fresh[:] = False
+        fresh[r] = True
+        for col, values in zip(cols, (x, y, theta, stamp)):
+            col[r] = values[group]
+        admitted = core.gate.admit(fresh, cols[0], cols[1], cols[3], now)
+        cv, cw = core.on_odom(admitted, *cols, now)
+        ok[group], v[group], omega[group] = admitted[r], cv[r], cw[r]  # (0 where not admitted)
     return ok, v, omega
 
 

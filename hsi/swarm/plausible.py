@@ -39,8 +39,8 @@ from enum import Enum
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from hsi.geometry import hypot_exact
 from hsi.messages import Odom
+from hsi.swarm.rows import MANY, ONE, Rows
 
 
 class Reason(str, Enum):
@@ -77,65 +77,78 @@ OUTSIDE, FUTURE, OLD, REPLAY, JUMP = range(len(REASONS))
 
 
 class GateRows:
-    """The gate of robots ``0..n-1``, one row each: the last admitted pose of each and its
-    refusals by reason. Entries are given as arrays, one per pose judged: ``rows`` (which robot;
-    no robot twice in one call) and its ``x``, ``y`` and ``stamp``."""
+    """The gate of robots ``0..n-1``, one row each (`hsi.swarm.rows`: arrays for N robots, numbers
+    for one): the last admitted pose of each and its refusals by reason. The poses judged are row
+    values too, with ``fresh`` saying which rows hold one."""
 
-    def __init__(self, limits: Limits, n: int) -> None:
-        self.limits = limits
-        self.has_last = np.zeros(n, dtype=bool)
-        self.last_x, self.last_y, self.last_stamp = np.zeros(n), np.zeros(n), np.zeros(n)
-        self.refused = np.zeros((n, len(REASONS)), dtype=np.int64)  # per robot, per reason (REASONS order)
-        self.total_refused = np.zeros(n, dtype=np.int64)  # per robot, all reasons
+    def __init__(self, limits: Limits, n: int, xp: Rows = MANY) -> None:
+        self.limits, self.xp = limits, xp
+        self.has_last = xp.full(n, False, bool)
+        self.last_x, self.last_y, self.last_stamp = xp.full(n, 0.0), xp.full(n, 0.0), xp.full(n, 0.0)
+        self.refused = [xp.full(n, 0, np.int64) for _ in REASONS]  # per reason (REASONS order), per robot
+        self.total_refused = xp.full(n, 0, np.int64)  # per robot, all reasons
         self._speed = limits.max_speed * limits.speed_margin
+        m = limits.arena_margin  # the arena with its margin
+        self._arena = None if limits.arena is None else (limits.arena[0] - m, limits.arena[1] + m, limits.arena[2] - m, limits.arena[3] + m)
 
-    def _refusals(self, rows: np.ndarray, x: np.ndarray, y: np.ndarray, stamp: np.ndarray, now: float) -> list[np.ndarray]:
-        """Per reason of the table (in `REASONS` order), the mask of the entries it refuses."""
-        lim = self.limits
-        has = self.has_last[rows]
-        dt = stamp - self.last_stamp[rows]
+    def _refusals(self, x, y, stamp, now: float) -> list:
+        """Per reason of the table (in `REASONS` order), which rows it refuses."""
+        lim, xp, has = self.limits, self.xp, self.has_last
+        dt = stamp - self.last_stamp
         bound = self._speed * dt + lim.jump_slack
-        masks = [np.zeros(len(rows), dtype=bool)]
-        if lim.arena is not None:
-            x0, x1, y0, y1 = lim.arena
-            m = lim.arena_margin
-            masks[0] = ~((x0 - m <= x) & (x <= x1 + m) & (y0 - m <= y) & (y <= y1 + m))
-        return [*masks, stamp > now + lim.max_ahead_s, stamp < now - lim.max_age_s, has & (dt <= 0),
-                has & (hypot_exact(x - self.last_x[rows], y - self.last_y[rows], bound) > bound)]
+        if self._arena is None:
+            outside = has & False
+        else:
+            x0, x1, y0, y1 = self._arena
+            outside = xp.not_((x0 <= x) & (x <= x1) & (y0 <= y) & (y <= y1))
+        return [outside, stamp > now + lim.max_ahead_s, stamp < now - lim.max_age_s, has & (dt <= 0),
+                has & (xp.hypot(x - self.last_x, y - self.last_y, bound) > bound)]
 
-    @staticmethod
-    def _first(masks: list[np.ndarray]) -> np.ndarray:
-        """Per entry, the code of the first reason that refuses it, or -1."""
-        why = np.full(len(masks[0]), -1, dtype=np.int64)
-        for code in range(len(masks) - 1, -1, -1):  # from the table's last line up: an earlier reason wins
-            why[masks[code]] = code
-        return why
+    def _first(self, refusals: list) -> list:
+        """Per reason, the rows it is the first reason to refuse (each refused row has one)."""
+        first, seen = [], refusals[0] & False
+        for r in refusals:
+            first.append(r & self.xp.not_(seen))
+            seen = seen | r
+        return first
 
-    def check(self, rows: np.ndarray, x: np.ndarray, y: np.ndarray, stamp: np.ndarray, now: float) -> np.ndarray:
-        """Per entry, the code (index in `REASONS`) of why it is implausible at the receiver's
+    def check(self, x, y, stamp, now: float):
+        """Per row, the code (index in `REASONS`) of why its pose is implausible at the receiver's
         time ``now``, or -1 if it is plausible."""
-        return self._first(self._refusals(rows, x, y, stamp, now))
+        code = -1
+        for k, first in enumerate(self._first(self._refusals(x, y, stamp, now))):
+            code = self.xp.where(first, k, code)
+        return code
 
-    def admit(self, rows: np.ndarray, x: np.ndarray, y: np.ndarray, stamp: np.ndarray, now: float) -> np.ndarray:
-        """A mask of the plausible entries, each remembered as its robot's latest pose; the
-        others counted, by reason."""
-        masks = self._refusals(rows, x, y, stamp, now)
-        ok = ~(masks[0] | masks[1] | masks[2] | masks[3] | masks[4])
-        if len(ok) != np.count_nonzero(ok):  # (rare: refusals to count, only some entries to remember)
-            bad = ~ok
-            self.refused[rows[bad], self._first(masks)[bad]] += 1
-            self.total_refused[rows[bad]] += 1
-            rows, x, y, stamp = rows[ok], x[ok], y[ok], stamp[ok]
-        self.has_last[rows] = True
-        self.last_x[rows], self.last_y[rows], self.last_stamp[rows] = x, y, stamp
+    def admit(self, fresh, x, y, stamp, now: float):
+        """Which of the ``fresh`` rows hold a plausible pose: each is remembered as its robot's
+        latest; the others are counted, by reason."""
+        xp = self.xp
+        refusals = self._refusals(x, y, stamp, now)
+        bad = fresh & (refusals[0] | refusals[1] | refusals[2] | refusals[3] | refusals[4])
+        if xp.any(bad):  # (rare)
+            for k, first in enumerate(self._first(refusals)):
+                self.refused[k] = self.refused[k] + (bad & first)
+            self.total_refused = self.total_refused + bad
+        ok = fresh & xp.not_(bad)
+        self.has_last = self.has_last | ok
+        self.last_x, self.last_y, self.last_stamp = xp.where(ok, x, self.last_x), xp.where(ok, y, self.last_y), xp.where(ok, stamp, self.last_stamp)
         return ok
+
+    def admit_entries(self, rows: np.ndarray, x: np.ndarray, y: np.ndarray, stamp: np.ndarray, now: float) -> np.ndarray:
+        """`admit` for entries of a batch (rows of `MANY`, no row twice): per entry, whether it
+        was admitted."""
+        n = len(self.has_last)
+        fresh, full = np.zeros(n, dtype=bool), [np.zeros(n) for _ in range(3)]
+        fresh[rows] = True
+        for f, v in zip(full, (x, y, stamp)):
+            f[rows] = v
+        return self.admit(fresh, *full, now)[rows]
 
     def refused_of(self, row: int) -> Counter[Reason]:
         """One robot's refusals by reason."""
-        return Counter({r: int(c) for r, c in zip(REASONS, self.refused[row]) if c})
-
-
-ONE = np.zeros(1, dtype=np.int64)  # the rows of a gate of one robot
+        counts = (int(self.xp.get(c, row)) for c in self.refused)
+        return Counter({r: c for r, c in zip(REASONS, counts) if c})
 
 
 class PlausibilityGate:
@@ -143,7 +156,7 @@ class PlausibilityGate:
     one row (the same rules, written once)."""
 
     def __init__(self, limits: Limits) -> None:
-        self.rows = GateRows(limits, 1)
+        self.rows = GateRows(limits, 1, ONE)
         self.last: Odom | None = None
 
     @property
@@ -156,20 +169,16 @@ class PlausibilityGate:
 
     @property
     def total_refused(self) -> int:
-        return int(self.rows.total_refused[0])
-
-    @staticmethod
-    def _entry(odom: Odom) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return np.array([odom.x]), np.array([odom.y]), np.array([odom.stamp])
+        return self.rows.total_refused
 
     def check(self, odom: Odom, now: float) -> Reason | None:
         """Why ``odom`` is implausible at the receiver's time ``now``; None if it is plausible."""
-        code = int(self.rows.check(ONE, *self._entry(odom), now)[0])
+        code = self.rows.check(odom.x, odom.y, odom.stamp, now)
         return None if code < 0 else REASONS[code]
 
     def admit(self, odom: Odom, now: float) -> bool:
         """True (and remembered as the latest pose) when ``odom`` is plausible; else counted."""
-        ok = bool(self.rows.admit(ONE, *self._entry(odom), now)[0])
+        ok = self.rows.admit(True, odom.x, odom.y, odom.stamp, now)
         if ok:
             self.last = odom
         return ok

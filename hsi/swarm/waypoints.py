@@ -4,14 +4,13 @@
 waypoint moves the robot sideways to its new lateral place ``y_n``, the rest lead straight to
 the goal line ``x_d``. A path is therefore three numbers, ``(x_i, x_offset, y_n)``, and
 waypoint ``k`` is `point` of them: the decisions (`hsi.swarm.core`) hold one path per robot as
-arrays. Every function takes floats or arrays (one entry per robot) alike.
+row values. Every function takes row values (`hsi.swarm.rows`: arrays of N robots, or one
+robot's numbers).
 """
 
 from __future__ import annotations
 
-import numpy as np
-
-from hsi.geometry import hypot_exact
+from hsi.swarm.rows import MANY, Rows
 
 Point = tuple[float, float]
 
@@ -32,15 +31,14 @@ def waypoints(x_i: float, y_n: float, x_d: float, m: int) -> list[Point]:
     return [(point(x_i, x_offset, k), y_n) for k in range(m + 1)]
 
 
-def advance(index: np.ndarray, x: np.ndarray, y: np.ndarray, x_i: np.ndarray, x_offset: np.ndarray,
-            y_n: np.ndarray, m: int, accept_radius: float, moving: np.ndarray) -> np.ndarray:
-    """The index of the waypoint to track, per robot of the mask ``moving`` (the others keep
-    theirs): skips every waypoint already within ``accept_radius`` of ``(x, y)``. It is ``m + 1``
-    once the last one is reached."""
-    index = index.copy()
+def advance(index, x, y, x_i, x_offset, y_n, m: int, accept_radius: float, moving, xp: Rows = MANY):
+    """The index of the waypoint to track, per robot of ``moving`` (the others keep theirs):
+    skips every waypoint already within ``accept_radius`` of ``(x, y)``. It is ``m + 1`` once the
+    last one is reached."""
     pending = moving & (index <= m)
-    while np.count_nonzero(pending):
-        near = pending & (hypot_exact(point(x_i, x_offset, index) - x, y_n - y, accept_radius) <= accept_radius)
-        index += near
+    while True:
+        near = pending & (xp.hypot(point(x_i, x_offset, index) - x, y_n - y, accept_radius) <= accept_radius)
+        if not xp.any(near):
+            return index
+        index = index + near
         pending = near & (index <= m)
-    return index

@@ -82,12 +82,10 @@ async def test_a_tracker_that_swaps_two_markers_now_and_then_does_not_break_the_
 
 async def test_negative_control_without_the_gate_the_absurd_odometry_breaks_the_run(monkeypatch):
     """The attack above, with every plausibility gate believing everything: the issue's failure."""
-    import numpy as np
-
     from hsi.swarm import plausible
 
-    # every gate is rows of `GateRows`: the agents' (their decision core's) and the operator's
-    monkeypatch.setattr(plausible.GateRows, "admit", lambda self, rows, x, y, stamp, now: np.ones(len(rows), dtype=bool))
+    # every gate is a `GateRows`: the agents' (their decision core's) and the operator's; each believes every pose
+    monkeypatch.setattr(plausible.GateRows, "admit", lambda self, fresh, x, y, stamp, now: fresh)
     absurd = Odom(robot=0, stamp=1e308, x=1e308, y=1e308, theta=0.0).encode()
     attack = publisher(lambda keys, t: [(keys.odom(0), absurd)], 20.0)
     s = await run(RunOptions(world=load_world("testbed3"), transport=TransportConfig(kind="memory"), components=(attack,)))

@@ -8,6 +8,7 @@ from hsi.swarm.cohesion import lateral_target, next_spacing
 from hsi.geometry import wrap
 from hsi.swarm.controller import clip, unicycle
 from hsi.swarm.grammar import Action
+from hsi.swarm.rows import MANY, ONE
 from hsi.swarm.waypoints import advance, waypoints
 
 
@@ -23,10 +24,9 @@ def test_waypoints_towards_a_goal_behind():
 
 
 def advance_one(index, x, y, path, radius=0.05, moving=True):
-    """`advance` for one robot on the path ``(x_i, x_offset, y_n, m)``."""
+    """`advance` for one robot (`ONE`) on the path ``(x_i, x_offset, y_n, m)``."""
     x_i, x_offset, y_n, m = path
-    a = [np.array([v], dtype=float) for v in (x, y, x_i, x_offset, y_n)]
-    return int(advance(np.array([index]), *a, m, radius, np.array([moving]))[0])
+    return advance(index, x, y, x_i, x_offset, y_n, m, radius, moving, ONE)
 
 
 def test_advance_skips_reached_waypoints_and_ends_past_the_last():
@@ -40,10 +40,12 @@ def test_advance_skips_reached_waypoints_and_ends_past_the_last():
 
 
 def test_advance_decides_each_robot_alone():
-    index = np.array([0, 0, 1, 2])
-    x, y = np.array([0.0, 0.5, 0.99, 0.0]), np.zeros(4)
-    got = advance(index, x, y, np.zeros(4), np.ones(4), np.zeros(4), 2, 0.05, np.array([True, True, True, False]))
-    assert got.tolist() == [1, 0, 2, 2] and index.tolist() == [0, 0, 1, 2]  # (the input is left alone)
+    """N robots (`MANY`) at once: each row as that robot alone (`ONE`)."""
+    index, x, moving = [0, 0, 1, 2, 0], [0.0, 0.5, 0.99, 0.0, 1.0], [True, True, True, False, True]
+    rows = advance(np.array(index), np.array(x), np.zeros(5), np.zeros(5), np.ones(5), np.zeros(5), 2, 0.05,
+                   np.array(moving), MANY)
+    alone = [advance_one(i, xi, 0.0, (0.0, 1.0, 0.0, 2), moving=mv) for i, xi, mv in zip(index, x, moving)]
+    assert rows.tolist() == alone == [1, 0, 2, 2, 0]
 
 
 # -- cohesion --------------------------------------------------------------------------

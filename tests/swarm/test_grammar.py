@@ -1,29 +1,32 @@
+import math
+
 import numpy as np
 import pytest
 
 from hsi.messages import Mode
 from hsi.swarm.grammar import GRAMMAR_MODES, Action, on_gesture, on_tick
+from hsi.swarm.rows import MANY, ONE
 
 STOPPED, ARMED, MOVING = Mode.STOPPED, Mode.ARMED, Mode.MOVING
 
 
 class Robot:
-    """One robot's grammar state: arrays of one entry, as the decision core holds them."""
+    """One robot's grammar state, as a robot's own process holds it (`ONE`: numbers)."""
 
     def __init__(self, mode=Mode.STOPPED, armed_at=None):
-        self.mode = np.array([GRAMMAR_MODES.index(mode)], dtype=np.int8)
-        self.armed_at = np.array([np.nan if armed_at is None else armed_at])
+        self.mode, self.armed_at = GRAMMAR_MODES.index(mode), math.nan if armed_at is None else armed_at
 
     @property
     def state(self):
-        return GRAMMAR_MODES[int(self.mode[0])], None if np.isnan(self.armed_at[0]) else float(self.armed_at[0])
+        return GRAMMAR_MODES[self.mode], None if math.isnan(self.armed_at) else self.armed_at
 
     def gesture(self, gesture, now):
-        acted, action = on_gesture(self.mode, self.armed_at, np.ones(1, dtype=bool), gesture, now)
-        return action if acted[0] else None
+        self.mode, self.armed_at, acted, action = on_gesture(self.mode, self.armed_at, True, gesture, now, ONE)
+        return action if acted else None
 
     def tick(self, now, arm_timeout_s):
-        return Action.EXPIRE if on_tick(self.mode, self.armed_at, now, arm_timeout_s)[0] else None
+        self.mode, self.armed_at, expired = on_tick(self.mode, self.armed_at, now, arm_timeout_s, ONE)
+        return Action.EXPIRE if expired else None
 
 
 def robot(mode):
@@ -65,14 +68,14 @@ def test_every_transition(state, gesture, mode, action):
 
 
 def test_each_robot_takes_its_own_transition():
-    """Rows in every state, one gesture: each row does what the table says for its own state,
-    and a row outside ``active`` keeps its state."""
+    """Rows of N robots (`MANY`) in every state, one gesture: each row does what the table says
+    for its own state, as one robot alone (`ONE`) does, and a row outside ``active`` keeps its state."""
     modes = [STOPPED, ARMED, MOVING, STOPPED, ARMED, MOVING]
     for gesture in ("Palm", "Peace", "Fist", "C", "L", "Ok"):
         mode = np.array([GRAMMAR_MODES.index(m) for m in modes], dtype=np.int8)
         armed_at = np.array([0.0 if m is ARMED else np.nan for m in modes])
         active = np.array([True, True, True, False, False, False])
-        acted, action = on_gesture(mode, armed_at, active, gesture, 1.0)
+        mode, armed_at, acted, action = on_gesture(mode, armed_at, active, gesture, 1.0, MANY)
         for k, m in enumerate(modes):
             alone = robot(m)
             expected = alone.gesture(gesture, 1.0) if active[k] else None

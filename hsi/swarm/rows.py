@@ -1,0 +1,145 @@
+"""The operations the swarm's decisions are written in, for N robots or for one.
+
+Every rule of the decision core (`hsi.swarm.core`, and the rule modules it calls) is written
+once, as a function over *rows*: one value per robot. The rows are held either as numpy arrays
+(`MANY`: N robots, the vectorised kernel) or, for one robot, as plain Python numbers (`ONE`:
+what a robot's own process runs, on a Raspberry Pi). Arithmetic and comparisons are Python's
+operators on both; the few operations that are not are named here, twice, and nowhere else:
+
+| operation                  | `MANY` (arrays)               | `ONE` (numbers)                     |
+|----------------------------|-------------------------------|-------------------------------------|
+| ``where(c, a, b)``         | ``np.where``                  | ``a if c else b``                   |
+| ``minimum``, ``maximum``   | ``np.minimum``, ``np.maximum`` | ``min``, ``max``                    |
+| ``atan2``, ``sin``, ``cos`` | numpy's                       | numpy's, on a number                |
+| ``hypot(dx, dy, near)``    | `hypot_exact`                 | ``math.hypot``                      |
+| ``not_``                   | ``np.logical_not``            | ``not``                             |
+| ``any``                    | ``count_nonzero > 0``         | ``bool``                            |
+| ``full(n, v)``, ``of(vs)`` | an array                      | the value                           |
+| ``each(mask)``             | the row indices of the mask   | ``[0]`` or ``[]``                   |
+| ``get(a, k)``              | ``a[k]``                      | ``a``                               |
+| ``copy(a)``, ``set(a, k, v)`` | a copy; ``a[k] = v`` in place | ``a``; ``v``                     |
+
+Why not numpy for one robot too: a numpy call costs a few hundred nanoseconds whatever its size,
+and one tick of one robot takes about a hundred of them, ten times the cost of the same
+decisions on numbers (``scripts/bench_agent_tick.py``). The two columns agree bit for bit:
+``atan2``, ``sin`` and ``cos`` are numpy's in both (numpy 2's ``arctan2`` is its own SIMD code,
+not libm's: it differs from ``math.atan2`` by an ulp for about one argument in twelve, and a
+heading error an ulp off is a different command), and numpy computes a number as it computes
+every entry of an array; ``hypot``, where numpy may differ from ``math.hypot`` by an ulp, is only
+ever compared with a bound, and is redone with ``math.hypot`` near it (`hypot_exact`).
+``tests/swarm/test_kernel.py`` holds N robots in arrays against N robots of one, on recorded and
+hostile inputs.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+
+import numpy as np
+
+from hsi.geometry import hypot_exact
+
+
+class Many:
+    """N robots: every row value is an array of N entries."""
+
+    where = staticmethod(np.where)
+    minimum = staticmethod(np.minimum)
+    maximum = staticmethod(np.maximum)
+    atan2 = staticmethod(np.arctan2)
+    sin = staticmethod(np.sin)
+    cos = staticmethod(np.cos)
+    hypot = staticmethod(hypot_exact)
+    not_ = staticmethod(np.logical_not)
+
+    @staticmethod
+    def any(mask) -> bool:
+        return bool(np.count_nonzero(mask))
+
+    @staticmethod
+    def full(n: int, value, dtype=None):
+        return np.full(n, value, dtype=dtype)
+
+    @staticmethod
+    def of(values, dtype=None):
+        return np.array(values, dtype=dtype)
+
+    @staticmethod
+    def each(mask) -> list[int]:
+        return np.flatnonzero(mask).tolist()
+
+    @staticmethod
+    def get(a, k: int):
+        return a[k]
+
+    @staticmethod
+    def copy(a):
+        return a.copy()
+
+    @staticmethod
+    def set(a, k: int, value):
+        a[k] = value
+        return a
+
+
+class One:
+    """One robot: every row value is a Python number (or bool, or str)."""
+
+    @staticmethod
+    def where(c, a, b):
+        return a if c else b
+
+    minimum = staticmethod(min)
+    maximum = staticmethod(max)
+
+    @staticmethod
+    def atan2(y: float, x: float) -> float:
+        return float(np.arctan2(y, x))
+
+    @staticmethod
+    def sin(a: float) -> float:
+        return float(np.sin(a))
+
+    @staticmethod
+    def cos(a: float) -> float:
+        return float(np.cos(a))
+
+    @staticmethod
+    def hypot(dx: float, dy: float, near) -> float:
+        return math.hypot(dx, dy)
+
+    not_ = staticmethod(operator.not_)
+    any = staticmethod(bool)
+
+    @staticmethod
+    def full(n: int, value, dtype=None):
+        if n != 1:
+            raise ValueError("rows of one robot")
+        return value
+
+    @staticmethod
+    def of(values, dtype=None):
+        if len(values) != 1:
+            raise ValueError("rows of one robot")
+        return values[0]
+
+    @staticmethod
+    def each(mask) -> list[int]:
+        return [0] if mask else []
+
+    @staticmethod
+    def get(a, k: int):
+        return a
+
+    @staticmethod
+    def copy(a):
+        return a
+
+    @staticmethod
+    def set(a, k: int, value):
+        return value
+
+
+Rows = Many | One
+MANY, ONE = Many(), One()
