@@ -12,7 +12,8 @@ agent. It is recorded once, by the code measured, and replayed for timing. Three
   message: ``admit`` (the plausibility gate), ``on_odom`` (the command) and ``on_tick`` (arm
   timeout, staleness), and, where the code has one (`RobotAgent.due`), the publish-on-change
   rule;
-- ``decide, predict``: the same with ``predict_latency`` (the robot profile of a slow network);
+- ``decide, predict``: the same with ``predict_latency`` (the robot profile of a slow network),
+  its odometry 0.3 s old when it arrives;
 - ``loop``: the whole agent coroutine (`run_agent`) on the in-process bus, wall clock: the
   world's bus puts an `Odom`, the agent decodes it, decides, publishes its `CmdVel`, the world
   receives it. Microseconds per round trip; it includes the bus and the messages.
@@ -58,6 +59,7 @@ def limits():
 
 
 PLAN = {0: ("Peace",), 100: ("Palm", "Fist", "C", "Peace"), 200: ("Palm", "Fist", "L", "Peace")}
+LAG_S = 0.3  # how old the odometry is when it arrives, with predict_latency
 
 
 def record(ticks: int, predict: bool) -> list:
@@ -70,13 +72,14 @@ def record(ticks: int, predict: bool) -> list:
     p, lim = params(predict), limits()
     agent, pose, k, inputs = RobotAgent(p, lim), None, 0, []
     for t in range(ticks):
-        now = 10.0 + 0.1 * t
+        stamp = 10.0 + 0.1 * t
+        now = stamp + (LAG_S if predict else 0.0)
         if pose is None:
             agent, pose, k = RobotAgent(p, lim), [p.own_start_x, p.centre_y + p.rank * p.spacing, 0.0], 0
         gestures = PLAN.get(k, ())
         for g in gestures:
             agent.on_gesture(g, now)
-        odom = Odom(robot=p.robot, stamp=now, x=pose[0], y=pose[1], theta=pose[2])
+        odom = Odom(robot=p.robot, stamp=stamp, x=pose[0], y=pose[1], theta=pose[2])
         v, w = agent.on_odom(odom, now) if agent.admit(odom, now) else (0.0, 0.0)
         agent.on_tick(now)
         inputs.append((gestures, odom, now, k == 0))

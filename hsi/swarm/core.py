@@ -9,15 +9,16 @@ waypoints and their advance (`hsi.swarm.waypoints`), the heading controller
 (`hsi.swarm.predict`, row by row) and, here, the stale-odometry rule and the publish-on-change
 rule. No I/O, no clock of its own, no torch, no world.
 
-Two thin drivers feed it: `hsi.swarm.agent.run_agent`, one robot's process on its own keys
-(`RobotAgent` is a core of one row), and `hsi.swarm.kernel.run_kernel`, every robot of a
-simulation on the batch keys. The rows a call concerns are ``rows``, an array of row indices
-with no row twice, and its inputs are arrays of one entry per row of ``rows``.
+The rows are row values (`hsi.swarm.rows`): numpy arrays of N entries (`MANY`) or, for one
+robot, plain numbers (`ONE`), so that one robot does not pay a numpy call per operation; every
+rule is written once against the few operations the two provide. Every input and output is a
+row value: odometry comes for the rows of a mask, ``fresh``; the decisions say which rows
+changed, as a mask too.
 
-The results do not depend on the rows held beside a robot: numpy's elementwise operations are
-the same for one entry as for ten thousand, and the one operation that may differ from Python's
-``math`` by an ulp (``hypot``) is redone with ``math.hypot`` wherever an ulp could change a
-decision (`hsi.geometry.hypot_exact`).
+Two thin drivers feed it: `hsi.swarm.agent.run_agent`, one robot's process on its own keys
+(`RobotAgent`, a core of `ONE`), and `hsi.swarm.kernel.run_kernel`, every robot of a simulation
+on the batch keys (a core of `MANY`). The latency prediction is per row, in Python: with
+``predict_latency`` the kernel pays one call per moving robot and tick.
 """
 
 from __future__ import annotations

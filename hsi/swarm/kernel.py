@@ -10,7 +10,7 @@ per tick and its commands go out in one `CmdVelBatch` (``hsi/swarm/odom``,
 on the same changes (`SwarmCore.due`), and every robot declares its own presence and serves its
 own state.
 
-What is the kernel's own: which row each robot id is (`Rows`), a batch that names a robot twice
+What is the kernel's own: which row each robot id is (`RowOf`), a batch that names a robot twice
 (decided entry by entry, in order: `decide_batch`), and the batch of commands it answers with.
 ``tests/swarm/test_kernel.py`` checks that N robots in one kernel decide as N agents of one
 robot each, on recorded and on hostile inputs; ``tests/test_big_swarm.py`` that whole runs give
@@ -53,7 +53,7 @@ class _Commands:
         return CmdVelBatch.model_construct(robot=r.tolist(), stamp=s.tolist(), v=v.tolist(), omega=w.tolist())
 
 
-class Rows:
+class RowOf:
     """Which row of a core each robot id is."""
 
     def __init__(self, robots: np.ndarray) -> None:
@@ -93,7 +93,7 @@ async def run_kernel(bus: Bus, keys: Keys, params: Sequence[AgentParams], clock:
     state; the kernel hears gestures, the e-stop and odometry batches, and answers each batch
     with one batch of commands."""
     k = SwarmCore(params, limits)
-    row_of = Rows(k.robots)
+    row_of = RowOf(k.robots)
     for row, robot in enumerate(k.robots.tolist()):
         bus.declare_presence(keys.alive("robot", robot))
         bus.serve(keys.state(robot), lambda row=row: k.state(row, clock.now()).encode())

@@ -216,3 +216,21 @@ def test_a_core_refuses_robots_that_do_not_share_its_parameters():
         SwarmCore([params[0], params[0]])
     with pytest.raises(ValueError, match="at least one"):
         SwarmCore([])
+
+
+def test_a_rule_changed_in_its_one_place_changes_both_paths(monkeypatch):
+    """The cohesion step is written once (`cohesion.next_spacing`): a different rule there is
+    what a robot's own process and the kernel both do."""
+    from hsi.swarm import cohesion
+
+    rule = cohesion.next_spacing
+    monkeypatch.setattr(cohesion, "next_spacing", lambda s, action, off, lo, hi, xp: rule(s, action, 2 * off, lo, hi, xp))
+    cfg = load_world("field", robots=9)
+    pair = Pair(cfg)
+    before = [a.spacing for a in pair.agents]
+    for g in ("Fist", "L"):
+        pair.gesture(g, 1.0)  # (each agent and the kernel compared after every step)
+    p = AgentParams.from_world(cfg, 0)
+    assert all(s + 2 * p.y_offset < p.max_spacing for s in before)  # (not clamped: the step shows)
+    assert [a.spacing for a in pair.agents] == [s + 2 * p.y_offset for s in before]
+    assert pair.kernel.spacing.tolist() == [a.spacing for a in pair.agents]
