@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from hsi.sources import read_image
 from hsi.vision.cli import make_app
 from hsi.vision.render import TRAIN_ANATOMY, render_frame
 
@@ -40,7 +41,7 @@ def test_adapt_writes_weights_and_a_manifest(adapted):
     assert out.is_file() and summary["weights"] == str(out)
     m = json.loads(out.with_suffix(".json").read_text())
     assert m["frames_per_class"] == {g: {"train": 6, "held_out": 2} for g in ("Fist", "Palm", "Peace")}
-    assert set(m["classes_not_given"]) == {"C", "L", "Ok"}
+    assert set(m["classes_not_given"]) == {"C", "L", "Ok", "None"}
     assert m["base_weights"]["sha256"] and m["weights"]["sha256"] != m["base_weights"]["sha256"]
     for when in ("before", "after"):
         assert m["held_out_user_frames"][when]["n"] == 6
@@ -50,18 +51,61 @@ def test_adapt_writes_weights_and_a_manifest(adapted):
 
 
 def test_the_adapted_file_works_with_weights_and_hsi_weights(adapted, user_folder, monkeypatch):
+    """--weights FILE and HSI_WEIGHTS=FILE both load the adapted weights: the probabilities they
+    give are the adapted model's, not the shipped one's."""
     out, _ = adapted
     img = str(user_folder / "Fist" / "000.png")
-    r = runner.invoke(make_app(), ["classify", img, "--weights", str(out), "--json"])
-    assert r.exit_code == 0, r.output
-    assert json.loads(r.stdout)["gesture"]
-    monkeypatch.setenv("HSI_WEIGHTS", str(out))
+    from hsi.sources import read_image
     from hsi.vision import GestureClassifier
 
-    clf = GestureClassifier.load()
-    assert clf.path == out
-    r = runner.invoke(make_app(), ["classify", img, "--json"])
+    frame = read_image(img)
+    mine, shipped = GestureClassifier.load(out).predict(frame), GestureClassifier.load().predict(frame)
+    assert mine.probs != shipped.probs  # the fine-tuning changed the model
+    r = runner.invoke(make_app(), ["classify", img, "--weights", str(out), "--json"])
     assert r.exit_code == 0, r.output
+    got = json.loads(r.stdout)
+    assert got["gesture"] == mine.gesture and abs(got["confidence"] - mine.confidence) < 1e-3
+    monkeypatch.setenv("HSI_WEIGHTS", str(out))
+    clf = GestureClassifier.load()
+    assert clf.path == out and clf.predict(frame).probs == mine.probs
+    r = runner.invoke(make_app(), ["classify", img, "--json"])
+    assert r.exit_code == 0 and json.loads(r.stdout) == got, r.output
+
+
+def test_adapt_teaches_a_new_person_without_forgetting(tmp_path, data_dir):
+    """The real thing: a base model that never saw the stes person (trained on kojak alone), the
+    first 40 frames of each of their gestures plus 40 of their unknown gestures (None), through
+    `hsi adapt`. Their held-out frames (the set's own test files) are commanded right far more
+    often, their unknown gestures command less, and the training subject's test blocks lose at
+    most 1.5 points."""
+    import shutil
+    from pathlib import Path
+
+    from hsi.vision import GestureClassifier
+    from hsi.vision.training.evaluate import commands
+    from hsi.vision.training.people import find_other_hands, stes
+
+    other = find_other_hands()
+    assert other is not None, "other-hands not found beside the silhouettes (or set HSI_OTHER_HANDS)"
+    person = stes(other / "stes")
+    base = Path(__file__).resolve().parents[2] / "weights" / "comparison" / "kojak_only.pt"
+    user = tmp_path / "user"
+    for g in person.classes:
+        (user / g).mkdir(parents=True)
+        first = sorted((s for s in person.split.train if s.label == g), key=lambda s: s.frame)[:40]
+        for s in first:
+            shutil.copy(s.path, user / g / s.path.name)
+    out = tmp_path / "stes.pt"
+    r = runner.invoke(make_app(), ["adapt", str(user), "--out", str(out), "--weights", str(base)])
+    assert r.exit_code == 0, r.output
+    frames = [read_image(s.path) for s in person.split.test]
+    labels = [s.label for s in person.split.test]
+    before, after = (commands(GestureClassifier.load(w), frames, labels) for w in (base, out))
+    assert after["right"] > before["right"] + 0.1, (before, after)
+    assert after["unknown_wrong"] < before["unknown_wrong"]
+    m = json.loads(out.with_suffix(".json").read_text())
+    assert m["frames_per_class"]["None"]["train"] > 0  # the None frames were taught, not refused
+    assert m["subject_test_blocks"]["accuracy_drop_points"] <= 1.5
 
 
 @pytest.mark.parametrize("args, match", [

@@ -72,11 +72,11 @@ class AdaptConfig:
     holdout: float = 0.25  # share of each class kept for judging (the last frames)
     copies: int = 6  # training copies of each user frame (the first as given)
     replay_per_class: int = 30  # rendered replay frames per class (None: frames without a hand)
-    replay_real_per_class: int = 60  # real replay frames per class, from every person's training blocks
+    replay_real_per_class: int = 30  # real replay frames per class and person, from their training blocks
     steps: int = 200
     batch_size: int = 64
     lr: float = 1e-3  # peak learning rate (one cycle)
-    distill: float = 1.0  # weight of the base model's predictions on the replay
+    distill: float = 2.0  # weight of the base model's predictions on the replay
     l2sp: float = 1e-3  # pull towards the base weights
     seed: int = 0
 
@@ -233,13 +233,13 @@ def _replay(cfg: AdaptConfig, rng: np.random.Generator, data_dir) -> tuple[list[
             sets = available_sets(data_dir)
         except DatasetError:
             sets = []
-        pool = [s for ps in sets for s in ps.split.train]
-        for g in GESTURES:
-            cls = [s for s in pool if s.label == g]
-            for j in rng.choice(len(cls), size=min(cfg.replay_real_per_class, len(cls)), replace=False) if cls else []:
-                frames.append(reduce(read_image(cls[int(j)].path)))
-                labels.append(GESTURES.index(g))
-        what += (f" + {cfg.replay_real_per_class} per class from the training blocks of "
+        for ps in sets:  # every person alike, however many frames each has
+            for g in GESTURES:
+                cls = [s for s in ps.split.train if s.label == g]
+                for j in rng.choice(len(cls), size=min(cfg.replay_real_per_class, len(cls)), replace=False) if cls else []:
+                    frames.append(reduce(read_image(cls[int(j)].path)))
+                    labels.append(GESTURES.index(g))
+        what += (f" + {cfg.replay_real_per_class} per class and person from the training blocks of "
                  f"{', '.join(ps.name for ps in sets)}" if sets else " (no dataset found: no real replay)")
     return frames, labels, what
 
