@@ -34,6 +34,7 @@ browser:
 bench: $(STAMP)   # every figure of the README: tables on stdout, JSON under runs/
 	$(BIN)/python scripts/bench_sim.py
 	$(BIN)/python scripts/bench_vision.py
+	$(BIN)/python scripts/bench_recognition.py
 	$(BIN)/python scripts/bench_transport.py
 	$(BIN)/python scripts/bench_delay.py
 	$(BIN)/python scripts/bench_tracker.py

@@ -44,7 +44,8 @@ from hsi.vision.preprocess import analyse  # noqa: E402
 from hsi.vision.training.evaluate import commands  # noqa: E402
 from hsi.vision.training.framing import Placement, binary, place, random_placement  # noqa: E402
 from hsi.vision.training.people import PersonSet, available_sets  # noqa: E402
-from hsi.vision.training.webcam import bench_person  # noqa: E402
+from hsi.vision.config import FilterConfig  # noqa: E402
+from hsi.vision.training.webcam import judge_videos, person_videos  # noqa: E402
 
 KOJAK_ONLY = ROOT / "weights" / "comparison" / "kojak_only.pt"
 
@@ -118,11 +119,22 @@ def section_framing(clf: GestureClassifier, sets: list[PersonSet], n: int) -> di
     return out
 
 
-def section_video(clf: GestureClassifier, sets: list[PersonSet], chains: int) -> dict:
-    out, rows = {}, []
+FILTERS = {  # --filter-sweep: the shipped filter against looser and stricter ones, on the same predictions
+    "shipped": FilterConfig(),
+    "enter 3 of 5": FilterConfig(min_votes=3),
+    "release 7 of 8": FilterConfig(release_window=8, release_votes=7),
+    "switch 4 of 6": FilterConfig(switch_votes=4),
+    "enter 3/5, release 7/8": FilterConfig(min_votes=3, release_window=8, release_votes=7),
+    "enter 5 of 6": FilterConfig(window=6, min_votes=5),
+}
+
+
+def section_video(clf: GestureClassifier, sets: list[PersonSet], chains: int, sweep: bool) -> dict:
+    out, rows, videos = {}, [], {}
     for ps in sets:
         t = time.perf_counter()
-        r = bench_person(clf, ps, seed=0, chains=chains, max_angle=30.0)
+        videos[ps.name] = person_videos(clf, ps, seed=0, chains=chains, max_angle=30.0)
+        r = judge_videos(videos[ps.name], ps.name)
         r["seconds"] = round(time.perf_counter() - t, 1)
         out[ps.name] = r
         rows.append([ps.name, r["videos"], r["gestures"], r["missed"], r["wrong"], r["extra"],
@@ -133,6 +145,13 @@ def section_video(clf: GestureClassifier, sets: list[PersonSet], chains: int) ->
     for ps in sets:
         for d in out[ps.name]["details"][:12]:
             print(f"  {ps.name}: {d}")
+    if sweep:
+        rows = []
+        for name, cfg in FILTERS.items():
+            rs = [judge_videos(videos[ps.name], ps.name, cfg) for ps in sets]
+            rows.append([name] + [f"{r['missed']}/{r['wrong']}/{r['extra']} ({r['latency_median_ms']:.0f} ms)" for r in rs])
+        _table("filter variants on the same videos: missed/wrong/extra (median latency)",
+               ["filter"] + [ps.name for ps in sets], rows)
     return out
 
 
@@ -212,6 +231,7 @@ def main(argv=None) -> int:
     ap.add_argument("--adapt-base", action="append", default=[], metavar="NAME=FILE",
                     help="base weights for adapting to NAME (a model trained without NAME)")
     ap.add_argument("--quick", action="store_true", help="fewer frames and chains (a smoke run)")
+    ap.add_argument("--filter-sweep", action="store_true", help="video: also judge other temporal filters")
     a = ap.parse_args(argv)
     torch.set_num_threads(1)
     clf = GestureClassifier.load(a.weights, threads=1)
@@ -226,7 +246,7 @@ def main(argv=None) -> int:
         elif name == "framing":
             result["framing"] = section_framing(clf, sets, n // 3)
         elif name == "video":
-            result["video"] = section_video(clf, sets, 1 if a.quick else 3)
+            result["video"] = section_video(clf, sets, 1 if a.quick else 3, a.filter_sweep)
         elif name == "adapt":
             result["adapt"] = section_adapt(a.weights, sets, bases, 40)
         elif name == "speed":

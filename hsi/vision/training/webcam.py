@@ -139,16 +139,24 @@ def mp4_round_trip(frames: list[np.ndarray], fps: float = FPS) -> list[np.ndarra
         return read_video(write_mp4(frames, Path(d) / "v.mp4", fps))
 
 
+def predictions(classifier, frames: list[np.ndarray]) -> list[tuple[str, float]]:
+    """(gesture after the reject rule, confidence) of every frame, batched."""
+    return [(p.gesture, p.confidence) for i in range(0, len(frames), 64)
+            for p in classifier.predict_batch(frames[i : i + 64])]
+
+
+def filtered(preds: list[tuple[str, float]], fps: float = FPS, filter_cfg=None) -> list:
+    """The events the temporal filter emits on per-frame predictions (frame i at i / fps)."""
+    from hsi.vision.config import FilterConfig
+    from hsi.vision.filter import GestureFilter
+
+    f = GestureFilter(filter_cfg or FilterConfig())
+    return [d for i, (g, c) in enumerate(preds) if (d := f.update(g, c, i / fps)) is not None]
+
+
 def events_of(classifier, frames: list[np.ndarray], fps: float = FPS, filter_cfg=None):
     """The events the live pipeline (classifier, temporal filter) emits on `frames`."""
-    from hsi.vision.config import FilterConfig
-    from hsi.vision.eyes import VisionEyes
-
-    eyes = VisionEyes(classifier, fps=fps, filter_cfg=filter_cfg or FilterConfig())
-    events = []
-    for i, f in enumerate(frames):
-        events += eyes.see_frame(f, i / fps)
-    return events
+    return filtered(predictions(classifier, frames), fps, filter_cfg)
 
 
 def pair_scripts(classes: list[str], rng: np.random.Generator) -> list[Script]:
@@ -192,22 +200,33 @@ def chain_scripts(classes: list[str], rng: np.random.Generator, n: int = 3, leng
     return out
 
 
-def bench_person(classifier, person: PersonSet, *, seed: int = 0, codec: bool = True, chains: int = 3,
-                 which: str = "test", **placement_kw) -> dict:
+def person_videos(classifier, person: PersonSet, *, seed: int = 0, codec: bool = True, chains: int = 3,
+                  which: str = "test", **placement_kw) -> list[tuple[Script, list[tuple[str, float]]]]:
     """Every ordered pair of the person's classes and `chains` longer chains, as webcam videos of
-    their `which` frames; events counted against what was shown."""
+    their `which` frames: each script with the classifier's per-frame predictions on its video."""
     rng = np.random.default_rng(seed)
-    samples = getattr(person.split, which)
-    frames = Frames(samples)
+    frames = Frames(getattr(person.split, which))
     classes = [g for g in frames.labels() if g != "None"]
     scripts = pair_scripts(classes, rng) + chain_scripts(classes, rng, chains, unknown="None" in frames.labels())
-    total = Score()
+    out = []
     for script in scripts:
         video = make_video(frames, script, rng, **placement_kw)
-        shown = mp4_round_trip(video.frames) if codec else video.frames
-        total = total.add(score(expected(script), events_of(classifier, shown)))
+        out.append((script, predictions(classifier, mp4_round_trip(video.frames) if codec else video.frames)))
+    return out
+
+
+def judge_videos(videos, name: str, filter_cfg=None) -> dict:
+    """Events of the temporal filter on each video's predictions, counted against its script."""
+    total = Score()
+    for script, preds in videos:
+        total = total.add(score(expected(script), filtered(preds, FPS, filter_cfg)))
     s = total.summary()
-    return {"set": person.name, "videos": len(scripts), "gestures": s["expected"],
-            "unknown_segments": sum(g == UNKNOWN for sc in scripts for g, _ in sc), "missed": s["missed"],
+    return {"set": name, "videos": len(videos), "gestures": s["expected"],
+            "unknown_segments": sum(g == UNKNOWN for sc, _ in videos for g, _ in sc), "missed": s["missed"],
             "wrong": s["wrong"], "extra": s["extra"], "latency_median_ms": s["latency_median_ms"],
             "latency_max_ms": s["latency_max_ms"], "details": total.details}
+
+
+def bench_person(classifier, person: PersonSet, *, filter_cfg=None, **kw) -> dict:
+    """`person_videos` judged with the temporal filter: missed, wrong, extra events, latency."""
+    return judge_videos(person_videos(classifier, person, **kw), person.name, filter_cfg)
