@@ -234,3 +234,18 @@ def test_a_rule_changed_in_its_one_place_changes_both_paths(monkeypatch):
     assert all(s + 2 * p.y_offset < p.max_spacing for s in before)  # (not clamped: the step shows)
     assert [a.spacing for a in pair.agents] == [s + 2 * p.y_offset for s in before]
     assert pair.kernel.spacing.tolist() == [a.spacing for a in pair.agents]
+
+
+async def test_a_predicting_swarm_runs_the_same_run_on_both_paths():
+    """``predict_latency`` (the slow-network profile) is no longer the agents' alone: the kernel
+    takes it, and a whole run with it gives the same summary robot by robot and in the kernel.
+    (On the simulated clock odometry arrives at its stamp, so the predicted pose is the pose
+    itself; the prediction over late odometry is compared above, in the drive and the hostile
+    inputs.)"""
+    cfg = load_world("testbed3")
+    cfg = cfg.model_copy(update={"robot": cfg.robot.model_copy(update={"predict_latency": True})})
+    runs = [await run(RunOptions(world=cfg, transport=TransportConfig(kind="memory"), agents=agents))
+            for agents in ("coroutine", "vector")]
+    differ = {k for k in runs[0].keys() | runs[1].keys() if runs[0].get(k) != runs[1].get(k)}
+    assert differ <= {"agents", "delivered_messages", "wall_time_s", "out"}, differ
+    assert runs[0]["success"]
