@@ -1,9 +1,9 @@
 """N robots in one decision core, fed as the kernel feeds it (batches, `decide_batch`), decide
 as N agents of one robot each (`RobotAgent`, fed as `run_agent` feeds it): the same commands,
 states, refusals and publications, bit for bit. There is one copy of the rules (`hsi.swarm.core`);
-what this proves is that a robot's decisions do not depend on the rows beside it, nor on which
-driver feeds it (row lookup, batches that name a robot twice, the gate's and the advance's work
-on many entries at once, numpy on one entry or on many).
+what this proves is that a robot's decisions do not depend on the rows beside it, nor on how
+they are held (`hsi.swarm.rows`: numpy arrays of N in the kernel, one robot's numbers in an
+agent), nor on which driver feeds it (row lookup, batches that name a robot twice).
 
 Two kinds of inputs: recorded ones (every gesture and odometry message of real runs of the
 field and testbed3, with the receiver's clock at each) and hostile ones drawn by hypothesis
