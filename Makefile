@@ -9,7 +9,7 @@ ARGS   ?=
 
 CHROMIUM ?= /usr/bin/chromium
 
-.PHONY: install run test bench clean browser
+.PHONY: install run test test-fast bench clean browser
 
 install: $(STAMP)
 
@@ -23,6 +23,11 @@ run: $(STAMP)
 
 test: $(STAMP) browser
 	$(BIN)/python -m pytest $(ARGS)
+
+# The fast part alone (a developer's loop): everything but the end-to-end tests marked slow
+# (separate processes, whole runs, the recorded summaries). CI runs `make test`: everything.
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -m "not slow" $(ARGS)
 
 # The console's browser test drives Debian's chromium (Playwright cannot download its own here).
 # Installed when missing where we are root with apt (CI); elsewhere the test says why it skips.

@@ -9,6 +9,7 @@ from hsi.config import TransportConfig, load_world
 from hsi.nodes.run import RunOptions, run
 
 
+@pytest.mark.slow
 async def test_a_hundred_robots_in_a_block_reach_the_goal_without_collisions():
     world = load_world("field", robots=100)
     s = await run(RunOptions(world=world, transport=TransportConfig(kind="memory")))
@@ -29,6 +30,7 @@ async def test_the_gate_needs_the_contracted_block():
     assert ok["gestures"][:4] == ["Peace", "Palm", "Fist", "C"]
 
 
+@pytest.mark.slow
 async def test_the_gate_without_cohesion_stops_the_outer_lanes_at_the_wall():
     world = load_world("gate", plan="0:Peace")  # the negative control: no C
     s = await run(RunOptions(world=world, transport=TransportConfig(kind="memory")))
@@ -46,6 +48,7 @@ def states_by_robot(rows):
     return by
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("world, robots", [("testbed3", None), ("testbed1", None), ("field", 30), ("field", 200), ("gate", None)])
 async def test_the_vector_kernel_runs_the_same_run(world, robots, tmp_path):
     """The whole loop with every robot in the kernel: the same summary (but the message counts:

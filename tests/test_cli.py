@@ -1,17 +1,13 @@
 """The command line as a user meets it: a subprocess, its stdout, stderr and exit code."""
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from tests.processes import hsi
 
 
-def hsi(*args, timeout=120):
-    return subprocess.run([sys.executable, "-m", "hsi", *args], capture_output=True, text=True, timeout=timeout)
-
-
+@pytest.mark.slow
 def test_run_prints_a_summary_and_json_last(tmp_path):
     p = hsi("run", "--world", "testbed3", "--transport", "memory", "--json", "--out", str(tmp_path / "r"))
     assert p.returncode == 0, p.stderr

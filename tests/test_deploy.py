@@ -5,13 +5,15 @@ import contextlib
 import json
 import signal
 import subprocess
-import sys
 import time
 
 import pytest
 
 from hsi.transport.zenoh_bus import free_port
-from tests.processes import hsi_processes
+from tests.processes import hsi, hsi_processes, status_when
+from tests.waiting import wait_for
+
+pytestmark = pytest.mark.slow  # separate processes, whole runs: `pytest -m "not slow"` leaves them out
 
 
 def world_summary(world: subprocess.Popen, timeout: float = 120) -> dict:
@@ -64,13 +66,6 @@ def robot_states(endpoint: str):
         session.close()
 
 
-def wait_for(condition, timeout: float, what: str) -> None:
-    deadline = time.monotonic() + timeout
-    while not condition():
-        assert time.monotonic() < deadline, f"timed out waiting for {what}"
-        time.sleep(0.1)
-
-
 def listening(endpoint: str) -> bool:
     import socket
 
@@ -113,11 +108,9 @@ def test_a_robot_agent_killed_mid_run_and_restarted_rejoins():
 
 
 def test_bad_endpoints_and_missing_hub_are_one_line_errors():
-    p = subprocess.run([sys.executable, "-m", "hsi", "robot", "--id", "0", "--connect", "nonsense"],
-                       capture_output=True, text=True, timeout=30)
+    p = hsi("robot", "--id", "0", "--connect", "nonsense", timeout=30)
     assert p.returncode == 2 and "bad zenoh endpoint" in p.stderr and "Traceback" not in p.stderr
-    p = subprocess.run([sys.executable, "-m", "hsi", "robot", "--id", "7", "--world", "testbed3"],
-                       capture_output=True, text=True, timeout=30)
+    p = hsi("robot", "--id", "7", "--world", "testbed3", timeout=30)
     assert p.returncode == 2 and "out of range" in p.stderr
 
 
@@ -127,11 +120,9 @@ def test_status_reports_who_is_up():
         world = start("world", "--world", "testbed3", "--listen", endpoint, "--wait", "60")
         start("robot", "--id", "0", "--world", "testbed3", "--connect", endpoint)
         start("robot", "--id", "2", "--world", "testbed3", "--connect", endpoint)
-        time.sleep(3)
-        p = subprocess.run([sys.executable, "-m", "hsi", "status", "--connect", endpoint, "--json", "--duration", "1"],
-                           capture_output=True, text=True, timeout=30)
-        assert p.returncode == 0, p.stderr
-        report = json.loads(p.stdout.strip().splitlines()[-1])
+        # asked until both robots are up (and their states in) as they come, then judged
+        report = status_when(lambda r: {"robot/0", "robot/2"} <= set(r["alive"]) and len(r["states"]) >= 2,
+                             "--connect", endpoint, duration="1")
         assert report["alive"] == ["robot/0", "robot/2", "world"]
         assert sorted(report["states"]) == ["0", "2"]  # asked for: JSON keys
         assert {st["mode"] for st in report["states"].values()} == {"stopped"}  # waiting for Peace
@@ -144,10 +135,7 @@ def test_a_hub_alone_joins_robots_and_status():
     with hsi_processes(grace_s=5.0) as start:
         hub = start("hub", "--listen", endpoint)
         start("robot", "--id", "1", "--world", "testbed3", "--connect", endpoint)
-        time.sleep(2.5)
-        p = subprocess.run([sys.executable, "-m", "hsi", "status", "--connect", endpoint, "--json", "--duration", "0.5"],
-                           capture_output=True, text=True, timeout=30)
-        assert p.returncode == 0, p.stderr
-        assert json.loads(p.stdout.strip().splitlines()[-1])["alive"] == ["hub", "robot/1"]
+        report = status_when(lambda r: "robot/1" in r["alive"], "--connect", endpoint)
+        assert report["alive"] == ["hub", "robot/1"]
         hub.send_signal(signal.SIGTERM)
         assert hub.wait(timeout=10) == 0

@@ -14,6 +14,9 @@ from hsi.transport import Keys
 from hsi.transport.zenoh_bus import ZenohBus, free_port, zenoh_config
 from hsi.sources import open_source
 from hsi.vision.render import Hand
+import pytest
+
+pytestmark = pytest.mark.slow  # separate processes, whole runs: `pytest -m "not slow"` leaves them out
 
 
 def write_clip(path, script: str) -> None:

@@ -32,6 +32,7 @@ async def test_testbed3_over_zenoh():
     assert s["gestures"] == planned_gestures(load_world("testbed3"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["testbed3", "testbed2"])
 async def test_negative_control_peace_alone_hits_the_wall(name):
     s = await run(RunOptions(world=load_world(name, plan="0:Peace"), transport=TransportConfig(kind="memory")))
@@ -41,6 +42,7 @@ async def test_negative_control_peace_alone_hits_the_wall(name):
     assert s["min_clearance_m"] < 0.005
 
 
+@pytest.mark.slow
 async def test_one_cohesion_step_is_not_enough_for_testbed2():
     s = await run(RunOptions(world=load_world("testbed2", plan="0:Peace;1.2:Palm,Fist,C,Peace"),
                              transport=TransportConfig(kind="memory")))

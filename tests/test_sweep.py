@@ -44,6 +44,7 @@ def test_summary_of_hand_made_rows():
     assert s["completion_time_s"] == {"min": 20.0, "p50": 21.0, "p95": pytest.approx(21.9), "max": 22.0}
 
 
+@pytest.mark.slow
 def test_a_parallel_sweep_equals_the_runs_one_by_one(tmp_path):
     world = load_world("testbed3", plan="0:Peace")  # the negative control: collisions, so rows differ by seed
     rows = sweep(SweepOptions(world=world, seeds=(0, 1, 2), jobs=2))

@@ -3,8 +3,6 @@
 import asyncio
 import json
 import socket
-import subprocess
-import sys
 
 import aiohttp
 import pytest
@@ -15,10 +13,7 @@ from hsi.messages import RobotState
 from hsi.console.server import ConsoleOptions
 from hsi.nodes.console import replay_node
 from hsi.nodes.run import RunOptions, run
-
-
-def hsi(*args, timeout=60):
-    return subprocess.run([sys.executable, "-m", "hsi", *args], capture_output=True, text=True, timeout=timeout)
+from tests.processes import hsi
 
 
 @pytest.mark.parametrize("args, says", [

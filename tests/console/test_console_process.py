@@ -5,21 +5,15 @@ run's gestures and the world's totals."""
 import json
 import re
 import signal
-import time
 import urllib.request
 
 from hsi.console.recording import summarise_recording
 from hsi.transport.zenoh_bus import free_port
 from tests.processes import hsi_processes
+from tests.waiting import wait_for
+import pytest
 
-
-def wait_for(predicate, timeout_s, what):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if value := predicate():
-            return value
-        time.sleep(0.1)
-    raise AssertionError(f"timed out waiting for {what}")
+pytestmark = pytest.mark.slow  # separate processes, whole runs: `pytest -m "not slow"` leaves them out
 
 
 def test_the_console_beside_the_deployment_sees_and_records_the_run(tmp_path):
@@ -52,7 +46,7 @@ def test_the_console_beside_the_deployment_sees_and_records_the_run(tmp_path):
         world.wait(timeout=120)
         assert world.returncode == 0, "".join(world.lines)
         summary = json.loads(world.lines[-1])
-        time.sleep(0.5)  # the world's last status in flight to the console
+        wait_for(lambda: (st := state()["status"]) and st["final"], 30, "the world's last status on the console")
         console.send_signal(signal.SIGTERM)
         assert console.wait(timeout=15) == 0, "".join(console.lines)
         assert any("wrote" in line for line in console.lines)

@@ -113,12 +113,10 @@ async def test_the_operator_shows_its_eyes_only_while_a_console_is_up():
         for k in range(5):
             eyes.see("Fist", k * 0.1)
             feed.tick(eyes, k * 0.1, "Fist")
-        await asyncio.sleep(0.01)
-        assert seen.pending() == 0 and feed.published == 0
+        assert seen.pending() == 0 and feed.published == 0  # (the in-process bus delivers as it is put)
         console_bus.declare_presence(KEYS.alive("console"))
-        await asyncio.sleep(0.01)
+        await wait_until(lambda: feed._watch.pending())  # the feed has heard of the console
         feed.tick(eyes, 1.0, "Fist")
-        await asyncio.sleep(0.01)
         assert seen.pending() == 1
         feed.tick(eyes, 1.01, "Fist")  # within 1/15 s of the previous one: not published
         assert feed.published == 1

@@ -13,6 +13,8 @@ from hsi.messages import CmdVel, GestureEvent, Odom, RobotState
 from hsi.transport import local_network
 from hsi.transport.ros2 import Ros2Wire
 from tests.fuzz.payloads import SPECS, bad, cut_or_flip, keys_for, ros_odometry, ros_twist
+from tests.fuzz.budget import FUZZ
+from tests.waiting import reached
 
 ROS = Ros2Wire()
 TOPICS = {  # key -> (decoder spec, a valid sentinel payload)
@@ -37,23 +39,11 @@ def hostile_on(key: str) -> st.SearchStrategy[bytes]:
 batch = st.lists(st.sampled_from(sorted(TOPICS)).flatmap(lambda k: hostile_on(k).map(lambda b: (k, b))), min_size=1, max_size=40)
 
 
-async def subscribed(publisher, subscriber, timeout_s: float = 10.0) -> None:
-    """Until the subscriber's subscriptions have reached the publisher (zenoh: through the
-    router): a probe subscribed last is heard. On a loaded machine that takes longer than any
-    fixed sleep would guess."""
-    probe = subscriber.subscribe({"fuzz/probe": lambda key, payload: payload})
-    async with asyncio.timeout(timeout_s):
-        while probe.get_nowait() is None:
-            publisher.put_bytes("fuzz/probe", b"?")
-            await asyncio.sleep(0.02)
-    probe.close()
-
-
 async def scenario(kind: str, hostile: list[tuple[str, bytes]]) -> None:
     async with local_network(TransportConfig(kind=kind)) as open_bus:
         attacker, victim = open_bus(), open_bus()
         inbox = victim.subscribe({key: spec for key, (spec, _) in TOPICS.items()}, maxsize=4096)
-        await subscribed(attacker, victim)
+        await reached(attacker, victim, key="fuzz/probe")  # (a loaded machine outruns any fixed sleep)
         # zenoh drops what a full transmission queue cannot take (its congestion control for
         # data): paced, a burst of 40 payloads of up to a few hundred KiB is not a congestion test
         pace = 0.005 if kind == "zenoh" else 0
@@ -79,9 +69,9 @@ async def scenario(kind: str, hostile: list[tuple[str, bytes]]) -> None:
 
 @pytest.mark.parametrize("kind", ["memory", "zenoh"])
 def test_hostile_batches_on_every_key_are_dropped_and_counted(kind):
-    budget = settings().max_examples if kind == "memory" else max(5, settings().max_examples // 10)
+    budget = FUZZ.max_examples if kind == "memory" else max(5, FUZZ.max_examples // 10)
 
-    @settings(max_examples=budget)
+    @settings(FUZZ, max_examples=budget)
     @given(batch)
     def check(hostile):
         asyncio.run(scenario(kind, hostile))

@@ -5,8 +5,7 @@ that line goes to stderr with exit code 2, never a traceback."""
 
 import json
 import re
-import subprocess
-import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -15,9 +14,11 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from hsi.config import AgentParams, ConfigError, WorldConfig, load_agent_params, load_world
-from hsi.operator.plan import PlanError, parse_plan
+from hsi.operator.plan import PlanError, format_plan, parse_plan
 from hsi.tracker.calibration import Calibration, CalibrationError
 from hsi.transport.zenoh_bus import zenoh_config
+from tests.processes import hsi
+from tests.fuzz.budget import FUZZ
 
 ROOT = Path(__file__).resolve().parents[2]
 EXTRA = "\ndt = 0.01\nodom_rate = 10.0\nclearance_every = 1\ngoal_tolerance = 0.08\n"
@@ -38,12 +39,32 @@ def one_line_naming(e: Exception, path) -> str:
     return text
 
 
+def as_written(loaded: dict, written: dict, where: tuple = ()) -> None:
+    """Every value the file wrote is the value loaded (the robot's profile name aside: it is
+    replaced by the profile's values): a loader that accepts a file must not change what it says."""
+    for k, v in written.items():
+        if where == ("robot",) and k == "profile":
+            continue
+        assert k in loaded, (where, k)
+        if isinstance(v, dict):
+            as_written(loaded[k], v, (*where, k))
+        elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
+            assert len(loaded[k]) == len(v), (where, k)
+            for a, b in zip(loaded[k], v):
+                as_written(a, b, (*where, k))
+        else:
+            assert loaded[k] == v, (where, k, loaded[k], v)  # (a NaN that loads fails here too)
+
+
 def builds(cfg: WorldConfig) -> None:
     """What a run does with a world that loaded: its derived values and every robot's parameters."""
     assert cfg.width > 0 and cfg.control_steps >= 1
     for i in range(cfg.swarm.count):
         AgentParams.from_world(cfg, i)
     parse_plan(cfg.plan)
+
+
+@FUZZ
 
 
 @given(edits)
@@ -62,6 +83,10 @@ def test_a_world_file_with_bad_values_is_one_line_naming_file_and_field(tmp_path
         assert named, text
         return
     builds(cfg)
+    as_written(cfg.model_dump(mode="json"), tomllib.loads(path.read_text()))
+
+
+@FUZZ
 
 
 @given(byte_edits)
@@ -72,9 +97,15 @@ def test_a_world_file_with_bytes_changed_is_one_line_naming_the_file(tmp_path_fa
         data[pos:pos] = junk
     path.write_bytes(bytes(data))
     try:
-        builds(load_world(path))
+        cfg = load_world(path)
     except ConfigError as e:
         one_line_naming(e, path)
+        return
+    builds(cfg)
+    as_written(cfg.model_dump(mode="json"), tomllib.loads(bytes(data).decode()))
+
+
+@FUZZ
 
 
 @given(st.dictionaries(st.sampled_from(["rank", "start_x", "goal_x", "spacing", "y_offset", "min_spacing", "max_spacing",
@@ -92,9 +123,12 @@ def test_a_robot_parameter_file_is_loaded_or_one_line(tmp_path_factory, fields):
             lines.append(f"{k} = {toml_value(v)}")
     path.write_text("\n".join(lines + tables) + "\n")
     try:
-        load_agent_params(load_world("testbed3"), 0, path)
+        params = load_agent_params(load_world("testbed3"), 0, path)
     except ConfigError as e:
         one_line_naming(e, path)
+        return
+    assert params.robot == 0  # the file may not make robot 0 another robot
+    as_written(params.model_dump(mode="json"), {k: v for k, v in tomllib.loads(path.read_text()).items() if k != "robot"})
 
 
 def toml_value(v) -> str:
@@ -118,6 +152,9 @@ calibration = st.fixed_dictionaries({"floor_from_pixel": matrix}, optional={
     "rms_error_m": anything, "junk": anything})
 
 
+@FUZZ
+
+
 @given(calibration)
 def test_a_calibration_file_is_usable_or_one_line(tmp_path_factory, data):
     path = tmp_path_factory.mktemp("c") / "cam.json"
@@ -127,8 +164,17 @@ def test_a_calibration_file_is_usable_or_one_line(tmp_path_factory, data):
     except CalibrationError as e:
         one_line_naming(e, path)
         return
+    # the map loaded is the file's: a pixel lands where the file's matrix puts it
+    h = np.array(data["floor_from_pixel"], dtype=float)
+    u, v, w = h @ [10.0, 20.0, 1.0]
     floor = calib.to_floor(np.array([[10.0, 20.0]]))
-    assert floor.shape == (1, 2)
+    assert floor.shape == (1, 2) and np.allclose(floor[0], [u / w, v / w], rtol=1e-12, atol=0, equal_nan=False)
+    for k in ("marker_size_m", "dictionary", "heading_offset_deg", "rms_error_m"):
+        if k in data:
+            assert getattr(calib, k) == data[k], k
+
+
+@FUZZ
 
 
 @given(st.binary(max_size=200) | st.text(max_size=200).map(str.encode))
@@ -136,12 +182,17 @@ def test_a_zenoh_config_file_of_junk_is_one_line_naming_the_file(tmp_path_factor
     path = tmp_path_factory.mktemp("z") / "z.json5"
     path.write_bytes(data)
     try:
-        zenoh_config("client", file=path)
+        conf = zenoh_config("client", file=path)
     except ConfigError as e:
         one_line_naming(e, path)
+        return
+    assert json.loads(conf.get_json("mode")) == "client"  # the caller's mode wins over the file's
 
 
 json5_values = st.one_of(st.integers(), st.text(max_size=5), st.booleans(), st.none(), st.lists(st.integers(), max_size=2))
+
+
+@FUZZ
 
 
 @given(st.dictionaries(st.sampled_from(["mode", "connect", "listen", "scouting", "mdoe", "transport", "id"]), json5_values, max_size=3))
@@ -149,9 +200,16 @@ def test_a_zenoh_config_of_wrong_fields_is_one_line(tmp_path_factory, data):
     path = tmp_path_factory.mktemp("z") / "z.json5"
     path.write_text(json.dumps(data))
     try:
-        zenoh_config("client", file=path)
+        conf = zenoh_config("client", file=path)
     except ConfigError as e:
         one_line_naming(e, path)
+        return
+    assert json.loads(conf.get_json("mode")) == "client"  # the caller's mode wins over the file's
+    if "id" in data:  # a field the file sets is the one loaded
+        assert json.loads(conf.get_json("id")) == data["id"]
+
+
+@FUZZ
 
 
 @given(st.text(max_size=80) | st.lists(st.sampled_from(["0", "0.3", "-1", "nan", "1e999", ":", ";", ",", "Peace", "Fits",
@@ -163,12 +221,12 @@ def test_a_plan_string_parses_or_is_one_line(text):
         assert "\n" not in str(e)
         return
     assert steps and all(s.at >= 0 and s.gestures for s in steps)
+    # what was read is what the text says: written back and read again, the same steps
+    assert parse_plan(format_plan(steps)) == steps
+    assert all(g.lower() in text.lower() for step in steps for g in step.gestures)  # every gesture read is in the text
 
 
 # -- the same through the CLI: one line on stderr, exit code 2 ---------------------------------
-def hsi(*args):
-    return subprocess.run([sys.executable, "-m", "hsi", *args], capture_output=True, text=True, timeout=60)
-
 
 @pytest.mark.parametrize("name, make, args, message", [
     ("world", lambda p: p.write_text(TB3.replace("length = 2.5", "length = inf")), ["run", "--no-out", "--world", "{p}"], "arena.length"),

@@ -12,6 +12,7 @@ from pydantic import ValidationError
 from hsi.messages import Message
 from hsi.transport.base import decoder_for
 from hsi.transport.ros2 import Ros2DecodeError, Ros2Profile, Ros2Wire
+from tests.fuzz.budget import FUZZ
 from tests.fuzz.payloads import (
     CATEGORIES, SPECS, any_ros_odometry, any_ros_twist, bad, cut_or_flip, keys_for, mutated, ros_odometry, ros_twist,
 )
@@ -29,6 +30,8 @@ def test_each_kind_of_bad_json_is_refused_with_a_validation_error(name, category
     spec = SPECS[name]
     decode = decoder_for(spec.cls)
 
+    @FUZZ
+
     @given(CATEGORIES[category](spec))
     def check(payload):
         with pytest.raises(ValidationError):
@@ -41,6 +44,8 @@ def test_each_kind_of_bad_json_is_refused_with_a_validation_error(name, category
 def test_any_bytes_decode_to_a_finite_message_or_a_validation_error(name):
     spec = SPECS[name]
     decode = decoder_for(spec.cls)
+
+    @FUZZ
 
     @given(st.one_of(st.binary(max_size=512), mutated(spec), bad(spec, oversized=False)))
     def check(payload):
@@ -58,6 +63,8 @@ def test_valid_messages_round_trip(name):
     spec = SPECS[name]
     decode = decoder_for(spec.cls)
 
+    @FUZZ
+
     @given(spec.valid)
     def check(msg):
         assert decode(keys_for(name), msg.encode()) == msg
@@ -74,6 +81,8 @@ def test_ros2_odometry_with_any_numbers_is_finite_or_refused(profile):
     the decoder answers a finite Odom or its one error type, and refuses exactly the
     non-finite inputs, the zero quaternion and a nanosecond field of a second or more."""
     wire = Ros2Wire(profile)
+
+    @FUZZ
 
     @given(any_ros_odometry(profile))
     def check(case):
@@ -95,6 +104,8 @@ def test_ros2_odometry_with_any_numbers_is_finite_or_refused(profile):
 @pytest.mark.parametrize("profile", PROFILES, ids=lambda p: p.distro)
 def test_ros2_cmd_vel_with_any_numbers_is_finite_or_refused(profile):
     wire = Ros2Wire(profile)
+
+    @FUZZ
 
     @given(any_ros_twist(profile))
     def check(case):
@@ -118,6 +129,8 @@ def test_ros2_decoders_raise_only_their_error_on_any_bytes(profile):
     wire = Ros2Wire(profile)
     valid_odom = st.just(ros_odometry(profile, stamp=(5, 0), position=(1.0, 2.0)))
     valid_twist = st.just(ros_twist(profile, v=0.1, omega=0.2, stamp=(5, 0)))
+
+    @FUZZ
 
     @given(st.one_of(st.binary(max_size=1024), cut_or_flip(valid_odom), cut_or_flip(valid_twist)))
     def check(payload):

@@ -5,18 +5,14 @@ import os
 import shutil
 import stat
 import subprocess
-import sys
 
 import pytest
 
 from hsi.security import keys
+from tests.processes import hsi
 
 ROLES = ["hub", "operator", "world", "tracker", "console", "status", "robot-0", "robot-1", "robot-2"]
 needs_openssl = pytest.mark.skipif(shutil.which("openssl") is None, reason="openssl is not installed")
-
-
-def hsi(*args):
-    return subprocess.run([sys.executable, "-m", "hsi", *args], capture_output=True, text=True, timeout=60)
 
 
 @pytest.fixture(scope="module")

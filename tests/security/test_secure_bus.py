@@ -3,8 +3,6 @@ who may connect, what is delivered, what is denied and counted."""
 
 import asyncio
 import json
-import subprocess
-import sys
 
 import pytest
 import zenoh
@@ -14,6 +12,8 @@ from hsi.security.hub import DenialCounter, SecureHub, serve_denials
 from hsi.security.tls import client_config
 from hsi.transport.keys import Keys
 from hsi.transport.zenoh_bus import ZenohBus, free_port
+from tests.processes import hsi
+from tests.waiting import reached, until
 
 K = Keys()
 
@@ -23,8 +23,7 @@ def folders(tmp_path_factory):
     """A testbed's keys, and a second authority's (an outsider with valid-looking keys)."""
     base = tmp_path_factory.mktemp("secure")
     for name in ("testbed", "outsider"):
-        p = subprocess.run([sys.executable, "-m", "hsi", "keys", "init", str(base / name), "--robots", "3"],
-                           capture_output=True, text=True, timeout=60)
+        p = hsi("keys", "init", str(base / name), "--robots", "3", timeout=60)
         assert p.returncode == 0, p.stderr
     return base / "testbed", base / "outsider"
 
@@ -41,12 +40,25 @@ def session(folder, role, hub) -> ZenohBus:
     return ZenohBus(client_config(folder, role, [hub.endpoint]))
 
 
-async def drain(inbox, settle=0.5):
-    await asyncio.sleep(settle)
-    out = []
-    while (item := inbox.get_nowait()) is not None:
-        out.append(item)
-    return out
+PROBE = -1.0  # the stamp of the probes below: no message of a test has it
+
+
+def probe(cls, **fields) -> bytes:
+    return cls(stamp=PROBE, **fields).encode()
+
+
+class Heard:
+    """What an inbox has received so far, the probes left out."""
+
+    def __init__(self, inbox) -> None:
+        self.inbox, self.items = inbox, []
+
+    def __call__(self) -> list:
+        while (item := self.inbox.get_nowait()) is not None:
+            msg = item[1]
+            if not (getattr(msg, "stamp", None) == PROBE or isinstance(msg, bytes) and f'"stamp":{PROBE}'.encode() in msg):
+                self.items.append(item)
+        return self.items
 
 
 async def test_a_robot_cannot_speak_for_another_robot_or_the_operator(folders, hub):
@@ -55,23 +67,25 @@ async def test_a_robot_cannot_speak_for_another_robot_or_the_operator(folders, h
     tb = folders[0]
     world, robot0, console, robot1 = (session(tb, r, hub) for r in ("world", "robot-0", "console", "robot-1"))
     try:
-        at_world = world.subscribe({K.cmd_vel("*"): CmdVel})
-        at_robot0 = robot0.subscribe({K.gesture: GestureEvent, K.odom(0): Odom})
-        at_console = console.subscribe({"hsi/**": lambda key, payload: payload})
-        await asyncio.sleep(0.3)
+        at_world = Heard(world.subscribe({K.cmd_vel("*"): CmdVel}))
+        at_robot0 = Heard(robot0.subscribe({K.gesture: GestureEvent, K.odom(0): Odom}))
+        at_console = Heard(console.subscribe({"hsi/**": lambda key, payload: payload}))
+        # every subscription at the hub: robot 0's hears the world's odometry, the world's and the
+        # console's hear robot 1's own commands (allowed probes, left out of what is judged)
+        await reached(world, robot0, key=K.odom(0), payload=probe(Odom, robot=0, x=0.5, y=0.5, theta=0.0))
+        for there in (world, console):
+            await reached(robot1, there, key=K.cmd_vel(1), payload=probe(CmdVel, robot=1, v=0.0, omega=0.0))
         for i in range(5):
             robot1.put(K.gesture, GestureEvent(gesture="Peace", stamp=i, seq=i, source="rogue"))
             robot1.put(K.cmd_vel(0), CmdVel(robot=0, stamp=i, v=0.2, omega=0.0))
             robot1.put(K.odom(0), Odom(robot=0, stamp=i, x=1e308, y=0.0, theta=0.0))
             robot1.put(K.cmd_vel(1), CmdVel(robot=1, stamp=i, v=0.1, omega=0.0))  # its own: allowed
-        world_got = await drain(at_world)
-        assert [key for key, _ in world_got] == [K.cmd_vel(1)] * 5
-        assert await drain(at_robot0, 0) == []
-        assert sorted({key for key, _ in await drain(at_console, 0)}) == [K.cmd_vel(1)]
-        for _ in range(50):
-            if hub.denials.total >= 15:
-                break
-            await asyncio.sleep(0.05)
+        # the allowed ones arrive; the hub has decided on (and counted) the 15 others: none can come later
+        await until(lambda: len(at_world()) >= 5 and len(at_console()) >= 5 and hub.denials.total >= 15, 10,
+                    "robot 1's own commands delivered and the rest denied")
+        assert [key for key, _ in at_world()] == [K.cmd_vel(1)] * 5
+        assert at_robot0() == []
+        assert sorted({key for key, _ in at_console()}) == [K.cmd_vel(1)]
         snap = hub.denials.snapshot()
         assert snap["total"] == 15 and snap["by_role"] == {"robot-1": 15}
         kinds = {(d["message"], d["flow"], d["key"]): d["count"] for d in snap["top"]}
@@ -103,7 +117,8 @@ async def test_the_status_role_reads_the_denial_count_from_the_hub(folders, hub)
         # every role may know of (zenoh drops what nobody it may know of subscribes to locally,
         # and then nothing reaches the hub to be denied or counted).
         console.subscribe({"hsi/**": lambda key, payload: payload})
-        await asyncio.sleep(0.3)
+        # the console's subscription at the hub: the tracker's own (allowed) odometry reaches it
+        await reached(tracker, console, key=K.odom(9), payload=probe(Odom, robot=9, x=0.0, y=0.0, theta=0.0))
         tracker.put(K.gesture, GestureEvent(gesture="Palm", stamp=0, seq=0))  # the tracker may only publish odometry
         report = await reported(status, lambda r: r["total"] >= 1)
         assert report["total"] == 1 and report["by_role"] == {"tracker": 1}
@@ -160,15 +175,20 @@ async def test_a_rogue_peer_cannot_reach_the_robots_around_the_hub(folders, hub)
         "connect_certificate": str(tb / "robot-1.crt"), "enable_mtls": True}))
     rogue = ZenohBus(conf)
     try:
-        inbox = robot0.subscribe({K.gesture: GestureEvent, K.odom(0): Odom, K.cmd_vel(0): CmdVel})
-        await asyncio.sleep(0.5)
-        assert rogue.session.info.routers_zid(), "the rogue peer did reach the hub"
+        inbox = Heard(robot0.subscribe({K.gesture: GestureEvent, K.odom(0): Odom, K.cmd_vel(0): CmdVel}))
+        await until(rogue.session.info.routers_zid, 10, "the rogue peer at the hub")
+        # robot 0's subscriptions at the hub: a world session's odometry reaches it
+        world = session(tb, "world", hub)
+        try:
+            await reached(world, robot0, key=K.odom(0), payload=probe(Odom, robot=0, x=0.5, y=0.5, theta=0.0))
+        finally:
+            await world.close()
         for i in range(5):
             rogue.put(K.gesture, GestureEvent(gesture="Peace", stamp=i, seq=i))
             rogue.put(K.odom(0), Odom(robot=0, stamp=i, x=1.0, y=1.0, theta=0.0))
-            await asyncio.sleep(0.05)
-        assert await drain(inbox) == []
-        assert hub.denials.by_role["robot-1"] >= 10
+        # every put reached the hub and was denied there: none can come later
+        await until(lambda: hub.denials.by_role["robot-1"] >= 10, 10, "the rogue's ten puts denied")
+        assert inbox() == []
     finally:
         await rogue.close()
         await robot0.close()
@@ -225,17 +245,14 @@ async def test_the_console_may_stop_the_robots_but_not_start_them(folders, hub):
     tb = folders[0]
     robot0, console = session(tb, "robot-0", hub), session(tb, "console", hub)
     try:
-        at_robot = robot0.subscribe({K.gesture: GestureEvent, K.estop: GestureEvent})
+        at_robot = Heard(robot0.subscribe({K.gesture: GestureEvent, K.estop: GestureEvent}))
         console.subscribe({"hsi/**": lambda key, payload: payload})
-        await asyncio.sleep(0.3)
+        await reached(console, robot0, key=K.estop, payload=probe(GestureEvent, gesture="Palm", seq=0, source="probe"))
         console.put(K.estop, GestureEvent(gesture="Palm", stamp=1.0, seq=0, source="console"))
         console.put(K.gesture, GestureEvent(gesture="Peace", stamp=1.0, seq=1, source="console"))
-        got = await drain(at_robot)
-        assert [key for key, _ in got] == [K.estop]
-        for _ in range(50):
-            if hub.denials.total:
-                break
-            await asyncio.sleep(0.05)
+        # the estop arrives; the Peace was denied at the hub (counted): it cannot come later
+        await until(lambda: at_robot() and hub.denials.by_role["console"] >= 1, 10, "the estop delivered and the Peace denied")
+        assert [key for key, _ in at_robot()] == [K.estop]
         assert hub.denials.by_role["console"] >= 1 and hub.denials.snapshot()["last"]["key"] == K.gesture
     finally:
         await robot0.close()

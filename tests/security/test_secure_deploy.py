@@ -4,8 +4,6 @@ with keys made by ``hsi keys`` in a temporary folder."""
 import asyncio
 import json
 import signal
-import subprocess
-import sys
 import time
 
 import pytest
@@ -14,13 +12,11 @@ from hsi.messages import CmdVel, GestureEvent, Odom
 from hsi.security.tls import client_config
 from hsi.transport.keys import Keys
 from hsi.transport.zenoh_bus import ZenohBus, free_port
-from tests.processes import hsi_processes
+from tests.processes import hsi, hsi_processes, status_when
+
+pytestmark = pytest.mark.slow  # separate processes, whole runs: `pytest -m "not slow"` leaves them out
 
 K = Keys()
-
-
-def hsi(*args, timeout=60):
-    return subprocess.run([sys.executable, "-m", "hsi", *args], capture_output=True, text=True, timeout=timeout)
 
 
 @pytest.fixture(scope="module")
@@ -43,11 +39,8 @@ def test_testbed3_succeeds_as_five_secure_processes_and_nothing_is_denied(keys, 
     world = processes("world", "--world", "testbed3", "--listen", endpoint, "--secure", tb, "--json")
     robots = [processes("robot", "--id", str(i), "--world", "testbed3", "--connect", endpoint, "--secure", tb) for i in range(3)]
     operator = processes("operator", "--world", "testbed3", "--connect", endpoint, "--secure", tb)
-    time.sleep(6)
-    status = hsi("status", "--connect", endpoint, "--secure", tb, "--json", "--duration", "1")
-    assert status.returncode == 0, status.stderr
-    report = json.loads(status.stdout.strip().splitlines()[-1])
-    assert {"hub", "world", "operator", "robot/0", "robot/1", "robot/2"} <= set(report["alive"])
+    everyone = {"hub", "world", "operator", "robot/0", "robot/1", "robot/2"}
+    report = status_when(lambda r: everyone <= set(r["alive"]), "--connect", endpoint, "--secure", tb, duration="1")
     out, err = world.communicate(timeout=120)
     assert world.returncode == 0, err
     s = json.loads(out.strip().splitlines()[-1])
@@ -144,8 +137,5 @@ def test_hsi_console_secure_joins_as_the_console_role(keys, processes):
     assert hub.stdout.readline().startswith("hub: listening")
     console = processes("console", "--connect", endpoint, "--secure", tb, "--listen", "127.0.0.1:0")
     assert console.stdout.readline().startswith("console: http://127.0.0.1:")
-    time.sleep(1.0)
-    p = hsi("status", "--connect", endpoint, "--secure", tb, "--json", "--duration", "0.5")
-    assert p.returncode == 0, p.stderr
-    report = json.loads(p.stdout.strip().splitlines()[-1])
-    assert "console" in report["alive"] and report["denied"]["total"] == 0, report
+    report = status_when(lambda r: "console" in r["alive"], "--connect", endpoint, "--secure", tb, timeout_s=30)
+    assert report["denied"]["total"] == 0, report

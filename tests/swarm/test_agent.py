@@ -114,11 +114,23 @@ async def started_agent(hub, keys, params, log_events):
     operator.serve(keys.gesture_log, lambda: json.dumps([e.model_dump() for e in log_events]).encode())
     watch = hub.bus().subscribe({keys.state(0): RobotState})
     task = asyncio.create_task(run_agent(hub.bus(), keys, params, WallClock()), name="agent-0")
+    async with asyncio.timeout(5):  # ready: subscribed, the log read, its first state published
+        while not watch.pending():
+            await asyncio.sleep(0.001)
     return operator, watch, task
 
 
-async def last_state(watch, settle=0.05):
-    await asyncio.sleep(settle)
+async def last_state(hub, keys, watch):
+    """The agent's latest state once it has handled everything put before: it takes its inbox in
+    order, so once it has answered an odometry put last, it is done with the rest."""
+    world = hub.bus()
+    answers = world.subscribe({keys.cmd_vel(0): CmdVel})
+    stamp = WallClock().now()
+    world.put(keys.odom(0), odom(0.5, stamp=stamp))
+    async with asyncio.timeout(5):
+        while not any(a[1].stamp == stamp for a in iter(answers.get_nowait, None)):
+            await asyncio.sleep(0.001)
+    answers.close()
     state = None
     while (item := watch.get_nowait()) is not None:
         state = item[1]
@@ -130,7 +142,7 @@ async def test_a_late_robot_replays_the_operators_log(params):
     shown = events("Peace", "Palm", "Fist", "C", "Fist", "C", "Peace")
     _, watch, task = await started_agent(hub, keys, params.model_copy(update={"spacing": 1.2}), shown)
     try:
-        state = await last_state(watch)
+        state = await last_state(hub, keys, watch)
         assert state.mode is Mode.MOVING and state.cohesion_step == 2 and state.cause == "joined"
         assert state.spacing == pytest.approx(0.6)
     finally:
@@ -144,12 +156,11 @@ async def test_a_gap_in_the_sequence_is_filled_from_the_log(params):
     served = []  # the operator's log, as it grows
     operator, watch, task = await started_agent(hub, keys, params, served)
     try:
-        await asyncio.sleep(0.02)
         served.append(shown[0])
         operator.put(keys.gesture, shown[0])
         served.extend(shown[1:])  # Fist is logged, but lost on the way to the robot
         operator.put(keys.gesture, shown[2])
-        state = await last_state(watch)
+        state = await last_state(hub, keys, watch)
         assert state.cohesion_step == 1 and state.mode is Mode.STOPPED  # Fist was applied before C
     finally:
         task.cancel()
@@ -161,10 +172,9 @@ async def test_without_the_log_a_lost_fist_leaves_cohesion_alone(params):
     operator, watch, task = await started_agent(hub, keys, params, [])
     try:
         shown = events("Palm", "Fist", "C")
-        await asyncio.sleep(0.02)
         operator.put(keys.gesture, shown[0])
         operator.put(keys.gesture, shown[2])  # Fist lost, and the log is empty
-        state = await last_state(watch)
+        state = await last_state(hub, keys, watch)
         assert state.cohesion_step == 0
     finally:
         task.cancel()

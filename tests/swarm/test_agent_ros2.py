@@ -6,11 +6,12 @@ from rosbags.typesys import Stores, get_typestore
 
 from hsi.clock import WallClock
 from hsi.config import AgentParams, load_world
-from hsi.messages import GestureEvent, Odom
+from hsi.messages import GestureEvent, Odom, RobotState
 from hsi.swarm.agent import run_agent
 from hsi.transport import Keys, MemoryHub
 from hsi.transport.ros2 import Ros2Wire
 from hsi.transport.wire import NativeWire, SplitWire
+from tests.waiting import until
 
 
 async def test_commands_go_to_the_bridge_keys_as_cdr_twists():
@@ -20,9 +21,10 @@ async def test_commands_go_to_the_bridge_keys_as_cdr_twists():
     raw = []
     hub.add("tb3_2/cmd_vel", lambda key, payload: raw.append((key, payload)))
     world = hub.bus()
+    states = world.subscribe({keys.state(2): RobotState})
     task = asyncio.create_task(run_agent(hub.bus(), keys, params, WallClock(), wire=wire), name="agent-2")
     try:
-        await asyncio.sleep(0.02)
+        await until(states.pending, 5, "the agent's first state (it has subscribed and read the log)")
         world.put(keys.gesture, GestureEvent(gesture="Peace", stamp=0.0, seq=0))
         # heading a bit left of the path; stamped now (the agent refuses odometry from long ago)
         world.put(keys.odom(2), Odom(robot=2, stamp=WallClock().now(), x=0.5, y=1.85, theta=0.3))

@@ -17,6 +17,7 @@ from hsi.sources import Frame, open_source
 from hsi.tracker.node import run_tracker
 from hsi.tracker.render import render_world
 from hsi.transport import Keys, MemoryBus
+from tests.waiting import reached, until
 
 KEYS = Keys("hsi")
 
@@ -148,7 +149,7 @@ async def test_track_over_zenoh_on_loopback(tmp_path, world, camera, calib):
     async with local_network(TransportConfig(kind="zenoh")) as open_bus:  # a router on 127.0.0.1
         listener, tracker_bus = open_bus(), open_bus()
         inbox = listener.subscribe({KEYS.odom("*"): Odom})
-        await asyncio.sleep(0.2)  # let the subscription reach the router
+        await reached(tracker_bus, listener)  # the subscription has reached the router
         stats = await run_tracker(tracker_bus, KEYS, open_source(str(tmp_path / "frames")), calib, WallClock(), rate_hz=50.0)
         got = []
         async with asyncio.timeout(5):
@@ -196,7 +197,9 @@ async def test_hsi_track_as_a_process(tmp_path, world, camera, calib):
         assert p.returncode == 0, p.stderr
         counts = json.loads(p.stdout.strip().splitlines()[-1])
         assert (counts["frames"], counts["skipped"], counts["published"]) == (4, 2, 4)
-        await asyncio.sleep(0.2)
+        # what the process sent before it ended, still on its way to the hub: four odometry
+        # messages, and its presence coming and going
+        await until(lambda: inbox.pending() >= 4 and present.pending() >= 2, 10, "the tracker's messages at the hub")
         got = drain(inbox)
         assert sorted(m.robot for _, m in got) == [0, 0, 1, 1]
         truth = trajectory(2)  # the last good frame, f2

@@ -13,6 +13,7 @@ from hsi.security.tls import client_config
 from hsi.transport import Keys
 from hsi.transport.zenoh_bus import ZenohBus, free_port
 from tests.tracker.test_track_node import write_folder
+from tests.waiting import reached, until
 
 K = Keys()
 
@@ -26,7 +27,13 @@ async def test_hsi_track_secure_publishes_as_the_tracker_role(tmp_path, world, c
         console = ZenohBus(client_config(tmp_path / "keys", "console", [endpoint]))
         try:
             inbox = console.subscribe({K.odom("*"): Odom})
-            await asyncio.sleep(0.3)
+            # until the console's subscription is at the hub: a probe from another tracker-role
+            # session (robot 99: no robot of this test) is heard
+            prober = ZenohBus(client_config(tmp_path / "keys", "tracker", [endpoint]))
+            try:
+                await reached(prober, console, key=K.odom(99), payload=Odom(robot=99, stamp=0, x=0, y=0, theta=0).encode())
+            finally:
+                await prober.close()
             p = await asyncio.to_thread(
                 subprocess.run, [sys.executable, "-m", "hsi", "track", "--source", f"folder:{tmp_path / 'frames'}",
                                  "--calib", str(tmp_path / "cam.toml"), "--rate", "20", "--connect", endpoint,
@@ -34,10 +41,15 @@ async def test_hsi_track_secure_publishes_as_the_tracker_role(tmp_path, world, c
                 capture_output=True, text=True, timeout=60)
             assert p.returncode == 0, p.stderr
             assert json.loads(p.stdout.strip().splitlines()[-1])["published"] == 4
-            await asyncio.sleep(0.5)
             got = []
-            while (item := inbox.get_nowait()) is not None:
-                got.append(item[1].robot)
+
+            def take() -> bool:
+                while (item := inbox.get_nowait()) is not None:
+                    if item[1].robot != 99:
+                        got.append(item[1].robot)
+                return len(got) >= 4
+
+            await until(take, 10, "the tracker's four odometry messages at the console")
             assert sorted(got) == [0, 0, 1, 1]
             assert hub.denials.total == 0
         finally:

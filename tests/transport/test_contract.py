@@ -6,6 +6,7 @@ import pytest
 
 from hsi.messages import CmdVel, GestureEvent, Odom
 from hsi.transport import Keys
+from tests.waiting import reached, until
 
 K = Keys()
 
@@ -18,10 +19,6 @@ async def receive(inbox, n, timeout=3.0):
     return out
 
 
-async def settle(kind):
-    await asyncio.sleep(0.2 if kind == "zenoh" else 0)  # zenoh: let the subscription reach the router
-
-
 def odom(i, x=1.0):
     return Odom(robot=i, stamp=0.5, x=x, y=2.0, theta=0.1)
 
@@ -30,7 +27,7 @@ async def test_a_message_crosses_between_two_components(network):
     async with network() as open_bus:
         a, b = open_bus(), open_bus()
         inbox = b.subscribe({K.odom(0): Odom})
-        await settle(network.kind)
+        await reached(a, b)
         a.put(K.odom(0), odom(0))
         [(key, msg)] = await receive(inbox, 1)
         assert key == "hsi/robot/0/odom" and msg == odom(0)
@@ -41,23 +38,24 @@ async def test_wildcards_match_like_zenoh(network):
         a, b = open_bus(), open_bus()
         one = b.subscribe({"hsi/robot/*/odom": Odom})
         every = b.subscribe({"hsi/**": Odom})
-        await settle(network.kind)
+        await reached(a, b)
         for i in (0, 7, 12):
             a.put(K.odom(i), odom(i))
         a.put("other/robot/1/odom", odom(1))
-        got = await receive(one, 3)
-        assert sorted(m.robot for _, m in got) == [0, 7, 12]
-        got_all = await receive(every, 3)
-        assert len(got_all) == 3
-        await asyncio.sleep(0.1)
-        assert one.pending() == 0 and every.pending() == 0  # nothing from outside the prefix
+        a.put(K.odom(99), odom(99))  # last: once it is in, what came before it from `a` is in too
+        got = await receive(one, 4)
+        assert [m.robot for _, m in got] == [0, 7, 12, 99]
+        got_all = await receive(every, 4)
+        assert [m.robot for _, m in got_all] == [0, 7, 12, 99]  # nothing from outside the prefix
+        assert one.pending() == 0 and every.pending() == 0
 
 
 async def test_fan_out_to_every_subscriber(network):
     async with network() as open_bus:
-        pub = open_bus()
-        inboxes = [open_bus().subscribe({K.gesture: GestureEvent}) for _ in range(3)]
-        await settle(network.kind)
+        pub, subs = open_bus(), [open_bus() for _ in range(3)]
+        inboxes = [sub.subscribe({K.gesture: GestureEvent}) for sub in subs]
+        for sub in subs:
+            await reached(pub, sub)
         pub.put(K.gesture, GestureEvent(gesture="Palm", stamp=1.0, seq=0))
         for inbox in inboxes:
             [(_, msg)] = await receive(inbox, 1)
@@ -73,7 +71,7 @@ async def test_a_malformed_payload_is_dropped_and_counted(network, payload):
     async with network() as open_bus:
         a, b = open_bus(), open_bus()
         inbox = b.subscribe({K.cmd_vel(0): CmdVel})
-        await settle(network.kind)
+        await reached(a, b)
         a.put_bytes(K.cmd_vel(0), payload)
         good = CmdVel(robot=0, stamp=1.0, v=0.1, omega=0.0)
         a.put(K.cmd_vel(0), good)
@@ -86,10 +84,11 @@ async def test_a_full_inbox_drops_the_oldest(network):
     async with network() as open_bus:
         a, b = open_bus(), open_bus()
         inbox = b.subscribe({K.odom(0): Odom}, maxsize=3)
-        await settle(network.kind)
+        await reached(a, b)
         for x in range(6):
             a.put(K.odom(0), odom(0, x=float(x)))
-        await asyncio.sleep(0.3 if network.kind == "zenoh" else 0)
+        # all six in: three kept, three dropped (and counted)
+        await until(lambda: inbox.pending() + b.stats.overflow[K.odom(0)] >= 6, 10, "six odometry messages in")
         got = [m.x for _, m in await receive(inbox, 3)]
         assert got == [3.0, 4.0, 5.0]
         assert b.stats.overflow[K.odom(0)] == 3
@@ -99,7 +98,8 @@ def spy_on_backend(bus) -> list[str]:
     """Keys of every sample the bus's backend hands over, before any inbox sees it."""
     heard: list[str] = []
     real = bus._subscribe
-    bus._subscribe = lambda key_expr, deliver: real(key_expr, lambda k, p: (heard.append(k), deliver(k, p)))
+    bus._subscribe = lambda key_expr, deliver: real(
+        key_expr, lambda k, p: (heard.append(k) if k.startswith("hsi/") else None, deliver(k, p)))  # (not the probes)
     return heard
 
 
@@ -108,13 +108,12 @@ async def test_closing_an_inbox_unsubscribes_in_the_backend(network):
         a, b = open_bus(), open_bus()
         heard = spy_on_backend(b)
         closed, kept = b.subscribe({K.odom(0): Odom}), b.subscribe({K.odom(1): Odom})
-        await settle(network.kind)
+        await reached(a, b)
         a.put(K.odom(0), odom(0))
-        await receive(kept, 0)
-        await asyncio.sleep(0.2 if network.kind == "zenoh" else 0)
+        await receive(closed, 1)
         assert heard == [K.odom(0)]
         closed.close()
-        await settle(network.kind)
+        await reached(a, b)  # (the closing is on its way too: declared before the probe)
         a.put(K.odom(0), odom(0))
         a.put(K.odom(1), odom(1))
         assert (await receive(kept, 1))[0][0] == K.odom(1)
@@ -123,14 +122,16 @@ async def test_closing_an_inbox_unsubscribes_in_the_backend(network):
 
 async def test_close_is_idempotent_and_unsubscribes_in_the_backend(network):
     async with network() as open_bus:
-        a, b = open_bus(), open_bus()
+        a, b, c = open_bus(), open_bus(), open_bus()
         heard = spy_on_backend(b)
         inbox = b.subscribe({K.odom(0): Odom})
-        await settle(network.kind)
+        witness = c.subscribe({K.odom(0): Odom})  # still open: when it has the message, b would have had it
+        await reached(a, b)
+        await reached(a, c)
         await b.close()
         await b.close()
         a.put(K.odom(0), odom(0))
-        await asyncio.sleep(0.2 if network.kind == "zenoh" else 0)
+        await receive(witness, 1)
         assert heard == [] and inbox.closed and inbox.pending() == 0
 
 
@@ -138,7 +139,6 @@ async def test_presence_sees_joins_and_leaves(network):
     async with network() as open_bus:
         a, b, watcher = open_bus(), open_bus(), open_bus()
         a.declare_presence("hsi/alive/robot/0")
-        await settle(network.kind)
         seen = watcher.watch_presence("hsi/alive/robot/*")
         [(_, first)] = await receive(seen, 1)  # already there: reported on watching
         assert first.key == "hsi/alive/robot/0" and first.alive
@@ -158,8 +158,12 @@ async def test_queries_reach_the_queryable(network):
         server, client = open_bus(), open_bus()
         log = [b"first"]
         server.serve("hsi/gesture/log", lambda: b"|".join(log))
-        await settle(network.kind)
-        log.append(b"second")
+        replies = []
+        async with asyncio.timeout(10):
+            while not replies:  # until the queryable has reached the router
+                replies = await client.query("hsi/gesture/log", timeout_s=1.0)
+        assert replies == [b"first"]
+        log.append(b"second")  # the answer is made when asked
         assert await client.query("hsi/gesture/log", timeout_s=1.0) == [b"first|second"]
         assert await client.query("hsi/nobody/home", timeout_s=0.3) == []
 
@@ -174,23 +178,32 @@ async def test_injected_delay_and_loss(network):
         lossy.inject(Faults(WallClock(), loss=0.5, seed=1))
         late = slow.subscribe({K.odom(0): Odom})
         some = lossy.subscribe({K.odom(0): Odom}, maxsize=1000)
-        await settle(network.kind)
+        await reached(a, slow)
+        # the lossy bus's probes are lost half the time too: counted, so that every message
+        # that reaches it is known to be either lost or kept
+        probe, probes = lossy.subscribe({"probe/lossy": lambda _k, p: p}, maxsize=1000), 0
+        async with asyncio.timeout(10):
+            while not probe.pending():
+                a.put_bytes("probe/lossy", b"?")
+                probes += 1
+                await asyncio.sleep(0.01)
         loop = asyncio.get_running_loop()
         sent = loop.time()
         for i in range(200):
             a.put(K.odom(0), odom(0, x=float(i)))
         await receive(late, 1, timeout=2.0)
         assert loop.time() - sent >= 0.29
-        await asyncio.sleep(0.3)
+        await until(lambda: lossy.stats.lost + probe.pending() + some.pending() >= 200 + probes, 10,
+                    "every message through the lossy bus, lost or kept")
         got = some.pending()
-        assert lossy.stats.lost + got == 200 and 60 < got < 140
+        assert lossy.stats.lost + probe.pending() + got == 200 + probes and 60 < got < 140
 
 
 async def test_get_with_a_timeout(network):
     async with network() as open_bus:
         a, b = open_bus(), open_bus()
         inbox = b.subscribe({K.odom(0): Odom})
-        await settle(network.kind)
+        await reached(a, b)
         loop = asyncio.get_running_loop()
         t = loop.time()
         with pytest.raises(TimeoutError):

@@ -1,6 +1,7 @@
 """The zenoh configurations users get: never multicast, never every interface."""
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -11,7 +12,21 @@ from hsi.transport.zenoh_bus import zenoh_config
 def endpoints(conf: zenoh.Config, key: str) -> list[str]:
     """The endpoints that apply to the config's own mode (zenoh keeps a list per mode by default)."""
     value = json.loads(conf.get_json(key))
-    return value if isinstance(value, list) else value.get(json.loads(conf.get_json("mode")), [])
+    if isinstance(value, list):
+        return value
+    mode = json.loads(conf.get_json("mode"))
+    assert mode in value, f"{key}: no endpoints for mode {mode!r} in {value}"  # never an empty list by default
+    return value[mode]
+
+
+LOOPBACK = re.compile(r"(tcp|tls|udp|quic)/(127\.0\.0\.1|\[::1\]):\d+")
+
+
+def test_the_loopback_rule_refuses_what_it_must():
+    for bad in ("tcp/0.0.0.0:7447", "tcp/[::]:7447", "tcp/127.0.0.1.example.com:7447", "tcp/127.0.0.10:7447",
+                "tcp/192.168.1.10:7447", "tcp/localhost:7447"):
+        assert not LOOPBACK.fullmatch(bad), bad
+    assert LOOPBACK.fullmatch("tcp/127.0.0.1:7447") and LOOPBACK.fullmatch("tls/[::1]:0")
 
 
 FILES = sorted((Path(__file__).parents[2] / "configs" / "zenoh").glob("*.json5"))
@@ -25,8 +40,14 @@ def test_there_are_shipped_configs():
 def test_shipped_configs_scout_no_multicast_and_stay_on_loopback(path):
     conf = zenoh.Config.from_file(str(path))
     assert json.loads(conf.get_json("scouting/multicast/enabled")) is False
-    for key in ("listen/endpoints", "connect/endpoints"):
-        assert all("127.0.0.1" in e for e in endpoints(conf, key)), key
+    mode = json.loads(conf.get_json("mode"))
+    listen, connect = endpoints(conf, "listen/endpoints"), endpoints(conf, "connect/endpoints")
+    if mode == "client":
+        assert listen == [] and connect, (listen, connect)  # a client listens nowhere and connects somewhere
+    else:
+        assert listen, "a router or peer that listens on zenoh's default would listen on every interface"
+    bad = [e for e in listen + connect if not LOOPBACK.fullmatch(e)]
+    assert bad == [], bad
 
 
 @pytest.mark.parametrize("mode", ["peer", "client", "router"])
