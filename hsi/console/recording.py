@@ -170,10 +170,14 @@ class McapRecorder:
                 except (ValueError, KeyError, TypeError):
                     return  # a malformed message has no derived channel
 
+        world_up = asyncio.Event()  # the world's presence seen: its map is served from then on
+
         def drain() -> None:
             now = clock.now()
             while (item := presence.get_nowait()) is not None:
                 write("/" + keys.alive("").rstrip("/"), "Presence", Presence, now, item[1].encode())
+                if item[1].key == keys.alive("world") and item[1].alive:
+                    world_up.set()
             while inbox.pending():
                 item = inbox.get_nowait()
                 if item is not None:
@@ -188,7 +192,15 @@ class McapRecorder:
                         continue
                     write("/" + keys.world_config, "hsi.WorldMap", {"type": "object"}, clock.now(), payload)
                     return
-                await asyncio.sleep(0.5)
+                # asked again when the world comes up (it serves its map as it declares its
+                # presence), and every 0.5 s while it is up and the answer is not in yet
+                try:
+                    async with asyncio.timeout(0.5):
+                        await world_up.wait()
+                except TimeoutError:
+                    pass
+                if world_up.is_set():
+                    await asyncio.sleep(0.01)
 
         mapper = asyncio.create_task(fetch_map(), name="mcap-map")
         try:

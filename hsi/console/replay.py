@@ -115,7 +115,7 @@ async def replay_into(console: Console, player: Player, *, tick_s: float = 0.05)
             console.view.map = before
             played = player.seek(t)
             feed(console, played, frames=False)
-            frames = [r for r in played if r.topic.endswith("/operator/frame")]
+            frames = [r for r in played if (k := console.keys.kind(r.topic.removeprefix("/"))) is not None and k.name == "frame"]
             if frames:
                 feed(console, frames[-1:])
             continue
