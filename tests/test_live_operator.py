@@ -8,13 +8,13 @@ import sys
 
 import cv2
 import numpy as np
+import pytest
 
 from hsi.messages import GestureEvent
 from hsi.transport import Keys
 from hsi.transport.zenoh_bus import ZenohBus, free_port, zenoh_config
 from hsi.sources import open_source
 from hsi.vision.render import Hand
-import pytest
 
 pytestmark = pytest.mark.slow  # separate processes, whole runs: `pytest -m "not slow"` leaves them out
 
