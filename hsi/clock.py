@@ -14,8 +14,11 @@ from __future__ import annotations
 import asyncio
 import heapq
 import itertools
+import logging
 import time
 from typing import Any, Callable, Protocol
+
+log = logging.getLogger("hsi.clock")
 
 
 class Clock(Protocol):
@@ -122,6 +125,8 @@ class SimClock:
         if woke or self._busy:
             try:
                 await asyncio.wait_for(self._idle.wait(), self._settle_timeout_s)
-            except TimeoutError:
+            except TimeoutError:  # (a run that gets here is no longer exactly repeatable: say so)
+                log.warning("simulated clock at %.3f s: %s still busy after %.1f s of wall time; moving on",
+                            self._now, sorted(t.get_name() for t in self._busy), self._settle_timeout_s)
                 self._busy.clear()
                 self._idle.set()

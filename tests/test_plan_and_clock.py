@@ -56,7 +56,7 @@ async def test_sim_clock_lets_woken_tasks_finish_before_time_moves_on():
     await asyncio.gather(*tasks, return_exceptions=True)
 
 
-async def test_sim_clock_does_not_hang_on_a_task_blocked_elsewhere():
+async def test_sim_clock_does_not_hang_on_a_task_blocked_elsewhere(caplog):
     clock = SimClock(settle_timeout_s=0.2)
 
     async def blocker():
@@ -66,7 +66,9 @@ async def test_sim_clock_does_not_hang_on_a_task_blocked_elsewhere():
     task = asyncio.create_task(blocker())
     await asyncio.sleep(0)
     async with asyncio.timeout(2.0):
-        await clock.advance_to(0.2)
+        with caplog.at_level("WARNING", logger="hsi.clock"):
+            await clock.advance_to(0.2)
     assert clock.now() == pytest.approx(0.2)
+    assert "still busy" in caplog.text  # the run goes on, but not silently: it is no longer exactly repeatable
     task.cancel()
     await asyncio.gather(task, return_exceptions=True)
