@@ -30,6 +30,8 @@ async def test_testbed3_over_zenoh():
     s = await run(RunOptions(world=load_world("testbed3"), transport=TransportConfig(kind="zenoh")))
     assert s["success"], s
     assert s["gestures"] == planned_gestures(load_world("testbed3"))
+    # the world's own odometry, each message once: nothing for the agents to refuse
+    assert not any(s["refused_odometry"].values()) and not any(s["refused_odometry_by_operator"].values()), s
 
 
 @pytest.mark.slow
@@ -142,3 +144,23 @@ async def test_latency_compensation_keeps_the_burger_at_full_speed_under_delay()
     assert not paper["success"]  # the control: v0 = 0.15 m/s, kp = 4 oscillates in a 1 s loop
     assert ours["success"], ours
     assert ours["gestures"][:5] == planned_gestures(load_world("testbed3"))[:5]  # through the wall as planned
+
+
+async def test_a_run_ends_once_the_recorder_holds_every_agents_current_state():
+    """`hsi.nodes.run._states_recorded`: the condition the end of a zenoh run waits for (each
+    agent's served state is the last one the recorder heard), and what it says when it is not."""
+    from hsi.messages import Mode, RobotState
+    from hsi.nodes.report import Recorder
+    from hsi.nodes.run import _states_recorded
+    from hsi.transport import Keys, MemoryHub
+
+    keys, hub = Keys(), MemoryHub()
+    now = {0: RobotState(robot=0, stamp=1.0, mode=Mode.MOVING, cohesion_step=1, spacing=0.3, waypoint=2, x=1, y=1)}
+    agent, asker = hub.bus(), hub.bus()
+    agent.serve(keys.state(0), lambda: now[0].encode())
+    recorder = Recorder()
+    recorder.states.append({"robot": 0, "mode": "stopped", "cohesion_step": 1, "spacing": 0.3})  # an older state
+    assert not await _states_recorded(asker, keys, recorder, 1, timeout_s=0.2)  # the last change is not in
+    recorder.states.append({"robot": 0, "mode": "moving", "cohesion_step": 1, "spacing": 0.3})
+    assert await _states_recorded(asker, keys, recorder, 1, timeout_s=5.0)
+    assert not await _states_recorded(asker, keys, recorder, 2, timeout_s=0.2)  # robot 1 never answered

@@ -83,6 +83,24 @@ class RunOptions:
         check_agents(self.agents, self.transport, live=self.live is not None)
 
 
+async def _agents_up(bus: Bus, keys: Keys, robots: int, timeout_s: float) -> None:
+    """Until ``bus`` (the world's) has seen every robot agent's presence. An agent declares its
+    presence and subscribes in one step, so when its token has come through the hub, so has its
+    subscription, all but always; the lockstep's bounded wait counts the rare tick it was not."""
+    seen: set[int] = set()
+    inbox = bus.watch_presence(keys.alive("robot", "*"), maxsize=2 * robots + 64)
+    try:
+        async with asyncio.timeout(timeout_s):
+            while len(seen) < robots:
+                key, p = await inbox.get()
+                if (robot := keys.robot_of_token(key)) is not None and p.alive:
+                    seen.add(robot)
+    except TimeoutError:
+        log.warning("only robots %s were up after %.0f s; starting anyway", sorted(seen), timeout_s)
+    finally:
+        inbox.close()
+
+
 async def _states_recorded(bus: Bus, keys: Keys, recorder: Recorder, robots: int, timeout_s: float) -> bool:
     """Until the recorder holds what every agent says its state is now (each agent serves its
     state; it publishes every change, so once the two agree nothing of it is in flight). False
@@ -148,10 +166,9 @@ async def run(opts: RunOptions) -> dict:
                                                   name=f"agent-{i}"))
             for j, component in enumerate(opts.components):
                 helpers.append(tg.create_task(component(open_bus("console"), keys, clock), name=f"component-{j}"))
-            # let every task started above subscribe before anything is published (on zenoh their
-            # subscriptions may still be on their way to the hub: the world sends its first
-            # odometry again to every robot that has not answered it, `run_world`)
-            await asyncio.sleep(0)
+            await asyncio.sleep(0)  # every task started above subscribes before anything is published
+            if net.kind == "zenoh":  # ... and its subscriptions are on their way to the hub
+                await _agents_up(world_bus, keys, cfg.swarm.count, timeout_s=10.0 + cfg.swarm.count / 100)
             if opts.live is not None:
                 operator = run_live_operator(op_bus, keys, opts.live.frames, opts.live.eyes)
             else:

@@ -85,9 +85,7 @@ async def run_world(
     """Run the world until every robot is past the goal line or the time limit.
 
     ``lockstep`` (default: on the simulated clock) waits, at most ``answer_wait_s`` of wall
-    time per tick, for every robot's answer; at the first tick it sends the odometry again (every
-    0.1 s of wall time) to the robots that have not answered yet, since their subscriptions may
-    still be on their way to the hub. ``lockstep="exact"`` (a bus that loses nothing) waits
+    time per tick, for every robot's answer. ``lockstep="exact"`` (a bus that loses nothing) waits
     for every answer without a deadline; after ``hang_s`` of wall time for one tick it raises
     `RuntimeError` (a hung agent, never a late tick). Without it, a robot that has sent no command for
     ``watchdog_s`` (on the run's clock) is stopped, as a real base's watchdog would.
@@ -130,7 +128,7 @@ async def run_world(
             if also_odom is not None:
                 bus.put(also_odom.odom_key(i), odom, also_odom.odom_encoder)
 
-    async def answers(stamp: float, first: bool) -> bool:
+    async def answers(stamp: float) -> bool:
         """Until every robot has answered the tick at ``stamp``; False when some did not in time."""
         if lockstep == "exact":
             try:
@@ -142,12 +140,7 @@ async def run_world(
             return True
         try:
             async with asyncio.timeout(answer_wait_s):
-                while not all_answered.is_set():
-                    try:
-                        async with asyncio.timeout(0.1 if first else None):
-                            await all_answered.wait()
-                    except TimeoutError:  # the first tick: the odometry again, to whoever has not answered
-                        publish_odometry(stamp, poses, np.flatnonzero(~answered))
+                await all_answered.wait()
         except TimeoutError:
             return False
         return True
@@ -231,7 +224,7 @@ async def run_world(
             if ended:
                 break
             if lockstep:
-                if not await answers(stamp, first=tick == 0):
+                if not await answers(stamp):
                     late += 1
                     if late == 1:
                         log.warning("t=%.2f s: robots %s did not answer in %.1f s", stamp, np.flatnonzero(~answered).tolist(), answer_wait_s)
