@@ -189,10 +189,12 @@ class TrainConfig(_Frozen):
 
 class RejectConfig(_Frozen):
     """When a frame gives no command (`hsi.vision.classifier`): abstaining costs a frame, a wrong
-    command costs the swarm. Calibrated on the validation blocks and the shift suites (see
-    `scripts/bench_vision.py`, the accuracy/coverage curve)."""
+    command costs the swarm. `min_confidence` 0.7 was chosen on webcam videos of three people's
+    held-out frames (`scripts/bench_recognition.py`): at 0.8 a third of the rotated `stes` hand's
+    gestures gave no event, at 0.7 one in six, with no wrong event at either and none on the
+    training subject; 0.6 commanded more unknown gestures per frame."""
 
-    min_confidence: float = Field(0.8, ge=0, le=1, description="the most probable label's probability (0..1) "
+    min_confidence: float = Field(0.7, ge=0, le=1, description="the most probable label's probability (0..1) "
                                   "below which the frame abstains")
     min_margin: float = Field(0.3, ge=0, le=1, description="least gap (0..1) between the two most probable labels")
     max_second: float = Field(0.35, ge=0, description="a second blob at least this fraction of the hand's area: two "

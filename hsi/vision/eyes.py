@@ -35,7 +35,7 @@ from hsi.sources import read_image
 from hsi.vision.shapes import affine
 from hsi.vision.config import FilterConfig, PreprocessConfig, RenderConfig
 from hsi.vision.dataset import DatasetError, Sample, list_samples, none_silhouette
-from hsi.vision.filter import Detection, GestureFilter
+from hsi.vision.filter import ABSTAIN_REASONS, Detection, GestureFilter
 from hsi.vision.preprocess import BackgroundSubtractor, silhouette
 from hsi.vision.render import Hand, morph
 
@@ -261,7 +261,7 @@ class VisionEyes:
             self.log.shown.append(shown or "")
             self.log.predicted.append(p.gesture)
             self.log.confidence.append(p.confidence)
-        d = self.filter.update(p.gesture, p.confidence, t)
+        d = self.filter.update(p.gesture, p.confidence, t, abstain=p.reason in ABSTAIN_REASONS)
         return [d] if d is not None else []
 
 

@@ -10,6 +10,13 @@ changes it only on enough evidence, with hysteresis: the held label is sticky.
 | gesture H | gesture G | G in `switch_votes` of the last `switch_window` (5 of 6), mean confidence >= 0.6 | G |
 | gesture H | None | None in `release_votes` of the last `release_window` (5 of 6) | none |
 
+A frame the classifier *abstains* on (a hand is there but the model is unsure: `uncertain`,
+`ambiguous`, `two_blobs`) votes for nothing: it neither supports a gesture nor lets a held one
+go. Only frames that positively show no command (no hand in view, or the model's own `None`: a
+hand doing something outside our vocabulary) release a held gesture. Otherwise a held `C` whose
+frames turn unsure for a moment would be let go and entered again: a second `C`, a second
+cohesion step, that nobody showed.
+
 So a gesture held for minutes gives one event, `Fist, C, Fist, C` gives four, `Fist, (hand
 away), Fist` gives two; a held gesture whose frames flicker to another label (or to None) for up
 to 4 frames in a row, or now and then, gives nothing; the frames of a transition, which rarely
@@ -27,6 +34,12 @@ from collections import Counter, deque
 from typing import NamedTuple
 
 from hsi.vision.config import FilterConfig
+
+
+ABSTAIN = "?"  # a frame's vote when the classifier abstained: for nothing
+
+# the reject rule's reasons (`hsi.vision.classifier`) that mean "a hand, but unsure", not "no command"
+ABSTAIN_REASONS = frozenset({"uncertain", "ambiguous", "two_blobs"})
 
 
 class Detection(NamedTuple):
@@ -56,11 +69,12 @@ class GestureFilter:
         confs = [c for lab, c in recent if lab == label]
         return len(confs), (sum(confs) / len(confs) if confs else 0.0)
 
-    def update(self, label: str, confidence: float, t: float) -> Detection | None:
-        """One frame's prediction at time `t` (s). Returns the event this frame triggers, if any."""
-        self._frames.append((label, float(confidence)))
+    def update(self, label: str, confidence: float, t: float, abstain: bool = False) -> Detection | None:
+        """One frame's prediction at time `t` (s); `abstain`: the classifier was unsure (the label is
+        then "None" but votes for nothing). Returns the event this frame triggers, if any."""
+        self._frames.append((ABSTAIN if abstain else label, float(confidence)))
         cfg = self.cfg
-        if label == self.held:
+        if abstain or label == self.held:
             return None
         if label == "None":  # only a held gesture can be let go
             if self._support("None", cfg.release_window)[0] >= cfg.release_votes:
@@ -79,7 +93,7 @@ class GestureFilter:
         held one with most votes, its votes, the votes it needs, in a window of how many frames)."""
         cfg = self.cfg
         window, needed = (cfg.window, cfg.min_votes) if self.held == "None" else (cfg.switch_window, cfg.switch_votes)
-        counts = Counter(lab for lab, _ in list(self._frames)[-window:] if lab not in (self.held, "None"))
+        counts = Counter(lab for lab, _ in list(self._frames)[-window:] if lab not in (self.held, "None", ABSTAIN))
         if not counts:
             return "None", 0, needed, window
         label, votes = counts.most_common(1)[0]

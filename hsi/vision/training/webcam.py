@@ -139,19 +139,21 @@ def mp4_round_trip(frames: list[np.ndarray], fps: float = FPS) -> list[np.ndarra
         return read_video(write_mp4(frames, Path(d) / "v.mp4", fps))
 
 
-def predictions(classifier, frames: list[np.ndarray]) -> list[tuple[str, float]]:
-    """(gesture after the reject rule, confidence) of every frame, batched."""
-    return [(p.gesture, p.confidence) for i in range(0, len(frames), 64)
+def predictions(classifier, frames: list[np.ndarray]) -> list[tuple[str, float, bool]]:
+    """(gesture after the reject rule, confidence, abstained) of every frame, batched."""
+    from hsi.vision.filter import ABSTAIN_REASONS
+
+    return [(p.gesture, p.confidence, p.reason in ABSTAIN_REASONS) for i in range(0, len(frames), 64)
             for p in classifier.predict_batch(frames[i : i + 64])]
 
 
-def filtered(preds: list[tuple[str, float]], fps: float = FPS, filter_cfg=None) -> list:
+def filtered(preds: list[tuple[str, float, bool]], fps: float = FPS, filter_cfg=None) -> list:
     """The events the temporal filter emits on per-frame predictions (frame i at i / fps)."""
     from hsi.vision.config import FilterConfig
     from hsi.vision.filter import GestureFilter
 
     f = GestureFilter(filter_cfg or FilterConfig())
-    return [d for i, (g, c) in enumerate(preds) if (d := f.update(g, c, i / fps)) is not None]
+    return [d for i, (g, c, a) in enumerate(preds) if (d := f.update(g, c, i / fps, abstain=a)) is not None]
 
 
 def events_of(classifier, frames: list[np.ndarray], fps: float = FPS, filter_cfg=None):
@@ -201,7 +203,7 @@ def chain_scripts(classes: list[str], rng: np.random.Generator, n: int = 3, leng
 
 
 def person_videos(classifier, person: PersonSet, *, seed: int = 0, codec: bool = True, chains: int = 3,
-                  which: str = "test", **placement_kw) -> list[tuple[Script, list[tuple[str, float]]]]:
+                  which: str = "test", **placement_kw) -> list[tuple[Script, list[tuple[str, float, bool]]]]:
     """Every ordered pair of the person's classes and `chains` longer chains, as webcam videos of
     their `which` frames: each script with the classifier's per-frame predictions on its video."""
     rng = np.random.default_rng(seed)
