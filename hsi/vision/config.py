@@ -116,7 +116,7 @@ class TrainConfig(_Frozen):
         5000, ge=1, description="training samples drawn per epoch (real, rendered and None together); "
         "None = one pass over the paper's 8-fold augmented training set"
     )
-    rendered_fraction: float = Field(0.15, ge=0, lt=1, description="share of rendered silhouettes per epoch")
+    rendered_fraction: float = Field(0.25, ge=0, lt=1, description="share of rendered silhouettes per epoch")
     unknown_fraction: float = Field(0.15, ge=0, lt=1, description="share of real hands showing a gesture outside "
                                     "our vocabulary (the `None` folders of other-hands), target None, per epoch")
     people: tuple[str, ...] = Field(("kojak", "emojinator", "stes"), description="real hand sets trained on "

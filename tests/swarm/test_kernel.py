@@ -190,14 +190,25 @@ def test_a_drive_to_the_goal_gives_the_same_commands_all_the_way(predict):
 
 
 def test_hypot_exact_is_math_hypot_where_it_matters():
+    """Where numpy's hypot and math.hypot differ (by an ulp), a bound lying on the exact value
+    is compared as math.hypot would: the entry is recomputed. Far from the bound numpy's value
+    is kept (only entries near it cost a Python call)."""
     import math
 
     rng = np.random.default_rng(0)
-    dx, dy = rng.normal(size=100_000), rng.normal(size=100_000)
+    dx, dy = rng.normal(size=200_000), rng.normal(size=200_000)
     exact = np.array([math.hypot(a, b) for a, b in zip(dx, dy)])
-    got = hypot_exact(dx, dy, exact)  # every entry is "near" its own value: all recomputed
-    assert (got == exact).all()
-    assert np.abs(hypot_exact(dx, dy, 0.05) - exact).max() <= 1e-15 * exact.max()
+    fast = np.hypot(dx, dy)
+    differ = np.flatnonzero(fast != exact)
+    assert differ.size > 0  # else this machine's numpy cannot show the ulp this guards against
+    d, e = dx[differ], dy[differ]
+    bound = exact[differ]  # a comparison bound exactly on the true distance
+    got = hypot_exact(d, e, bound)
+    assert (got == bound).all()  # bit for bit math.hypot where it lies within 1e-9 of the bound
+    assert ((got <= bound) == np.array([math.hypot(a, b) <= c for a, b, c in zip(d, e, bound)])).all()
+    assert not ((fast[differ] <= bound) == (got <= bound)).all()  # numpy alone decides some of them otherwise
+    far = hypot_exact(d, e, bound + 1.0)
+    assert (far == fast[differ]).all()  # away from the bound: numpy's value, not recomputed
 
 
 def test_by_occurrence_keeps_each_robots_order():
