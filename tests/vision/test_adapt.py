@@ -72,6 +72,7 @@ def test_the_adapted_file_works_with_weights_and_hsi_weights(adapted, user_folde
     assert r.exit_code == 0 and json.loads(r.stdout) == got, r.output
 
 
+@pytest.mark.slow  # a whole adaptation (about 40 s)
 def test_adapt_teaches_a_new_person_without_forgetting(tmp_path, data_dir):
     """The real thing: a base model that never saw the stes person (trained on kojak alone), the
     first 40 frames of each of their gestures plus 40 of their unknown gestures (None), through
