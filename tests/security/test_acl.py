@@ -32,8 +32,9 @@ def test_every_member_of_the_key_space_is_in_the_table():
     spy = Spy()
     for role in ROLES:
         needs(role, spy)
-    # every member builds a key, but the prefix and the parsers (robot_of, robot_of_token...)
-    members = {n for n in dir(Keys) if not n.startswith(("_", "robot_of")) and n != "prefix"}
+    # every member builds a key, but the prefix, the parsers (robot_of, robot_of_token...) and the
+    # table of which message kind a key carries (kind, kinds)
+    members = {n for n in dir(Keys) if not n.startswith(("_", "robot_of")) and n not in ("prefix", "kind", "kinds")}
     assert members - NOT_SECURE <= spy.used, f"not in the secure profile: {sorted(members - NOT_SECURE - spy.used)}"
     assert not NOT_SECURE & spy.used  # and those left out on purpose are given to nobody
 
