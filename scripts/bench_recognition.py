@@ -223,6 +223,46 @@ def section_speed(clf: GestureClassifier, sets: list[PersonSet]) -> dict:
     return r
 
 
+def markdown(r: dict) -> str:
+    """The README's tables from a result (``--markdown FILE.json`` prints them)."""
+    out = []
+    if "frames" in r:
+        out += ["| per frame, held-out (%) | hand frames | right | abstained | wrong | unknown gestures commanded | right per class |",
+                "|---|---|---|---|---|---|---|"]
+        for name, res in r["frames"].items():
+            for how, x in res.items():
+                per = ", ".join(f"{g} {_pct(v)}" for g, v in x["per_class_right"].items())
+                out.append(f"| {name}, {how} | {x['hand_frames']} | {_pct(x['right'])} | {_pct(x['abstained'])} | "
+                           f"{_pct(x['wrong'])} | {_pct(x['unknown_wrong'])} ({x['unknown_frames']}) | {per} |")
+        out.append("")
+    if "framing" in r:
+        names = list(next(iter(r["framing"].values())))
+        out += ["| framing: right / wrong per frame (%) | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|"]
+        for f, res in r["framing"].items():
+            out.append(f"| {f} | " + " | ".join(f"{_pct(res[n]['right'])} / {_pct(res[n]['wrong'])}" for n in names) + " |")
+        out.append("")
+    if "video" in r:
+        out += ["| webcam videos (mp4) | videos | gestures shown | unknown-gesture holds | missed | wrong | extra | latency median / max |",
+                "|---|---|---|---|---|---|---|---|"]
+        for name, x in r["video"].items():
+            out.append(f"| {name} | {x['videos']} | {x['gestures']} | {x['unknown_segments']} | {x['missed']} | {x['wrong']} | "
+                       f"{x['extra']} | {x['latency_median_ms']:.0f} / {x['latency_max_ms']:.0f} ms |")
+        out.append("")
+    if "adapt" in r:
+        out += ["| `hsi adapt`, 40 frames per gesture + 40 None | base | seconds | their held-out frames right | "
+                "their unknown gestures commanded | kojak's test blocks right |", "|---|---|---|---|---|---|"]
+        for name, x in r["adapt"].items():
+            b, a, kb, ka = x["person_before"], x["person_after"], x["kojak_before"], x["kojak_after"]
+            out.append(f"| {name} | {Path(x['base']).name} | {x['seconds']:.0f} | {_pct(b['right'])} → {_pct(a['right'])} | "
+                       f"{_pct(b['unknown_wrong'])} → {_pct(a['unknown_wrong'])} | {_pct(kb['right'])} → {_pct(ka['right'])} |")
+        out.append("")
+    if "speed" in r:
+        x = r["speed"]
+        out += [f"Speed, one thread, 640×480: preprocessing {x['preprocess_ms']:.2f} ms, whole `predict` "
+                f"{x['predict_ms']:.2f} ms; weights {x['weights_bytes'] / 1024:.0f} KiB.", ""]
+    return "\n".join(out)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--weights", type=Path, default=None, help="weights to judge (default: the shipped ones)")
@@ -232,7 +272,12 @@ def main(argv=None) -> int:
                     help="base weights for adapting to NAME (a model trained without NAME)")
     ap.add_argument("--quick", action="store_true", help="fewer frames and chains (a smoke run)")
     ap.add_argument("--filter-sweep", action="store_true", help="video: also judge other temporal filters")
+    ap.add_argument("--markdown", type=Path, default=None, metavar="FILE.json",
+                    help="print the README's tables from an earlier result and exit")
     a = ap.parse_args(argv)
+    if a.markdown is not None:
+        print(markdown(json.loads(a.markdown.read_text())))
+        return 0
     torch.set_num_threads(1)
     clf = GestureClassifier.load(a.weights, threads=1)
     sets = available_sets()

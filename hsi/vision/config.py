@@ -203,17 +203,21 @@ class RejectConfig(_Frozen):
 
 class FilterConfig(_Frozen):
     """Temporal filter over per-frame predictions (replaces the paper's 0.5 s throttle), with
-    hysteresis: leaving a held gesture takes more evidence than entering one from no hand."""
+    hysteresis: leaving a held gesture takes more evidence than entering one from no hand.
+    Entering with 3 of 5 and letting go with 7 of 8 were chosen on webcam videos of three people
+    (`scripts/bench_recognition.py --filter-sweep`): against 4 of 5 and 5 of 6, half the missed
+    gestures of the rotated `stes` hand, a third less latency, no wrong event on any set, and
+    still no false or missed event on the transition and flicker benches of `bench_vision.py`."""
 
     window: int = Field(5, ge=1, description="frames in the sliding window to enter a gesture from no hand "
                         "(5 frames = 167 ms at 30 fps)")
-    min_votes: int = Field(4, ge=1, description="frames of `window` that must name the gesture")
+    min_votes: int = Field(3, ge=1, description="frames of `window` that must name the gesture")
     min_confidence: float = Field(0.5, ge=0, le=1, description="mean confidence (0..1) of those votes")
     switch_window: int = Field(6, ge=1, description="frames in the window to leave a held gesture for another")
     switch_votes: int = Field(5, ge=1, description="frames of `switch_window` that must name the new gesture")
     switch_confidence: float = Field(0.6, ge=0, le=1, description="mean confidence (0..1) of those votes")
-    release_window: int = Field(6, ge=1, description="frames in the window to let a held gesture go (no hand)")
-    release_votes: int = Field(5, ge=1, description="frames of `release_window` that must be None")
+    release_window: int = Field(8, ge=1, description="frames in the window to let a held gesture go (no hand)")
+    release_votes: int = Field(7, ge=1, description="frames of `release_window` that must be None")
 
 
 class RenderConfig(_Frozen):

@@ -6,9 +6,9 @@ changes it only on enough evidence, with hysteresis: the held label is sticky.
 
 | held | to | evidence needed (`FilterConfig` defaults) | event |
 |---|---|---|---|
-| None | gesture G | G in `min_votes` of the last `window` frames (4 of 5), mean confidence >= 0.5 | G |
+| None | gesture G | G in `min_votes` of the last `window` frames (3 of 5), mean confidence >= 0.5 | G |
 | gesture H | gesture G | G in `switch_votes` of the last `switch_window` (5 of 6), mean confidence >= 0.6 | G |
-| gesture H | None | None in `release_votes` of the last `release_window` (5 of 6) | none |
+| gesture H | None | None in `release_votes` of the last `release_window` (7 of 8) | none |
 
 A frame the classifier *abstains* on (a hand is there but the model is unsure: `uncertain`,
 `ambiguous`, `two_blobs`) votes for nothing: it neither supports a gesture nor lets a held one
@@ -18,14 +18,15 @@ frames turn unsure for a moment would be let go and entered again: a second `C`,
 cohesion step, that nobody showed.
 
 So a gesture held for minutes gives one event, `Fist, C, Fist, C` gives four, `Fist, (hand
-away), Fist` gives two; a held gesture whose frames flicker to another label (or to None) for up
-to 4 frames in a row, or now and then, gives nothing; the frames of a transition, which rarely
-agree with each other or with confidence, give nothing. A rejected frame (`Prediction.gesture`
-"None") votes None.
+away), Fist` gives two; a held gesture whose frames flicker to another label for up to 4 frames
+in a row (to None for up to 6), or now and then, gives nothing; the frames of a transition,
+which rarely agree with each other or with confidence, give nothing. A frame the reject rule
+turned to "None" because no hand is there, or because the model says None, votes None.
 
 Latency from the first frame the classifier reads correctly: `min_votes - 1` frame periods when
-the hand comes into view (100 ms at 30 frames/s), `switch_votes - 1` when it changes gesture
-(133 ms). Chosen on the scripted bench of `hsi.vision.training.bench`, flicker cases included.
+the hand comes into view (67 ms at 30 frames/s), `switch_votes - 1` when it changes gesture
+(133 ms). Chosen on webcam videos of three people's held-out frames and the scripted bench of
+`hsi.vision.training.bench`, flicker cases included (`FilterConfig`).
 """
 
 from __future__ import annotations
