@@ -119,12 +119,12 @@ def section_framing(clf: GestureClassifier, sets: list[PersonSet], n: int) -> di
     return out
 
 
-FILTERS = {  # --filter-sweep: the shipped filter against looser and stricter ones, on the same predictions
-    "shipped": FilterConfig(),
-    "enter 3 of 5": FilterConfig(min_votes=3),
-    "release 7 of 8": FilterConfig(release_window=8, release_votes=7),
-    "switch 4 of 6": FilterConfig(switch_votes=4),
-    "enter 3/5, release 7/8": FilterConfig(min_votes=3, release_window=8, release_votes=7),
+FILTERS = {  # --filter-sweep: the shipped filter against others, on the same predictions
+    "shipped: enter 3/5, switch 5/6, let go 7/8": FilterConfig(),
+    "before issue 16: enter 4/5, let go 5/6": FilterConfig(min_votes=4, release_window=6, release_votes=5),
+    "enter 4 of 5": FilterConfig(min_votes=4),
+    "let go 5 of 6": FilterConfig(release_window=6, release_votes=5),
+    "switch 4 of 6 (a 4-frame flicker switches)": FilterConfig(switch_votes=4),
     "enter 5 of 6": FilterConfig(window=6, min_votes=5),
 }
 

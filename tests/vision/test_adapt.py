@@ -36,7 +36,7 @@ def adapted(user_folder, tmp_path_factory):
     return out, json.loads(r.stdout.strip().splitlines()[-1])
 
 
-def test_adapt_writes_weights_and_a_manifest(adapted):
+def test_adapt_writes_weights_and_a_manifest(adapted, user_folder):
     out, summary = adapted
     assert out.is_file() and summary["weights"] == str(out)
     m = json.loads(out.with_suffix(".json").read_text())
@@ -45,7 +45,15 @@ def test_adapt_writes_weights_and_a_manifest(adapted):
     assert m["base_weights"]["sha256"] and m["weights"]["sha256"] != m["base_weights"]["sha256"]
     for when in ("before", "after"):
         assert m["held_out_user_frames"][when]["n"] == 6
-        assert 0 <= m["held_out_user_frames"][when]["accuracy"] <= 1
+    # the manifest tells the truth: its figures are those of the weights it names on the held-out
+    # frames (the last quarter of each class: frames 6 and 7)
+    from hsi.vision import GestureClassifier
+
+    held = [(g, read_image(p)) for g in ("Fist", "Palm", "Peace") for p in sorted((user_folder / g).iterdir())[6:]]
+    for when, w in (("before", None), ("after", out)):
+        clf = GestureClassifier.load(w)
+        acc = float(np.mean([clf.predict(f).raw == g for g, f in held]))
+        assert m["held_out_user_frames"][when]["accuracy"] == pytest.approx(acc), when
     assert m["subject_test_blocks"]["before"]["n"] > 200  # the dataset is on this machine: its test blocks
     assert "training blocks" in m["replay"]
 
