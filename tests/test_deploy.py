@@ -5,7 +5,6 @@ import contextlib
 import json
 import signal
 import subprocess
-import time
 
 import pytest
 
@@ -51,14 +50,9 @@ def robot_states(endpoint: str):
     from hsi.transport.zenoh_bus import zenoh_config
 
     states: list[RobotState] = []
-    deadline = time.monotonic() + 15  # the hub is a process just started: it listens once it has imported
-    while True:
-        try:
-            session = zenoh.open(zenoh_config("client", connect=[endpoint]))
-            break
-        except zenoh.ZError:
-            assert time.monotonic() < deadline, f"no hub on {endpoint}"
-            time.sleep(0.2)
+    # the hub is a process just started: it listens once it has imported
+    wait_for(lambda: listening(endpoint), 15, f"a hub listening on {endpoint}")
+    session = zenoh.open(zenoh_config("client", connect=[endpoint]))
     try:
         session.declare_subscriber("hsi/robot/*/state", lambda s: states.append(RobotState.model_validate_json(s.payload.to_bytes())))
         yield states

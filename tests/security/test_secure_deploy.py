@@ -13,6 +13,7 @@ from hsi.security.tls import client_config
 from hsi.transport.keys import Keys
 from hsi.transport.zenoh_bus import ZenohBus, free_port
 from tests.processes import hsi, hsi_processes, status_when
+from tests.waiting import until
 
 pytestmark = pytest.mark.slow  # separate processes, whole runs: `pytest -m "not slow"` leaves them out
 
@@ -68,13 +69,14 @@ async def test_status_shows_what_the_hub_denied_by_role(keys, processes):
     hub = processes("hub", "--listen", endpoint, "--secure", str(tb))
     assert hub.stdout.readline().startswith("hub: listening")
     robot1 = console = None
-    for _ in range(50):
+
+    def connected():
         try:
-            robot1 = ZenohBus(client_config(tb, "robot-1", [endpoint]))
-            break
-        except ConnectionError:
-            await asyncio.sleep(0.2)
-    assert robot1 is not None
+            return ZenohBus(client_config(tb, "robot-1", [endpoint]))
+        except ConnectionError:  # its TLS listener is not accepting yet
+            return None
+
+    robot1 = await until(connected, 10, f"the secure hub on {endpoint} to accept robot-1", poll_s=0.05)
     console = ZenohBus(client_config(tb, "console", [endpoint]))  # a subscriber robot-1 may know of
     heard = console.subscribe({"hsi/**": lambda key, payload: payload})
     try:
