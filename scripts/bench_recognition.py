@@ -155,7 +155,7 @@ def section_video(clf: GestureClassifier, sets: list[PersonSet], chains: int, sw
     return out
 
 
-def section_adapt(weights: Path | None, sets: list[PersonSet], bases: dict[str, Path], per_class: int) -> dict:
+def section_adapt(sets: list[PersonSet], bases: dict[str, Path], per_class: int) -> dict:
     from hsi.vision.training.adapt import AdaptConfig, UserFrames, adapt
 
     out, rows = {}, []
@@ -293,7 +293,7 @@ def main(argv=None) -> int:
         elif name == "video":
             result["video"] = section_video(clf, sets, 1 if a.quick else 3, a.filter_sweep)
         elif name == "adapt":
-            result["adapt"] = section_adapt(a.weights, sets, bases, 40)
+            result["adapt"] = section_adapt(sets, bases, 40)
         elif name == "speed":
             result["speed"] = section_speed(clf, sets)
         else:

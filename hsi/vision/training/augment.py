@@ -31,7 +31,7 @@ import cv2
 import numpy as np
 
 from hsi.vision.config import AugmentConfig
-from hsi.vision.training.framing import place, random_placement
+from hsi.vision.training.framing import binary, place, random_placement  # noqa: F401 (binary: used here, re-exported)
 from hsi.vision.shapes import affine, ragged, smooth_noise, thicken
 
 
@@ -49,10 +49,6 @@ def paper_variants(sil: np.ndarray) -> list[np.ndarray]:
 def dihedral(sil: np.ndarray, index: int) -> np.ndarray:
     """`index` 0 = the original, 1..7 = `paper_variants(sil)[index - 1]`."""
     return sil if index == 0 else paper_variants(sil)[index - 1]
-
-
-def binary(img: np.ndarray) -> np.ndarray:
-    return np.where(img > 127, 255, 0).astype(np.uint8)
 
 
 def wrist_cut(sil: np.ndarray, fraction: float) -> np.ndarray:

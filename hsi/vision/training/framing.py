@@ -29,6 +29,7 @@ class Placement:
 
 
 def binary(img: np.ndarray) -> np.ndarray:
+    """A grey or BGR mask -> (H, W) uint8 in {0, 255} (threshold at the middle grey)."""
     grey = img if img.ndim == 2 else cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
     return np.where(grey > 127, 255, 0).astype(np.uint8)
 

@@ -33,6 +33,7 @@ from hsi import GESTURES
 from hsi.vision.dataset import Sample
 from hsi.sources import read_image
 from hsi.vision.shapes import ragged, smooth_noise
+from hsi.vision.training.framing import binary
 
 Frame = np.ndarray
 
@@ -47,9 +48,8 @@ class Suite:
 
 
 def raw_mask(frame: Frame) -> np.ndarray:
-    """A dataset frame (near-binary JPEG) -> (H, W) uint8 in {0, 255}."""
-    grey = frame if frame.ndim == 2 else cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
-    return np.where(grey > 127, 255, 0).astype(np.uint8)
+    """A dataset frame (near-binary JPEG, grey or BGR) -> (H, W) uint8 in {0, 255}."""
+    return binary(frame)
 
 
 def _fg_box(mask: np.ndarray) -> tuple[int, int, int, int] | None:

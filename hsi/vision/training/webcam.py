@@ -3,7 +3,7 @@
     frame = place(mask, Placement(...))          # one silhouette in a 640x480 camera frame
     video = make_video(person, script, rng)      # a script of (gesture, seconds) as frames
     frames = mp4_round_trip(video.frames)        # through the mp4 codec and back
-    events = events_of(classifier, frames)       # what the live pipeline emits
+    events = filtered(predictions(classifier, frames))   # what the live pipeline emits
     bench_person(classifier, person)             # every ordered pair and chains: missed, wrong, extra, latency
 
 A placement puts a dataset mask (any pipeline's: its arm leaves through the edge it touches
@@ -154,11 +154,6 @@ def filtered(preds: list[tuple[str, float, bool]], fps: float = FPS, filter_cfg=
 
     f = GestureFilter(filter_cfg or FilterConfig())
     return [d for i, (g, c, a) in enumerate(preds) if (d := f.update(g, c, i / fps, abstain=a)) is not None]
-
-
-def events_of(classifier, frames: list[np.ndarray], fps: float = FPS, filter_cfg=None):
-    """The events the live pipeline (classifier, temporal filter) emits on `frames`."""
-    return filtered(predictions(classifier, frames), fps, filter_cfg)
 
 
 def pair_scripts(classes: list[str], rng: np.random.Generator) -> list[Script]:
