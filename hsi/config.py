@@ -29,6 +29,38 @@ class Frozen(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
 
+class LidarConfig(Frozen):
+    """Each robot's laser scanner, the TurtleBot3 Burger's LDS-01 by default: ``beams`` bearings,
+    ``angle_increment`` apart counter-clockwise from ``angle_min`` (0 = the robot's heading),
+    a range between ``range_min`` and ``range_max`` or no return (0.0, as the LDS-01's ROS driver
+    publishes), one revolution every ``1 / rate_hz`` s. Simulated ranges carry seeded Gaussian
+    noise of ``noise_m`` up to ``noise_knee_m`` and ``noise_fraction`` of the range beyond."""
+
+    beams: int = Field(360, ge=8, le=4096)
+    angle_min: float = Field(0.0, description="rad, the first beam's bearing from the heading")
+    angle_increment: float = Field(2 * math.pi / 360, gt=0, description="rad between two beams")
+    range_min: float = Field(0.12, gt=0, description="m, nearer than this: no return (the blind zone)")
+    range_max: float = Field(3.5, gt=0, description="m, farther than this: no return")
+    rate_hz: float = Field(5.0, gt=0, description="Hz, revolutions per second")
+    noise_m: float = Field(0.01, ge=0, description="m, range noise (std) up to noise_knee_m")
+    noise_knee_m: float = Field(0.5, gt=0, description="m")
+    noise_fraction: float = Field(0.02, ge=0, description="range noise (std) beyond the knee, as a fraction of the range")
+
+    @model_validator(mode="after")
+    def _ranges(self) -> "LidarConfig":
+        if not self.range_min < self.range_max:
+            raise ValueError(f"range_min {self.range_min} m must be below range_max {self.range_max} m")
+        return self
+
+
+class SafetyConfig(Frozen):
+    """The safety filter between each robot's controller and its wheels (`hsi.swarm.safety`)."""
+
+    distance: float = Field(0.04, ge=0, description="m, the filter keeps this much free space around the robot's body")
+    gamma_max: float = Field(2.0, gt=0, description="1/s, the barrier's fastest decay rate (lowered with latency: gamma <= 1 / (e * tau))")
+    stale_scan_s: float = Field(1.0, gt=0, description="s, the robot holds still when its latest scan is older than this (or there is none)")
+
+
 class RobotConfig(Frozen):
     """A robot profile: body, actuator limits and the waypoint controller's parameters."""
 
@@ -45,6 +77,8 @@ class RobotConfig(Frozen):
     waypoints: int = Field(10, ge=1, description="M: waypoints between the robot and the goal line")
     arm_timeout_s: float = Field(5.0, gt=0, description="s, an armed Fist without C or L expires after this")
     stale_odom_s: float = Field(1.0, gt=0, description="s, the robot holds still when odometry is older than this")
+    lidar: LidarConfig = LidarConfig()
+    safety: SafetyConfig = SafetyConfig()
 
     @model_validator(mode="after")
     def _v0_within_limits(self) -> "RobotConfig":

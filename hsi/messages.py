@@ -7,9 +7,11 @@ Key space (the prefix is configurable, default ``hsi``; robot ids are 0..N-1):
 | ``hsi/gesture``           | GestureEvent | one per debounced gesture              |
 | ``hsi/robot/<id>/odom``   | Odom         | the world's odometry rate (10 Hz)      |
 | ``hsi/robot/<id>/cmd_vel``| CmdVel       | one per Odom received                  |
+| ``hsi/robot/<id>/scan``   | Scan         | the laser scanner's rate (5 Hz)        |
 | ``hsi/robot/<id>/state``  | RobotState   | on every change of mode or cohesion    |
 | ``hsi/swarm/odom``        | OdomBatch    | the odometry rate, instead of per-robot Odom (``--agents vector`` only) |
 | ``hsi/swarm/cmd_vel``     | CmdVelBatch  | one per OdomBatch (``--agents vector`` only) |
+| ``hsi/swarm/scan``        | ScanBatch    | the scanner's rate, instead of per-robot Scan (``--agents vector`` only) |
 | ``hsi/gesture/log``       | (queryable)  | the operator's events so far, a JSON list of GestureEvent |
 | ``hsi/alive/<role>[/<id>]``| (liveliness)| one token per running process: world, operator, console, robot/<id> |
 | ``hsi/world/status``      | WorldStatus  | per odometry tick, and once at the end |
@@ -30,9 +32,11 @@ can reach) is not the message's business: see `hsi.swarm.plausible`.
 
 from __future__ import annotations
 
+import math
 from enum import Enum
 from typing import Annotated, Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from hsi import GESTURES
@@ -121,6 +125,78 @@ class CmdVelBatch(_Batch):
     stamp: list[float] = Field(max_length=MAX_BATCH, description="s, per entry: the stamp of the odometry it answers")
     v: list[float] = Field(max_length=MAX_BATCH, description="m/s")
     omega: list[float] = Field(max_length=MAX_BATCH, description="rad/s")
+
+
+SCAN_BEAMS_MAX = 4096
+
+
+def _ranges_ok(ranges: bytes, beams: int | None = None) -> np.ndarray:
+    """The float32 ranges of a scan's bytes, checked: finite and >= 0 (0.0: no return)."""
+    if len(ranges) % 4:
+        raise ValueError(f"ranges must be float32 values (4 bytes each), got {len(ranges)} bytes")
+    a = np.frombuffer(ranges, dtype="<f4")
+    if beams is not None and len(a) % beams:
+        raise ValueError(f"ranges must hold a multiple of {beams} values, got {len(a)}")
+    if not np.isfinite(a).all() or (a < 0).any():
+        raise ValueError("every range must be finite and >= 0 (0.0 means no return)")
+    return a
+
+
+class Scan(Message):
+    """One revolution of a robot's laser scanner in the robot's frame (sensor_msgs/LaserScan's
+    fields that matter here): beam ``k`` looks ``angle_min + k * angle_increment`` rad
+    counter-clockwise from the heading and reads ``ranges[k]`` m, or 0.0 for no return (nothing
+    between ``range_min`` and ``range_max``, as the LDS-01's ROS driver publishes). ``ranges`` are
+    little-endian float32 (base64 in JSON)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, ser_json_bytes="base64", val_json_bytes="base64")
+
+    robot: int = Field(ge=0, le=MAX_ROBOT_ID)
+    stamp: float = Field(description="s, when the revolution was taken")
+    angle_min: float = Field(0.0, ge=-2 * math.pi, le=2 * math.pi, description="rad")
+    angle_increment: float = Field(2 * math.pi / 360, gt=0, le=2 * math.pi, description="rad")
+    range_min: float = Field(0.12, ge=0, le=1000.0, description="m")
+    range_max: float = Field(3.5, gt=0, le=1000.0, description="m")
+    ranges: bytes = Field(max_length=4 * SCAN_BEAMS_MAX, description="float32 m per beam, 0.0 = no return")
+
+    @model_validator(mode="after")
+    def _check(self):
+        _ranges_ok(self.ranges)
+        if not len(self.ranges):
+            raise ValueError("a scan needs at least one beam")
+        return self
+
+    @property
+    def array(self) -> np.ndarray:
+        """The ranges as a read-only float32 array."""
+        return np.frombuffer(self.ranges, dtype="<f4")
+
+
+class ScanBatch(Message):
+    """`Scan` of many robots taken at one tick, every one with the same beams: ``ranges`` holds
+    ``len(robot) * beams`` float32 values, robot by robot (the vectorised kernel's wire)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, ser_json_bytes="base64", val_json_bytes="base64")
+
+    robot: list[RobotId] = Field(max_length=MAX_BATCH)
+    stamp: float
+    beams: int = Field(ge=1, le=SCAN_BEAMS_MAX)
+    angle_min: float = Field(0.0, ge=-2 * math.pi, le=2 * math.pi)
+    angle_increment: float = Field(2 * math.pi / 360, gt=0, le=2 * math.pi)
+    range_min: float = Field(0.12, ge=0, le=1000.0)
+    range_max: float = Field(3.5, gt=0, le=1000.0)
+    ranges: bytes = Field(max_length=4 * SCAN_BEAMS_MAX * MAX_BATCH)
+
+    @model_validator(mode="after")
+    def _check(self):
+        if len(_ranges_ok(self.ranges, self.beams)) != len(self.robot) * self.beams:
+            raise ValueError(f"ranges must hold {self.beams} values for each of the {len(self.robot)} robots")
+        return self
+
+    @property
+    def array(self) -> np.ndarray:
+        """``(robots, beams)`` float32, read-only."""
+        return np.frombuffer(self.ranges, dtype="<f4").reshape(len(self.robot), self.beams)
 
 
 class Mode(str, Enum):

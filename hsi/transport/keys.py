@@ -12,9 +12,11 @@ the console and the replay all read.
 | `frame`         | ``hsi/operator/frame``       | JPEG bytes     |
 | `odom_batch`    | ``hsi/swarm/odom``           | `OdomBatch`    |
 | `cmd_vel_batch` | ``hsi/swarm/cmd_vel``        | `CmdVelBatch`  |
+| `scan_batch`    | ``hsi/swarm/scan``           | `ScanBatch`    |
 | `odom`          | ``hsi/robot/<id>/odom``      | `Odom`         |
 | `cmd_vel`       | ``hsi/robot/<id>/cmd_vel``   | `CmdVel`       |
 | `state`         | ``hsi/robot/<id>/state``     | `RobotState`   |
+| `scan`          | ``hsi/robot/<id>/scan``      | `Scan`         |
 | `presence`      | ``hsi/alive/**``             | `Presence` (liveliness, seen by `Bus.watch_presence`) |
 """
 
@@ -23,7 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cached_property
 
-from hsi.messages import CmdVel, CmdVelBatch, EyesView, GestureEvent, Message, Odom, OdomBatch, RobotState, WorldStatus
+from hsi.messages import CmdVel, CmdVelBatch, EyesView, GestureEvent, Message, Odom, OdomBatch, RobotState, Scan, ScanBatch, WorldStatus
 from hsi.transport.base import Presence
 
 
@@ -41,7 +43,7 @@ class Kind:
         return "/robot/*/" in self.expr
 
 
-ROBOT_KINDS = {"odom": Odom, "cmd_vel": CmdVel, "state": RobotState}
+ROBOT_KINDS = {"odom": Odom, "cmd_vel": CmdVel, "state": RobotState, "scan": Scan}
 
 
 @dataclass(frozen=True)
@@ -95,6 +97,11 @@ class Keys:
         """`CmdVelBatch`: the vectorised agent kernel's commands for every robot it runs."""
         return f"{self.prefix}/swarm/cmd_vel"
 
+    @property
+    def scan_batch(self) -> str:
+        """`ScanBatch`: every robot's laser scan at one tick (the vectorised agent kernel's wire)."""
+        return f"{self.prefix}/swarm/scan"
+
     def alive(self, role: str, robot: int | str | None = None) -> str:
         return f"{self.prefix}/alive/{role}" + ("" if robot is None else f"/{robot}")
 
@@ -107,6 +114,9 @@ class Keys:
     def state(self, robot: int | str) -> str:
         return f"{self.prefix}/robot/{robot}/state"
 
+    def scan(self, robot: int | str) -> str:
+        return f"{self.prefix}/robot/{robot}/scan"
+
     def kinds(self) -> dict[str, Kind]:
         """Every kind of message on the key space, by name (the table in this module's docstring)."""
         return self._kinds
@@ -116,7 +126,8 @@ class Keys:
         fixed = [("gesture", self.gesture, GestureEvent), ("estop", self.estop, GestureEvent),
                  ("world_status", self.world_status, WorldStatus), ("map", self.world_config, None),
                  ("eyes", self.operator_eyes, EyesView), ("frame", self.operator_frame, None),
-                 ("odom_batch", self.odom_batch, OdomBatch), ("cmd_vel_batch", self.cmd_vel_batch, CmdVelBatch)]
+                 ("odom_batch", self.odom_batch, OdomBatch), ("cmd_vel_batch", self.cmd_vel_batch, CmdVelBatch),
+                 ("scan_batch", self.scan_batch, ScanBatch)]
         robot = [(name, f"{self.prefix}/robot/*/{name}", cls) for name, cls in ROBOT_KINDS.items()]
         return {name: Kind(name, expr, cls) for name, expr, cls in
                 [*fixed, *robot, ("presence", self.alive("**"), Presence)]}
