@@ -8,10 +8,13 @@ a 4-byte encapsulation header, then the message. Per robot ``N`` (namespace ``tb
 |------------------|--------------------------------------------------------------------|-----------------|
 | ``tb3_N/cmd_vel``| ``geometry_msgs/msg/Twist`` (Humble) or ``TwistStamped`` (Jazzy+)   | agent -> robot  |
 | ``tb3_N/odom``   | ``nav_msgs/msg/Odometry``, frame ``odom``, child ``base_footprint`` | robot -> agent  |
+| ``tb3_N/scan``   | ``sensor_msgs/msg/LaserScan``, frame ``base_scan`` (the LDS-01)    | robot -> agent  |
 
 Only the planar parts carry our messages: ``linear.x`` is `CmdVel.v` (m/s), ``angular.z`` is
 `CmdVel.omega` (rad/s); an odometry pose is ``position.x, y`` (m) and the yaw of its orientation
-quaternion, its twist ``linear.x`` and ``angular.z``. ROS stamps are ``sec`` + ``nanosec``.
+quaternion, its twist ``linear.x`` and ``angular.z``. A laser scan keeps its angles and ranges
+(`Scan`); readings a driver marks as no return (inf, NaN, out of its own range) become 0.0.
+ROS stamps are ``sec`` + ``nanosec``.
 
 Encoding and decoding go through the maintained ``rosbags`` library (its typestores hold the
 message definitions of each distro; no ROS install needed). A payload that does not decode,
@@ -28,11 +31,12 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from hsi.messages import CmdVel, Odom
+from hsi.messages import SCAN_BEAMS_MAX, CmdVel, Odom, Scan
 
 TWIST = "geometry_msgs/msg/Twist"
 TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
 ODOMETRY = "nav_msgs/msg/Odometry"
+LASER_SCAN = "sensor_msgs/msg/LaserScan"
 
 
 class Ros2DecodeError(ValueError):
@@ -52,6 +56,8 @@ class Ros2Profile(BaseModel):
     odom_frame: str = Field("odom", description="frame_id of the Odometry we publish")
     base_frame: str = Field("base_footprint", description="child_frame_id of the Odometry we publish")
     cmd_vel_frame: str = Field("", description="frame_id of a TwistStamped command")
+    scan_topic: str = Field("scan", description="topic under the namespace")
+    scan_frame: str = Field("base_scan", description="frame_id of the LaserScan we publish (the LDS-01's)")
 
     @field_validator("namespace")
     @classmethod
@@ -62,7 +68,7 @@ class Ros2Profile(BaseModel):
             raise ValueError(f"namespace {v!r} must be a zenoh key without wildcards or leading/trailing '/'")
         return v
 
-    @field_validator("cmd_vel_topic", "odom_topic")
+    @field_validator("cmd_vel_topic", "odom_topic", "scan_topic")
     @classmethod
     def _topic(cls, v: str) -> str:
         if not v or v.startswith("/") or v.endswith("/") or any(c in v for c in "*$?# {}"):
@@ -84,6 +90,10 @@ class Ros2Profile(BaseModel):
         """``tb3_<robot>/odom``; ``robot=None``: the key expression matching every robot."""
         return f"{self._ns(robot)}/{self.odom_topic}"
 
+    def scan_key(self, robot: int | None) -> str:
+        """``tb3_<robot>/scan``; ``robot=None``: the key expression matching every robot."""
+        return f"{self._ns(robot)}/{self.scan_topic}"
+
     def _ns(self, robot: int | None) -> str:
         if robot is not None:
             return self.namespace.format(id=int(robot))
@@ -91,9 +101,9 @@ class Ros2Profile(BaseModel):
         return "/".join("*" if c == "{id}" else c.replace("{id}", "$*") for c in self.namespace.split("/"))
 
     def robot_of(self, key: str) -> int | None:
-        """Our robot id in a cmd_vel or odom key of this profile, or None."""
+        """Our robot id in a cmd_vel, odom or scan key of this profile, or None."""
         head, _, tail = self.namespace.partition("{id}")
-        for topic in (self.cmd_vel_topic, self.odom_topic):
+        for topic in (self.cmd_vel_topic, self.odom_topic, self.scan_topic):
             suffix = f"{tail}/{topic}"
             if key.startswith(head) and key.endswith(suffix):
                 middle = key[len(head) : len(key) - len(suffix)]
@@ -240,6 +250,50 @@ def decode_odom(payload: bytes, robot: int, profile: Ros2Profile = Ros2Profile()
     )
 
 
+# -- scan ----------------------------------------------------------------------------------
+def encode_scan(scan: Scan, profile: Ros2Profile = Ros2Profile()) -> bytes:
+    """CDR ``sensor_msgs/msg/LaserScan``: header stamp ``scan.stamp``, frame ``base_scan``, the
+    scan's angles (``angle_max`` of its last beam) and ranges as they are (0.0: no return, as the
+    LDS-01's driver sends it); ``time_increment`` and ``scan_time`` 0 (unknown), no intensities."""
+    t = typestore(profile.distro).types
+    ranges = np.frombuffer(scan.ranges, dtype="<f4").astype(np.float32)
+    msg = t[LASER_SCAN](
+        header=_header(t, scan.stamp, profile.scan_frame),
+        angle_min=float(scan.angle_min),
+        angle_max=float(scan.angle_min + (len(ranges) - 1) * scan.angle_increment),
+        angle_increment=float(scan.angle_increment),
+        time_increment=0.0,
+        scan_time=0.0,
+        range_min=float(scan.range_min),
+        range_max=float(scan.range_max),
+        ranges=ranges,
+        intensities=np.zeros(0, dtype=np.float32),
+    )
+    return bytes(typestore(profile.distro).serialize_cdr(msg, LASER_SCAN))
+
+
+def decode_scan(payload: bytes, robot: int, profile: Ros2Profile = Ros2Profile()) -> Scan:
+    """A `Scan` from CDR ``sensor_msgs/msg/LaserScan``: header stamp (s), ``angle_min``,
+    ``angle_increment``, ``range_min``, ``range_max`` and the ranges, every reading that is not
+    a return made 0.0: inf and NaN (what drivers following REP 117 send), and anything below
+    ``range_min`` or above ``range_max``. ``angle_max``, times and intensities are not kept.
+    No beams, more than 4096 or a non-positive ``angle_increment`` (a clockwise scanner) are errors."""
+    msg = _decode(payload, LASER_SCAN, profile.distro)
+    _finite(LASER_SCAN, angle_min=msg.angle_min, angle_increment=msg.angle_increment, range_min=msg.range_min, range_max=msg.range_max)
+    if not msg.angle_increment > 0:
+        raise Ros2DecodeError(f"{LASER_SCAN} has angle_increment = {msg.angle_increment} rad (must be > 0: counter-clockwise beams)")
+    ranges = np.asarray(msg.ranges, dtype=np.float32)
+    if not 1 <= len(ranges) <= SCAN_BEAMS_MAX:
+        raise Ros2DecodeError(f"{LASER_SCAN} has {len(ranges)} ranges (must be 1 to {SCAN_BEAMS_MAX})")
+    with np.errstate(invalid="ignore"):  # NaN compares false: no return
+        ranges = np.where((ranges >= msg.range_min) & (ranges <= msg.range_max), ranges, np.float32(0.0))
+    return _message(
+        Scan, LASER_SCAN, robot=robot, stamp=_stamp(msg.header.stamp, LASER_SCAN), angle_min=msg.angle_min,
+        angle_increment=msg.angle_increment, range_min=msg.range_min, range_max=msg.range_max,
+        ranges=ranges.astype("<f4").tobytes(),
+    )
+
+
 # -- the wire ------------------------------------------------------------------------------
 class Ros2Wire:
     """The `hsi.transport.wire.Wire` of ROS 2 robots: the profile's keys, CDR payloads.
@@ -275,6 +329,9 @@ class Ros2Wire:
     def cmd_vel_key(self, robot: int | str) -> str:
         return self.profile.cmd_vel_key(self._robot(robot))
 
+    def scan_key(self, robot: int | str) -> str:
+        return self.profile.scan_key(self._robot(robot))
+
     def robot_of(self, key: str) -> int | None:
         return self.profile.robot_of(key)
 
@@ -296,8 +353,15 @@ class Ros2Wire:
     def cmd_vel_encoder(self, msg: CmdVel) -> bytes:
         return encode_cmd_vel(msg, msg.stamp, self.profile)
 
+    def scan_decoder(self, key: str, payload: bytes) -> Scan:
+        return decode_scan(payload, self._robot_in(key), self.profile)
+
+    def scan_encoder(self, msg: Scan) -> bytes:
+        return encode_scan(msg, self.profile)
+
 
 __all__ = [
-    "ODOMETRY", "TWIST", "TWIST_STAMPED", "Ros2DecodeError", "Ros2Profile", "Ros2Wire", "decode_cmd_vel", "decode_odom",
-    "encode_cmd_vel", "encode_odom", "quaternion_to_yaw", "ros_time", "typestore", "yaw_to_quaternion",
+    "LASER_SCAN", "ODOMETRY", "TWIST", "TWIST_STAMPED", "Ros2DecodeError", "Ros2Profile", "Ros2Wire", "decode_cmd_vel",
+    "decode_odom", "decode_scan", "encode_cmd_vel", "encode_odom", "encode_scan", "quaternion_to_yaw", "ros_time",
+    "typestore", "yaw_to_quaternion",
 ]
