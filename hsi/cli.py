@@ -22,7 +22,7 @@ from typing import Annotated, Callable, Optional
 import typer
 from pydantic import ValidationError
 
-from hsi.config import ConfigError, Ros2Config, TransportConfig, WorldConfig, load_world, world_path
+from hsi.config import ConfigError, Ros2Config, TransportConfig, WorldConfig, load_world, with_safety, world_path
 from hsi.operator.plan import PlanError, parse_plan
 
 app = typer.Typer(
@@ -115,6 +115,17 @@ VERBOSE = typer.Option(False, "--verbose", "-v")
 AS_JSON = typer.Option(False, "--json", help="print the summary as one JSON object on the last line")
 CONSOLE = typer.Option(False, "--console", help="also serve the operator's console (a web page) in this process, and print its URL")
 CONSOLE_AT = typer.Option("127.0.0.1:8765", "--console-listen", help="HOST:PORT of the console's page (port 0: any free port)")
+SAFETY = typer.Option(None, "--safety", help="on (the default of every robot profile): each robot's safety filter keeps it off walls "
+                      "and other robots from its own laser scan; off: the commands go to the wheels as the controller made them")
+
+
+def _safety(cfg: WorldConfig, safety: str | None) -> WorldConfig:
+    """``--safety on|off`` applied to a world's robots (None: the profile's own setting)."""
+    if safety is None:
+        return cfg
+    if safety not in ("on", "off"):
+        raise UserError(f"--safety: use on or off, not {safety!r}")
+    return with_safety(cfg, safety == "on")
 
 
 def _console_options(listen: str):
@@ -141,10 +152,10 @@ def _announce(url: str) -> None:
 
 
 def _world(name: str, *, robots: int | None = None, plan: str | None = None, robot: str | None = None,
-           trigger: str | None = None) -> WorldConfig:
+           trigger: str | None = None, safety: str | None = None) -> WorldConfig:
     """A world config with the command line's overrides; the plan parsed now, so a bad one is
     a one-line error before anything starts."""
-    cfg = load_world(name, robots=robots, plan=plan, robot=robot)
+    cfg = _safety(load_world(name, robots=robots, plan=plan, robot=robot), safety)
     if trigger is not None:
         if trigger not in ("mean", "last"):
             raise UserError(f"unknown trigger {trigger!r}; use mean or last")
@@ -209,6 +220,9 @@ def _print_summary(s: dict, as_json: bool) -> None:
     if refused or commands:
         print("  refused as implausible: " + ", ".join(
             [*(f"robot {r}'s odometry {n}x" for r, n in sorted(refused.items())), *(f"{n} {k} commands" for k, n in commands.items())]))
+    if (safe := s.get("safety")) is not None:
+        print(f"  safety filter: {'on' if safe['on'] else 'off'}" + (
+            f", changed {safe['interventions']} commands ({safe['interventions_per_robot_per_min']:g} per robot per minute)" if safe["on"] else ""))
     if s.get("denied") is not None:
         roles = ", ".join(f"{role} {n}" for role, n in sorted(s["denied"]["by_role"].items()))
         print(f"  secure: the hub denied {s['denied']['total']} attempts" + (f" ({roles})" if roles else ""))
@@ -251,7 +265,7 @@ def run(
     out: Optional[Path] = typer.Option(None, help="output folder (default: runs/<world>-<timestamp>)"),
     no_out: bool = typer.Option(False, "--no-out", help="write no files"),
     video: bool = typer.Option(True, "--video/--no-video", help="also write run.mp4, the run seen from above (up to 60 robots)"),
-    agents: str = AGENTS,
+    agents: str = AGENTS, safety: Optional[str] = SAFETY,
     console: bool = CONSOLE, console_listen: str = CONSOLE_AT,
     as_json: bool = AS_JSON, verbose: bool = VERBOSE,
     *, net: TransportConfig,
@@ -274,7 +288,7 @@ def run(
         raise UserError(f"unknown eyes {eyes!r}; use render or label")
     _check_agents(agents, net.model_copy(update={"kind": transport}), live=operator != "scripted")
     _check_silhouette(silhouette)
-    cfg = _world(world, robots=robots, plan=plan, robot=robot, trigger=trigger)
+    cfg = _world(world, robots=robots, plan=plan, robot=robot, trigger=trigger, safety=safety)
     live, label, the_eyes = None, operator, None
     if operator != "scripted":
         source = _open_source(operator)
@@ -317,7 +331,7 @@ def sweep(
     robots: Optional[int] = typer.Option(None, help="swarm size (the field world scales to any N)"),
     plan: Optional[str] = typer.Option(None, help="override the world's plan"),
     jobs: int = typer.Option(2, "--jobs", "-j", help="runs at a time, each in its own process"),
-    agents: str = AGENTS,
+    agents: str = AGENTS, safety: Optional[str] = SAFETY,
     out: Optional[Path] = typer.Option(None, help="output folder (default: runs/sweep-<world>-<timestamp>)"),
     as_json: bool = AS_JSON,
 ) -> None:
@@ -333,7 +347,7 @@ def sweep(
     if jobs < 1:
         raise UserError("--jobs must be at least 1")
     _check_agents(agents, TransportConfig(kind="memory"))  # (every run of a sweep is on the in-process bus)
-    cfg = _world(world, robots=robots, plan=plan)
+    cfg = _world(world, robots=robots, plan=plan, safety=safety)
     opts = SweepOptions(world=cfg, seeds=tuple(parse_seeds(seeds)), jobs=jobs, agents=agents)
     folder = out or default_out(f"sweep-{cfg.name}")
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
@@ -361,6 +375,7 @@ def world_cmd(
     seed: int = typer.Option(0, help="seed of the start-pose noise"),
     robots_wait: float = typer.Option(60.0, "--wait", help="s to wait for every robot agent before starting"),
     ros2: bool = ROS2, ros2_distro: str = DISTRO, ros2_namespace: str = NAMESPACE,
+    safety: Optional[str] = SAFETY,
     out: Optional[Path] = typer.Option(None, help="output folder (default: none)"),
     as_json: bool = AS_JSON, verbose: bool = VERBOSE,
     *, net: TransportConfig,
@@ -374,7 +389,7 @@ def world_cmd(
     from hsi.nodes.world import world_node
 
     _logging(verbose)
-    cfg = load_world(world)
+    cfg = _safety(load_world(world), safety)  # (on: the world simulates every robot's laser scanner)
     ros = _ros2(ros2, ros2_distro, ros2_namespace)
     summary = run_until_signalled(world_node(cfg, net, seed=seed, ros2=ros, wait_for_robots_s=robots_wait, out=out))
     if summary is None:
@@ -392,6 +407,7 @@ def robot_cmd(
     robot_profile: Optional[str] = typer.Option(None, "--robot", help="robot profile from configs/robots or a .toml"),
     ros2: bool = ROS2, ros2_distro: str = DISTRO, ros2_namespace: str = NAMESPACE,
     ros2_odom: bool = typer.Option(False, "--ros2-odom", help="with --ros2, steer by the robot's own tb3_N/odom instead of the tracker's"),
+    safety: Optional[str] = SAFETY,
     verbose: bool = VERBOSE,
     *, net: TransportConfig,
 ) -> None:
@@ -403,7 +419,7 @@ def robot_cmd(
     _logging(verbose)
     from hsi.swarm.plausible import Limits
 
-    cfg = load_world(world, robot=robot_profile)
+    cfg = _safety(load_world(world, robot=robot_profile), safety)  # (on: it needs its scan, tb3_N/scan with --ros2)
     agent_params = load_agent_params(cfg, robot_id, params)
     ros = _ros2(ros2, ros2_distro, ros2_namespace)
     run_until_signalled(robot_node(agent_params, net, ros2=ros, ros2_odom=ros2_odom, seed=robot_id,

@@ -56,7 +56,9 @@ class LidarConfig(Frozen):
 class SafetyConfig(Frozen):
     """The safety filter between each robot's controller and its wheels (`hsi.swarm.safety`)."""
 
+    enabled: bool = Field(True, description="filter every command through the robot's own scan (hsi run --safety on|off)")
     distance: float = Field(0.04, ge=0, description="m, the filter keeps this much free space around the robot's body")
+    reach: float = Field(1.0, gt=0, description="m, obstacle points farther than this from where the scan was taken are not considered")
     gamma_max: float = Field(2.0, gt=0, description="1/s, the barrier's fastest decay rate (lowered with latency: gamma <= 1 / (e * tau))")
     stale_scan_s: float = Field(1.0, gt=0, description="s, the robot holds still when its latest scan is older than this (or there is none)")
 
@@ -85,6 +87,12 @@ class RobotConfig(Frozen):
         if self.v0 > self.max_v:
             raise ValueError(f"v0 = {self.v0} m/s exceeds max_v = {self.max_v} m/s")
         return self
+
+
+def with_safety(cfg: "WorldConfig", on: bool) -> "WorldConfig":
+    """``cfg`` with its robots' safety filter on or off (``--safety``)."""
+    robot = cfg.robot.model_copy(update={"safety": cfg.robot.safety.model_copy(update={"enabled": on})})
+    return cfg.model_copy(update={"robot": robot})
 
 
 class Arena(Frozen):

@@ -204,7 +204,7 @@ class Mode(str, Enum):
     ARMED = "armed"  # stopped, Fist seen: the next C or L changes cohesion
     MOVING = "moving"  # following waypoints towards the goal
     DONE = "done"  # reached the last waypoint
-    STALE = "stale"  # odometry too old: holding still until it returns
+    STALE = "stale"  # odometry (or, with the safety filter, the scan) too old: holding still until it returns
 
 
 class RobotState(Message):
@@ -220,6 +220,8 @@ class RobotState(Message):
     y: float = Field(description="m")
     cause: str = Field("", max_length=64, description="what caused the change, e.g. the gesture")
     rejected_odom: int = Field(0, ge=0, le=MAX_SEQ, description="odometry messages this agent refused as implausible so far (`hsi.swarm.plausible`)")
+    interventions: int = Field(0, ge=0, le=MAX_SEQ, description="commands the safety filter changed so far (`hsi.swarm.safety`)")
+    intervention_dv: float = Field(0.0, ge=0, description="m/s, how much the safety filter changed the speed, summed over its interventions")
     target: tuple[float, float] | None = Field(None, description="m, the waypoint being tracked when the state was published")
     expires: float | None = Field(None, allow_inf_nan=False,
                                   description="s on the robot's clock when an armed behaviour expires (armed only)")

@@ -15,7 +15,7 @@ import asyncio
 import json
 from pathlib import Path
 
-from hsi.config import TransportConfig, load_world
+from hsi.config import TransportConfig, load_world, with_safety
 from hsi.nodes.run import RunOptions, run
 
 # (world, robots or None, seed, plan or None)
@@ -35,7 +35,9 @@ def case_id(world: str, robots: int | None, seed: int, plan: str | None) -> str:
 
 
 def summary_of(world: str, robots: int | None, seed: int, plan: str | None) -> dict:
-    cfg = load_world(world, robots=robots, plan=plan)
+    """(With the safety filter off: the files were recorded before there was one, and with it
+    off a run is the run the code without it gave.)"""
+    cfg = with_safety(load_world(world, robots=robots, plan=plan), False)
     s = asyncio.run(run(RunOptions(world=cfg, transport=TransportConfig(kind="memory"), seed=seed)))
     s.pop("wall_time_s")
     return s

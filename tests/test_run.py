@@ -6,7 +6,7 @@ import pytest
 
 from hsi.nodes.run import RunOptions, run
 from hsi.clock import Clock
-from hsi.config import TransportConfig, load_world
+from hsi.config import TransportConfig, load_world, with_safety
 from hsi.operator.plan import parse_plan
 from hsi.transport import Bus, Keys
 
@@ -37,7 +37,8 @@ async def test_testbed3_over_zenoh():
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["testbed3", "testbed2"])
 async def test_negative_control_peace_alone_hits_the_wall(name):
-    s = await run(RunOptions(world=load_world(name, plan="0:Peace"), transport=TransportConfig(kind="memory")))
+    """The paper's negative control, without the safety filter (with it: tests/test_safety_runs.py)."""
+    s = await run(RunOptions(world=with_safety(load_world(name, plan="0:Peace"), False), transport=TransportConfig(kind="memory")))
     assert not s["success"]
     assert s["collisions_by_kind"]["robot_wall"] >= 2  # both outer robots
     assert s["reached"][1]  # the middle robot goes through the opening
@@ -46,7 +47,8 @@ async def test_negative_control_peace_alone_hits_the_wall(name):
 
 @pytest.mark.slow
 async def test_one_cohesion_step_is_not_enough_for_testbed2():
-    s = await run(RunOptions(world=load_world("testbed2", plan="0:Peace;1.2:Palm,Fist,C,Peace"),
+    """(Without the safety filter, which would hold the outer robots off the wall.)"""
+    s = await run(RunOptions(world=with_safety(load_world("testbed2", plan="0:Peace;1.2:Palm,Fist,C,Peace"), False),
                              transport=TransportConfig(kind="memory")))
     assert not s["success"] and s["collisions_by_kind"]["robot_wall"] >= 2
 
@@ -125,7 +127,11 @@ async def test_half_a_second_of_delay_with_the_slow_network_profile():
 
 @pytest.mark.parametrize("seed", [2, 5])
 async def test_lost_gestures_are_recovered_from_the_operators_log(seed):
-    s = await run(RunOptions(world=load_world("testbed3"), transport=TransportConfig(kind="memory", loss=0.3), seed=seed))
+    """(Without the safety filter: with seed 5 the C that came late through the log leaves robot 2
+    aimed 2 cm past the opening's edge, and the filter holds it 4 cm off, where it waits: it
+    limits the speed, it never steers. README, "Where the guarantee ends".)"""
+    world = with_safety(load_world("testbed3"), False)
+    s = await run(RunOptions(world=world, transport=TransportConfig(kind="memory", loss=0.3), seed=seed))
     received = s["lost_messages"] + s["delivered_messages"]  # (the recorder's few, on a loss-free bus, included)
     assert 0.2 < s["lost_messages"] / received < 0.35  # the network did lose about 30 %
     assert s["success"], s

@@ -55,6 +55,25 @@ def refused_odometry(recorder: Recorder) -> dict[str, int]:
     return latest
 
 
+def safety_summary(cfg: WorldConfig, recorder: Recorder, sim_time_s: float) -> dict:
+    """What the robots' safety filters did (`hsi.swarm.safety`), as each robot's latest state
+    says (a state goes out at every change of mode, and at most once a second for a new count):
+    commands changed, by robot, and how much speed they took off or added in all."""
+    latest: dict[int, dict] = {}
+    for st in recorder.states:
+        latest[st["robot"]] = st
+    by_robot = {str(r): latest[r].get("interventions", 0) for r in sorted(latest)}
+    total = sum(by_robot.values())
+    minutes = sim_time_s / 60.0
+    return {
+        "on": cfg.robot.safety.enabled,
+        "interventions": total,
+        "interventions_by_robot": {r: n for r, n in by_robot.items() if n},
+        "intervention_dv": round(sum(st.get("intervention_dv", 0.0) for st in latest.values()), 4),
+        "interventions_per_robot_per_min": round(total / cfg.swarm.count / minutes, 3) if minutes > 0 else 0.0,
+    }
+
+
 def summarise(cfg: WorldConfig, world: World, outcome: Outcome, recorder: Recorder, buses: list[Bus], *, started: float) -> dict:
     """The run's summary: what the JSON line of ``hsi run`` and ``hsi world`` holds."""
     m = world.metrics
@@ -65,6 +84,7 @@ def summarise(cfg: WorldConfig, world: World, outcome: Outcome, recorder: Record
         "actuator_violations": m.actuator,
         "refused_commands": {"absurd": outcome.refused_commands, "non_finite": m.non_finite},
         "refused_odometry": refused_odometry(recorder),
+        "safety": safety_summary(cfg, recorder, outcome.sim_time_s),
         "wall_time_s": round(time.perf_counter() - started, 3),
         "gestures": [g["gesture"] for g in recorder.gestures],
         "robots": cfg.swarm.count,

@@ -22,7 +22,7 @@ from hsi.messages import RobotState
 from hsi.nodes.common import network
 from hsi.nodes.report import Recorder, summarise, write_outputs
 from hsi.operator.live import run_live_operator
-from hsi.operator.plan import format_plan, parse_plan
+from hsi.operator.plan import format_plan, is_fuzz, parse_plan
 from hsi.operator.scripted import run_scripted_operator
 from hsi.sources import FrameSource
 from hsi.swarm.agent import run_agent
@@ -126,7 +126,7 @@ async def run(opts: RunOptions) -> dict:
     """Run one scenario to its end; returns the summary (also written to ``opts.out``)."""
     cfg, net = opts.world, opts.transport
     vector = opts.agents == "vector"
-    plan = parse_plan(cfg.plan)
+    plan = parse_plan(cfg.plan, horizon_s=cfg.time_limit_s)
     keys = Keys(net.prefix)
     clock = WallClock() if opts.realtime or opts.live is not None else SimClock()
     recorder = Recorder()
@@ -195,7 +195,7 @@ async def run(opts: RunOptions) -> dict:
         hub = getattr(open_plain_bus, "hub", None)  # the secure hub, when there is one
         denied = hub.denials.snapshot() if hub is not None else None
     summary = summarise(cfg, world, outcome, recorder, buses, started=started) | {
-        "plan": format_plan(plan),
+        "plan": cfg.plan.strip() if is_fuzz(cfg.plan) else format_plan(plan),
         "transport": net.kind,
         "realtime": clock.realtime,
         "seed": opts.seed,

@@ -127,7 +127,12 @@ async def run_scripted_operator(
                         continue
                 latest[o.robot] = o.x
                 first.setdefault(o.robot, o.x)
-            if steps and not hand.busy and len(latest) == robots:
+            if steps and not hand.busy and steps[0].timed:
+                if t - t0 >= steps[0].at:
+                    step = steps.popleft()
+                    log.info("t=%.2f s: showing %s", t, ",".join(step.gestures))
+                    hand.show(step.gestures)
+            elif steps and not hand.busy and len(latest) == robots:
                 travelled = [latest[i] - first[i] for i in latest]
                 progress = min(travelled) if cfg.trigger == "last" else sum(travelled) / robots
                 if progress >= steps[0].at:

@@ -22,7 +22,7 @@ from collections import Counter
 
 from hsi.clock import Clock
 from hsi.config import AgentParams
-from hsi.messages import CmdVel, GestureEvent, Mode, Odom, RobotState
+from hsi.messages import CmdVel, GestureEvent, Mode, Odom, RobotState, Scan
 from hsi.swarm.core import MODES, SwarmCore
 from hsi.swarm.gesture_log import GestureLog
 from hsi.swarm.plausible import GateRows, Limits, Reason
@@ -105,6 +105,15 @@ class RobotAgent:
         (v, omega) command to send."""
         v, omega = self.core.on_odom(True, odom.x, odom.y, odom.theta, odom.stamp, odom.stamp if now is None else now)
         return float(v), float(omega)
+
+    def on_scan(self, scan: Scan) -> bool:
+        """A new laser scan, for the safety filter; False (and ignored) when it does not have the
+        beams of this robot's scanner (`hsi.config.LidarConfig`)."""
+        core = self.core
+        if len(scan.ranges) != 4 * len(core.scan_bearings):
+            return False
+        core.on_scan(True, scan.array, scan.stamp, scan.angle_min, scan.angle_increment, scan.range_min)
+        return True
 
     def due(self, now: float) -> bool:
         """Whether its state is to be published now (`SwarmCore.due`): noted as published."""
@@ -205,7 +214,10 @@ async def run_agent(
     wire = wire or NativeWire(keys)
     bus.declare_presence(keys.alive("robot", me))
     bus.serve(keys.state(me), lambda: agent.state(clock.now()).encode())  # for `hsi status`: read only
-    inbox = bus.subscribe({keys.gesture: GestureEvent, keys.estop: GestureEvent, wire.odom_key(me): wire.odom_decoder})
+    topics = {keys.gesture: GestureEvent, keys.estop: GestureEvent, wire.odom_key(me): wire.odom_decoder}
+    if params.controller.safety.enabled:  # its own laser scanner, for the safety filter
+        topics[wire.scan_key(me)] = wire.scan_decoder
+    inbox = bus.subscribe(topics)
     applied = await fetch_log(bus, keys, join_timeout_s, me)  # what this agent has applied
     replay(agent, applied)
     if len(applied):
@@ -240,8 +252,12 @@ async def run_agent(
                 for event in events:
                     agent.on_gesture(event.gesture, clock.now())
             elif msg.robot != me:
-                bus.stats.invalid[key] += 1  # odometry for somebody else on my key
+                bus.stats.invalid[key] += 1  # odometry or a scan for somebody else on my key
                 continue
+            elif isinstance(msg, Scan):
+                if not agent.on_scan(msg):
+                    bus.stats.invalid[key] += 1  # not this robot's scanner (another beam count)
+                    continue
             elif not agent.admit(msg, clock.now()):
                 if agent.gate.total_refused == 1 or agent.gate.total_refused % 1000 == 0:
                     log.warning("robot %d: refused implausible odometry (%s), %d so far", me,

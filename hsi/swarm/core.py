@@ -29,7 +29,7 @@ import numpy as np
 
 from hsi.config import AgentParams
 from hsi.messages import Mode, RobotState
-from hsi.swarm import cohesion, grammar
+from hsi.swarm import cohesion, grammar, safety
 from hsi.swarm.controller import unicycle
 from hsi.swarm.grammar import MOVING, STOPPED, Action
 from hsi.swarm.plausible import GateRows, Limits
@@ -97,6 +97,28 @@ class SwarmCore:
         self.stale = xp.full(n, False, bool)
         self.cause = xp.full(n, "start", object)
         self.sent = [CommandHistory() for _ in range(n)] if c.predict_latency else None  # `hsi.swarm.predict`, per row
+        # the safety filter (`hsi.swarm.safety`): each row's latest scan, the pose it was taken
+        # from (the odometry nearest its stamp) and its obstacle points in the world frame
+        self.safety = c.safety.enabled
+        lid, sf = c.lidar, c.safety
+        self.margin, self.reach = c.radius + sf.distance, sf.reach
+        self.max_latency = (sf.reach - self.margin) / (2 * c.max_v)  # s: beyond, what comes into reach could not be stopped for
+        self.period = xp.full(n, 0.1)  # s between the last two odometry stamps: how long a command is held
+        shape = (lid.beams,) if xp is not MANY else (n, lid.beams)
+        self.scan_ranges = np.zeros(shape)
+        self.scan_angles = (lid.angle_min, lid.angle_increment)
+        self.scan_bearings = lid.angle_min + lid.angle_increment * np.arange(lid.beams)
+        self.scan_range_min = lid.range_min
+        self.scan_stamp = xp.full(n, float("nan"))  # nan: none yet
+        self.scan_gap = xp.full(n, float("inf"))  # s between the scan's stamp and the odometry its pose is from
+        self.scan_x, self.scan_y, self.scan_theta = xp.full(n, 0.0), xp.full(n, 0.0), xp.full(n, 0.0)
+        self.scan_dirty = xp.full(n, False, bool)  # the points are to be computed again (new scan or better pose)
+        self.px, self.py = np.full(shape, np.nan), np.full(shape, np.nan)
+        self.first_odom = xp.full(n, float("nan"))  # when the first odometry came: the grace for the first scan starts
+        self.stale_why = xp.full(n, 0, np.int8)  # 0: odometry, 1: the scan
+        self.interventions = xp.full(n, 0, np.int64)  # commands the filter changed
+        self.intervention_dv = xp.full(n, 0.0)  # m/s, how much it changed them, summed
+        self.pub_interventions = xp.full(n, 0, np.int64)
         # what each row last published (`due`): mode code, cohesion step, spacing, refusals, when
         self.pub_mode = xp.full(n, -1, np.int64)
         self.pub_step = xp.full(n, 0, np.int64)
@@ -152,11 +174,22 @@ class SwarmCore:
         self.mode, self.armed_at, expired = grammar.on_tick(self.mode, self.armed_at, now, self.c.arm_timeout_s, xp)
         self._say(expired, "timeout")
         stale = xp.not_(now - self.odom_stamp <= self.c.stale_odom_s)  # (nan: no odometry yet, stale)
+        why = 0 * self.stale_why
+        if self.safety:  # a scan older than stale_scan_s, or none stale_scan_s after the first odometry
+            scan_stale = xp.not_(now - xp.where(self.scan_stamp == self.scan_stamp, self.scan_stamp, self.first_odom)
+                                 <= self.c.safety.stale_scan_s)
+            why = xp.where(stale, 0, xp.where(scan_stale, 1, 0))
+            stale = stale | scan_stale
         flip = (stale != self.stale) & self.has_pose
         if xp.any(flip):
+            back = flip & xp.not_(stale)
+            self._say(back & (self.stale_why == 0), "odom back")
+            self._say(back & (self.stale_why == 1), "scan back")
             self.stale = xp.where(flip, stale, self.stale)
-            self._say(flip & stale, "odom stale")
-            self._say(flip & xp.not_(stale), "odom back")
+            went = flip & stale
+            self.stale_why = xp.where(went, why, self.stale_why)
+            self._say(went & (why == 0), "odom stale")
+            self._say(went & (why == 1), "scan stale")
         return expired | flip
 
     def on_odom(self, fresh, x, y, theta, stamp, now: float):
@@ -165,13 +198,61 @@ class SwarmCore:
         xp = self.xp
         where = xp.where
         self.x, self.y, self.theta = where(fresh, x, self.x), where(fresh, y, self.y), where(fresh, theta, self.theta)
+        self.period = where(fresh & self.has_pose, xp.minimum(xp.maximum(stamp - self.odom_stamp, 0.0), 1.0), self.period)
         self.odom_stamp = where(fresh, stamp, self.odom_stamp)
+        self.first_odom = where(fresh & xp.not_(self.has_pose), now, self.first_odom)
         self.has_pose = self.has_pose | fresh
+        if self.safety:  # a pose nearer the scan's stamp than the one it has
+            nearer = fresh & (abs(stamp - self.scan_stamp) < self.scan_gap)
+            if xp.any(nearer):
+                self._scan_pose(nearer, abs(stamp - self.scan_stamp))
         first = fresh & xp.not_(self.planned_from_pose)
         if xp.any(first):
             self.planned_from_pose = self.planned_from_pose | first
             self._plan(first & (self.index <= self.m), self.x)
         return self._command(fresh, stamp, now)
+
+    def on_scan(self, fresh, ranges: np.ndarray, stamp, angle_min: float, angle_increment: float, range_min: float) -> None:
+        """A new scan for the rows of ``fresh``: ``ranges`` as `Scan.array` (one robot) or
+        ``(N, beams)`` (N robots; rows outside ``fresh`` are ignored), this core's number of
+        beams, at the bearings the scan says."""
+        xp = self.xp
+        if angle_min != self.scan_angles[0] or angle_increment != self.scan_angles[1]:
+            self.scan_angles = (angle_min, angle_increment)
+            self.scan_bearings = angle_min + angle_increment * np.arange(len(self.scan_bearings))
+        self.scan_range_min = range_min
+        self.scan_ranges = np.where(xp.beam(fresh), ranges, self.scan_ranges)
+        self.scan_stamp = xp.where(fresh, stamp, self.scan_stamp)
+        self.scan_gap = xp.where(fresh, float("inf"), self.scan_gap)
+        self._scan_pose(fresh & self.has_pose, abs(self.odom_stamp - stamp))
+
+    def _scan_pose(self, rows, gap) -> None:
+        """The latest odometry is where the scans of ``rows`` were taken from (``gap`` s apart)."""
+        where = self.xp.where
+        self.scan_x, self.scan_y, self.scan_theta = where(rows, self.x, self.scan_x), where(rows, self.y, self.scan_y), where(rows, self.theta, self.scan_theta)
+        self.scan_gap = where(rows, gap, self.scan_gap)
+        self.scan_dirty = self.scan_dirty | rows
+
+    def _guard(self, go, x, y, theta, stamp, now: float, v, omega):
+        """The safety filter (`hsi.swarm.safety`) on the commands of the rows of ``go``: a row
+        with no usable scan stops; the others' speeds are limited. Interventions are counted."""
+        xp = self.xp
+        if xp.any(self.scan_dirty):  # obstacle points in the world frame, from the scan's pose
+            px, py = safety.points(self.scan_ranges, self.scan_x, self.scan_y, self.scan_theta, self.scan_bearings,
+                                   self.scan_range_min, self.reach, xp)
+            dirty = xp.beam(self.scan_dirty)
+            self.px, self.py = np.where(dirty, px, self.px), np.where(dirty, py, self.py)
+            self.scan_dirty = self.scan_dirty & False
+        tau = (now - self.scan_stamp) + 2.0 * xp.maximum(now - stamp, 0.0) + self.period  # s, the loop's latency (nan: no scan)
+        usable = go & (self.scan_gap < float("inf")) & (tau <= self.max_latency)
+        v_lo, v_hi = safety.speed_bounds(self.px, self.py, x, y, theta, self.margin, safety.rate(tau, self.c.safety.gamma_max, xp), xp)
+        limited = xp.where(usable, safety.limit(v, v_lo, v_hi, xp), 0.0)
+        omega = xp.where(usable, omega, 0.0)
+        changed = go & (limited != v)
+        if xp.any(changed):
+            self.interventions = self.interventions + changed
+            self.intervention_dv = self.intervention_dv + xp.where(changed, abs(limited - v), 0.0)
+        return limited, omega
 
     def _command(self, fresh, stamp, now: float):
         xp, m = self.xp, self.m
@@ -193,6 +274,8 @@ class SwarmCore:
                 go = go & xp.not_(arrived)
             v, omega = self.control((x, y, theta), (point(self.path_x, self.path_dx, self.index), self.path_y))
             v, omega = xp.where(go, v, 0.0), xp.where(go, omega, 0.0)
+            if self.safety:
+                v, omega = self._guard(go, x, y, theta, stamp, now, v, omega)
         if self.sent is not None:  # the commands sent, for the prediction
             for r in xp.each(fresh):
                 self.sent[r].record(now, float(xp.get(v, r)), float(xp.get(omega, r)))
@@ -205,11 +288,12 @@ class SwarmCore:
         xp = self.xp
         modes, refused = self.modes, self.gate.total_refused
         due = (modes != self.pub_mode) | (self.cohesion_step != self.pub_step) | (self.spacing != self.pub_spacing)
-        due = due | ((refused != self.pub_refused) & (now - self.pub_at >= 1.0))
+        due = due | (((refused != self.pub_refused) | (self.interventions != self.pub_interventions)) & (now - self.pub_at >= 1.0))
         if xp.any(due):
             where = xp.where
             self.pub_mode, self.pub_step = where(due, modes, self.pub_mode), where(due, self.cohesion_step, self.pub_step)
             self.pub_spacing, self.pub_refused = where(due, self.spacing, self.pub_spacing), where(due, refused, self.pub_refused)
+            self.pub_interventions = where(due, self.interventions, self.pub_interventions)
             self.pub_at = where(due, now, self.pub_at)
         return due
 
@@ -227,4 +311,5 @@ class SwarmCore:
             target=(float(point(get(self.path_x, row), get(self.path_dx, row), k)), float(get(self.path_y, row))),
             expires=armed_at + self.c.arm_timeout_s if mode is Mode.ARMED and armed_at == armed_at else None,
             rejected_odom=int(get(self.gate.total_refused, row)),
+            interventions=int(get(self.interventions, row)), intervention_dv=round(float(get(self.intervention_dv, row)), 6),
         )

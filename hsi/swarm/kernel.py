@@ -26,7 +26,7 @@ import numpy as np
 
 from hsi.clock import Clock
 from hsi.config import AgentParams
-from hsi.messages import CmdVelBatch, GestureEvent, OdomBatch
+from hsi.messages import CmdVelBatch, GestureEvent, OdomBatch, ScanBatch
 from hsi.swarm.agent import GestureIntake, fetch_log, replay
 from hsi.swarm.core import SwarmCore, by_occurrence
 from hsi.swarm.plausible import Limits
@@ -86,6 +86,22 @@ def decide_batch(core: SwarmCore, rows: np.ndarray, x: np.ndarray, y: np.ndarray
     return ok, v, omega
 
 
+def take_scans(core: SwarmCore, row_of: RowOf, scans: ScanBatch) -> bool:
+    """A batch of laser scans for the rows it names (an entry for a robot the core does not
+    run is ignored; a later entry for the same robot wins); False for scans of another number
+    of beams than the core's scanner."""
+    if scans.beams != len(core.scan_bearings):
+        return False
+    rows = row_of(np.asarray(scans.robot, dtype=np.int64))
+    known = rows >= 0
+    fresh = np.zeros(core.n, dtype=bool)
+    fresh[rows[known]] = True
+    ranges = np.zeros((core.n, scans.beams))
+    ranges[rows[known]] = scans.array[known]
+    core.on_scan(fresh, ranges, scans.stamp, scans.angle_min, scans.angle_increment, scans.range_min)
+    return True
+
+
 async def run_kernel(bus: Bus, keys: Keys, params: Sequence[AgentParams], clock: Clock, *,
                      join_timeout_s: float = 1.0, limits: Limits | None = None) -> None:
     """The kernel's coroutine, until cancelled: `hsi.swarm.agent.run_agent` for every robot of
@@ -97,7 +113,10 @@ async def run_kernel(bus: Bus, keys: Keys, params: Sequence[AgentParams], clock:
     for row, robot in enumerate(k.robots.tolist()):
         bus.declare_presence(keys.alive("robot", robot))
         bus.serve(keys.state(robot), lambda row=row: k.state(row, clock.now()).encode())
-    inbox = bus.subscribe({keys.gesture: GestureEvent, keys.estop: GestureEvent, keys.odom_batch: OdomBatch}, maxsize=4096)
+    topics = {keys.gesture: GestureEvent, keys.estop: GestureEvent, keys.odom_batch: OdomBatch}
+    if k.safety:
+        topics[keys.scan_batch] = ScanBatch
+    inbox = bus.subscribe(topics, maxsize=4096)
     applied = await fetch_log(bus, keys, join_timeout_s, -1)
     replay(k, applied)
     if len(applied):
@@ -137,6 +156,10 @@ async def run_kernel(bus: Bus, keys: Keys, params: Sequence[AgentParams], clock:
                     continue  # replayed already, or a repeat
                 for event in events:
                     k.on_gesture(event.gesture, clock.now())
+            elif isinstance(msg, ScanBatch):
+                if not take_scans(k, row_of, msg):
+                    bus.stats.invalid[key] += 1
+                    continue
             else:
                 rows = row_of(np.asarray(msg.robot, dtype=np.int64))
                 if not (known := rows >= 0).all():

@@ -18,6 +18,12 @@ operators on both; the few operations that are not are named here, twice, and no
 | ``each(mask)``             | the row indices of the mask   | ``[0]`` or ``[]``                   |
 | ``get(a, k)``              | ``a[k]``                      | ``a``                               |
 | ``copy(a)``, ``set(a, k, v)`` | a copy; ``a[k] = v`` in place | ``a``; ``v``                     |
+| ``beam(a)``                | ``a[:, None]``                | ``a``                               |
+| ``row_min``, ``row_max``   | over the last axis, per row   | over the one row's beams, a number  |
+
+A row may also hold a scan (`hsi.swarm.safety`): one robot's beams as a 1-D array, N robots'
+as an ``(N, beams)`` array; ``beam`` lines a row value up against them, ``row_min`` and
+``row_max`` reduce them back to a row value (``inf`` and ``-inf`` for no beams).
 
 Why not numpy for one robot too: a numpy call costs a few hundred nanoseconds whatever its size,
 and one tick of one robot takes about a hundred of them, ten times the cost of the same
@@ -82,6 +88,18 @@ class Many:
         a[k] = value
         return a
 
+    @staticmethod
+    def beam(a):
+        return np.asarray(a)[:, None]
+
+    @staticmethod
+    def row_min(a):
+        return np.min(a, axis=-1, initial=np.inf)
+
+    @staticmethod
+    def row_max(a):
+        return np.max(a, axis=-1, initial=-np.inf)
+
 
 class One:
     """One robot: every row value is a Python number (or bool, or str)."""
@@ -139,6 +157,18 @@ class One:
     @staticmethod
     def set(a, k: int, value):
         return value
+
+    @staticmethod
+    def beam(a):
+        return a
+
+    @staticmethod
+    def row_min(a) -> float:
+        return float(np.min(a, initial=np.inf))
+
+    @staticmethod
+    def row_max(a) -> float:
+        return float(np.max(a, initial=-np.inf))
 
 
 Rows = Many | One

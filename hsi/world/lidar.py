@@ -14,7 +14,7 @@ publishes it, 0.0 means no return:
 | otherwise ``r``               | ``r + noise``, then the same two rules on the noisy value |
 
 Noise is Gaussian, std ``noise_m`` for true ranges up to ``noise_knee_m`` and
-``noise_fraction * r`` beyond, drawn from the scanner's own seeded generator for the hits only,
+``noise_fraction * r`` beyond, drawn from the scanner's own seeded generator, one draw for every beam (applied to the hits),
 robot by robot and beam by beam in order (same seed and same calls: same ranges). A robot whose
 centre lies inside an obstacle (bodies overlapping: never in a world that steps) reads 0.0 on
 every beam, as pymunk's query meets the obstacle at distance 0.
@@ -218,10 +218,11 @@ class Lidar:
         blind zone and range_max."""
         cfg = self.cfg
         hit = np.isfinite(best)
-        r = best[hit]  # row-major: the noise draws' order
-        if noise and len(r):
+        r = best[hit]
+        if noise:  # one draw for every beam, hit or not: the noise a beam gets does not depend on the others' hits (nor on a horizon)
+            z = self.rng.standard_normal(best.shape, dtype=np.float32)[hit]
             std = np.where(r <= cfg.noise_knee_m, np.float32(cfg.noise_m), np.float32(cfg.noise_fraction) * r)
-            r += std * self.rng.standard_normal(len(r), dtype=np.float32)
+            r += std * z
         r[(r < cfg.range_min) | (r > cfg.range_max)] = 0.0
         best.fill(0.0)
         best[hit] = r

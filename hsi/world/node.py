@@ -1,4 +1,7 @@
-"""The world on the bus: steps the physics, publishes odometry, applies velocity commands.
+"""The world on the bus: steps the physics, publishes odometry and laser scans, applies velocity commands.
+
+With the robots' safety filter on (``[safety] enabled``, ``--safety``), each robot's laser
+scan (`hsi.world.lidar`) goes out at the scanner's rate, just before that tick's odometry.
 
 One loop serves both clocks. On the simulated clock the world runs in lockstep: after each
 odometry tick it waits until every robot has answered with a command, so a run goes as fast as
@@ -25,6 +28,7 @@ from hsi.clock import Clock
 from hsi.messages import CmdVelBatch, Odom, OdomBatch, WorldStatus
 from hsi.transport import Bus, Keys
 from hsi.transport.wire import NativeWire, Wire
+from hsi.world.lidar import Lidar
 from hsi.world.sim import World
 
 log = logging.getLogger("hsi.world")
@@ -197,6 +201,22 @@ async def run_world(
             log.info("robot %s %s", robot, "is up" if p.alive else "is gone")
 
     poses = world.reset(seed=seed)
+    lidar = Lidar(world, cfg.robot.lidar, seed=None if seed is None else [seed, 1]) if cfg.robot.safety.enabled else None
+    scan_every = lidar.period_ticks(cfg.odom_rate) if lidar is not None else 0
+    # the kernel's filter looks no farther than its reach: its scans are cast that far, and six
+    # standard deviations of the range noise beyond (the same readings within reach; tested)
+    lid = cfg.robot.lidar
+    reach = cfg.robot.safety.reach
+    horizon = min(reach + 6 * max(lid.noise_m, lid.noise_fraction * reach * 1.2), lid.range_max) if batch else None
+
+    def publish_scans(stamp: float, poses: np.ndarray) -> None:
+        """Every robot's laser scan at this tick (`hsi.world.lidar`), before its odometry."""
+        ranges = lidar.ranges(poses, horizon=horizon)
+        if batch:
+            bus.put(keys.scan_batch, lidar.to_batch(np.arange(n), stamp, ranges))
+            return
+        for i in range(n):
+            bus.put(wire.scan_key(i), lidar.to_scan(i, stamp, ranges[i]), wire.scan_encoder)
     traj, times = [], []
     late = 0
     reported = 0  # collision events already in a status
@@ -212,6 +232,8 @@ async def run_world(
             tick_stamp[0] = stamp
             answered[:] = False
             all_answered.clear()
+            if lidar is not None and tick % scan_every == 0:
+                publish_scans(stamp, poses)
             publish_odometry(stamp, poses, range(n))
             if keep_trajectory or not traj:
                 traj.append(poses)

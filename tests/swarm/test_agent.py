@@ -3,7 +3,7 @@ import asyncio
 import pytest
 
 from hsi.clock import WallClock
-from hsi.config import AgentParams, load_world
+from hsi.config import AgentParams, load_world, with_safety
 from hsi.messages import CmdVel, GestureEvent, Mode, Odom, RobotState
 from hsi.swarm.agent import RobotAgent, run_agent
 from hsi.transport import Keys, MemoryHub
@@ -11,7 +11,9 @@ from hsi.transport import Keys, MemoryHub
 
 @pytest.fixture
 def params():
-    return AgentParams.from_world(load_world("testbed3"), 0)  # the lower outer robot, y = 0.65
+    """The lower outer robot (y = 0.65) without its safety filter: these are the grammar's and
+    the controller's tests (the filter's, with scans, are in test_safety.py)."""
+    return AgentParams.from_world(with_safety(load_world("testbed3"), False), 0)
 
 
 def odom(x, y=0.65, theta=0.0, stamp=0.0):

@@ -2,19 +2,23 @@
 
 import asyncio
 
+import numpy as np
+
 from rosbags.typesys import Stores, get_typestore
 
 from hsi.clock import WallClock
 from hsi.config import AgentParams, load_world
-from hsi.messages import GestureEvent, Odom, RobotState
+from hsi.messages import GestureEvent, Odom, RobotState, Scan
 from hsi.swarm.agent import run_agent
 from hsi.transport import Keys, MemoryHub
-from hsi.transport.ros2 import Ros2Wire
+from hsi.transport.ros2 import Ros2Wire, encode_scan
 from hsi.transport.wire import NativeWire, SplitWire
 from tests.waiting import until
 
 
 async def test_commands_go_to_the_bridge_keys_as_cdr_twists():
+    """With its safety filter (the default) the agent reads the robot's own LDS-01 on
+    ``tb3_2/scan`` (sensor_msgs/LaserScan, CDR); without a scan it would not move."""
     hub, keys = MemoryHub(), Keys()
     wire = SplitWire(odom=NativeWire(keys), cmd_vel=Ros2Wire.for_distro("humble"))
     params = AgentParams.from_world(load_world("testbed3"), 2)
@@ -26,6 +30,9 @@ async def test_commands_go_to_the_bridge_keys_as_cdr_twists():
     try:
         await until(states.pending, 5, "the agent's first state (it has subscribed and read the log)")
         world.put(keys.gesture, GestureEvent(gesture="Peace", stamp=0.0, seq=0))
+        nothing_near = np.zeros(360, dtype="<f4")  # (no return on any beam)
+        scan = Scan(robot=2, stamp=WallClock().now(), ranges=nothing_near.tobytes())
+        world.put_bytes("tb3_2/scan", encode_scan(scan))
         # heading a bit left of the path; stamped now (the agent refuses odometry from long ago)
         world.put(keys.odom(2), Odom(robot=2, stamp=WallClock().now(), x=0.5, y=1.85, theta=0.3))
         async with asyncio.timeout(2.0):

@@ -21,12 +21,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hsi.config import AgentParams, TransportConfig, load_world
-from hsi.messages import GestureEvent, Odom
+from hsi.messages import GestureEvent, Odom, Scan, ScanBatch
 from hsi.nodes.run import RunOptions, run
 from hsi.geometry import hypot_exact
 from hsi.swarm.agent import RobotAgent
 from hsi.swarm.core import SwarmCore, by_occurrence
-from hsi.swarm.kernel import decide_batch
+from hsi.swarm.kernel import RowOf, decide_batch, take_scans
 from hsi.swarm.plausible import Limits
 
 # -- one input to both ------------------------------------------------------------------------
@@ -45,6 +45,7 @@ class Pair:
         limits = Limits.from_world(cfg)
         self.agents = [RobotAgent(p, limits) for p in params]
         self.kernel = SwarmCore(params, limits)
+        self.row_of = RowOf(self.kernel.robots)
         self.compared = 0
 
     def gesture(self, gesture: str, now: float) -> None:
@@ -68,6 +69,15 @@ class Pair:
         self.tick(now)
         return expected
 
+    def scan(self, robots: list[int], ranges: np.ndarray, stamp: float, now: float) -> None:
+        """One tick's laser scans (``ranges``: one row per entry), as each agent hears its own
+        and the kernel the batch."""
+        for r, row in zip(robots, ranges):
+            assert self.agents[r].on_scan(Scan(robot=r, stamp=stamp, ranges=np.asarray(row, dtype="<f4").tobytes()))
+        batch = ScanBatch(robot=robots, stamp=stamp, beams=ranges.shape[1], ranges=np.asarray(ranges, dtype="<f4").tobytes())
+        assert take_scans(self.kernel, self.row_of, batch)
+        self.tick(now)
+
     def tick(self, now: float) -> None:
         expected = [a.on_tick(now) for a in self.agents]
         assert self.kernel.on_tick(now).tolist() == expected
@@ -78,6 +88,7 @@ class Pair:
         for i, a in enumerate(self.agents):
             assert self.kernel.state(i, now) == a.state(now), f"robot {i}"
             assert self.kernel.gate.refused_of(i) == a.gate.refused
+            assert self.kernel.interventions[i] == a.core.interventions
         self.compared += 1
 
 
@@ -90,7 +101,7 @@ def record(world: str, robots: int | None, seconds: float) -> tuple[object, list
     heard: list = []
 
     async def listen(bus, keys, clock):
-        inbox = bus.subscribe({keys.gesture: GestureEvent, keys.odom("*"): Odom}, maxsize=1 << 20)
+        inbox = bus.subscribe({keys.gesture: GestureEvent, keys.odom("*"): Odom, keys.scan("*"): Scan}, maxsize=1 << 20)
         while True:
             _, msg = await inbox.get()
             heard.append((clock.now(), msg))
@@ -103,13 +114,15 @@ def record(world: str, robots: int | None, seconds: float) -> tuple[object, list
 def test_recorded_runs_give_the_same_commands_and_states(world, robots, seconds):
     cfg, heard = record(world, robots, seconds)
     pair, seen = Pair(cfg), set()
-    pending: list = []  # one tick's odometry, handed over together
+    pending: list = []  # one tick's odometry (or scans), handed over together
 
     def flush():
-        if pending:
+        if pending and isinstance(pending[0][1], Scan):
+            pair.scan([o.robot for _, o in pending], np.array([o.array for _, o in pending]), pending[0][1].stamp, pending[0][0])
+        elif pending:
             pair.odom([o.robot for _, o in pending], [o.x for _, o in pending], [o.y for _, o in pending],
                       [o.theta for _, o in pending], pending[0][1].stamp, pending[0][0])
-            pending.clear()
+        pending.clear()
 
     for now, msg in heard:
         if isinstance(msg, GestureEvent):
@@ -118,7 +131,7 @@ def test_recorded_runs_give_the_same_commands_and_states(world, robots, seconds)
                 seen.add((msg.source, msg.seq))
                 pair.gesture(msg.gesture, now)
         else:
-            if pending and (msg.stamp != pending[0][1].stamp or now != pending[0][0]):
+            if pending and (msg.stamp != pending[0][1].stamp or now != pending[0][0] or type(msg) is not type(pending[0][1])):
                 flush()
             pending.append((now, msg))
     flush()
@@ -127,6 +140,7 @@ def test_recorded_runs_give_the_same_commands_and_states(world, robots, seconds)
     assert pair.kernel.cohesion_step.tolist() == [a.cohesion_step for a in pair.agents]
     assert pair.compared > 100
     assert any(a.index > 0 for a in pair.agents)  # the robots drove
+    assert sum(a.core.interventions for a in pair.agents) > 0  # and their safety filters acted
 
 
 # -- hostile inputs ---------------------------------------------------------------------------
@@ -136,6 +150,8 @@ coord = st.floats(-2.0, 12.0, allow_nan=False)
 step = st.one_of(
     st.tuples(st.just("gesture"), st.sampled_from(GESTURES), st.floats(0.0, 8.0)),
     st.tuples(st.just("tick"), st.floats(0.0, 8.0)),
+    st.tuples(st.just("scan"), st.lists(st.integers(0, 3), min_size=1, max_size=5), st.integers(0, 2**16), st.floats(-1.0, 1.0),
+              st.floats(0.0, 3.0)),
     st.tuples(st.just("odom"), st.lists(st.tuples(st.integers(0, 3), coord, coord, st.floats(-4.0, 4.0)), min_size=1, max_size=6),
               st.floats(-1.0, 1.0), st.floats(0.0, 8.0)),
 )
@@ -153,11 +169,29 @@ def test_any_inputs_give_the_same_decisions(steps, predict):
         elif s[0] == "tick":
             now += s[1]
             pair.tick(now)
+        elif s[0] == "scan":  # obstacles anywhere from inside the margin to beyond reach, and no returns
+            _, robots, seed, skew, dt = s
+            now += dt
+            rng = np.random.default_rng(seed)
+            ranges = np.where(rng.random((len(robots), 360)) < 0.3, rng.uniform(0.05, 3.6, (len(robots), 360)), 0.0)
+            pair.scan(robots, ranges, now + skew, now)
         else:
             _, entries, skew, dt = s
             now += dt
             r, x, y, th = (list(c) for c in zip(*entries))
             pair.odom(r, x, y, th, now + skew, now)
+
+
+def neighbours(poses: np.ndarray) -> np.ndarray:
+    """A crude scan of each robot: the beam nearest the bearing of each other robot reads the
+    distance to it, less its radius."""
+    ranges = np.zeros((len(poses), 360))
+    for i, (x, y, th) in enumerate(poses):
+        for j, (u, w, _) in enumerate(poses):
+            if i != j:
+                beam = round(np.degrees(np.arctan2(w - y, u - x) - th)) % 360
+                ranges[i, beam] = np.hypot(u - x, w - y) - 0.105
+    return ranges
 
 
 @pytest.mark.parametrize("predict", [False, True])
@@ -175,6 +209,8 @@ def test_a_drive_to_the_goal_gives_the_same_commands_all_the_way(predict):
         now = k * 0.1
         for g in plan.get(k, ()):
             pair.gesture(g, now)
+        if k % 2 == 1:  # the scanner at 5 Hz: one robot's neighbours within reach (the others, as points)
+            pair.scan(list(range(9)), neighbours(poses), now - lag, now)
         answers = pair.odom(list(range(9)), poses[:, 0].tolist(), poses[:, 1].tolist(), poses[:, 2].tolist(), now - lag, now)
         v, w = np.array([answers[r][0] for r in range(9)]).T  # (every pose here is plausible)
         poses[:, 0] += v * np.cos(poses[:, 2]) * 0.1

@@ -80,9 +80,12 @@ function renderRobots(s) {
     const wp = st.target ? `#${st.waypoint} (${fmt(st.target[0])}, ${fmt(st.target[1])})` : (st.waypoint ?? "–");
     tr.innerHTML = `<td>${r.id}</td><td><span class="mode mode-${mode}">${mode}</span>${armed}</td>` +
       `<td>${st.cohesion_step ?? "–"}</td><td>${st.spacing !== undefined ? fmt(st.spacing) + " m" : "–"}</td>` +
-      `<td>${wp}</td><td>${st.cause ?? "–"}</td>`;
+      `<td>${wp}</td><td>${st.cause ?? "–"}</td>` +
+      `<td class="safety">${st.interventions ?? "–"}${st.interventions ? ` (${fmt(st.intervention_dv, 2)} m/s)` : ""}</td>`;
     body.appendChild(tr);
   }
+  const changed = s.robots.reduce((n, r) => n + ((r.state && r.state.interventions) || 0), 0);
+  $("interventions").textContent = s.robots.length ? `${changed} commands changed` : "–";
   const odd = s.robots.filter((r) => r.disagrees).map((r) => r.id);
   $("agreement").textContent = s.robots.length < 2 ? "" :
     odd.length ? `robot ${odd.join(", ")} disagree${odd.length === 1 ? "s" : ""} with the others (highlighted)` : "all robots agree";

@@ -1,0 +1,90 @@
+"""The safety filter: between a robot's controller and its wheels, from its own laser scan alone.
+
+Each robot keeps itself off walls and off the other robots, whatever its commands say, with no
+positions of the others: only its own scan (`hsi.config.LidarConfig`), its own odometry and its
+own commands. It changes the controller's ``(v, omega)`` as little as possible: ``omega`` never
+(the robot is a disc turning about its centre: turning moves no part of it closer to anything),
+``v`` to the nearest speed inside ``[v_lo, v_hi]``, the interval where a control barrier
+function's condition holds for every obstacle point seen. That clip is the exact solution of the
+filter's quadratic programme ``min (v - v_ref)^2 + (omega - omega_ref)^2`` under those
+constraints.
+
+The barrier. For an obstacle point ``o`` seen at range ``rho`` and bearing ``phi`` from the
+heading, the robot's gap to it is ``g = rho - (r + d)`` (``r`` the robot's radius, ``d`` the
+safe distance). Driving at ``v`` along the heading changes it at ``dg/dt = -v cos(phi)``.
+The filter enforces, for every point,
+
+    v cos(phi) <= (gamma / 2) * max(g, 0)
+
+half the usual barrier rate, because another robot doing the same from its own scan takes the
+other half: for two robots, the nearest point each sees of the other lies on the line between
+their centres, so their two conditions add up to ``dG/dt >= -gamma G`` for the gap ``G`` between
+them, and walls, which do not move, get the half-rate condition too (more cautious than needed).
+Inside the margin (``g < 0``) no motion towards the point is allowed, and ``v = 0`` is always
+allowed, so the constraints can always be met.
+
+Latency. The scan is ``a_s`` s old when a command is decided, odometry ``a_o`` s, and the command
+lands about ``a_o`` s later (the loop is symmetric, as `hsi.swarm.predict` assumes) and is held for
+one control period ``T``: the barrier acts on a gap ``tau = a_s + 2 a_o + T`` s old. The delayed
+condition ``dg/dt >= -gamma g(t - tau)`` keeps ``g`` positive when ``gamma tau <= 1/e`` (the linear
+delay equation's solutions stay positive exactly then), so the filter uses
+``gamma = min(gamma_max, 1 / (e tau))``. Obstacle points are kept in the world frame, from the
+odometry pose nearest the scan's stamp, and re-expressed at the robot's latest (or predicted)
+pose at every command: the robot's own motion since the scan is not a latency.
+
+Range. Only points within ``reach`` m of where the scan was taken count. A point that comes
+into reach is ``reach - r - d`` m away; in ``tau`` s two robots close at most ``2 v_max tau``, so
+the guarantee needs ``tau < (reach - r - d) / (2 v_max)``. Beyond that latency the filter
+stops the robot (``v = 0``), as it does when the scan is stale or missing.
+
+Where the guarantee ends: obstacles the scanner cannot see (nearer than ``range_min``, the
+LDS-01's blind zone, which the safe distance keeps the robot out of as long as nothing pushes
+it; thinner than the gap between two beams), range noise beyond the safe distance, a robot that
+does not run the filter (or is pushed), odometry that lies, and latency measured wrong (clocks
+out of step). The filter is the same function for one robot (plain numbers, a scan as a 1-D
+array) and for N (arrays, scans as ``(N, beams)``): see `hsi.swarm.rows`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hsi.swarm.rows import MANY, Rows
+
+INV_E = 1.0 / math.e
+
+
+def points(ranges: np.ndarray, x, y, theta, bearings: np.ndarray, range_min: float, reach: float, xp: Rows = MANY):
+    """The obstacle points of a scan taken at pose ``(x, y, theta)`` (row values), in the world
+    frame: ``(px, py)`` shaped as ``ranges`` (one robot: ``(beams,)``; N: ``(N, beams)``), NaN
+    for a beam with no return, in the blind zone or beyond ``reach``."""
+    ranges = np.asarray(ranges, dtype=np.float64)
+    ok = (ranges >= range_min) & (ranges <= reach)
+    rho = np.where(ok, ranges, np.nan)
+    angle = xp.beam(theta) + bearings
+    return xp.beam(x) + rho * np.cos(angle), xp.beam(y) + rho * np.sin(angle)
+
+
+def rate(tau, gamma_max: float, xp: Rows = MANY):
+    """The barrier's rate for a loop ``tau`` s old: ``min(gamma_max, 1 / (e tau))``."""
+    return xp.minimum(gamma_max, INV_E / xp.maximum(tau, 1e-9))
+
+
+def speed_bounds(px: np.ndarray, py: np.ndarray, x, y, theta, margin: float, gamma, xp: Rows = MANY):
+    """``(v_lo, v_hi)``: the forward speeds that meet the barrier's condition for every point
+    (``margin`` = r + d, the robot's radius plus the safe distance), at pose ``(x, y, theta)``."""
+    dx, dy = px - xp.beam(x), py - xp.beam(y)
+    rho = np.hypot(dx, dy)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        along = (dx * xp.beam(xp.cos(theta)) + dy * xp.beam(xp.sin(theta))) / rho  # cos(phi); NaN for no point
+        bound = (xp.beam(gamma) * 0.5) * np.maximum(rho - margin, 0.0) / np.abs(along)
+    v_hi = xp.row_min(np.where(along > 0.0, bound, np.inf))
+    v_lo = xp.row_max(np.where(along < 0.0, -bound, -np.inf))
+    return v_lo, v_hi
+
+
+def limit(v, v_lo, v_hi, xp: Rows = MANY):
+    """The command's speed moved as little as possible into ``[v_lo, v_hi]`` (which holds 0)."""
+    return xp.minimum(xp.maximum(v, v_lo), v_hi)

@@ -1,0 +1,190 @@
+"""The safety filter (`hsi.swarm.safety`): its bounds meet the barrier's condition and are tight,
+one robot and N robots compute the same, and in closed loop, with the loop's latency, two robots
+driving at each other and a robot driving at a wall stop short of the safe distance."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hsi.config import AgentParams, load_world, with_safety
+from hsi.messages import Mode, Odom, Scan
+from hsi.swarm import safety
+from hsi.swarm.agent import RobotAgent
+from hsi.swarm.rows import MANY, ONE
+
+BEARINGS = np.deg2rad(np.arange(360.0))
+MARGIN = 0.105 + 0.04
+
+
+def scan_of(distance_at: dict[int, float]) -> np.ndarray:
+    """A scan with the given ranges at the given beams (degrees from the heading), no return elsewhere."""
+    r = np.zeros(360)
+    for beam, d in distance_at.items():
+        r[beam % 360] = d
+    return r
+
+
+def bounds(ranges, gamma=2.0, theta=0.3):
+    px, py = safety.points(ranges, 1.0, 2.0, theta, BEARINGS, 0.12, 1.0, ONE)
+    return safety.speed_bounds(px, py, 1.0, 2.0, theta, MARGIN, gamma, ONE)
+
+
+def test_an_obstacle_ahead_caps_the_speed_at_the_barrier_rate():
+    v_lo, v_hi = bounds(scan_of({0: 0.5}), gamma=2.0)
+    assert v_hi == pytest.approx(2.0 / 2 * (0.5 - MARGIN))  # v cos(0) <= gamma/2 * g
+    assert v_lo == -math.inf
+    v_lo, v_hi = bounds(scan_of({180: 0.5}), gamma=2.0)  # behind: backing up is what is capped
+    assert v_hi == math.inf and v_lo == pytest.approx(-(0.5 - MARGIN))
+
+
+def test_an_obstacle_beside_does_not_slow_the_robot_and_one_at_an_angle_slows_it_less():
+    v_lo, v_hi = bounds(scan_of({90: 0.2, 270: 0.2}))
+    assert v_lo < -1e6 and v_hi > 1e6  # (cos 90 degrees is 6e-17 in floating point, not 0)
+    _, ahead = bounds(scan_of({0: 0.4}))
+    _, aside = bounds(scan_of({60: 0.4}))
+    assert aside == pytest.approx(ahead / math.cos(math.radians(60)), rel=1e-9)
+
+
+def test_inside_the_margin_no_motion_towards_the_obstacle_but_stopping_is_always_allowed():
+    v_lo, v_hi = bounds(scan_of({10: 0.13, 170: 0.13}))
+    assert v_lo == 0.0 and v_hi == 0.0
+    assert safety.limit(0.15, v_lo, v_hi, ONE) == 0.0
+
+
+def test_returns_in_the_blind_zone_beyond_reach_or_missing_are_not_obstacles():
+    assert bounds(scan_of({0: 0.1, 5: 1.2})) == (-math.inf, math.inf)  # 0.1 < range_min; 1.2 > reach
+    assert bounds(np.zeros(360)) == (-math.inf, math.inf)
+
+
+def test_the_rate_keeps_gamma_tau_at_most_one_over_e():
+    for tau in (0.05, 0.1, 0.3, 1.0, 3.0):
+        g = safety.rate(tau, 2.0, ONE)
+        assert g <= 2.0 and g * tau <= 1 / math.e + 1e-12
+        assert g == 2.0 or g * tau == pytest.approx(1 / math.e)
+
+
+scans = st.lists(st.floats(0.0, 3.5, allow_nan=False), min_size=360, max_size=360)
+
+
+@settings(max_examples=60, deadline=None)
+@given(scans, st.floats(-math.pi, math.pi), st.floats(0.2, 2.0))
+def test_the_bounds_meet_every_constraint_and_are_tight(ranges, theta, gamma):
+    r = np.array(ranges)
+    px, py = safety.points(r, 0.0, 0.0, theta, BEARINGS, 0.12, 1.0, ONE)
+    v_lo, v_hi = safety.speed_bounds(px, py, 0.0, 0.0, theta, MARGIN, gamma, ONE)
+    assert v_lo <= 0.0 <= v_hi
+    ok = (r >= 0.12) & (r <= 1.0)
+    rho, phi = r[ok], BEARINGS[ok]  # the condition written out, beam by beam: v cos(phi) <= gamma/2 * max(rho - margin, 0)
+    room = gamma / 2 * np.maximum(rho - MARGIN, 0.0)
+    for v in (v_lo, v_hi):
+        if math.isfinite(v):
+            assert (v * np.cos(phi) <= room + 1e-9).all()
+            outside = v + (1e-6 if v == v_hi else -1e-6)
+            assert (outside * np.cos(phi) > room).any()  # tight: a hair beyond breaks one
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.tuples(scans, st.floats(-3, 3), st.floats(-3, 3), st.floats(-math.pi, math.pi)), min_size=1, max_size=5),
+       st.floats(-math.pi, math.pi))
+def test_one_robot_and_n_robots_compute_the_same_bounds_bit_for_bit(rows, heading):
+    r = np.array([row[0] for row in rows])
+    x, y, th = (np.array([row[k] for row in rows]) for k in (1, 2, 3))
+    px, py = safety.points(r, x, y, th, BEARINGS, 0.12, 1.0, MANY)
+    lo, hi = safety.speed_bounds(px, py, x + 0.01, y, th + heading, MARGIN, np.full(len(rows), 1.5), MANY)
+    for i in range(len(rows)):
+        qx, qy = safety.points(r[i], float(x[i]), float(y[i]), float(th[i]), BEARINGS, 0.12, 1.0, ONE)
+        assert (qx.tobytes(), qy.tobytes()) == (px[i].tobytes(), py[i].tobytes())
+        assert safety.speed_bounds(qx, qy, float(x[i]) + 0.01, float(y[i]), float(th[i]) + heading, MARGIN, 1.5, ONE) == (lo[i], hi[i])
+
+
+def _closed_loop(gap0: float, lag_steps: int, dt: float = 0.01, seconds: float = 20.0, speed: float = 0.22) -> float:
+    """Two robots on a line driving at each other at full speed, each filtered from the gap it
+    saw ``lag_steps`` steps ago, at the rate the filter picks for that lag: the smallest gap."""
+    tau = lag_steps * dt + dt
+    gamma = safety.rate(tau, 2.0, ONE)
+    history = [gap0] * (lag_steps + 1)
+    gap, smallest = gap0, gap0
+    for _ in range(int(seconds / dt)):
+        seen = history[-1 - lag_steps]
+        rho = seen + MARGIN  # the range to the nearest point of the other robot
+        v = min(speed, gamma / 2 * max(rho - MARGIN, 0.0))  # both the same, by symmetry
+        gap -= 2 * v * dt
+        history.append(gap)
+        smallest = min(smallest, gap)
+    return smallest
+
+
+@pytest.mark.parametrize("lag_s", [0.0, 0.2, 0.5, 1.2])
+def test_two_robots_driving_at_each_other_keep_their_distance_whatever_the_latency(lag_s):
+    """The delayed barrier: with gamma = 1 / (e tau), the gap never reaches zero (it would with
+    gamma at its maximum and a 1.2 s loop: checked too, so the rule is what keeps it)."""
+    assert _closed_loop(0.8, round(lag_s / 0.01)) > 0.0
+
+
+def test_without_the_latency_rule_a_slow_loop_would_overshoot():
+    dt, lag = 0.01, 120
+    history, gap, smallest = [0.5] * (lag + 1), 0.5, 0.5
+    for _ in range(3000):
+        v = min(0.22, 2.0 / 2 * max(history[-1 - lag], 0.0))
+        gap -= 2 * v * dt
+        history.append(gap)
+        smallest = min(smallest, gap)
+    assert smallest < 0.0
+
+
+# -- in the agent -------------------------------------------------------------------------
+
+
+@pytest.fixture
+def agent() -> RobotAgent:
+    a = RobotAgent(AgentParams.from_world(load_world("testbed3"), 1))  # the middle robot, y = 1.25
+    a.on_gesture("Peace", 0.0)
+    return a
+
+
+def scan(robot: int, stamp: float, ranges: np.ndarray) -> Scan:
+    return Scan(robot=robot, stamp=stamp, ranges=np.asarray(ranges, dtype="<f4").tobytes())
+
+
+def test_with_no_scan_the_robot_does_not_move_and_goes_stale_after_the_grace(agent):
+    assert agent.on_odom(Odom(robot=1, stamp=0.0, x=0.5, y=1.25, theta=0.0), 0.0) == (0.0, 0.0)
+    assert not agent.on_tick(0.5) and agent.mode is Mode.MOVING
+    assert agent.on_odom(Odom(robot=1, stamp=1.0, x=0.5, y=1.25, theta=0.0), 1.0) == (0.0, 0.0)
+    assert agent.on_tick(1.01) and agent.mode is Mode.STALE and agent.last_cause == "scan stale"
+    assert agent.on_scan(scan(1, 1.0, np.zeros(360)))
+    assert agent.on_tick(1.05) and agent.mode is Mode.MOVING and agent.last_cause == "scan back"
+    v, _ = agent.on_odom(Odom(robot=1, stamp=1.1, x=0.5, y=1.25, theta=0.0), 1.1)
+    assert v > 0
+
+
+def test_a_wall_ahead_slows_and_stops_the_robot_and_each_intervention_is_counted(agent):
+    agent.on_scan(scan(1, 0.0, scan_of({0: 0.25})))
+    v, _ = agent.on_odom(Odom(robot=1, stamp=0.0, x=0.5, y=1.25, theta=0.0), 0.0)
+    assert 0 < v < 0.15  # the controller asked for v0 = 0.15
+    state = agent.state(0.0)
+    assert state.interventions == 1 and state.intervention_dv == pytest.approx(0.15 - v)
+    agent.on_scan(scan(1, 0.1, scan_of({0: 0.14})))  # inside the margin
+    assert agent.on_odom(Odom(robot=1, stamp=0.1, x=0.5, y=1.25, theta=0.0), 0.1)[0] == 0.0
+    assert agent.state(0.1).interventions == 2
+
+
+def test_the_scan_is_seen_from_where_it_was_taken(agent):
+    """A scan is taken at the pose whose odometry is nearest its stamp: a wall 0.5 m ahead of
+    that pose is 0.3 m ahead after the robot drove 0.2 m (and beside it after a quarter turn)."""
+    agent.on_odom(Odom(robot=1, stamp=0.0, x=0.5, y=1.25, theta=0.0), 0.0)
+    agent.on_scan(scan(1, 0.0, scan_of({0: 0.5})))
+    v, _ = agent.on_odom(Odom(robot=1, stamp=0.1, x=0.7, y=1.25, theta=0.0), 0.1)
+    tau = 0.1 + 0.0 + 0.1  # the scan's age, twice the odometry's, the period
+    assert v == pytest.approx(min(0.15, safety.rate(tau, 2.0, ONE) / 2 * (0.3 - MARGIN)))
+    before = agent.state(0.1).interventions  # (the first command, with no scan yet, was one: a stop)
+    agent.on_odom(Odom(robot=1, stamp=0.2, x=0.7, y=1.25, theta=math.pi / 2), 0.2)
+    assert agent.state(0.2).interventions == before == 2  # the wall is beside it now: no limit
+
+
+def test_safety_off_is_the_controller_alone():
+    a = RobotAgent(AgentParams.from_world(with_safety(load_world("testbed3"), False), 1))
+    a.on_gesture("Peace", 0.0)
+    assert a.on_odom(Odom(robot=1, stamp=0.0, x=0.5, y=1.25, theta=0.0), 0.0)[0] == pytest.approx(0.15)
