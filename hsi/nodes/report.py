@@ -81,6 +81,7 @@ def summarise(cfg: WorldConfig, world: World, outcome: Outcome, recorder: Record
         "world": cfg.name,
         **run_outcome(reached=outcome.reached, collisions=m.collisions, robot_wall=m.robot_wall, robot_robot=m.robot_robot,
                       boundary=m.boundary, min_clearance=m.min_clearance, sim_time_s=outcome.sim_time_s),
+        "path_length_m": round(sum(outcome.path_m) / len(outcome.path_m), 4) if outcome.path_m else 0.0,
         "actuator_violations": m.actuator,
         "refused_commands": {"absurd": outcome.refused_commands, "non_finite": m.non_finite},
         "refused_odometry": refused_odometry(recorder),

@@ -112,7 +112,7 @@ class RobotAgent:
         core = self.core
         if len(scan.ranges) != 4 * len(core.scan_bearings):
             return False
-        core.on_scan(True, scan.array, scan.stamp, scan.angle_min, scan.angle_increment, scan.range_min)
+        core.on_scan(True, scan.array, scan.stamp, scan.angle_min, scan.angle_increment, scan.range_min, scan.range_max)
         return True
 
     def due(self, now: float) -> bool:

@@ -37,6 +37,8 @@ from hsi.swarm.predict import CommandHistory
 from hsi.swarm.rows import MANY, Rows
 from hsi.swarm.waypoints import advance, point, step
 
+SLACK = 0.1
+"""m: the safety filter keeps a scan's points this much farther than they could matter now."""
 MODES = (*grammar.GRAMMAR_MODES, Mode.DONE, Mode.STALE)
 """A row's published mode by code: the grammar's three, then DONE and STALE."""
 DONE, STALE = 3, 4
@@ -102,7 +104,8 @@ class SwarmCore:
         self.safety = c.safety.enabled
         lid, sf = c.lidar, c.safety
         self.margin, self.reach = c.radius + sf.distance, sf.reach
-        self.max_latency = (sf.reach - self.margin) / (2 * c.max_v)  # s: beyond, what comes into reach could not be stopped for
+        self.scan_range_max = xp.full(n, lid.range_max)  # m, as far as the latest scan was cast
+        self.kept_x, self.kept_y, self.kept_radius = xp.full(n, 0.0), xp.full(n, 0.0), xp.full(n, 0.0)  # where, and how far, points were kept
         self.period = xp.full(n, 0.1)  # s between the last two odometry stamps: how long a command is held
         shape = (lid.beams,) if xp is not MANY else (n, lid.beams)
         self.scan_ranges = np.zeros(shape)
@@ -113,7 +116,7 @@ class SwarmCore:
         self.scan_gap = xp.full(n, float("inf"))  # s between the scan's stamp and the odometry its pose is from
         self.scan_x, self.scan_y, self.scan_theta = xp.full(n, 0.0), xp.full(n, 0.0), xp.full(n, 0.0)
         self.scan_dirty = xp.full(n, False, bool)  # the points are to be computed again (new scan or better pose)
-        self.px, self.py = np.full(shape, np.nan), np.full(shape, np.nan)
+        self.px, self.py = np.full(shape[:-1] + (0,), np.nan), np.full(shape[:-1] + (0,), np.nan)  # (kept points only)
         self.first_odom = xp.full(n, float("nan"))  # when the first odometry came: the grace for the first scan starts
         self.stale_why = xp.full(n, 0, np.int8)  # 0: odometry, 1: the scan
         self.interventions = xp.full(n, 0, np.int64)  # commands the filter changed
@@ -212,7 +215,8 @@ class SwarmCore:
             self._plan(first & (self.index <= self.m), self.x)
         return self._command(fresh, stamp, now)
 
-    def on_scan(self, fresh, ranges: np.ndarray, stamp, angle_min: float, angle_increment: float, range_min: float) -> None:
+    def on_scan(self, fresh, ranges: np.ndarray, stamp, angle_min: float, angle_increment: float, range_min: float,
+                range_max: float) -> None:
         """A new scan for the rows of ``fresh``: ``ranges`` as `Scan.array` (one robot) or
         ``(N, beams)`` (N robots; rows outside ``fresh`` are ignored), this core's number of
         beams, at the bearings the scan says."""
@@ -221,6 +225,7 @@ class SwarmCore:
             self.scan_angles = (angle_min, angle_increment)
             self.scan_bearings = angle_min + angle_increment * np.arange(len(self.scan_bearings))
         self.scan_range_min = range_min
+        self.scan_range_max = xp.where(fresh, range_max, self.scan_range_max)
         self.scan_ranges = np.where(xp.beam(fresh), ranges, self.scan_ranges)
         self.scan_stamp = xp.where(fresh, stamp, self.scan_stamp)
         self.scan_gap = xp.where(fresh, float("inf"), self.scan_gap)
@@ -235,17 +240,35 @@ class SwarmCore:
 
     def _guard(self, go, x, y, theta, stamp, now: float, v, omega):
         """The safety filter (`hsi.swarm.safety`) on the commands of the rows of ``go``: a row
-        with no usable scan stops; the others' speeds are limited. Interventions are counted."""
-        xp = self.xp
-        if xp.any(self.scan_dirty):  # obstacle points in the world frame, from the scan's pose
-            px, py = safety.points(self.scan_ranges, self.scan_x, self.scan_y, self.scan_theta, self.scan_bearings,
-                                   self.scan_range_min, self.reach, xp)
-            dirty = xp.beam(self.scan_dirty)
-            self.px, self.py = np.where(dirty, px, self.px), np.where(dirty, py, self.py)
-            self.scan_dirty = self.scan_dirty & False
+        with no usable scan stops; the others' speeds are limited. Interventions are counted.
+
+        A scan's points within reach are kept only as far as they could limit the speed now
+        (``margin + 2 max_v / gamma``, and `SLACK` m more), measured from where the robot is
+        when they are kept; they are kept again (from the scan) when the robot has moved, or its
+        latency grown, so far that one left out might count: the commands are what all the
+        points give, at a fraction of the cost."""
+        xp, c = self.xp, self.c
+        reach = xp.minimum(self.reach, self.scan_range_max)  # (a scan cast less far than the reach: as far as it was cast)
         tau = (now - self.scan_stamp) + 2.0 * xp.maximum(now - stamp, 0.0) + self.period  # s, the loop's latency (nan: no scan)
-        usable = go & (self.scan_gap < float("inf")) & (tau <= self.max_latency)
-        v_lo, v_hi = safety.speed_bounds(self.px, self.py, x, y, theta, self.margin, safety.rate(tau, self.c.safety.gamma_max, xp), xp)
+        gamma = safety.rate(tau, c.safety.gamma_max, xp)
+        need = self.margin + 2.0 * c.max_v / gamma  # m: a point farther than this cannot limit the speed
+        moved = xp.hypot(x - self.kept_x, y - self.kept_y, self.kept_radius)
+        self.scan_dirty = self.scan_dirty | (go & (need + moved > self.kept_radius) & (self.kept_radius < reach))
+        if xp.any(self.scan_dirty):  # obstacle points in the world frame, from the scan's pose
+            radius = xp.minimum(reach, need + SLACK)
+            px, py = safety.points(self.scan_ranges, self.scan_x, self.scan_y, self.scan_theta, self.scan_bearings,
+                                   self.scan_range_min, reach, x, y, radius, xp)
+            dirty = self.scan_dirty
+            if xp is MANY:  # rows of another scan keep theirs: one width for all, NaN-padded
+                width = max(px.shape[1], self.px.shape[1])
+                px, py, old_x, old_y = (safety.pad(a, width) for a in (px, py, self.px, self.py))
+                px, py = np.where(xp.beam(dirty), px, old_x), np.where(xp.beam(dirty), py, old_y)
+            self.px, self.py = px, py
+            self.kept_x, self.kept_y = xp.where(dirty, x, self.kept_x), xp.where(dirty, y, self.kept_y)
+            self.kept_radius = xp.where(dirty, radius, self.kept_radius)
+            self.scan_dirty = self.scan_dirty & False
+        usable = go & (self.scan_gap < float("inf")) & (tau <= (reach - self.margin) / (2.0 * c.max_v))
+        v_lo, v_hi = safety.speed_bounds(self.px, self.py, x, y, theta, self.margin, gamma, xp)
         limited = xp.where(usable, safety.limit(v, v_lo, v_hi, xp), 0.0)
         omega = xp.where(usable, omega, 0.0)
         changed = go & (limited != v)

@@ -98,7 +98,7 @@ def take_scans(core: SwarmCore, row_of: RowOf, scans: ScanBatch) -> bool:
     fresh[rows[known]] = True
     ranges = np.zeros((core.n, scans.beams))
     ranges[rows[known]] = scans.array[known]
-    core.on_scan(fresh, ranges, scans.stamp, scans.angle_min, scans.angle_increment, scans.range_min)
+    core.on_scan(fresh, ranges, scans.stamp, scans.angle_min, scans.angle_increment, scans.range_min, scans.range_max)
     return True
 
 

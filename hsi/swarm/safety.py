@@ -56,15 +56,34 @@ from hsi.swarm.rows import MANY, Rows
 INV_E = 1.0 / math.e
 
 
-def points(ranges: np.ndarray, x, y, theta, bearings: np.ndarray, range_min: float, reach: float, xp: Rows = MANY):
+def points(ranges: np.ndarray, x, y, theta, bearings: np.ndarray, range_min: float, reach, near_x, near_y, radius,
+           xp: Rows = MANY) -> tuple[np.ndarray, np.ndarray]:
     """The obstacle points of a scan taken at pose ``(x, y, theta)`` (row values), in the world
-    frame: ``(px, py)`` shaped as ``ranges`` (one robot: ``(beams,)``; N: ``(N, beams)``), NaN
-    for a beam with no return, in the blind zone or beyond ``reach``."""
+    frame, that lie within ``reach`` of that pose and nearer than ``radius`` to ``(near_x,
+    near_y)``: one robot's as two 1-D arrays, N robots' as ``(N, K)`` arrays (each row's first,
+    for the most any row has, NaN-padded). Beams with no return or in the blind zone have none."""
     ranges = np.asarray(ranges, dtype=np.float64)
-    ok = (ranges >= range_min) & (ranges <= reach)
-    rho = np.where(ok, ranges, np.nan)
-    angle = xp.beam(theta) + bearings
-    return xp.beam(x) + rho * np.cos(angle), xp.beam(y) + rho * np.sin(angle)
+    ok = (ranges >= range_min) & (ranges <= xp.beam(reach))
+    if xp is not MANY:
+        rho, angle = ranges[ok], theta + bearings[ok]
+        px, py = x + rho * np.cos(angle), y + rho * np.sin(angle)
+        keep = np.hypot(px - near_x, py - near_y) < radius
+        return px[keep], py[keep]
+    rows, beams = np.nonzero(ok)
+    rho, angle = ranges[rows, beams], theta[rows] + bearings[beams]
+    px, py = x[rows] + rho * np.cos(angle), y[rows] + rho * np.sin(angle)
+    keep = np.hypot(px - near_x[rows], py - near_y[rows]) < radius[rows]
+    rows, px, py = rows[keep], px[keep], py[keep]
+    counts = np.bincount(rows, minlength=len(ranges))
+    slot = np.arange(len(rows)) - np.repeat(np.cumsum(counts) - counts, counts)  # (rows ascending: np.nonzero's order)
+    out_x, out_y = np.full((len(ranges), int(counts.max(initial=0))), np.nan), np.full((len(ranges), int(counts.max(initial=0))), np.nan)
+    out_x[rows, slot], out_y[rows, slot] = px, py
+    return out_x, out_y
+
+
+def pad(a: np.ndarray, width: int) -> np.ndarray:
+    """``(N, K)`` points NaN-padded to ``(N, width)``."""
+    return a if a.shape[1] == width else np.pad(a, ((0, 0), (0, width - a.shape[1])), constant_values=np.nan)
 
 
 def rate(tau, gamma_max: float, xp: Rows = MANY):

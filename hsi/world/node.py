@@ -38,6 +38,13 @@ ABSURD = 10.0
 meant (the world clips, and counts, anything between the limit and this): it is ignored."""
 
 
+BATCH_REACH = 0.6
+"""m: how far the kernel's scans reach (`ScanBatch.range_max`, and six standard deviations of
+the range noise more). Its robots' filters then stop a robot whose loop lags more than
+(0.6 - r - d) / (2 v_max), about 1 s, and need no point farther than r + d + 2 v_max / gamma
+(0.38 m at the lockstep's 0.2 s): the same commands as full scans, at a fraction of the cost."""
+
+
 class PresenceEvent(TypedDict):
     """A robot agent's liveliness token appearing (``alive``) or going, as the world saw it."""
 
@@ -59,6 +66,7 @@ class Outcome:
     refused_commands: int = 0  # commands beyond ABSURD times the robot's limits (or not finite): ignored
     t0: float = 0.0  # s on the run's clock when the world started (times above count from it)
     presence: list[PresenceEvent] = field(default_factory=list)  # robots coming and going, in order
+    path_m: list[float] = field(default_factory=list)  # per robot: the length of its path, odometry tick to tick
 
 
 def status(world: World, stamp: float, reached: np.ndarray, *, since: int = 0, final: bool = False) -> WorldStatus:
@@ -206,19 +214,20 @@ async def run_world(
     # the kernel's filter looks no farther than its reach: its scans are cast that far, and six
     # standard deviations of the range noise beyond (the same readings within reach; tested)
     lid = cfg.robot.lidar
-    reach = cfg.robot.safety.reach
-    horizon = min(reach + 6 * max(lid.noise_m, lid.noise_fraction * reach * 1.2), lid.range_max) if batch else None
+    cast = min(BATCH_REACH, cfg.robot.safety.reach, lid.range_max)
+    horizon = min(cast + 6 * max(lid.noise_m, lid.noise_fraction * cast * 1.2), lid.range_max) if batch else None
 
     def publish_scans(stamp: float, poses: np.ndarray) -> None:
         """Every robot's laser scan at this tick (`hsi.world.lidar`), before its odometry."""
         ranges = lidar.ranges(poses, horizon=horizon)
         if batch:
-            bus.put(keys.scan_batch, lidar.to_batch(np.arange(n), stamp, ranges))
+            bus.put(keys.scan_batch, lidar.to_batch(np.arange(n), stamp, ranges).model_copy(update={"range_max": cast}))
             return
         for i in range(n):
             bus.put(wire.scan_key(i), lidar.to_scan(i, stamp, ranges[i]), wire.scan_encoder)
     traj, times = [], []
     late = 0
+    travelled = np.zeros(n)
     reported = 0  # collision events already in a status
     goal = cfg.swarm.goal_x - cfg.goal_tolerance
     period = cfg.control_steps * cfg.dt
@@ -253,7 +262,8 @@ async def run_world(
             else:
                 commands[clock.now() - last_command > watchdog_s] = 0.0  # the base's watchdog
             world.step(commands, cfg.control_steps)
-            poses = world.poses()
+            before, poses = poses, world.poses()
+            travelled += np.hypot(poses[:, 0] - before[:, 0], poses[:, 1] - before[:, 1])
             tick += 1
             await clock.advance_to(t0 + tick * period)
     finally:
@@ -272,4 +282,5 @@ async def run_world(
         refused_commands=refused[0],
         t0=t0,
         presence=presence_events,
+        path_m=travelled.tolist(),
     )

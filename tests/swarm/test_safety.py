@@ -28,7 +28,7 @@ def scan_of(distance_at: dict[int, float]) -> np.ndarray:
 
 
 def bounds(ranges, gamma=2.0, theta=0.3):
-    px, py = safety.points(ranges, 1.0, 2.0, theta, BEARINGS, 0.12, 1.0, ONE)
+    px, py = safety.points(ranges, 1.0, 2.0, theta, BEARINGS, 0.12, 1.0, 1.0, 2.0, 2.0, ONE)
     return safety.speed_bounds(px, py, 1.0, 2.0, theta, MARGIN, gamma, ONE)
 
 
@@ -73,7 +73,7 @@ scans = st.lists(st.floats(0.0, 3.5, allow_nan=False), min_size=360, max_size=36
 @given(scans, st.floats(-math.pi, math.pi), st.floats(0.2, 2.0))
 def test_the_bounds_meet_every_constraint_and_are_tight(ranges, theta, gamma):
     r = np.array(ranges)
-    px, py = safety.points(r, 0.0, 0.0, theta, BEARINGS, 0.12, 1.0, ONE)
+    px, py = safety.points(r, 0.0, 0.0, theta, BEARINGS, 0.12, 1.0, 0.0, 0.0, 2.0, ONE)
     v_lo, v_hi = safety.speed_bounds(px, py, 0.0, 0.0, theta, MARGIN, gamma, ONE)
     assert v_lo <= 0.0 <= v_hi
     ok = (r >= 0.12) & (r <= 1.0)
@@ -92,11 +92,13 @@ def test_the_bounds_meet_every_constraint_and_are_tight(ranges, theta, gamma):
 def test_one_robot_and_n_robots_compute_the_same_bounds_bit_for_bit(rows, heading):
     r = np.array([row[0] for row in rows])
     x, y, th = (np.array([row[k] for row in rows]) for k in (1, 2, 3))
-    px, py = safety.points(r, x, y, th, BEARINGS, 0.12, 1.0, MANY)
+    n = len(rows)
+    px, py = safety.points(r, x, y, th, BEARINGS, 0.12, np.full(n, 1.0), x + 0.01, y, np.full(n, 0.9), MANY)
     lo, hi = safety.speed_bounds(px, py, x + 0.01, y, th + heading, MARGIN, np.full(len(rows), 1.5), MANY)
     for i in range(len(rows)):
-        qx, qy = safety.points(r[i], float(x[i]), float(y[i]), float(th[i]), BEARINGS, 0.12, 1.0, ONE)
-        assert (qx.tobytes(), qy.tobytes()) == (px[i].tobytes(), py[i].tobytes())
+        qx, qy = safety.points(r[i], float(x[i]), float(y[i]), float(th[i]), BEARINGS, 0.12, 1.0, float(x[i]) + 0.01, float(y[i]), 0.9, ONE)
+        kept = px[i][px[i] == px[i]]
+        assert (qx.tobytes(), qy.tobytes()) == (kept.tobytes(), py[i][: len(kept)].tobytes())
         assert safety.speed_bounds(qx, qy, float(x[i]) + 0.01, float(y[i]), float(th[i]) + heading, MARGIN, 1.5, ONE) == (lo[i], hi[i])
 
 
