@@ -52,7 +52,7 @@ def one_run(world: str, plan: str, safety: bool, seed: int, robots: int | None, 
     cfg = with_safety(load_world(world, robots=robots, plan=plan, robot=robot), safety)
     s = asyncio.run(run(RunOptions(world=cfg, transport=TransportConfig(kind="memory", delay_s=delay_s), seed=seed, agents=agents)))
     keep = ("success", "collisions", "collisions_by_kind", "min_clearance_m", "sim_time_s", "path_length_m", "safety", "wall_time_s")
-    return {"world": world, "robots": robots or cfg.swarm.count, "plan": plan, "safety": safety, "seed": seed, "agents": agents,
+    return {"world": world, "robots": robots or cfg.swarm.count, "plan": plan, "filter": safety, "seed": seed, "agents": agents,
             "robot": robot or "burger", "delay_s": delay_s} | {k: s[k] for k in keep}
 
 
@@ -75,12 +75,12 @@ def fuzz(seeds: int, big_seeds: int, jobs: int) -> tuple[list[dict], list[dict]]
                 and (n is None or x["robots"] == n)]
         row = {"world": w, "robots": mine[0]["robots"], "agents": a, "robot": r or "burger", "delay_s": d, "seeds": k}
         for on in (True, False):
-            part = [x for x in mine if x["safety"] == on]
+            part = [x for x in mine if x["filter"] == on]
             tag = "on" if on else "off"
             row[f"collisions_{tag}"] = sum(x["collisions"] for x in part)
             row[f"runs_colliding_{tag}"] = sum(x["collisions"] > 0 for x in part)
             row[f"min_clearance_{tag}"] = min(x["min_clearance_m"] for x in part)
-        row["interventions_per_robot_per_min"] = statistics.median(x["safety"]["interventions_per_robot_per_min"] for x in mine if x["safety"]["on"])
+        row["interventions_per_robot_per_min"] = statistics.median(x["safety"]["interventions_per_robot_per_min"] for x in mine if x["filter"])
         rows.append(row)
     return rows, runs
 
@@ -100,7 +100,7 @@ def right(jobs: int) -> tuple[list[dict], list[dict]]:
     rows = []
     for w, n, a in worlds:
         for plan in dict.fromkeys(x["plan"] for x in runs if x["world"] == w):
-            on, off = ([x for x in runs if x["world"] == w and x["plan"] == plan and x["safety"] == s][0] for s in (True, False))
+            on, off = ([x for x in runs if x["world"] == w and x["plan"] == plan and x["filter"] == s][0] for s in (True, False))
             rows.append({"world": w, "robots": on["robots"], "plan": "negative control (0:Peace)" if plan == "0:Peace" else "its own",
                          "success_on": on["success"], "success_off": off["success"],
                          "collisions_on": on["collisions"], "collisions_off": off["collisions"],

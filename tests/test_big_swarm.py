@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from hsi.config import TransportConfig, load_world
+from hsi.config import TransportConfig, load_world, with_safety
 from hsi.nodes.run import RunOptions, run
 
 
@@ -32,7 +32,7 @@ async def test_the_gate_needs_the_contracted_block():
 
 @pytest.mark.slow
 async def test_the_gate_without_cohesion_stops_the_outer_lanes_at_the_wall():
-    world = load_world("gate", plan="0:Peace")  # the negative control: no C
+    world = with_safety(load_world("gate", plan="0:Peace"), False)  # the negative control: no C (and no safety filter)
     s = await run(RunOptions(world=world, transport=TransportConfig(kind="memory")))
     assert not s["success"]
     assert s["collisions_by_kind"]["robot_wall"] > 0

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from hsi.config import ConfigError, load_world
+from hsi.config import ConfigError, load_world, with_safety
 from hsi.nodes.sweep import SweepOptions, aggregate, parse_seeds, percentile, run_one, sweep, write_table
 
 
@@ -46,7 +46,7 @@ def test_summary_of_hand_made_rows():
 
 @pytest.mark.slow
 def test_a_parallel_sweep_equals_the_runs_one_by_one(tmp_path):
-    world = load_world("testbed3", plan="0:Peace")  # the negative control: collisions, so rows differ by seed
+    world = with_safety(load_world("testbed3", plan="0:Peace"), False)  # the negative control without the filter: collisions, so rows differ by seed
     rows = sweep(SweepOptions(world=world, seeds=(0, 1, 2), jobs=2))
     assert [r["seed"] for r in rows] == [0, 1, 2]
     for row in rows:

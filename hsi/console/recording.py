@@ -30,7 +30,7 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
 from hsi.clock import Clock
-from hsi.messages import GestureEvent, Message, WorldStatus
+from hsi.messages import GestureEvent, Message, RobotState, WorldStatus
 from hsi.outcome import outcome
 from hsi.swarm.gesture_log import GestureLog
 from hsi.transport import Bus, Keys
@@ -265,7 +265,8 @@ def decode(record: Recorded, keys: Keys = Keys()) -> tuple[str, object] | None:
 def summarise_recording(path: Path, prefix: str = "hsi") -> dict:
     """The run's summary recomputed from a recording: gestures (each event once, in the order
     recorded), the outcome (`hsi.outcome`, from the world's last `WorldStatus`; ``ended`` says
-    whether that was its final one), robots, and messages per kind (`Keys.kind`)."""
+    whether that was its final one), robots, messages per kind (`Keys.kind`) and the commands the
+    robots' safety filters changed (their latest states)."""
     records = read_recording(path)
     keys = Keys(prefix)
     log = GestureLog()
@@ -273,6 +274,7 @@ def summarise_recording(path: Path, prefix: str = "hsi") -> dict:
     counts: Counter[str] = Counter()
     robots: set[int] = set()
     last: WorldStatus | None = None
+    interventions: dict[int, int] = {}  # each robot's latest count of commands its safety filter changed
     for r in records:
         key = r.topic.removeprefix("/")
         k = keys.kind(key)
@@ -286,6 +288,9 @@ def summarise_recording(path: Path, prefix: str = "hsi") -> dict:
                 gestures.append(e.gesture)
         elif kind == "world_status":
             last = WorldStatus.model_validate_json(r.data)
+        elif kind == "state":
+            st = RobotState.model_validate_json(r.data)
+            interventions[st.robot] = st.interventions
         elif kind == "odom":
             robots.add(keys.robot_of(key))
         elif kind == "odom_batch":
@@ -294,6 +299,7 @@ def summarise_recording(path: Path, prefix: str = "hsi") -> dict:
         "gestures": gestures, "robots": len(robots), "messages": dict(sorted(counts.items())),
         "duration_s": round(records[-1].t - records[0].t, 3) if records else 0.0,
         "gesture_events": len(log),
+        "interventions": sum(interventions.values()),  # (the safety filter's, as the robots' latest states say)
     }
     if last is not None:
         summary |= {"ended": last.final} | outcome(

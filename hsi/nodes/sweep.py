@@ -24,7 +24,7 @@ from typing import Callable, Literal
 from hsi.config import ConfigError, TransportConfig, WorldConfig
 
 COLUMNS = ["seed", "success", "reached", "robots", "collisions", "robot_wall", "robot_robot", "boundary",
-           "min_clearance_m", "sim_time_s", "wall_time_s", "late_ticks", "gestures"]
+           "min_clearance_m", "sim_time_s", "wall_time_s", "late_ticks", "interventions", "gestures"]
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -63,6 +63,7 @@ def run_one(world: WorldConfig, seed: int, agents: str = "coroutine") -> dict:
         "collisions": s["collisions"], "robot_wall": kinds["robot_wall"], "robot_robot": kinds["robot_robot"],
         "boundary": kinds["boundary"], "min_clearance_m": s["min_clearance_m"], "sim_time_s": s["sim_time_s"],
         "wall_time_s": s["wall_time_s"], "late_ticks": s["late_ticks"], "gestures": " ".join(s["gestures"]),
+        "interventions": s["safety"]["interventions"],  # commands the robots' safety filters changed (0 with --safety off)
     }
 
 

@@ -28,8 +28,8 @@ The roles (certificate common names, `hsi.security.keys`):
 | role        | may                                                                                  |
 |-------------|--------------------------------------------------------------------------------------|
 | `operator`  | publish gestures, serve the gesture log; watch robots' presence and odometry (its progress trigger); publish what its eyes see while a console is up |
-| `robot-<N>` | publish its own cmd_vel (native and ROS 2) and state, serve its state; subscribe to gestures, the emergency stop and its own odometry; read the gesture log |
-| `world`     | publish odometry (native and ROS 2) and its status, serve its map; subscribe to every cmd_vel; record gestures and states |
+| `robot-<N>` | publish its own cmd_vel (native and ROS 2) and state, serve its state; subscribe to gestures, the emergency stop, its own odometry and its own laser scan; read the gesture log |
+| `world`     | publish odometry and laser scans (native and ROS 2) and its status, serve its map; subscribe to every cmd_vel; record gestures and states |
 | `tracker`   | publish odometry                                                                     |
 | `console`   | read everything, hold its token; publish only on the emergency-stop key (`Keys.estop`), which an agent obeys as ``Palm`` whatever the payload says: the key, not the payload, carries the authority (an ACL cannot read payloads) |
 | `status`    | read only: presence, robot states, the gesture log, the hub's denial count          |
@@ -56,7 +56,7 @@ class Grant:
     key: str  # a zenoh key expression
 
 
-NOT_SECURE = frozenset({"odom_batch", "cmd_vel_batch"})
+NOT_SECURE = frozenset({"odom_batch", "cmd_vel_batch", "scan_batch"})
 """Members of `Keys` that the secure profile denies to every role: the vectorised kernel's
 batches (`hsi.swarm.kernel`), which run in one process on the in-process bus only; a secure
 swarm is one agent per robot, each with its own certificate."""
@@ -74,12 +74,13 @@ def needs(role: str, keys: Keys, ros2: Ros2Profile | None = Ros2Profile()) -> tu
         grants = [
             g("token", keys.alive("robot", robot)),
             g("sub", keys.gesture), g("sub", keys.estop), g("query", keys.gesture_log),
-            g("sub", keys.odom(robot)),
+            g("sub", keys.odom(robot)), g("sub", keys.scan(robot)),  # its own scanner, for the safety filter
             g("put", keys.cmd_vel(robot)),
             g("put", keys.state(robot)), g("serve", keys.state(robot)),
         ]
         if ros2 is not None:
-            grants += [g("put", ros2.cmd_vel_key(robot)), g("sub", ros2.odom_key(robot))]  # --ros2, --ros2-odom
+            grants += [g("put", ros2.cmd_vel_key(robot)), g("sub", ros2.odom_key(robot)),  # --ros2, --ros2-odom
+                       g("sub", ros2.scan_key(robot))]
         return tuple(grants)
     if role == "operator":
         return (
@@ -92,12 +93,12 @@ def needs(role: str, keys: Keys, ros2: Ros2Profile | None = Ros2Profile()) -> tu
     if role == "world":
         grants = [
             g("token", keys.alive("world")), g("watch", keys.alive("robot", "*")),
-            g("sub", keys.cmd_vel("*")), g("put", keys.odom("*")),
+            g("sub", keys.cmd_vel("*")), g("put", keys.odom("*")), g("put", keys.scan("*")),
             g("sub", keys.gesture), g("sub", keys.state("*")),  # its recorder, for the run's summary
             g("put", keys.world_status), g("serve", keys.world_config),  # counters and the map, for a console
         ]
         if ros2 is not None:  # `hsi world --ros2` plays the robots' bridges
-            grants += [g("sub", ros2.cmd_vel_key(None)), g("put", ros2.odom_key(None))]
+            grants += [g("sub", ros2.cmd_vel_key(None)), g("put", ros2.odom_key(None)), g("put", ros2.scan_key(None))]
         return tuple(grants)
     if role == "tracker":
         return g("token", keys.alive("tracker")), g("put", keys.odom("*"))
@@ -112,7 +113,7 @@ def needs(role: str, keys: Keys, ros2: Ros2Profile | None = Ros2Profile()) -> tu
     assert role == "console", role
     everything = [g("sub", f"{keys.prefix}/**")]
     if ros2 is not None:
-        everything += [g("sub", ros2.cmd_vel_key(None)), g("sub", ros2.odom_key(None))]
+        everything += [g("sub", ros2.cmd_vel_key(None)), g("sub", ros2.odom_key(None)), g("sub", ros2.scan_key(None))]
     return (*reads, *everything, g("token", keys.alive("console")), g("query", keys.world_config),
             g("put", keys.estop))
 

@@ -98,7 +98,9 @@ class SwarmCore:
         self.planned_from_pose = xp.full(n, False, bool)  # replanned from the first odometry: a restarted robot is not at the start
         self.stale = xp.full(n, False, bool)
         self.cause = xp.full(n, "start", object)
-        self.sent = [CommandHistory() for _ in range(n)] if c.predict_latency else None  # `hsi.swarm.predict`, per row
+        # `hsi.swarm.predict`, per row: the controller steers from the predicted pose with predict_latency,
+        # the safety filter judges it whenever it is on
+        self.sent = [CommandHistory() for _ in range(n)] if c.predict_latency or c.safety.enabled else None
         # the safety filter (`hsi.swarm.safety`): each row's latest scan, the pose it was taken
         # from (the odometry nearest its stamp) and its obstacle points in the world frame
         self.safety = c.safety.enabled
@@ -108,7 +110,7 @@ class SwarmCore:
         self.kept_x, self.kept_y, self.kept_radius = xp.full(n, 0.0), xp.full(n, 0.0), xp.full(n, 0.0)  # where, and how far, points were kept
         self.period = xp.full(n, 0.1)  # s between the last two odometry stamps: how long a command is held
         shape = (lid.beams,) if xp is not MANY else (n, lid.beams)
-        self.scan_ranges = np.zeros(shape)
+        self.scan_ranges = np.zeros(shape, dtype=np.float32)  # (as the scans say: float32)
         self.scan_angles = (lid.angle_min, lid.angle_increment)
         self.scan_bearings = lid.angle_min + lid.angle_increment * np.arange(lid.beams)
         self.scan_range_min = lid.range_min
@@ -226,7 +228,8 @@ class SwarmCore:
             self.scan_bearings = angle_min + angle_increment * np.arange(len(self.scan_bearings))
         self.scan_range_min = range_min
         self.scan_range_max = xp.where(fresh, range_max, self.scan_range_max)
-        self.scan_ranges = np.where(xp.beam(fresh), ranges, self.scan_ranges)
+        every = xp is not MANY or bool(np.all(fresh))  # (one robot: a scan is always its own)
+        self.scan_ranges = ranges if every else np.where(xp.beam(fresh), ranges, self.scan_ranges)
         self.scan_stamp = xp.where(fresh, stamp, self.scan_stamp)
         self.scan_gap = xp.where(fresh, float("inf"), self.scan_gap)
         self._scan_pose(fresh & self.has_pose, abs(self.odom_stamp - stamp))
@@ -268,7 +271,7 @@ class SwarmCore:
             self.kept_radius = xp.where(dirty, radius, self.kept_radius)
             self.scan_dirty = self.scan_dirty & False
         usable = go & (self.scan_gap < float("inf")) & (tau <= (reach - self.margin) / (2.0 * c.max_v))
-        v_lo, v_hi = safety.speed_bounds(self.px, self.py, x, y, theta, self.margin, gamma, xp)
+        v_lo, v_hi = safety.speed_bounds(self.px, self.py, x, y, theta, self.margin, gamma, omega * self.period, xp)
         limited = xp.where(usable, safety.limit(v, v_lo, v_hi, xp), 0.0)
         omega = xp.where(usable, omega, 0.0)
         changed = go & (limited != v)
@@ -278,29 +281,32 @@ class SwarmCore:
         return limited, omega
 
     def _command(self, fresh, stamp, now: float):
-        xp, m = self.xp, self.m
+        xp, m, c = self.xp, self.m, self.c
         go = fresh & (self.mode == MOVING) & (self.index <= m)
         v = omega = 0.0 * fresh
+        late = fresh & (now - stamp > 0.0)  # odometry that took time to come: the robot has moved since
         if xp.any(go):
             x, y, theta = self.x, self.y, self.theta
-            if self.sent is not None:  # steer from the pose predicted for when the command lands
+            if self.sent is not None and xp.any(go & late):  # the pose predicted for when the command lands
                 x, y, theta = xp.copy(x), xp.copy(y), xp.copy(theta)
-                for r in xp.each(go):
+                for r in xp.each(go & late):
                     s = float(xp.get(stamp, r))
                     pose = (float(xp.get(x, r)), float(xp.get(y, r)), float(xp.get(theta, r)))
                     px, py, pth = self.sent[r].predict(pose, s, now, max(0.0, now - s))
                     x, y, theta = xp.set(x, r, px), xp.set(y, r, py), xp.set(theta, r, pth)
-            self.index = advance(self.index, x, y, self.path_x, self.path_dx, self.path_y, m, self.c.accept_radius, go, xp)
+            landing = (x, y, theta)
+            steer = landing if c.predict_latency else (self.x, self.y, self.theta)  # (the filter judges the landing pose either way)
+            self.index = advance(self.index, *steer[:2], self.path_x, self.path_dx, self.path_y, m, c.accept_radius, go, xp)
             arrived = go & (self.index > m)
             if xp.any(arrived):
                 self._say(arrived, "goal")
                 go = go & xp.not_(arrived)
-            v, omega = self.control((x, y, theta), (point(self.path_x, self.path_dx, self.index), self.path_y))
+            v, omega = self.control(steer, (point(self.path_x, self.path_dx, self.index), self.path_y))
             v, omega = xp.where(go, v, 0.0), xp.where(go, omega, 0.0)
             if self.safety:
-                v, omega = self._guard(go, x, y, theta, stamp, now, v, omega)
-        if self.sent is not None:  # the commands sent, for the prediction
-            for r in xp.each(fresh):
+                v, omega = self._guard(go, *landing, stamp, now, v, omega)
+        if self.sent is not None:  # the commands sent, for the prediction (with the filter alone: only while the loop lags)
+            for r in xp.each(fresh if c.predict_latency else late):
                 self.sent[r].record(now, float(xp.get(v, r)), float(xp.get(omega, r)))
         return v, omega
 

@@ -93,11 +93,19 @@ def take_scans(core: SwarmCore, row_of: RowOf, scans: ScanBatch) -> bool:
     if scans.beams != len(core.scan_bearings):
         return False
     rows = row_of(np.asarray(scans.robot, dtype=np.int64))
+    if len(rows) == core.n and (rows == np.arange(core.n)).all():  # every robot, in row order (the world's batches)
+        core.on_scan(np.ones(core.n, dtype=bool), scans.array, scans.stamp, scans.angle_min, scans.angle_increment,
+                     scans.range_min, scans.range_max)
+        return True
     known = rows >= 0
+    _, from_end = np.unique(rows[::-1], return_index=True)  # a later entry for the same robot wins
+    last = np.zeros(len(rows), dtype=bool)
+    last[len(rows) - 1 - from_end] = True
+    pick = known & last
     fresh = np.zeros(core.n, dtype=bool)
-    fresh[rows[known]] = True
-    ranges = np.zeros((core.n, scans.beams))
-    ranges[rows[known]] = scans.array[known]
+    fresh[rows[pick]] = True
+    ranges = np.zeros((core.n, scans.beams), dtype=np.float32)
+    ranges[rows[pick]] = scans.array[pick]
     core.on_scan(fresh, ranges, scans.stamp, scans.angle_min, scans.angle_increment, scans.range_min, scans.range_max)
     return True
 

@@ -62,15 +62,19 @@ def points(ranges: np.ndarray, x, y, theta, bearings: np.ndarray, range_min: flo
     frame, that lie within ``reach`` of that pose and nearer than ``radius`` to ``(near_x,
     near_y)``: one robot's as two 1-D arrays, N robots' as ``(N, K)`` arrays (each row's first,
     for the most any row has, NaN-padded). Beams with no return or in the blind zone have none."""
-    ranges = np.asarray(ranges, dtype=np.float64)
-    ok = (ranges >= range_min) & (ranges <= xp.beam(reach))
     if xp is not MANY:
-        rho, angle = ranges[ok], theta + bearings[ok]
+        (beams,) = np.nonzero(ranges)  # (most beams of a scan read 0.0: nothing near)
+        rho = ranges[beams].astype(np.float64)
+        ok = (rho >= range_min) & (rho <= reach)
+        rho, angle = rho[ok], theta + bearings[beams[ok]]
         px, py = x + rho * np.cos(angle), y + rho * np.sin(angle)
         keep = np.hypot(px - near_x, py - near_y) < radius
         return px[keep], py[keep]
-    rows, beams = np.nonzero(ok)
-    rho, angle = ranges[rows, beams], theta[rows] + bearings[beams]
+    rows, beams = np.nonzero(ranges)
+    rho = ranges[rows, beams].astype(np.float64)
+    ok = (rho >= range_min) & (rho <= reach[rows])
+    rows, beams, rho = rows[ok], beams[ok], rho[ok]
+    angle = theta[rows] + bearings[beams]
     px, py = x[rows] + rho * np.cos(angle), y[rows] + rho * np.sin(angle)
     keep = np.hypot(px - near_x[rows], py - near_y[rows]) < radius[rows]
     rows, px, py = rows[keep], px[keep], py[keep]
@@ -91,16 +95,26 @@ def rate(tau, gamma_max: float, xp: Rows = MANY):
     return xp.minimum(gamma_max, INV_E / xp.maximum(tau, 1e-9))
 
 
-def speed_bounds(px: np.ndarray, py: np.ndarray, x, y, theta, margin: float, gamma, xp: Rows = MANY):
+def speed_bounds(px: np.ndarray, py: np.ndarray, x, y, theta, margin: float, gamma, turn=0.0, xp: Rows = MANY):
     """``(v_lo, v_hi)``: the forward speeds that meet the barrier's condition for every point
-    (``margin`` = r + d, the robot's radius plus the safe distance), at pose ``(x, y, theta)``."""
+    (``margin`` = r + d, the robot's radius plus the safe distance), at pose ``(x, y, theta)``,
+    for every heading the robot takes while it turns by ``turn`` rad (its command's omega for
+    the period it is held): each point's ``cos(phi)`` is the largest over that arc for the
+    speed ahead, the smallest for the speed back."""
     dx, dy = px - xp.beam(x), py - xp.beam(y)
     rho = np.hypot(dx, dy)
+    c, s = xp.beam(xp.cos(theta)), xp.beam(xp.sin(theta))
     with np.errstate(invalid="ignore", divide="ignore"):
-        along = (dx * xp.beam(xp.cos(theta)) + dy * xp.beam(xp.sin(theta))) / rho  # cos(phi); NaN for no point
-        bound = (xp.beam(gamma) * 0.5) * np.maximum(rho - margin, 0.0) / np.abs(along)
-    v_hi = xp.row_min(np.where(along > 0.0, bound, np.inf))
-    v_lo = xp.row_max(np.where(along < 0.0, -bound, -np.inf))
+        along, across = (dx * c + dy * s) / rho, (dy * c - dx * s) / rho  # cos(phi), sin(phi); NaN for no point
+        t = xp.beam(turn)
+        ct, st = np.cos(t), np.sin(t)
+        along2, across2 = along * ct + across * st, across * ct - along * st  # cos, sin of phi - turn: the arc's other end
+        passes = (np.sign(across) != np.sign(across2)) | (across == 0.0)  # the heading sweeps over the point's bearing, or its opposite
+        ahead = np.where(passes & (along + along2 > 0.0), 1.0, np.maximum(along, along2))  # (|turn| < pi/2: the nearer crossing)
+        behind = np.where(passes & (along + along2 < 0.0), -1.0, np.minimum(along, along2))
+        room = (xp.beam(gamma) * 0.5) * np.maximum(rho - margin, 0.0)
+        v_hi = xp.row_min(np.where(ahead > 0.0, room / ahead, np.inf))
+        v_lo = xp.row_max(np.where(behind < 0.0, room / behind, -np.inf))
     return v_lo, v_hi
 
 

@@ -14,7 +14,7 @@ publishes it, 0.0 means no return:
 | otherwise ``r``               | ``r + noise``, then the same two rules on the noisy value |
 
 Noise is Gaussian, std ``noise_m`` for true ranges up to ``noise_knee_m`` and
-``noise_fraction * r`` beyond, drawn from the scanner's own seeded generator, one draw for every beam (applied to the hits),
+``noise_fraction * r`` beyond, read from a table of 2^20 standard normal draws made once from the scanner's seed, at a new random offset every call, one entry per beam (applied to the hits),
 robot by robot and beam by beam in order (same seed and same calls: same ranges). A robot whose
 centre lies inside an obstacle (bodies overlapping: never in a world that steps) reads 0.0 on
 every beam, as pymunk's query meets the obstacle at distance 0.
@@ -57,6 +57,11 @@ _CHUNK = 8192  # beams cast at once: temporaries of 64 kB stay in cache and off 
 _Targets = tuple[tuple[np.ndarray, np.ndarray], Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]]
 
 
+NOISE_TABLE = 1 << 20
+"""Standard normal draws a scanner makes once, from its seed; each call reads them from a fresh
+random offset, beam by beam (1000 robots x 360 beams fresh at every scan cost more than the rays)."""
+
+
 class Lidar:
     """The LDS-01 of every robot of ``world``, with its own noise generator (seeded by ``seed``)."""
 
@@ -64,6 +69,7 @@ class Lidar:
         self.world, self.cfg = world, cfg
         self.radius = world.cfg.robot.radius
         self.rng = np.random.default_rng(seed)
+        self._normals = self.rng.standard_normal(NOISE_TABLE, dtype=np.float32)  # the noise, drawn once (see _read)
         a = cfg.angle_min + cfg.angle_increment * np.arange(cfg.beams)
         self._cos, self._sin = np.cos(a), np.sin(a)  # (B,) beam directions in the robot's frame
         self._period = 2 * math.pi / cfg.angle_increment  # beams per revolution (need not be an integer)
@@ -181,7 +187,7 @@ class Lidar:
             cp, sp, cb, sb = c.take(pair), s.take(pair), self._cos.take(k), self._sin.take(k)
             ux, uy = cp * cb - sp * sb, sp * cb + cp * sb
             px, py = x.take(pair), y.take(pair)
-            with np.errstate(divide="ignore", invalid="ignore"):
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # (a beam along a face: +-inf, as the slab test wants)
                 tx0, tx1 = (x0.take(pair) - px) / ux, (x1.take(pair) - px) / ux
                 ty0, ty1 = (y0.take(pair) - py) / uy, (y1.take(pair) - py) / uy
             # fmin/fmax skip the NaN of 0/0 (a beam in a face's plane): that axis then bounds nothing
@@ -219,8 +225,9 @@ class Lidar:
         cfg = self.cfg
         hit = np.isfinite(best)
         r = best[hit]
-        if noise:  # one draw for every beam, hit or not: the noise a beam gets does not depend on the others' hits (nor on a horizon)
-            z = self.rng.standard_normal(best.shape, dtype=np.float32)[hit]
+        if noise:  # beam k of this call takes draw (offset + k) of the table: what a beam gets depends on no other beam's hit (nor on a horizon)
+            offset = int(self.rng.integers(NOISE_TABLE))
+            z = self._normals[(offset + np.flatnonzero(hit)) % NOISE_TABLE]
             std = np.where(r <= cfg.noise_knee_m, np.float32(cfg.noise_m), np.float32(cfg.noise_fraction) * r)
             r += std * z
         r[(r < cfg.range_min) | (r > cfg.range_max)] = 0.0

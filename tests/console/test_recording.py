@@ -5,7 +5,7 @@ import json
 import pytest
 from mcap.reader import make_reader
 
-from hsi.config import TransportConfig, load_world
+from hsi.config import TransportConfig, load_world, with_safety
 from hsi.console.recording import read_recording, summarise_recording
 from hsi.messages import GestureEvent
 from hsi.nodes.run import RunOptions, run
@@ -16,8 +16,8 @@ def recorded(tmp_path_factory):
     import asyncio
 
     out = tmp_path_factory.mktemp("run")
-    # testbed2 with one cohesion step too few: collisions, so the counters are not all zero
-    world = load_world("testbed2", plan="0:Peace;1.2:Palm,Fist,C,Peace").model_copy(update={"time_limit_s": 30.0})
+    # testbed2 with one cohesion step too few and no safety filter: collisions, so the counters are not all zero
+    world = with_safety(load_world("testbed2", plan="0:Peace;1.2:Palm,Fist,C,Peace"), False).model_copy(update={"time_limit_s": 30.0})
     summary = asyncio.run(run(RunOptions(world=world, transport=TransportConfig(kind="memory"), out=out, video=False)))
     return out / "run.mcap", summary
 
@@ -72,6 +72,18 @@ def test_the_summary_recomputed_from_the_recording(recorded):
         assert again[k] == summary[k], k
     assert again["ended"] is True
     assert summary["collisions"] > 0  # one cohesion step too few: the outer robots touch the wall
+    assert again["interventions"] == summary["safety"]["interventions"] == 0  # (no filter)
+
+
+def test_the_safety_filters_interventions_are_in_the_recording(tmp_path):
+    import asyncio
+
+    world = load_world("testbed3", plan="0:Peace").model_copy(update={"time_limit_s": 20.0})  # the filter holds them off the wall
+    summary = asyncio.run(run(RunOptions(world=world, transport=TransportConfig(kind="memory"), out=tmp_path, video=False)))
+    again = summarise_recording(tmp_path / "run.mcap")
+    assert summary["collisions"] == again["collisions"] == 0
+    assert again["interventions"] == summary["safety"]["interventions"] > 0
+    assert again["messages"]["scan"] > 0  # every robot's laser scans, recorded
 
 
 def test_log_times_are_the_runs_simulated_clock(recorded):

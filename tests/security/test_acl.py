@@ -78,11 +78,12 @@ def test_each_role_writes_what_the_issue_says():
     def writes(role):
         return {(g.verb, g.key) for g in concrete_writes(role)}
 
-    # issue 11's table, plus what issue 8's console needs: the operator's eyes, the world's status
+    # issue 11's table, plus what issue 8's console needs: the operator's eyes, the world's status;
+    # and issue 17's laser scans, which the world plays in simulation
     assert {k for v, k in writes("operator") if v == "put"} == {K.gesture, K.operator_eyes, K.operator_frame}
     assert ("serve", K.gesture_log) in writes("operator")
     assert {k for v, k in writes("robot-0") if v == "put"} == {K.cmd_vel(0), K.state(0), "tb3_0/cmd_vel"}
-    assert {k for v, k in writes("world") if v == "put"} == {K.odom("*"), "tb3_$*/odom", K.world_status}
+    assert {k for v, k in writes("world") if v == "put"} == {K.odom("*"), "tb3_$*/odom", K.scan("*"), "tb3_$*/scan", K.world_status}
     assert {k for v, k in writes("tracker") if v == "put"} == {K.odom("*")}
     assert {k for v, k in writes("console") if v == "put"} == {K.estop}
     assert {v for v, _ in writes("status")} == set()  # read only

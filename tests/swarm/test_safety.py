@@ -29,7 +29,7 @@ def scan_of(distance_at: dict[int, float]) -> np.ndarray:
 
 def bounds(ranges, gamma=2.0, theta=0.3):
     px, py = safety.points(ranges, 1.0, 2.0, theta, BEARINGS, 0.12, 1.0, 1.0, 2.0, 2.0, ONE)
-    return safety.speed_bounds(px, py, 1.0, 2.0, theta, MARGIN, gamma, ONE)
+    return safety.speed_bounds(px, py, 1.0, 2.0, theta, MARGIN, gamma, xp=ONE)
 
 
 def test_an_obstacle_ahead_caps_the_speed_at_the_barrier_rate():
@@ -46,6 +46,19 @@ def test_an_obstacle_beside_does_not_slow_the_robot_and_one_at_an_angle_slows_it
     _, ahead = bounds(scan_of({0: 0.4}))
     _, aside = bounds(scan_of({60: 0.4}))
     assert aside == pytest.approx(ahead / math.cos(math.radians(60)), rel=1e-9)
+
+
+def test_a_turn_during_the_hold_is_judged_at_its_worst_heading():
+    """A point 20 degrees to the left: a robot that turns 0.4 rad left while the command is held
+    faces it head on at some moment; one that turns right faces it less and less."""
+    px, py = safety.points(scan_of({20: 0.5}), 1.0, 2.0, 0.3, BEARINGS, 0.12, 1.0, 1.0, 2.0, 2.0, ONE)
+    g = 0.5 - MARGIN
+    straight = safety.speed_bounds(px, py, 1.0, 2.0, 0.3, MARGIN, 2.0, 0.0, ONE)[1]
+    left = safety.speed_bounds(px, py, 1.0, 2.0, 0.3, MARGIN, 2.0, 0.4, ONE)[1]
+    right = safety.speed_bounds(px, py, 1.0, 2.0, 0.3, MARGIN, 2.0, -0.4, ONE)[1]
+    assert straight == pytest.approx(g / math.cos(math.radians(20)))
+    assert left == pytest.approx(g)  # cos = 1 on the way
+    assert right == pytest.approx(straight)  # its start is its worst
 
 
 def test_inside_the_margin_no_motion_towards_the_obstacle_but_stopping_is_always_allowed():
@@ -74,7 +87,7 @@ scans = st.lists(st.floats(0.0, 3.5, allow_nan=False), min_size=360, max_size=36
 def test_the_bounds_meet_every_constraint_and_are_tight(ranges, theta, gamma):
     r = np.array(ranges)
     px, py = safety.points(r, 0.0, 0.0, theta, BEARINGS, 0.12, 1.0, 0.0, 0.0, 2.0, ONE)
-    v_lo, v_hi = safety.speed_bounds(px, py, 0.0, 0.0, theta, MARGIN, gamma, ONE)
+    v_lo, v_hi = safety.speed_bounds(px, py, 0.0, 0.0, theta, MARGIN, gamma, xp=ONE)
     assert v_lo <= 0.0 <= v_hi
     ok = (r >= 0.12) & (r <= 1.0)
     rho, phi = r[ok], BEARINGS[ok]  # the condition written out, beam by beam: v cos(phi) <= gamma/2 * max(rho - margin, 0)
@@ -94,12 +107,12 @@ def test_one_robot_and_n_robots_compute_the_same_bounds_bit_for_bit(rows, headin
     x, y, th = (np.array([row[k] for row in rows]) for k in (1, 2, 3))
     n = len(rows)
     px, py = safety.points(r, x, y, th, BEARINGS, 0.12, np.full(n, 1.0), x + 0.01, y, np.full(n, 0.9), MANY)
-    lo, hi = safety.speed_bounds(px, py, x + 0.01, y, th + heading, MARGIN, np.full(len(rows), 1.5), MANY)
+    lo, hi = safety.speed_bounds(px, py, x + 0.01, y, th + heading, MARGIN, np.full(n, 1.5), np.full(n, 0.2), MANY)
     for i in range(len(rows)):
         qx, qy = safety.points(r[i], float(x[i]), float(y[i]), float(th[i]), BEARINGS, 0.12, 1.0, float(x[i]) + 0.01, float(y[i]), 0.9, ONE)
         kept = px[i][px[i] == px[i]]
         assert (qx.tobytes(), qy.tobytes()) == (kept.tobytes(), py[i][: len(kept)].tobytes())
-        assert safety.speed_bounds(qx, qy, float(x[i]) + 0.01, float(y[i]), float(th[i]) + heading, MARGIN, 1.5, ONE) == (lo[i], hi[i])
+        assert safety.speed_bounds(qx, qy, float(x[i]) + 0.01, float(y[i]), float(th[i]) + heading, MARGIN, 1.5, 0.2, ONE) == (lo[i], hi[i])
 
 
 def _closed_loop(gap0: float, lag_steps: int, dt: float = 0.01, seconds: float = 20.0, speed: float = 0.22) -> float:
