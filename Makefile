@@ -45,6 +45,8 @@ bench: $(STAMP)   # every figure of the README: tables on stdout, JSON under run
 	$(BIN)/python scripts/bench_tracker.py
 	$(BIN)/python scripts/bench_console.py
 	$(BIN)/python scripts/bench_security.py
+	$(BIN)/python scripts/bench_lidar.py
+	$(BIN)/python scripts/bench_safety.py
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache

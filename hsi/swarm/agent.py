@@ -1,7 +1,8 @@
-"""One robot agent: grammar -> cohesion -> waypoints -> controller, wired to the bus.
+"""One robot agent: grammar -> cohesion -> waypoints -> controller -> safety filter, wired to the bus.
 
 Every robot runs its own agent and never talks to the others: it listens to the operator's
-gestures and its own odometry, and publishes its own velocity commands and state. Its decisions
+gestures, its own odometry and (with its safety filter, the default) its own laser scan, and
+publishes its own velocity commands and state. Its decisions
 are the swarm's decision core (`hsi.swarm.core`) for one row: `RobotAgent` is that core of one
 robot, fed one message at a time, and does no I/O; `run_agent` is the coroutine that connects it
 to a `Bus` on the robot's own keys (the vectorised kernel, `hsi.swarm.kernel`, is the other

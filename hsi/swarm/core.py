@@ -5,15 +5,17 @@ one robot knows (grammar mode and armed time, spacing, cohesion step, pose and i
 waypoint path and index, staleness, plausibility gate, what it last published) and every rule is
 one function over the rows: the grammar (`hsi.swarm.grammar`), cohesion (`hsi.swarm.cohesion`),
 waypoints and their advance (`hsi.swarm.waypoints`), the heading controller
-(`hsi.swarm.controller`), the plausibility gate (`hsi.swarm.plausible`), the latency prediction
-(`hsi.swarm.predict`, row by row) and, here, the stale-odometry rule and the publish-on-change
-rule. No I/O, no clock of its own, no torch, no world.
+(`hsi.swarm.controller`), the safety filter on its own laser scan (`hsi.swarm.safety`), the
+plausibility gate (`hsi.swarm.plausible`), the latency prediction (`hsi.swarm.predict`, row by
+row) and, here, the stale-odometry and stale-scan rules and the publish-on-change rule. No I/O,
+no clock of its own, no torch, no world.
 
 The rows are row values (`hsi.swarm.rows`): numpy arrays of N entries (`MANY`) or, for one
 robot, plain numbers (`ONE`), so that one robot does not pay a numpy call per operation; every
 rule is written once against the few operations the two provide. Every input and output is a
 row value: odometry comes for the rows of a mask, ``fresh``; the decisions say which rows
-changed, as a mask too.
+changed, as a mask too. A row's scan is the one thing wider than a number: one robot's beams as
+a 1-D array, N robots' as ``(N, beams)`` (`Rows.beam`, `Rows.row_min`).
 
 Two thin drivers feed it: `hsi.swarm.agent.run_agent`, one robot's process on its own keys
 (`RobotAgent`, a core of `ONE`), and `hsi.swarm.kernel.run_kernel`, every robot of a simulation

@@ -65,14 +65,14 @@ def points(ranges: np.ndarray, x, y, theta, bearings: np.ndarray, range_min: flo
     if xp is not MANY:
         (beams,) = np.nonzero(ranges)  # (most beams of a scan read 0.0: nothing near)
         rho = ranges[beams].astype(np.float64)
-        ok = (rho >= range_min) & (rho <= reach)
+        ok = (rho >= range_min) & (rho <= reach) & (rho < radius + np.hypot(near_x - x, near_y - y))  # (no nearer than that)
         rho, angle = rho[ok], theta + bearings[beams[ok]]
         px, py = x + rho * np.cos(angle), y + rho * np.sin(angle)
         keep = np.hypot(px - near_x, py - near_y) < radius
         return px[keep], py[keep]
     rows, beams = np.nonzero(ranges)
     rho = ranges[rows, beams].astype(np.float64)
-    ok = (rho >= range_min) & (rho <= reach[rows])
+    ok = (rho >= range_min) & (rho <= reach[rows]) & (rho < (radius + np.hypot(near_x - x, near_y - y))[rows])
     rows, beams, rho = rows[ok], beams[ok], rho[ok]
     angle = theta[rows] + bearings[beams]
     px, py = x[rows] + rho * np.cos(angle), y[rows] + rho * np.sin(angle)
