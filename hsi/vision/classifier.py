@@ -7,14 +7,9 @@
     clf.predict_batch([frame, ...])         # same, batched for throughput
 
 Every frame passes `hsi.vision.preprocess.preprocess_with_geometry`, the pipeline the model was
-trained on. The reject rule then turns a frame into "None" (no command) when
-
-| reason | rule (`RejectConfig`) |
-|---|---|
-| `no_hand` | the pipeline found no component large enough for a hand |
-| `two_blobs` | a second blob at least `max_second` of the hand's area (two hands, a hand and a face) |
-| `uncertain` | the top probability is under `min_confidence` |
-| `ambiguous` | the top two probabilities are closer than `min_margin` |
+trained on. The reject rule then turns a frame into "None" (no command): its table is in
+`hsi.vision.prediction`, the torch-free half this classifier shares with the onnxruntime one
+(`hsi.vision.onnx_classifier`, for a robot's process).
 
 A hand half out of the frame, or a shape like no hand, is left to the model: it was trained to
 call such frames None (soft targets by visible share) and its confidence drops on them.
@@ -23,7 +18,6 @@ call such frames None (soft targets by visible share) and its confidence drops o
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
@@ -33,33 +27,11 @@ import torch
 from hsi import GESTURES
 from hsi.vision.config import PreprocessConfig, RejectConfig
 from hsi.vision.model import SqueezeNet
-from hsi.vision.preprocess import HandGeometry, preprocess_with_geometry
+from hsi.vision.prediction import Prediction, batch_inputs, decide, reject_reason
+from hsi.vision.preprocess import HandGeometry
 from hsi.vision.weights import default_weights_path, load_weights
 
-_NONE = GESTURES.index("None")
-
-
-@dataclass(frozen=True)
-class Prediction:
-    gesture: str  # one of hsi.GESTURES: the command, "None" when there is none or the rule abstains
-    confidence: float  # probability of `raw`, 0..1
-    probs: dict[str, float]  # every label's probability, summing to 1
-    raw: str = ""  # the model's most probable label, before the reject rule
-    reason: str | None = None  # why there is no command (table above); None if accepted or the model says None
-
-
-def reject_reason(p: np.ndarray, geom: HandGeometry, cfg: RejectConfig) -> str | None:
-    """The reject rule on one frame's probabilities (K,) and geometry; None = accept."""
-    if not geom.found:
-        return "no_hand"
-    if geom.second >= cfg.max_second:
-        return "two_blobs"
-    top2 = np.sort(p)[-2:]
-    if top2[1] < cfg.min_confidence:
-        return "uncertain"
-    if top2[1] - top2[0] < cfg.min_margin:
-        return "ambiguous"
-    return None
+__all__ = ["GestureClassifier", "Prediction", "reject_reason"]  # the last two live in hsi.vision.prediction
 
 
 class GestureClassifier:
@@ -90,8 +62,8 @@ class GestureClassifier:
 
     def analyse(self, frames: Sequence[np.ndarray]) -> tuple[torch.Tensor, list[HandGeometry]]:
         """Frames -> ((B, 1, S, S) model input, what the pipeline found in each)."""
-        done = [preprocess_with_geometry(f, self.input_size, self.preprocess_cfg) for f in frames]
-        return torch.from_numpy(np.stack([x for x, _ in done])[:, None]), [g for _, g in done]
+        x, geoms = batch_inputs(frames, self.input_size, self.preprocess_cfg)
+        return torch.from_numpy(x), geoms
 
     def inputs(self, frames: Sequence[np.ndarray]) -> torch.Tensor:
         """Frames -> (B, 1, S, S) model input through the shared pipeline."""
@@ -120,6 +92,12 @@ class GestureClassifier:
         self._frozen = None
 
     @torch.inference_mode()
+    def logits(self, x: np.ndarray | torch.Tensor) -> np.ndarray:
+        """(B, 1, S, S) float32 model input -> (B, 7) logits, by the network `predict` uses
+        (as `OnnxGestureClassifier.logits`: benches time and compare the two on one input)."""
+        return self._net()(torch.as_tensor(x)).numpy()
+
+    @torch.inference_mode()
     def _probs(self, x: torch.Tensor) -> np.ndarray:
         return torch.softmax(self._net()(x), dim=1).numpy()
 
@@ -136,11 +114,4 @@ class GestureClassifier:
         if len(frames) == 0:
             return []
         x, geoms = self.analyse(frames)
-        return [self._prediction(p, g) for p, g in zip(self._probs(x), geoms)]
-
-    def _prediction(self, p: np.ndarray, geom: HandGeometry) -> Prediction:
-        i = int(p.argmax())
-        raw = GESTURES[i]
-        reason = "no_hand" if not geom.found else reject_reason(p, geom, self.reject) if i != _NONE else None
-        return Prediction("None" if reason or i == _NONE else raw, float(p[i]),
-                          {g: float(v) for g, v in zip(GESTURES, p)}, raw, reason)
+        return [decide(p, g, self.reject) for p, g in zip(self._probs(x), geoms)]

@@ -1,8 +1,8 @@
-"""Vision commands for the `hsi` typer app: `train`, `eval`, `classify`, `adapt`.
+"""Vision commands for the `hsi` typer app: `train`, `eval`, `classify`, `adapt`, `export`.
 
-`register(app)` adds them. The commands only parse arguments and call library functions; every
-user error (missing folder, unreadable file, bad weights) ends in one line on stderr and a
-non-zero exit code, never a traceback.
+`register(app)` adds the first four; `hsi.cli` adds `export_cmd` beside them. The commands only
+parse arguments and call library functions; every user error (missing folder, unreadable file,
+bad weights) ends in one line on stderr and a non-zero exit code, never a traceback.
 """
 
 from __future__ import annotations
@@ -23,10 +23,11 @@ def _fail(msg: str, code: int = 2) -> None:
 
 
 def _load_classifier(weights: Optional[Path]):
-    from hsi.vision.classifier import GestureClassifier
+    """The classifier for `weights`: torch for a `.pt` file, onnxruntime for a `.onnx` one."""
+    from hsi.vision.loader import load_classifier
 
     try:
-        return GestureClassifier.load(weights)
+        return load_classifier(weights)
     except ValueError as e:
         _fail(str(e))
 
@@ -237,6 +238,26 @@ def adapt_cmd(
                            "held_out_before": h["before"].get("accuracy"), "held_out_after": h["after"].get("accuracy"),
                            "subject_test_before": (subj["before"] or {}).get("accuracy"),
                            "subject_test_after": (subj["after"] or {}).get("accuracy")}))
+
+
+def export_cmd(
+    weights: Optional[Path] = typer.Option(None, help="torch weights to export (default: $HSI_WEIGHTS or shipped)"),
+    out: Optional[Path] = typer.Option(None, "--out", help="the ONNX file (fp32) to write (default: the weights "
+                                       "file's name with .onnx: weights/gesture_squeezenet.onnx for the shipped ones)"),
+    int8: bool = typer.Option(False, "--int8", help="also write an int8 copy, NAME.int8.onnx (static quantisation "
+                              "calibrated on training frames of the people on this machine)"),
+) -> None:
+    """Export the classifier to ONNX for onnxruntime (a robot's process, no torch): labels, input
+    size, preprocessing and reject rule go in the file. Checked against torch before it returns."""
+    try:
+        from hsi.vision.onnx_export import export_onnx
+    except ModuleNotFoundError as e:
+        _fail(f"export needs {e.name}, in the optional 'vision' extra: pip install -e '.[vision]'")
+    try:
+        summary = export_onnx(weights, out, int8=int8)
+    except (ValueError, OSError) as e:
+        _fail(str(e).splitlines()[0] if str(e) else type(e).__name__)
+    typer.echo(json.dumps(summary))
 
 
 def register(app: typer.Typer) -> None:

@@ -11,6 +11,9 @@ they make of it (`see(shown, t)`); the live operator hands camera frames to `Fra
 | `frames`                 | `VisionEyes` on real silhouettes from a folder (`FrameBank`)            |
 | `live`                   | `VisionEyes` for `see_frame`: camera or recorded frames                 |
 
+The `VisionEyes` classifier runs on torch for `.pt` weights and on onnxruntime, with no torch in
+the process, for `.onnx` weights (`hsi export`; `hsi.vision.loader`).
+
 `VisionEyes`: for the label the scripted hand shows it makes frames at `fps`, either rendered (`hsi.vision.render.Hand`, with the hand entering, leaving and
 morphing between gestures) or real silhouettes from a folder (`FrameBank`: subfolders named by
 label or dataset-prefixed files; consecutive frames of a class are played in order, like video,
@@ -39,8 +42,9 @@ from hsi.vision.filter import ABSTAIN_REASONS, Detection, GestureFilter
 from hsi.vision.preprocess import BackgroundSubtractor, silhouette
 from hsi.vision.render import Hand, morph
 
-if TYPE_CHECKING:  # the classifier needs torch, imported only when vision eyes are made
+if TYPE_CHECKING:  # a classifier is loaded only when vision eyes are made (torch's needs torch)
     from hsi.vision.classifier import GestureClassifier
+    from hsi.vision.onnx_classifier import OnnxGestureClassifier
 
 __all__ = ["Detection", "Eyes", "FrameBank", "FrameEyes", "LabelEyes", "VisionEyes", "make_eyes"]
 KINDS = ("label", "render", "frames", "live")
@@ -183,7 +187,7 @@ class FrameLog:
 class VisionEyes:
     """`Eyes` through the camera pipeline: frames -> classifier -> temporal filter -> events."""
 
-    def __init__(self, classifier: GestureClassifier, *, fps: float = 30.0,
+    def __init__(self, classifier: GestureClassifier | OnnxGestureClassifier, *, fps: float = 30.0,
                  frames: FrameBank | None = None, seed: int = 0, filter_cfg: FilterConfig = FilterConfig(),
                  render_cfg: RenderConfig = RenderConfig(), silhouette: Silhouetting = "threshold",
                  background_frames: int = 30, keep_log: bool = False) -> None:
@@ -269,17 +273,18 @@ def make_eyes(kind: str = "render", *, frames_dir: str | Path | None = None, wei
               seed: int = 0, fps: float = 30.0, filter_cfg: FilterConfig = FilterConfig(),
               silhouette: Silhouetting = "threshold", threads: int | None = 1) -> Eyes:
     """Eyes by name (see the module docstring): "label", "render" (with `frames_dir`: real frames
-    instead), "frames" (real frames from `frames_dir`) or "live". `threads` sets torch's
-    (process-wide) thread count; one thread is the fastest for batch-1 inference at 80 px here.
-    `ValueError` with one line on a bad kind, folder or weights file."""
+    instead), "frames" (real frames from `frames_dir`) or "live". A `.onnx` weights file runs on
+    onnxruntime and imports no torch (`hsi.vision.loader.load_classifier`). `threads` sets torch's
+    (process-wide) or onnxruntime's (per-session) thread count; one thread is the fastest for
+    batch-1 inference at 80 px here. `ValueError` with one line on a bad kind, folder or weights file."""
     if kind not in KINDS:
         raise ValueError(f"unknown eyes {kind!r}: use {', '.join(KINDS)}")
     if kind == "label":
         return LabelEyes(fps)
     if kind == "frames" and frames_dir is None:
         raise ValueError("frames eyes need a folder of silhouettes (frames_dir)")
-    from hsi.vision.classifier import GestureClassifier
+    from hsi.vision.loader import load_classifier
 
-    clf = GestureClassifier.load(weights, threads=threads)
+    clf = load_classifier(weights, threads=threads)
     bank = FrameBank.from_folder(frames_dir, seed=seed, pre=clf.preprocess_cfg) if frames_dir is not None and kind != "live" else None
     return VisionEyes(clf, fps=fps, frames=bank, seed=seed, filter_cfg=filter_cfg, silhouette=silhouette)

@@ -8,8 +8,6 @@ BatchNorm is folded into the convolutions before saving, so the file loads into 
 
 from __future__ import annotations
 
-import hashlib
-import os
 from pathlib import Path
 
 import torch
@@ -17,23 +15,12 @@ import torch
 from hsi import GESTURES
 from hsi.vision.config import ModelConfig, PreprocessConfig, RejectConfig
 from hsi.vision.model import SqueezeNet, build_model, fuse_batchnorm
+# where weights live is torch-free (a robot's onnxruntime classifier reads it too); named here as before
+from hsi.vision.weights_path import DEFAULT_WEIGHTS, ENV_VAR, WEIGHTS_DIR, default_weights_path, sha256
 
+__all__ = ["DEFAULT_WEIGHTS", "ENV_VAR", "FORMAT", "WEIGHTS_DIR", "default_weights_path", "load_weights",
+           "save_weights", "sha256"]
 FORMAT = "hsi-gesture-squeezenet/2"  # /2: the hand-centred pipeline; /1 files (centre crop) are refused
-WEIGHTS_DIR = Path(__file__).resolve().parents[2] / "weights"
-DEFAULT_WEIGHTS = WEIGHTS_DIR / "gesture_squeezenet.pt"
-ENV_VAR = "HSI_WEIGHTS"
-
-
-def default_weights_path() -> Path:
-    return Path(os.environ[ENV_VAR]) if os.environ.get(ENV_VAR) else DEFAULT_WEIGHTS
-
-
-def sha256(path: str | Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def save_weights(model: SqueezeNet, path: str | Path, preprocess: PreprocessConfig, *,

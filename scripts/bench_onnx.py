@@ -1,0 +1,169 @@
+"""The classifier on onnxruntime against torch: same answers on held-out frames, time per frame.
+
+    python scripts/bench_onnx.py [--weights FILE] [--json-out runs/bench_onnx.json] [--repeats 300] [--quick]
+
+Exports `--weights` (default: the shipped `.pt`) into a temporary folder with `hsi.vision.onnx_export`:
+fp32, int8 static (what `hsi export --int8` writes) and, for comparison only, int8 dynamic
+(`onnxruntime.quantization.quantize_dynamic`, weights only; activations quantised at run time).
+
+Agreement, per person, on every held-out frame (`hsi.vision.training.people`: kojak's test
+blocks, emojinator's held-out blocks, stes's own test files), each variant against torch's
+classifier on the same frames through `predict_batch` (pipeline, network, reject rule):
+"label" is the share whose model label (`Prediction.raw`) equals torch's, "command" the share
+whose command (`Prediction.gesture`, after the reject rule) does; |d conf| is |the variant's
+probability of torch's label - torch's confidence| (max and median), |d prob| the largest
+difference of any class's probability.
+
+Latency, one thread each (torch: `torch.set_num_threads(1)`, the frozen network `predict` uses;
+onnxruntime: intra- and inter-op threads 1), median over `--repeats` calls, the variants
+interleaved call by call so that a busy machine slows each alike: "network" is batch 1 on an
+80x80 input alone, "predict" the whole `predict` of a held-out kojak frame (640x576: pipeline +
+network + rule). Prints tables and writes JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import onnxruntime
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from hsi.sources import read_image  # noqa: E402
+from hsi.vision.classifier import GestureClassifier  # noqa: E402
+from hsi.vision.onnx_classifier import OnnxGestureClassifier  # noqa: E402
+from hsi.vision.onnx_export import export_onnx  # noqa: E402
+from hsi.vision.training.people import available_sets  # noqa: E402
+
+
+def _table(title: str, head: list[str], rows: list[list]) -> None:
+    print(f"\n{title}")
+    widths = [max(len(str(r[i])) for r in [head] + rows) for i in range(len(head))]
+    for r in [head, ["-" * w for w in widths]] + rows:
+        print("  ".join(str(c).ljust(w) for c, w in zip(r, widths)))
+
+
+def dynamic_int8(fp32: Path, out: Path) -> Path:
+    """int8 dynamic quantisation of the fp32 file (weights int8, activation ranges at run time)."""
+    from onnxruntime.quantization import QuantType, quantize_dynamic
+    from onnxruntime.quantization.shape_inference import quant_pre_process
+
+    from hsi.vision.onnx_export import set_metadata
+
+    pre = out.with_name(out.stem + ".pre.onnx")
+    quant_pre_process(str(fp32), str(pre), skip_symbolic_shape=True)  # as for the static one
+    quantize_dynamic(str(pre), str(out), weight_type=QuantType.QInt8)
+    meta = dict(OnnxGestureClassifier.load(fp32).metadata)
+    set_metadata(out, meta | {"quantization": "int8 dynamic (weights int8 per tensor, activations at run time)"})
+    return out
+
+
+def predict_all(clf, frames: list[np.ndarray], batch: int = 64) -> list:
+    return [p for i in range(0, len(frames), batch) for p in clf.predict_batch(frames[i : i + batch])]
+
+
+def agreement(ref: list, got: list) -> dict:
+    """How `got` (Predictions) agrees with `ref` (torch's) on the same frames."""
+    d_conf = np.array([abs(g.probs[r.raw] - r.confidence) for r, g in zip(ref, got)])
+    d_prob = max(abs(g.probs[k] - r.probs[k]) for r, g in zip(ref, got) for k in r.probs)
+    label = [r.raw == g.raw for r, g in zip(ref, got)]
+    differ = [{"torch": [r.raw, round(r.confidence, 3), r.gesture],
+               "variant": [g.raw, round(g.confidence, 3), g.gesture]}
+              for r, g in zip(ref, got) if r.raw != g.raw or r.gesture != g.gesture]
+    return {"n": len(ref), "label_equal": float(np.mean(label)),
+            "command_equal": float(np.mean([r.gesture == g.gesture for r, g in zip(ref, got)])),
+            "label_differs": int(len(label) - sum(label)),
+            "max_abs_dconf": float(d_conf.max()), "median_abs_dconf": float(np.median(d_conf)),
+            "max_abs_dprob": float(d_prob),
+            "differences": differ}  # [label, confidence, command] of each frame where either differs
+
+
+def latency(fns: dict, args: list, repeats: int) -> dict:
+    """Median ms per call of each fn, called in turn on the same argument (interleaved), after warm-up."""
+    for fn in fns.values():
+        for a in args[:10]:
+            fn(a)
+    ts = {k: [] for k in fns}
+    for i in range(repeats):
+        a = args[i % len(args)]
+        for k, fn in fns.items():
+            t = time.perf_counter()
+            fn(a)
+            ts[k].append(time.perf_counter() - t)
+    return {k: float(np.median(v)) * 1e3 for k, v in ts.items()}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--weights", type=Path, default=None, help="torch weights (default: the shipped ones)")
+    ap.add_argument("--json-out", type=Path, default=ROOT / "runs" / "bench_onnx.json")
+    ap.add_argument("--repeats", type=int, default=300, help="latency: calls per variant")
+    ap.add_argument("--quick", action="store_true", help="about 100 frames per person, 60 calls (a smoke run)")
+    a = ap.parse_args(argv)
+    torch.set_num_threads(1)
+    ref_clf = GestureClassifier.load(a.weights, threads=1)
+    sets = available_sets()
+    result: dict = {"weights": str(ref_clf.path), "machine": platform.processor() or platform.machine(),
+                    "cpus": os.cpu_count(), "load_average": os.getloadavg()[0], "threads": 1,
+                    "torch": torch.__version__, "onnxruntime": onnxruntime.__version__}
+    with tempfile.TemporaryDirectory(prefix="hsi-bench-onnx-") as d:
+        t = time.perf_counter()
+        exported = export_onnx(ref_clf.path, Path(d) / "g.onnx", int8=True)
+        result["export"] = exported | {"seconds": time.perf_counter() - t}
+        paths = {"fp32": Path(exported["fp32"]["path"]), "int8 static": Path(exported["int8"]["path"])}
+        paths["int8 dynamic"] = dynamic_int8(paths["fp32"], Path(d) / "g.dyn.onnx")
+        clfs = {k: OnnxGestureClassifier.load(p, threads=1) for k, p in paths.items()}
+        result["bytes"] = {"torch .pt (fp16)": ref_clf.path.stat().st_size} | {k: p.stat().st_size
+                                                                              for k, p in paths.items()}
+
+        result["agreement"] = {}
+        rows = []
+        for ps in sets:
+            samples = ps.split.test[:: max(1, len(ps.split.test) // 100)] if a.quick else ps.split.test
+            frames = [read_image(s.path) for s in samples]
+            ref = predict_all(ref_clf, frames)
+            result["agreement"][ps.name] = {}
+            for k, clf in clfs.items():
+                r = agreement(ref, predict_all(clf, frames))
+                result["agreement"][ps.name][k] = r
+                rows.append([ps.name, k, r["n"], f"{100 * r['label_equal']:.2f}", f"{100 * r['command_equal']:.2f}",
+                             f"{r['max_abs_dconf']:.2g}", f"{r['median_abs_dconf']:.2g}", f"{r['max_abs_dprob']:.2g}"])
+        _table("agreement with torch on held-out frames", ["person", "variant", "frames", "label = %", "command = %",
+                                                           "max |d conf|", "median |d conf|", "max |d prob|"], rows)
+        print("frames where label or command differ ([label, confidence, command], torch vs the variant):")
+        for ps_name, by in result["agreement"].items():
+            for k, r in by.items():
+                for x in r["differences"]:
+                    print(f"  {ps_name}, {k}: {x['torch']} vs {x['variant']}")
+
+        repeats = 60 if a.quick else a.repeats
+        kojak = next(ps for ps in sets if ps.name == "kojak")
+        frames = [read_image(s.path) for s in kojak.split.test[::4]]
+        xs = [ref_clf.inputs([f]).numpy() for f in frames]
+        net = latency({"torch": ref_clf.logits} | {k: c.logits for k, c in clfs.items()}, xs, repeats)
+        whole = latency({"torch": ref_clf.predict} | {k: c.predict for k, c in clfs.items()}, frames, repeats)
+        result["latency_ms"] = {"network": net, "predict": whole, "repeats": repeats,
+                                "frame_shape": list(frames[0].shape), "input_size": ref_clf.input_size}
+    _table(f"latency per frame, one thread, median of {repeats} (ms; load average {result['load_average']:.2f} "
+           f"on {result['cpus']} CPUs)", ["variant", "network (1x1x80x80)", f"whole predict ({frames[0].shape[1]}x"
+                                         f"{frames[0].shape[0]} frame)", "file KiB"],
+           [[k, f"{net[k]:.3f}", f"{whole[k]:.3f}",
+             f"{result['bytes']['torch .pt (fp16)' if k == 'torch' else k] / 1024:.0f}"] for k in net])
+    a.json_out.parent.mkdir(parents=True, exist_ok=True)
+    a.json_out.write_text(json.dumps(result, indent=2, default=str) + "\n")
+    print(f"\nwrote {a.json_out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
