@@ -105,7 +105,8 @@ def network_options(*names: str) -> Callable:
 
 # -- options shared by the operator's commands -----------------------------------------------
 FRAMES = typer.Option(None, "--frames", help="real silhouettes for the scripted hand: subfolders by label, or dataset file names")
-WEIGHTS = typer.Option(None, "--weights", help="classifier weights (default: $HSI_WEIGHTS, else weights/gesture_squeezenet.pt)")
+WEIGHTS = typer.Option(None, "--weights", help="classifier weights: .pt (torch) or .onnx (onnxruntime, no torch; hsi export) "
+                       "(default: $HSI_WEIGHTS, else weights/gesture_squeezenet.pt)")
 SILHOUETTE = typer.Option("threshold", "--silhouette", help="for a camera: threshold (the paper's black background) or background (subtraction of the empty scene, learnt from the first 30 frames)")
 TRIGGER = typer.Option(None, "--trigger", help="plan steps fire on the swarm's 'mean' progress or on the 'last' robot's")
 ROS2 = typer.Option(False, "--ros2", help="talk to ROS 2 TurtleBot3s through zenoh-bridge-ros2dds (tb3_N/cmd_vel, tb3_N/odom, CDR)")
@@ -627,7 +628,7 @@ def main() -> None:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(2)
     except ModuleNotFoundError as e:
-        extra = {"torch": "vision", "rosbags": "ros2"}.get((e.name or "").split(".")[0])
+        extra = {"torch": "vision", "rosbags": "ros2", "onnxruntime": "onboard", "onnx": "vision"}.get((e.name or "").split(".")[0])
         if extra is None:
             raise
         print(f"error: this needs {e.name}, in the optional '{extra}' extra: pip install -e '.[{extra}]'", file=sys.stderr)

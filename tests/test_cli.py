@@ -47,6 +47,9 @@ TB3 = (Path(__file__).parents[1] / "configs" / "worlds" / "testbed3.toml").read_
         (["--agents", "threads"], "unknown --agents 'threads'"),
         (["--agents", "vector"], "needs --transport memory"),  # (the default transport is zenoh)
         (["--agents", "vector", "--transport", "memory", "--loss", "0.1"], "use --agents coroutine"),
+        (["--plan", "fuzz:soon"], "fuzz needs an integer seed"),
+        (["--plan", "@2:Peace;@1:Palm"], "times must not decrease"),
+        (["--safety", "maybe"], "--safety: use on or off"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(args, message):
@@ -95,7 +98,7 @@ COMMANDS = {
     "calibrate": "--image", "hub": "--listen", "status": "--duration", "train": "--preset", "eval": "--weights", "classify": "--json",
     "console": "--record", "replay": "--speed",
     "keys": "init",
-    "adapt": "--labels",
+    "adapt": "--labels", "export": "--int8",
 }
 
 

@@ -72,3 +72,46 @@ async def test_sim_clock_does_not_hang_on_a_task_blocked_elsewhere(caplog):
     assert "still busy" in caplog.text  # the run goes on, but not silently: it is no longer exactly repeatable
     task.cancel()
     await asyncio.gather(task, return_exceptions=True)
+
+
+def test_a_fuzzed_plan_is_random_gestures_at_random_times_the_same_for_a_seed():
+    from hsi.operator.plan import fuzz_plan, is_fuzz
+
+    assert parse_plan("fuzz:7", horizon_s=60) == parse_plan("FUZZ:7", horizon_s=60) == fuzz_plan(7, 60)
+    assert fuzz_plan(7, 60) != fuzz_plan(8, 60) and is_fuzz(" fuzz:7") and not is_fuzz("0:Peace")
+    steps = [s for seed in range(10) for s in fuzz_plan(seed, 120)]
+    assert all(s.timed for s in steps) and steps[0].gestures == ("Peace",) and steps[0].at == 0.0
+    shown = {g for s in steps for g in s.gestures}
+    assert shown == {"C", "Fist", "L", "Ok", "Palm", "Peace"}  # every gesture of the vocabulary
+    assert any(s.gestures.count("C") >= 2 for s in steps) and any(s.gestures == ("L",) for s in steps)  # chains, and lone ones
+    for seed in range(10):
+        times = [s.at for s in fuzz_plan(seed, 120)]
+        assert times == sorted(times) and times[-1] < 120 and len(times) > 10
+    assert parse_plan(format_plan(fuzz_plan(3, 60))) == fuzz_plan(3, 60)  # (written out as @T: steps)
+
+
+def test_a_timed_step_is_read_and_written_back():
+    steps = parse_plan("0:Peace;@2.5:Palm;1:Fist")
+    assert [(s.at, s.timed) for s in steps] == [(0.0, False), (2.5, True), (1.0, False)]
+    assert format_plan(steps) == "0:Peace;@2.5:Palm;1:Fist"
+
+
+async def test_a_timed_step_fires_at_its_time_whatever_the_robots_did():
+    """Palm at 3 s: shown then (recognised after the filter's few frames), though the robots have
+    not gone far; they stop and never reach the goal."""
+    from hsi.config import TransportConfig, load_world
+    from hsi.messages import GestureEvent
+    from hsi.nodes.run import RunOptions, run
+
+    heard = []
+
+    async def listen(bus, keys, clock):
+        inbox = bus.subscribe({keys.gesture: GestureEvent})
+        while True:
+            _, e = await inbox.get()
+            heard.append((e.gesture, e.stamp))
+
+    cfg = load_world("testbed3", plan="0:Peace;@3:Palm").model_copy(update={"time_limit_s": 15.0})
+    s = await run(RunOptions(world=cfg, transport=TransportConfig(kind="memory"), components=(listen,)))
+    palm = min(t for g, t in heard if g == "Palm")
+    assert 3.0 <= palm < 3.5 and s["gestures"] == ["Peace", "Palm"] and not s["success"]

@@ -261,11 +261,12 @@ def export_cmd(
 
 
 def register(app: typer.Typer) -> None:
-    """Add `train`, `eval`, `classify` and `adapt` to `app`."""
+    """Add `train`, `eval`, `classify`, `adapt` and `export` to `app`."""
     app.command("train")(train_cmd)
     app.command("eval")(eval_cmd)
     app.command("classify")(classify_cmd)
     app.command("adapt")(adapt_cmd)
+    app.command("export")(export_cmd)
 
 
 def make_app() -> typer.Typer:

@@ -41,7 +41,9 @@ def test_testbed3_succeeds_as_five_secure_processes_and_nothing_is_denied(keys, 
     robots = [processes("robot", "--id", str(i), "--world", "testbed3", "--connect", endpoint, "--secure", tb) for i in range(3)]
     operator = processes("operator", "--world", "testbed3", "--connect", endpoint, "--secure", tb)
     everyone = {"hub", "world", "operator", "robot/0", "robot/1", "robot/2"}
-    report = status_when(lambda r: everyone <= set(r["alive"]), "--connect", endpoint, "--secure", tb, duration="1")
+    # (and the hub's count of denials in: on a loaded machine its answer can miss one status's second)
+    report = status_when(lambda r: everyone <= set(r["alive"]) and r["denied"] is not None, "--connect", endpoint, "--secure", tb,
+                         duration="1")
     out, err = world.communicate(timeout=120)
     assert world.returncode == 0, err
     s = json.loads(out.strip().splitlines()[-1])
