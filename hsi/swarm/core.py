@@ -273,7 +273,10 @@ class SwarmCore:
             self.kept_radius = xp.where(dirty, radius, self.kept_radius)
             self.scan_dirty = self.scan_dirty & False
         usable = go & (self.scan_gap < float("inf")) & (tau <= (reach - self.margin) / (2.0 * c.max_v))
-        v_lo, v_hi = safety.speed_bounds(self.px, self.py, x, y, theta, self.margin, gamma, omega * self.period, xp)
+        if self.px.shape[-1]:
+            v_lo, v_hi = safety.speed_bounds(self.px, self.py, x, y, theta, self.margin, gamma, omega * self.period, xp)
+        else:  # nothing near enough to count, for any row (the open field's usual tick)
+            v_lo, v_hi = xp.full(self.n, -np.inf), xp.full(self.n, np.inf)
         limited = xp.where(usable, safety.limit(v, v_lo, v_hi, xp), 0.0)
         omega = xp.where(usable, omega, 0.0)
         changed = go & (limited != v)

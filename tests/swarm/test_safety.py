@@ -79,13 +79,22 @@ def test_the_rate_keeps_gamma_tau_at_most_one_over_e():
         assert g == 2.0 or g * tau == pytest.approx(1 / math.e)
 
 
-scans = st.lists(st.floats(0.0, 3.5, allow_nan=False), min_size=360, max_size=360)
+def drawn_scan(seed: int) -> np.ndarray:
+    """360 ranges from a seed: no returns, the blind zone, inside the margin, near, beyond reach."""
+    rng = np.random.default_rng(seed)
+    kind = rng.integers(0, 5, 360)
+    values = [np.zeros(360), rng.uniform(0.0, 0.12, 360), rng.uniform(0.12, MARGIN, 360), rng.uniform(MARGIN, 1.0, 360),
+              rng.uniform(1.0, 3.5, 360)]
+    return np.choose(kind, values)
+
+
+scans = st.integers(0, 2**32 - 1).map(drawn_scan)  # (360 floats drawn by hypothesis are more data than it likes)
 
 
 @settings(max_examples=60, deadline=None)
 @given(scans, st.floats(-math.pi, math.pi), st.floats(0.2, 2.0))
 def test_the_bounds_meet_every_constraint_and_are_tight(ranges, theta, gamma):
-    r = np.array(ranges)
+    r = ranges
     px, py = safety.points(r, 0.0, 0.0, theta, BEARINGS, 0.12, 1.0, 0.0, 0.0, 2.0, ONE)
     v_lo, v_hi = safety.speed_bounds(px, py, 0.0, 0.0, theta, MARGIN, gamma, xp=ONE)
     assert v_lo <= 0.0 <= v_hi
