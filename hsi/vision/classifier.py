@@ -24,17 +24,16 @@ from typing import Sequence
 import numpy as np
 import torch
 
-from hsi import GESTURES
 from hsi.vision.config import PreprocessConfig, RejectConfig
 from hsi.vision.model import SqueezeNet
-from hsi.vision.prediction import Prediction, batch_inputs, decide, reject_reason
+from hsi.vision.prediction import Classifies, Prediction, batch_inputs, reject_reason
 from hsi.vision.preprocess import HandGeometry
 from hsi.vision.weights import default_weights_path, load_weights
 
 __all__ = ["GestureClassifier", "Prediction", "reject_reason"]  # the last two live in hsi.vision.prediction
 
 
-class GestureClassifier:
+class GestureClassifier(Classifies):
     """A trained SqueezeNet behind the shared silhouette pipeline and the reject rule (CPU)."""
 
     def __init__(self, model: SqueezeNet, preprocess_cfg: PreprocessConfig = PreprocessConfig(),
@@ -101,17 +100,4 @@ class GestureClassifier:
     def _probs(self, x: torch.Tensor) -> np.ndarray:
         return torch.softmax(self._net()(x), dim=1).numpy()
 
-    def probabilities(self, frames: Sequence[np.ndarray]) -> np.ndarray:
-        """(B, 7) class probabilities of `frames` (no reject rule), columns in `hsi.GESTURES` order."""
-        if len(frames) == 0:
-            return np.zeros((0, len(GESTURES)), np.float32)
-        return self._probs(self.inputs(frames))
 
-    def predict(self, frame: np.ndarray) -> Prediction:
-        return self.predict_batch([frame])[0]
-
-    def predict_batch(self, frames: Sequence[np.ndarray]) -> list[Prediction]:
-        if len(frames) == 0:
-            return []
-        x, geoms = self.analyse(frames)
-        return [decide(p, g, self.reject) for p, g in zip(self._probs(x), geoms)]

@@ -34,7 +34,7 @@ import onnxruntime as ort
 
 from hsi import GESTURES
 from hsi.vision.config import PreprocessConfig, RejectConfig
-from hsi.vision.prediction import Prediction, batch_inputs, predictions, softmax
+from hsi.vision.prediction import Classifies, batch_inputs, softmax
 from hsi.vision.preprocess import HandGeometry
 from hsi.vision.weights_path import DEFAULT_ONNX
 
@@ -82,7 +82,7 @@ def open_session(path: str | Path, threads: int = 1):
         raise ValueError(f"{path}: not a readable ONNX model ({type(e).__name__})") from None
 
 
-class OnnxGestureClassifier:
+class OnnxGestureClassifier(Classifies):
     """An exported SqueezeNet on onnxruntime behind the shared silhouette pipeline and the reject rule."""
 
     def __init__(self, session, input_size: int, preprocess_cfg: PreprocessConfig = PreprocessConfig(),
@@ -129,17 +129,5 @@ class OnnxGestureClassifier:
         """(B, 1, S, S) float32 model input -> (B, 7) logits."""
         return self.session.run([OUTPUT], {INPUT: np.ascontiguousarray(x, np.float32)})[0]
 
-    def probabilities(self, frames: Sequence[np.ndarray]) -> np.ndarray:
-        """(B, 7) class probabilities of `frames` (no reject rule), columns in `hsi.GESTURES` order."""
-        if len(frames) == 0:
-            return np.zeros((0, len(GESTURES)), np.float32)
-        return softmax(self.logits(self.inputs(frames)))
-
-    def predict(self, frame: np.ndarray) -> Prediction:
-        return self.predict_batch([frame])[0]
-
-    def predict_batch(self, frames: Sequence[np.ndarray]) -> list[Prediction]:
-        if len(frames) == 0:
-            return []
-        x, geoms = self.analyse(frames)
-        return predictions(softmax(self.logits(x)), geoms, self.reject)
+    def _probs(self, x: np.ndarray) -> np.ndarray:
+        return softmax(self.logits(x))

@@ -83,3 +83,27 @@ def decide(p: np.ndarray, geom: HandGeometry, cfg: RejectConfig) -> Prediction:
 def predictions(probs: np.ndarray, geoms: Sequence[HandGeometry], cfg: RejectConfig) -> list[Prediction]:
     """(B, K) probabilities and B geometries -> B Predictions."""
     return [decide(p, g, cfg) for p, g in zip(probs, geoms)]
+
+
+class Classifies:
+    """What both classifiers (torch's `hsi.vision.classifier.GestureClassifier`, onnxruntime's
+    `hsi.vision.onnx_classifier.OnnxGestureClassifier`) answer, from their own ``inputs``,
+    ``analyse`` (inputs and hand geometries), ``_probs`` (inputs -> probabilities) and ``reject``."""
+
+    reject: RejectConfig
+
+    def probabilities(self, frames: Sequence[np.ndarray]) -> np.ndarray:
+        """(B, 7) class probabilities of `frames` (no reject rule), columns in `hsi.GESTURES` order."""
+        if len(frames) == 0:
+            return np.zeros((0, len(GESTURES)), np.float32)
+        return self._probs(self.inputs(frames))
+
+    def predict(self, frame: np.ndarray) -> Prediction:
+        return self.predict_batch([frame])[0]
+
+    def predict_batch(self, frames: Sequence[np.ndarray]) -> list[Prediction]:
+        if len(frames) == 0:
+            return []
+        x, geoms = self.analyse(frames)
+        return predictions(self._probs(x), geoms, self.reject)
+
