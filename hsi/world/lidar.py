@@ -266,13 +266,15 @@ class Lidar:
             raise ValueError(f"a scan has {self.cfg.beams} beams, got {len(row)}")
         return Scan(robot=int(robot), stamp=stamp, ranges=row.tobytes(), **self._fields())
 
-    def to_batch(self, robots: np.ndarray, stamp: float, ranges: np.ndarray) -> ScanBatch:
-        """The `ScanBatch` of ``robots`` (ids, in the rows' order) from ``(len(robots), beams)`` ranges."""
+    def to_batch(self, robots: np.ndarray, stamp: float, ranges: np.ndarray, *, range_max: float | None = None) -> ScanBatch:
+        """The `ScanBatch` of ``robots`` (ids, in the rows' order) from ``(len(robots), beams)`` ranges
+        (``range_max``: how far they were cast, when less than the scanner's range)."""
         ids = [int(i) for i in np.asarray(robots).reshape(-1)]
         block = np.asarray(ranges, dtype="<f4")
         if block.shape != (len(ids), self.cfg.beams):
             raise ValueError(f"ranges must have shape ({len(ids)}, {self.cfg.beams}), got {block.shape}")
-        return ScanBatch(robot=ids, stamp=stamp, beams=self.cfg.beams, ranges=block.tobytes(), **self._fields())
+        fields = self._fields() | ({} if range_max is None else {"range_max": range_max})
+        return ScanBatch(robot=ids, stamp=stamp, beams=self.cfg.beams, ranges=block.tobytes(), **fields)
 
     def _fields(self) -> dict[str, float]:
         c = self.cfg

@@ -221,7 +221,7 @@ async def run_world(
         """Every robot's laser scan at this tick (`hsi.world.lidar`), before its odometry."""
         ranges = lidar.ranges(poses, horizon=horizon)
         if batch:
-            bus.put(keys.scan_batch, lidar.to_batch(np.arange(n), stamp, ranges).model_copy(update={"range_max": cast}))
+            bus.put(keys.scan_batch, lidar.to_batch(np.arange(n), stamp, ranges, range_max=cast))
             return
         for i in range(n):
             bus.put(wire.scan_key(i), lidar.to_scan(i, stamp, ranges[i]), wire.scan_encoder)
