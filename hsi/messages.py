@@ -9,6 +9,11 @@ Key space (the prefix is configurable, default ``hsi``; robot ids are 0..N-1):
 | ``hsi/robot/<id>/cmd_vel``| CmdVel       | one per Odom received                  |
 | ``hsi/robot/<id>/scan``   | Scan         | the laser scanner's rate (5 Hz)        |
 | ``hsi/robot/<id>/state``  | RobotState   | on every change of mode or cohesion    |
+| ``hsi/robot/<id>/decision``| Decision    | one per command the robot applies (both perceptions) |
+| ``hsi/robot/<id>/vote``   | Gossip       | ``--perception onboard``: what it saw and voted, and what it relays |
+| ``hsi/robot/<id>/camera`` | CameraFrame  | ``--perception onboard`` in simulation: its camera, 15 Hz |
+| ``hsi/robot/<id>/decisions``| (queryable)| the commit certificates it holds, a JSON list of `Certificate` |
+| ``hsi/operator/hand``     | HandShown    | what the simulated hand shows, on change (onboard perception) |
 | ``hsi/swarm/odom``        | OdomBatch    | the odometry rate, instead of per-robot Odom (``--agents vector`` only) |
 | ``hsi/swarm/cmd_vel``     | CmdVelBatch  | one per OdomBatch (``--agents vector`` only) |
 | ``hsi/swarm/scan``        | ScanBatch    | the scanner's rate, instead of per-robot Scan (``--agents vector`` only) |
@@ -199,6 +204,9 @@ class ScanBatch(Message):
         return np.frombuffer(self.ranges, dtype="<f4").reshape(len(self.robot), self.beams)
 
 
+Perception = Literal["central", "onboard"]
+
+
 class Mode(str, Enum):
     STOPPED = "stopped"  # waiting for Peace (the start state, and after Palm)
     ARMED = "armed"  # stopped, Fist seen: the next C or L changes cohesion
@@ -225,6 +233,103 @@ class RobotState(Message):
     target: tuple[float, float] | None = Field(None, description="m, the waypoint being tracked when the state was published")
     expires: float | None = Field(None, allow_inf_nan=False,
                                   description="s on the robot's clock when an armed behaviour expires (armed only)")
+    perception: Perception = Field("central", description="who decides its commands: the operator's recogniser, or the swarm's agreement on what every robot saw")
+    decided: int = Field(0, ge=0, le=MAX_SEQ, description="commands applied so far (gestures of the grammar, in order)")
+    last_decision: Gesture | None = Field(None, description="the latest command applied")
+    sequence: str = Field("", max_length=16, description="digest of every command applied so far, in order (`hsi.swarm.consensus.digest`): equal digests, equal sequences")
+    vote: Gesture | None = Field(None, description="onboard: the latest gesture its own camera saw")
+    faulty: str = Field("", max_length=16, description="onboard in simulation: the fault injected into this robot (``stuck``, ``liar``), else empty")
+
+
+class Decision(Message):
+    """A command a robot applied, on ``hsi/robot/<id>/decision``: the ``height``-th of its
+    sequence (from 0). With central perception it is the operator's gesture event; with onboard
+    perception the swarm's agreed decision (`hsi.swarm.consensus`), with who saw it."""
+
+    robot: int = Field(ge=0, le=MAX_ROBOT_ID)
+    stamp: float = Field(description="s on the robot's clock, when it applied the command")
+    height: int = Field(ge=0, le=MAX_SEQ, description="its place in the robot's sequence, from 0")
+    gesture: Gesture
+    seen: float = Field(description="s, when the gesture was seen: the event's stamp, or the latest sighting in the agreement's evidence")
+    round: int = Field(0, ge=0, le=1_000_000, description="onboard: the agreement's round that decided it (0 unless a proposer failed)")
+    voters: list[RobotId] = Field(default_factory=list, max_length=MAX_BATCH, description="onboard: the robots whose sightings decided it")
+    perception: Perception = "central"
+
+
+VoteKind = Literal["obs", "proposal", "prevote", "precommit"]
+
+
+class Vote(Message):
+    """One signed message of the swarm's agreement (`hsi.swarm.consensus`, onboard perception).
+
+    | kind        | says                                                                 |
+    |-------------|----------------------------------------------------------------------|
+    | `obs`       | robot ``robot``'s own camera saw ``gesture`` at ``stamp`` (confidence) |
+    | `proposal`  | the proposer of (``height``, ``round``) proposes ``gesture`` with ``evidence`` (obs votes) |
+    | `prevote`   | first vote on the proposal ``value`` (its id) or nil (``value`` None)  |
+    | `precommit` | second vote: ``value`` or nil                                         |
+
+    ``sig`` is the robot's Ed25519 signature (base64) over every other field (`hsi.swarm.signing`),
+    so a relayed vote cannot be altered by whoever relays it."""
+
+    kind: VoteKind
+    robot: int = Field(ge=0, le=MAX_ROBOT_ID, description="who signed it")
+    stamp: float = Field(description="s, when it was seen (obs) or sent")
+    height: int = Field(0, ge=0, le=MAX_SEQ, description="the decision's place in the sequence, from 0 (obs: 0)")
+    round: int = Field(0, ge=0, le=10_000)
+    gesture: Gesture | None = Field(None, description="obs and proposal: the gesture; votes: the value's gesture, None for nil")
+    value: str | None = Field(None, max_length=32, description="proposal and votes: the value's id (hex), None for nil")
+    confidence: float = Field(1.0, ge=0.0, le=1.0)
+    valid_round: int = Field(-1, ge=-1, le=10_000, description="proposal: the round the value was last seen valid in (-1: none)")
+    evidence: list[Vote] = Field(default_factory=list, max_length=1024, description="proposal: the obs votes of the robots that saw it")
+    sig: str = Field("", max_length=128, description="base64 Ed25519 signature")
+
+
+class Gossip(Message):
+    """What a robot sends on ``hsi/robot/<id>/vote`` (onboard perception): its own new votes
+    and the ones it relays for others, with where it is (for a simulated radio range) and the
+    height it is deciding (a neighbour behind it is sent the certificates it lacks)."""
+
+    robot: int = Field(ge=0, le=MAX_ROBOT_ID)
+    stamp: float
+    height: int = Field(ge=0, le=MAX_SEQ, description="the next decision it has not made")
+    x: float | None = Field(None, description="m, where the sender is (its odometry), if it knows")
+    y: float | None = None
+    votes: list[Vote] = Field(default_factory=list, max_length=8192)
+
+
+class Certificate(Message):
+    """Proof of a decision: the proposal and the precommits of more than two thirds of the robots
+    for it, every one signed; what a robot that missed a decision fetches (``hsi/robot/<id>/decisions``)."""
+
+    height: int = Field(ge=0, le=MAX_SEQ)
+    proposal: Vote
+    precommits: list[Vote] = Field(max_length=MAX_BATCH)
+
+
+class CameraFrame(Message):
+    """A simulated robot camera's frame (onboard perception), on ``hsi/robot/<id>/camera``: a
+    greyscale JPEG, or empty bytes for a frame with nothing in it (no hand in sight)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, ser_json_bytes="base64", val_json_bytes="base64")
+
+    robot: int = Field(ge=0, le=MAX_ROBOT_ID)
+    stamp: float
+    width: int = Field(ge=1, le=4096)
+    height: int = Field(ge=1, le=4096)
+    jpeg: bytes = Field(b"", max_length=1 << 20)
+    seen: str = Field("", max_length=16, description="why the hand is not in the frame (range, fov, occluded), empty when it is")
+
+
+class HandShown(Message):
+    """What the simulated operator's hand shows, on ``hsi/operator/hand`` at every change (and
+    once a second): the robots' simulated cameras draw it (onboard perception)."""
+
+    stamp: float
+    gesture: Gesture
+    x: float = Field(description="m, where the operator stands")
+    y: float
+    facing: float = Field(description="rad, the direction the palm faces")
 
 
 class WorldStatus(Message):
