@@ -228,3 +228,27 @@ class RenderConfig(_Frozen):
     scale: tuple[float, float] = Field((0.8, 1.25), description="hand size range (1 = a typical dataset hand)")
     rotate_deg: float = Field(15.0, ge=0, description="max tilt (degrees) of the hand either way")
     edge_noise: float = Field(0.5, ge=0, le=1, description="probability of ragged edges on a frame")
+
+
+class ViewConfig(_Frozen):
+    """One robot's forward camera looking at the operator's hand (`hsi.vision.view`): by default
+    the Raspberry Pi camera v2 of a TurtleBot3 Burger (62.2 x 48.8 degrees), read at 160 x 120 px."""
+
+    width: int = Field(160, ge=8, description="px, width of the robot's camera frame")
+    height: int = Field(120, ge=8, description="px, height of the robot's camera frame")
+    fov_deg: float = Field(62.2, gt=0, lt=180, description="degrees, horizontal field of view (Pi camera v2: 62.2)")
+    range_m: float = Field(5.0, gt=0, description="m, nothing farther than this is seen (the hand is specks)")
+    min_range_m: float = Field(0.2, ge=0, description="m, nothing nearer than this is seen (the hand covers the "
+                               "lens; the Pi camera v2 is out of focus long before)")
+    hand_size_m: float = Field(0.25, gt=0, description="m, physical height of the region the canonical hand frame "
+                               "shows (its width scales with it: the frame's aspect is kept)")
+    blur_px_per_m: float = Field(0.6, ge=0, description="px/m, Gaussian blur sigma per metre of distance "
+                                 "(defocus, motion and compression together)")
+    noise: float = Field(0.01, ge=0, le=1, description="salt and pepper: Binomial(pixels, noise) pixels drawn "
+                         "with replacement, each set to black or white (about this share (0..1) of the frame)")
+    roll_deg: float = Field(3.0, ge=0, description="degrees, standard deviation of the camera's random roll, "
+                            "drawn per frame (the robot rocks as it drives)")
+    min_aspect: float = Field(0.15, gt=0, le=1, description="floor (0..1) of the horizontal foreshortening: seen "
+                              "exactly edge-on a hand is still a sliver, not a line")
+    occluder_radius_m: float = Field(0.105, ge=0, description="m, radius of another robot's disc that blocks the "
+                                     "line of sight (the Burger's footprint)")
