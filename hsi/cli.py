@@ -22,7 +22,7 @@ from typing import Annotated, Callable, Optional
 import typer
 from pydantic import ValidationError
 
-from hsi.config import ConfigError, Ros2Config, TransportConfig, WorldConfig, load_world, with_safety, world_path
+from hsi.config import ConfigError, Ros2Config, TransportConfig, WorldConfig, load_world, with_perception, with_safety, world_path
 from hsi.operator.plan import PlanError, parse_plan
 
 app = typer.Typer(
@@ -116,6 +116,24 @@ VERBOSE = typer.Option(False, "--verbose", "-v")
 AS_JSON = typer.Option(False, "--json", help="print the summary as one JSON object on the last line")
 CONSOLE = typer.Option(False, "--console", help="also serve the operator's console (a web page) in this process, and print its URL")
 CONSOLE_AT = typer.Option("127.0.0.1:8765", "--console-listen", help="HOST:PORT of the console's page (port 0: any free port)")
+PERCEPTION = typer.Option(None, "--perception", help="central: the operator's camera and classifier decide for every robot "
+                          "(the paper's, the default); onboard: every robot sees the hand with its own camera and the swarm agrees")
+FAULTY = typer.Option(0, "--faulty", help="onboard: K robots faulty (alternately a camera stuck on Fist and a liar), drawn by the seed")
+RADIO = typer.Option(None, "--radio-range", help="onboard, m: a robot hears only robots this near; votes are relayed robot to robot")
+
+
+def _perception(cfg: WorldConfig, perception: str | None, radio_range: float | None = None) -> WorldConfig:
+    """``--perception central|onboard`` (None: the world's own) and ``--radio-range``."""
+    if perception is None and radio_range is None:
+        return cfg
+    if perception not in (None, "central", "onboard"):
+        raise UserError(f"--perception: use central or onboard, not {perception!r}")
+    if radio_range is not None and radio_range <= 0:
+        raise UserError("--radio-range must be positive (metres)")
+    extra = {} if radio_range is None else {"radio_range_m": radio_range}
+    return with_perception(cfg, perception or cfg.perception.mode, **extra)
+
+
 SAFETY = typer.Option(None, "--safety", help="on (the default of every robot profile): each robot's safety filter keeps it off walls "
                       "and other robots from its own laser scan; off: the commands go to the wheels as the controller made them")
 
@@ -215,7 +233,18 @@ def _print_summary(s: dict, as_json: bool) -> None:
 
     print(f"{s['world']}: {describe(s)}")
     print(f"  simulated {s['sim_time_s']:.1f} s in {s['wall_time_s']:.2f} s wall ({s['transport']} transport, seed {s['seed']})")
-    print(f"  gestures: {' '.join(s['gestures']) or '(none)'}")
+    if s.get("perception") == "onboard":
+        a = s["agreement"]
+        groups = s["applied_sequences"]
+        print(f"  onboard perception: every robot its own eyes; the swarm agreed on "
+              f"{' '.join(groups[0]['sequence']) or '(nothing)'}" + ("" if s["sequences_agree"] else
+              f" (robots {groups[0]['robots']}; {len(groups) - 1} other sequence(s): see applied_sequences)"))
+        lat = s.get("decision_latency_s")
+        print(f"  {a['messages_per_robot_per_s']:g} agreement messages per robot per s" +
+              (f", decisions {lat['median'] * 1000:.0f} ms after the gesture's first frame (median; last robot)" if lat else "") +
+              (f", faulty robots {', '.join(f'{r} ({k})' for r, k in a['faulty'].items())}" if a["faulty"] else ""))
+    else:
+        print(f"  gestures: {' '.join(s['gestures']) or '(none)'}")
     refused = {k: v for k, v in s.get("refused_odometry", {}).items() if v}
     commands = {k: v for k, v in s.get("refused_commands", {}).items() if v}
     if refused or commands:
@@ -267,6 +296,7 @@ def run(
     no_out: bool = typer.Option(False, "--no-out", help="write no files"),
     video: bool = typer.Option(True, "--video/--no-video", help="also write run.mp4, the run seen from above (up to 60 robots)"),
     agents: str = AGENTS, safety: Optional[str] = SAFETY,
+    perception: Optional[str] = PERCEPTION, faulty: int = FAULTY, radio_range: Optional[float] = RADIO,
     console: bool = CONSOLE, console_listen: str = CONSOLE_AT,
     as_json: bool = AS_JSON, verbose: bool = VERBOSE,
     *, net: TransportConfig,
@@ -289,12 +319,28 @@ def run(
         raise UserError(f"unknown eyes {eyes!r}; use render or label")
     _check_agents(agents, net.model_copy(update={"kind": transport}), live=operator != "scripted")
     _check_silhouette(silhouette)
-    cfg = _world(world, robots=robots, plan=plan, robot=robot, trigger=trigger, safety=safety)
-    live, label, the_eyes = None, operator, None
-    if operator != "scripted":
+    cfg = _perception(_world(world, robots=robots, plan=plan, robot=robot, trigger=trigger, safety=safety), perception, radio_range)
+    live, label, the_eyes, onboard = None, operator, None, None
+    if cfg.perception.mode == "onboard":
+        if operator != "scripted" or agents != "coroutine":
+            raise UserError("--perception onboard gives every simulated robot its own camera: it needs the scripted operator and "
+                            "--agents coroutine (a real robot: hsi robot --perception onboard --eyes camera:0)")
+        if frames is not None and not frames.is_dir():
+            raise UserError(f"--frames: not a folder: {frames}")
+        from hsi.nodes.onboard import onboard_options
+
+        try:
+            onboard = onboard_options(cfg, frames=None if frames is None else str(frames), weights=None if weights is None else str(weights),
+                                      faulty=faulty, seed=seed)
+        except (ValueError, OSError) as e:
+            raise UserError(str(e).splitlines()[0]) from None
+        label = onboard.label
+    elif faulty:
+        raise UserError("--faulty injects faulty robots into the swarm's agreement: it needs --perception onboard")
+    elif operator != "scripted":
         source = _open_source(operator)
         live = LiveOperator(source, _eyes("live", frames=None, weights=weights, fps=source.fps, silhouette=silhouette))
-    else:
+    if cfg.perception.mode != "onboard" and operator == "scripted":
         the_eyes = _eyes("frames" if frames else eyes, frames=frames, weights=weights, fps=cfg.operator.fps, seed=seed,
                          silhouette=silhouette)
         seen_as = f"real frames from {frames}" if frames else "rendered frames" if eyes == "render" else "labels"
@@ -308,7 +354,7 @@ def run(
         world=cfg, transport=net.model_copy(update={"kind": transport}),
         realtime=console if realtime is None else realtime, seed=seed,
         eyes=lambda: the_eyes, operator_label=label, live=live, video=video,
-        out=None if no_out else (out or default_out(cfg.name)), components=components, agents=agents,
+        out=None if no_out else (out or default_out(cfg.name)), components=components, agents=agents, onboard=onboard,
     )
     _print_summary(asyncio.run(run_in_process(opts)), as_json)
 
@@ -409,10 +455,15 @@ def robot_cmd(
     ros2: bool = ROS2, ros2_distro: str = DISTRO, ros2_namespace: str = NAMESPACE,
     ros2_odom: bool = typer.Option(False, "--ros2-odom", help="with --ros2, steer by the robot's own tb3_N/odom instead of the tracker's"),
     safety: Optional[str] = SAFETY,
+    perception: Optional[str] = PERCEPTION, radio_range: Optional[float] = RADIO,
+    eyes: str = typer.Option("bus", "--eyes", help="onboard: the robot's camera, camera:N or video:FILE; bus: its simulated "
+                             "camera's frames (hsi/robot/<id>/camera)"),
+    weights: Optional[Path] = typer.Option(None, "--weights", help="onboard: the classifier, an .onnx file (default: the shipped one)"),
     verbose: bool = VERBOSE,
     *, net: TransportConfig,
 ) -> None:
-    """One robot agent: its own grammar and controller (the process for a Raspberry Pi)."""
+    """One robot agent: its own grammar and controller (the process for a Raspberry Pi); with
+    --perception onboard also its own eyes (the exported classifier on onnxruntime, no torch)."""
     from hsi.config import load_agent_params
     from hsi.nodes.common import run_until_signalled
     from hsi.nodes.robot import robot_node
@@ -420,11 +471,14 @@ def robot_cmd(
     _logging(verbose)
     from hsi.swarm.plausible import Limits
 
-    cfg = _safety(load_world(world, robot=robot_profile), safety)  # (on: it needs its scan, tb3_N/scan with --ros2)
+    cfg = _perception(_safety(load_world(world, robot=robot_profile), safety), perception, radio_range)  # (safety on: it needs its scan, tb3_N/scan with --ros2)
     agent_params = load_agent_params(cfg, robot_id, params)
     ros = _ros2(ros2, ros2_distro, ros2_namespace)
+    if weights is not None and (not weights.is_file() or weights.suffix != ".onnx"):
+        raise UserError(f"--weights: a robot reads an .onnx file (hsi export), not {weights}")
     run_until_signalled(robot_node(agent_params, net, ros2=ros, ros2_odom=ros2_odom, seed=robot_id,
-                                   limits=Limits.from_world(cfg, max_speed=agent_params.controller.max_v)))
+                                   limits=Limits.from_world(cfg, max_speed=agent_params.controller.max_v), eyes=eyes,
+                                   weights=None if weights is None else str(weights)))
     print(f"robot {robot_id}: stopped")
 
 

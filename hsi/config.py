@@ -89,6 +89,11 @@ class RobotConfig(Frozen):
         return self
 
 
+def with_perception(cfg: "WorldConfig", mode: str, **fields: object) -> "WorldConfig":
+    """``cfg`` with ``--perception`` ``mode`` (and any `PerceptionConfig` field overridden)."""
+    return cfg.model_copy(update={"perception": cfg.perception.model_copy(update={"mode": mode, **fields})})
+
+
 def with_safety(cfg: "WorldConfig", on: bool) -> "WorldConfig":
     """``cfg`` with its robots' safety filter on or off (``--safety``)."""
     robot = cfg.robot.model_copy(update={"safety": cfg.robot.safety.model_copy(update={"enabled": on})})
@@ -164,6 +169,42 @@ class Operator(Frozen):
         "mean", description="a plan step fires on the swarm's mean progress, or on the progress of the robot furthest behind")
 
 
+class Place(Frozen):
+    """Where the operator stands, and where the palm faces (onboard perception: the robots'
+    cameras see the hand from there)."""
+
+    x: float = Field(description="m")
+    y: float = Field(description="m")
+    facing_deg: float = Field(180.0, description="degrees, the direction the palm faces (180: towards -x, the start line)")
+
+
+class PerceptionConfig(Frozen):
+    """Who recognises the gestures (``--perception``): the operator's one camera and classifier
+    (``central``, the paper's), or every robot its own, agreeing by consensus (``onboard``,
+    `hsi.swarm.consensus`)."""
+
+    mode: Literal["central", "onboard"] = "central"
+    radio_range_m: float | None = Field(None, gt=0, description="m, in simulation a robot hears only robots this near "
+                                        "(None: every robot); votes are then relayed robot to robot")
+    relay: bool | None = Field(None, description="relay the votes heard to the robots around (None: when radio_range_m is set)")
+    relay_delay_s: float = Field(0.3, ge=0, description="s, a relay waits up to this long (its share, by robot and vote) and "
+                                 "is left out when two copies were heard meanwhile")
+    resend_s: float = Field(0.5, gt=0, description="s between two sends of a robot's own votes while a decision is open (lossy links)")
+    propose_timeout_s: float = Field(0.3, gt=0, description="s a robot waits for a round's proposal (round 0; +per_round_s each round)")
+    vote_timeout_s: float = Field(0.2, gt=0, description="s a robot waits for more votes once more than two thirds voted")
+    per_round_s: float = Field(0.1, ge=0, description="s added to every timeout per round")
+    repeat_gap_s: float = Field(1.0, ge=0, description="s between two sightings of one gesture for them to be two commands in a row")
+    camera_fps: float = Field(15.0, gt=0, description="frames/s of each robot's camera")
+    camera_noise: float = Field(0.01, ge=0, le=1, description="share (0..1) of each robot camera's pixels turned to salt "
+                                "and pepper, per frame (`hsi.vision.view`)")
+    camera_roll_deg: float = Field(3.0, ge=0, description="degrees, standard deviation of each robot camera's roll per frame")
+    secret: str = Field("hsi", min_length=1, max_length=64, description="names the swarm: its robots' signing keys derive from it (hsi.swarm.signing)")
+
+    @property
+    def relays(self) -> bool:
+        return self.radio_range_m is not None if self.relay is None else self.relay
+
+
 class WorldConfig(Frozen):
     name: str
     description: str = ""
@@ -172,6 +213,9 @@ class WorldConfig(Frozen):
     swarm: Swarm
     robot: RobotConfig = RobotConfig()
     operator: Operator = Operator()
+    operator_at: Place | None = Field(None, description="where the operator stands (onboard perception); "
+                                      "None: 1 m beyond the goal line, on the centre line, the palm towards the swarm")
+    perception: PerceptionConfig = PerceptionConfig()
     plan: str = Field("0:Peace", description="the scripted operator's default plan")
     dt: float = Field(0.01, gt=0, le=0.1, description="s, physics step")
     odom_rate: float = Field(10.0, gt=0, description="Hz, odometry and control rate")
@@ -200,6 +244,13 @@ class WorldConfig(Frozen):
     def control_steps(self) -> int:
         """Physics steps per odometry/control tick."""
         return max(1, round(1.0 / (self.odom_rate * self.dt)))
+
+    @property
+    def operator_place(self) -> Place:
+        """`operator_at`, or its default: 1 m beyond the goal line of the front row, on the centre line."""
+        if self.operator_at is not None:
+            return self.operator_at
+        return Place(x=self.swarm.goal_x + self.swarm.depth + 1.0, y=self.centre_y)
 
     def start_y(self, robot: int) -> float:
         return self.centre_y + self.rank(robot) * self.swarm.spacing
@@ -449,6 +500,7 @@ class AgentParams(Frozen):
     min_spacing: float = Field(gt=0, description="m")
     max_spacing: float = Field(gt=0, description="m")
     controller: RobotConfig = RobotConfig()
+    perception: PerceptionConfig = PerceptionConfig()
 
     @model_validator(mode="after")
     def _in_swarm(self) -> "AgentParams":
@@ -496,6 +548,7 @@ class AgentParams(Frozen):
             min_spacing=s.min_spacing,
             max_spacing=max(s.spacing, max_spacing(round(2 * s.reach) + 1, world.centre_y, world.width, inset)),
             controller=world.robot,
+            perception=world.perception,
         )
 
 

@@ -17,7 +17,7 @@ from datetime import datetime
 from pathlib import Path
 
 from hsi.config import WorldConfig
-from hsi.messages import GestureEvent, RobotState
+from hsi.messages import Decision, GestureEvent, Gossip, HandShown, RobotState
 from hsi.outcome import outcome as run_outcome
 from hsi.swarm.gesture_log import GestureLog
 from hsi.transport import Bus, Keys
@@ -32,17 +32,30 @@ class Recorder:
     gestures: list[dict] = field(default_factory=list)  # in the order they arrived, each once
     states: list[dict] = field(default_factory=list)
     log: GestureLog = field(default_factory=GestureLog)
+    decisions: list[dict] = field(default_factory=list)  # every command each robot applied (`Decision`)
+    hand: list[dict] = field(default_factory=list)  # what the scripted hand showed, at each change (`HandShown`)
+    gossip: int = 0  # agreement messages (onboard perception)
+    votes: int = 0  # votes in them (own and relayed)
 
     async def run(self, bus: Bus, keys: Keys) -> None:
-        inbox = bus.subscribe({keys.gesture: GestureEvent, keys.state("*"): RobotState}, maxsize=1 << 16)
+        inbox = bus.subscribe({keys.gesture: GestureEvent, keys.state("*"): RobotState, keys.decision("*"): Decision,
+                               keys.hand: HandShown, keys.vote("*"): Gossip}, maxsize=1 << 16)
         try:
             async for _, msg in inbox:
                 if isinstance(msg, GestureEvent):
                     if not self.log.add(msg):
                         continue  # a repeat
                     self.gestures.append({"t": msg.stamp, "kind": "gesture", **msg.model_dump(exclude={"stamp"})})
-                else:
+                elif isinstance(msg, RobotState):
                     self.states.append({"t": msg.stamp, "kind": "state", **msg.model_dump(mode="json", exclude={"stamp"})})
+                elif isinstance(msg, Decision):
+                    self.decisions.append({"t": msg.stamp, "kind": "decision", **msg.model_dump(mode="json", exclude={"stamp"})})
+                elif isinstance(msg, HandShown):
+                    if not self.hand or self.hand[-1]["gesture"] != msg.gesture:
+                        self.hand.append({"t": msg.stamp, "kind": "hand", "gesture": msg.gesture})
+                else:
+                    self.gossip += 1
+                    self.votes += len(msg.votes)
         finally:
             inbox.close()
 

@@ -1,4 +1,5 @@
-"""``hsi robot``: one robot agent, the process for a Raspberry Pi (no torch, no camera)."""
+"""``hsi robot``: one robot agent, the process for a Raspberry Pi (no torch; with onboard
+perception its own camera, read by the exported classifier on onnxruntime)."""
 
 from __future__ import annotations
 
@@ -13,18 +14,45 @@ from hsi.transport.wire import NativeWire, SplitWire, Wire
 
 
 async def robot_node(params: AgentParams, net: TransportConfig, *, ros2: Ros2Config | None = None,
-                     ros2_odom: bool = False, seed: int = 0, limits: Limits | None = None) -> None:
+                     ros2_odom: bool = False, seed: int = 0, limits: Limits | None = None, eyes: str = "bus",
+                     weights: str | None = None) -> None:
     """One robot agent, until cancelled. With ``ros2`` its commands go to a ROS 2 base
     (``tb3_N/cmd_vel``); it steers by the overhead tracker's odometry on our keys, or with
     ``ros2_odom`` by the robot's own ``tb3_N/odom`` (wheel odometry in its own frame).
-    ``limits``: what its odometry may plausibly say (`hsi.swarm.plausible.Limits.from_world`)."""
+    ``limits``: what its odometry may plausibly say (`hsi.swarm.plausible.Limits.from_world`).
+
+    With onboard perception (``params.perception``) it also runs its own eyes: ``eyes`` a frame
+    source (``camera:0``, ``video:FILE``; `hsi.sources`) or ``bus`` (the frames of its simulated
+    camera on ``hsi/robot/<id>/camera``), through ``weights`` (default: the shipped ``.onnx``)."""
     clock, keys = WallClock(), Keys(net.prefix)
     wire: Wire | None = None
     if ros2 is not None:
         ros = ros2_wire(ros2)
         wire = ros if ros2_odom else SplitWire(odom=NativeWire(keys), cmd_vel=ros)
+    source = None
+    if params.perception.mode == "onboard" and eyes != "bus":
+        from hsi.sources import open_source
+
+        source = open_source(eyes)  # a SourceError (one line) before any session opens
     bus = await node_bus(net, hub=False, clock=clock, seed=seed, role=robot_role(params.robot))
     try:
-        await run_agent(bus, keys, params, clock, wire=wire or NativeWire(keys), limits=limits)
+        if params.perception.mode != "onboard":
+            await run_agent(bus, keys, params, clock, wire=wire or NativeWire(keys), limits=limits)
+            return
+        import asyncio
+
+        from hsi.nodes.onboard import onboard_weights, run_eyes
+        from hsi.swarm.agent import Eyesight
+        from hsi.vision.eyes import VisionEyes
+        from hsi.vision.loader import load_classifier
+
+        sight = Eyesight()
+        own = VisionEyes(load_classifier(weights or onboard_weights(), threads=1), fps=params.perception.camera_fps)
+        async with asyncio.TaskGroup() as tg:
+            tg.create_task(run_agent(bus, keys, params, clock, wire=wire or NativeWire(keys), limits=limits, eyesight=sight),
+                           name=f"agent-{params.robot}")
+            tg.create_task(run_eyes(bus, keys, params.robot, own, sight, source=source, clock=clock), name=f"eyes-{params.robot}")
     finally:
+        if source is not None:
+            source.close()
         await bus.close()

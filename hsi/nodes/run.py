@@ -14,12 +14,13 @@ import logging
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Awaitable, Callable, Literal
+from typing import TYPE_CHECKING, Awaitable, Callable, Literal
 
 from hsi.clock import Clock, SimClock, WallClock
 from hsi.config import AgentParams, TransportConfig, WorldConfig
 from hsi.messages import RobotState
 from hsi.nodes.common import network
+from hsi.nodes.perception_report import perception_summary
 from hsi.nodes.report import Recorder, summarise, write_outputs
 from hsi.operator.live import run_live_operator
 from hsi.operator.plan import format_plan, is_fuzz, parse_plan
@@ -34,6 +35,9 @@ from hsi.transport.base import Faults
 from hsi.vision.eyes import Eyes, FrameEyes, LabelEyes
 from hsi.world.node import run_world
 from hsi.world.sim import World
+
+if TYPE_CHECKING:
+    from hsi.nodes.onboard import OnboardOptions
 
 log = logging.getLogger("hsi.run")
 
@@ -75,12 +79,20 @@ class RunOptions:
     agents: Literal["coroutine", "vector"] = "coroutine"
     """One `RobotAgent` coroutine per robot on its own bus (what a deployment runs), or every
     robot in the vectorised kernel (`hsi.swarm.kernel`) on one bus, for big swarms."""
+    onboard: "OnboardOptions | None" = None
+    """With ``world.perception.mode == "onboard"``: how the hand looks, the robots' eyes, the faults."""
     components: tuple[Callable[[Bus, Keys, Clock], Awaitable[None]], ...] = ()
     """More coroutines to run beside the others, each on its own bus (a logger, a fault injector;
     with ``--secure``, a session of the console role: it reads everything, writes only the e-stop)."""
 
     def __post_init__(self) -> None:
         check_agents(self.agents, self.transport, live=self.live is not None)
+        if self.world.perception.mode == "onboard":
+            if self.agents == "vector" or self.live is not None:
+                raise ValueError("--perception onboard gives every robot its own eyes: it needs --agents coroutine and the "
+                                 "scripted operator (a webcam is one camera: use hsi robot --perception onboard --eyes camera:0)")
+            if self.onboard is None:
+                raise ValueError("--perception onboard needs the robots' eyes (RunOptions.onboard)")
 
 
 async def _agents_up(bus: Bus, keys: Keys, robots: int, timeout_s: float) -> None:
@@ -126,6 +138,7 @@ async def run(opts: RunOptions) -> dict:
     """Run one scenario to its end; returns the summary (also written to ``opts.out``)."""
     cfg, net = opts.world, opts.transport
     vector = opts.agents == "vector"
+    onboard = opts.onboard if cfg.perception.mode == "onboard" else None
     plan = parse_plan(cfg.plan, horizon_s=cfg.time_limit_s)
     keys = Keys(net.prefix)
     clock = WallClock() if opts.realtime or opts.live is not None else SimClock()
@@ -160,6 +173,20 @@ async def run(opts: RunOptions) -> dict:
             if vector:
                 params = [AgentParams.from_world(cfg, i) for i in range(cfg.swarm.count)]
                 helpers.append(tg.create_task(run_kernel(agent_buses[0], keys, params, clock, limits=limits), name="kernel"))
+            elif onboard is not None:  # every robot its own eyes (on its own bus: the camera is on board)
+                from hsi.nodes.onboard import run_cameras, run_eyes, run_stuck_eyes, view_config
+                from hsi.swarm.agent import Eyesight
+                from hsi.swarm.faults import STUCK
+
+                for i, bus in enumerate(agent_buses):
+                    sight = Eyesight(onboard.faulty.get(i, ""))
+                    helpers.append(tg.create_task(run_agent(bus, keys, AgentParams.from_world(cfg, i), clock, limits=limits,
+                                                            eyesight=sight, seed=opts.seed), name=f"agent-{i}"))
+                    eyes = (run_stuck_eyes(clock, sight) if sight.fault == STUCK else
+                            run_eyes(open_plain_bus(robot_role(i)), keys, i, onboard.eyes(i), sight))
+                    helpers.append(tg.create_task(eyes, name=f"eyes-{i}"))
+                helpers.append(tg.create_task(run_cameras(open_plain_bus("world"), keys, clock, cfg, onboard.hand(opts.seed),
+                                                          view=view_config(cfg, onboard.view), seed=opts.seed), name="cameras"))
             else:
                 for i, bus in enumerate(agent_buses):
                     helpers.append(tg.create_task(run_agent(bus, keys, AgentParams.from_world(cfg, i), clock, limits=limits),
@@ -174,7 +201,8 @@ async def run(opts: RunOptions) -> dict:
             else:
                 operator = run_scripted_operator(op_bus, keys, clock, plan, opts.eyes(), cfg.operator,
                                                  robots=cfg.swarm.count, source="scripted", limits=limits, refusals=refusals,
-                                                 batch=opts.agents == "vector")
+                                                 batch=opts.agents == "vector", hand_at=cfg.operator_place,
+                                                 recognise=onboard is None)
             helpers.append(tg.create_task(operator, name="operator"))
             # With delays or losses the world cannot wait for every answer: it runs on, as on a real
             # network; on the in-process bus without faults nothing can be lost: it waits for every answer
@@ -204,7 +232,9 @@ async def run(opts: RunOptions) -> dict:
         "loss": net.loss,
         "secure": net.secure is not None,
         "agents": opts.agents,
-    }
+    } | perception_summary(cfg, recorder, outcome.sim_time_s, vector=vector, faulty=onboard.faulty if onboard else None)
+    if onboard is not None and summary["applied_sequences"]:  # nobody recognised for the swarm: what it agreed on
+        summary["gestures"] = summary["applied_sequences"][0]["sequence"]
     summary["refused_odometry_by_operator"] = {str(r): n for r, n in sorted(refusals.items()) if n}
     if denied is not None:
         summary["denied"] = denied

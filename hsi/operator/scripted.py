@@ -4,14 +4,15 @@ planned gestures to its `Eyes` at the camera's frame rate; what the eyes emit go
 from __future__ import annotations
 
 import logging
+import math
 import uuid
 from collections import deque
 
 import numpy as np
 
 from hsi.clock import Clock
-from hsi.config import Operator
-from hsi.messages import GestureEvent, OdomBatch
+from hsi.config import Operator, Place
+from hsi.messages import GestureEvent, HandShown, OdomBatch
 from hsi.operator.feedback import EyesFeed
 from hsi.operator.plan import PlanStep
 from hsi.swarm.gesture_log import GestureLog
@@ -53,7 +54,7 @@ class Hand:
 async def run_scripted_operator(
     bus: Bus, keys: Keys, clock: Clock, plan: list[PlanStep], eyes: Eyes, cfg: Operator,
     *, robots: int, wire: Wire | None = None, source: str | None = None, limits: Limits | None = None,
-    refusals: dict[int, int] | None = None, batch: bool = False,
+    refusals: dict[int, int] | None = None, batch: bool = False, hand_at: Place | None = None, recognise: bool = True,
 ) -> None:
     """Runs the plan to its end (then keeps the hand down until cancelled).
 
@@ -67,7 +68,12 @@ async def run_scripted_operator(
     check; only robots 0..robots-1, each on its own key, are believed in any case).
     ``refusals``, when given, is kept up to date with each robot's count of refused odometry.
     ``batch``: the odometry comes as `OdomBatch` (a world run with the vectorised kernel), judged
-    by the same gates as rows (`hsi.swarm.plausible.GateRows`)."""
+    by the same gates as rows (`hsi.swarm.plausible.GateRows`).
+
+    ``hand_at``: where the operator stands; what the hand shows then goes on
+    ``hsi/operator/hand`` (`HandShown`) at every change and once a second (for the robots'
+    simulated cameras, and the run's decision latency). Without ``recognise`` (onboard
+    perception) nobody recognises for the robots: no gesture event is published."""
     wire = wire or NativeWire(keys)
     refusals = {} if refusals is None else refusals
     gates: dict[int, PlausibilityGate] = {}
@@ -105,6 +111,7 @@ async def run_scripted_operator(
                 latest[r] = x
                 first.setdefault(r, x)
     repeat_every = max(1, round(cfg.repeat_s / period))  # frames between repeats of the latest event
+    last_shown, shown_at = None, -float("inf")  # (onboard: what the hand showed, and when it was last said)
     try:
         while True:
             t = t0 + k * period
@@ -140,6 +147,13 @@ async def run_scripted_operator(
                     log.info("t=%.2f s progress %.2f m: showing %s", t, progress, ",".join(step.gestures))
                     hand.show(step.gestures)
             showing = hand.at(t)
+            if hand_at is not None:
+                if showing != last_shown or t - shown_at >= 1.0:
+                    last_shown, shown_at = showing, t
+                    bus.put(keys.hand, HandShown(stamp=t, gesture=showing, x=hand_at.x, y=hand_at.y,
+                                                 facing=math.radians(hand_at.facing_deg)))
+            if not recognise:
+                continue
             for det in eyes.see(showing, t):
                 event = GestureEvent(gesture=det.gesture, stamp=det.t, seq=seq, confidence=det.confidence, source=source)
                 shown.add(event)

@@ -18,18 +18,21 @@ in an operator's sequence is fetched from the log at most once a second); any me
 
 from __future__ import annotations
 
+import json
 import logging
 from collections import Counter
 
 from hsi.clock import Clock
 from hsi.config import AgentParams
-from hsi.messages import CmdVel, GestureEvent, Mode, Odom, RobotState, Scan
+from hsi.messages import Certificate, CmdVel, Decision, GestureEvent, Gossip, Mode, Odom, RobotState, Scan, Vote
+from hsi.swarm.consensus import digest
 from hsi.swarm.core import MODES, SwarmCore
 from hsi.swarm.gesture_log import GestureLog
 from hsi.swarm.plausible import GateRows, Limits, Reason
 from hsi.swarm.rows import ONE
 from hsi.swarm.waypoints import Point, waypoints
 from hsi.transport import Bus, Keys
+from hsi.transport.base import READY
 from hsi.transport.wire import NativeWire, Wire
 
 log = logging.getLogger("hsi.agent")
@@ -44,6 +47,8 @@ class RobotAgent:
         self.p = params
         self.core = SwarmCore([params], limits, ONE)
         self.gate = PlausibilityView(self.core.gate)
+        self.applied: list[str] = []  # the commands applied, in order (an e-stop is none)
+        self.perception, self.vote, self.faulty = params.perception.mode, None, ""
 
     # -- what it is (its core's one row) -------------------------------------------------------
     @property
@@ -88,8 +93,11 @@ class RobotAgent:
         self.core.cause = cause
 
     # -- the decisions -------------------------------------------------------------------------
-    def on_gesture(self, gesture: str, now: float) -> bool:
-        """Apply one gesture event; True when the state changed."""
+    def on_gesture(self, gesture: str, now: float, *, command: bool = True) -> bool:
+        """Apply one gesture event (``command``: one of its sequence, not an e-stop); True when
+        the state changed."""
+        if command:
+            self.applied.append(gesture)
         return self.core.on_gesture(gesture, now)
 
     def on_tick(self, now: float) -> bool:
@@ -121,7 +129,15 @@ class RobotAgent:
         return self.core.due(now)
 
     def state(self, stamp: float) -> RobotState:
-        return self.core.state(0, stamp)
+        st = self.core.state(0, stamp)
+        return st.model_copy(update={
+            "perception": self.perception, "decided": len(self.applied), "last_decision": self.applied[-1] if self.applied else None,
+            "sequence": digest(self.applied), "vote": self.vote, "faulty": self.faulty})
+
+    def decision(self, stamp: float, seen: float, *, rnd: int = 0, voters: tuple[int, ...] = ()) -> Decision:
+        """The latest command applied, as the robot says it (`Decision`)."""
+        return Decision(robot=self.p.robot, stamp=stamp, height=len(self.applied) - 1, gesture=self.applied[-1], seen=seen,
+                        round=rnd, voters=list(voters), perception=self.perception)
 
 
 class PlausibilityView:
@@ -144,6 +160,37 @@ def replay(agent: "RobotAgent | SwarmCore", events: GestureLog) -> None:
     through its own grammar."""
     for event in events.in_order():
         agent.on_gesture(event.gesture, event.stamp)
+
+
+SEEN = "local/seen"
+"""The inbox key of the robot's own eyes (no bus carries it): `Eyesight.seen` puts sightings there."""
+
+
+class Eyesight:
+    """The link from a robot's own eyes to its agent (onboard perception): the eyes call `seen`
+    for each gesture their filter emits; the agent takes it as its sighting. ``fault``: what
+    `hsi.swarm.faults` injected into this robot, for its state."""
+
+    def __init__(self, fault: str = "") -> None:
+        self.fault = fault
+        self._sink = None
+
+    def seen(self, gesture: str, stamp: float, confidence: float) -> None:
+        if self._sink is not None:
+            self._sink(Vote(kind="obs", robot=0, stamp=stamp, gesture=gesture, confidence=confidence))
+
+
+async def fetch_certificates(bus: Bus, keys: Keys, timeout_s: float, robot: int) -> list[Certificate]:
+    """The decisions every robot that answers within ``timeout_s`` holds (malformed replies ignored)."""
+    certs, bad = [], 0
+    for payload in await bus.query(keys.decisions("*"), timeout_s):
+        try:
+            certs += [Certificate.model_validate(c) for c in json.loads(payload)]
+        except (ValueError, TypeError, RecursionError):
+            bad += 1
+    if bad:
+        log.warning("robot %d: ignored %d malformed decision logs", robot, bad)
+    return certs
 
 
 async def fetch_log(bus: Bus, keys: Keys, timeout_s: float, robot: int) -> GestureLog:
@@ -199,7 +246,7 @@ class GestureIntake:
 
 async def run_agent(
     bus: Bus, keys: Keys, params: AgentParams, clock: Clock, *, wire: Wire | None = None, join_timeout_s: float = 1.0,
-    limits: Limits | None = None,
+    limits: Limits | None = None, eyesight: Eyesight | None = None, seed: int = 0,
 ) -> None:
     """The agent's coroutine: runs until cancelled.
 
@@ -209,49 +256,96 @@ async def run_agent(
     and command keys and encodings (ours, or a ROS 2 robot's through zenoh-bridge-ros2dds);
     ``limits`` what its odometry may plausibly say (`hsi.swarm.plausible`; default: the robot's
     top speed and the stamps, no arena).
+
+    With onboard perception (``params.perception.mode``) it hears no operator: ``eyesight``
+    brings what its own eyes saw, and its commands are the swarm's agreement
+    (`hsi.swarm.onboard`, `hsi.swarm.consensus`) on the robots' votes (``hsi/robot/*/vote``);
+    a robot that starts late fetches the decisions so far (``hsi/robot/*/decisions``).
     """
     agent = RobotAgent(params, limits)
     me = params.robot
     wire = wire or NativeWire(keys)
+    onboard = params.perception.mode == "onboard"
+    agreement = None
+    if onboard:
+        from hsi.swarm.onboard import Agreement  # (central perception never loads it)
+
+        eyesight = eyesight or Eyesight()
+        agent.faulty = eyesight.fault
+        agreement = Agreement(me, params.count, params.perception, fault=eyesight.fault, seed=seed)
+        bus.serve(keys.decisions(me), lambda: json.dumps([c.model_dump(mode="json") for c in agreement.certificates()]).encode())
     bus.declare_presence(keys.alive("robot", me))
     bus.serve(keys.state(me), lambda: agent.state(clock.now()).encode())  # for `hsi status`: read only
-    topics = {keys.gesture: GestureEvent, keys.estop: GestureEvent, wire.odom_key(me): wire.odom_decoder}
+    topics = {keys.estop: GestureEvent, wire.odom_key(me): wire.odom_decoder}
+    topics |= {keys.vote("*"): Gossip} if onboard else {keys.gesture: GestureEvent}
     if params.controller.safety.enabled:  # its own laser scanner, for the safety filter
         topics[wire.scan_key(me)] = wire.scan_decoder
-    inbox = bus.subscribe(topics)
-    applied = await fetch_log(bus, keys, join_timeout_s, me)  # what this agent has applied
-    replay(agent, applied)
-    if len(applied):
-        log.info("robot %d joined late: replayed the gesture log, now %s, cohesion step %d", me, agent.mode.value, agent.cohesion_step)
-        agent.last_cause = "joined"
+    inbox = bus.subscribe(topics, maxsize=1024 if not onboard else 4 * params.count + 1024)
+    if onboard:
+        eyesight._sink = lambda sighting: inbox.offer(SEEN, sighting, READY)
+        applied = GestureLog()
+        if taken := agreement.adopt(await fetch_certificates(bus, keys, join_timeout_s, me), clock.now()):
+            log.info("robot %d joined late: took %d decisions of the swarm", me, taken)
+    else:
+        applied = await fetch_log(bus, keys, join_timeout_s, me)  # what this agent has applied
+        replay(agent, applied)
+        if len(applied):
+            log.info("robot %d joined late: replayed the gesture log, now %s, cohesion step %d", me, agent.mode.value, agent.cohesion_step)
+            agent.last_cause = "joined"
     intake = GestureIntake(bus, keys, clock, applied, join_timeout_s, me)
 
-    def publish_state() -> None:
-        """When the core says it is due (`SwarmCore.due`)."""
-        if agent.due(now := clock.now()):
+    def publish_state(force: bool = False) -> None:
+        """When the core says it is due (`SwarmCore.due`), or when a command was applied."""
+        if agent.due(now := clock.now()) or force:
             bus.put(keys.state(me), agent.state(now))
 
     def command(stamp: float, v: float, omega: float) -> None:
         bus.put(wire.cmd_vel_key(me), CmdVel(robot=me, stamp=stamp, v=v, omega=omega), wire.cmd_vel_encoder)
 
+    def where() -> tuple[float, float] | None:
+        return (agent.core.x, agent.core.y) if agent.core.has_pose else None
+
+    def agree(now: float) -> bool:
+        """The agreement's step: decisions applied in order; its gossip sent. True when one was applied."""
+        agreement.tick(now)
+        decided = False
+        for d in agreement.take_decided():
+            agent.on_gesture(d.gesture, now)
+            bus.put(keys.decision(me), agent.decision(now, d.seen, rnd=d.round, voters=d.voters))
+            decided = True
+        if (g := agreement.gossip(now, where())) is not None:
+            bus.put(keys.vote(me), g)
+        return decided
+
     try:
         publish_state()
         while True:
+            applied_now = False
             try:
                 key, msg = await inbox.get(timeout_s=params.controller.stale_odom_s / 2)
             except TimeoutError:  # nothing heard for a while: maybe odometry went stale
                 if agent.on_tick(clock.now()) and agent.stale:
                     command(clock.now(), 0.0, 0.0)
-                publish_state()
+                publish_state(agreement is not None and agree(clock.now()))
                 continue
             if key == keys.estop:  # whatever it says: stop, as Palm does
-                agent.on_gesture("Palm", clock.now())
+                agent.on_gesture("Palm", clock.now(), command=False)
                 agent.last_cause = "estop"
+            elif key == SEEN:
+                agent.vote = msg.gesture if msg.gesture != "None" else agent.vote
+                agreement.observe(msg.gesture, msg.stamp, msg.confidence, clock.now())
+            elif isinstance(msg, Gossip):
+                if msg.robot != me and keys.robot_of(key) == msg.robot:
+                    agreement.hear(msg, clock.now(), where())
+                elif msg.robot != me:
+                    bus.stats.invalid[key] += 1  # somebody's gossip on another robot's key
             elif isinstance(msg, GestureEvent):
                 if (events := await intake.take(msg)) is None:
                     continue  # replayed already, or a repeat
                 for event in events:
                     agent.on_gesture(event.gesture, clock.now())
+                    bus.put(keys.decision(me), agent.decision(clock.now(), event.stamp))
+                applied_now = True
             elif msg.robot != me:
                 bus.stats.invalid[key] += 1  # odometry or a scan for somebody else on my key
                 continue
@@ -265,8 +359,10 @@ async def run_agent(
                                 ", ".join(f"{r.value} {n}" for r, n in agent.gate.refused.items()), agent.gate.total_refused)
             else:
                 command(msg.stamp, *agent.on_odom(msg, clock.now()))
+            if agreement is not None:
+                applied_now = agree(clock.now()) or applied_now
             if agent.on_tick(clock.now()) and agent.stale:  # (also when only junk arrives)
                 command(clock.now(), 0.0, 0.0)
-            publish_state()
+            publish_state(applied_now)
     finally:
         inbox.close()

@@ -17,6 +17,10 @@ the console and the replay all read.
 | `cmd_vel`       | ``hsi/robot/<id>/cmd_vel``   | `CmdVel`       |
 | `state`         | ``hsi/robot/<id>/state``     | `RobotState`   |
 | `scan`          | ``hsi/robot/<id>/scan``      | `Scan`         |
+| `decision`      | ``hsi/robot/<id>/decision``  | `Decision`     |
+| `vote`          | ``hsi/robot/<id>/vote``      | `Gossip` (onboard perception) |
+| `camera`        | ``hsi/robot/<id>/camera``    | `CameraFrame` (onboard perception, simulated) |
+| `hand`          | ``hsi/operator/hand``        | `HandShown` (onboard perception, simulated) |
 | `presence`      | ``hsi/alive/**``             | `Presence` (liveliness, seen by `Bus.watch_presence`) |
 """
 
@@ -25,7 +29,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cached_property
 
-from hsi.messages import CmdVel, CmdVelBatch, EyesView, GestureEvent, Message, Odom, OdomBatch, RobotState, Scan, ScanBatch, WorldStatus
+from hsi.messages import (CameraFrame, CmdVel, CmdVelBatch, Decision, EyesView, GestureEvent, Gossip, HandShown, Message, Odom,
+                          OdomBatch, RobotState, Scan, ScanBatch, WorldStatus)
 from hsi.transport.base import Presence
 
 
@@ -43,7 +48,8 @@ class Kind:
         return "/robot/*/" in self.expr
 
 
-ROBOT_KINDS = {"odom": Odom, "cmd_vel": CmdVel, "state": RobotState, "scan": Scan}
+ROBOT_KINDS = {"odom": Odom, "cmd_vel": CmdVel, "state": RobotState, "scan": Scan, "decision": Decision, "vote": Gossip,
+               "camera": CameraFrame}
 
 
 @dataclass(frozen=True)
@@ -117,6 +123,27 @@ class Keys:
     def scan(self, robot: int | str) -> str:
         return f"{self.prefix}/robot/{robot}/scan"
 
+    def decision(self, robot: int | str) -> str:
+        """`Decision`: each command the robot applies."""
+        return f"{self.prefix}/robot/{robot}/decision"
+
+    def vote(self, robot: int | str) -> str:
+        """`Gossip`: the robot's agreement votes, its own and relayed (onboard perception)."""
+        return f"{self.prefix}/robot/{robot}/vote"
+
+    def decisions(self, robot: int | str) -> str:
+        """Queryable: the commit certificates the robot holds, a JSON list of `Certificate`."""
+        return f"{self.prefix}/robot/{robot}/decisions"
+
+    def camera(self, robot: int | str) -> str:
+        """`CameraFrame`: a simulated robot's camera (onboard perception)."""
+        return f"{self.prefix}/robot/{robot}/camera"
+
+    @property
+    def hand(self) -> str:
+        """`HandShown`: what the simulated operator's hand shows (onboard perception)."""
+        return f"{self.prefix}/operator/hand"
+
     def kinds(self) -> dict[str, Kind]:
         """Every kind of message on the key space, by name (the table in this module's docstring)."""
         return self._kinds
@@ -127,7 +154,7 @@ class Keys:
                  ("world_status", self.world_status, WorldStatus), ("map", self.world_config, None),
                  ("eyes", self.operator_eyes, EyesView), ("frame", self.operator_frame, None),
                  ("odom_batch", self.odom_batch, OdomBatch), ("cmd_vel_batch", self.cmd_vel_batch, CmdVelBatch),
-                 ("scan_batch", self.scan_batch, ScanBatch)]
+                 ("scan_batch", self.scan_batch, ScanBatch), ("hand", self.hand, HandShown)]
         robot = [(name, f"{self.prefix}/robot/*/{name}", cls) for name, cls in ROBOT_KINDS.items()]
         return {name: Kind(name, expr, cls) for name, expr, cls in
                 [*fixed, *robot, ("presence", self.alive("**"), Presence)]}

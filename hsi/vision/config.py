@@ -252,3 +252,8 @@ class ViewConfig(_Frozen):
                               "exactly edge-on a hand is still a sliver, not a line")
     occluder_radius_m: float = Field(0.105, ge=0, description="m, radius of another robot's disc that blocks the "
                                      "line of sight (the Burger's footprint)")
+    sensor_width: int | None = Field(None, ge=8, description="px: the frame is a crop of width x height around the hand "
+                                     "(a hand detector's region of interest) of a sensor this wide, the hand filling "
+                                     "`roi_fill` of its height at most, at the sensor's resolution; None: the whole view")
+    roi_fill: float = Field(0.8, gt=0, le=1, description="the hand's share (0..1) of a crop's height when the sensor "
+                            "resolves it fully (sensor_width set)")

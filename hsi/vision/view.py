@@ -201,3 +201,38 @@ def _place(frame: np.ndarray, sight: Sight, roll: float, cfg: ViewConfig, out: n
     sigma = cfg.blur_px_per_m * sight.distance
     if sigma >= 0.1:  # (a smaller sigma leaves every pixel as it is)
         cv2.GaussianBlur(out, (0, 0), sigma, dst=out)
+
+
+ROBOT_CAMERA = ViewConfig(sensor_width=1920, range_m=15.0, blur_px_per_m=0.1)
+"""What a simulated robot sees with (onboard perception): the Pi camera v2 in its 1920 x 1080
+video mode (62.2 degrees), cropped to 160 x 120 px around the hand (a hand detector's region of
+interest); the frame showing the hand is 66 px high on the sensor at 6 m, 44 px at 9 m, and
+nothing is seen beyond 15 m."""
+
+
+def sensor_px(distance: float, cfg: ViewConfig) -> float:
+    """px, the hand's height on the sensor (`ViewConfig.sensor_width`; the frame's width without)."""
+    width = cfg.sensor_width or cfg.width
+    return (width / 2) / math.tan(math.radians(cfg.fov_deg) / 2) * cfg.hand_size_m / max(distance, 1e-9)
+
+
+def seen_frame(frame: np.ndarray, sight: Sight, rng: np.random.Generator, cfg: ViewConfig = _DEFAULT) -> np.ndarray:
+    """The frame the robot's classifier reads: `project` of the whole view, or with
+    ``cfg.sensor_width`` a crop around the hand: the hand at most ``roi_fill`` of the crop's
+    height and centred in it, at the sensor's resolution (the canonical frame shrunk by area
+    averaging to the hand's ``sensor_px`` and enlarged back when the sensor resolves less than
+    the crop shows), foreshortened, mirrored, rolled, blurred (``blur_px_per_m`` of the true
+    distance) and noisy as `project` makes them."""
+    if cfg.sensor_width is None:
+        return project(frame, sight, rng, cfg)
+    fill = cfg.roi_fill * cfg.height
+    px = sensor_px(sight.distance, cfg)
+    if sight.visible and px < fill:  # the sensor resolves fewer pixels than the crop shows
+        h, w = frame.shape
+        small = cv2.resize(frame, (max(1, round(w * px / h)), max(1, round(px))), interpolation=cv2.INTER_AREA)
+        frame = cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR)
+    d_v = focal_px(cfg) * cfg.hand_size_m / fill  # where the crop's pinhole sees the hand that big
+    blur = cfg.blur_px_per_m * sight.distance / d_v
+    virtual = Sight(visible=sight.visible, reason=sight.reason, distance=d_v, bearing=0.0, aspect=sight.aspect)
+    return project(frame, virtual, rng, cfg.model_copy(update={"blur_px_per_m": blur}))
+
