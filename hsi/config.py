@@ -176,6 +176,8 @@ class Place(Frozen):
     x: float = Field(description="m")
     y: float = Field(description="m")
     facing_deg: float = Field(180.0, description="degrees, the direction the palm faces (180: towards -x, the start line)")
+    hand_height_m: float = Field(1.2, gt=0, le=3.0, description="m, how high the hand is held (a robot hides it only where "
+                                 "the sight line runs below the robot's top)")
 
 
 class PerceptionConfig(Frozen):
@@ -186,14 +188,17 @@ class PerceptionConfig(Frozen):
     mode: Literal["central", "onboard"] = "central"
     radio_range_m: float | None = Field(None, gt=0, description="m, in simulation a robot hears only robots this near "
                                         "(None: every robot); votes are then relayed robot to robot")
-    relay: bool | None = Field(None, description="relay the votes heard to the robots around (None: when radio_range_m is set)")
-    relay_delay_s: float = Field(0.3, ge=0, description="s, a relay waits up to this long (its share, by robot and vote) and "
-                                 "is left out when two copies were heard meanwhile")
+    relay: bool | None = Field(None, description="pass on the votes heard to the robots around, and send again every vote "
+                               "of an open decision (None: when radio_range_m is set)")
     resend_s: float = Field(0.5, gt=0, description="s between two sends of a robot's own votes while a decision is open (lossy links)")
     propose_timeout_s: float = Field(0.3, gt=0, description="s a robot waits for a round's proposal (round 0; +per_round_s each round)")
     vote_timeout_s: float = Field(0.2, gt=0, description="s a robot waits for more votes once more than two thirds voted")
     per_round_s: float = Field(0.1, ge=0, description="s added to every timeout per round")
     repeat_gap_s: float = Field(1.0, ge=0, description="s between two sightings of one gesture for them to be two commands in a row")
+    evidence: int | None = Field(None, ge=1, description="robots that must have seen a gesture for it to be decided "
+                                 "(None: more than a third of them, so that faulty robots below a third can never make a "
+                                 "command; fewer lets a deep formation whose back rows cannot see decide, and tolerates "
+                                 "evidence - 1 faulty robots)")
     camera_fps: float = Field(15.0, gt=0, description="frames/s of each robot's camera")
     camera_noise: float = Field(0.01, ge=0, le=1, description="share (0..1) of each robot camera's pixels turned to salt "
                                 "and pepper, per frame (`hsi.vision.view`)")

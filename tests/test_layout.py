@@ -154,3 +154,29 @@ def test_a_robot_agent_imports_neither_torch_nor_vision():
     # the vision package is only where its CLI commands are registered
     assert {m for m in loaded if m.startswith("hsi.vision")} <= {"hsi.vision", "hsi.vision.cli"}
     assert not {m for m in loaded if m.startswith(("hsi.world", "hsi.tracker", "hsi.sources", "hsi.nodes.run"))}
+
+
+def test_an_onboard_robot_imports_no_torch():
+    """What ``hsi robot --perception onboard`` loads to see and agree: the ONNX classifier, its
+    eyes, the agreement; one frame through them. No torch, no simulator."""
+    code = (
+        "import sys\n"
+        "import numpy as np\n"
+        "import hsi.cli, hsi.nodes.robot\n"
+        "from hsi.config import load_agent_params, load_world, with_perception\n"
+        "from hsi.nodes.onboard import onboard_weights, robot_filter, run_eyes\n"
+        "from hsi.swarm.onboard import Agreement\n"
+        "from hsi.vision.eyes import VisionEyes\n"
+        "from hsi.vision.loader import load_classifier\n"
+        "p = load_agent_params(with_perception(load_world('testbed3'), 'onboard'), 0)\n"
+        "eyes = VisionEyes(load_classifier(onboard_weights(), threads=1), fps=15, filter_cfg=robot_filter(15))\n"
+        "eyes.see_frame(np.zeros((120, 160), np.uint8), 0.0)\n"
+        "Agreement(0, p.count, p.perception).observe('Fist', 0.0, 1.0, 0.0)\n"
+        "print(' '.join(sorted(sys.modules)))\n"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert p.returncode == 0, p.stderr
+    loaded = set(p.stdout.split())
+    assert {"onnxruntime", "hsi.vision.onnx_classifier", "hsi.swarm.consensus"} <= loaded
+    assert not {"torch", "pymunk"} & loaded
+    assert not {m for m in loaded if m.startswith(("hsi.world", "hsi.tracker", "hsi.nodes.run", "hsi.vision.training"))}

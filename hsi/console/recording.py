@@ -13,6 +13,14 @@ them without configuration: ``/hsi/robot/<id>/pose`` (``foxglove.PoseInFrame``, 
 the operator's JPEG, base64 as Foxglove's JSON encoding wants bytes). Liveliness changes are on
 ``/hsi/alive`` (`Presence`). Log time is the run's clock in nanoseconds: simulated seconds from
 0 on the simulated clock, Unix time on the wall clock.
+
+Onboard perception: the votes (``/hsi/robot/<id>/vote``, `Gossip`), the decisions (``.../decision``,
+also recorded with central perception) and the hand (``/hsi/operator/hand``) are recorded as
+they are. The robots' camera frames (``.../camera``, `CameraFrame`, ~2 KB JPEG at 15 Hz per
+robot) are bounded: only robots 0..`CAMERAS`-1, and at most `CAMERA_HZ` frames a second per
+robot (on the run's clock), each also as ``/hsi/robot/<id>/image`` (``foxglove.CompressedImage``,
+frames with the hand in sight) for Foxglove's Image panel: at most 12 x 5 frames a second
+however big the swarm.
 """
 
 from __future__ import annotations
@@ -30,7 +38,7 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
 from hsi.clock import Clock
-from hsi.messages import GestureEvent, Message, RobotState, WorldStatus
+from hsi.messages import Decision, GestureEvent, Message, RobotState, WorldStatus
 from hsi.outcome import outcome
 from hsi.swarm.gesture_log import GestureLog
 from hsi.transport import Bus, Keys
@@ -69,6 +77,12 @@ float64 z
 """
 
 
+CAMERAS = 12
+"""Robots whose camera frames are recorded: ids 0..CAMERAS-1."""
+CAMERA_HZ = 5.0
+"""Camera frames recorded per robot and second of the run's clock, at most."""
+
+
 def twist_cdr(v: float, omega: float) -> bytes:
     return b"\x00\x01\x00\x00" + struct.pack("<6d", v, 0.0, 0.0, 0.0, 0.0, omega)
 
@@ -94,7 +108,10 @@ class McapRecorder:
         raw = lambda _key, payload: payload  # noqa: E731 (kept as bytes: written as received)
         # every kind published on the bus (the map is queried, presence watched, frames optional)
         topics = {k.expr: raw for k in keys.kinds().values()
-                  if k.name not in ("map", "presence") and (self.frames or k.name != "frame")}
+                  if k.name not in ("map", "presence", "camera") and (self.frames or k.name != "frame")}
+        if self.frames:  # the first robots' cameras only, each on its own key (the others are never heard)
+            topics |= {keys.camera(i): raw for i in range(CAMERAS)}
+        camera_kept: dict[int, float] = {}  # robot -> stamp of its last camera frame recorded
         inbox = bus.subscribe(topics, maxsize=1 << 16)
         presence = bus.watch_presence(keys.alive("**"))
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -147,9 +164,33 @@ class McapRecorder:
                     st = float(st)
                     twist(int(r), st if math.isfinite(st) else t, float(v), float(w))
 
+        def camera(key: str, payload: bytes, now: float) -> None:
+            """A robot's camera frame, at most `CAMERA_HZ` per robot; also as a Foxglove image."""
+            try:
+                o = json.loads(payload)
+                robot, t = int(o["robot"]), float(o["stamp"])
+                if robot != keys.robot_of(key) or not math.isfinite(t):
+                    raise ValueError("not this robot's frame")
+                jpeg = base64.urlsafe_b64decode(o.get("jpeg", ""))  # (pydantic's JSON bytes: URL-safe base64)
+            except (ValueError, KeyError, TypeError):
+                write("/" + key, "CameraFrame", keys.kinds()["camera"].message, now, payload)  # as received (malformed)
+                return
+            if t < camera_kept.get(robot, -math.inf) + 1.0 / CAMERA_HZ - 1e-9:
+                return
+            camera_kept[robot] = t
+            write("/" + key, "CameraFrame", keys.kinds()["camera"].message, t, payload)
+            if jpeg:
+                image = {"timestamp": _stamp(t), "frame_id": f"robot_{robot}_camera", "format": "jpeg",
+                         "data": base64.b64encode(jpeg).decode()}  # (Foxglove's: the standard alphabet)
+                write(f"/{keys.prefix}/robot/{robot}/image", "foxglove.CompressedImage", COMPRESSED_IMAGE, t,
+                      json.dumps(image).encode())
+
         def one(key: str, payload: bytes, now: float) -> None:
             kind = keys.kind(key)
             if kind is None or kind.name in ("map", "presence"):
+                return
+            if kind.name == "camera":
+                camera(key, payload, now)
                 return
             if kind.name == "frame":
                 image = {"timestamp": _stamp(now), "frame_id": "operator", "format": "jpeg",
@@ -262,11 +303,40 @@ def decode(record: Recorded, keys: Keys = Keys()) -> tuple[str, object] | None:
     return key, kind.message.model_validate_json(record.data)
 
 
+def ranges(ids: list[int]) -> str:
+    """``[0, 1, 2, 5]`` -> ``"0-2,5"`` (as a run's summary writes robot groups)."""
+    out, ids = [], sorted(ids)
+    i = 0
+    while i < len(ids):
+        j = i
+        while j + 1 < len(ids) and ids[j + 1] == ids[j] + 1:
+            j += 1
+        out.append(str(ids[i]) if i == j else f"{ids[i]}-{ids[j]}")
+        i = j + 1
+    return ",".join(out)
+
+
+def applied_sequences(sequences: dict[int, list[str]]) -> list[dict]:
+    """Robots grouped by the command sequence they applied, the biggest group first (a tie: the
+    group of the lowest robot id first), as in a run's summary."""
+    groups: dict[tuple[str, ...], list[int]] = {}
+    for r in sorted(sequences):
+        groups.setdefault(tuple(sequences[r]), []).append(r)
+    return [{"robots": ranges(rs), "sequence": list(seq)} for seq, rs in sorted(groups.items(), key=lambda kv: -len(kv[1]))]
+
+
 def summarise_recording(path: Path, prefix: str = "hsi") -> dict:
     """The run's summary recomputed from a recording: gestures (each event once, in the order
     recorded), the outcome (`hsi.outcome`, from the world's last `WorldStatus`; ``ended`` says
     whether that was its final one), robots, messages per kind (`Keys.kind`) and the commands the
-    robots' safety filters changed (their latest states)."""
+    robots' safety filters changed (their latest states).
+
+    And what the perception decided: ``perception`` (what the robots' decisions and states say:
+    central or onboard), each robot's applied commands from its `Decision` messages by height,
+    grouped (``applied_sequences``: robots with identical sequences together, the biggest group
+    first) and ``sequences_agree`` (one group). A recording of the vectorised kernel has no
+    decisions: every robot applied the gesture events. With onboard perception nobody recognised
+    for the swarm: ``gestures`` is the biggest group's sequence, as in the run's summary."""
     records = read_recording(path)
     keys = Keys(prefix)
     log = GestureLog()
@@ -275,6 +345,9 @@ def summarise_recording(path: Path, prefix: str = "hsi") -> dict:
     robots: set[int] = set()
     last: WorldStatus | None = None
     interventions: dict[int, int] = {}  # each robot's latest count of commands its safety filter changed
+    applied: dict[int, dict[int, str]] = {}  # robot -> height -> the command it applied there (its Decisions)
+    perceptions: Counter[str] = Counter()
+    batches = False
     for r in records:
         key = r.topic.removeprefix("/")
         k = keys.kind(key)
@@ -291,16 +364,32 @@ def summarise_recording(path: Path, prefix: str = "hsi") -> dict:
         elif kind == "state":
             st = RobotState.model_validate_json(r.data)
             interventions[st.robot] = st.interventions
+            perceptions[st.perception] += 1
+        elif kind == "decision":
+            d = Decision.model_validate_json(r.data)
+            if keys.robot_of(key) == d.robot:  # (a decision on another robot's key is nobody's)
+                applied.setdefault(d.robot, {}).setdefault(d.height, d.gesture)
+                perceptions[d.perception] += 1
         elif kind == "odom":
             robots.add(keys.robot_of(key))
         elif kind == "odom_batch":
             robots.update(json.loads(r.data).get("robot", []))
+            batches = True
     summary = {
         "gestures": gestures, "robots": len(robots), "messages": dict(sorted(counts.items())),
         "duration_s": round(records[-1].t - records[0].t, 3) if records else 0.0,
         "gesture_events": len(log),
         "interventions": sum(interventions.values()),  # (the safety filter's, as the robots' latest states say)
     }
+    if batches and not applied:  # the vectorised kernel: one core applied every event to every robot
+        sequences = {r: list(gestures) for r in robots}
+    else:
+        sequences = {r: [h[k] for k in sorted(h)] for r, h in ((r, applied.get(r, {})) for r in robots | set(applied))}
+    groups = applied_sequences(sequences)
+    perception = "onboard" if perceptions["onboard"] > perceptions["central"] else "central"
+    summary |= {"perception": perception, "sequences_agree": len(groups) <= 1, "applied_sequences": groups}
+    if perception == "onboard" and groups:
+        summary["gestures"] = groups[0]["sequence"]
     if last is not None:
         summary |= {"ended": last.final} | outcome(
             reached=last.reached, collisions=last.collisions, robot_wall=last.robot_wall, robot_robot=last.robot_robot,

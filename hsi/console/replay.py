@@ -13,6 +13,7 @@ import time
 from hsi.console.recording import Recorded, decode
 from hsi.console.server import Console
 from hsi.console.state import SwarmView
+from hsi.messages import CameraFrame
 
 
 class Player:
@@ -76,18 +77,29 @@ class Player:
                 "paused": self.paused, "done": self.done}
 
 
+def _is_frame(console: Console, r: Recorded) -> str | None:
+    """``"frame"`` (the operator's), ``"camera"`` (a robot's) or None."""
+    kind = console.keys.kind(r.topic.removeprefix("/"))
+    return kind.name if kind is not None and kind.name in ("frame", "camera") else None
+
+
 def feed(console: Console, records: list[Recorded], *, frames: bool = True) -> None:
-    """Records into the console's view (frames only when ``frames``: a seek keeps just the last)."""
+    """Records into the console's view (frames, the operator's and the robots' cameras, only when
+    ``frames``: a seek keeps just the last of each)."""
     for r in records:
+        if not frames and _is_frame(console, r) is not None:
+            continue  # (not even decoded)
         item = decode(r, console.keys)
         if item is None:
             continue
         key, msg = item
         if key == "frame":
-            if frames:
-                console.set_frame(msg)
+            console.set_frame(msg)
         elif key == "map":
             console.view.map = msg
+        elif isinstance(msg, CameraFrame):
+            if console.keys.robot_of(key) == msg.robot:
+                console.set_camera(msg.robot, msg)
         else:
             console.view.feed(key, msg)
 
@@ -113,10 +125,13 @@ async def replay_into(console: Console, player: Player, *, tick_s: float = 0.05)
             before = console.view.map
             console.view = SwarmView(console.keys)
             console.view.map = before
+            console.cameras.clear()  # (frames of the time left behind)
             played = player.seek(t)
             feed(console, played, frames=False)
-            frames = [r for r in played if (k := console.keys.kind(r.topic.removeprefix("/"))) is not None and k.name == "frame"]
-            if frames:
-                feed(console, frames[-1:])
+            last: dict[str, Recorded] = {}  # the newest operator frame, and each robot camera's
+            for r in played:
+                if _is_frame(console, r) is not None:
+                    last[r.topic] = r
+            feed(console, sorted(last.values(), key=lambda r: r.t))
             continue
         feed(console, player.advance(elapsed))

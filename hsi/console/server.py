@@ -1,6 +1,7 @@
 """``hsi console``: a web page on localhost that shows what the swarm understood, live.
 
-    browser <──websocket── Console ──subscribes── hsi/** (gesture, odom, state, world status, eyes, frame)
+    browser <──websocket── Console ──subscribes── hsi/** (gesture, odom, state, world status, eyes, frame;
+            │                                      onboard perception: decision, vote, hand, camera)
             ──stop/resume──> Console ──publishes── hsi/estop (Palm) or hsi/gesture (Peace), source "console-…"
 
 The server is aiohttp (HTTP and websocket in one maintained asyncio library, no thread of its
@@ -12,11 +13,19 @@ It must not slow the loop it watches. The bus side never awaits a browser: messa
 ``state_hz`` times a second and the operator's newest JPEG at most ``frame_hz`` times a
 second; each browser has a bounded queue that drops its oldest item, and a sender task of its
 own that may be as slow as the browser is.
+
+The robots' own cameras (onboard perception, ``hsi/robot/<id>/camera``, 15 frames/s each) are
+kept as heard, the newest per robot, unparsed; at most ``camera_hz`` times a second the new
+ones go to the browsers in one message, ``{"type": "cameras", "frames": [...]}``: every robot's
+while the swarm has at most `THUMBNAILS` cameras, else only the robot each browser watches
+(``{"type": "watch", "robot": id}``; the lowest id until it chooses). A browser is sent at most
+``camera_hz * THUMBNAILS`` frames a second however big the swarm, and only those are parsed.
 """
 
 from __future__ import annotations
 
 import asyncio
+import base64
 import json
 import logging
 import time
@@ -31,13 +40,18 @@ from aiohttp import WSMsgType, web
 
 from hsi.clock import Clock
 from hsi.console.state import SwarmView
-from hsi.messages import GestureEvent, RobotState
+from hsi.messages import CameraFrame, Decision, GestureEvent, RobotState
 from hsi.transport import Bus, Keys
 
 log = logging.getLogger("hsi.console")
 STATIC = files("hsi.console") / "static"
-CONSOLE_KINDS = ("gesture", "estop", "odom", "odom_batch", "state", "world_status", "eyes", "frame")
+CONSOLE_KINDS = ("gesture", "estop", "odom", "odom_batch", "state", "world_status", "eyes", "frame",
+                 "decision", "vote", "hand", "camera")
 """The kinds of message (`hsi.transport.keys`) the console follows on the bus."""
+RAW_KINDS = ("frame", "camera")
+"""Kept as the bytes heard: the operator's JPEG, and the robots' camera frames (parsed only when sent)."""
+THUMBNAILS = 12
+"""Up to this many robot cameras, a browser is sent every one (thumbnails); beyond, the one it watches."""
 PAGES = {"index.html": "text/html", "console.css": "text/css", "console.js": "application/javascript"}
 
 
@@ -49,6 +63,7 @@ class ConsoleOptions:
     port: int = 8765  # 0: any free port (the URL says which)
     state_hz: float = 10.0  # snapshots per second to each browser, at most
     frame_hz: float = 15.0  # operator frames per second to each browser, at most
+    camera_hz: float = 3.0  # robot camera frames per second and robot to each browser, at most
     queue: int = 8  # items waiting per browser before the oldest is dropped
 
 
@@ -61,6 +76,7 @@ class Client:
         self.maxsize = maxsize
         self.ready = asyncio.Event()
         self.dropped = 0
+        self.watch: int | None = None  # the robot whose camera it watches (a big swarm; None: the lowest id)
 
     def offer(self, item: str | bytes) -> None:
         if len(self.items) >= self.maxsize:
@@ -102,11 +118,58 @@ class Console:
         self.on_gesture: Callable[[str], GestureEvent] | None = None
         self.on_control: Callable[[dict], None] | None = None
         self.extra: Callable[[], dict] | None = None  # more for the snapshot (the replay's position)
+        self.cameras: dict[int, bytes | CameraFrame] = {}  # each robot's newest camera frame, as heard
+        self._camera_new: set[int] = set()  # robots whose newest frame no browser has been sent
 
     # -- what the bus or a replay feeds ----------------------------------------------------
     def set_frame(self, jpeg: bytes) -> None:
         self.frame = jpeg
         self._frame_ready.set()
+
+    def set_camera(self, robot: int, frame: bytes | CameraFrame) -> None:
+        """A robot's camera frame: its JSON as heard (parsed only if it is sent) or a `CameraFrame`."""
+        self.cameras[robot] = frame
+        self._camera_new.add(robot)
+        self.stats["camera_frames_heard"] += 1
+
+    def _camera(self, robot: int) -> dict | None:
+        """The robot's newest frame for the page (and its description into the view), or None
+        when it does not parse or is not the robot's."""
+        frame = self.cameras.get(robot)
+        if isinstance(frame, bytes):
+            try:
+                frame = CameraFrame.model_validate_json(frame)
+            except ValueError:
+                self.stats["camera_frames_malformed"] += 1
+                return None
+        if frame is None or frame.robot != robot:
+            return None
+        self.view.feed(self.keys.camera(robot), frame)
+        return {"robot": robot, "t": frame.stamp, "seen": frame.seen, "width": frame.width, "height": frame.height,
+                "jpeg": base64.b64encode(frame.jpeg).decode()}
+
+    def camera_messages(self) -> list[tuple[Client, str]]:
+        """What each browser is sent of the robots' new frames now (see the module docstring)."""
+        if not self.clients or not self._camera_new:
+            return []
+        thumbs = len(self.cameras) <= THUMBNAILS
+        first = min(self.cameras)
+        wanted = set(self._camera_new) if thumbs else {first if c.watch is None else c.watch for c in self.clients} & self._camera_new
+        frames = {}
+        for robot in sorted(wanted):
+            self._camera_new.discard(robot)
+            if (f := self._camera(robot)) is not None:
+                frames[robot] = f
+        if not frames:
+            return []
+        if thumbs:
+            one = json.dumps({"type": "cameras", "frames": list(frames.values())}, separators=(",", ":"))
+            return [(c, one) for c in self.clients]
+        out = []
+        for c in self.clients:
+            if (f := frames.get(first if c.watch is None else c.watch)) is not None:
+                out.append((c, json.dumps({"type": "cameras", "frames": [f]}, separators=(",", ":"))))
+        return out
 
     # -- the web side --------------------------------------------------------------------------
     def app(self) -> web.Application:
@@ -161,6 +224,11 @@ class Console:
                     continue
                 if kind in ("stop", "resume") and self.on_gesture is not None:
                     self.on_gesture("Palm" if kind == "stop" else "Peace")
+                elif kind == "watch":
+                    robot = cmd.get("robot")
+                    if isinstance(robot, int) and not isinstance(robot, bool) and robot in self.cameras:
+                        client.watch = robot
+                        self._camera_new.add(robot)  # its newest frame at the next send
                 elif kind in ("pause", "play", "speed", "seek") and self.on_control is not None:
                     self.on_control(cmd)
         finally:
@@ -174,6 +242,8 @@ class Console:
         snap = self.view.snapshot()
         snap["live"] = self.on_gesture is not None
         snap["console"] = {"browsers": len(self.clients), **self.stats}
+        snap["cameras"] = {"robots": sorted(self.cameras), "thumbnails": len(self.cameras) <= THUMBNAILS,
+                           "hz": self.opts.camera_hz}
         if self.extra is not None:
             snap["replay"] = self.extra()
         return json.dumps(snap, separators=(",", ":"))
@@ -215,6 +285,15 @@ class Console:
             for c in list(self.clients):
                 c.offer(self.frame)
 
+    async def broadcast_cameras(self) -> None:
+        """The robots' new camera frames to the browsers, ``camera_hz`` times a second at most."""
+        period = 1.0 / self.opts.camera_hz
+        while True:
+            await asyncio.sleep(period)
+            for client, message in self.camera_messages():
+                client.offer(message)
+                self.stats["camera_messages"] += 1
+
     @asynccontextmanager
     async def serving(self) -> AsyncIterator[str]:
         """The server up on ``host:port`` (and the broadcaster running) until exit; yields the URL."""
@@ -229,7 +308,8 @@ class Console:
         port = site._server.sockets[0].getsockname()[1]  # the real port when 0 was asked for
         self.url = f"http://{self.opts.host}:{port}/"
         broadcasters = [asyncio.create_task(self.broadcast_states(), name="console-states"),
-                        asyncio.create_task(self.broadcast_frames(), name="console-frames")]
+                        asyncio.create_task(self.broadcast_frames(), name="console-frames"),
+                        asyncio.create_task(self.broadcast_cameras(), name="console-cameras")]
         try:
             yield self.url
         finally:
@@ -267,9 +347,11 @@ async def run_console(bus: Bus, keys: Keys, clock: Clock, console: Console,
 
     console.on_gesture = publish
     bus.declare_presence(keys.alive("console"))
-    kinds = keys.kinds()  # what the page shows, each kind with its message class (the frame: JPEG bytes)
-    inbox = bus.subscribe({kinds[name].expr: kinds[name].message or (lambda _k, payload: payload) for name in CONSOLE_KINDS},
+    kinds = keys.kinds()  # what the page shows, each kind with its message class (the frames: as heard)
+    raw = lambda _k, payload: payload  # noqa: E731
+    inbox = bus.subscribe({kinds[name].expr: raw if name in RAW_KINDS else kinds[name].message for name in CONSOLE_KINDS},
                           maxsize=4096)
+    camera = kinds["camera"]
     presence = bus.watch_presence(keys.alive("**"))
     stats = bus.stats
 
@@ -286,10 +368,14 @@ async def run_console(bus: Bus, keys: Keys, clock: Clock, console: Console,
         while True:
             key, msg = await inbox.get()
             if isinstance(msg, bytes):
-                console.set_frame(msg)
+                if keys.kind(key) is camera:
+                    if (robot := keys.robot_of(key)) is not None:
+                        console.set_camera(robot, msg)
+                else:
+                    console.set_frame(msg)
                 continue
             console.view.feed(key, msg)
-            if isinstance(msg, (GestureEvent, RobotState)):
+            if isinstance(msg, (GestureEvent, RobotState, Decision)):
                 console.urgent()
             console.view.dropped = sum(stats.overflow.values()) + sum(stats.invalid.values())
 

@@ -1,12 +1,23 @@
 """What the console shows, as one pure aggregate: feed it messages, ask it for a snapshot.
 
     view = SwarmView()
-    view.feed(key, msg)        # a GestureEvent, Odom, OdomBatch, RobotState, WorldStatus, EyesView or Presence
+    view.feed(key, msg)        # a GestureEvent, Odom, OdomBatch, RobotState, WorldStatus, EyesView, Presence,
+                               # or (onboard perception) Decision, Gossip, CameraFrame, HandShown
     view.snapshot()            # a JSON-ready dict: what the page draws, at most 10 times a second
 
 No bus, no clock, no I/O: the live console (`hsi.console.server`) and the replay of a recording
 (`hsi.console.replay`) feed the same view. Time is the run's clock as the messages say it (the
 newest stamp seen), so a simulated run shows simulated seconds.
+
+Perception (`perception` of each robot's snapshot): what the robot says of its own eyes and
+decisions: its own latest sighting (``sees``: its state's ``vote``; ``said``: the newest
+sighting it signed in its gossip, which a lying robot makes differ), the commands it applied
+(``decided``, its last `Decision`), its sequence digest and its injected fault. A robot stands
+out (``sequence_differs``) when its digest differs from the majority's at the same count, or
+when a command it applied differs from the one most robots applied at that height (its
+`Decision` messages); and (``lags``) when its count has been behind the most common count for
+`LAG_S` or more of the run's clock (robots apply each decision within a few hundred ms of each
+other; a robot cut off from the agreement falls behind and stays there).
 """
 
 from __future__ import annotations
@@ -15,13 +26,26 @@ import json
 from collections import Counter, deque
 from dataclasses import dataclass, field
 
-from hsi.messages import EyesView, GestureEvent, Message, Odom, OdomBatch, RobotState, WorldStatus
+from hsi.messages import CameraFrame, Decision, EyesView, GestureEvent, Gossip, HandShown, Message, Odom, OdomBatch, RobotState, WorldStatus
 from hsi.swarm.gesture_log import GestureLog
 from hsi.transport import Keys
 from hsi.transport.base import Presence
 
 TRAIL = 200  # points kept per robot for its trail
 TRAIL_STEP = 0.02  # m a robot moves before its trail gets a new point
+LAG_S = 2.0
+"""s of the run's clock a robot's count of applied commands may stay behind the most common
+count before it is shown as lagging."""
+HEIGHTS = 512  # applied commands remembered per robot (and heights across the swarm), to compare sequences
+
+
+def _majority(counts: Counter) -> object | None:
+    """The most common value of ``counts``, when it is strictly more common than any other (a
+    tie has no majority)."""
+    top = counts.most_common(2)
+    if not top or (len(top) == 2 and top[0][1] == top[1][1]):
+        return None
+    return top[0][0]
 
 
 @dataclass
@@ -29,6 +53,11 @@ class RobotView:
     pose: tuple[float, float, float] | None = None  # m, m, rad
     trail: deque = field(default_factory=lambda: deque(maxlen=TRAIL))
     state: dict | None = None  # the robot's latest RobotState, as JSON
+    applied: dict[int, str] = field(default_factory=dict)  # height -> gesture, from its Decision messages (the newest HEIGHTS)
+    decision: dict | None = None  # its latest Decision (highest height), as the page shows it
+    said: dict | None = None  # the newest sighting it signed in its own gossip: gesture, t, confidence
+    gossip: int = 0  # its gossip messages heard
+    camera: dict | None = None  # its latest camera frame's description (t, seen, visible, bytes); the JPEG is the server's
 
 
 class SwarmView:
@@ -48,6 +77,10 @@ class SwarmView:
         self.counts: Counter[str] = Counter()  # messages seen per kind
         self.dropped = 0  # messages the console itself dropped (its inbox overflowed)
         self.frame_stamp: float | None = None
+        self.hand: dict | None = None  # what the simulated hand shows (onboard perception)
+        self._decided: Counter[int] = Counter()  # robots per count of applied commands (their states' ``decided``)
+        self._reached: dict[int, float] = {}  # count k -> when (the run's clock) the most common count first reached k
+        self._heights: dict[int, Counter[str]] = {}  # height -> gestures applied there, one per robot (Decisions)
 
     def _clock(self, stamp: float) -> None:
         if self.t is None or stamp > self.t:
@@ -70,9 +103,35 @@ class SwarmView:
             self._clock(msg.stamp)
             self.counts["odom_batch"] += 1
         elif isinstance(msg, RobotState):
-            self.robots.setdefault(msg.robot, RobotView()).state = msg.model_dump(mode="json")
+            r = self.robots.setdefault(msg.robot, RobotView())
+            if r.state is not None:
+                self._decided[r.state["decided"]] -= 1
+            r.state = msg.model_dump(mode="json")
+            self._decided[msg.decided] += 1
             self._clock(msg.stamp)
+            self._note_majority()
             self.counts["state"] += 1
+        elif isinstance(msg, Decision):
+            self._decision(key, msg)
+        elif isinstance(msg, Gossip):
+            self.counts["vote"] += 1
+            if self.keys.robot_of(key) == msg.robot:  # (gossip on another robot's key says nothing of that robot)
+                r = self.robots.setdefault(msg.robot, RobotView())
+                r.gossip += 1
+                own = [v for v in msg.votes if v.kind == "obs" and v.robot == msg.robot and v.gesture is not None]
+                for v in own:
+                    if r.said is None or v.stamp >= r.said["t"]:
+                        r.said = {"gesture": v.gesture, "t": v.stamp, "confidence": round(v.confidence, 3)}
+                self._clock(msg.stamp)
+        elif isinstance(msg, CameraFrame):
+            self.counts["camera"] += 1
+            if self.keys.robot_of(key) == msg.robot:
+                self.robots.setdefault(msg.robot, RobotView()).camera = {
+                    "t": msg.stamp, "seen": msg.seen, "visible": bool(msg.jpeg), "bytes": len(msg.jpeg),
+                    "width": msg.width, "height": msg.height}
+        elif isinstance(msg, HandShown):
+            self.hand = {"gesture": msg.gesture, "t": msg.stamp}
+            self.counts["hand"] += 1
         elif isinstance(msg, GestureEvent):
             self.counts["gesture"] += 1
             if self._log.add(msg):
@@ -91,6 +150,70 @@ class SwarmView:
             role = msg.key.removeprefix(self.keys.alive("")).strip("/")
             self.presence[role] = msg.alive
 
+    def _decision(self, key: str, msg: Decision) -> None:
+        self.counts["decision"] += 1
+        if self.keys.robot_of(key) != msg.robot:
+            return  # a decision on another robot's key says nothing of either
+        r = self.robots.setdefault(msg.robot, RobotView())
+        self._clock(msg.stamp)
+        if msg.height not in r.applied:
+            r.applied[msg.height] = msg.gesture
+            self._heights.setdefault(msg.height, Counter())[msg.gesture] += 1
+            while len(r.applied) > HEIGHTS:
+                r.applied.pop(min(r.applied))
+            while len(self._heights) > HEIGHTS:
+                self._heights.pop(min(self._heights))
+        if r.decision is None or msg.height >= r.decision["height"]:
+            r.decision = {"gesture": msg.gesture, "height": msg.height, "t": msg.stamp, "seen": msg.seen, "round": msg.round,
+                          "voters": msg.voters[:12], "voter_count": len(msg.voters), "perception": msg.perception}
+
+    def _note_majority(self) -> None:
+        """When the most common count of applied commands first reached each value (for lags)."""
+        counts = +self._decided
+        if not counts or self.t is None:
+            return
+        most = max(counts.values())
+        common = max(k for k, n in counts.items() if n == most)  # a tie: the larger count (the others lag)
+        for k in range(common, 0, -1):
+            if k in self._reached:
+                break
+            self._reached[k] = self.t
+
+    def majority(self) -> dict:
+        """The most common count of applied commands (its robots' states), and the sequence
+        digest most robots at that count hold (None when tied)."""
+        counts = +self._decided
+        if not counts:
+            return {"decided": None, "sequence": None}
+        most = max(counts.values())
+        common = max(k for k, n in counts.items() if n == most)
+        digests = Counter(r.state["sequence"] for r in self.robots.values() if r.state is not None and r.state["decided"] == common)
+        return {"decided": common, "sequence": _majority(digests)}
+
+    def perception(self, robot: int, majority: dict | None = None) -> dict | None:
+        """What ``robot`` says it saw and decided, and whether it stands out (the module's docstring)."""
+        r = self.robots.get(robot)
+        if r is None:
+            return None
+        majority = self.majority() if majority is None else majority
+        st = r.state or {}
+        decided = st.get("decided")
+        if r.decision is not None:
+            decided = max(decided or 0, r.decision["height"] + 1)
+        differs = bool(st) and majority["sequence"] is not None and st["decided"] == majority["decided"] \
+            and st["sequence"] != majority["sequence"]
+        wrong = sorted(h for h, g in r.applied.items()
+                       if (m := _majority(self._heights.get(h, Counter()))) is not None and g != m)
+        lag = None
+        if st and majority["decided"] is not None and st["decided"] < majority["decided"] and self.t is not None:
+            lag = round(max(0.0, self.t - self._reached.get(st["decided"] + 1, self.t)), 3)
+        return {
+            "mode": st.get("perception"), "sees": st.get("vote"), "said": r.said, "decided": decided, "last": r.decision,
+            "sequence": st.get("sequence"), "faulty": st.get("faulty") or "", "gossip": r.gossip, "camera": r.camera,
+            "sequence_differs": differs or bool(wrong), "differs_at": wrong[:8], "lag_s": lag,
+            "lags": lag is not None and lag >= LAG_S,
+        }
+
     def disagreeing(self) -> list[int]:
         """Robots whose (mode, cohesion step) differs from the majority's ("done" robots agree with anyone)."""
         held = {i: (r.state["mode"], r.state["cohesion_step"]) for i, r in self.robots.items()
@@ -103,16 +226,26 @@ class SwarmView:
     def snapshot(self) -> dict:
         """Everything the page draws, JSON-ready."""
         odd = set(self.disagreeing())
-        robots = []
+        majority = self.majority()
+        robots, modes = [], Counter()
         for i in sorted(self.robots):
             r = self.robots[i]
             st = r.state or {}
             left = None
             if st.get("mode") == "armed" and st.get("expires") is not None and self.t is not None:
                 left = round(max(0.0, st["expires"] - self.t), 2)
+            seen = self.perception(i, majority)
+            if st.get("perception"):
+                modes[st["perception"]] += 1
             robots.append({"id": i, "pose": r.pose and [round(v, 4) for v in r.pose], "trail": list(r.trail),
-                           "state": st or None, "armed_left_s": left, "disagrees": i in odd})
+                           "state": st or None, "armed_left_s": left, "disagrees": i in odd, "perception": seen,
+                           "perception_odd": bool(seen["sequence_differs"] or seen["lags"])})
+        digests = {r["perception"]["sequence"] for r in robots if r["state"] is not None}
         return {
+            "perception": max(sorted(modes), key=lambda m: modes[m]) if modes else None,
+            "sequences": {"majority": majority, "agree": len(digests) <= 1,
+                          "odd": [r["id"] for r in robots if r["perception_odd"]]},
+            "hand": self.hand,
             "type": "state", "t": self.t, "robots": robots, "gestures": self.gestures[-40:],
             "gesture_count": len(self.gestures), "status": self.status, "eyes": self.eyes,
             "presence": dict(sorted(self.presence.items())), "collisions": self.collisions[-50:], "map": self.map,

@@ -62,7 +62,7 @@ def view_config(cfg: WorldConfig, base: ViewConfig = ROBOT_CAMERA) -> ViewConfig
     the world's camera noise (`PerceptionConfig.camera_noise`, ``camera_roll_deg``)."""
     p = cfg.perception
     return base.model_copy(update={"occluder_radius_m": cfg.robot.radius, "noise": p.camera_noise,
-                                   "roll_deg": p.camera_roll_deg})
+                                   "roll_deg": p.camera_roll_deg, "hand_height_m": cfg.operator_place.hand_height_m})
 
 
 def encode(img: np.ndarray) -> bytes:

@@ -27,9 +27,9 @@ The roles (certificate common names, `hsi.security.keys`):
 
 | role        | may                                                                                  |
 |-------------|--------------------------------------------------------------------------------------|
-| `operator`  | publish gestures, serve the gesture log; watch robots' presence and odometry (its progress trigger); publish what its eyes see while a console is up |
-| `robot-<N>` | publish its own cmd_vel (native and ROS 2) and state, serve its state; subscribe to gestures, the emergency stop, its own odometry and its own laser scan; read the gesture log |
-| `world`     | publish odometry and laser scans (native and ROS 2) and its status, serve its map; subscribe to every cmd_vel; record gestures and states |
+| `operator`  | publish gestures, serve the gesture log; watch robots' presence and odometry (its progress trigger); publish what its eyes see while a console is up; publish what the simulated hand shows (`Keys.hand`, onboard perception) |
+| `robot-<N>` | publish its own cmd_vel (native and ROS 2), state and decisions, serve its state; subscribe to gestures, the emergency stop, its own odometry and its own laser scan; read the gesture log. Onboard perception: publish only its own vote key, subscribe to every robot's vote key and to its own camera, serve its own commit certificates (`Keys.decisions`) and ask everyone's |
+| `world`     | publish odometry and laser scans (native and ROS 2) and its status, serve its map; subscribe to every cmd_vel; record gestures, states, decisions, votes and the hand; in simulation play every robot's camera (publish every `camera` key, hearing the odometry and the hand) |
 | `tracker`   | publish odometry                                                                     |
 | `console`   | read everything, hold its token; publish only on the emergency-stop key (`Keys.estop`), which an agent obeys as ``Palm`` whatever the payload says: the key, not the payload, carries the authority (an ACL cannot read payloads) |
 | `status`    | read only: presence, robot states, the gesture log, the hub's denial count          |
@@ -77,6 +77,10 @@ def needs(role: str, keys: Keys, ros2: Ros2Profile | None = Ros2Profile()) -> tu
             g("sub", keys.odom(robot)), g("sub", keys.scan(robot)),  # its own scanner, for the safety filter
             g("put", keys.cmd_vel(robot)),
             g("put", keys.state(robot)), g("serve", keys.state(robot)),
+            g("put", keys.decision(robot)),  # each command it applies (both perceptions)
+            # onboard perception: its own votes out, everyone's in; its own camera; the certificates
+            g("put", keys.vote(robot)), g("sub", keys.vote("*")), g("sub", keys.camera(robot)),
+            g("serve", keys.decisions(robot)), g("query", keys.decisions("*")),
         ]
         if ros2 is not None:
             grants += [g("put", ros2.cmd_vel_key(robot)), g("sub", ros2.odom_key(robot)),  # --ros2, --ros2-odom
@@ -89,13 +93,17 @@ def needs(role: str, keys: Keys, ros2: Ros2Profile | None = Ros2Profile()) -> tu
             g("sub", keys.odom("*")),  # the scripted operator's progress trigger watches the swarm
             # what its eyes see, for a console, published only while one is up
             g("watch", keys.alive("console")), g("put", keys.operator_eyes), g("put", keys.operator_frame),
+            g("put", keys.hand),  # what the simulated hand shows, for the robots' simulated cameras
         )
     if role == "world":
         grants = [
             g("token", keys.alive("world")), g("watch", keys.alive("robot", "*")),
             g("sub", keys.cmd_vel("*")), g("put", keys.odom("*")), g("put", keys.scan("*")),
             g("sub", keys.gesture), g("sub", keys.state("*")),  # its recorder, for the run's summary
+            g("sub", keys.decision("*")), g("sub", keys.vote("*")), g("sub", keys.hand),  # (... and for onboard perception's)
             g("put", keys.world_status), g("serve", keys.world_config),  # counters and the map, for a console
+            # the simulated robots' cameras (onboard perception): where each robot is, and the hand above
+            g("put", keys.camera("*")), g("sub", keys.odom("*")),
         ]
         if ros2 is not None:  # `hsi world --ros2` plays the robots' bridges
             grants += [g("sub", ros2.cmd_vel_key(None)), g("put", ros2.odom_key(None)), g("put", ros2.scan_key(None))]

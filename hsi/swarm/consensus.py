@@ -138,12 +138,14 @@ class Consensus:
     (a Byzantine robot: `liar`); its own state follows the protocol."""
 
     def __init__(self, me: int, n: int, keyring: Keyring, *, timeouts: Timeouts = Timeouts(), repeat_gap_s: float = 1.0,
-                 future_s: float = 0.5, keep_obs: int = 8, lie: Callable[[Vote], list[Vote]] | None = None) -> None:
+                 future_s: float = 0.5, keep_obs: int = 8, evidence: int | None = None,
+                 lie: Callable[[Vote], list[Vote]] | None = None) -> None:
         if not 0 <= me < n:
             raise ValueError(f"robot {me} is not one of {n}")
         self.me, self.n, self.ring = me, n, keyring
         self.t, self.repeat_gap_s, self.future_s, self.keep_obs = timeouts, repeat_gap_s, future_s, keep_obs
         self.lie = lie
+        self.evidence = weak(n) if evidence is None else min(evidence, n)  # sightings a decision needs (every robot the same)
         self.height = 0
         self.after, self.last_gesture = -math.inf, None  # the previous decision's cut-off and gesture
         self.decided: list[Decided] = []
@@ -219,6 +221,15 @@ class Consensus:
         votes += [v for table in (s.prevotes, s.precommits) for by in table.values() for v in by.values() if v.robot == me]
         return votes
 
+    def open_votes(self) -> list[Vote]:
+        """Every vote this robot holds for the current height, and every sighting since the last
+        decision: what a relaying robot sends again (a hop that lost one gets it again)."""
+        s = self.s
+        votes = [o for sightings in self.obs.values() for o in sightings if o.stamp > self.after]
+        votes += list(s.proposals.values())
+        votes += [v for table in (s.prevotes, s.precommits) for by in table.values() for v in by.values()]
+        return votes
+
     @property
     def round(self) -> int:
         return self.s.round
@@ -272,14 +283,14 @@ class Consensus:
         return True
 
     def candidate(self) -> Vote | None:
-        """The value this robot would propose: the gesture whose ``weak(n)``-th sighting since
+        """The value this robot would propose: the gesture whose ``evidence``-th sighting since
         the last decision came first, with those sightings as evidence; None without one."""
         if self._stale_candidate:
             self._candidate, self._stale_candidate = self._find_candidate(), False
         return self._candidate
 
     def _find_candidate(self) -> Vote | None:
-        k, best = weak(self.n), None
+        k, best = self.evidence, None
         by_gesture: dict[str, list[Vote]] = {}
         for robot, sightings in self.obs.items():
             firsts: dict[str, Vote] = {}
@@ -303,14 +314,14 @@ class Consensus:
     def valid(self, p: Vote) -> bool:
         """Whether proposal ``p``'s value may be decided at this height (the same answer at every
         robot that follows the protocol: it depends only on the value and the decisions so far):
-        more than a third of the robots, each once, signed that they saw its gesture since the
-        previous decision (a repeat of the previous decision's gesture: `repeat_gap_s` later)."""
+        ``evidence`` robots (by default more than a third), each once, signed that they saw its
+        gesture since the previous decision (a repeat of the previous decision's gesture: `repeat_gap_s` later)."""
         g, ev = p.gesture, p.evidence
         if g in (None, "None") or p.value != value_id(g, ev):
             return False
         if p.value in self._valid:  # (the id is the gesture's and the evidence's: one answer per id)
             return self._valid[p.value]
-        ok = (weak(self.n) <= len(ev) <= self.n and len({e.robot for e in ev}) == len(ev)
+        ok = (self.evidence <= len(ev) <= self.n and len({e.robot for e in ev}) == len(ev)
               and all(e.kind == "obs" and e.gesture == g and e.stamp > self._threshold(g) and self.ring.verify(e) for e in ev))
         self._valid[p.value] = ok
         return ok

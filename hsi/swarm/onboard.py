@@ -8,9 +8,9 @@ what it hears, around its `Consensus` (`hsi.swarm.consensus`). No I/O of its own
 - **A simulated radio range** (``radio_range_m``): a robot hears only the gossip of robots
   that near (each gossip says where its sender is).
 - **Relaying** (``relay``, on with a radio range): a robot passes on each new vote it heard,
-  after a delay of its own (up to ``relay_delay_s``, by robot and vote), unless it has heard two
-  copies meanwhile: in a crowd one robot relays, at the edge of the crowd the next one does,
-  and the votes cross a swarm that not everyone hears.
+  once, in its next gossip; and its resends carry every vote it holds for the open decision
+  (not only its own): the votes cross a swarm that not everyone hears, and a vote lost on one
+  hop comes again.
 - **A robot behind** (its gossip says a lower height) is sent the certificates of the decisions
   it lacks, once per ``resend_s`` per height; a robot that starts late fetches them from
   ``hsi/robot/*/decisions`` (`Agreement.adopt`).
@@ -18,7 +18,6 @@ what it hears, around its `Consensus` (`hsi.swarm.consensus`). No I/O of its own
 
 from __future__ import annotations
 
-import hashlib
 import math
 import random
 
@@ -30,13 +29,6 @@ from hsi.swarm.signing import Keyring
 
 MAX_VOTES = 4096
 """Votes in one gossip at most (the rest wait for the next)."""
-MAX_COPIES = 1 << 15
-"""Relay bookkeeping kept (copies heard per vote), beyond which the oldest half goes."""
-
-
-def _share(me: int, sig: str) -> float:
-    """A robot's share of the relay delay for one vote, in [0, 1): spread, and the same on every run."""
-    return int.from_bytes(hashlib.blake2b(f"{me}/{sig}".encode(), digest_size=4).digest(), "big") / 2**32
 
 
 class Agreement:
@@ -48,10 +40,10 @@ class Agreement:
         self.me, self.n, self.cfg = me, n, cfg
         timeouts = Timeouts(cfg.propose_timeout_s, cfg.vote_timeout_s, cfg.vote_timeout_s, cfg.per_round_s)
         lie = liar(random.Random(seed * 7919 + me), n) if fault == LIAR else None
-        self.consensus = Consensus(me, n, Keyring(cfg.secret, n), timeouts=timeouts, repeat_gap_s=cfg.repeat_gap_s, lie=lie)
+        self.consensus = Consensus(me, n, Keyring(cfg.secret, n), timeouts=timeouts, repeat_gap_s=cfg.repeat_gap_s,
+                                   evidence=cfg.evidence, lie=lie)
         self.fault = fault
-        self.copies: dict[str, int] = {}  # signature -> copies heard
-        self.relays: dict[str, tuple[float, Vote]] = {}  # signature -> (when, vote) to relay
+        self.relays: list[Vote] = []  # votes heard, to pass on
         self.behind: dict[int, float] = {}  # height a neighbour lacks -> when its certificate was last sent
         self.owed: list[int] = []  # heights to send the certificate of
         self.next_resend = -math.inf
@@ -75,18 +67,11 @@ class Agreement:
         c = self.consensus
         relay = self.cfg.relays
         for v in g.votes:
-            if c.receive(v, now):
-                if relay:
-                    self.copies[v.sig] = 1
-                    self.relays[v.sig] = (now + self.cfg.relay_delay_s * _share(self.me, v.sig), v)
-            elif relay and v.sig in self.copies:
-                self.copies[v.sig] += 1
+            if c.receive(v, now) and relay:
+                self.relays.append(v)
         if g.height < c.height and now - self.behind.get(g.height, -math.inf) >= self.cfg.resend_s:
             self.behind[g.height] = now
             self.owed.append(g.height)
-        if len(self.copies) > MAX_COPIES:
-            for sig in list(self.copies)[: MAX_COPIES // 2]:
-                del self.copies[sig]
         return True
 
     def adopt(self, certs: list[Certificate], now: float) -> int:
@@ -115,15 +100,14 @@ class Agreement:
         c = self.consensus
         votes = c.take_outbox()
         if self.relays:
-            due = [sig for sig, (when, _) in self.relays.items() if when <= now]
-            for sig in due:
-                _, v = self.relays.pop(sig)
-                if self.copies.get(sig, 0) < 2:
-                    votes.append(v)
-                    self.relayed += 1
+            votes += self.relays
+            self.relayed += len(self.relays)
+            self.relays = []
         if c.s.active and now >= self.next_resend:
             self.next_resend = now + self.cfg.resend_s
-            votes += [v for v in c.own_votes() if v not in votes]
+            again = c.open_votes() if self.cfg.relays else c.own_votes()
+            sent = {v.sig for v in votes}
+            votes += [v for v in again if v.sig not in sent]
         while self.owed:
             cert = c.certificate(self.owed.pop())
             if cert is not None:

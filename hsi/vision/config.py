@@ -252,6 +252,10 @@ class ViewConfig(_Frozen):
                               "exactly edge-on a hand is still a sliver, not a line")
     occluder_radius_m: float = Field(0.105, ge=0, description="m, radius of another robot's disc that blocks the "
                                      "line of sight (the Burger's footprint)")
+    camera_height_m: float = Field(0.0, ge=0, description="m, the camera's height above the floor")
+    occluder_height_m: float = Field(0.0, ge=0, description="m, the top of another robot (what can hide the hand)")
+    hand_height_m: float | None = Field(None, gt=0, description="m, the hand's height above the floor; None: the flat "
+                                        "world, any robot on the sight line hides the hand")
     sensor_width: int | None = Field(None, ge=8, description="px: the frame is a crop of width x height around the hand "
                                      "(a hand detector's region of interest) of a sensor this wide, the hand filling "
                                      "`roi_fill` of its height at most, at the sensor's resolution; None: the whole view")

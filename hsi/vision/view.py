@@ -105,14 +105,30 @@ def _lines(hand_xy, hand_facing: float, x: np.ndarray, y: np.ndarray, theta: np.
     return dx, dy, distance, bearing, aspect
 
 
-def _blocked(rx: np.ndarray, ry: np.ndarray, dx, dy, r: float) -> np.ndarray:
+def _blocked(rx: np.ndarray, ry: np.ndarray, dx, dy, r: float, reach: float = math.inf) -> np.ndarray:
     """Whether an occluder at ``(rx, ry)`` from the camera lies on the sight line ``d`` strictly
     between camera and hand, within ``r``: ``0 < t < 1`` and ``|rel x d| < r |d|``, written
-    without a division (``0 < rel . d < |d|^2``). Elementwise, any broadcastable shapes."""
+    without a division (``0 < rel . d < |d|^2``); and, in height, where its disc first meets the
+    line (``t = (rel . d - sqrt(r^2 |d|^2 - (rel x d)^2)) / |d|^2``) before ``reach`` (the share
+    of the line that runs below the occluder's top: `occluding_share`). Elementwise, any
+    broadcastable shapes."""
     dd = dx * dx + dy * dy
     along = rx * dx + ry * dy
     cross = rx * dy - ry * dx
-    return (along > 0) & (along < dd) & (cross * cross < r * r * dd)
+    hit = (along > 0) & (along < dd) & (cross * cross < r * r * dd)
+    if reach < 1.0:
+        near = along - np.sqrt(np.maximum(r * r * dd - cross * cross, 0.0))  # (t |d|^2 where the disc meets the line)
+        hit &= near < reach * dd
+    return hit
+
+
+def occluding_share(cfg: ViewConfig) -> float:
+    """The share of the sight line, from the camera, that runs lower than another robot's top:
+    ``(occluder_height - camera_height) / (hand_height - camera_height)`` (1 without a
+    ``hand_height_m``: the flat world, where any robot on the line hides the hand)."""
+    if cfg.hand_height_m is None or cfg.hand_height_m <= cfg.occluder_height_m:
+        return 1.0
+    return max(0.0, (cfg.occluder_height_m - cfg.camera_height_m) / (cfg.hand_height_m - cfg.camera_height_m))
 
 
 def _reasons(distance: np.ndarray, bearing: np.ndarray, cfg: ViewConfig) -> np.ndarray:
@@ -131,7 +147,7 @@ def sight(hand_xy, hand_facing: float, pose, others_xy=(), cfg: ViewConfig = _DE
     dx, dy, distance, bearing, aspect = _lines(hand_xy, hand_facing, x, y, theta)
     reason = str(_reasons(distance, bearing, cfg)[0])
     others = np.asarray(others_xy, dtype=np.float64).reshape(-1, 2)
-    if not reason and _blocked(others[:, 0] - x, others[:, 1] - y, dx, dy, cfg.occluder_radius_m).any():
+    if not reason and _blocked(others[:, 0] - x, others[:, 1] - y, dx, dy, cfg.occluder_radius_m, occluding_share(cfg)).any():
         reason = "occluded"
     return Sight(not reason, reason, float(distance[0]), float(bearing[0]), float(aspect[0]))
 
@@ -144,10 +160,11 @@ def sights(hand_xy, hand_facing: float, poses, cfg: ViewConfig = _DEFAULT) -> li
     x, y, theta = p[:, 0], p[:, 1], p[:, 2]
     dx, dy, distance, bearing, aspect = _lines(hand_xy, hand_facing, x, y, theta)
     reason = _reasons(distance, bearing, cfg)
+    reach = occluding_share(cfg)
     todo = np.flatnonzero(reason == "")
     for start in range(0, todo.size, _ROWS):
         i = todo[start : start + _ROWS, None]  # (B, 1) cameras
-        hit = _blocked(x[None, :] - x[i], y[None, :] - y[i], dx[i], dy[i], cfg.occluder_radius_m)  # (B, N)
+        hit = _blocked(x[None, :] - x[i], y[None, :] - y[i], dx[i], dy[i], cfg.occluder_radius_m, reach)  # (B, N)
         hit[np.arange(i.shape[0]), i[:, 0]] = False  # a robot does not occlude itself
         reason[i[hit.any(axis=1), 0]] = "occluded"
     return [Sight(not r, str(r), d, b, a)
@@ -203,11 +220,14 @@ def _place(frame: np.ndarray, sight: Sight, roll: float, cfg: ViewConfig, out: n
         cv2.GaussianBlur(out, (0, 0), sigma, dst=out)
 
 
-ROBOT_CAMERA = ViewConfig(sensor_width=1920, range_m=15.0, blur_px_per_m=0.1)
+ROBOT_CAMERA = ViewConfig(sensor_width=1920, range_m=15.0, blur_px_per_m=0.1, camera_height_m=0.17, occluder_height_m=0.192,
+                          hand_height_m=1.2)
 """What a simulated robot sees with (onboard perception): the Pi camera v2 in its 1920 x 1080
 video mode (62.2 degrees), cropped to 160 x 120 px around the hand (a hand detector's region of
 interest); the frame showing the hand is 66 px high on the sensor at 6 m, 44 px at 9 m, and
-nothing is seen beyond 15 m."""
+nothing is seen beyond 15 m. The camera sits 0.17 m up, another Burger's top is 0.192 m high
+and the hand is held 1.2 m up (the world's `Place.hand_height_m`): a robot hides the hand only
+where the sight line runs below its top, in the first 2 % of the way."""
 
 
 def sensor_px(distance: float, cfg: ViewConfig) -> float:

@@ -74,16 +74,55 @@ def test_a_robot_writes_only_its_own_keys():
     assert not any(meets(g.key, K.odom(1)) for g in concrete_writes("robot-1"))  # not even its own odometry
 
 
+def test_onboard_a_robot_votes_and_decides_only_as_itself_hears_every_vote_and_sees_only_its_own_camera():
+    """Issue 18: each robot publishes only its own vote and decision keys, subscribes to every
+    robot's vote key and its own camera, serves its own certificates and asks everyone's."""
+    mine = needs("robot-1", K)
+    puts = [g.key for g in mine if g.verb == "put"]
+    for other in (0, 2):
+        for key in (K.vote(other), K.decision(other), K.camera(other), K.decisions(other)):
+            assert not any(meets(p, key) for p in puts), key
+    assert K.vote(1) in puts and K.decision(1) in puts
+    assert not any(meets(p, K.camera(1)) or meets(p, K.hand) for p in puts)  # it sees; it does not draw
+    subs = [g.key for g in mine if g.verb == "sub"]
+    assert K.vote("*") in subs and K.camera(1) in subs
+    assert not any(meets(s, K.camera(0)) or meets(s, K.camera(2)) for s in subs)  # no other robot's view
+    assert [g.key for g in mine if g.verb == "serve" and "decisions" in g.key] == [K.decisions(1)]
+    assert K.decisions("*") in [g.key for g in mine if g.verb == "query"]
+    # the world plays every camera (and hears the hand it draws); the operator shows the hand
+    assert ("put", K.camera("*")) in {(g.verb, g.key) for g in needs("world", K)}
+    assert ("sub", K.hand) in {(g.verb, g.key) for g in needs("world", K)}
+    assert ("put", K.hand) in {(g.verb, g.key) for g in needs("operator", K)}
+    for role in ROLES:  # nobody else draws a camera frame or shows the hand
+        if role not in ("world", "operator"):
+            assert not any(g.verb == "put" and (meets(g.key, K.camera("*")) or meets(g.key, K.hand)) for g in needs(role, K)), role
+
+
+def test_a_robots_vote_reaches_every_robot_through_the_hub():
+    """Trap 1 of the platform notes for the votes: robot 0's publisher must learn of the other
+    robots' subscriptions on every vote key, or its puts are dropped before they leave."""
+    table = {r: needs(r, K) for r in ROLES}
+    allowed = messages("robot-0", table)
+    assert K.vote(0) in allowed[("ingress", "put")] and K.vote(1) not in allowed[("ingress", "put")]
+    assert K.vote("*") in allowed[("egress", "declare_subscriber")]
+    # ... and the cameras' publisher of every robot's own subscription
+    assert {K.camera(0), K.camera(1), K.camera(2)} <= set(messages("world", table)[("egress", "declare_subscriber")])
+    assert K.decisions("*") in allowed[("egress", "query")]  # others' questions reach its queryable
+
+
 def test_each_role_writes_what_the_issue_says():
     def writes(role):
         return {(g.verb, g.key) for g in concrete_writes(role)}
 
     # issue 11's table, plus what issue 8's console needs: the operator's eyes, the world's status;
-    # and issue 17's laser scans, which the world plays in simulation
-    assert {k for v, k in writes("operator") if v == "put"} == {K.gesture, K.operator_eyes, K.operator_frame}
+    # issue 17's laser scans, which the world plays in simulation; issue 18's onboard perception:
+    # the hand (operator), each robot's decisions and votes, the simulated cameras (world)
+    assert {k for v, k in writes("operator") if v == "put"} == {K.gesture, K.operator_eyes, K.operator_frame, K.hand}
     assert ("serve", K.gesture_log) in writes("operator")
-    assert {k for v, k in writes("robot-0") if v == "put"} == {K.cmd_vel(0), K.state(0), "tb3_0/cmd_vel"}
-    assert {k for v, k in writes("world") if v == "put"} == {K.odom("*"), "tb3_$*/odom", K.scan("*"), "tb3_$*/scan", K.world_status}
+    assert {k for v, k in writes("robot-0") if v == "put"} == {K.cmd_vel(0), K.state(0), "tb3_0/cmd_vel", K.decision(0), K.vote(0)}
+    assert {k for v, k in writes("robot-0") if v == "serve"} == {K.state(0), K.decisions(0)}
+    assert {k for v, k in writes("world") if v == "put"} == {K.odom("*"), "tb3_$*/odom", K.scan("*"), "tb3_$*/scan", K.world_status,
+                                                            K.camera("*")}
     assert {k for v, k in writes("tracker") if v == "put"} == {K.odom("*")}
     assert {k for v, k in writes("console") if v == "put"} == {K.estop}
     assert {v for v, _ in writes("status")} == set()  # read only

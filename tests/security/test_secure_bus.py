@@ -7,7 +7,7 @@ import json
 import pytest
 import zenoh
 
-from hsi.messages import CmdVel, GestureEvent, Odom, RobotState
+from hsi.messages import CameraFrame, CmdVel, Decision, GestureEvent, Gossip, Odom, RobotState
 from hsi.security.hub import DenialCounter, SecureHub, serve_denials
 from hsi.security.tls import client_config
 from hsi.transport.keys import Keys
@@ -94,6 +94,43 @@ async def test_a_robot_cannot_speak_for_another_robot_or_the_operator(folders, h
         for b in (world, robot0, console, robot1):
             await b.close()
 
+
+
+async def test_onboard_a_robot_cannot_vote_or_decide_as_another_robot_nor_see_through_its_camera(folders, hub):
+    """Issue 18 at the hub: robot 1's gossip on its own vote key reaches robots 0 and 2 (every
+    robot hears every vote key); on robot 0's vote key or decision key it is denied and counted
+    against robot-1; it cannot subscribe to robot 0's camera, which the world draws."""
+    tb = folders[0]
+    robot0, robot1, robot2, world = (session(tb, r, hub) for r in ("robot-0", "robot-1", "robot-2", "world"))
+    try:
+        at_robot0 = Heard(robot0.subscribe({K.vote("*"): Gossip, K.camera(0): CameraFrame}))
+        at_robot2 = Heard(robot2.subscribe({K.vote("*"): Gossip}))
+        at_world = Heard(world.subscribe({K.decision("*"): Decision}))
+        peek = Heard(robot1.subscribe({K.camera(0): CameraFrame}))  # denied at the hub: nothing will come
+        for there in (robot0, robot2):  # robot 1's own (allowed) gossip reaches both subscriptions
+            await reached(robot1, there, key=K.vote(1), payload=probe(Gossip, robot=1, height=0))
+        await reached(world, robot0, key=K.camera(0), payload=probe(CameraFrame, robot=0, width=160, height=120))
+        await reached(robot1, world, key=K.decision(1),
+                      payload=probe(Decision, robot=1, height=0, gesture="Peace", seen=0.0))
+        before = hub.denials.total
+        for i in range(4):
+            robot1.put(K.vote(0), Gossip(robot=0, stamp=i, height=0))  # robot 0's voice: denied
+            robot1.put(K.decision(0), Decision(robot=0, stamp=i, height=i, gesture="L", seen=i))  # denied
+            robot1.put(K.vote(1), Gossip(robot=1, stamp=i, height=i))  # its own: delivered
+            world.put(K.camera(0), CameraFrame(robot=0, stamp=i, width=160, height=120))  # robot 0 sees it; robot 1 may not
+        await until(lambda: len(at_robot0()) >= 8 and len(at_robot2()) >= 4 and hub.denials.total >= before + 8, 10,
+                    "robot 1's own gossip and robot 0's frames delivered, the forged votes and decisions denied")
+        assert sorted({key for key, _ in at_robot0()}) == [K.camera(0), K.vote(1)]
+        assert [key for key, _ in at_robot2()] == [K.vote(1)] * 4
+        assert [msg.height for _, msg in at_robot2()] == [0, 1, 2, 3]
+        assert at_world() == [] and peek() == []
+        snap = hub.denials.snapshot()
+        kinds = {(d["message"], d["key"]): d["count"] for d in snap["top"]}
+        assert kinds[("Put", K.vote(0))] == 4 and kinds[("Put", K.decision(0))] == 4, kinds
+        assert set(snap["by_role"]) == {"robot-1"}, snap
+    finally:
+        for b in (robot0, robot1, robot2, world):
+            await b.close()
 
 async def reported(status, done, within_s=3.0) -> dict:
     """The hub's denial report as the status role reads it, once ``done(report)`` (the router

@@ -286,3 +286,22 @@ def test_the_classifier_commands_nothing_on_a_frame_without_a_hand(onnx_classifi
     hidden = Sight(False, "fov", 1.0, 1.0, 1.0)
     frames = [project(disc_frame(), hidden, rng, CFG) for _ in range(20)]
     assert [p.gesture for p in onnx_classifier.predict_batch(frames)] == ["None"] * 20
+
+
+def test_a_robot_hides_the_hand_only_where_the_sight_line_runs_below_its_top():
+    from hsi.vision.view import occluding_share
+
+    # camera 0.17 m up, robots 0.192 m tall, the hand at 1.2 m: the line is below a robot's top
+    # for the first (0.192 - 0.17) / (1.2 - 0.17) = 2.1 % of the way
+    high = ViewConfig(camera_height_m=0.17, occluder_height_m=0.192, hand_height_m=1.2, range_m=15.0)
+    assert occluding_share(high) == pytest.approx(0.022 / 1.03)
+    ahead = [(0.6, 0.0)]  # a robot 0.6 m straight ahead: its disc meets the line 0.495 m out
+    assert sight((7.0, 0.0), math.pi, (0.0, 0.0, 0.0), ahead, high).visible  # 0.495 / 7 = 7 % > 2 %
+    # held low (0.3 m), the line is below the robots' tops for (0.022 / 0.13) = 17 % of the way
+    low = high.model_copy(update={"hand_height_m": 0.3})
+    assert sight((7.0, 0.0), math.pi, (0.0, 0.0, 0.0), ahead, low).reason == "occluded"  # 7 % < 17 %
+    assert sight((2.0, 0.0), math.pi, (0.0, 0.0, 0.0), ahead, low).visible  # 0.495 / 2 = 25 % > 17 %
+    # a hand below the robots' tops: any robot on the line hides it, as in the flat world
+    assert occluding_share(high.model_copy(update={"hand_height_m": 0.1})) == 1.0
+    many = sights((7.0, 0.0), math.pi, [(0.0, 0.0, 0.0), (0.6, 0.0, 0.0)], low)
+    assert [s.reason for s in many] == ["occluded", ""]

@@ -1,5 +1,6 @@
-// The hsi console page: one websocket; JSON snapshots (state) and binary JPEG frames arrive,
-// buttons send {"type": "stop"|"resume"|"pause"|"play"|"speed"|"seek"}. No libraries.
+// The hsi console page: one websocket; JSON snapshots (state), the robots' camera frames (JSON,
+// {"type": "cameras"}) and the operator's binary JPEG frames arrive; buttons send
+// {"type": "stop"|"resume"|"pause"|"play"|"speed"|"seek"}, a chosen robot {"type": "watch"}. No libraries.
 "use strict";
 const $ = (id) => document.getElementById(id);
 const GESTURES = ["C", "Fist", "L", "Ok", "Palm", "Peace", "None"];
@@ -11,7 +12,11 @@ function connect() {
   ws.onopen = () => { $("link").textContent = "live"; $("link").className = "badge up"; };
   ws.onclose = () => { $("link").textContent = "disconnected"; $("link").className = "badge gone"; setTimeout(connect, 250); };
   ws.onmessage = (ev) => {
-    if (typeof ev.data === "string") { last = JSON.parse(ev.data); render(last); }
+    if (typeof ev.data === "string") {
+      const msg = JSON.parse(ev.data);
+      if (msg.type === "cameras") renderCameras(msg.frames);
+      else { last = msg; render(last); }
+    }
     else {
       if (frameUrl) URL.revokeObjectURL(frameUrl);
       frameUrl = URL.createObjectURL(ev.data);
@@ -45,6 +50,7 @@ function render(s) {
   $("stop").disabled = !s.live; $("resume").disabled = !s.live;
   renderReplay(s.replay);
   renderRobots(s);
+  renderPerception(s);
   renderGestures(s.gestures, s.gesture_count);
   renderCounters(s);
   renderPresence(s.presence);
@@ -76,6 +82,7 @@ function renderRobots(s) {
     const tr = document.createElement("tr");
     tr.dataset.robot = r.id; tr.dataset.mode = mode;
     if (r.disagrees) tr.className = "disagrees";
+    tr.onclick = () => watch(r.id);
     const armed = mode === "armed" && r.armed_left_s !== null ? ` (${fmt(r.armed_left_s, 1)} s left)` : "";
     const wp = st.target ? `#${st.waypoint} (${fmt(st.target[0])}, ${fmt(st.target[1])})` : (st.waypoint ?? "–");
     tr.innerHTML = `<td>${r.id}</td><td><span class="mode mode-${mode}">${mode}</span>${armed}</td>` +
@@ -189,7 +196,8 @@ function drawMap(s) {
       ctx.lineWidth = 1.5; ctx.beginPath(); ctx.arc(X(tx), Y(ty), 4, 0, 2 * Math.PI); ctx.stroke();
     }
     const [x, y, th] = r.pose, rad = Math.max(3, m.radius * k);
-    ctx.fillStyle = colour; ctx.strokeStyle = r.disagrees ? "#ff8c00" : "#222"; ctx.lineWidth = r.disagrees ? 4 : 1.5;
+    ctx.fillStyle = colour; ctx.strokeStyle = r.perception_odd ? "#d11f1f" : r.disagrees ? "#ff8c00" : "#222";
+    ctx.lineWidth = r.perception_odd || r.disagrees ? 4 : 1.5;
     ctx.beginPath(); ctx.arc(X(x), Y(y), rad, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
     ctx.strokeStyle = "#fff"; ctx.lineWidth = 2; ctx.beginPath(); ctx.moveTo(X(x), Y(y));
     ctx.lineTo(X(x + Math.cos(th) * m.radius), Y(y + Math.sin(th) * m.radius)); ctx.stroke();
@@ -201,5 +209,127 @@ function drawMap(s) {
     ctx.moveTo(X(c.x) + 6, Y(c.y) - 6); ctx.lineTo(X(c.x) - 6, Y(c.y) + 6); ctx.stroke();
   }
   cv.dataset.robots = String(drawn);
+}
+// -- onboard perception: what each robot saw and decided, and its own camera ------------------
+const esc = (t) => String(t).replace(/[&<>"]/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" }[c]));
+const gest = (g) => (g ? `<span class="g">${esc(g)}</span>` : '<span class="muted">–</span>');
+let watched = null;  // the robot whose camera this page watches (a big swarm), or null
+const frames = {};   // robot -> its newest camera frame here
+
+function onboard(s) { return s.robots.some((r) => r.perception && r.perception.mode === "onboard"); }
+
+function why(r, s) {
+  const p = r.perception, m = s.sequences.majority;
+  const out = [];
+  if (p.sequence_differs) out.push(p.differs_at.length ? `applied another command than most robots at #${p.differs_at.join(", #")}`
+                                                        : `its sequence differs from the majority's (${m.decided} commands)`);
+  if (p.lags) out.push(`lags: ${p.decided ?? 0} of ${m.decided} commands, ${fmt(p.lag_s, 1)} s behind`);
+  return out.join("; ");
+}
+
+function renderPerception(s) {
+  const label = $("perception");
+  label.hidden = s.perception === null;
+  if (s.perception !== null) {
+    label.className = "badge " + s.perception;
+    label.textContent = `perception: ${s.perception}` + (s.perception === "onboard" && s.hand ? ` · hand shows ${s.hand.gesture}` : "");
+  }
+  const on = onboard(s);
+  $("perception-panel").hidden = !on; $("odd-legend").hidden = !on;
+  $("cameras-panel").hidden = !(s.cameras && s.cameras.robots.length);
+  $("operator-eyes").hidden = on && !s.eyes;  // onboard: nobody recognises for the swarm
+  if (!on) return;
+  const body = $("seen").querySelector("tbody");
+  body.innerHTML = "";
+  const m = s.sequences.majority;
+  for (const r of s.robots) {
+    const p = r.perception;
+    if (!p) continue;
+    const tr = document.createElement("tr");
+    tr.dataset.robot = r.id;
+    tr.className = (r.perception_odd ? "odd" : "") + (watched === r.id ? " watched" : "");
+    if (r.perception_odd) tr.title = why(r, s);
+    const said = p.said ? gest(p.said.gesture) + (p.said.gesture !== p.sees ? ' <span class="muted">(≠ its camera)</span>' : "") : gest(null);
+    const behind = m.decided !== null && p.decided !== null && p.decided < m.decided ? ` <span class="muted">of ${m.decided}</span>` : "";
+    const lag = p.lag_s !== null && p.lag_s > 0 ? ` <span class="muted">(${fmt(p.lag_s, 1)} s behind)</span>` : "";
+    const d = p.last;
+    const voters = d && d.voter_count ? `, seen by ${d.voters.join(",")}${d.voter_count > d.voters.length ? "…" : ""}` : "";
+    const last = d ? `${gest(d.gesture)} <span class="muted">#${d.height}${d.round ? `, round ${d.round}` : ""}${voters}</span>` : gest(null);
+    tr.innerHTML = `<td>${r.id}</td><td>${gest(p.sees)}</td><td>${said}</td><td>${p.decided ?? "–"}${behind}${lag}</td>` +
+      `<td>${last}</td><td><code>${esc((p.sequence || "–").slice(0, 8))}</code></td><td>${esc(p.faulty || "")}</td>`;
+    tr.onclick = () => watch(r.id);
+    body.appendChild(tr);
+  }
+  const odd = s.robots.filter((r) => r.perception_odd);
+  $("sequences").textContent = odd.length ? odd.map((r) => `robot ${r.id}: ${why(r, s)}`).join(" · ") + " (highlighted red)" :
+    s.sequences.agree && m.decided !== null ? `every robot holds the same sequence: ${m.decided} commands (digest ${(m.sequence || "–").slice(0, 8)})` :
+    "the robots are applying a decision";
+  renderCameraTiles(s);
+}
+
+function watch(robot) {
+  if (!last || !last.cameras || !last.cameras.robots.includes(robot)) return;
+  watched = robot;
+  $("camera-pick").value = String(robot);
+  send({ type: "watch", robot });
+  if (!last.cameras.thumbnails) { $("cameras").innerHTML = ""; renderCameraTiles(last); }
+}
+$("camera-pick").onchange = () => watch(Number($("camera-pick").value));
+
+function tile(robot) {
+  let fig = $("cameras").querySelector(`figure[data-robot="${robot}"]`);
+  if (!fig) {
+    fig = document.createElement("figure");
+    fig.className = "cam"; fig.dataset.robot = robot;
+    fig.innerHTML = '<div class="nohand">no frame yet</div><figcaption></figcaption>';
+    fig.onclick = () => watch(robot);
+    $("cameras").appendChild(fig);
+  }
+  return fig;
+}
+
+function renderCameraTiles(s) {
+  const c = s.cameras;
+  if (!c || !c.robots.length) return;
+  $("camera-rate").textContent = `(≤ ${c.hz} frames/s each)`;
+  $("camera-pick-label").hidden = c.thumbnails;
+  if (!c.thumbnails && $("camera-pick").options.length !== c.robots.length) {
+    $("camera-pick").innerHTML = c.robots.map((r) => `<option value="${r}">${r}</option>`).join("");
+    $("camera-pick").value = String(watched ?? c.robots[0]);
+  }
+  const shown = c.thumbnails ? c.robots : [watched ?? c.robots[0]];
+  $("cameras").classList.toggle("one", !c.thumbnails);
+  for (const fig of [...$("cameras").querySelectorAll("figure")]) if (!shown.includes(Number(fig.dataset.robot))) fig.remove();
+  const byId = Object.fromEntries(s.robots.map((r) => [r.id, r]));
+  for (const robot of shown) {
+    const fig = tile(robot), r = byId[robot], p = r && r.perception;
+    fig.classList.toggle("odd", Boolean(r && r.perception_odd));
+    fig.querySelector("figcaption").textContent = `robot ${robot}` + (p ? ` · saw ${p.sees || "–"} · applied ${p.decided ?? "–"}` : "");
+    if (frames[robot]) showFrame(fig, frames[robot]);
+  }
+}
+
+function showFrame(fig, f) {
+  const old = fig.querySelector("img, .nohand");
+  if (f.jpeg) {
+    let img = fig.querySelector("img");
+    if (!img) { img = document.createElement("img"); img.alt = `robot ${f.robot}'s camera`; old.replaceWith(img); }
+    img.src = "data:image/jpeg;base64," + f.jpeg;
+  } else {
+    let box = fig.querySelector(".nohand");
+    if (!box) { box = document.createElement("div"); box.className = "nohand"; old.replaceWith(box); }
+    box.textContent = `no hand in sight${f.seen ? ` (${f.seen})` : ""}`;
+  }
+  fig.dataset.t = String(f.t);
+}
+
+function renderCameras(list) {
+  document.body.dataset.cameraFrames = String(Number(document.body.dataset.cameraFrames || 0) + list.length);
+  if (!document.body.dataset.cameraFirst) document.body.dataset.cameraFirst = String(Date.now());  // (read by the tests)
+  for (const f of list) {
+    frames[f.robot] = f;
+    const fig = $("cameras").querySelector(`figure[data-robot="${f.robot}"]`);
+    if (fig) showFrame(fig, f);
+  }
 }
 connect();
