@@ -423,11 +423,15 @@ def world_cmd(
     robots_wait: float = typer.Option(60.0, "--wait", help="s to wait for every robot agent before starting"),
     ros2: bool = ROS2, ros2_distro: str = DISTRO, ros2_namespace: str = NAMESPACE,
     safety: Optional[str] = SAFETY,
+    perception: Optional[str] = PERCEPTION, frames: Optional[Path] = FRAMES,
     out: Optional[Path] = typer.Option(None, help="output folder (default: none)"),
     as_json: bool = AS_JSON, verbose: bool = VERBOSE,
     *, net: TransportConfig,
 ) -> None:
     """The simulator alone: robots' cmd_vel in, odom out; ends when all reach the goal or time runs out.
+
+    With --perception onboard it also simulates every robot's camera (the hand that hsi operator
+    --perception onboard shows, rendered or real --frames), for hsi robot --perception onboard.
 
     With --ros2 it plays ROS 2 TurtleBot3s (cmd_vel in and odom out on tb3_N/..., CDR) and the
     overhead tracker (odom on hsi/robot/N/odom) at once.
@@ -436,9 +440,16 @@ def world_cmd(
     from hsi.nodes.world import world_node
 
     _logging(verbose)
-    cfg = _safety(load_world(world), safety)  # (on: the world simulates every robot's laser scanner)
+    cfg = _perception(_safety(load_world(world), safety), perception)  # (safety on: the world simulates every robot's laser scanner)
     ros = _ros2(ros2, ros2_distro, ros2_namespace)
-    summary = run_until_signalled(world_node(cfg, net, seed=seed, ros2=ros, wait_for_robots_s=robots_wait, out=out))
+    onboard = None
+    if cfg.perception.mode == "onboard":
+        if frames is not None and not frames.is_dir():
+            raise UserError(f"--frames: not a folder: {frames}")
+        from hsi.nodes.onboard import onboard_options
+
+        onboard = onboard_options(cfg, frames=None if frames is None else str(frames), seed=seed)
+    summary = run_until_signalled(world_node(cfg, net, seed=seed, ros2=ros, wait_for_robots_s=robots_wait, out=out, onboard=onboard))
     if summary is None:
         print("world: stopped")
         return
@@ -490,22 +501,29 @@ def operator_cmd(
     source: str = typer.Option("scripted", help="scripted, camera:N, video:FILE or folder:DIR"),
     eyes: str = typer.Option("label", help="for the scripted operator: label (no vision), render (rendered frames through the CNN)"),
     frames: Optional[Path] = FRAMES, weights: Optional[Path] = WEIGHTS, silhouette: str = SILHOUETTE,
-    trigger: Optional[str] = TRIGGER, console: bool = CONSOLE, console_listen: str = CONSOLE_AT, verbose: bool = VERBOSE,
+    trigger: Optional[str] = TRIGGER, perception: Optional[str] = PERCEPTION,
+    console: bool = CONSOLE, console_listen: str = CONSOLE_AT, verbose: bool = VERBOSE,
     *, net: TransportConfig,
 ) -> None:
-    """The gesture node: a scripted plan or a live camera, through the classifier, onto hsi/gesture."""
+    """The gesture node: a scripted plan or a live camera, through the classifier, onto hsi/gesture.
+    With --perception onboard the scripted operator only shows its hand (the robots see it)."""
     from hsi.nodes.common import run_until_signalled
     from hsi.nodes.operator import live_operator_node, operator_node
 
     _logging(verbose)
     _check_silhouette(silhouette)
-    cfg = _world(world, plan=plan, trigger=trigger)
+    cfg = _perception(_world(world, plan=plan, trigger=trigger), perception)
     beside = None
     if console:
         from hsi.nodes.console import console_node
 
         beside = console_node(net, _console_options(console_listen), announce=_announce)
-    if source == "scripted":
+    if cfg.perception.mode == "onboard":
+        if source != "scripted":
+            raise UserError("with --perception onboard the robots see the hand: a camera belongs on each robot "
+                            "(hsi robot --perception onboard --eyes camera:0)")
+        run_until_signalled(_beside(operator_node(cfg, net, _eyes("label", frames=None, weights=None, fps=cfg.operator.fps)), beside))
+    elif source == "scripted":
         the_eyes = _eyes("frames" if frames else eyes, frames=frames, weights=weights, fps=cfg.operator.fps,
                          silhouette=silhouette)
         run_until_signalled(_beside(operator_node(cfg, net, the_eyes), beside))

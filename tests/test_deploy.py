@@ -41,6 +41,24 @@ def test_five_processes_run_testbed3_to_success(wire):
             assert p.wait(timeout=10) == 0
 
 
+def test_onboard_perception_across_five_processes():
+    """Every robot process its own eyes (the ONNX classifier, no torch) on its simulated camera
+    (hsi world draws the hand the operator process shows), and the robots agree over zenoh."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    onboard = ("--perception", "onboard")
+    with hsi_processes(grace_s=5.0) as start:
+        world = start("world", "--world", "testbed3", "--listen", endpoint, "--json", *onboard)
+        robots = [start("robot", "--id", str(i), "--world", "testbed3", "--connect", endpoint, *onboard) for i in range(3)]
+        operator = start("operator", "--world", "testbed3", "--connect", endpoint, *onboard)
+        s = world_summary(world, timeout=180)
+        assert s["success"], s
+        assert s["perception"] == "onboard" and s["sequences_agree"]
+        assert s["applied_sequences"] == [{"robots": "0-2", "sequence": ["Peace", "Palm", "Fist", "C", "Peace", "Palm", "Fist", "L", "Peace"]}]
+        for p in (*robots, operator):
+            p.send_signal(signal.SIGTERM)
+            assert p.wait(timeout=10) == 0
+
+
 @contextlib.contextmanager
 def robot_states(endpoint: str):
     """Every `RobotState` published on the hub at ``endpoint``, as it arrives (a zenoh client)."""

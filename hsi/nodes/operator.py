@@ -16,13 +16,15 @@ from hsi.vision.eyes import Eyes, FrameEyes
 
 async def operator_node(cfg: WorldConfig, net: TransportConfig, eyes: Eyes, *, seed: int = 0) -> None:
     """The scripted gesture node: watches the robots' odometry, runs the plan, then keeps
-    serving its gesture log to robots that join late, until cancelled."""
+    serving its gesture log to robots that join late, until cancelled. With onboard perception
+    it only shows the hand (``hsi/operator/hand``): the robots' cameras see it (`hsi world`)."""
     clock, keys = WallClock(), Keys(net.prefix)
     bus = await node_bus(net, hub=False, clock=clock, seed=seed, role="operator")
     try:
         await wait_for_robots(bus, keys, cfg.swarm.count, 60.0)
         await run_scripted_operator(bus, keys, clock, parse_plan(cfg.plan, horizon_s=cfg.time_limit_s), eyes, cfg.operator, robots=cfg.swarm.count,
-                                    limits=Limits.from_world(cfg))
+                                    limits=Limits.from_world(cfg), hand_at=cfg.operator_place,
+                                    recognise=cfg.perception.mode != "onboard")
     finally:
         await bus.close()
 

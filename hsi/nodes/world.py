@@ -5,26 +5,35 @@ from __future__ import annotations
 import asyncio
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from hsi.clock import WallClock
 from hsi.config import Ros2Config, TransportConfig, WorldConfig
 from hsi.nodes.common import node_bus, ros2_wire, wait_for_robots
+from hsi.nodes.perception_report import perception_summary
 from hsi.nodes.report import Recorder, summarise, write_outputs
 from hsi.transport import Keys
 from hsi.transport.wire import NativeWire
 from hsi.world.node import run_world
 from hsi.world.sim import World
 
+if TYPE_CHECKING:
+    from hsi.nodes.onboard import OnboardOptions
+
 
 async def world_node(
     cfg: WorldConfig, net: TransportConfig, *, seed: int = 0, ros2: Ros2Config | None = None,
-    wait_for_robots_s: float = 60.0, out: Path | None = None,
+    wait_for_robots_s: float = 60.0, out: Path | None = None, onboard: "OnboardOptions | None" = None,
 ) -> dict:
     """The simulator alone: robots' commands in, odometry out, until all reach the goal or the
     time limit (counted from when every robot is up). Returns the same summary as ``hsi run``.
 
     With ``ros2`` it plays ROS 2 TurtleBot3s (commands in and odometry out on ``tb3_N/...``,
-    CDR) and the overhead tracker (odometry on our keys) at once."""
+    CDR) and the overhead tracker (odometry on our keys) at once.
+
+    With onboard perception (``onboard``) it also simulates every robot's camera
+    (`hsi.nodes.onboard.run_cameras`): the hand the operator shows (``hsi/operator/hand``), seen
+    from each robot, on ``hsi/robot/<id>/camera``."""
     clock, keys = WallClock(), Keys(net.prefix)
     wire, also_odom = (ros2_wire(ros2), NativeWire(keys)) if ros2 else (None, None)
     started = time.perf_counter()
@@ -35,14 +44,24 @@ async def world_node(
         recording = asyncio.create_task(recorder.run(bus, keys), name="recorder")
         await wait_for_robots(bus, keys, cfg.swarm.count, wait_for_robots_s)
         world = World(cfg)
+        cameras = None
+        if onboard is not None:
+            from hsi.nodes.onboard import run_cameras, view_config
+
+            cameras = asyncio.create_task(run_cameras(bus, keys, clock, cfg, onboard.hand(seed), view=view_config(cfg, onboard.view),
+                                                      seed=seed), name="cameras")
         outcome = await run_world(world, bus, keys, clock, seed=seed, lockstep=False, wire=wire, also_odom=also_odom)
         await asyncio.sleep(0.2)  # the last states in flight
-        recording.cancel()
-        await asyncio.gather(recording, return_exceptions=True)
+        for task in (recording, cameras):
+            if task is not None:
+                task.cancel()
+        await asyncio.gather(*(t for t in (recording, cameras) if t is not None), return_exceptions=True)
         summary = summarise(cfg, world, outcome, recorder, [bus], started=started) | {
             "transport": "zenoh", "realtime": True, "seed": seed, "delay_s": net.delay_s, "loss": net.loss,
             "presence": [p | {"t": round(p["t"] - outcome.t0, 3)} for p in outcome.presence],
-        }
+        } | perception_summary(cfg, recorder, outcome.sim_time_s)
+        if onboard is not None and summary["applied_sequences"]:  # nobody recognised for the swarm: what it agreed on
+            summary["gestures"] = summary["applied_sequences"][0]["sequence"]
         if (hub := getattr(bus, "hub", None)) is not None:  # the secure hub runs in this process
             summary["denied"] = hub.denials.snapshot()
         if out is not None:
