@@ -335,6 +335,9 @@ def run(
         except (ValueError, OSError) as e:
             raise UserError(str(e).splitlines()[0]) from None
         label = onboard.label
+        if faulty and 3 * faulty >= cfg.swarm.count:
+            print(f"warning: {faulty} faulty robots of {cfg.swarm.count}: the agreement guarantees nothing from N/3 on "
+                  f"(at most {(cfg.swarm.count - 1) // 3} here)", file=sys.stderr)
     elif faulty:
         raise UserError("--faulty injects faulty robots into the swarm's agreement: it needs --perception onboard")
     elif operator != "scripted":

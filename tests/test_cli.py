@@ -50,6 +50,12 @@ TB3 = (Path(__file__).parents[1] / "configs" / "worlds" / "testbed3.toml").read_
         (["--plan", "fuzz:soon"], "fuzz needs an integer seed"),
         (["--plan", "@2:Peace;@1:Palm"], "times must not decrease"),
         (["--safety", "maybe"], "--safety: use on or off"),
+        (["--perception", "telepathy"], "--perception: use central or onboard"),
+        (["--faulty", "1"], "it needs --perception onboard"),
+        (["--perception", "onboard", "--faulty", "3"], "--faulty 3: needs 0 <= K < N = 3"),
+        (["--perception", "onboard", "--radio-range", "-1"], "--radio-range must be positive"),
+        (["--perception", "onboard", "--agents", "vector", "--transport", "memory"], "it needs the scripted operator and --agents coroutine"),
+        (["--perception", "onboard", "--weights", "nowhere.onnx"], "nowhere.onnx"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(args, message):
@@ -135,3 +141,13 @@ def test_camera_and_vision_errors_are_one_line(args, message):
     assert p.returncode == 2
     assert message in p.stderr
     assert len(p.stderr.strip().splitlines()) == 1, p.stderr  # no OpenCV warnings, no traceback
+
+
+def test_run_with_onboard_perception_and_a_faulty_robot():
+    p = hsi("run", "--world", "field", "--robots", "4", "--transport", "memory", "--perception", "onboard", "--faulty", "1",
+            "--json", "--no-out")
+    assert p.returncode == 0, p.stderr
+    assert "onboard perception: every robot its own eyes; the swarm agreed on Peace Palm Fist C Peace Palm Fist L Peace" in p.stdout
+    s = json.loads(p.stdout.strip().splitlines()[-1])
+    assert s["success"] and s["perception"] == "onboard" and s["sequences_agree"]
+    assert len(s["agreement"]["faulty"]) == 1

@@ -199,7 +199,8 @@ async def run(opts: RunOptions) -> dict:
             if opts.live is not None:
                 operator = run_live_operator(op_bus, keys, opts.live.frames, opts.live.eyes)
             else:
-                operator = run_scripted_operator(op_bus, keys, clock, plan, opts.eyes(), cfg.operator,
+                eyes = opts.eyes() if onboard is None else LabelEyes(cfg.operator.fps)  # (onboard: it only shows the hand)
+                operator = run_scripted_operator(op_bus, keys, clock, plan, eyes, cfg.operator,
                                                  robots=cfg.swarm.count, source="scripted", limits=limits, refusals=refusals,
                                                  batch=opts.agents == "vector", hand_at=cfg.operator_place,
                                                  recognise=onboard is None)
