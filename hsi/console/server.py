@@ -52,6 +52,8 @@ RAW_KINDS = ("frame", "camera")
 """Kept as the bytes heard: the operator's JPEG, and the robots' camera frames (parsed only when sent)."""
 THUMBNAILS = 12
 """Up to this many robot cameras, a browser is sent every one (thumbnails); beyond, the one it watches."""
+MAX_CAMERAS = 10_000
+"""Robots whose newest camera frame the console keeps (a swarm has at most 10 000 robots)."""
 PAGES = {"index.html": "text/html", "console.css": "text/css", "console.js": "application/javascript"}
 
 
@@ -128,6 +130,9 @@ class Console:
 
     def set_camera(self, robot: int, frame: bytes | CameraFrame) -> None:
         """A robot's camera frame: its JSON as heard (parsed only if it is sent) or a `CameraFrame`."""
+        if robot not in self.cameras and len(self.cameras) >= MAX_CAMERAS:
+            self.stats["camera_frames_dropped"] += 1  # (a flood on made-up robot ids holds no memory)
+            return
         self.cameras[robot] = frame
         self._camera_new.add(robot)
         self.stats["camera_frames_heard"] += 1
@@ -364,6 +369,25 @@ async def run_console(bus: Bus, keys: Keys, clock: Clock, console: Console,
                     log.warning("console: a malformed world config")
             await asyncio.sleep(0.5)
 
+    async def fetch_states() -> None:
+        """The current state of every robot that is up but has said nothing since the console
+        came (agents publish their state on change; each serves it): asked once a second while
+        one is missing."""
+        while True:
+            missing = [role for role, up in console.view.presence.items() if up and role.startswith("robot/")
+                       and ((r := console.view.robots.get(keys.robot_of_token(keys.alive(role)))) is None or r.state is None)]
+            if missing:
+                for payload in await bus.query(keys.state("*"), timeout_s=1.0):
+                    try:
+                        st = RobotState.model_validate_json(payload)
+                    except ValueError:
+                        continue
+                    r = console.view.robots.get(st.robot)
+                    if r is None or r.state is None:  # (a state published meanwhile is newer: kept)
+                        console.view.feed(keys.state(st.robot), st)
+                        console.urgent()
+            await asyncio.sleep(1.0)
+
     async def follow() -> None:
         while True:
             key, msg = await inbox.get()
@@ -390,6 +414,7 @@ async def run_console(bus: Bus, keys: Keys, clock: Clock, console: Console,
             async with asyncio.TaskGroup() as tg:
                 tg.create_task(fetch_map(), name="console-map")
                 tg.create_task(follow(), name="console-follow")
+                tg.create_task(fetch_states(), name="console-states-asked")
                 tg.create_task(follow_presence(), name="console-presence")
     finally:
         inbox.close()

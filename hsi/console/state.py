@@ -190,25 +190,36 @@ class SwarmView:
         digests = Counter(r.state["sequence"] for r in self.robots.values() if r.state is not None and r.state["decided"] == common)
         return {"decided": common, "sequence": _majority(digests)}
 
-    def perception(self, robot: int, majority: dict | None = None) -> dict | None:
-        """What ``robot`` says it saw and decided, and whether it stands out (the module's docstring)."""
+    def _height_majorities(self) -> dict[int, str | None]:
+        """Height -> the command most robots applied there (None: a tie), for the heights where
+        robots applied different commands (elsewhere nobody differs from anybody)."""
+        return {h: _majority(c) for h, c in self._heights.items() if len(c) > 1}
+
+    def perception(self, robot: int, majority: dict | None = None, heights: dict[int, str | None] | None = None) -> dict | None:
+        """What ``robot`` says it saw and decided, and whether it stands out (the module's
+        docstring). ``majority`` and ``heights``: `majority` and `_height_majorities`, when the
+        caller has them already (a snapshot asks once for every robot)."""
         r = self.robots.get(robot)
         if r is None:
             return None
         majority = self.majority() if majority is None else majority
+        heights = self._height_majorities() if heights is None else heights
         st = r.state or {}
         decided = st.get("decided")
         if r.decision is not None:
             decided = max(decided or 0, r.decision["height"] + 1)
         differs = bool(st) and majority["sequence"] is not None and st["decided"] == majority["decided"] \
             and st["sequence"] != majority["sequence"]
-        wrong = sorted(h for h, g in r.applied.items()
-                       if (m := _majority(self._heights.get(h, Counter()))) is not None and g != m)
+        wrong = sorted(h for h, m in heights.items() if m is not None and r.applied.get(h, m) != m)
         lag = None
         if st and majority["decided"] is not None and st["decided"] < majority["decided"] and self.t is not None:
             lag = round(max(0.0, self.t - self._reached.get(st["decided"] + 1, self.t)), 3)
+        # what it told the others differs from what its camera saw, as of its state (a state older
+        # than the sighting it signed says nothing of that sighting)
+        said_differs = bool(st) and r.said is not None and st.get("vote") is not None and st["stamp"] >= r.said["t"] \
+            and r.said["gesture"] != st["vote"]
         return {
-            "mode": st.get("perception"), "sees": st.get("vote"), "said": r.said, "decided": decided, "last": r.decision,
+            "mode": st.get("perception"), "sees": st.get("vote"), "said": r.said, "said_differs": said_differs, "decided": decided, "last": r.decision,
             "sequence": st.get("sequence"), "faulty": st.get("faulty") or "", "gossip": r.gossip, "camera": r.camera,
             "sequence_differs": differs or bool(wrong), "differs_at": wrong[:8], "lag_s": lag,
             "lags": lag is not None and lag >= LAG_S,
@@ -226,7 +237,7 @@ class SwarmView:
     def snapshot(self) -> dict:
         """Everything the page draws, JSON-ready."""
         odd = set(self.disagreeing())
-        majority = self.majority()
+        majority, heights = self.majority(), self._height_majorities()
         robots, modes = [], Counter()
         for i in sorted(self.robots):
             r = self.robots[i]
@@ -234,7 +245,7 @@ class SwarmView:
             left = None
             if st.get("mode") == "armed" and st.get("expires") is not None and self.t is not None:
                 left = round(max(0.0, st["expires"] - self.t), 2)
-            seen = self.perception(i, majority)
+            seen = self.perception(i, majority, heights)
             if st.get("perception"):
                 modes[st["perception"]] += 1
             robots.append({"id": i, "pose": r.pose and [round(v, 4) for v in r.pose], "trail": list(r.trail),

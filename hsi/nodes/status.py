@@ -1,10 +1,14 @@
-"""``hsi status``: who is up, what each robot last said, and the gestures so far."""
+"""``hsi status``: who is up, what each robot last said, and the gestures so far; with onboard
+perception also who decided what (`who_decided`: each robot's perception, applied commands,
+last decision, sequence digest, own sighting and fault, and the robots whose digest differs from
+the majority's)."""
 
 from __future__ import annotations
 
 import asyncio
 import json
 import time
+from collections import Counter
 
 from hsi.clock import WallClock
 from hsi.config import TransportConfig
@@ -14,10 +18,69 @@ from hsi.nodes.common import node_bus
 from hsi.transport import Keys
 
 
+def who_decided(states: dict[int, dict]) -> dict:
+    """Who decided what, from each robot's state (`RobotState` as JSON, by robot id).
+
+    ``majority``: the sequence digest most robots hold (strictly more than any other; None for a
+    tie) and its count of commands. Per robot: its perception, ``decided`` (commands applied),
+    ``last_decision``, ``sequence`` (digest), ``vote`` (its own latest sighting), ``faulty``, and
+    ``disagrees``: its digest differs from the majority's. ``why`` says how: ``"another sequence"``
+    (as many commands, other ones: no lag explains it), ``"behind"`` or ``"ahead"`` (a robot
+    still applying a decision, or one cut off). ``disagree``: those robots, by id."""
+    digests = Counter(st.get("sequence", "") for st in states.values())
+    top = digests.most_common(2)
+    majority = top[0][0] if top and (len(top) == 1 or top[0][1] > top[1][1]) else None
+    count = next((st.get("decided", 0) for st in states.values() if st.get("sequence", "") == majority), None) \
+        if majority is not None else None
+    robots = {}
+    for robot, st in sorted(states.items()):
+        differs = majority is not None and st.get("sequence", "") != majority
+        decided = st.get("decided", 0)
+        why = "" if not differs else "behind" if decided < count else "ahead" if decided > count else "another sequence"
+        robots[robot] = {"perception": st.get("perception", "central"), "decided": decided, "last_decision": st.get("last_decision"),
+                         "sequence": st.get("sequence", ""), "vote": st.get("vote"), "faulty": st.get("faulty", ""),
+                         "disagrees": differs, "why": why}
+    return {"majority": {"sequence": majority, "decided": count}, "robots": robots,
+            "disagree": [r for r, p in robots.items() if p["disagrees"]]}
+
+
+def status_lines(report: dict) -> list[str]:
+    """The report for a person, line by line (what ``hsi status`` prints without ``--json``)."""
+    lines = [f"up: {', '.join(report['alive']) or 'nobody'}"]
+    decided = report.get("decided") or who_decided(report["states"])
+    for robot, st in sorted(report["states"].items(), key=lambda kv: int(kv[0])):
+        lines.append(f"  robot {robot}: {st['mode']}, cohesion step {st['cohesion_step']}, spacing {st['spacing']:.2f} m, "
+                     f"at ({st['x']:.2f}, {st['y']:.2f}) m, last cause {st['cause']}")
+        p = decided["robots"].get(robot) or decided["robots"].get(int(robot))
+        if p is None:
+            continue
+        seen = f"saw {p['vote'] or '-'}, " if p["perception"] == "onboard" else ""
+        lines.append(f"    {p['perception']} perception: {seen}applied {p['decided']}"
+                     + (f" (last {p['last_decision']})" if p["last_decision"] else "")
+                     + f", sequence {p['sequence'] or '-'}" + (f", faulty ({p['faulty']})" if p["faulty"] else "")
+                     + (f"  DISAGREES ({p['why']}: {p['decided']} commands, the majority {decided['majority']['decided']})"
+                        if p["disagrees"] else ""))
+    lines.append(f"gestures so far: {' '.join(report['gestures']) or '(none)'}")
+    if report["states"]:
+        m = decided["majority"]
+        odd = decided["disagree"]
+        lines.append("sequences: " + ("no majority (as many robots hold one sequence as another)" if m["sequence"] is None else
+                                      f"the majority holds {m['sequence'] or '(none)'} ({m['decided']} commands)")
+                     + (f"; robot{'s' if len(odd) > 1 else ''} {', '.join(map(str, odd))} disagree{'' if len(odd) > 1 else 's'}"
+                        if odd else "; every robot agrees" if m["sequence"] is not None else ""))
+    if report.get("denied") is not None:
+        d = report["denied"]
+        roles = ", ".join(f"{role} {n}" for role, n in sorted(d["by_role"].items())) or "nobody"
+        last = d.get("last") or {}
+        lines.append(f"hub denied {d['total']} attempts ({roles})" + (f"; last: {last.get('role')} {last.get('message')} on {last.get('key')}" if last else ""))
+    return lines
+
+
 async def status_node(net: TransportConfig, *, duration_s: float = 2.0) -> dict:
     """Who is up and what each robot says: the liveliness tokens present, each agent's current
-    state (asked for, then any change within ``duration_s``), the operator's gesture log, and
-    with a secure hub how many attempts its access control denied, by role."""
+    state (asked for, then any change within ``duration_s``), the operator's gesture log, who
+    decided what (`who_decided`, under ``decided``), and with a secure hub how many attempts its
+    access control denied, by role."""
     clock, keys = WallClock(), Keys(net.prefix)
     bus = await node_bus(net, hub=False, clock=clock, wait_s=5.0, role="status")
     try:
@@ -53,6 +116,6 @@ async def status_node(net: TransportConfig, *, duration_s: float = 2.0) -> dict:
                 states[item[1].robot] = item[1].model_dump(mode="json")
         gestures = [e.gesture for e in GestureLog.from_replies(log_replies)[0].in_order()]
         return {"alive": sorted(k for k, up in alive.items() if up), "states": states, "gestures": gestures,
-                "denied": denied}
+                "decided": who_decided(states), "denied": denied}
     finally:
         await bus.close()

@@ -25,11 +25,11 @@ from hsi.transport.base import decoder_for
 
 
 class RadioCut:
-    """A robot's bus whose radio fails at ``at`` s of the run's clock: puts on vote keys are
+    """A robot's bus whose radio fails ``at`` s into the run: puts on vote keys are
     dropped and gossip heard is refused (counted invalid) from then on; everything else passes."""
 
     def __init__(self, bus, clock, at: float) -> None:
-        self._bus, self._clock, self._at = bus, clock, at
+        self._bus, self._clock, self._at = bus, clock, clock.now() + at  # (the wall clock of a real-time run is Unix time)
 
     def __getattr__(self, name):
         return getattr(self._bus, name)

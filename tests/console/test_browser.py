@@ -104,6 +104,10 @@ def test_the_operator_sees_the_swarm_and_stops_it():
             assert last.text_content() == "Palm" and "console" in last.get_attribute("class")
             page.wait_for_function("Number(document.body.dataset.frames || 0) > 0", timeout=10_000)
             assert page.locator("#probs .bar").count() == 7  # the CNN's seven classes
+            # central perception looks as it did before onboard perception came: only a label says so
+            assert page.locator("#perception").text_content() == "perception: central"
+            assert page.locator("#perception-panel").is_hidden() and page.locator("#cameras-panel").is_hidden()
+            assert page.locator("#operator-eyes").is_visible()
             (ROOT / "runs").mkdir(exist_ok=True)
             page.screenshot(path=str(ROOT / "runs" / "console.png"), full_page=True)
         finally:

@@ -84,12 +84,14 @@ def test_the_operator_sees_what_each_robot_saw_and_decided_and_which_one_fell_be
             assert rows[robot][4].split()[0] in ("C", "Fist", "L", "Ok", "Palm", "Peace")
             assert f"robot {CUT}: lags" in page.locator("#sequences").text_content()
             # frames are thinned: at most camera_hz (3) per robot and second reach the page
-            shown, first, heard = page.evaluate("[Number(document.body.dataset.cameraFrames), Number(document.body.dataset.cameraFirst),"
-                                                " 0]")
-            elapsed = page.evaluate("Date.now()") / 1000 - first / 1000
-            assert shown <= 3 * 4 * (elapsed + 1.0), (shown, elapsed)
             (ROOT / "runs").mkdir(exist_ok=True)
             page.screenshot(path=str(ROOT / "runs" / "console-onboard.png"), full_page=True)
+            # frames are thinned: at most camera_hz (3) per robot and second reach the page, of 15 heard
+            shown, first, now = page.evaluate("[Number(document.body.dataset.cameraFrames), Number(document.body.dataset.cameraFirst),"
+                                              " Date.now()]")
+            heard = page.evaluate("fetch('/api/state').then(r => r.json()).then(s => s.console.camera_frames_heard)")
+            assert shown <= 3 * 4 * ((now - first) / 1000 + 1.0), (shown, now - first)
+            assert heard >= 3 * shown, (heard, shown)  # (the cameras run at 15 frames/s: most never leave the console)
         finally:
             browser.close()
             run.stop()

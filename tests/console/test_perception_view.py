@@ -87,6 +87,11 @@ def test_what_a_robot_saw_and_what_it_said_to_the_others():
     assert p["sees"] == "Fist" and p["faulty"] == "liar"  # its own state: what its camera saw
     assert p["said"] == {"gesture": "Palm", "t": 2.0, "confidence": 0.8}  # what it signed for the others
     assert p["gossip"] == 1  # gossip on robot 2's key claiming to be robot 1's is not robot 1's
+    assert not p["said_differs"]  # its state (t = 1) is older than the sighting it signed (t = 2): no telling
+    v.feed("hsi/robot/1/state", state(1, 2, "c2", vote="Fist", faulty="liar", stamp=2.5))
+    assert v.perception(1)["said_differs"]  # its camera saw Fist (as of 2.5 s), it told the others Palm (at 2 s)
+    v.feed("hsi/robot/1/state", state(1, 2, "c2", vote="Palm", stamp=3.0))
+    assert not v.perception(1)["said_differs"]
     assert v.counts["vote"] == 2
 
 

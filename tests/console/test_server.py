@@ -121,3 +121,87 @@ async def test_the_operator_shows_its_eyes_only_while_a_console_is_up():
         feed.tick(eyes, 1.01, "Fist")  # within 1/15 s of the previous one: not published
         assert feed.published == 1
         feed.close()
+
+
+# -- onboard perception (issue 18) --------------------------------------------------------------
+from hsi.console.server import THUMBNAILS  # noqa: E402
+from hsi.messages import CameraFrame  # noqa: E402
+
+
+def camera_frame(robot, stamp=1.0, jpeg=b"\xff\xd8\xff\xe0jpeg"):
+    return CameraFrame(robot=robot, stamp=stamp, width=160, height=120, jpeg=jpeg)
+
+
+class Socket:
+    closed = False
+
+
+def test_cameras_go_out_as_thumbnails_for_a_small_swarm_each_new_frame_once():
+    import base64
+
+    console = Console(ConsoleOptions(port=0), KEYS)
+    a, b = Client(Socket(), 8), Client(Socket(), 8)
+    console.clients |= {a, b}
+    for i in range(3):
+        console.set_camera(i, camera_frame(i).encode())  # as heard on the bus: JSON bytes
+    sent = console.camera_messages()
+    assert {c for c, _ in sent} == {a, b}
+    msg = json.loads(sent[0][1])
+    assert msg["type"] == "cameras" and [f["robot"] for f in msg["frames"]] == [0, 1, 2]
+    assert base64.b64decode(msg["frames"][1]["jpeg"]) == b"\xff\xd8\xff\xe0jpeg"
+    assert console.camera_messages() == []  # nothing new
+    console.set_camera(1, camera_frame(1, stamp=2.0).encode())
+    console.set_camera(2, b'{"robot": 2, "stamp": "not a number"}')  # malformed: never sent
+    again = json.loads(console.camera_messages()[0][1])
+    assert [(f["robot"], f["t"]) for f in again["frames"]] == [(1, 2.0)]
+    assert console.stats["camera_frames_malformed"] == 1
+    assert console.view.perception(1)["camera"]["t"] == 2.0  # the view learns of the frames sent
+
+
+def test_a_big_swarm_sends_each_browser_only_the_camera_it_watches():
+    console = Console(ConsoleOptions(port=0), KEYS)
+    first, chooser = Client(Socket(), 8), Client(Socket(), 8)
+    chooser.watch = 7
+    console.clients |= {first, chooser}
+    for i in range(THUMBNAILS + 1):
+        console.set_camera(i, camera_frame(i).encode())
+    sent = {c: [f["robot"] for f in json.loads(m)["frames"]] for c, m in console.camera_messages()}
+    assert sent == {first: [0], chooser: [7]}  # the lowest id until a browser chooses
+    assert console.view.robots[7].camera is not None and 8 not in console.view.robots  # only those sent are parsed
+    assert json.loads(console.snapshot_json())["cameras"] == {"robots": list(range(THUMBNAILS + 1)), "thumbnails": False, "hz": 3.0}
+
+
+async def test_a_browser_chooses_a_robot_to_watch_and_gets_its_camera_at_most_camera_hz(console_on_bus):
+    console, url, open_bus = console_on_bus
+    bus = open_bus()
+    for i in range(THUMBNAILS + 2):
+        bus.put(KEYS.camera(i), camera_frame(i))
+    await wait_until(lambda: len(console.cameras) == THUMBNAILS + 2)
+    async with aiohttp.ClientSession() as http, http.ws_connect(url + "ws") as ws:
+        await ws.send_str(json.dumps({"type": "watch", "robot": 9}))
+        await wait_until(lambda: any(c.watch == 9 for c in console.clients))
+        started = asyncio.get_running_loop().time()
+        cameras = []
+        async with asyncio.timeout(5):
+            while len(cameras) < 2:
+                msg = await ws.receive()
+                if msg.type == aiohttp.WSMsgType.TEXT and (m := json.loads(msg.data))["type"] == "cameras":
+                    cameras.append(m)
+                    bus.put(KEYS.camera(9), camera_frame(9, stamp=2.0))  # a newer frame, sent at the next period
+                    for _ in range(20):  # a flood of frames from the others: none is sent to this browser
+                        bus.put(KEYS.camera(3), camera_frame(3, stamp=2.0))
+        took = asyncio.get_running_loop().time() - started
+    assert [[f["robot"] for f in m["frames"]] for m in cameras] == [[9], [9]]
+    assert [m["frames"][0]["t"] for m in cameras] == [1.0, 2.0]
+    assert took >= 1.0 / console.opts.camera_hz * 0.9  # two sends are a period apart, at least
+
+
+async def test_a_robot_that_said_nothing_since_the_console_came_is_asked_its_state(console_on_bus):
+    """Agents publish their state on change; a console that comes later asks for it."""
+    console, _, open_bus = console_on_bus
+    robot = open_bus()
+    robot.serve(KEYS.state(5), lambda: RobotState(robot=5, stamp=2.0, mode=Mode.STOPPED, cohesion_step=0, spacing=0.6,
+                                                  waypoint=0, x=0, y=0, perception="onboard", decided=1).encode())
+    robot.declare_presence(KEYS.alive("robot", 5))
+    await wait_until(lambda: console.view.robots.get(5) and console.view.robots[5].state)
+    assert console.view.robots[5].state["decided"] == 1 and console.view.robots[5].state["perception"] == "onboard"

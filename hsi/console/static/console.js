@@ -196,9 +196,11 @@ function drawMap(s) {
       ctx.lineWidth = 1.5; ctx.beginPath(); ctx.arc(X(tx), Y(ty), 4, 0, 2 * Math.PI); ctx.stroke();
     }
     const [x, y, th] = r.pose, rad = Math.max(3, m.radius * k);
-    ctx.fillStyle = colour; ctx.strokeStyle = r.perception_odd ? "#d11f1f" : r.disagrees ? "#ff8c00" : "#222";
-    ctx.lineWidth = r.perception_odd || r.disagrees ? 4 : 1.5;
+    ctx.fillStyle = colour; ctx.strokeStyle = r.disagrees ? "#ff8c00" : "#222"; ctx.lineWidth = r.disagrees ? 4 : 1.5;
     ctx.beginPath(); ctx.arc(X(x), Y(y), rad, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
+    if (r.perception_odd) {  // a red ring around it, apart from its disc (a stopped robot is red too)
+      ctx.strokeStyle = "#d11f1f"; ctx.lineWidth = 3; ctx.beginPath(); ctx.arc(X(x), Y(y), rad + 6, 0, 2 * Math.PI); ctx.stroke();
+    }
     ctx.strokeStyle = "#fff"; ctx.lineWidth = 2; ctx.beginPath(); ctx.moveTo(X(x), Y(y));
     ctx.lineTo(X(x + Math.cos(th) * m.radius), Y(y + Math.sin(th) * m.radius)); ctx.stroke();
     if (s.robots.length <= 30) { ctx.fillStyle = "#000"; ctx.fillText(String(r.id), X(x) + rad + 2, Y(y) - rad); }
@@ -232,7 +234,7 @@ function renderPerception(s) {
   label.hidden = s.perception === null;
   if (s.perception !== null) {
     label.className = "badge " + s.perception;
-    label.textContent = `perception: ${s.perception}` + (s.perception === "onboard" && s.hand ? ` · hand shows ${s.hand.gesture}` : "");
+    label.textContent = `perception: ${s.perception}` + (s.perception === "onboard" && s.hand ? ` · hand shows ${s.hand.gesture === "None" ? "nothing" : s.hand.gesture}` : "");
   }
   const on = onboard(s);
   $("perception-panel").hidden = !on; $("odd-legend").hidden = !on;
@@ -249,7 +251,7 @@ function renderPerception(s) {
     tr.dataset.robot = r.id;
     tr.className = (r.perception_odd ? "odd" : "") + (watched === r.id ? " watched" : "");
     if (r.perception_odd) tr.title = why(r, s);
-    const said = p.said ? gest(p.said.gesture) + (p.said.gesture !== p.sees ? ' <span class="muted">(≠ its camera)</span>' : "") : gest(null);
+    const said = p.said ? gest(p.said.gesture) + (p.said_differs ? ' <span class="muted">(≠ its camera)</span>' : "") : gest(null);
     const behind = m.decided !== null && p.decided !== null && p.decided < m.decided ? ` <span class="muted">of ${m.decided}</span>` : "";
     const lag = p.lag_s !== null && p.lag_s > 0 ? ` <span class="muted">(${fmt(p.lag_s, 1)} s behind)</span>` : "";
     const d = p.last;
