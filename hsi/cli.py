@@ -603,7 +603,7 @@ def status_cmd(
 ) -> None:
     """Who is up (world, operator, robots, tracker), what each robot last said, and the gestures so far."""
     from hsi.nodes.common import run_until_signalled
-    from hsi.nodes.status import status_node
+    from hsi.nodes.status import status_lines, status_node
 
     if not 0 < duration <= 600:
         raise UserError("--duration must be in (0, 600] s")
@@ -613,16 +613,8 @@ def status_cmd(
     if as_json:
         print(json.dumps(report))
         return
-    print(f"up: {', '.join(report['alive']) or 'nobody'}")
-    for robot, st in sorted(report["states"].items()):
-        print(f"  robot {robot}: {st['mode']}, cohesion step {st['cohesion_step']}, spacing {st['spacing']:.2f} m, "
-              f"at ({st['x']:.2f}, {st['y']:.2f}) m, last cause {st['cause']}")
-    print(f"gestures so far: {' '.join(report['gestures']) or '(none)'}")
-    if report.get("denied") is not None:
-        d = report["denied"]
-        roles = ", ".join(f"{role} {n}" for role, n in sorted(d["by_role"].items())) or "nobody"
-        last = d.get("last") or {}
-        print(f"hub denied {d['total']} attempts ({roles})" + (f"; last: {last.get('role')} {last.get('message')} on {last.get('key')}" if last else ""))
+    for line in status_lines(report):
+        print(line)
 
 
 # -- the operator's console ------------------------------------------------------------------

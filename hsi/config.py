@@ -199,11 +199,18 @@ class PerceptionConfig(Frozen):
                                  "(None: more than a third of them, so that faulty robots below a third can never make a "
                                  "command; fewer lets a deep formation whose back rows cannot see decide, and tolerates "
                                  "evidence - 1 faulty robots)")
+    publish_decisions: bool | None = Field(None, description="every robot publishes each command it applies (Decision on "
+                                           "hsi/robot/<id>/decision) and the operator what its hand shows (hsi/operator/hand), "
+                                           "for the decision latency (None: with onboard perception only)")
     camera_fps: float = Field(15.0, gt=0, description="frames/s of each robot's camera")
     camera_noise: float = Field(0.01, ge=0, le=1, description="share (0..1) of each robot camera's pixels turned to salt "
                                 "and pepper, per frame (`hsi.vision.view`)")
     camera_roll_deg: float = Field(3.0, ge=0, description="degrees, standard deviation of each robot camera's roll per frame")
     secret: str = Field("hsi", min_length=1, max_length=64, description="names the swarm: its robots' signing keys derive from it (hsi.swarm.signing)")
+
+    @property
+    def decisions_on_bus(self) -> bool:
+        return self.mode == "onboard" if self.publish_decisions is None else self.publish_decisions
 
     @property
     def relays(self) -> bool:

@@ -323,7 +323,7 @@ class CameraFrame(Message):
 
 class HandShown(Message):
     """What the simulated operator's hand shows, on ``hsi/operator/hand`` at every change (and
-    once a second): the robots' simulated cameras draw it (onboard perception)."""
+    every 0.2 s): the robots' simulated cameras draw it (onboard perception)."""
 
     stamp: float
     gesture: Gesture

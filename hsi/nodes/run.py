@@ -20,7 +20,7 @@ from hsi.clock import Clock, SimClock, WallClock
 from hsi.config import AgentParams, TransportConfig, WorldConfig
 from hsi.messages import RobotState
 from hsi.nodes.common import network
-from hsi.nodes.perception_report import perception_summary
+from hsi.nodes.perception_report import final_states, perception_summary
 from hsi.nodes.report import Recorder, summarise, write_outputs
 from hsi.operator.live import run_live_operator
 from hsi.operator.plan import format_plan, is_fuzz, parse_plan
@@ -160,7 +160,7 @@ async def run(opts: RunOptions) -> dict:
         rec_bus = open_plain_bus("world")  # the recorder watches (for the world); it is not on the faulty network
         agent_buses = [open_bus(robot_role(0))] if vector else [open_bus(robot_role(i)) for i in range(cfg.swarm.count)]
         # zenoh: asks the agents what their state is at the end (the status role reads states)
-        ask_bus = open_plain_bus("status") if net.kind == "zenoh" and not vector else None
+        ask_bus = open_plain_bus("status")  # (no part of the run: its messages are not counted)
         world = World(cfg)
         async with asyncio.TaskGroup() as tg:
             helpers = [tg.create_task(recorder.run(rec_bus, keys), name="recorder")]
@@ -202,7 +202,8 @@ async def run(opts: RunOptions) -> dict:
                 eyes = opts.eyes() if onboard is None else LabelEyes(cfg.operator.fps)  # (onboard: it only shows the hand)
                 operator = run_scripted_operator(op_bus, keys, clock, plan, eyes, cfg.operator,
                                                  robots=cfg.swarm.count, source="scripted", limits=limits, refusals=refusals,
-                                                 batch=opts.agents == "vector", hand_at=cfg.operator_place,
+                                                 batch=opts.agents == "vector",
+                                                 hand_at=cfg.operator_place if cfg.perception.decisions_on_bus else None,
                                                  recognise=onboard is None)
             helpers.append(tg.create_task(operator, name="operator"))
             # With delays or losses the world cannot wait for every answer: it runs on, as on a real
@@ -213,11 +214,12 @@ async def run(opts: RunOptions) -> dict:
                           answer_wait_s=2.0 + cfg.swarm.count / 500, batch=vector,
                           keep_trajectory=opts.out is not None), name="world"  # 10 000 agents need more than 2 s of wall time per tick
             )
-            if ask_bus is not None:  # the agents' last states, in flight on zenoh
+            if net.kind == "zenoh" and not vector:  # the agents' last states, in flight on zenoh
                 if not await _states_recorded(ask_bus, keys, recorder, cfg.swarm.count, timeout_s=5.0):
                     log.warning("the last state of some robot had not reached the recorder after 5 s")
             else:
                 await asyncio.sleep(0)  # in process: the agents answer the last odometry
+            final = await final_states(ask_bus, keys)  # what every robot says it applied
             for task in helpers:
                 task.cancel()
         buses = [world_bus, op_bus, rec_bus, *agent_buses]  # (components' buses are theirs to count; ask_bus is no part of the run)
@@ -233,7 +235,7 @@ async def run(opts: RunOptions) -> dict:
         "loss": net.loss,
         "secure": net.secure is not None,
         "agents": opts.agents,
-    } | perception_summary(cfg, recorder, outcome.sim_time_s, vector=vector, faulty=onboard.faulty if onboard else None)
+    } | perception_summary(cfg, recorder, outcome.sim_time_s, final=final, faulty=onboard.faulty if onboard else None)
     if onboard is not None and summary["applied_sequences"]:  # nobody recognised for the swarm: what it agreed on
         summary["gestures"] = summary["applied_sequences"][0]["sequence"]
     summary["refused_odometry_by_operator"] = {str(r): n for r, n in sorted(refusals.items()) if n}

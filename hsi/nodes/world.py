@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 from hsi.clock import WallClock
 from hsi.config import Ros2Config, TransportConfig, WorldConfig
 from hsi.nodes.common import node_bus, ros2_wire, wait_for_robots
-from hsi.nodes.perception_report import perception_summary
+from hsi.nodes.perception_report import final_states, perception_summary
 from hsi.nodes.report import Recorder, summarise, write_outputs
 from hsi.transport import Keys
 from hsi.transport.wire import NativeWire
@@ -59,7 +59,7 @@ async def world_node(
         summary = summarise(cfg, world, outcome, recorder, [bus], started=started) | {
             "transport": "zenoh", "realtime": True, "seed": seed, "delay_s": net.delay_s, "loss": net.loss,
             "presence": [p | {"t": round(p["t"] - outcome.t0, 3)} for p in outcome.presence],
-        } | perception_summary(cfg, recorder, outcome.sim_time_s)
+        } | perception_summary(cfg, recorder, outcome.sim_time_s, final=await final_states(bus, keys))
         if onboard is not None and summary["applied_sequences"]:  # nobody recognised for the swarm: what it agreed on
             summary["gestures"] = summary["applied_sequences"][0]["sequence"]
         if (hub := getattr(bus, "hub", None)) is not None:  # the secure hub runs in this process

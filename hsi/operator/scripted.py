@@ -23,6 +23,9 @@ from hsi.transport.wire import NativeWire, Wire
 from hsi.vision.eyes import Eyes
 
 log = logging.getLogger("hsi.operator")
+HAND_REPEAT_S = 0.2
+"""s between repeats of what the hand shows (`HandShown`): cameras that start late, or lose a
+message, see the hand within a few of their frames."""
 
 
 class Hand:
@@ -71,7 +74,7 @@ async def run_scripted_operator(
     by the same gates as rows (`hsi.swarm.plausible.GateRows`).
 
     ``hand_at``: where the operator stands; what the hand shows then goes on
-    ``hsi/operator/hand`` (`HandShown`) at every change and once a second (for the robots'
+    ``hsi/operator/hand`` (`HandShown`) at every change and every `HAND_REPEAT_S` (for the robots'
     simulated cameras, and the run's decision latency). Without ``recognise`` (onboard
     perception) nobody recognises for the robots: no gesture event is published."""
     wire = wire or NativeWire(keys)
@@ -148,7 +151,7 @@ async def run_scripted_operator(
                     hand.show(step.gestures)
             showing = hand.at(t)
             if hand_at is not None:
-                if showing != last_shown or t - shown_at >= 1.0:
+                if showing != last_shown or t - shown_at >= HAND_REPEAT_S:
                     last_shown, shown_at = showing, t
                     bus.put(keys.hand, HandShown(stamp=t, gesture=showing, x=hand_at.x, y=hand_at.y,
                                                  facing=math.radians(hand_at.facing_deg)))

@@ -25,7 +25,6 @@ from collections import Counter
 from hsi.clock import Clock
 from hsi.config import AgentParams
 from hsi.messages import Certificate, CmdVel, Decision, GestureEvent, Gossip, Mode, Odom, RobotState, Scan, Vote
-from hsi.swarm.consensus import digest
 from hsi.swarm.core import MODES, SwarmCore
 from hsi.swarm.gesture_log import GestureLog
 from hsi.swarm.plausible import GateRows, Limits, Reason
@@ -47,7 +46,6 @@ class RobotAgent:
         self.p = params
         self.core = SwarmCore([params], limits, ONE)
         self.gate = PlausibilityView(self.core.gate)
-        self.applied: list[str] = []  # the commands applied, in order (an e-stop is none)
         self.perception, self.vote, self.faulty = params.perception.mode, None, ""
 
     # -- what it is (its core's one row) -------------------------------------------------------
@@ -96,9 +94,12 @@ class RobotAgent:
     def on_gesture(self, gesture: str, now: float, *, command: bool = True) -> bool:
         """Apply one gesture event (``command``: one of its sequence, not an e-stop); True when
         the state changed."""
-        if command:
-            self.applied.append(gesture)
-        return self.core.on_gesture(gesture, now)
+        return self.core.on_gesture(gesture, now, command=command)
+
+    @property
+    def applied(self) -> list[str]:
+        """The commands applied, in order (an e-stop is none)."""
+        return self.core.applied
 
     def on_tick(self, now: float) -> bool:
         """Time passing: an armed behaviour may expire, odometry may go stale."""
@@ -130,9 +131,9 @@ class RobotAgent:
 
     def state(self, stamp: float) -> RobotState:
         st = self.core.state(0, stamp)
-        return st.model_copy(update={
-            "perception": self.perception, "decided": len(self.applied), "last_decision": self.applied[-1] if self.applied else None,
-            "sequence": digest(self.applied), "vote": self.vote, "faulty": self.faulty})
+        if self.perception == "central":
+            return st  # (what the kernel's rows say)
+        return st.model_copy(update={"perception": self.perception, "vote": self.vote, "faulty": self.faulty})
 
     def decision(self, stamp: float, seen: float, *, rnd: int = 0, voters: tuple[int, ...] = ()) -> Decision:
         """The latest command applied, as the robot says it (`Decision`)."""
@@ -344,8 +345,8 @@ async def run_agent(
                     continue  # replayed already, or a repeat
                 for event in events:
                     agent.on_gesture(event.gesture, clock.now())
-                    bus.put(keys.decision(me), agent.decision(clock.now(), event.stamp))
-                applied_now = True
+                    if params.perception.decisions_on_bus:
+                        bus.put(keys.decision(me), agent.decision(clock.now(), event.stamp))
             elif msg.robot != me:
                 bus.stats.invalid[key] += 1  # odometry or a scan for somebody else on my key
                 continue

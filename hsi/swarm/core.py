@@ -32,6 +32,7 @@ import numpy as np
 from hsi.config import AgentParams
 from hsi.messages import Mode, RobotState
 from hsi.swarm import cohesion, grammar, safety
+from hsi.swarm.consensus import digest
 from hsi.swarm.controller import unicycle
 from hsi.swarm.grammar import MOVING, STOPPED, Action
 from hsi.swarm.plausible import GateRows, Limits
@@ -132,6 +133,7 @@ class SwarmCore:
         self.pub_spacing = xp.full(n, float("nan"))
         self.pub_refused = xp.full(n, 0, np.int64)
         self.pub_at = xp.full(n, -float("inf"))
+        self.applied: list[str] = []  # the commands every row was given, in order (all rows hear the same)
         self._plan(True, self.start_x)
 
     # -- what a row is ----------------------------------------------------------------------
@@ -159,10 +161,13 @@ class SwarmCore:
             self.cause = self.xp.where(rows, cause, self.cause)
 
     # -- the decisions ----------------------------------------------------------------------
-    def on_gesture(self, gesture: str, now: float):
+    def on_gesture(self, gesture: str, now: float, *, command: bool = True):
         """Apply one gesture event to every robot not done: the rows whose state changed (they
-        took an action of the grammar)."""
+        took an action of the grammar). ``command``: one of the rows' command sequence
+        (`applied`); an e-stop is none."""
         xp = self.xp
+        if command:
+            self.applied.append(gesture)
         self.mode, self.armed_at, acted, action = grammar.on_gesture(self.mode, self.armed_at, xp.not_(self.done), gesture, now, xp)
         if action in (Action.CLOSER, Action.FARTHER) and xp.any(acted):
             before = self.spacing
@@ -346,4 +351,5 @@ class SwarmCore:
             expires=armed_at + self.c.arm_timeout_s if mode is Mode.ARMED and armed_at == armed_at else None,
             rejected_odom=int(get(self.gate.total_refused, row)),
             interventions=int(get(self.interventions, row)), intervention_dv=round(float(get(self.intervention_dv, row)), 6),
+            decided=len(self.applied), last_decision=self.applied[-1] if self.applied else None, sequence=digest(self.applied),
         )

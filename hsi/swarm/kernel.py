@@ -157,7 +157,7 @@ async def run_kernel(bus: Bus, keys: Keys, params: Sequence[AgentParams], clock:
                 continue
             now = clock.now()
             if key == keys.estop:  # whatever it says: stop, as Palm does
-                k.on_gesture("Palm", now)
+                k.on_gesture("Palm", now, command=False)
                 k.cause[:] = "estop"
             elif isinstance(msg, GestureEvent):
                 if (events := await intake.take(msg)) is None:
