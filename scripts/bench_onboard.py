@@ -130,6 +130,7 @@ def one_run(spec: dict) -> dict:
     else:
         from hsi.vision.eyes import make_eyes
 
+        cfg = with_perception(cfg, "central", publish_decisions=True)  # (the decisions and the hand on the bus: the latency)
         kw["eyes"] = lambda: make_eyes("render", seed=seed)
         kw["operator_label"] = "rendered frames"
     hand: list[tuple[float, str]] = []
