@@ -326,6 +326,17 @@ class Consensus:
         self._valid[p.value] = ok
         return ok
 
+    def _after_another(self, p: Vote) -> bool:
+        """Whether this robot holds evidence for another gesture whose ``evidence``-th sighting
+        came before ``p``'s: a proposer that lost those sightings proposes out of order, and a
+        robot that holds them prevotes nil (the next round's proposer may hold them too)."""
+        mine = self.candidate()
+        if mine is None or mine.gesture == p.gesture:
+            return False
+        k = self.evidence
+        theirs = sorted(e.stamp for e in p.evidence)[k - 1]
+        return sorted(e.stamp for e in mine.evidence)[k - 1] < theirs
+
     def _send(self, vote: Vote) -> None:
         """Sign ``vote``, take it as heard (this robot counts its own votes), queue it to send."""
         signed = self.ring.sign(vote)
@@ -389,7 +400,7 @@ class Consensus:
         if p is not None and s.step == PROPOSE:
             vr = p.valid_round
             if vr == -1:
-                ok = self.valid(p) and (s.locked_round == -1 or s.locked_value == p.value)
+                ok = self.valid(p) and not self._after_another(p) and (s.locked_round == -1 or s.locked_value == p.value)
                 self._vote("prevote", p if ok else None, now)
                 s.step = PREVOTE
                 return True

@@ -3,8 +3,9 @@ what it hears, around its `Consensus` (`hsi.swarm.consensus`). No I/O of its own
 (`hsi.swarm.agent.run_agent`) hands it what comes and publishes what it gives.
 
 - **Its own votes** go out in one `Gossip` on ``hsi/robot/<id>/vote`` per step that has any,
-  and again every ``resend_s`` while a decision is open (a link that loses messages only
-  delays the decision).
+  and again every ``resend_s`` while a decision is open, and its sightings of the last
+  `RECENT_S` while they are not yet evidence (a link that loses messages only delays the
+  decision).
 - **A simulated radio range** (``radio_range_m``): a robot hears only the gossip of robots
   that near (each gossip says where its sender is).
 - **Relaying** (``relay``, on with a radio range): a robot passes on each new vote it heard,
@@ -27,6 +28,9 @@ from hsi.swarm.consensus import Consensus, Decided, Timeouts
 from hsi.swarm.faults import LIAR, liar
 from hsi.swarm.signing import Keyring
 
+RECENT_S = 3.0
+"""s: a robot sends its sightings again for this long while they are not yet evidence (a lost
+sighting must not let the next gesture be decided before its own)."""
 MAX_VOTES = 4096
 """Votes in one gossip at most (the rest wait for the next)."""
 
@@ -103,9 +107,12 @@ class Agreement:
             votes += self.relays
             self.relayed += len(self.relays)
             self.relays = []
-        if c.s.active and now >= self.next_resend:
+        recent = [o for o in c.obs.get(self.me, ()) if o.stamp > max(c.after, now - RECENT_S)]
+        if (c.s.active or recent) and now >= self.next_resend:
             self.next_resend = now + self.cfg.resend_s
             again = c.open_votes() if self.cfg.relays else c.own_votes()
+            if not c.s.active:  # only sightings, not yet evidence: the recent ones (an old misreading is let go)
+                again = [v for v in again if v.kind != "obs" or v.stamp > now - RECENT_S]
             sent = {v.sig for v in votes}
             votes += [v for v in again if v.sig not in sent]
         while self.owed:
