@@ -96,8 +96,10 @@ FORBIDDEN = {
     "hsi.nodes": ["hsi.cli"],
 }
 # exceptions, by name: the gesture log is pure (messages in, messages out) and is the one place
-# that de-duplicates gesture events, for the agents, the operator, the console and its recordings
-ALLOWED = {"hsi.console": ["hsi.swarm.gesture_log"]}
+# that de-duplicates gesture events, for the agents, the operator, the console and its recordings;
+# the swarm metrics are pure (poses and states in, numbers out; numpy and hsi.formation only), one
+# definition for the run's summary and the recording's (``hsi replay``)
+ALLOWED = {"hsi.console": ["hsi.swarm.gesture_log", "hsi.world.metrics"]}
 
 
 def upward_imports(graph: dict[str, set[str]], layer: str) -> list[str]:

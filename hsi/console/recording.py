@@ -43,6 +43,7 @@ from hsi.outcome import outcome
 from hsi.swarm.gesture_log import GestureLog
 from hsi.transport import Bus, Keys
 from hsi.transport.base import Presence
+from hsi.world.metrics import Formation, command_events, recompute, ticks_from_odometry
 
 POSE_IN_FRAME = {
     "title": "foxglove.PoseInFrame", "type": "object",
@@ -336,7 +337,10 @@ def summarise_recording(path: Path, prefix: str = "hsi") -> dict:
     grouped (``applied_sequences``: robots with identical sequences together, the biggest group
     first) and ``sequences_agree`` (one group). A recording of the vectorised kernel has no
     decisions: every robot applied the gesture events. With onboard perception nobody recognised
-    for the swarm: ``gestures`` is the biggest group's sequence, as in the run's summary."""
+    for the swarm: ``gestures`` is the biggest group's sequence, as in the run's summary.
+
+    And ``swarm_metrics`` (`hsi.world.metrics.recompute`), the run summary's, from the recorded
+    odometry, states and commands, when the recorded map holds the formation (newer recordings)."""
     records = read_recording(path)
     keys = Keys(prefix)
     log = GestureLog()
@@ -348,9 +352,16 @@ def summarise_recording(path: Path, prefix: str = "hsi") -> dict:
     applied: dict[int, dict[int, str]] = {}  # robot -> height -> the command it applied there (its Decisions)
     perceptions: Counter[str] = Counter()
     batches = False
+    world_map: dict = {}
+    odometry: list[tuple[float, int, float, float, float]] = []  # (stamp, robot, x, y, theta), for the swarm metrics
+    states: list[dict] = []
+    events: list[tuple[float, str]] = []
+    decided: list[tuple[int, float, str]] = []
     for r in records:
         key = r.topic.removeprefix("/")
         k = keys.kind(key)
+        if k is not None and k.name == "map":
+            world_map = json.loads(r.data)
         if k is None or k.name == "map":
             continue  # derived channels (poses, twists) and the world's map are no messages of the run
         kind = k.name
@@ -359,21 +370,28 @@ def summarise_recording(path: Path, prefix: str = "hsi") -> dict:
             e = GestureEvent.model_validate_json(r.data)
             if log.add(e):
                 gestures.append(e.gesture)
+                events.append((e.stamp, e.gesture))
         elif kind == "world_status":
             last = WorldStatus.model_validate_json(r.data)
         elif kind == "state":
             st = RobotState.model_validate_json(r.data)
             interventions[st.robot] = st.interventions
             perceptions[st.perception] += 1
+            states.append({"t": st.stamp, **st.model_dump(mode="json", include={"robot", "mode", "cohesion_step", "cause", "spacing"})})
         elif kind == "decision":
             d = Decision.model_validate_json(r.data)
             if keys.robot_of(key) == d.robot:  # (a decision on another robot's key is nobody's)
                 applied.setdefault(d.robot, {}).setdefault(d.height, d.gesture)
                 perceptions[d.perception] += 1
+                decided.append((d.height, d.seen, d.gesture))
         elif kind == "odom":
             robots.add(keys.robot_of(key))
+            o = json.loads(r.data)
+            odometry.append((o["stamp"], keys.robot_of(key), o["x"], o["y"], o["theta"]))
         elif kind == "odom_batch":
-            robots.update(json.loads(r.data).get("robot", []))
+            o = json.loads(r.data)
+            robots.update(o.get("robot", []))
+            odometry += [(o["stamp"], *p) for p in zip(o["robot"], o["x"], o["y"], o["theta"], strict=True)]
             batches = True
     summary = {
         "gestures": gestures, "robots": len(robots), "messages": dict(sorted(counts.items())),
@@ -394,4 +412,9 @@ def summarise_recording(path: Path, prefix: str = "hsi") -> dict:
         summary |= {"ended": last.final} | outcome(
             reached=last.reached, collisions=last.collisions, robot_wall=last.robot_wall, robot_robot=last.robot_robot,
             boundary=last.boundary, min_clearance=last.min_clearance, sim_time_s=last.sim_time_s)
+    if (f := world_map.get("formation")) and robots:
+        n = world_map.get("robots", max(robots) + 1)
+        summary["swarm_metrics"] = recompute(
+            Formation.of(n, f["shape"], f["columns"], spacing=f["spacing"], row_pitch=f["row_pitch"]),
+            ticks_from_odometry(odometry, n), states, command_events(events, decided), cruise_speed=f["v0"])
     return summary

@@ -1,9 +1,10 @@
 """The run report: what a run showed (the recorder), its summary, and its output files.
 
     summary.json   the summary (`summarise`): the outcome (`hsi.outcome`: success, collisions,
-                   clearance, time), gestures, message counts
+                   clearance, time), gestures, message counts, the swarm metrics (`hsi.world.metrics`)
     events.jsonl   every gesture, state change, presence change and collision, one time axis
     trajectory.png the top-down picture; run.mp4 the run seen from above (up to 60 robots)
+    metrics.png    spread, centroid speed, polarization and formation error over time, the commands marked
 
 Shared by ``hsi run`` (`hsi.nodes.run`) and ``hsi world`` (`hsi.nodes.world`).
 """
@@ -21,8 +22,16 @@ from hsi.messages import Decision, GestureEvent, Gossip, HandShown, RobotState
 from hsi.outcome import outcome as run_outcome
 from hsi.swarm.gesture_log import GestureLog
 from hsi.transport import Bus, Keys
+from hsi.world.metrics import Command, Formation, SwarmMetrics, command_events, commands
 from hsi.world.node import Outcome
 from hsi.world.sim import World
+
+
+def swarm_metrics(cfg: WorldConfig) -> SwarmMetrics:
+    """The accumulator of a run's swarm metrics in world ``cfg``'s formation: the world node feeds it
+    every tick (`hsi.world.node.run_world`'s ``metrics``), the recorder the robots' states."""
+    s = cfg.swarm
+    return SwarmMetrics(Formation.of(s.count, s.formation, s.columns, spacing=s.spacing, row_pitch=s.row_pitch))
 
 
 @dataclass
@@ -36,6 +45,7 @@ class Recorder:
     hand: list[dict] = field(default_factory=list)  # what the scripted hand showed, at each change (`HandShown`)
     gossip: int = 0  # agreement messages (onboard perception)
     votes: int = 0  # votes in them (own and relayed)
+    metrics: SwarmMetrics | None = None  # told every robot's spacing as its states say it (`swarm_metrics`)
 
     async def run(self, bus: Bus, keys: Keys) -> None:
         inbox = bus.subscribe({keys.gesture: GestureEvent, keys.state("*"): RobotState, keys.decision("*"): Decision,
@@ -48,6 +58,8 @@ class Recorder:
                     self.gestures.append({"t": msg.stamp, "kind": "gesture", **msg.model_dump(exclude={"stamp"})})
                 elif isinstance(msg, RobotState):
                     self.states.append({"t": msg.stamp, "kind": "state", **msg.model_dump(mode="json", exclude={"stamp"})})
+                    if self.metrics is not None:
+                        self.metrics.state(msg.stamp, msg.robot, msg.spacing)
                 elif isinstance(msg, Decision):
                     self.decisions.append({"t": msg.stamp, "kind": "decision", **msg.model_dump(mode="json", exclude={"stamp"})})
                 elif isinstance(msg, HandShown):
@@ -87,6 +99,14 @@ def safety_summary(cfg: WorldConfig, recorder: Recorder, sim_time_s: float) -> d
     }
 
 
+def run_commands(recorder: Recorder) -> list[Command]:
+    """The commands the robots acted on (`hsi.world.metrics.commands`): at the gesture events'
+    stamps, or without events (onboard perception) at each decision's earliest ``seen``."""
+    events = command_events([(g["t"], g["gesture"]) for g in recorder.gestures],
+                            [(d["height"], d["seen"], d["gesture"]) for d in recorder.decisions])
+    return commands(events, sorted(recorder.states, key=lambda st: st["t"]))
+
+
 def summarise(cfg: WorldConfig, world: World, outcome: Outcome, recorder: Recorder, buses: list[Bus], *, started: float) -> dict:
     """The run's summary: what the JSON line of ``hsi run`` and ``hsi world`` holds."""
     m = world.metrics
@@ -109,14 +129,16 @@ def summarise(cfg: WorldConfig, world: World, outcome: Outcome, recorder: Record
         "late_ticks": outcome.late_ticks,
         "ticks": len(outcome.times),
         "state_messages": len(recorder.states),
+        **({"swarm_metrics": recorder.metrics.summary(run_commands(recorder), cruise_speed=cfg.robot.v0, t0=outcome.t0)}
+           if recorder.metrics is not None else {}),
     }
 
 
 def write_outputs(out: Path, cfg: WorldConfig, outcome: Outcome, recorder: Recorder, world: World, summary: dict,
                   *, video: bool = False) -> None:
-    """``trajectory.png``, ``events.jsonl``, ``summary.json``, and with ``video`` (and at most 60
-    robots) ``run.mp4``."""
-    from hsi.world.draw import draw_run, save_png, write_video
+    """``trajectory.png``, ``metrics.png`` (with the recorder's swarm metrics), ``events.jsonl``,
+    ``summary.json``, and with ``video`` (and at most 60 robots) ``run.mp4``."""
+    from hsi.world.draw import draw_metrics, draw_run, save_png, write_video
 
     out.mkdir(parents=True, exist_ok=True)
     # messages carry stamps on the run's clock (Unix time on the wall clock); the world counts
@@ -129,6 +151,11 @@ def write_outputs(out: Path, cfg: WorldConfig, outcome: Outcome, recorder: Recor
             f.write(json.dumps(e) + "\n")
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     save_png(out / "trajectory.png", draw_run(cfg, outcome.trajectory, recorder.states, world.metrics.events))
+    if recorder.metrics is not None and recorder.metrics.series["t"]:
+        recorder.metrics.finish()
+        series = recorder.metrics.series | {"t": [t - outcome.t0 for t in recorder.metrics.series["t"]]}
+        marks = [(c.t - outcome.t0, c.gesture) for c in run_commands(recorder)]
+        save_png(out / "metrics.png", draw_metrics(series, marks, title=f"{cfg.name}: {cfg.swarm.count} robots"))
     if video and cfg.swarm.count <= 60 and len(outcome.times) > 1:
         gestures = [e for e in events if e["kind"] == "gesture"]
         write_video(out / "run.mp4", cfg, outcome.trajectory, outcome.times, gestures, world.metrics.events)

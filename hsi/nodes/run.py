@@ -21,7 +21,7 @@ from hsi.config import AgentParams, TransportConfig, WorldConfig
 from hsi.messages import RobotState
 from hsi.nodes.common import network
 from hsi.nodes.perception_report import final_states, perception_summary
-from hsi.nodes.report import Recorder, summarise, write_outputs
+from hsi.nodes.report import Recorder, summarise, swarm_metrics, write_outputs
 from hsi.operator.live import run_live_operator
 from hsi.operator.plan import format_plan, is_fuzz, parse_plan
 from hsi.operator.scripted import run_scripted_operator
@@ -142,7 +142,7 @@ async def run(opts: RunOptions) -> dict:
     plan = parse_plan(cfg.plan, horizon_s=cfg.time_limit_s)
     keys = Keys(net.prefix)
     clock = WallClock() if opts.realtime or opts.live is not None else SimClock()
-    recorder = Recorder()
+    recorder = Recorder(metrics=swarm_metrics(cfg))
     limits, refusals = Limits.from_world(cfg), {}  # what odometry may say; the operator's refusals of it
     started = time.perf_counter()
     faulty = net.delay_s > 0 or net.loss > 0
@@ -212,7 +212,7 @@ async def run(opts: RunOptions) -> dict:
             outcome = await tg.create_task(
                 run_world(world, world_bus, keys, clock, seed=opts.seed, lockstep=lockstep,
                           answer_wait_s=2.0 + cfg.swarm.count / 500, batch=vector,
-                          keep_trajectory=opts.out is not None), name="world"  # 10 000 agents need more than 2 s of wall time per tick
+                          keep_trajectory=opts.out is not None, metrics=recorder.metrics), name="world"  # 10 000 agents need more than 2 s of wall time per tick
             )
             if net.kind == "zenoh" and not vector:  # the agents' last states, in flight on zenoh
                 if not await _states_recorded(ask_bus, keys, recorder, cfg.swarm.count, timeout_s=5.0):

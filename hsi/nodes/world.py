@@ -11,7 +11,7 @@ from hsi.clock import WallClock
 from hsi.config import Ros2Config, TransportConfig, WorldConfig
 from hsi.nodes.common import node_bus, ros2_wire, wait_for_robots
 from hsi.nodes.perception_report import final_states, perception_summary
-from hsi.nodes.report import Recorder, summarise, write_outputs
+from hsi.nodes.report import Recorder, summarise, swarm_metrics, write_outputs
 from hsi.transport import Keys
 from hsi.transport.wire import NativeWire
 from hsi.world.node import run_world
@@ -38,7 +38,7 @@ async def world_node(
     wire, also_odom = (ros2_wire(ros2), NativeWire(keys)) if ros2 else (None, None)
     started = time.perf_counter()
     bus = await node_bus(net, hub=True, clock=clock, seed=seed, role="world")
-    recorder = Recorder()
+    recorder = Recorder(metrics=swarm_metrics(cfg))
     try:
         bus.declare_presence(keys.alive("world"))  # up while it waits for the robots, too
         recording = asyncio.create_task(recorder.run(bus, keys), name="recorder")
@@ -50,7 +50,8 @@ async def world_node(
 
             cameras = asyncio.create_task(run_cameras(bus, keys, clock, cfg, onboard.hand(seed), view=view_config(cfg, onboard.view),
                                                       seed=seed), name="cameras")
-        outcome = await run_world(world, bus, keys, clock, seed=seed, lockstep=False, wire=wire, also_odom=also_odom)
+        outcome = await run_world(world, bus, keys, clock, seed=seed, lockstep=False, wire=wire, also_odom=also_odom,
+                                  metrics=recorder.metrics)
         await asyncio.sleep(0.2)  # the last states in flight
         for task in (recording, cameras):
             if task is not None:

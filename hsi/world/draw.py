@@ -109,6 +109,57 @@ def write_video(
         writer.release()
 
 
+PANELS = (("spread_m", "spread (m)"), ("centroid_speed_mps", "centroid speed (m/s)"), ("polarization", "polarization"),
+          ("formation_error_m", "formation error (m)"))
+"""The four panels of `draw_metrics`: series name, label."""
+
+
+def draw_metrics(series: dict[str, list[float]], marks: list[tuple[float, str]], *, title: str = "",
+                 width: int = 900, panel_h: int = 150) -> np.ndarray:
+    """The swarm metrics over time (`hsi.world.metrics`), one panel each (`PANELS`), with a
+    vertical line and the gesture at each command. ``series`` holds ``t`` (s since the world
+    started) and each panel's values; ``marks`` are ``(t, gesture)``."""
+    left, right, top, gap = 70, 20, 30, 28
+    h = top + len(PANELS) * (panel_h + gap) + 10
+    img = np.full((h + h % 2, width, 3), 255, np.uint8)
+    t = np.asarray(series["t"], float)
+    t_lo, t_hi = (float(t[0]), float(t[-1])) if len(t) else (0.0, 1.0)
+    t_hi = t_hi if t_hi > t_lo else t_lo + 1.0
+    font, black, grey = cv2.FONT_HERSHEY_SIMPLEX, (0, 0, 0), (170, 170, 170)
+    cv2.putText(img, title, (left, 20), font, 0.5, black, 1, cv2.LINE_AA)
+
+    def x_px(v: float) -> int:
+        return int(left + (v - t_lo) / (t_hi - t_lo) * (width - left - right))
+
+    for k, (name, label) in enumerate(PANELS):
+        y0 = top + k * (panel_h + gap) + gap - 10
+        v = np.asarray(series[name], float)
+        lo, hi = (0.0, max(float(v.max()) if len(v) else 1.0, 1e-6))
+        if name == "polarization":
+            hi = 1.0
+        hi *= 1.05
+
+        def y_px(u: float) -> int:
+            return int(y0 + panel_h - (u - lo) / (hi - lo) * panel_h)
+
+        cv2.rectangle(img, (left, y0), (width - right, y0 + panel_h), black, 1)
+        cv2.putText(img, label, (left + 4, y0 - 4), font, 0.45, black, 1, cv2.LINE_AA)
+        for u in (lo, hi / 1.05):
+            cv2.putText(img, f"{u:.2f}", (4, y_px(u) + 4), font, 0.4, black, 1, cv2.LINE_AA)
+        for tm, gesture in marks:
+            if t_lo <= tm <= t_hi:
+                cv2.line(img, (x_px(tm), y0), (x_px(tm), y0 + panel_h), grey, 1, cv2.LINE_AA)
+                if k == 0:
+                    cv2.putText(img, gesture, (x_px(tm) + 2, y0 + 12), font, 0.35, black, 1, cv2.LINE_AA)
+        if len(t) > 1:
+            pts = np.array([(x_px(a), y_px(b)) for a, b in zip(t, v)], np.int32)
+            cv2.polylines(img, [pts], False, _COLOURS[k % len(_COLOURS)], 1, cv2.LINE_AA)
+    ticks = np.linspace(t_lo, t_hi, 6)
+    for tm in ticks:
+        cv2.putText(img, f"{tm:.0f} s", (x_px(tm) - 10, h - 4), font, 0.4, black, 1, cv2.LINE_AA)
+    return img
+
+
 def save_png(path: Path, img: np.ndarray) -> None:
     if not cv2.imwrite(str(path), img):
         raise OSError(f"could not write {path}")

@@ -29,6 +29,7 @@ from hsi.messages import CmdVelBatch, Odom, OdomBatch, WorldStatus
 from hsi.transport import Bus, Keys
 from hsi.transport.wire import NativeWire, Wire
 from hsi.world.lidar import Lidar
+from hsi.world.metrics import SwarmMetrics
 from hsi.world.sim import World
 
 log = logging.getLogger("hsi.world")
@@ -80,19 +81,23 @@ def status(world: World, stamp: float, reached: np.ndarray, *, since: int = 0, f
 
 
 def map_config(world: World) -> bytes:
-    """What a map of the world needs (JSON): arena, wall boxes, start and goal lines, robot radius."""
+    """What a map of the world needs (JSON): arena, wall boxes, start and goal lines, robot radius;
+    and the formation (shape, columns, initial spacing, row pitch) and cruise speed, from which a
+    recording's swarm metrics are recomputed (`hsi.world.metrics`)."""
     cfg = world.cfg
     return json.dumps({
         "name": cfg.name, "length": cfg.length, "width": cfg.width, "robots": world.n,
         "walls": [list(map(float, b)) for b in world.boxes], "goal_x": cfg.swarm.goal_x,
         "start_x": cfg.swarm.start_x, "radius": cfg.robot.radius, "plan": cfg.plan,
+        "formation": {"shape": cfg.swarm.formation, "columns": cfg.swarm.columns, "spacing": cfg.swarm.spacing,
+                      "row_pitch": cfg.swarm.row_pitch, "v0": cfg.robot.v0},
     }).encode()
 
 
 async def run_world(
     world: World, bus: Bus, keys: Keys, clock: Clock, *, seed: int | None, lockstep: bool | Literal["exact"] | None = None,
     wire: Wire | None = None, also_odom: Wire | None = None, answer_wait_s: float = 2.0, watchdog_s: float = 0.5,
-    batch: bool = False, keep_trajectory: bool = True, hang_s: float = 120.0,
+    batch: bool = False, keep_trajectory: bool = True, hang_s: float = 120.0, metrics: SwarmMetrics | None = None,
 ) -> Outcome:
     """Run the world until every robot is past the goal line or the time limit.
 
@@ -106,6 +111,8 @@ async def run_world(
     odometry as one `OdomBatch` instead (for the vectorised agent kernel, `hsi.swarm.kernel`)
     and also takes its `CmdVelBatch` answers. Without ``keep_trajectory`` (nothing will draw it)
     the outcome's trajectory holds the final poses only: 10 000 robots for 200 s would be 480 MB.
+    ``metrics`` is fed every tick's poses, as its odometry says them (`hsi.world.metrics`: the
+    swarm's spread, speed, alignment and formation error, without keeping the trajectory).
     """
     cfg, n = world.cfg, world.n
     wire = wire or NativeWire(keys)
@@ -244,6 +251,8 @@ async def run_world(
             if lidar is not None and tick % scan_every == 0:
                 publish_scans(stamp, poses)
             publish_odometry(stamp, poses, range(n))
+            if metrics is not None:
+                metrics.tick(stamp, poses)
             if keep_trajectory or not traj:
                 traj.append(poses)
                 times.append(world.time)
@@ -272,7 +281,7 @@ async def run_world(
         await asyncio.gather(listener, watcher, return_exceptions=True)  # re-raises if *we* are cancelled
         inbox.close()
         robots_alive.close()
-    final = poses
+    final = poses  # (``metrics`` holds its last ticks back for the last states: its reader calls ``finish``)
     return Outcome(
         reached=[bool(x >= goal) for x in final[:, 0]],
         sim_time_s=round(world.time, 6),

@@ -1,0 +1,318 @@
+"""Swarm metrics: how the swarm as a whole moves, computed tick by tick from the world's poses.
+
+From the swarm-behaviour metrics of Harriott, Seiffert, Hayes and Adams (*Biologically-inspired
+human-swarm interaction metrics*, HFES 2014) and the swarm literature (Vicsek's order parameter
+for polarization). For poses ``p_i = (x_i, y_i)``, headings ``theta_i``, ``i = 1..N``, centroid
+``c = mean_i p_i``, the robots travelling along +x:
+
+| metric            | per tick                                                        | unit |
+|-------------------|-----------------------------------------------------------------|------|
+| spread            | ``mean_i |p_i - c|``                                            | m    |
+| lateral spread    | ``mean_i |y_i - c_y|`` (across the direction of travel)          | m    |
+| centroid speed    | ``|c(t_k) - c(t_{k-1})| / (t_k - t_{k-1})`` (computed ticks; 0 at the first) | m/s |
+| polarization      | ``|mean_i (cos theta_i, sin theta_i)|``: 1 all aligned, ~1/sqrt(N) random | -    |
+| formation error   | ``mean_i |(p_i - c) - (q_i - q_bar)|``                           | m    |
+
+``q_i = (-row_i * row_pitch, rank_i * s_i)`` is robot ``i``'s slot (`hsi.formation`: its lateral
+rank across, its row from the front along), ``q_bar`` their mean, ``s_i`` the lateral spacing
+robot ``i`` holds at that tick: the ``spacing`` of its latest `RobotState` stamped before the tick
+(the world's initial spacing before its first), ``row_pitch`` the world's fixed distance between
+rows. The error is translation-free (the swarm may be anywhere) but not rotation-free: the
+formation is held in the world frame, rows across x, as the agents hold it.
+
+**Response time** of a command (a `Command`: a gesture some robot acted on) at ``t_c``: the time
+from ``t_c`` to the first computed tick at which the metric the command changes has covered 90 %
+of the change it asked for, ``(m(t) - m_0) / (m* - m_0) >= 0.9``, looked for until the next
+command of the same kind (cohesion: the next C or L; stop and resume: the next Palm or Peace) or
+the end of the run; ``None`` if it is not reached by then, or if the change asked for is under
+`NO_CHANGE` (a clamped step, a stop of a swarm standing still).
+
+| command     | metric          | ``m_0``                                  | ``m*`` (asked for)                                    |
+|-------------|-----------------|------------------------------------------|-------------------------------------------------------|
+| C, L        | lateral spread  | at ``t_c``                                | the slots' lateral spread at the spacings held when the window ends |
+| Palm (stop) | centroid speed  | median over the second before ``t_c``     | 0 (so: below 10 % of the speed before)                 |
+| Peace (resume) | centroid speed | at ``t_c``                              | ``v0 * k / N``: the k robots that resumed driving straight at the cruise speed ``v0`` |
+
+So a cohesion step given while the swarm is stopped (``Palm Fist C Peace``) counts the wait for
+``Peace`` in its response: the robots move only then.
+
+Cost: a handful of numpy expressions over N per computed tick (about 0.2 ms at N = 10 000, where a
+tick of the world takes about 80 ms); ``every`` computes every k-th tick only. A tick is computed
+``lag`` ticks after it is fed, so that the states stamped before it have arrived (the recorder
+hears them a little after the world's tick): the live run and its recording give the same values.
+Memory: ``lag`` pose arrays, and five numbers per computed tick.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import Iterable, Iterator
+
+import numpy as np
+
+from hsi import formation as lattice
+
+FRACTION = 0.9
+"""The share of the asked-for change at which a command has responded."""
+NO_CHANGE = 1e-3
+"""m or m/s: an asked-for change smaller than this is none (no response time)."""
+BEFORE_S = 1.0
+"""s: a stop's speed before is the median over this long before the command."""
+COMMANDS = {"Palm": "stop", "Peace": "resume", "C": "closer", "L": "farther"}
+"""The gestures that change how the swarm moves, and what they ask for."""
+
+
+# -- one tick: pure functions of the poses ----------------------------------------------------
+def spread(poses: np.ndarray) -> float:
+    """Mean distance to the centroid (m); ``poses`` is ``(N, 3)``: x, y, theta."""
+    d = poses[:, :2] - poses[:, :2].mean(axis=0)
+    return float(np.hypot(d[:, 0], d[:, 1]).mean())
+
+
+def lateral_spread(poses: np.ndarray) -> float:
+    """Mean distance to the centroid across the direction of travel (m): ``mean |y_i - c_y|``."""
+    return float(np.abs(poses[:, 1] - poses[:, 1].mean()).mean())
+
+
+def polarization(poses: np.ndarray) -> float:
+    """Alignment of the headings: ``|mean (cos theta, sin theta)|``, 1 when all point one way."""
+    return float(math.hypot(np.cos(poses[:, 2]).mean(), np.sin(poses[:, 2]).mean()))
+
+
+@dataclass(frozen=True)
+class Formation:
+    """Every robot's slot in the formation, in units of the lateral spacing (across) and rows (along)."""
+
+    ranks: np.ndarray  # (N,) lateral rank: y = centre + rank * spacing
+    rows: np.ndarray  # (N,) row, 0 = the front row
+    row_pitch: float  # m between rows
+    spacing: float  # m, the initial lateral spacing
+
+    @classmethod
+    def of(cls, n: int, shape: lattice.Shape = "line", columns: int | None = None, *, spacing: float,
+           row_pitch: float) -> "Formation":
+        places = [lattice.place(i, n, shape, columns) for i in range(n)]
+        return cls(ranks=np.array([p.rank for p in places]), rows=np.array([p.row for p in places], dtype=float),
+                   row_pitch=float(row_pitch), spacing=float(spacing))
+
+    @property
+    def n(self) -> int:
+        return len(self.ranks)
+
+    def slots(self, spacing: np.ndarray) -> np.ndarray:
+        """``(N, 2)``: each robot's slot at the lateral spacings ``spacing`` (N,), about their mean."""
+        q = np.stack([-self.rows * self.row_pitch, self.ranks * spacing], axis=1)
+        return q - q.mean(axis=0)
+
+    def lateral_spread(self, spacing: np.ndarray) -> float:
+        """The slots' lateral spread at ``spacing``: what a swarm in formation would measure."""
+        y = self.ranks * spacing
+        return float(np.abs(y - y.mean()).mean())
+
+
+def formation_error(poses: np.ndarray, slots: np.ndarray) -> float:
+    """``mean_i |(p_i - c) - (q_i - q_bar)|`` (m) for slots about their mean (`Formation.slots`)."""
+    d = poses[:, :2] - poses[:, :2].mean(axis=0) - slots
+    return float(np.hypot(d[:, 0], d[:, 1]).mean())
+
+
+# -- commands ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Command:
+    """A gesture that some robots acted on: at ``t`` (s on the run's clock: the gesture event's
+    stamp, or the earliest ``seen`` of its `Decision`), ``robots`` of them changed their state."""
+
+    t: float
+    gesture: str  # Palm, Peace, C, L
+    robots: int
+
+
+def commands(events: Iterable[tuple[float, str]], states: Iterable[dict]) -> list[Command]:
+    """The commands among ``events`` ((t, gesture), in the order applied): those some robot acted on.
+
+    ``states`` are `RobotState` fields as dicts (``t``, ``robot``, ``mode``, ``cohesion_step``,
+    ``cause``), in time order. A robot acted on gesture ``g`` when a state of it says cause ``g``
+    and its mode or cohesion step differs from its previous state's (a state goes out again for
+    other reasons with the old cause); the act belongs to the latest event of ``g`` at or before
+    the state's stamp."""
+    events = [(float(t), g) for t, g in events if g in COMMANDS]
+    acted: list[set[int]] = [set() for _ in events]
+    held: dict[int, tuple] = {}
+    for st in states:
+        robot, now = st["robot"], (st["mode"], st["cohesion_step"])
+        before, held[robot] = held.get(robot), now
+        if st["cause"] not in COMMANDS or before == now:
+            continue
+        j = max((k for k, (t, g) in enumerate(events) if g == st["cause"] and t <= st["t"]), default=None)
+        if j is not None:
+            acted[j].add(robot)
+    return [Command(t, g, len(a)) for (t, g), a in zip(events, acted) if a]
+
+
+def command_events(gestures: Iterable[tuple[float, str]], decisions: Iterable[tuple[int, float, str]]) -> list[tuple[float, str]]:
+    """The events commands come from: the gesture events ``(stamp, gesture)`` in the order
+    applied; without any (onboard perception: nobody recognises for the swarm) each decision's
+    height in order, at the earliest ``seen`` of its `Decision` messages ``(height, seen, gesture)``."""
+    events = list(gestures)
+    if events:
+        return events
+    seen: dict[int, tuple[float, str]] = {}
+    for height, t, gesture in decisions:
+        if height not in seen or t < seen[height][0]:
+            seen[height] = (t, gesture)
+    return [seen[h] for h in sorted(seen)]
+
+
+def response_time(t: np.ndarray, m: np.ndarray, t_c: float, t_end: float, m0: float, target: float) -> float | None:
+    """s from ``t_c`` to the first tick in ``(t_c, t_end)`` where ``m`` has covered `FRACTION` of
+    the way from ``m0`` to ``target``; None when the way is under `NO_CHANGE` or is not covered."""
+    if abs(target - m0) < NO_CHANGE:
+        return None
+    inside = (t >= t_c) & (t < t_end)
+    done = inside & ((m - m0) / (target - m0) >= FRACTION)
+    return float(t[np.argmax(done)] - t_c) if done.any() else None
+
+
+# -- the accumulator --------------------------------------------------------------------------
+class SwarmMetrics:
+    """The metrics of a run, fed tick by tick (`tick`) and state by state (`state`).
+
+    ``every``: compute every k-th tick fed; ``lag``: ticks held back until the states stamped
+    before them are in (see the module's docstring)."""
+
+    def __init__(self, formation: Formation, *, every: int = 1, lag: int = 10) -> None:
+        self.formation = formation
+        self.every, self.lag = max(1, every), max(0, lag)
+        self.spacing = np.full(formation.n, formation.spacing)
+        self._states: list[tuple[float, int, int, float]] = []  # (t, order, robot, spacing), sorted, not yet applied
+        self._order = 0
+        self._pending: deque[tuple[float, np.ndarray]] = deque()
+        self._fed = 0
+        self._last: tuple[float, np.ndarray] | None = None  # the last computed tick's time and centroid
+        self.series: dict[str, list[float]] = {k: [] for k in
+                                               ("t", "spread_m", "lateral_spread_m", "centroid_speed_mps", "polarization",
+                                                "formation_error_m")}
+        self._spacing_at: list[tuple[float, np.ndarray]] = []  # (t, spacings) at each change, for the targets
+
+    def state(self, t: float, robot: int, spacing: float) -> None:
+        """Robot ``robot`` holds ``spacing`` (m) from ``t`` on (a `RobotState`'s stamp and spacing)."""
+        if 0 <= robot < self.formation.n:
+            bisect.insort(self._states, (t, self._order, robot, spacing))
+            self._order += 1
+
+    def tick(self, t: float, poses: np.ndarray) -> None:
+        """The poses ``(N, 3)`` at ``t`` (s on the run's clock, the odometry's stamp); kept, not copied."""
+        if self._fed % self.every == 0:
+            self._pending.append((t, poses))
+        self._fed += 1
+        while len(self._pending) > self.lag:
+            self._compute(*self._pending.popleft())
+
+    def finish(self) -> None:
+        """Compute the ticks held back (idempotent)."""
+        while self._pending:
+            self._compute(*self._pending.popleft())
+
+    def _compute(self, t: float, poses: np.ndarray) -> None:
+        changed = False
+        while self._states and self._states[0][0] < t:
+            _, _, robot, s = self._states.pop(0)
+            changed |= self.spacing[robot] != s
+            self.spacing[robot] = s
+        if changed or not self._spacing_at:
+            self._spacing_at.append((t, self.spacing.copy()))
+        c = poses[:, :2].mean(axis=0)
+        speed = float(math.hypot(*(c - self._last[1])) / (t - self._last[0])) if self._last and t > self._last[0] else 0.0
+        self._last = (t, c)
+        s = self.series
+        s["t"].append(t)
+        s["spread_m"].append(spread(poses))
+        s["lateral_spread_m"].append(lateral_spread(poses))
+        s["centroid_speed_mps"].append(speed)
+        s["polarization"].append(polarization(poses))
+        s["formation_error_m"].append(formation_error(poses, self.formation.slots(self.spacing)))
+
+    def spacing_before(self, t: float) -> np.ndarray:
+        """The spacings the robots held at the last computed tick before ``t``."""
+        held = self._spacing_at[0][1] if self._spacing_at else self.spacing
+        for at, spacing in self._spacing_at:
+            if at >= t:
+                break
+            held = spacing
+        return held
+
+    def responses(self, cmds: list[Command], *, cruise_speed: float) -> list[dict]:
+        """Each command's response (see the module's docstring); times as the commands' (the run's clock)."""
+        self.finish()
+        t = np.asarray(self.series["t"])
+        if len(t) == 0:
+            return []
+        lateral, speed = np.asarray(self.series["lateral_spread_m"]), np.asarray(self.series["centroid_speed_mps"])
+        end = float(t[-1]) + 1e-9
+        out = []
+        for k, c in enumerate(cmds):
+            cohesion = c.gesture in ("C", "L")
+            family = ("C", "L") if cohesion else ("Palm", "Peace")
+            t_end = next((d.t for d in cmds[k + 1:] if d.gesture in family), end)
+            at = max(int(np.searchsorted(t, c.t, side="right")) - 1, 0)  # the last tick at or before t_c
+            if cohesion:
+                m, m0, target = lateral, float(lateral[at]), self.formation.lateral_spread(self.spacing_before(t_end))
+            elif c.gesture == "Palm":
+                before = speed[(t > c.t - BEFORE_S) & (t <= c.t)]
+                m, m0, target = speed, float(np.median(before)) if len(before) else float(speed[at]), 0.0
+            else:
+                m, m0, target = speed, float(speed[at]), cruise_speed * c.robots / self.formation.n
+            rt = response_time(t, m, c.t, t_end, m0, target)
+            out.append({"gesture": c.gesture, "t": c.t, "robots": c.robots,
+                        "metric": "lateral_spread_m" if cohesion else "centroid_speed_mps",
+                        "from": round(m0, 4), "to": round(target, 4),
+                        "response_s": None if rt is None else round(rt, 4)})
+        return out
+
+    def summary(self, cmds: list[Command], *, cruise_speed: float, t0: float = 0.0) -> dict:
+        """Median, min and max over the computed ticks of each metric, and each command's response
+        time; times in s since ``t0`` (the world's start)."""
+        self.finish()
+        out: dict = {"ticks": len(self.series["t"]), "every_ticks": self.every}
+        for name, values in self.series.items():
+            if name == "t":
+                continue
+            v = np.asarray(values)
+            out[name] = ({"median": round(float(np.median(v)), 4), "min": round(float(v.min()), 4),
+                          "max": round(float(v.max()), 4)} if len(v) else None)
+        out["responses"] = [r | {"t": round(r["t"] - t0, 4)} for r in self.responses(cmds, cruise_speed=cruise_speed)]
+        return out
+
+
+def recompute(formation: Formation, ticks: Iterable[tuple[float, np.ndarray]], states: list[dict],
+              events: list[tuple[float, str]], *, cruise_speed: float, every: int = 1) -> dict:
+    """The summary `SwarmMetrics` gives in a live run, from what a recording holds: the world's
+    ticks (`ticks_from_odometry`), the robots' states (dicts, in time order) and the command
+    events (`command_events`); times since the first tick."""
+    m = SwarmMetrics(formation, every=every, lag=0)
+    for st in states:
+        m.state(st["t"], st["robot"], st["spacing"])
+    t0 = None
+    for t, poses in ticks:
+        t0 = t if t0 is None else t0
+        m.tick(t, poses)
+    return m.summary(commands(events, states), cruise_speed=cruise_speed, t0=t0 or 0.0)
+
+
+def ticks_from_odometry(samples: Iterable[tuple[float, int, float, float, float]], n: int) -> Iterator[tuple[float, np.ndarray]]:
+    """Recorded odometry ``(stamp, robot, x, y, theta)`` in stamp order, as the world's ticks:
+    ``(stamp, poses (n, 3))``, a robot not heard at a stamp where it was last; ticks before every
+    robot has been heard once are left out."""
+    poses = np.full((n, 3), np.nan)
+    stamp: float | None = None
+    for t, robot, x, y, th in samples:
+        if stamp is not None and t != stamp and not np.isnan(poses).any():
+            yield stamp, poses.copy()
+        stamp = t
+        if 0 <= robot < n:
+            poses[robot] = (x, y, th)
+    if stamp is not None and not np.isnan(poses).any():
+        yield stamp, poses.copy()
