@@ -36,8 +36,10 @@ the end of the run; ``None`` if it is not reached by then, or if the change aske
 So a cohesion step given while the swarm is stopped (``Palm Fist C Peace``) counts the wait for
 ``Peace`` in its response: the robots move only then.
 
-Cost: a handful of numpy expressions over N per computed tick (about 0.2 ms at N = 10 000, where a
-tick of the world takes about 80 ms); ``every`` computes every k-th tick only. A tick is computed
+Cost: one pass of a few numpy expressions over N per computed tick (`measure`; the slots are
+recomputed only when a spacing changes): about 1 ms at N = 10 000 on the loaded 2-core
+development machine, where a tick of the world takes about 80 ms, so every tick is computed
+(``every`` = 1); ``every`` = k computes every k-th tick only. A tick is computed
 ``lag`` ticks after it is fed, so that the states stamped before it have arrived (the recorder
 hears them a little after the world's tick): the live run and its recording give the same values.
 Memory: ``lag`` pose arrays, and five numbers per computed tick.
@@ -66,20 +68,36 @@ COMMANDS = {"Palm": "stop", "Peace": "resume", "C": "closer", "L": "farther"}
 
 
 # -- one tick: pure functions of the poses ----------------------------------------------------
+def measure(poses: np.ndarray, slots: np.ndarray | None = None) -> tuple[float, float, float, float, np.ndarray]:
+    """One tick's ``(spread, lateral spread, polarization, formation error, centroid)`` of
+    ``poses`` ``(N, 3)`` (x, y, theta), the error against ``slots`` (`Formation.slots`; nan
+    without). One pass of a few numpy expressions over contiguous columns."""
+    x, y, th = (np.ascontiguousarray(poses[:, k]) for k in range(3))
+    cx, cy = x.mean(), y.mean()
+    dx, dy = x - cx, y - cy
+    spread_ = float(np.sqrt(dx * dx + dy * dy).mean())
+    lateral = float(np.abs(dy).mean())
+    pol = float(math.hypot(np.cos(th).mean(), np.sin(th).mean()))
+    err = math.nan
+    if slots is not None:
+        ex, ey = dx - slots[:, 0], dy - slots[:, 1]
+        err = float(np.sqrt(ex * ex + ey * ey).mean())
+    return spread_, lateral, pol, err, np.array([cx, cy])
+
+
 def spread(poses: np.ndarray) -> float:
     """Mean distance to the centroid (m); ``poses`` is ``(N, 3)``: x, y, theta."""
-    d = poses[:, :2] - poses[:, :2].mean(axis=0)
-    return float(np.hypot(d[:, 0], d[:, 1]).mean())
+    return measure(poses)[0]
 
 
 def lateral_spread(poses: np.ndarray) -> float:
     """Mean distance to the centroid across the direction of travel (m): ``mean |y_i - c_y|``."""
-    return float(np.abs(poses[:, 1] - poses[:, 1].mean()).mean())
+    return measure(poses)[1]
 
 
 def polarization(poses: np.ndarray) -> float:
     """Alignment of the headings: ``|mean (cos theta, sin theta)|``, 1 when all point one way."""
-    return float(math.hypot(np.cos(poses[:, 2]).mean(), np.sin(poses[:, 2]).mean()))
+    return measure(poses)[2]
 
 
 @dataclass(frozen=True)
@@ -115,8 +133,7 @@ class Formation:
 
 def formation_error(poses: np.ndarray, slots: np.ndarray) -> float:
     """``mean_i |(p_i - c) - (q_i - q_bar)|`` (m) for slots about their mean (`Formation.slots`)."""
-    d = poses[:, :2] - poses[:, :2].mean(axis=0) - slots
-    return float(np.hypot(d[:, 0], d[:, 1]).mean())
+    return measure(poses, slots)[3]
 
 
 # -- commands ---------------------------------------------------------------------------------
@@ -224,16 +241,12 @@ class SwarmMetrics:
             self.spacing[robot] = s
         if changed or not self._spacing_at:
             self._spacing_at.append((t, self.spacing.copy()))
-        c = poses[:, :2].mean(axis=0)
+            self._slots = self.formation.slots(self.spacing)  # (only when a spacing changes)
+        spread_, lateral, pol, err, c = measure(poses, self._slots)
         speed = float(math.hypot(*(c - self._last[1])) / (t - self._last[0])) if self._last and t > self._last[0] else 0.0
         self._last = (t, c)
-        s = self.series
-        s["t"].append(t)
-        s["spread_m"].append(spread(poses))
-        s["lateral_spread_m"].append(lateral_spread(poses))
-        s["centroid_speed_mps"].append(speed)
-        s["polarization"].append(polarization(poses))
-        s["formation_error_m"].append(formation_error(poses, self.formation.slots(self.spacing)))
+        for name, v in zip(self.series, (t, spread_, lateral, speed, pol, err), strict=True):
+            self.series[name].append(v)
 
     def spacing_before(self, t: float) -> np.ndarray:
         """The spacings the robots held at the last computed tick before ``t``."""
