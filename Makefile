@@ -47,6 +47,9 @@ bench: $(STAMP)   # every figure of the README: tables on stdout, JSON under run
 	$(BIN)/python scripts/bench_security.py
 	$(BIN)/python scripts/bench_lidar.py
 	$(BIN)/python scripts/bench_safety.py
+	$(BIN)/python scripts/bench_onnx.py
+	$(BIN)/python scripts/bench_view.py
+	$(BIN)/python scripts/bench_onboard.py
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache
