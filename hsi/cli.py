@@ -22,7 +22,8 @@ from typing import Annotated, Callable, Optional
 import typer
 from pydantic import ValidationError
 
-from hsi.config import ConfigError, Ros2Config, TransportConfig, WorldConfig, load_world, with_perception, with_safety, world_path
+from hsi.config import (ConfigError, Ros2Config, TransportConfig, WorldConfig, load_grammar, load_world, with_grammar, with_perception,
+                        with_safety, world_path)
 from hsi.operator.plan import PlanError, parse_plan
 
 app = typer.Typer(
@@ -147,6 +148,15 @@ def _safety(cfg: WorldConfig, safety: str | None) -> WorldConfig:
     return with_safety(cfg, safety == "on")
 
 
+GRAMMAR = typer.Option(None, "--grammar", help="the gesture grammar every robot runs: a name from configs/grammars or a .toml "
+                       "(default: paper, the paper's: Palm stops, Peace resumes, Fist C closer, Fist L farther)")
+
+
+def _grammar(cfg: WorldConfig, grammar: str | None) -> WorldConfig:
+    """``--grammar`` (None: the paper's, `hsi.config.load_grammar`)."""
+    return cfg if grammar is None else with_grammar(cfg, load_grammar(grammar))
+
+
 def _console_options(listen: str):
     """``HOST:PORT`` -> `ConsoleOptions`, or a one-line error."""
     from hsi.console.server import ConsoleOptions
@@ -171,10 +181,10 @@ def _announce(url: str) -> None:
 
 
 def _world(name: str, *, robots: int | None = None, plan: str | None = None, robot: str | None = None,
-           trigger: str | None = None, safety: str | None = None) -> WorldConfig:
+           trigger: str | None = None, safety: str | None = None, grammar: str | None = None) -> WorldConfig:
     """A world config with the command line's overrides; the plan parsed now, so a bad one is
     a one-line error before anything starts."""
-    cfg = _safety(load_world(name, robots=robots, plan=plan, robot=robot), safety)
+    cfg = _grammar(_safety(load_world(name, robots=robots, plan=plan, robot=robot), safety), grammar)
     if trigger is not None:
         if trigger not in ("mean", "last"):
             raise UserError(f"unknown trigger {trigger!r}; use mean or last")
@@ -295,7 +305,7 @@ def run(
     out: Optional[Path] = typer.Option(None, help="output folder (default: runs/<world>-<timestamp>)"),
     no_out: bool = typer.Option(False, "--no-out", help="write no files"),
     video: bool = typer.Option(True, "--video/--no-video", help="also write run.mp4, the run seen from above (up to 60 robots)"),
-    agents: str = AGENTS, safety: Optional[str] = SAFETY,
+    agents: str = AGENTS, safety: Optional[str] = SAFETY, grammar: Optional[str] = GRAMMAR,
     perception: Optional[str] = PERCEPTION, faulty: int = FAULTY, radio_range: Optional[float] = RADIO,
     console: bool = CONSOLE, console_listen: str = CONSOLE_AT,
     as_json: bool = AS_JSON, verbose: bool = VERBOSE,
@@ -319,7 +329,8 @@ def run(
         raise UserError(f"unknown eyes {eyes!r}; use render or label")
     _check_agents(agents, net.model_copy(update={"kind": transport}), live=operator != "scripted")
     _check_silhouette(silhouette)
-    cfg = _perception(_world(world, robots=robots, plan=plan, robot=robot, trigger=trigger, safety=safety), perception, radio_range)
+    cfg = _perception(_world(world, robots=robots, plan=plan, robot=robot, trigger=trigger, safety=safety, grammar=grammar),
+                      perception, radio_range)
     live, label, the_eyes, onboard = None, operator, None, None
     if cfg.perception.mode == "onboard":
         if operator != "scripted" or agents != "coroutine":
@@ -381,7 +392,7 @@ def sweep(
     robots: Optional[int] = typer.Option(None, help="swarm size (the field world scales to any N)"),
     plan: Optional[str] = typer.Option(None, help="override the world's plan"),
     jobs: int = typer.Option(2, "--jobs", "-j", help="runs at a time, each in its own process"),
-    agents: str = AGENTS, safety: Optional[str] = SAFETY,
+    agents: str = AGENTS, safety: Optional[str] = SAFETY, grammar: Optional[str] = GRAMMAR,
     out: Optional[Path] = typer.Option(None, help="output folder (default: runs/sweep-<world>-<timestamp>)"),
     as_json: bool = AS_JSON,
 ) -> None:
@@ -397,7 +408,7 @@ def sweep(
     if jobs < 1:
         raise UserError("--jobs must be at least 1")
     _check_agents(agents, TransportConfig(kind="memory"))  # (every run of a sweep is on the in-process bus)
-    cfg = _world(world, robots=robots, plan=plan, safety=safety)
+    cfg = _world(world, robots=robots, plan=plan, safety=safety, grammar=grammar)
     opts = SweepOptions(world=cfg, seeds=tuple(parse_seeds(seeds)), jobs=jobs, agents=agents)
     folder = out or default_out(f"sweep-{cfg.name}")
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
@@ -468,7 +479,7 @@ def robot_cmd(
     robot_profile: Optional[str] = typer.Option(None, "--robot", help="robot profile from configs/robots or a .toml"),
     ros2: bool = ROS2, ros2_distro: str = DISTRO, ros2_namespace: str = NAMESPACE,
     ros2_odom: bool = typer.Option(False, "--ros2-odom", help="with --ros2, steer by the robot's own tb3_N/odom instead of the tracker's"),
-    safety: Optional[str] = SAFETY,
+    safety: Optional[str] = SAFETY, grammar: Optional[str] = GRAMMAR,
     perception: Optional[str] = PERCEPTION, radio_range: Optional[float] = RADIO,
     eyes: str = typer.Option("bus", "--eyes", help="onboard: the robot's camera, camera:N or video:FILE; bus: its simulated "
                              "camera's frames (hsi/robot/<id>/camera)"),
@@ -485,7 +496,7 @@ def robot_cmd(
     _logging(verbose)
     from hsi.swarm.plausible import Limits
 
-    cfg = _perception(_safety(load_world(world, robot=robot_profile), safety), perception, radio_range)  # (safety on: it needs its scan, tb3_N/scan with --ros2)
+    cfg = _perception(_grammar(_safety(load_world(world, robot=robot_profile), safety), grammar), perception, radio_range)  # (safety on: it needs its scan, tb3_N/scan with --ros2)
     agent_params = load_agent_params(cfg, robot_id, params)
     ros = _ros2(ros2, ros2_distro, ros2_namespace)
     if weights is not None and (not weights.is_file() or weights.suffix != ".onnx"):
@@ -504,18 +515,19 @@ def operator_cmd(
     source: str = typer.Option("scripted", help="scripted, camera:N, video:FILE or folder:DIR"),
     eyes: str = typer.Option("label", help="for the scripted operator: label (no vision), render (rendered frames through the CNN)"),
     frames: Optional[Path] = FRAMES, weights: Optional[Path] = WEIGHTS, silhouette: str = SILHOUETTE,
-    trigger: Optional[str] = TRIGGER, perception: Optional[str] = PERCEPTION,
+    trigger: Optional[str] = TRIGGER, perception: Optional[str] = PERCEPTION, grammar: Optional[str] = GRAMMAR,
     console: bool = CONSOLE, console_listen: str = CONSOLE_AT, verbose: bool = VERBOSE,
     *, net: TransportConfig,
 ) -> None:
     """The gesture node: a scripted plan or a live camera, through the classifier, onto hsi/gesture.
-    With --perception onboard the scripted operator only shows its hand (the robots see it)."""
+    With --perception onboard the scripted operator only shows its hand (the robots see it). Its
+    --grammar is the one the robots are to run: a fuzz:SEED plan draws from its rules."""
     from hsi.nodes.common import run_until_signalled
     from hsi.nodes.operator import live_operator_node, operator_node
 
     _logging(verbose)
     _check_silhouette(silhouette)
-    cfg = _perception(_world(world, plan=plan, trigger=trigger), perception)
+    cfg = _perception(_world(world, plan=plan, trigger=trigger, grammar=grammar), perception)
     beside = None
     if console:
         from hsi.nodes.console import console_node

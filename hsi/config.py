@@ -7,6 +7,8 @@ point; it raises `ConfigError` with a one-line message for anything wrong.
 
 from __future__ import annotations
 
+import functools
+import json
 import math
 import os
 import tomllib
@@ -16,6 +18,8 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from hsi import formation as lattice
+from hsi import grammar_file
+from hsi.grammar_file import Grammar
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CONFIG_DIR = Path(os.environ.get("HSI_CONFIGS", REPO_ROOT / "configs"))
@@ -77,7 +81,6 @@ class RobotConfig(Frozen):
     predict_latency: bool = Field(False, description="steer from the pose predicted for when the command lands (dead reckoning over the odometry's age)")
     accept_radius: float = Field(0.05, gt=0, description="m, a waypoint counts as reached within this distance")
     waypoints: int = Field(10, ge=1, description="M: waypoints between the robot and the goal line")
-    arm_timeout_s: float = Field(5.0, gt=0, description="s, an armed Fist without C or L expires after this")
     stale_odom_s: float = Field(1.0, gt=0, description="s, the robot holds still when odometry is older than this")
     lidar: LidarConfig = LidarConfig()
     safety: SafetyConfig = SafetyConfig()
@@ -92,6 +95,11 @@ class RobotConfig(Frozen):
 def with_perception(cfg: "WorldConfig", mode: str, **fields: object) -> "WorldConfig":
     """``cfg`` with ``--perception`` ``mode`` (and any `PerceptionConfig` field overridden)."""
     return cfg.model_copy(update={"perception": cfg.perception.model_copy(update={"mode": mode, **fields})})
+
+
+def with_grammar(cfg: "WorldConfig", grammar: Grammar) -> "WorldConfig":
+    """``cfg`` with every robot running ``grammar`` (``--grammar``)."""
+    return cfg.model_copy(update={"grammar": grammar})
 
 
 def with_safety(cfg: "WorldConfig", on: bool) -> "WorldConfig":
@@ -228,6 +236,7 @@ class WorldConfig(Frozen):
     operator_at: Place | None = Field(None, description="where the operator stands (onboard perception); "
                                       "None: 1 m beyond the goal line, on the centre line, the palm towards the swarm")
     perception: PerceptionConfig = PerceptionConfig()
+    grammar: Grammar = Field(default_factory=lambda: load_grammar(), description="the gesture grammar every robot runs (--grammar)")
     plan: str = Field("0:Peace", description="the scripted operator's default plan")
     dt: float = Field(0.01, gt=0, le=0.1, description="s, physics step")
     odom_rate: float = Field(10.0, gt=0, description="Hz, odometry and control rate")
@@ -349,6 +358,32 @@ def _check_numbers(cfg: BaseModel, where: str, prefix: str = "") -> None:
     if (found := bad_number(cfg.model_dump())) is not None:
         field, value = found
         raise ConfigError(f"{where}: {prefix}{field}: {value!r} is not a usable number (finite, and 0 or between 1e-9 and 1e9 in magnitude)")
+
+
+def grammar_path(name_or_path: str | Path | None = None) -> Path:
+    """The file of a grammar given by name (``configs/grammars/<name>.toml``) or by path; None: the paper's."""
+    path = Path("paper" if name_or_path is None else name_or_path)
+    if path.suffix != ".toml":
+        path = CONFIG_DIR / "grammars" / f"{path}.toml"
+        if not path.exists():
+            known = ", ".join(sorted(p.stem for p in (CONFIG_DIR / "grammars").glob("*.toml")))
+            raise ConfigError(f"unknown grammar {str(name_or_path)!r}; known: {known}")
+    return path
+
+
+@functools.lru_cache(maxsize=16)
+def _grammar_of(where: str, content: str) -> Grammar:
+    try:
+        return grammar_file.parse(json.loads(content), where)
+    except grammar_file.GrammarError as e:
+        raise ConfigError(str(e)) from None
+
+
+def load_grammar(name_or_path: str | Path | None = None) -> Grammar:
+    """The gesture grammar of a file (`hsi.grammar_file`), by name or path; None: the paper's,
+    ``configs/grammars/paper.toml``, every robot's default. `ConfigError`, one line, for a bad one."""
+    path = grammar_path(name_or_path)
+    return _grammar_of(str(path), json.dumps(_read_toml(path), sort_keys=True, default=str))  # (parsed once per content)
 
 
 def world_names() -> list[str]:
@@ -513,6 +548,7 @@ class AgentParams(Frozen):
     max_spacing: float = Field(gt=0, description="m")
     controller: RobotConfig = RobotConfig()
     perception: PerceptionConfig = PerceptionConfig()
+    grammar: Grammar = Field(default_factory=lambda: load_grammar(), description="the gesture grammar (hsi.grammar_file)")
 
     @model_validator(mode="after")
     def _in_swarm(self) -> "AgentParams":
@@ -561,6 +597,7 @@ class AgentParams(Frozen):
             max_spacing=max(s.spacing, max_spacing(round(2 * s.reach) + 1, world.centre_y, world.width, inset)),
             controller=world.robot,
             perception=world.perception,
+            grammar=world.grammar,
         )
 
 

@@ -209,7 +209,7 @@ Perception = Literal["central", "onboard"]
 
 class Mode(str, Enum):
     STOPPED = "stopped"  # waiting for Peace (the start state, and after Palm)
-    ARMED = "armed"  # stopped, Fist seen: the next C or L changes cohesion
+    ARMED = "armed"  # stopped, a rule's sequence begun (the paper's: Fist seen, the next C or L changes cohesion)
     MOVING = "moving"  # following waypoints towards the goal
     DONE = "done"  # reached the last waypoint
     STALE = "stale"  # odometry (or, with the safety filter, the scan) too old: holding still until it returns
@@ -232,7 +232,9 @@ class RobotState(Message):
     intervention_dv: float = Field(0.0, ge=0, description="m/s, how much the safety filter changed the speed, summed over its interventions")
     target: tuple[float, float] | None = Field(None, description="m, the waypoint being tracked when the state was published")
     expires: float | None = Field(None, allow_inf_nan=False,
-                                  description="s on the robot's clock when an armed behaviour expires (armed only)")
+                                  description="s on the robot's clock when the sequence begun expires (armed only, or moving with a sequence begun)")
+    armed: list[Gesture] = Field(default_factory=list, max_length=8, description="the gestures of the sequence begun, so far (empty: none)")
+    grammar: str = Field("", max_length=16, description="digest of the grammar it runs (`hsi.grammar_file.Grammar.digest`): every robot of a swarm must show the same")
     perception: Perception = Field("central", description="who decides its commands: the operator's recogniser, or the swarm's agreement on what every robot saw")
     decided: int = Field(0, ge=0, le=MAX_SEQ, description="commands applied so far (gestures of the grammar, in order)")
     last_decision: Gesture | None = Field(None, description="the latest command applied")

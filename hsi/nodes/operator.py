@@ -22,7 +22,7 @@ async def operator_node(cfg: WorldConfig, net: TransportConfig, eyes: Eyes, *, s
     bus = await node_bus(net, hub=False, clock=clock, seed=seed, role="operator")
     try:
         await wait_for_robots(bus, keys, cfg.swarm.count, 60.0)
-        await run_scripted_operator(bus, keys, clock, parse_plan(cfg.plan, horizon_s=cfg.time_limit_s), eyes, cfg.operator, robots=cfg.swarm.count,
+        await run_scripted_operator(bus, keys, clock, parse_plan(cfg.plan, horizon_s=cfg.time_limit_s, grammar=cfg.grammar), eyes, cfg.operator, robots=cfg.swarm.count,
                                     limits=Limits.from_world(cfg), hand_at=cfg.operator_place,
                                     recognise=cfg.perception.mode != "onboard")
     finally:

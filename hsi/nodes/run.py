@@ -139,7 +139,7 @@ async def run(opts: RunOptions) -> dict:
     cfg, net = opts.world, opts.transport
     vector = opts.agents == "vector"
     onboard = opts.onboard if cfg.perception.mode == "onboard" else None
-    plan = parse_plan(cfg.plan, horizon_s=cfg.time_limit_s)
+    plan = parse_plan(cfg.plan, horizon_s=cfg.time_limit_s, grammar=cfg.grammar)
     keys = Keys(net.prefix)
     clock = WallClock() if opts.realtime or opts.live is not None else SimClock()
     recorder = Recorder(metrics=swarm_metrics(cfg))

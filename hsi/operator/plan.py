@@ -19,6 +19,7 @@ import random
 from dataclasses import dataclass
 
 from hsi import GESTURES
+from hsi.grammar_file import Grammar
 
 _CANON = {g.lower(): g for g in GESTURES if g != "None"}
 
@@ -38,28 +39,32 @@ FUZZ_HORIZON_S = 120.0
 """s: how long a fuzzed plan goes on showing gestures (past it, the hand stays down)."""
 
 
-def fuzz_plan(seed: int, horizon_s: float = FUZZ_HORIZON_S) -> list[PlanStep]:
+def fuzz_plan(seed: int, horizon_s: float = FUZZ_HORIZON_S, grammar: Grammar | None = None) -> list[PlanStep]:
     """Random gesture sequences at random times, the same for the same seed: ``Peace`` at 0,
     then until ``horizon_s``, 0.3 to 3 s apart, any of: one gesture (any of the vocabulary),
     one to three cohesion steps the same way (``Fist,C`` or ``Fist,L`` each), with or without
     ``Palm`` before and ``Peace`` after, a lone ``C`` or ``L`` (no ``Fist``: ignored by the
-    grammar), ``Palm`` or ``Peace``."""
+    grammar), ``Palm`` or ``Peace``. With a ``grammar`` (`hsi.grammar_file`) its rules' sequences
+    take the cohesion steps' place, its stop and resume gestures Palm's and Peace's, the last
+    gesture of one of its rules the lone C's or L's (the paper's grammar gives the same plans)."""
     rng = random.Random(seed)
     vocabulary = sorted(_CANON.values())
+    rules = [r.sequence for r in grammar.rules] if grammar is not None else [("Fist", "C"), ("Fist", "L")]
+    stop, resume = (grammar.stop, grammar.resume) if grammar is not None else ("Palm", "Peace")
+    lone = list(dict.fromkeys(r[-1] for r in rules))
 
     def chain() -> tuple[str, ...]:
         kind = rng.random()
-        if kind < 0.45:
-            way = rng.choice("CL")
-            core = ("Fist", way) * rng.randint(1, 3)
-            return (("Palm",) if rng.random() < 0.5 else ()) + core + (("Peace",) if rng.random() < 0.7 else ())
+        if kind < 0.45 and rules:
+            core = rng.choice(rules) * rng.randint(1, 3)
+            return ((stop,) if rng.random() < 0.5 else ()) + core + ((resume,) if rng.random() < 0.7 else ())
         if kind < 0.65:
-            return (rng.choice(("Palm", "Peace", "Peace")),)
-        if kind < 0.8:
-            return (rng.choice("CL"),)
+            return (rng.choice((stop, resume, resume)),)
+        if kind < 0.8 and lone:
+            return (rng.choice(lone),)
         return (rng.choice(vocabulary),)
 
-    steps, t = [PlanStep(0.0, ("Peace",), True)], rng.uniform(0.3, 3.0)
+    steps, t = [PlanStep(0.0, (resume,), True)], rng.uniform(0.3, 3.0)
     while t < horizon_s:
         gestures = chain()
         steps.append(PlanStep(round(t, 2), gestures, True))
@@ -72,13 +77,13 @@ def is_fuzz(text: str) -> bool:
     return text.strip().lower().startswith("fuzz:")
 
 
-def parse_plan(text: str, *, horizon_s: float = FUZZ_HORIZON_S) -> list[PlanStep]:
+def parse_plan(text: str, *, horizon_s: float = FUZZ_HORIZON_S, grammar: Grammar | None = None) -> list[PlanStep]:
     """The steps of a plan's text (`PlanError` with a one-line message for a bad one);
-    ``horizon_s`` is how long a ``fuzz:SEED`` plan goes on."""
+    ``horizon_s`` is how long a ``fuzz:SEED`` plan goes on, ``grammar`` what it draws from."""
     fuzz, sep, seed = text.strip().partition(":")
     if sep and fuzz.strip().lower() == "fuzz":
         try:
-            return fuzz_plan(int(seed), horizon_s)
+            return fuzz_plan(int(seed), horizon_s, grammar)
         except ValueError:
             raise PlanError(f"plan {text!r}: fuzz needs an integer seed, e.g. fuzz:7") from None
     steps: list[PlanStep] = []

@@ -45,7 +45,7 @@ SLACK = 0.1
 MODES = (*grammar.GRAMMAR_MODES, Mode.DONE, Mode.STALE)
 """A row's published mode by code: the grammar's three, then DONE and STALE."""
 DONE, STALE = 3, 4
-SHARED = ("count", "centre_y", "y_offset", "min_spacing", "max_spacing", "controller")
+SHARED = ("count", "centre_y", "y_offset", "min_spacing", "max_spacing", "controller", "grammar")
 """What every robot of one core shares (their places differ)."""
 
 
@@ -84,6 +84,8 @@ class SwarmCore:
         self.m = c.waypoints
         self.centre_y, self.y_offset, self.lo, self.hi = p.centre_y, p.y_offset, p.min_spacing, p.max_spacing
         self.control = unicycle(c.v0, c.kp, c.max_v, c.max_omega, c.slow_turns, xp)
+        self.machine = grammar.Machine(p.grammar)
+        self.digest = p.grammar.digest
         # each robot's place, from its id, the swarm's size and the shape
         self.rank = xp.of([float(q.rank) for q in params])
         self.start_x = xp.of([q.own_start_x for q in params])
@@ -91,6 +93,7 @@ class SwarmCore:
         # no arena given: the robot's speed and the stamps are still checked
         self.gate = GateRows(limits or Limits(arena=None, max_speed=c.max_v), n, xp)
         self.mode, self.armed_at = xp.full(n, STOPPED, np.int8), xp.full(n, float("nan"))
+        self.node = xp.full(n, 0, np.int64)  # where in the grammar's tree of sequences (0: none begun)
         self.spacing = xp.of([q.spacing for q in params])
         self.cohesion_step = xp.full(n, 0, np.int64)
         self.has_pose = xp.full(n, False, bool)
@@ -129,6 +132,7 @@ class SwarmCore:
         self.pub_interventions = xp.full(n, 0, np.int64)
         # what each row last published (`due`): mode code, cohesion step, spacing, refusals, when
         self.pub_mode = xp.full(n, -1, np.int64)
+        self.pub_node = xp.full(n, 0, np.int64)
         self.pub_step = xp.full(n, 0, np.int64)
         self.pub_spacing = xp.full(n, float("nan"))
         self.pub_refused = xp.full(n, 0, np.int64)
@@ -163,27 +167,39 @@ class SwarmCore:
     # -- the decisions ----------------------------------------------------------------------
     def on_gesture(self, gesture: str, now: float, *, command: bool = True):
         """Apply one gesture event to every robot not done: the rows whose state changed (they
-        took an action of the grammar). ``command``: one of the rows' command sequence
-        (`applied`); an e-stop is none."""
+        took an action of the grammar; a completed rule's behaviour is applied). ``command``: one
+        of the rows' command sequence (`applied`); an e-stop is none."""
         xp = self.xp
         if command:
             self.applied.append(gesture)
-        self.mode, self.armed_at, acted, action = grammar.on_gesture(self.mode, self.armed_at, xp.not_(self.done), gesture, now, xp)
-        if action in (Action.CLOSER, Action.FARTHER) and xp.any(acted):
-            before = self.spacing
-            self.spacing = xp.where(acted, cohesion.next_spacing(before, action, self.y_offset, self.lo, self.hi, xp), before)
-            moved = acted & (self.spacing != before)  # a clamped step is no step
-            self.cohesion_step = self.cohesion_step + moved * (1 if action is Action.CLOSER else -1)
-            self._plan(moved, xp.where(self.has_pose, self.x, self.start_x))
+        self.mode, self.node, self.armed_at, acted, action, rule = grammar.on_gesture(
+            self.machine, self.mode, self.node, self.armed_at, xp.not_(self.done), gesture, now, xp)
+        if action is Action.SEQUENCE and xp.any(acted):  # (else ``rule`` is -1 for all)
+            for k in xp.distinct(rule, acted & (rule >= 0)):
+                self._apply(k, acted & (rule == k))
         self._say(acted, gesture)
         return acted
+
+    def _apply(self, k: int, rows) -> None:
+        """Rule ``k`` of the grammar, completed by ``rows``: its behaviour."""
+        xp = self.xp
+        action = self.machine.action(k)
+        if action in (Action.CLOSER, Action.FARTHER):
+            before = self.spacing
+            self.spacing = xp.where(rows, cohesion.next_spacing(before, action, self.y_offset, self.lo, self.hi, xp), before)
+            moved = rows & (self.spacing != before)  # a clamped step is no step
+            self.cohesion_step = self.cohesion_step + moved * (1 if action is Action.CLOSER else -1)
+            self._plan(moved, xp.where(self.has_pose, self.x, self.start_x))
+        elif action is Action.HOLD:
+            self.mode = xp.where(rows, STOPPED, self.mode)
 
     def on_tick(self, now: float):
         """Time passing: armed behaviours may expire, odometry may go stale (older than
         ``stale_odom_s``, or none yet) or be fresh again; the rows that changed. A row with no
         pose yet is not said stale: it has not started."""
         xp = self.xp
-        self.mode, self.armed_at, expired = grammar.on_tick(self.mode, self.armed_at, now, self.c.arm_timeout_s, xp)
+        self.mode, self.node, self.armed_at, expired = grammar.on_tick(self.mode, self.node, self.armed_at, now,
+                                                                       self.machine.arm_timeout_s, xp)
         self._say(expired, "timeout")
         stale = xp.not_(now - self.odom_stamp <= self.c.stale_odom_s)  # (nan: no odometry yet, stale)
         why = 0 * self.stale_why
@@ -327,10 +343,12 @@ class SwarmCore:
         xp = self.xp
         modes, refused = self.modes, self.gate.total_refused
         due = (modes != self.pub_mode) | (self.cohesion_step != self.pub_step) | (self.spacing != self.pub_spacing)
+        due = due | ((self.node != self.pub_node) & (modes <= MOVING))  # (a sequence shown on the move; not while stale or done)
         due = due | (((refused != self.pub_refused) | (self.interventions != self.pub_interventions)) & (now - self.pub_at >= 1.0))
         if xp.any(due):
             where = xp.where
             self.pub_mode, self.pub_step = where(due, modes, self.pub_mode), where(due, self.cohesion_step, self.pub_step)
+            self.pub_node = where(due, self.node, self.pub_node)
             self.pub_spacing, self.pub_refused = where(due, self.spacing, self.pub_spacing), where(due, refused, self.pub_refused)
             self.pub_interventions = where(due, self.interventions, self.pub_interventions)
             self.pub_at = where(due, now, self.pub_at)
@@ -344,11 +362,13 @@ class SwarmCore:
         k = min(k, self.m)
         x, y = (get(self.x, row), get(self.y, row)) if get(self.has_pose, row) else (get(self.start_x, row), get(self.path_y, row))
         armed_at = float(get(self.armed_at, row))
+        begun = armed_at == armed_at and mode in (Mode.ARMED, Mode.MOVING)
         return RobotState(
             robot=int(self.robots[row]), stamp=stamp, mode=mode, cohesion_step=int(get(self.cohesion_step, row)),
             spacing=float(get(self.spacing, row)), waypoint=k, x=float(x), y=float(y), cause=get(self.cause, row),
             target=(float(point(get(self.path_x, row), get(self.path_dx, row), k)), float(get(self.path_y, row))),
-            expires=armed_at + self.c.arm_timeout_s if mode is Mode.ARMED and armed_at == armed_at else None,
+            expires=armed_at + self.machine.arm_timeout_s if begun else None,
+            armed=list(self.machine.shown[int(get(self.node, row))]) if begun else [], grammar=self.digest,
             rejected_odom=int(get(self.gate.total_refused, row)),
             interventions=int(get(self.interventions, row)), intervention_dv=round(float(get(self.intervention_dv, row)), 6),
             decided=len(self.applied), last_decision=self.applied[-1] if self.applied else None, sequence=digest(self.applied),

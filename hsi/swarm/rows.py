@@ -16,6 +16,7 @@ operators on both; the few operations that are not are named here, twice, and no
 | ``any``                    | ``count_nonzero > 0``         | ``bool``                            |
 | ``full(n, v)``, ``of(vs)`` | an array                      | the value                           |
 | ``each(mask)``             | the row indices of the mask   | ``[0]`` or ``[]``                   |
+| ``distinct(a, mask)``      | ``np.unique(a[mask])``        | ``[a]`` or ``[]``                   |
 | ``get(a, k)``              | ``a[k]``                      | ``a``                               |
 | ``copy(a)``, ``set(a, k, v)`` | a copy; ``a[k] = v`` in place | ``a``; ``v``                     |
 | ``beam(a)``                | ``a[:, None]``                | ``a``                               |
@@ -74,6 +75,10 @@ class Many:
     @staticmethod
     def each(mask) -> list[int]:
         return np.flatnonzero(mask).tolist()
+
+    @staticmethod
+    def distinct(a, mask) -> list:
+        return np.unique(a[mask]).tolist()
 
     @staticmethod
     def get(a, k: int):
@@ -145,6 +150,10 @@ class One:
     @staticmethod
     def each(mask) -> list[int]:
         return [0] if mask else []
+
+    @staticmethod
+    def distinct(a, mask) -> list:
+        return [a] if mask else []
 
     @staticmethod
     def get(a, k: int):
