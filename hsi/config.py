@@ -141,7 +141,7 @@ class Swarm(Frozen):
     min_spacing: float = Field(0.3, gt=0, description="m, cohesion never brings neighbours closer")
     wall_margin: float = Field(0.05, ge=0, description="m, cohesion keeps outer robots this far inside the arena")
     jitter: float = Field(0.005, ge=0, description="m, std of the seeded start-position noise")
-    formation: lattice.Shape = Field("line", description="line (one row, the paper's), grid (rows and columns) or hex (odd rows shifted half a spacing)")
+    formation: lattice.Shape = Field("line", description="line (one row, the paper's), grid (rows and columns), hex (odd rows shifted half a spacing) or wedge (a V pointing ahead)")
     columns: int | None = Field(None, ge=1, description="robots per row of a grid or hex; default ceil(sqrt(count))")
     row_spacing: float | None = Field(None, gt=0, description="m between rows (fixed; cohesion acts across rows); default: spacing (grid), spacing * sqrt(3) / 2 (hex)")
 
@@ -158,7 +158,7 @@ class Swarm(Frozen):
         """m between two rows."""
         if self.row_spacing is not None:
             return self.row_spacing
-        return self.spacing * math.sqrt(3) / 2 if self.formation == "hex" else self.spacing
+        return lattice.pitch(self.formation, self.spacing) if self.formation != "line" else self.spacing
 
     @property
     def depth(self) -> float:

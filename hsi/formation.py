@@ -9,6 +9,11 @@ direction of travel, in units of the lateral spacing ``s``; its *row* counts row
 | line   | N (one row)                 | ``column - (N - 1) / 2``                             | -           |
 | grid   | ``columns``, else ceil(√N)  | ``column - (c - 1) / 2`` (+ shift of a short row)    | row_spacing |
 | hex    | ``columns``, else ceil(√N)  | as grid, ``+ 1/2`` in odd rows                        | row_spacing |
+| wedge  | 1, then 2 in every row      | robot 0 at the tip, ``0``; robot ``i`` in row ``k = (i + 1) // 2``: ``-k/2`` (odd ``i``), ``+k/2`` (even) | row_spacing |
+
+The wedge is a V pointing ahead, on the hex lattice: at its row pitch ``s * sqrt(3) / 2``
+(`pitch`) every robot is ``s`` from its neighbours on its arm, each arm 30 degrees off the
+direction of travel.
 
 A short last row (``k < c`` robots) is shifted by ``floor((c - k) / 2)`` lattice places, so it
 stays on the lattice and near the centre line. Cohesion (`hsi.swarm.cohesion`) changes ``s``, so
@@ -30,7 +35,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import Literal
 
-Shape = Literal["line", "grid", "hex"]
+Shape = Literal["line", "grid", "hex", "wedge"]
 
 
 @dataclass(frozen=True)
@@ -46,10 +51,21 @@ class Place:
         return self.rows - 1 - self.row
 
 
+def pitch(shape: Shape, spacing: float) -> float:
+    """m between two rows of a formation ``spacing`` apart, by default: ``spacing`` (grid),
+    ``spacing * sqrt(3) / 2`` (hex, wedge: the hex lattice), 0 (a line has one row)."""
+    if shape == "line":
+        return 0.0
+    return spacing * math.sqrt(3) / 2 if shape in ("hex", "wedge") else spacing
+
+
 def columns(n: int, shape: Shape, requested: int | None = None) -> int:
-    """Robots per row: all of them for a line; ``requested`` or ceil(sqrt(n)) for a block."""
+    """Robots per row: all of them for a line; ``requested`` or ceil(sqrt(n)) for a block; two
+    for a wedge (its widest row)."""
     if shape == "line":
         return n
+    if shape == "wedge":
+        return min(n, 2)
     return max(1, min(n, requested if requested is not None else math.isqrt(n - 1) + 1))
 
 
@@ -57,6 +73,9 @@ def place(i: int, n: int, shape: Shape = "line", requested_columns: int | None =
     """Robot ``i``'s place in a formation of ``n`` robots (``0 <= i < n``)."""
     if not 0 <= i < n:
         raise ValueError(f"robot {i} is not in a swarm of {n}")
+    if shape == "wedge":
+        k = (i + 1) // 2
+        return Place(rank=0.0 if i == 0 else (-k / 2 if i % 2 else k / 2), row=k, rows=n // 2 + 1)
     c = columns(n, shape, requested_columns)
     rows = -(-n // c)
     row, column = divmod(i, c)
@@ -72,6 +91,8 @@ def place(i: int, n: int, shape: Shape = "line", requested_columns: int | None =
 @lru_cache(maxsize=256)  # every agent's parameters ask for it (the spacing bound); a thousand agents, one answer
 def reach(n: int, shape: Shape = "line", requested_columns: int | None = None) -> float:
     """The largest ``|rank|`` in the formation: the outermost robot is ``reach * s`` from the centre line."""
+    if shape == "wedge":
+        return (n // 2) / 2
     return max(abs(place(i, n, shape, requested_columns).rank) for i in _extremes(n, shape, requested_columns))
 
 
@@ -86,5 +107,7 @@ def _extremes(n: int, shape: Shape, requested_columns: int | None) -> list[int]:
 
 def depth_rows(n: int, shape: Shape = "line", requested_columns: int | None = None) -> int:
     """Row gaps between the front row and the back row."""
+    if shape == "wedge":
+        return n // 2
     c = columns(n, shape, requested_columns)
     return -(-n // c) - 1

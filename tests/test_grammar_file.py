@@ -174,3 +174,41 @@ def test_a_fuzz_plan_draws_from_the_grammar_and_the_papers_gives_the_plans_of_be
     assert shown[0] == "L" and "Palm" not in shown[:1]
     plans = [fuzz_plan(seed, 120, other) for seed in range(10)]
     assert any(step.gestures[:3] == ("Fist", "Fist", "C") or step.gestures[1:4] == ("Fist", "Fist", "C") for p in plans for step in p)
+
+
+# -- --grammar on the command line ---------------------------------------------------------------
+@pytest.mark.parametrize("command", [["run", "--transport", "memory", "--eyes", "label", "--no-out"], ["robot", "--id", "0"],
+                                     ["operator"], ["sweep", "--seeds", "0"]])
+def test_a_bad_grammar_on_the_command_line_is_one_line_and_exit_code_2(tmp_path, command):
+    from tests.processes import hsi
+
+    path = grammar_file(tmp_path, HEAD + rule("Fist Thumb"))
+    p = hsi(*command, "--grammar", str(path))
+    assert p.returncode == 2 and p.stderr.strip() == f"error: {path}: rule 1 (Fist Thumb): unknown gesture 'Thumb' (known: C, Fist, L, Ok, Palm, Peace)"
+    p = hsi(*command, "--grammar", "nope")
+    assert p.returncode == 2 and p.stderr.strip().startswith("error: unknown grammar 'nope'; known: extended, paper")
+
+
+def test_a_run_with_a_grammar_file_runs_it_and_says_its_digest():
+    """testbed3 with the extended grammar and its own plan: the same run as the paper's (it holds
+    the paper's rules), every robot's state naming the extended grammar's digest."""
+    import asyncio
+
+    from hsi.config import TransportConfig, with_grammar
+    from hsi.messages import RobotState
+    from hsi.nodes.run import RunOptions, run
+
+    extended = load_grammar("extended")
+    digests: set[str] = set()
+
+    async def listen(bus, keys, clock):
+        inbox = bus.subscribe({keys.state("*"): RobotState}, maxsize=1 << 16)
+        while True:
+            digests.add((await inbox.get())[1].grammar)
+
+    cfg = load_world("testbed3")
+    paper = asyncio.run(run(RunOptions(world=cfg, transport=TransportConfig(kind="memory"))))
+    s = asyncio.run(run(RunOptions(world=with_grammar(cfg, extended), transport=TransportConfig(kind="memory"), components=(listen,))))
+    assert digests == {extended.digest} != {load_grammar().digest}
+    assert s["success"] and {k: s[k] for k in ("reached", "min_clearance_m", "sim_time_s", "path_length_m")} == \
+        {k: paper[k] for k in ("reached", "min_clearance_m", "sim_time_s", "path_length_m")}

@@ -29,7 +29,7 @@ from hsi.swarm.core import MODES, SwarmCore
 from hsi.swarm.gesture_log import GestureLog
 from hsi.swarm.plausible import GateRows, Limits, Reason
 from hsi.swarm.rows import ONE
-from hsi.swarm.waypoints import Point, waypoints
+from hsi.swarm.waypoints import Point, point
 from hsi.transport import Bus, Keys
 from hsi.transport.base import READY
 from hsi.transport.wire import NativeWire, Wire
@@ -80,7 +80,7 @@ class RobotAgent:
     @property
     def path(self) -> list[Point]:
         c = self.core
-        return waypoints(c.path_x, c.path_y, c.goal_x, c.m)
+        return [(point(c.path_x, c.path_dx, k), point(c.path_y, c.path_dy, k)) for k in range(c.m + 1)]
 
     @property
     def last_cause(self) -> str:

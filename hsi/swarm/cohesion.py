@@ -23,10 +23,11 @@ def lateral_target(rank, centre_y, spacing):
     return centre_y + rank * spacing
 
 
-def next_spacing(spacing, action: Action, y_offset: float, lo: float, hi: float, xp: Rows = MANY):
-    """One cohesion step: CLOSER shrinks the spacing by ``y_offset``, FARTHER widens it."""
+def next_spacing(spacing, action: Action, y_offset: float, lo: float, hi, xp: Rows = MANY):
+    """One cohesion step: CLOSER shrinks the spacing by ``y_offset``, FARTHER widens it (``hi``:
+    a bound, or each row's)."""
     if action is Action.CLOSER:
         spacing = spacing - y_offset
     elif action is Action.FARTHER:
         spacing = spacing + y_offset
-    return xp.minimum(xp.maximum(spacing, lo), max(hi, lo))
+    return xp.minimum(xp.maximum(spacing, lo), xp.maximum(hi, lo))

@@ -2,7 +2,7 @@
 
 ``e = atan2(sin(phi - theta), cos(phi - theta))`` with ``phi`` the bearing to the target,
 ``omega = Kp * e``, both outputs saturated to the robot's actuator limits.
-A controller is a pure function ``(pose, target) -> (v, omega)``, built by a factory; its
+A controller is a pure function ``(pose, target[, forward]) -> (v, omega)``, built by a factory; its
 numbers are row values (`hsi.swarm.rows`: arrays of N robots, or one robot's numbers).
 """
 
@@ -30,10 +30,12 @@ def unicycle(v0: float, kp: float, max_v: float, max_omega: float, slow_turns: b
     """
     v = max(-max_v, min(max_v, v0))
 
-    def control(pose: Pose, target: tuple) -> tuple:
+    def control(pose: Pose, target: tuple, forward=None) -> tuple:
+        """``forward``: the speed instead of ``v0``, per row (within the limits), or None."""
         x, y, theta = pose
         error = wrap(xp.atan2(target[1] - y, target[0] - x) - theta, xp)
-        speed = v * xp.maximum(xp.cos(error), 0.0) if slow_turns else v
+        speed = v if forward is None else forward
+        speed = speed * xp.maximum(xp.cos(error), 0.0) if slow_turns else speed
         return speed, clip(kp * error, max_omega, xp)
 
     return control

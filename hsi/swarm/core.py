@@ -1,10 +1,12 @@
 """The swarm's decisions, written once: N robots as arrays, one row per robot; one robot is N = 1.
 
 Each robot decides alone, from its own odometry and the operator's gestures; a row holds what
-one robot knows (grammar mode and armed time, spacing, cohesion step, pose and its stamp,
-waypoint path and index, staleness, plausibility gate, what it last published) and every rule is
-one function over the rows: the grammar (`hsi.swarm.grammar`), cohesion (`hsi.swarm.cohesion`),
-waypoints and their advance (`hsi.swarm.waypoints`), the heading controller
+one robot knows (grammar mode, sequence begun and armed time, the plan: direction of travel,
+formation, its place and spacing, cohesion step, pose and its stamp, waypoint path and index,
+staleness, plausibility gate, what it last published) and every rule is one function over the
+rows: the grammar (`hsi.swarm.grammar`, the machine of a grammar file), cohesion
+(`hsi.swarm.cohesion`), the other behaviours (`hsi.swarm.behaviours`: turn, speed, formation,
+return, hold), waypoints and their advance (`hsi.swarm.waypoints`), the heading controller
 (`hsi.swarm.controller`), the safety filter on its own laser scan (`hsi.swarm.safety`), the
 plausibility gate (`hsi.swarm.plausible`), the latency prediction (`hsi.swarm.predict`, row by
 row) and, here, the stale-odometry and stale-scan rules and the publish-on-change rule. No I/O,
@@ -25,13 +27,16 @@ on the batch keys (a core of `MANY`). The latency prediction is per row, in Pyth
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 
+from hsi import formation as lattice
 from hsi.config import AgentParams
 from hsi.messages import Mode, RobotState
-from hsi.swarm import cohesion, grammar, safety
+from hsi.grammar_file import SHAPES, Formation, Speed, Turn
+from hsi.swarm import behaviours, cohesion, grammar, safety
 from hsi.swarm.consensus import digest
 from hsi.swarm.controller import unicycle
 from hsi.swarm.grammar import MOVING, STOPPED, Action
@@ -45,6 +50,7 @@ SLACK = 0.1
 MODES = (*grammar.GRAMMAR_MODES, Mode.DONE, Mode.STALE)
 """A row's published mode by code: the grammar's three, then DONE and STALE."""
 DONE, STALE = 3, 4
+WAYS = ("straight", "along", "across")
 SHARED = ("count", "centre_y", "y_offset", "min_spacing", "max_spacing", "controller", "grammar")
 """What every robot of one core shares (their places differ)."""
 
@@ -79,17 +85,40 @@ class SwarmCore:
             raise ValueError("a robot id appears twice")
         self.xp = xp
         self.n = n = len(params)
+        self.count = p.count
         self.robots = np.array(robots, dtype=np.int64)
         c = self.c = p.controller
         self.m = c.waypoints
-        self.centre_y, self.y_offset, self.lo, self.hi = p.centre_y, p.y_offset, p.min_spacing, p.max_spacing
+        self.centre_y, self.y_offset, self.lo = p.centre_y, p.y_offset, p.min_spacing
+        self.hi = xp.full(n, p.max_spacing)  # the spacing bound: the formation's width in the arena (changes with its shape)
+        self.room = p.max_spacing * lattice.reach(p.count, p.formation, p.columns)  # m from the centre line the bound keeps
         self.control = unicycle(c.v0, c.kp, c.max_v, c.max_omega, c.slow_turns, xp)
+        self._v0 = max(-c.max_v, min(c.max_v, c.v0))
         self.machine = grammar.Machine(p.grammar)
         self.digest = p.grammar.digest
         # each robot's place, from its id, the swarm's size and the shape
         self.rank = xp.of([float(q.rank) for q in params])
         self.start_x = xp.of([q.own_start_x for q in params])
-        self.goal_x = xp.of([q.own_goal_x for q in params])
+        self.start_y = cohesion.lateral_target(self.rank, self.centre_y, xp.of([q.spacing for q in params]))
+        self.goal_x = xp.of([q.own_goal_x for q in params])  # (along the direction of travel: the goal's u)
+        # the swarm's plan (`hsi.swarm.behaviours`): the direction of travel, the centre line and the
+        # back row's end of the leg in its frame, the formation's depth and this robot's place in it
+        self.psi, self.cos, self.sin = xp.full(n, 0.0), xp.full(n, 1.0), xp.full(n, 0.0)
+        self.centre_w = xp.full(n, p.centre_y)
+        self.end_u = xp.of([q.goal_x for q in params])
+        self.ahead = xp.of([q.place.rows_ahead_of_back * q.row_spacing for q in params])  # m ahead of the back row
+        self.depth = xp.of([lattice.depth_rows(p.count, q.formation, q.columns) * q.row_spacing for q in params])
+        self.shape = xp.of([SHAPES.index(q.formation) for q in params], np.int8)
+        self.columns = xp.of([q.columns or 0 for q in params], np.int64)  # (0: the default)
+        self.pitch = xp.of([q.row_spacing for q in params])  # m between rows
+        self.slot = xp.of([q.robot for q in params], np.int64)  # which place of the formation it holds (`hsi.formation.place`)
+        self._place_cache: dict = {}
+        self.home = (p.start_x, p.centre_y)  # the back row's centre on the start line (world)
+        # where the plan has the back row's centre (`hsi.swarm.behaviours`: the same in every robot), and since when
+        self.lead_u, self.lead_t = xp.full(n, p.start_x), float("nan")
+        self.speed = None  # m/s, each row's forward speed once a speed rule came (else the controller's v0)
+        self.via, self.via_x, self.via_y = xp.full(n, False, bool), xp.full(n, 0.0), xp.full(n, 0.0)  # a point on the way to the path first
+        self.revision = xp.full(n, 0, np.int64)  # plans changed by a behaviour other than cohesion (a state to publish)
         # no arena given: the robot's speed and the stamps are still checked
         self.gate = GateRows(limits or Limits(arena=None, max_speed=c.max_v), n, xp)
         self.mode, self.armed_at = xp.full(n, STOPPED, np.int8), xp.full(n, float("nan"))
@@ -100,6 +129,7 @@ class SwarmCore:
         self.x, self.y, self.theta = xp.full(n, 0.0), xp.full(n, 0.0), xp.full(n, 0.0)
         self.odom_stamp = xp.full(n, float("nan"))  # nan: none yet
         self.path_x, self.path_dx, self.path_y = xp.full(n, 0.0), xp.full(n, 0.0), xp.full(n, 0.0)  # `waypoints`: (x_i, x_offset, y_n)
+        self.path_dy = xp.full(n, 0.0)  # (and y's step: 0 on the paper's direction of travel)
         self.index = xp.full(n, 0, np.int64)
         self.planned_from_pose = xp.full(n, False, bool)  # replanned from the first odometry: a restarted robot is not at the start
         self.stale = xp.full(n, False, bool)
@@ -133,6 +163,7 @@ class SwarmCore:
         # what each row last published (`due`): mode code, cohesion step, spacing, refusals, when
         self.pub_mode = xp.full(n, -1, np.int64)
         self.pub_node = xp.full(n, 0, np.int64)
+        self.pub_revision = xp.full(n, 0, np.int64)
         self.pub_step = xp.full(n, 0, np.int64)
         self.pub_spacing = xp.full(n, float("nan"))
         self.pub_refused = xp.full(n, 0, np.int64)
@@ -151,13 +182,22 @@ class SwarmCore:
         xp = self.xp
         return xp.where(self.index > self.m, DONE, xp.where(self.stale, STALE, self.mode))
 
-    def _plan(self, rows, x_from) -> None:
-        """New waypoints for ``rows`` (a row mask), from ``x_from`` to the goal at the lateral target."""
+    def _plan(self, rows, u_from) -> None:
+        """New waypoints for ``rows`` (a row mask), from ``u_from`` (along the direction of travel)
+        to the goal, in the robot's lane (`hsi.swarm.behaviours`; the direction of the paper, +x:
+        from ``x = u_from`` to the goal at the lateral target, exactly)."""
         where = self.xp.where
-        self.path_x = where(rows, x_from, self.path_x)
-        self.path_y = where(rows, cohesion.lateral_target(self.rank, self.centre_y, self.spacing), self.path_y)
-        self.path_dx = where(rows, step(x_from, self.goal_x, self.m), self.path_dx)
+        w = cohesion.lateral_target(self.rank, self.centre_w, self.spacing)
+        du = step(u_from, self.goal_x, self.m)
+        c, s = self.cos, self.sin
+        self.path_x, self.path_dx = where(rows, u_from * c - w * s, self.path_x), where(rows, du * c, self.path_dx)
+        self.path_y, self.path_dy = where(rows, u_from * s + w * c, self.path_y), where(rows, du * s, self.path_dy)
         self.index = where(rows, 0, self.index)
+
+    def _along(self):
+        """Each row's ``u``, where it is (or, with no odometry yet, where it started) along the direction of travel."""
+        xp = self.xp
+        return xp.where(self.has_pose, self.x * self.cos + self.y * self.sin, self.start_x * self.cos + self.start_y * self.sin)
 
     def _say(self, rows, cause: str) -> None:
         """``cause`` is why the state of ``rows`` changed."""
@@ -172,6 +212,7 @@ class SwarmCore:
         xp = self.xp
         if command:
             self.applied.append(gesture)
+        self._lead(now)
         self.mode, self.node, self.armed_at, acted, action, rule = grammar.on_gesture(
             self.machine, self.mode, self.node, self.armed_at, xp.not_(self.done), gesture, now, xp)
         if action is Action.SEQUENCE and xp.any(acted):  # (else ``rule`` is -1 for all)
@@ -179,6 +220,14 @@ class SwarmCore:
                 self._apply(k, acted & (rule == k))
         self._say(acted, gesture)
         return acted
+
+    def _lead(self, now: float) -> None:
+        """The plan's back row moved on to ``now``: at the robot's speed while it moved, to the leg's end."""
+        xp = self.xp
+        v = self.speed if self.speed is not None else self._v0
+        ahead = xp.minimum(self.lead_u + v * (now - self.lead_t), self.end_u)
+        self.lead_u = xp.where((self.mode == MOVING) & (ahead > self.lead_u), ahead, self.lead_u)  # (nan: the first gesture)
+        self.lead_t = now
 
     def _apply(self, k: int, rows) -> None:
         """Rule ``k`` of the grammar, completed by ``rows``: its behaviour."""
@@ -189,9 +238,88 @@ class SwarmCore:
             self.spacing = xp.where(rows, cohesion.next_spacing(before, action, self.y_offset, self.lo, self.hi, xp), before)
             moved = rows & (self.spacing != before)  # a clamped step is no step
             self.cohesion_step = self.cohesion_step + moved * (1 if action is Action.CLOSER else -1)
-            self._plan(moved, xp.where(self.has_pose, self.x, self.start_x))
+            self._plan(moved, self._along())
         elif action is Action.HOLD:
             self.mode = xp.where(rows, STOPPED, self.mode)
+        elif action is Action.SPEED:
+            c, rule = self.c, self.machine.rules[k]
+            assert isinstance(rule, Speed)
+            speed = self.speed if self.speed is not None else xp.full(self.n, max(-c.max_v, min(c.max_v, c.v0)))
+            self.speed = xp.where(rows, behaviours.faster(speed, rule.factor, c.max_v, xp), speed)
+            self.revision = self.revision + rows
+        else:
+            self._replan(action, self.machine.rules[k], rows)
+
+    def _replan(self, action: Action, rule, rows) -> None:
+        """A turn, a new formation or the return (`hsi.swarm.behaviours`): the plan of ``rows``
+        changed about the planned centre each knows, each robot in the place it takes in the new
+        formation (`behaviours.assign`), its path from there."""
+        xp = self.xp
+        where, get = xp.where, xp.get
+        u_c = self.lead_u + self.depth / 2  # the planned centre
+        psi, w_c, end_u, depth = self.psi, self.centre_w, self.end_u, self.depth
+        if action is Action.TURN:
+            assert isinstance(rule, Turn)
+            psi, w_c, end_u, u_c = behaviours.turned(u_c, w_c, end_u, depth, self.cos, self.sin, psi, math.radians(rule.angle_deg), xp)
+        elif action is Action.RETURN:
+            psi, w_c, end_u, u_c = behaviours.homeward(u_c, w_c, self.cos, self.sin, psi, self.home[0] + depth / 2, self.home[1], depth, xp)
+        # the rows of one core share their formation (they took the same commands): the first one's, per angle turned
+        ways = 0 * self.slot  # (per row: `behaviours.assign`'s way to its place)
+        quarters = np.round(xp.where(rows, (psi - self.psi) / (math.pi / 2), 0.0), 3)  # turned, in quarter turns to a thousandth:
+        for q in xp.distinct(quarters, rows):  # (every robot draws the same places; a right angle is exact)
+            group = rows & (quarters == q)
+            r0 = xp.each(group)[0]
+            shape, columns = SHAPES[int(get(self.shape, r0))], int(get(self.columns, r0)) or None
+            spacing, pitch, hi = float(get(self.spacing, r0)), float(get(self.pitch, r0)), float(get(self.hi, r0))
+            new_shape, new_columns, new_spacing, new_pitch = shape, columns, spacing, pitch
+            if action is Action.FORMATION:
+                assert isinstance(rule, Formation)
+                new_shape, new_columns = rule.shape, rule.columns
+                reach = lattice.reach(self.count, new_shape, new_columns)
+                hi = self.room / reach if reach > 0 else math.inf
+                new_spacing = min(max(spacing, self.lo), max(hi, self.lo))
+                new_pitch = lattice.pitch(new_shape, new_spacing)
+            old, new = self._places(shape, columns), self._places(new_shape, new_columns)
+            pi, way = behaviours.assign(behaviours.places(*old[:3], spacing, pitch), behaviours.places(*new[:3], new_spacing, new_pitch),
+                                        new[3], float(q) * (math.pi / 2))
+            slot = xp.take(pi, self.slot)
+            new_depth = new[2] * new_pitch
+            ways = where(group, WAYS.index(way), ways)
+            self.slot = where(group, slot, self.slot)
+            self.rank = where(group, xp.take(new[0], slot), self.rank)
+            self.ahead = where(group, xp.take(new[1], slot) * new_pitch, self.ahead)
+            self.depth, self.pitch = where(group, new_depth, self.depth), where(group, new_pitch, self.pitch)
+            self.spacing, self.hi = where(group, new_spacing, self.spacing), where(group, hi, self.hi)
+            self.shape = where(group, SHAPES.index(new_shape), self.shape)
+            self.columns = where(group, new_columns or 0, self.columns)
+        self.psi = where(rows, psi, self.psi)
+        self.cos, self.sin = where(rows, xp.cos(psi), self.cos), where(rows, xp.sin(psi), self.sin)
+        self.centre_w, self.end_u = where(rows, w_c, self.centre_w), where(rows, end_u, self.end_u)
+        self.goal_x = where(rows, self.end_u + self.ahead, self.goal_x)
+        self.lead_u = where(rows, u_c - self.depth / 2, self.lead_u)
+        u_slot = u_c - self.depth / 2 + self.ahead
+        self._plan(rows, u_slot)  # from its place in the new plan
+        # on the way there: first along its lane to its place's row, or first across to its lane
+        u_now, w_now = behaviours.to_frame(self.x, self.y, self.cos, self.sin)
+        w_slot = cohesion.lateral_target(self.rank, self.centre_w, self.spacing)
+        along = ways == WAYS.index("along")
+        via_u, via_w = where(along, u_slot, u_now), where(along, w_now, w_slot)
+        via_x, via_y = behaviours.to_world(via_u, via_w, self.cos, self.sin)
+        via = rows & self.has_pose & (ways != WAYS.index("straight"))
+        self.via_x, self.via_y = where(via, via_x, self.via_x), where(via, via_y, self.via_y)
+        self.via = where(rows, via, self.via)
+        self.revision = self.revision + rows
+
+    def _places(self, shape: str, columns: int | None):
+        """Every place of the formation of ``shape`` for this swarm's N (`hsi.formation`), by
+        place: ``(rank, rows ahead of the back row, row gaps, row)`` (arrays of N, the gaps a number)."""
+        key = (shape, columns)
+        if key not in self._place_cache:
+            n = self.count
+            ps = [lattice.place(j, n, shape, columns) for j in range(n)]
+            self._place_cache[key] = (np.array([q.rank for q in ps], dtype=float), np.array([q.rows_ahead_of_back for q in ps], dtype=float),
+                                      lattice.depth_rows(n, shape, columns), np.array([q.row for q in ps], dtype=np.int64))
+        return self._place_cache[key]
 
     def on_tick(self, now: float):
         """Time passing: armed behaviours may expire, odometry may go stale (older than
@@ -237,7 +365,7 @@ class SwarmCore:
         first = fresh & xp.not_(self.planned_from_pose)
         if xp.any(first):
             self.planned_from_pose = self.planned_from_pose | first
-            self._plan(first & (self.index <= self.m), self.x)
+            self._plan(first & (self.index <= self.m), self._along())
         return self._command(fresh, stamp, now)
 
     def on_scan(self, fresh, ranges: np.ndarray, stamp, angle_min: float, angle_increment: float, range_min: float,
@@ -322,12 +450,21 @@ class SwarmCore:
                     x, y, theta = xp.set(x, r, px), xp.set(y, r, py), xp.set(theta, r, pth)
             landing = (x, y, theta)
             steer = landing if c.predict_latency else (self.x, self.y, self.theta)  # (the filter judges the landing pose either way)
-            self.index = advance(self.index, *steer[:2], self.path_x, self.path_dx, self.path_y, m, c.accept_radius, go, xp)
+            on_path = go
+            if xp.any(self.via):  # a point on the way first (`_replan`): reached, it is left behind
+                near = go & self.via & (xp.hypot(self.via_x - steer[0], self.via_y - steer[1], c.accept_radius) <= c.accept_radius)
+                self.via = self.via & xp.not_(near)
+                on_path = go & xp.not_(self.via)
+            self.index = advance(self.index, *steer[:2], self.path_x, self.path_dx, self.path_y, m, c.accept_radius, on_path, xp,
+                                 y_offset=self.path_dy)
             arrived = go & (self.index > m)
             if xp.any(arrived):
                 self._say(arrived, "goal")
                 go = go & xp.not_(arrived)
-            v, omega = self.control(steer, (point(self.path_x, self.path_dx, self.index), self.path_y))
+            target = (point(self.path_x, self.path_dx, self.index), point(self.path_y, self.path_dy, self.index))
+            if xp.any(self.via):
+                target = (xp.where(self.via, self.via_x, target[0]), xp.where(self.via, self.via_y, target[1]))
+            v, omega = self.control(steer, target, self.speed)
             v, omega = xp.where(go, v, 0.0), xp.where(go, omega, 0.0)
             if self.safety:
                 v, omega = self._guard(go, *landing, stamp, now, v, omega)
@@ -344,11 +481,12 @@ class SwarmCore:
         modes, refused = self.modes, self.gate.total_refused
         due = (modes != self.pub_mode) | (self.cohesion_step != self.pub_step) | (self.spacing != self.pub_spacing)
         due = due | ((self.node != self.pub_node) & (modes <= MOVING))  # (a sequence shown on the move; not while stale or done)
+        due = due | (self.revision != self.pub_revision)
         due = due | (((refused != self.pub_refused) | (self.interventions != self.pub_interventions)) & (now - self.pub_at >= 1.0))
         if xp.any(due):
             where = xp.where
             self.pub_mode, self.pub_step = where(due, modes, self.pub_mode), where(due, self.cohesion_step, self.pub_step)
-            self.pub_node = where(due, self.node, self.pub_node)
+            self.pub_node, self.pub_revision = where(due, self.node, self.pub_node), where(due, self.revision, self.pub_revision)
             self.pub_spacing, self.pub_refused = where(due, self.spacing, self.pub_spacing), where(due, refused, self.pub_refused)
             self.pub_interventions = where(due, self.interventions, self.pub_interventions)
             self.pub_at = where(due, now, self.pub_at)
@@ -366,9 +504,12 @@ class SwarmCore:
         return RobotState(
             robot=int(self.robots[row]), stamp=stamp, mode=mode, cohesion_step=int(get(self.cohesion_step, row)),
             spacing=float(get(self.spacing, row)), waypoint=k, x=float(x), y=float(y), cause=get(self.cause, row),
-            target=(float(point(get(self.path_x, row), get(self.path_dx, row), k)), float(get(self.path_y, row))),
+            target=(float(get(self.via_x, row)), float(get(self.via_y, row))) if get(self.via, row) else
+                   (float(point(get(self.path_x, row), get(self.path_dx, row), k)), float(point(get(self.path_y, row), get(self.path_dy, row), k))),
             expires=armed_at + self.machine.arm_timeout_s if begun else None,
             armed=list(self.machine.shown[int(get(self.node, row))]) if begun else [], grammar=self.digest,
+            heading=float(get(self.psi, row)), formation=SHAPES[int(get(self.shape, row))],
+            speed=float(get(self.speed, row)) if self.speed is not None else self._v0,
             rejected_odom=int(get(self.gate.total_refused, row)),
             interventions=int(get(self.interventions, row)), intervention_dv=round(float(get(self.intervention_dv, row)), 6),
             decided=len(self.applied), last_decision=self.applied[-1] if self.applied else None, sequence=digest(self.applied),

@@ -17,6 +17,7 @@ operators on both; the few operations that are not are named here, twice, and no
 | ``full(n, v)``, ``of(vs)`` | an array                      | the value                           |
 | ``each(mask)``             | the row indices of the mask   | ``[0]`` or ``[]``                   |
 | ``distinct(a, mask)``      | ``np.unique(a[mask])``        | ``[a]`` or ``[]``                   |
+| ``take(table, k)``         | ``table[k]``, row by row      | ``table[k]``, a number              |
 | ``get(a, k)``              | ``a[k]``                      | ``a``                               |
 | ``copy(a)``, ``set(a, k, v)`` | a copy; ``a[k] = v`` in place | ``a``; ``v``                     |
 | ``beam(a)``                | ``a[:, None]``                | ``a``                               |
@@ -79,6 +80,10 @@ class Many:
     @staticmethod
     def distinct(a, mask) -> list:
         return np.unique(a[mask]).tolist()
+
+    @staticmethod
+    def take(table: np.ndarray, k):
+        return table[k]
 
     @staticmethod
     def get(a, k: int):
@@ -154,6 +159,10 @@ class One:
     @staticmethod
     def distinct(a, mask) -> list:
         return [a] if mask else []
+
+    @staticmethod
+    def take(table: np.ndarray, k):
+        return table[k].item()
 
     @staticmethod
     def get(a, k: int):

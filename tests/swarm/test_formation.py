@@ -139,3 +139,23 @@ def test_a_grid_world_from_a_file(tmp_path):
     world = load_world(_world_file(tmp_path, 'formation = "grid"'))
     assert world.swarm.depth == pytest.approx(2 * 0.6) and world.length == pytest.approx(8.0 + 1.2)
     assert world.width == pytest.approx(2 * 1 * 0.6 + 2.0)
+
+
+def test_a_wedge_by_hand():
+    # robot 0 at the tip (front row), then two in every row behind it: odd ids on the right (-k/2), even on the left
+    got = [(place(i, 5, "wedge").row, place(i, 5, "wedge").rank) for i in range(5)]
+    assert got == [(0, 0.0), (1, -0.5), (1, 0.5), (2, -1.0), (2, 1.0)]
+    assert place(0, 5, "wedge").rows == 3 and depth_rows(5, "wedge") == 2 and reach(5, "wedge") == 1.0
+    assert [place(i, 4, "wedge").rank for i in range(4)] == [0.0, -0.5, 0.5, -1.0] and reach(4, "wedge") == 1.0
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 10, 100])
+def test_a_wedge_is_on_the_hex_lattice_one_spacing_between_neighbours(n):
+    from hsi.formation import pitch
+
+    s = 0.6
+    pts = [(place(i, n, "wedge").rank * s, -place(i, n, "wedge").row * pitch("wedge", s)) for i in range(n)]
+    assert len(set(pts)) == n and reach(n, "wedge") == max(abs(place(i, n, "wedge").rank) for i in range(n))
+    for a, b in [(a, b) for a, b in ((0, 1), (0, 2), *((k, k + 2) for k in range(1, n - 2))) if b < n]:  # along each arm
+        assert math.dist(pts[a], pts[b]) == pytest.approx(s)
+    assert min((math.dist(p, q) for i, p in enumerate(pts) for q in pts[i + 1:]), default=s) == pytest.approx(s)
