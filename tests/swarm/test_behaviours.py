@@ -318,3 +318,44 @@ def test_a_drive_with_turns_gives_the_same_commands_all_the_way_and_ends_turned(
     assert k.done.all() and all(a.done for a in pair.agents)
     assert np.allclose(k.psi, 0.0) and all(k.state(i, now).formation == "hex" for i in range(9))
     assert np.abs(poses[:, :2] - last(k)).max() < 2 * cfg.robot.accept_radius
+
+
+# -- whole runs (the pymunk world, every robot's scanner and safety filter) -----------------
+def run_plaza(plan: str | None = None, agents: str = "coroutine"):
+    import asyncio
+
+    from hsi.config import TransportConfig
+    from hsi.messages import RobotState
+    from hsi.nodes.run import RunOptions, run
+
+    cfg = with_grammar(load_world("plaza", plan=plan), EXTENDED)
+    last: dict[int, RobotState] = {}
+
+    async def listen(bus, keys, clock):
+        inbox = bus.subscribe({keys.state("*"): RobotState}, maxsize=1 << 16)
+        while True:
+            _, st = await inbox.get()
+            last[st.robot] = st
+
+    summary = asyncio.run(run(RunOptions(world=cfg, transport=TransportConfig(kind="memory"), agents=agents, components=(listen,))))
+    return cfg, summary, [last[i] for i in range(cfg.swarm.count)]
+
+
+@pytest.mark.parametrize("agents", ["coroutine", "vector"])
+def test_the_plaza_block_turns_left_and_back_on_the_spot_and_arrives_as_it_started(agents):
+    """The plaza's own plan: left at 1 m, right again at 20 s, on the move. Each turn of a full
+    block keeps every robot where it stands (`assign`), so the block arrives as it started, the
+    same robot in every place, only moved: one vector for all of them; no collision."""
+    cfg, summary, states = run_plaza(agents=agents)
+    assert summary["collisions"] == 0 and all(st.mode is Mode.DONE for st in states)
+    assert all(st.heading == pytest.approx(0.0, abs=1e-9) and st.formation == "grid" for st in states)
+    moved = np.array([[st.x, st.y] for st in states]) - starts(cfg)
+    assert np.abs(moved - moved.mean(axis=0)).max() < 2 * cfg.robot.accept_radius  # in formation
+    assert moved.mean(axis=0)[1] > 1.0  # it went left (+y) between the turns
+
+
+def test_the_plaza_block_becomes_a_wedge_and_every_robot_crosses_the_goal_line():
+    cfg, summary, states = run_plaza("0:Peace;1:Palm,Ok,Fist,Ok,Peace")
+    assert summary["success"] and summary["collisions"] == 0 and all(st.formation == "wedge" for st in states)
+    tip = max(states, key=lambda st: st.x)
+    assert all(tip.x - st.x == pytest.approx(0.0, abs=0.1) or st.x < tip.x - 0.4 for st in states)  # a V: one robot ahead
