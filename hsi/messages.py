@@ -238,6 +238,8 @@ class RobotState(Message):
     heading: float = Field(0.0, allow_inf_nan=False, description="rad, the swarm's direction of travel as this robot plans it (0: +x, the start; counter-clockwise)")
     speed: float = Field(0.0, ge=0, allow_inf_nan=False, description="m/s, its forward speed (v0, or as speed rules changed it)")
     formation: Literal["line", "grid", "hex", "wedge"] = Field("line", description="the formation's shape it holds its place in")
+    slot: int | None = Field(None, ge=0, le=MAX_ROBOT_ID, description="the place of the formation it holds, "
+                             "`hsi.formation.place(slot, N, formation)`, turned by ``heading`` (None: its id, as at the start)")
     perception: Perception = Field("central", description="who decides its commands: the operator's recogniser, or the swarm's agreement on what every robot saw")
     decided: int = Field(0, ge=0, le=MAX_SEQ, description="commands applied so far (gestures of the grammar, in order)")
     last_decision: Gesture | None = Field(None, description="the latest command applied")

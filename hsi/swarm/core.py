@@ -510,6 +510,7 @@ class SwarmCore:
             armed=list(self.machine.shown[int(get(self.node, row))]) if begun else [], grammar=self.digest,
             heading=float(get(self.psi, row)), formation=SHAPES[int(get(self.shape, row))],
             speed=float(get(self.speed, row)) if self.speed is not None else self._v0,
+            slot=int(get(self.slot, row)),
             rejected_odom=int(get(self.gate.total_refused, row)),
             interventions=int(get(self.interventions, row)), intervention_dv=round(float(get(self.intervention_dv, row)), 6),
             decided=len(self.applied), last_decision=self.applied[-1] if self.applied else None, sequence=digest(self.applied),
