@@ -40,3 +40,16 @@ def describe(s: dict) -> str:
     clearance = "-" if s.get("min_clearance_m") is None else f"{s['min_clearance_m']:.3f}"
     return (f"{'SUCCESS' if s['success'] else 'FAILED'}: {sum(s['reached'])}/{len(s['reached'])} robots reached the goal, "
             f"{s['collisions']} collisions, min clearance {clearance} m")
+
+
+def ranges(ids: list[int]) -> str:
+    """Robot ids as a summary writes a group of them: ``[0, 1, 2, 5]`` -> ``"0-2,5"``."""
+    out, ids = [], sorted(ids)
+    i = 0
+    while i < len(ids):
+        j = i
+        while j + 1 < len(ids) and ids[j + 1] == ids[j] + 1:
+            j += 1
+        out.append(str(ids[i]) if i == j else f"{ids[i]}-{ids[j]}")
+        i = j + 1
+    return ",".join(out)

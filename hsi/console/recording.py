@@ -39,7 +39,7 @@ from mcap.writer import CompressionType, Writer
 
 from hsi.clock import Clock
 from hsi.messages import Decision, GestureEvent, Message, RobotState, WorldStatus
-from hsi.outcome import outcome
+from hsi.outcome import outcome, ranges
 from hsi.swarm.gesture_log import GestureLog
 from hsi.transport import Bus, Keys
 from hsi.transport.base import Presence
@@ -302,19 +302,6 @@ def decode(record: Recorded, keys: Keys = Keys()) -> tuple[str, object] | None:
     if kind.name == "map":
         return "map", json.loads(record.data)
     return key, kind.message.model_validate_json(record.data)
-
-
-def ranges(ids: list[int]) -> str:
-    """``[0, 1, 2, 5]`` -> ``"0-2,5"`` (as a run's summary writes robot groups)."""
-    out, ids = [], sorted(ids)
-    i = 0
-    while i < len(ids):
-        j = i
-        while j + 1 < len(ids) and ids[j + 1] == ids[j] + 1:
-            j += 1
-        out.append(str(ids[i]) if i == j else f"{ids[i]}-{ids[j]}")
-        i = j + 1
-    return ",".join(out)
 
 
 def applied_sequences(sequences: dict[int, list[str]]) -> list[dict]:

@@ -11,6 +11,7 @@ from statistics import median
 from hsi.config import WorldConfig
 from hsi.messages import RobotState
 from hsi.nodes.report import Recorder
+from hsi.outcome import ranges
 from hsi.swarm.consensus import digest
 
 
@@ -24,19 +25,6 @@ async def final_states(bus, keys, timeout_s: float = 2.0) -> dict[int, RobotStat
             continue
         states[st.robot] = st
     return states
-
-
-def ranges(ids: list[int]) -> str:
-    """``[0, 1, 2, 5]`` -> ``"0-2,5"``."""
-    out, ids = [], sorted(ids)
-    i = 0
-    while i < len(ids):
-        j = i
-        while j + 1 < len(ids) and ids[j + 1] == ids[j] + 1:
-            j += 1
-        out.append(str(ids[i]) if i == j else f"{ids[i]}-{ids[j]}")
-        i = j + 1
-    return ",".join(out)
 
 
 def sequences(cfg: WorldConfig, recorder: Recorder, final: dict[int, RobotState] | None = None) -> dict[int, list[str] | str | None]:
