@@ -35,7 +35,7 @@ def test_a_robot_with_another_sequence_and_one_behind_disagree_with_the_majority
     assert d["disagree"] == [2, 3]
     assert (d["robots"][2]["why"], d["robots"][3]["why"]) == ("another sequence", "behind")
     assert d["robots"][1] == {"perception": "onboard", "decided": 5, "last_decision": "Peace", "sequence": "aaaa", "vote": "Fist",
-                              "faulty": "stuck", "disagrees": False, "why": ""}
+                              "faulty": "stuck", "disagrees": False, "why": "", "grammar": "", "another_grammar": False}
     assert d["robots"][3]["last_decision"] == "Fist"
 
 
@@ -115,3 +115,56 @@ def test_status_of_an_onboard_swarm_as_separate_processes():
     digests = {p["sequence"] for p in d["robots"].values() if p["decided"] == d["majority"]["decided"]}
     assert len(digests) == 1  # robots at the same count hold the same sequence
     assert [r for r, p in d["robots"].items() if p["why"] == "another sequence"] == []
+
+
+# -- issue 19: every robot must run the same grammar ---------------------------------------------
+def test_a_robot_of_another_grammar_is_flagged_in_the_report_and_the_lines():
+    rows = [state(i, 1, "p1", perception="central") for i in range(4)]
+    rows = [r.model_copy(update={"grammar": "ffff" if r.robot == 2 else "aaaa"}) for r in rows]
+    d = who_decided(states(*rows))
+    assert d["grammars"] == {"majority": "aaaa", "held": {"aaaa": 3, "ffff": 1}, "another": [2]}
+    assert [r for r, p in d["robots"].items() if p["another_grammar"]] == [2] and d["robots"][2]["grammar"] == "ffff"
+    assert d["disagree"] == []  # the same commands: its sequence agrees, its grammar does not
+    report = json.loads(json.dumps({"alive": [], "gestures": ["Peace"], "states": states(*rows), "decided": d}))
+    lines = status_lines(report)
+    assert "    ANOTHER GRAMMAR: it runs ffff, the majority aaaa" in lines
+    assert "grammars: the majority runs aaaa; robot 2 runs another grammar (aaaa (3), ffff (1))" in lines
+    same = who_decided(states(*[r.model_copy(update={"grammar": "aaaa"}) for r in rows]))
+    assert same["grammars"]["another"] == [] and "grammar: every robot runs aaaa" in status_lines(
+        {"alive": [], "gestures": [], "states": states(*rows[:1]), "decided": who_decided(states(rows[0]))})
+    tie = who_decided(states(rows[0], rows[2]))
+    assert tie["grammars"]["majority"] is None and tie["grammars"]["another"] == []
+    assert any(line.startswith("grammars: no majority") for line in
+               status_lines({"alive": [], "gestures": [], "states": states(rows[0], rows[2])}))
+
+
+async def test_status_flags_the_real_agent_that_runs_another_grammar_over_zenoh():
+    """Three agents (`run_agent`) on a zenoh router on 127.0.0.1: robots 0 and 1 run the paper's
+    grammar, robot 2 the extended one; ``hsi status`` (`status_node`) says robot 2 runs another."""
+    from hsi.clock import WallClock
+    from hsi.config import AgentParams, load_grammar, load_world, with_grammar, with_safety
+    from hsi.swarm.agent import run_agent
+
+    world = with_safety(load_world("testbed3"), False)
+    paper, extended = load_grammar(), load_grammar("extended")
+    assert paper.digest != extended.digest
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    router = ZenohBus(zenoh_config("router", listen=[endpoint]))
+    buses = [ZenohBus(zenoh_config("client", connect=[endpoint])) for _ in range(3)]
+    tasks = [asyncio.create_task(run_agent(bus, K, AgentParams.from_world(with_grammar(world, extended if i == 2 else paper), i),
+                                           WallClock(), join_timeout_s=0.2)) for i, bus in enumerate(buses)]
+    try:
+        for _ in range(20):
+            report = await status_node(TransportConfig(connect=[endpoint]), duration_s=0.3)
+            if len(report["states"]) == 3:
+                break
+        g = report["decided"]["grammars"]
+        assert g == {"majority": paper.digest, "held": dict(sorted({paper.digest: 2, extended.digest: 1}.items())), "another": [2]}
+        assert report["decided"]["robots"][2]["another_grammar"] and not report["decided"]["robots"][0]["another_grammar"]
+        assert f"    ANOTHER GRAMMAR: it runs {extended.digest}, the majority {paper.digest}" in status_lines(json.loads(json.dumps(report)))
+    finally:
+        for t in tasks:
+            t.cancel()
+        await asyncio.gather(*tasks, return_exceptions=True)
+        for bus in (*buses, router):
+            await bus.close()

@@ -1,7 +1,8 @@
 """``hsi status``: who is up, what each robot last said, and the gestures so far; with onboard
 perception also who decided what (`who_decided`: each robot's perception, applied commands,
 last decision, sequence digest, own sighting and fault, and the robots whose digest differs from
-the majority's)."""
+the majority's) and which grammar each robot runs (`grammars`: the robots whose grammar digest
+differs from the majority's run "another grammar")."""
 
 from __future__ import annotations
 
@@ -18,6 +19,19 @@ from hsi.nodes.common import node_bus
 from hsi.transport import Keys
 
 
+def grammars(states: dict[int, dict]) -> dict:
+    """Which grammar each robot runs, from its state's ``grammar`` digest (`hsi.grammar_file.Grammar.digest`).
+
+    ``majority``: the digest most robots hold (strictly more than any other; None for a tie),
+    ``held``: robots per digest, ``another``: the robots whose digest differs from the
+    majority's, by id (none when there is no majority: nobody can say which is the swarm's)."""
+    held = Counter(st.get("grammar", "") for st in states.values())
+    top = held.most_common(2)
+    majority = top[0][0] if top and (len(top) == 1 or top[0][1] > top[1][1]) else None
+    another = sorted(r for r, st in states.items() if majority is not None and st.get("grammar", "") != majority)
+    return {"majority": majority, "held": dict(sorted(held.items())), "another": another}
+
+
 def who_decided(states: dict[int, dict]) -> dict:
     """Who decided what, from each robot's state (`RobotState` as JSON, by robot id).
 
@@ -26,7 +40,10 @@ def who_decided(states: dict[int, dict]) -> dict:
     ``last_decision``, ``sequence`` (digest), ``vote`` (its own latest sighting), ``faulty``, and
     ``disagrees``: its digest differs from the majority's. ``why`` says how: ``"another sequence"``
     (as many commands, other ones: no lag explains it), ``"behind"`` or ``"ahead"`` (a robot
-    still applying a decision, or one cut off). ``disagree``: those robots, by id."""
+    still applying a decision, or one cut off). ``disagree``: those robots, by id. Per robot
+    also ``grammar`` (its grammar's digest) and ``another_grammar`` (it differs from the
+    majority's, `grammars`, which the report holds under ``grammars``)."""
+    held = grammars(states)
     digests = Counter(st.get("sequence", "") for st in states.values())
     top = digests.most_common(2)
     majority = top[0][0] if top and (len(top) == 1 or top[0][1] > top[1][1]) else None
@@ -39,9 +56,10 @@ def who_decided(states: dict[int, dict]) -> dict:
         why = "" if not differs else "behind" if decided < count else "ahead" if decided > count else "another sequence"
         robots[robot] = {"perception": st.get("perception", "central"), "decided": decided, "last_decision": st.get("last_decision"),
                          "sequence": st.get("sequence", ""), "vote": st.get("vote"), "faulty": st.get("faulty", ""),
-                         "disagrees": differs, "why": why}
+                         "disagrees": differs, "why": why, "grammar": st.get("grammar", ""),
+                         "another_grammar": robot in held["another"]}
     return {"majority": {"sequence": majority, "decided": count}, "robots": robots,
-            "disagree": [r for r, p in robots.items() if p["disagrees"]]}
+            "disagree": [r for r, p in robots.items() if p["disagrees"]], "grammars": held}
 
 
 def status_lines(report: dict) -> list[str]:
@@ -60,8 +78,18 @@ def status_lines(report: dict) -> list[str]:
                      + f", sequence {p['sequence'] or '-'}" + (f", faulty ({p['faulty']})" if p["faulty"] else "")
                      + (f"  DISAGREES ({p['why']}: {p['decided']} commands, the majority {decided['majority']['decided']})"
                         if p["disagrees"] else ""))
+        if p.get("another_grammar"):
+            lines.append(f"    ANOTHER GRAMMAR: it runs {p['grammar'] or '(none said)'}, "
+                         f"the majority {decided['grammars']['majority'] or '(none said)'}")
     lines.append(f"gestures so far: {' '.join(report['gestures']) or '(none)'}")
     if report["states"]:
+        g = decided.get("grammars")
+        if g is not None:
+            held = ", ".join(f"{d or '(none said)'} ({n})" for d, n in g["held"].items())
+            lines.append(f"grammar: every robot runs {g['majority'] or '(none said)'}" if len(g["held"]) == 1 else
+                         f"grammars: no majority ({held})" if g["majority"] is None else
+                         f"grammars: the majority runs {g['majority'] or '(none said)'}; robot{'s' if len(g['another']) > 1 else ''} "
+                         f"{', '.join(map(str, g['another']))} run{'' if len(g['another']) > 1 else 's'} another grammar ({held})")
         m = decided["majority"]
         odd = decided["disagree"]
         lines.append("sequences: " + ("no majority (as many robots hold one sequence as another)" if m["sequence"] is None else
