@@ -18,6 +18,13 @@ when a command it applied differs from the one most robots applied at that heigh
 `Decision` messages); and (``lags``) when its count has been behind the most common count for
 `LAG_S` or more of the run's clock (robots apply each decision within a few hundred ms of each
 other; a robot cut off from the agreement falls behind and stays there).
+
+Grammar (``grammar`` of the snapshot; issue 19): every robot must run the same grammar. The
+active one is the grammar the console was given (``--grammar``, or the run's), else the digest
+most robots' states say; a robot whose state's ``grammar`` digest differs from it runs
+``another_grammar`` (drawn red, as a robot whose commands differ). With the grammar's rules the
+console shows them, and for an armed robot (a sequence begun, its state's ``armed``) the
+sequences that can still complete (``open``: `hsi.grammar_file.Grammar.open_after`).
 """
 
 from __future__ import annotations
@@ -26,6 +33,7 @@ import json
 from collections import Counter, deque
 from dataclasses import dataclass, field
 
+from hsi.grammar_file import Grammar
 from hsi.messages import CameraFrame, Decision, EyesView, GestureEvent, Gossip, HandShown, Message, Odom, OdomBatch, RobotState, WorldStatus
 from hsi.swarm.gesture_log import GestureLog
 from hsi.transport import Keys
@@ -48,6 +56,13 @@ def _majority(counts: Counter) -> object | None:
     return top[0][0]
 
 
+def _rule(rule) -> dict:
+    """A grammar's rule as the page shows it: its sequence, behaviour, when, and its arguments."""
+    args = rule.model_dump(mode="json", exclude={"sequence", "behaviour", "when"})
+    return {"sequence": list(rule.sequence), "behaviour": rule.behaviour, "when": rule.when,
+            "args": {k: v for k, v in args.items() if v is not None}}
+
+
 @dataclass
 class RobotView:
     pose: tuple[float, float, float] | None = None  # m, m, rad
@@ -63,8 +78,9 @@ class RobotView:
 class SwarmView:
     """The console's picture of the swarm, built from the messages it has seen."""
 
-    def __init__(self, keys: Keys = Keys()) -> None:
+    def __init__(self, keys: Keys = Keys(), grammar: Grammar | None = None) -> None:
         self.keys = keys
+        self.grammar = grammar  # the swarm's grammar as the console was told it (None: the robots' majority)
         self.t: float | None = None  # s, newest stamp seen on the run's clock
         self.robots: dict[int, RobotView] = {}
         self.gestures: list[dict] = []  # each event once, in arrival order
@@ -234,9 +250,40 @@ class SwarmView:
         majority, _ = Counter(held.values()).most_common(1)[0]
         return sorted(i for i, h in held.items() if h != majority)
 
+    def active_grammar(self) -> dict:
+        """The grammar the swarm is to run: ``digest`` (the console's grammar's, else the one most
+        robots' states say: None for a tie), ``name``, ``stop``, ``resume``, ``arm_timeout_s`` and
+        ``rules`` (None without the console's grammar: only its digest is known), ``given``
+        (the console holds its rules), ``held`` (robots per digest) and ``another`` (the robots
+        whose digest differs from the active one, by id)."""
+        held = Counter(r.state.get("grammar", "") for r in self.robots.values() if r.state is not None)
+        g = self.grammar
+        digest = g.digest if g is not None else _majority(held)
+        another = sorted(i for i, r in self.robots.items()
+                         if r.state is not None and digest is not None and r.state.get("grammar", "") != digest)
+        out = {"given": g is not None, "digest": digest, "held": dict(sorted(held.items())), "another": another,
+               "name": None, "stop": None, "resume": None, "arm_timeout_s": None, "rules": None}
+        if g is not None:
+            out |= {"name": g.name or None, "stop": g.stop, "resume": g.resume, "arm_timeout_s": g.arm_timeout_s,
+                    "rules": [_rule(r) for r in sorted(g.rules, key=lambda r: r.sequence)]}
+        return out
+
+    def open_sequences(self, robot: int) -> list[dict] | None:
+        """The rules ``robot`` can still complete from the sequence it has begun (its state's
+        ``armed``), each with the gestures still to show (``next``); None when it has begun none,
+        or when the console does not hold the robot's grammar (none given, or it runs another)."""
+        r = self.robots.get(robot)
+        st = r.state if r is not None else None
+        if not st or not st.get("armed") or self.grammar is None or st.get("grammar", "") not in ("", self.grammar.digest):
+            return None
+        shown = tuple(st["armed"])
+        return [_rule(rule) | {"next": list(rule.sequence[len(shown):])} for rule in self.grammar.open_after(shown)]
+
     def snapshot(self) -> dict:
         """Everything the page draws, JSON-ready."""
         odd = set(self.disagreeing())
+        grammar = self.active_grammar()
+        another = set(grammar["another"])
         majority, heights = self.majority(), self._height_majorities()
         robots, modes = [], Counter()
         for i in sorted(self.robots):
@@ -250,13 +297,14 @@ class SwarmView:
                 modes[st["perception"]] += 1
             robots.append({"id": i, "pose": r.pose and [round(v, 4) for v in r.pose], "trail": list(r.trail),
                            "state": st or None, "armed_left_s": left, "disagrees": i in odd, "perception": seen,
-                           "perception_odd": bool(seen["sequence_differs"] or seen["lags"])})
+                           "perception_odd": bool(seen["sequence_differs"] or seen["lags"]),
+                           "another_grammar": i in another, "open": self.open_sequences(i)})
         digests = {r["perception"]["sequence"] for r in robots if r["state"] is not None}
         return {
             "perception": max(sorted(modes), key=lambda m: modes[m]) if modes else None,
             "sequences": {"majority": majority, "agree": len(digests) <= 1,
                           "odd": [r["id"] for r in robots if r["perception_odd"]]},
-            "hand": self.hand,
+            "hand": self.hand, "grammar": grammar,
             "type": "state", "t": self.t, "robots": robots, "gestures": self.gestures[-40:],
             "gesture_count": len(self.gestures), "status": self.status, "eyes": self.eyes,
             "presence": dict(sorted(self.presence.items())), "collisions": self.collisions[-50:], "map": self.map,

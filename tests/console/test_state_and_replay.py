@@ -88,3 +88,40 @@ def test_player_refuses_nonsense():
     assert p.speed == 1.0
     assert not p.control({"type": "seek", "t": "later"})
     assert [r.t for r in p.seek(-5)] == [0.0]  # clamped to the start
+
+
+# -- issue 19: the active grammar, robots of another, the sequences an armed robot can complete --
+def test_the_console_shows_its_grammar_flags_another_and_what_an_armed_robot_can_still_complete():
+    from hsi.config import load_grammar
+
+    extended, paper = load_grammar("extended"), load_grammar()
+    v = SwarmView(grammar=extended)
+    for i in range(3):
+        st = state(i, Mode.ARMED if i == 0 else Mode.STOPPED).model_copy(update={"grammar": extended.digest})
+        v.feed(f"hsi/robot/{i}/state", st.model_copy(update={"armed": ["Ok"]}) if i == 0 else st)
+    v.feed("hsi/robot/3/state", state(3, Mode.ARMED).model_copy(update={"grammar": paper.digest, "armed": ["Fist"]}))
+    snap = v.snapshot()
+    g = snap["grammar"]
+    assert g["given"] and g["digest"] == extended.digest and g["name"] == extended.name
+    assert (g["stop"], g["resume"]) == ("Palm", "Peace") and len(g["rules"]) == len(extended.rules)
+    assert {"sequence": ["Fist", "C"], "behaviour": "cohesion", "when": "stopped", "args": {"direction": "closer"}} in g["rules"]
+    assert g["another"] == [3] and g["held"] == {extended.digest: 3, paper.digest: 1}
+    assert [r["another_grammar"] for r in snap["robots"]] == [False, False, False, True]
+    opened = snap["robots"][0]["open"]
+    assert sorted(tuple(r["sequence"]) for r in opened) == sorted(r.sequence for r in extended.open_after(("Ok",)))
+    assert all(r["sequence"][0] == "Ok" and r["next"] == r["sequence"][1:] for r in opened) and opened
+    assert snap["robots"][1]["open"] is None  # nothing begun
+    assert snap["robots"][3]["open"] is None  # another grammar: the console cannot say what its Fist opens
+
+
+def test_without_a_grammar_the_console_takes_the_robots_majority_and_knows_no_rules():
+    v = SwarmView()
+    for i, digest in enumerate(["aaaa", "aaaa", "bbbb"]):
+        v.feed(f"hsi/robot/{i}/state", state(i, Mode.ARMED).model_copy(update={"grammar": digest, "armed": ["Fist"]}))
+    g = v.snapshot()["grammar"]
+    assert (g["given"], g["digest"], g["rules"], g["another"]) == (False, "aaaa", None, [2])
+    assert all(r["open"] is None for r in v.snapshot()["robots"])
+    tie = SwarmView()
+    for i, digest in enumerate(["aaaa", "bbbb"]):
+        tie.feed(f"hsi/robot/{i}/state", state(i, Mode.STOPPED).model_copy(update={"grammar": digest}))
+    assert tie.snapshot()["grammar"]["digest"] is None and tie.snapshot()["grammar"]["another"] == []
