@@ -363,7 +363,7 @@ def run(
     if console:
         from hsi.console.server import console_component
 
-        components = (console_component(_console_options(console_listen), announce=_announce),)
+        components = (console_component(_console_options(console_listen), announce=_announce, grammar=cfg.grammar),)
     opts = RunOptions(
         world=cfg, transport=net.model_copy(update={"kind": transport}),
         realtime=console if realtime is None else realtime, seed=seed,
@@ -532,7 +532,7 @@ def operator_cmd(
     if console:
         from hsi.nodes.console import console_node
 
-        beside = console_node(net, _console_options(console_listen), announce=_announce)
+        beside = console_node(net, _console_options(console_listen), announce=_announce, grammar=cfg.grammar)
     if cfg.perception.mode == "onboard":
         if source != "scripted":
             raise UserError("with --perception onboard the robots see the hand: a camera belongs on each robot "
@@ -635,6 +635,8 @@ def status_cmd(
 def console_cmd(
     listen: str = typer.Option("127.0.0.1:8765", "--listen", help="HOST:PORT of the page (port 0: any free port)"),
     record: Optional[Path] = typer.Option(None, "--record", help="also write everything heard to this MCAP file"),
+    grammar: Optional[str] = typer.Option(None, "--grammar", help="the grammar the swarm runs (a name from configs/grammars/ or a file): "
+                                          "the page shows its rules and flags robots that run another (default: the robots' majority)"),
     verbose: bool = VERBOSE,
     *, net: TransportConfig,
 ) -> None:
@@ -646,7 +648,8 @@ def console_cmd(
     opts = _console_options(listen)
     if record is not None and record.is_dir():
         raise UserError(f"--record: {record} is a folder; give a file name such as run.mcap")
-    run_until_signalled(console_node(net, opts, record=record, announce=_announce))
+    rules = None if grammar is None else load_grammar(grammar)
+    run_until_signalled(console_node(net, opts, record=record, announce=_announce, grammar=rules))
     print("console: stopped" + (f", wrote {record}" if record else ""))
 
 

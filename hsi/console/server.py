@@ -40,6 +40,7 @@ from aiohttp import WSMsgType, web
 
 from hsi.clock import Clock
 from hsi.console.state import SwarmView
+from hsi.grammar_file import Grammar
 from hsi.messages import CameraFrame, Decision, GestureEvent, RobotState
 from hsi.transport import Bus, Keys
 
@@ -107,10 +108,10 @@ class Console:
     ``on_gesture`` (set when on a bus) publishes the emergency stop and the resume;
     ``on_control`` (set by a replay) takes pause, play, speed and seek."""
 
-    def __init__(self, opts: ConsoleOptions = ConsoleOptions(), keys: Keys = Keys()) -> None:
+    def __init__(self, opts: ConsoleOptions = ConsoleOptions(), keys: Keys = Keys(), grammar: Grammar | None = None) -> None:
         self.opts = opts
         self.keys = keys
-        self.view = SwarmView(keys)
+        self.view = SwarmView(keys, grammar)  # (grammar: the swarm's, whose rules the page shows; None: the robots' majority)
         self.clients: set[Client] = set()
         self.frame: bytes | None = None  # the operator's newest JPEG
         self._frame_ready = asyncio.Event()
@@ -421,10 +422,11 @@ async def run_console(bus: Bus, keys: Keys, clock: Clock, console: Console,
         presence.close()
 
 
-def console_component(opts: ConsoleOptions, *, announce: Callable[[str], None] | None = None):
-    """The console as a component of ``hsi run`` or ``hsi operator`` (a ``(bus, keys, clock)`` coroutine)."""
+def console_component(opts: ConsoleOptions, *, announce: Callable[[str], None] | None = None, grammar: Grammar | None = None):
+    """The console as a component of ``hsi run`` or ``hsi operator`` (a ``(bus, keys, clock)``
+    coroutine); ``grammar``: the run's, whose rules the page shows."""
 
     async def component(bus: Bus, keys: Keys, clock: Clock) -> None:
-        await run_console(bus, keys, clock, Console(opts, keys), announce=announce)
+        await run_console(bus, keys, clock, Console(opts, keys, grammar), announce=announce)
 
     return component

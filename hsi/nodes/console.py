@@ -17,19 +17,21 @@ from hsi.config import TransportConfig
 from hsi.console.recording import McapRecorder, read_recording
 from hsi.console.replay import Player, feed, replay_into
 from hsi.console.server import Console, ConsoleOptions, run_console
+from hsi.grammar_file import Grammar
 from hsi.nodes.common import node_bus
 from hsi.transport import Keys
 
 
 async def console_node(net: TransportConfig, opts: ConsoleOptions, *, record: Path | None = None,
-                       announce: Callable[[str], None] | None = None) -> None:
-    """The console on the testbed until cancelled (and, with ``record``, an MCAP recording of it)."""
+                       announce: Callable[[str], None] | None = None, grammar: Grammar | None = None) -> None:
+    """The console on the testbed until cancelled (and, with ``record``, an MCAP recording of it);
+    ``grammar``: the swarm's (``--grammar``), whose rules the page shows."""
     clock, keys = WallClock(), Keys(net.prefix)
     bus = await node_bus(net, hub=False, clock=clock, wait_s=10.0, role="console")
     rec_bus = await node_bus(net, hub=False, clock=clock, wait_s=10.0, role="console") if record is not None else None
     try:
         async with asyncio.TaskGroup() as tg:
-            tg.create_task(run_console(bus, keys, clock, Console(opts, keys), announce=announce), name="console")
+            tg.create_task(run_console(bus, keys, clock, Console(opts, keys, grammar), announce=announce), name="console")
             if rec_bus is not None:
                 tg.create_task(McapRecorder(record).run(rec_bus, keys, clock), name="mcap-recorder")
     finally:

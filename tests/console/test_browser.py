@@ -108,6 +108,13 @@ def test_the_operator_sees_the_swarm_and_stops_it():
             assert page.locator("#perception").text_content() == "perception: central"
             assert page.locator("#perception-panel").is_hidden() and page.locator("#cameras-panel").is_hidden()
             assert page.locator("#operator-eyes").is_visible()
+            # issue 19: the run's grammar (the paper's), its rules, every robot running it
+            from hsi.config import load_grammar
+
+            paper = load_grammar()
+            assert f"digest {paper.digest}" in page.locator("#grammar-id").text_content()
+            assert page.locator("#grammar-rules tbody tr").count() == len(paper.rules)
+            assert page.locator("#grammar-note").text_content() == "every robot runs this grammar"
             (ROOT / "runs").mkdir(exist_ok=True)
             page.screenshot(path=str(ROOT / "runs" / "console.png"), full_page=True)
         finally:

@@ -50,6 +50,7 @@ function render(s) {
   $("stop").disabled = !s.live; $("resume").disabled = !s.live;
   renderReplay(s.replay);
   renderRobots(s);
+  renderGrammar(s);
   renderPerception(s);
   renderGestures(s.gestures, s.gesture_count);
   renderCounters(s);
@@ -82,6 +83,7 @@ function renderRobots(s) {
     const tr = document.createElement("tr");
     tr.dataset.robot = r.id; tr.dataset.mode = mode;
     if (r.disagrees) tr.className = "disagrees";
+    if (r.another_grammar) { tr.className = "another"; tr.title = `runs another grammar (${st.grammar || "none said"}) than the swarm's`; }
     tr.onclick = () => watch(r.id);
     const armed = mode === "armed" && r.armed_left_s !== null ? ` (${fmt(r.armed_left_s, 1)} s left)` : "";
     const wp = st.target ? `#${st.waypoint} (${fmt(st.target[0])}, ${fmt(st.target[1])})` : (st.waypoint ?? "–");
@@ -198,7 +200,7 @@ function drawMap(s) {
     const [x, y, th] = r.pose, rad = Math.max(3, m.radius * k);
     ctx.fillStyle = colour; ctx.strokeStyle = r.disagrees ? "#ff8c00" : "#222"; ctx.lineWidth = r.disagrees ? 4 : 1.5;
     ctx.beginPath(); ctx.arc(X(x), Y(y), rad, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
-    if (r.perception_odd) {  // a red ring around it, apart from its disc (a stopped robot is red too)
+    if (r.perception_odd || r.another_grammar) {  // a red ring around it, apart from its disc (a stopped robot is red too)
       ctx.strokeStyle = "#d11f1f"; ctx.lineWidth = 3; ctx.beginPath(); ctx.arc(X(x), Y(y), rad + 6, 0, 2 * Math.PI); ctx.stroke();
     }
     ctx.strokeStyle = "#fff"; ctx.lineWidth = 2; ctx.beginPath(); ctx.moveTo(X(x), Y(y));
@@ -212,6 +214,40 @@ function drawMap(s) {
   }
   cv.dataset.robots = String(drawn);
 }
+// -- the grammar: its rules, robots of another one, what an armed robot can still complete ---
+function renderGrammar(s) {
+  const g = s.grammar;
+  if (!g) return;
+  const short = (d) => (d ? d.slice(0, 12) : "–");
+  $("grammar-id").textContent = g.given ? `(${g.name ? g.name + ", " : ""}digest ${short(g.digest)}; stop ${g.stop}, resume ${g.resume}, ` +
+    `a sequence begun waits ${fmt(g.arm_timeout_s, 1)} s)` : g.digest ? `(digest ${short(g.digest)}, most robots'; start the console with --grammar FILE for its rules)` :
+    s.robots.length ? "(no majority: the robots run different grammars)" : "(waiting for the robots)";
+  const open = new Set();
+  for (const r of s.robots) for (const o of r.open || []) open.add(o.sequence.join(" "));
+  const body = $("grammar-rules").querySelector("tbody");
+  body.innerHTML = "";
+  $("grammar-rules").hidden = !g.rules;
+  for (const rule of g.rules || []) {
+    const tr = document.createElement("tr");
+    const seq = rule.sequence.join(" ");
+    if (open.has(seq)) tr.className = "open";
+    const args = Object.entries(rule.args).map(([k, v]) => `${k} ${v}`).join(", ");
+    tr.innerHTML = `<td>${rule.sequence.map(gest).join(" ")}</td><td>${esc(rule.behaviour)}${args ? ` <span class="muted">(${esc(args)})</span>` : ""}</td>` +
+      `<td>${rule.when === "always" ? "also moving" : "stopped"}</td>`;
+    body.appendChild(tr);
+  }
+  const another = g.another;
+  $("grammar-legend").hidden = !another.length;
+  $("grammar-note").className = "note" + (another.length ? " odd" : "");
+  $("grammar-note").textContent = another.length ?
+    `robot ${another.join(", ")} run${another.length === 1 ? "s" : ""} another grammar (${another.map((i) => short((s.robots.find((r) => r.id === i).state || {}).grammar)).join(", ")}): highlighted red` :
+    s.robots.length && g.digest ? "every robot runs this grammar" : "";
+  const armed = s.robots.filter((r) => r.open);
+  $("grammar-open").innerHTML = armed.map((r) => `<p class="note" data-robot="${r.id}">robot ${r.id} has shown ${r.state.armed.map(gest).join(" ")}: ` +
+    (r.open.length ? "can still complete " + r.open.map((o) => `${o.sequence.map(gest).join(" ")} <span class="muted">(${esc(o.behaviour)}; next ${o.next.map(esc).join(" ")})</span>`).join(", ")
+                   : "nothing can complete") + "</p>").join("");
+}
+
 // -- onboard perception: what each robot saw and decided, and its own camera ------------------
 const esc = (t) => String(t).replace(/[&<>"]/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" }[c]));
 const gest = (g) => (g ? `<span class="g">${esc(g)}</span>` : '<span class="muted">–</span>');
