@@ -15,6 +15,8 @@ import tomllib
 from pathlib import Path
 from typing import Literal
 
+import numpy as np
+
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from hsi import formation as lattice
@@ -129,6 +131,43 @@ class Wall(Frozen):
         return sorted(v)
 
 
+def _interval(v: tuple[float, float], axis: str) -> tuple[float, float]:
+    if not v[0] < v[1]:
+        raise ValueError(f"{axis} = [{v[0]}, {v[1]}] must have {axis}_low < {axis}_high")
+    return v
+
+
+class Block(Frozen):
+    """A solid axis-aligned box, ``x = [x0, x1]`` by ``y = [y0, y1]``: a wall in any direction
+    (the sides of an L-shaped corridor), with no openings of its own."""
+
+    x: tuple[float, float] = Field(description="m, (x_low, x_high)")
+    y: tuple[float, float] = Field(description="m, (y_low, y_high)")
+
+    @field_validator("x", "y")
+    @classmethod
+    def _ordered(cls, v: tuple[float, float], info) -> tuple[float, float]:
+        return _interval(v, info.field_name)
+
+    @property
+    def box(self) -> tuple[float, float, float, float]:
+        return (self.x[0], self.y[0], self.x[1], self.y[1])
+
+
+class GoalRegion(Frozen):
+    """The goal as an axis-aligned region, ``x = [x0, x1]`` by ``y = [y0, y1]``: a robot has
+    reached it when its centre lies inside (within the world's ``goal_tolerance``). Without it
+    the goal is the line ``x = swarm.goal_x``: a robot has reached it once past it."""
+
+    x: tuple[float, float] = Field(description="m, (x_low, x_high)")
+    y: tuple[float, float] = Field(description="m, (y_low, y_high)")
+
+    @field_validator("x", "y")
+    @classmethod
+    def _ordered(cls, v: tuple[float, float], info) -> tuple[float, float]:
+        return _interval(v, info.field_name)
+
+
 class Swarm(Frozen):
     """Where the robots start and where they go; the cohesion behaviour's geometry."""
 
@@ -230,19 +269,27 @@ class WorldConfig(Frozen):
     description: str = ""
     arena: Arena
     walls: list[Wall] = Field(default_factory=list)
+    blocks: list[Block] = Field(default_factory=list, description="solid axis-aligned boxes: walls in any direction")
+    goal: GoalRegion | None = Field(None, description="the goal as a region (None: the line x = swarm.goal_x)")
     swarm: Swarm
     robot: RobotConfig = RobotConfig()
     operator: Operator = Operator()
     operator_at: Place | None = Field(None, description="where the operator stands (onboard perception); "
                                       "None: 1 m beyond the goal line, on the centre line, the palm towards the swarm")
     perception: PerceptionConfig = PerceptionConfig()
-    grammar: Grammar = Field(default_factory=lambda: load_grammar(), description="the gesture grammar every robot runs (--grammar)")
+    grammar: Grammar = Field(default_factory=lambda: load_grammar(), description="the gesture grammar every robot runs "
+                             "(a world file may name one: a name from configs/grammars or a .toml path; --grammar overrides it)")
     plan: str = Field("0:Peace", description="the scripted operator's default plan")
     dt: float = Field(0.01, gt=0, le=0.1, description="s, physics step")
     odom_rate: float = Field(10.0, gt=0, description="Hz, odometry and control rate")
     time_limit_s: float = Field(240.0, gt=0, description="s of simulated time before the run ends")
     clearance_every: int = Field(1, ge=1, description="physics steps between two measurements of the minimum clearance")
     goal_tolerance: float = Field(0.08, ge=0, description="m, a robot has reached the goal line within this")
+
+    @field_validator("grammar", mode="before")
+    @classmethod
+    def _grammar_by_name(cls, v: object) -> object:
+        return load_grammar(v) if isinstance(v, str) else v
 
     @property
     def width(self) -> float:
@@ -293,7 +340,17 @@ class WorldConfig(Frozen):
                 if lo > y:
                     boxes.append((w.x - w.thickness / 2, y, w.x + w.thickness / 2, min(lo, self.width)))
                 y = max(y, hi)
-        return boxes
+        return boxes + [b.box for b in self.blocks]
+
+    def reached(self, poses: np.ndarray) -> np.ndarray:
+        """Which robots of ``poses`` (``(N, >= 2)``: x, y, ...) have reached the goal: past the goal
+        line ``goal_x`` (less ``goal_tolerance``), or, with a `GoalRegion`, inside it (within the tolerance)."""
+        t = self.goal_tolerance
+        if self.goal is None:
+            return poses[:, 0] >= self.swarm.goal_x - t
+        (x0, x1), (y0, y1) = self.goal.x, self.goal.y
+        x, y = poses[:, 0], poses[:, 1]
+        return (x >= x0 - t) & (x <= x1 + t) & (y >= y0 - t) & (y <= y1 + t)
 
     @model_validator(mode="after")
     def _geometry(self) -> "WorldConfig":
@@ -310,6 +367,21 @@ class WorldConfig(Frozen):
         for w in self.walls:
             if not s.start_x + s.depth < w.x < s.goal_x:
                 raise ValueError(f"wall at x = {w.x} m must lie between the start line of the front row ({s.start_x + s.depth:g} m) and the goal line")
+        L, W = self.length, self.width
+        for k, b in enumerate(self.blocks):
+            if not (0 <= b.x[0] and b.x[1] <= L and 0 <= b.y[0] and b.y[1] <= W):
+                raise ValueError(f"block {k} (x = {list(b.x)}, y = {list(b.y)}) must lie inside the arena (0..{L:g} x 0..{W:g} m)")
+            for i in range(s.count):
+                dx = max(b.x[0] - self.start_x(i), 0.0, self.start_x(i) - b.x[1])
+                dy = max(b.y[0] - self.start_y(i), 0.0, self.start_y(i) - b.y[1])
+                if math.hypot(dx, dy) <= r.radius:
+                    raise ValueError(f"block {k} (x = {list(b.x)}, y = {list(b.y)}) overlaps robot {i}'s start")
+        if (g := self.goal) is not None:
+            if not (0 <= g.x[0] and g.x[1] <= L and 0 <= g.y[0] and g.y[1] <= W):
+                raise ValueError(f"goal region (x = {list(g.x)}, y = {list(g.y)}) must lie inside the arena (0..{L:g} x 0..{W:g} m)")
+            for k, b in enumerate(self.blocks):
+                if b.x[0] <= g.x[0] and g.x[1] <= b.x[1] and b.y[0] <= g.y[0] and g.y[1] <= b.y[1]:
+                    raise ValueError(f"goal region (x = {list(g.x)}, y = {list(g.y)}) lies inside block {k}: no robot can reach it")
         if not math.isfinite(self.time_limit_s):
             raise ValueError("time_limit_s must be finite")
         return self

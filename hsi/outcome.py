@@ -1,7 +1,8 @@
 """A run's outcome: the success rule, the figures every summary of a run holds, and the line a
 person reads. One place for all of them:
 
-    succeeded(reached, collisions)    # the rule: every robot past the goal line, and no collision
+    succeeded(reached, collisions)    # the rule: every robot reached the goal (past the goal line, or inside
+                                      # the world's goal region: WorldConfig.reached), and no collision
     outcome(reached=..., ...)         # success, reached, collisions (and by kind), clearance, time
     describe(summary)                 # "SUCCESS: 3/3 robots reached the goal, 0 collisions, min clearance 0.095 m"
 

@@ -26,8 +26,13 @@ class Canvas:
         self.background = np.full((h_px, w_px, 3), 255, np.uint8)
         img = self.background
         cv2.rectangle(img, self.px(0, self.W), self.px(self.L, 0), (0, 0, 0), 2)
-        for x in (cfg.swarm.start_x, cfg.swarm.goal_x):
+        for x in (cfg.swarm.start_x, cfg.swarm.goal_x) if cfg.goal is None else (cfg.swarm.start_x,):
             cv2.line(img, self.px(x, 0), self.px(x, self.W), (160, 160, 160), 1, cv2.LINE_AA)
+        if (g := cfg.goal) is not None:  # a goal region: shaded, outlined and named
+            p0, p1 = self.px(g.x[0], g.y[1]), self.px(g.x[1], g.y[0])
+            cv2.rectangle(img, p0, p1, (215, 240, 215), -1)
+            cv2.rectangle(img, p0, p1, (60, 160, 60), 1, cv2.LINE_AA)
+            cv2.putText(img, "goal", (p0[0] + 3, p0[1] + 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (60, 160, 60), 1, cv2.LINE_AA)
         for x0, y0, x1, y1 in cfg.wall_boxes():
             cv2.rectangle(img, self.px(x0, y1), self.px(x1, y0), (40, 40, 40), -1)
         self.r_px = max(2, int(cfg.robot.radius * self.scale))

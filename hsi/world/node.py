@@ -91,7 +91,7 @@ def map_config(world: World) -> bytes:
         "start_x": cfg.swarm.start_x, "radius": cfg.robot.radius, "plan": cfg.plan,
         "formation": {"shape": cfg.swarm.formation, "columns": cfg.swarm.columns, "spacing": cfg.swarm.spacing,
                       "row_pitch": cfg.swarm.row_pitch, "v0": cfg.robot.v0},
-    }).encode()
+    } | ({} if cfg.goal is None else {"goal": {"x": list(cfg.goal.x), "y": list(cfg.goal.y)}})).encode()
 
 
 async def run_world(
@@ -236,7 +236,6 @@ async def run_world(
     late = 0
     travelled = np.zeros(n)
     reported = 0  # collision events already in a status
-    goal = cfg.swarm.goal_x - cfg.goal_tolerance
     period = cfg.control_steps * cfg.dt
     t0 = clock.now()
     listener = asyncio.create_task(listen(), name="world-cmd-listener")
@@ -258,8 +257,9 @@ async def run_world(
                 times.append(world.time)
             else:
                 traj[0], times[0] = poses, world.time
-            ended = bool((poses[:, 0] >= goal).all() or world.time >= cfg.time_limit_s - 1e-9)
-            bus.put(keys.world_status, status(world, stamp, poses[:, 0] >= goal, since=reported, final=ended))
+            reached = cfg.reached(poses)
+            ended = bool(reached.all() or world.time >= cfg.time_limit_s - 1e-9)
+            bus.put(keys.world_status, status(world, stamp, reached, since=reported, final=ended))
             reported = len(world.metrics.events)
             if ended:
                 break
@@ -283,7 +283,7 @@ async def run_world(
         robots_alive.close()
     final = poses  # (``metrics`` holds its last ticks back for the last states: its reader calls ``finish``)
     return Outcome(
-        reached=[bool(x >= goal) for x in final[:, 0]],
+        reached=[bool(x) for x in cfg.reached(final)],
         sim_time_s=round(world.time, 6),
         trajectory=np.array(traj) if traj else final[None],
         times=np.array(times),
