@@ -111,3 +111,23 @@ def test_with_the_papers_grammar_the_corridor_plan_cannot_turn_and_fails():
     assert summary["sim_time_s"] == pytest.approx(cfg.time_limit_s)
     for st in states.values():
         assert st.heading == 0.0 and 3.2 < st.x < 3.55 - cfg.robot.radius and st.y < 1.8
+
+
+def test_the_sprint_plan_speeds_up_and_beats_the_time_limit():
+    cfg = load_world("sprint")
+    assert cfg.grammar == load_grammar("extended")
+    summary, states = run_world(cfg)
+    assert summary["success"] and summary["collisions"] == 0
+    assert summary["sim_time_s"] < cfg.time_limit_s - 3
+    assert all(st.speed == pytest.approx(cfg.robot.max_v) for st in states.values())  # x 1.5, capped at max_v
+
+
+def test_with_the_papers_grammar_the_sprint_plan_keeps_its_speed_and_runs_out_of_time():
+    """The negative control: L L is no rule of the paper's grammar; at v0 the line is still
+    more than a metre short of the goal line when the time runs out (it needs about 43 s)."""
+    cfg = with_grammar(load_world("sprint"), PAPER)
+    summary, states = run_world(cfg)
+    assert not summary["success"] and not any(summary["reached"]) and summary["collisions"] == 0
+    assert summary["sim_time_s"] == pytest.approx(cfg.time_limit_s)
+    assert all(st.speed == cfg.robot.v0 for st in states.values())
+    assert summary["path_length_m"] < cfg.swarm.goal_x - cfg.swarm.start_x - 1.0  # (the mean path)
