@@ -172,10 +172,14 @@ function drawMap(s) {
   ctx.fillStyle = "#555";
   for (const [x0, y0, x1, y1] of m.walls) ctx.fillRect(X(x0), Y(y1), (x1 - x0) * k, (y1 - y0) * k);
   ctx.setLineDash([6, 4]); ctx.lineWidth = 1.5;
-  ctx.strokeStyle = "#2e6bbf"; ctx.beginPath(); ctx.moveTo(X(m.goal_x), Y(0)); ctx.lineTo(X(m.goal_x), Y(m.width)); ctx.stroke();
+  const g = m.goal;  // a goal region (x: [x0, x1], y: [y0, y1]), else the goal line x = goal_x
+  ctx.strokeStyle = "#2e6bbf";
+  if (g) ctx.strokeRect(X(g.x[0]), Y(g.y[1]), (g.x[1] - g.x[0]) * k, (g.y[1] - g.y[0]) * k);
+  else { ctx.beginPath(); ctx.moveTo(X(m.goal_x), Y(0)); ctx.lineTo(X(m.goal_x), Y(m.width)); ctx.stroke(); }
   ctx.strokeStyle = "#aaa"; ctx.beginPath(); ctx.moveTo(X(m.start_x), Y(0)); ctx.lineTo(X(m.start_x), Y(m.width)); ctx.stroke();
   ctx.setLineDash([]);
-  ctx.fillStyle = "#2e6bbf"; ctx.font = "12px sans-serif"; ctx.fillText("goal", X(m.goal_x) + 3, Y(m.width) + 12);
+  ctx.fillStyle = "#2e6bbf"; ctx.font = "12px sans-serif";
+  if (g) ctx.fillText("goal", X(g.x[0]) + 3, Y(g.y[1]) + 12); else ctx.fillText("goal", X(m.goal_x) + 3, Y(m.width) + 12);
   const colours = { stopped: "#c0392b", armed: "#d68910", moving: "#2f8f46", done: "#2e6bbf", stale: "#7f8c8d" };
   let drawn = 0;
   for (const r of s.robots) {
