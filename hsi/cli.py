@@ -153,7 +153,7 @@ GRAMMAR = typer.Option(None, "--grammar", help="the gesture grammar every robot 
 
 
 def _grammar(cfg: WorldConfig, grammar: str | None) -> WorldConfig:
-    """``--grammar`` (None: the paper's, `hsi.config.load_grammar`)."""
+    """``--grammar`` (None: the world's own, `WorldConfig.grammar`: the paper's unless its file names one)."""
     return cfg if grammar is None else with_grammar(cfg, load_grammar(grammar))
 
 

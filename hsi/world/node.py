@@ -99,7 +99,7 @@ async def run_world(
     wire: Wire | None = None, also_odom: Wire | None = None, answer_wait_s: float = 2.0, watchdog_s: float = 0.5,
     batch: bool = False, keep_trajectory: bool = True, hang_s: float = 120.0, metrics: SwarmMetrics | None = None,
 ) -> Outcome:
-    """Run the world until every robot is past the goal line or the time limit.
+    """Run the world until every robot has reached the goal (`WorldConfig.reached`) or the time limit.
 
     ``lockstep`` (default: on the simulated clock) waits, at most ``answer_wait_s`` of wall
     time per tick, for every robot's answer. ``lockstep="exact"`` (a bus that loses nothing) waits
