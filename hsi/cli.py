@@ -523,7 +523,7 @@ def operator_cmd(
     With --perception onboard the scripted operator only shows its hand (the robots see it). Its
     --grammar is the one the robots are to run: a fuzz:SEED plan draws from its rules."""
     from hsi.nodes.common import run_until_signalled
-    from hsi.nodes.operator import live_operator_node, operator_node
+    from hsi.nodes.operator import grammar_of, live_operator_node, operator_node
 
     _logging(verbose)
     _check_silhouette(silhouette)
@@ -545,7 +545,7 @@ def operator_cmd(
     else:
         frame_source = _open_source(source)
         the_eyes = _eyes("live", frames=None, weights=weights, fps=frame_source.fps, silhouette=silhouette)
-        run_until_signalled(_beside(live_operator_node(frame_source, the_eyes, net), beside))
+        run_until_signalled(_beside(live_operator_node(frame_source, the_eyes, net, grammar=grammar_of(cfg)), beside))
     print("operator: stopped")
 
 

@@ -24,17 +24,22 @@ async def operator_node(cfg: WorldConfig, net: TransportConfig, eyes: Eyes, *, s
         await wait_for_robots(bus, keys, cfg.swarm.count, 60.0)
         await run_scripted_operator(bus, keys, clock, parse_plan(cfg.plan, horizon_s=cfg.time_limit_s, grammar=cfg.grammar), eyes, cfg.operator, robots=cfg.swarm.count,
                                     limits=Limits.from_world(cfg), hand_at=cfg.operator_place,
-                                    recognise=cfg.perception.mode != "onboard")
+                                    recognise=cfg.perception.mode != "onboard", grammar=grammar_of(cfg))
     finally:
         await bus.close()
 
 
-async def live_operator_node(frames: FrameSource, eyes: FrameEyes, net: TransportConfig) -> int:
+def grammar_of(cfg: WorldConfig) -> dict:
+    """What an operator serves on ``hsi/grammar``: its grammar's digest and name."""
+    return {"digest": cfg.grammar.digest, "name": cfg.grammar.name}
+
+
+async def live_operator_node(frames: FrameSource, eyes: FrameEyes, net: TransportConfig, *, grammar: dict | None = None) -> int:
     """The gesture node on a camera or a recording (`hsi.sources`); returns the number of events
     published when the source ends."""
     bus = await node_bus(net, hub=False, clock=WallClock(), role="operator")
     try:
-        return await run_live_operator(bus, Keys(net.prefix), frames, eyes)
+        return await run_live_operator(bus, Keys(net.prefix), frames, eyes, grammar=grammar)
     finally:
         frames.close()
         await bus.close()

@@ -37,7 +37,8 @@ async def robot_node(params: AgentParams, net: TransportConfig, *, ros2: Ros2Con
     bus = await node_bus(net, hub=False, clock=clock, seed=seed, role=robot_role(params.robot))
     try:
         if params.perception.mode != "onboard":
-            await run_agent(bus, keys, params, clock, wire=wire or NativeWire(keys), limits=limits)
+            await run_agent(bus, keys, params, clock, wire=wire or NativeWire(keys), limits=limits,
+                            check_grammar=net.secure is not None)
             return
         import asyncio
 
@@ -49,7 +50,8 @@ async def robot_node(params: AgentParams, net: TransportConfig, *, ros2: Ros2Con
         sight = Eyesight()
         own = VisionEyes(load_classifier(weights or onboard_weights(), threads=1), fps=params.perception.camera_fps)
         async with asyncio.TaskGroup() as tg:
-            tg.create_task(run_agent(bus, keys, params, clock, wire=wire or NativeWire(keys), limits=limits, eyesight=sight),
+            tg.create_task(run_agent(bus, keys, params, clock, wire=wire or NativeWire(keys), limits=limits, eyesight=sight,
+                                     check_grammar=net.secure is not None),
                            name=f"agent-{params.robot}")
             tg.create_task(run_eyes(bus, keys, params.robot, own, sight, source=source, clock=clock), name=f"eyes-{params.robot}")
     finally:

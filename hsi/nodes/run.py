@@ -20,6 +20,7 @@ from hsi.clock import Clock, SimClock, WallClock
 from hsi.config import AgentParams, TransportConfig, WorldConfig
 from hsi.messages import RobotState
 from hsi.nodes.common import network
+from hsi.nodes.operator import grammar_of
 from hsi.nodes.perception_report import final_states, perception_summary
 from hsi.nodes.report import Recorder, summarise, swarm_metrics, write_outputs
 from hsi.operator.live import run_live_operator
@@ -181,7 +182,8 @@ async def run(opts: RunOptions) -> dict:
                 for i, bus in enumerate(agent_buses):
                     sight = Eyesight(onboard.faulty.get(i, ""))
                     helpers.append(tg.create_task(run_agent(bus, keys, AgentParams.from_world(cfg, i), clock, limits=limits,
-                                                            eyesight=sight, seed=opts.seed), name=f"agent-{i}"))
+                                                            eyesight=sight, seed=opts.seed, check_grammar=net.secure is not None),
+                                                  name=f"agent-{i}"))
                     eyes = (run_stuck_eyes(clock, sight) if sight.fault == STUCK else
                             run_eyes(open_plain_bus(robot_role(i)), keys, i, onboard.eyes(i), sight))
                     helpers.append(tg.create_task(eyes, name=f"eyes-{i}"))
@@ -189,7 +191,8 @@ async def run(opts: RunOptions) -> dict:
                                                           view=view_config(cfg, onboard.view), seed=opts.seed), name="cameras"))
             else:
                 for i, bus in enumerate(agent_buses):
-                    helpers.append(tg.create_task(run_agent(bus, keys, AgentParams.from_world(cfg, i), clock, limits=limits),
+                    helpers.append(tg.create_task(run_agent(bus, keys, AgentParams.from_world(cfg, i), clock, limits=limits,
+                                                            check_grammar=net.secure is not None),
                                                   name=f"agent-{i}"))
             for j, component in enumerate(opts.components):
                 helpers.append(tg.create_task(component(open_bus("console"), keys, clock), name=f"component-{j}"))
@@ -197,14 +200,14 @@ async def run(opts: RunOptions) -> dict:
             if net.kind == "zenoh":  # ... and its subscriptions are on their way to the hub
                 await _agents_up(world_bus, keys, cfg.swarm.count, timeout_s=10.0 + cfg.swarm.count / 100)
             if opts.live is not None:
-                operator = run_live_operator(op_bus, keys, opts.live.frames, opts.live.eyes)
+                operator = run_live_operator(op_bus, keys, opts.live.frames, opts.live.eyes, grammar=grammar_of(cfg))
             else:
                 eyes = opts.eyes() if onboard is None else LabelEyes(cfg.operator.fps)  # (onboard: it only shows the hand)
                 operator = run_scripted_operator(op_bus, keys, clock, plan, eyes, cfg.operator,
                                                  robots=cfg.swarm.count, source="scripted", limits=limits, refusals=refusals,
                                                  batch=opts.agents == "vector",
                                                  hand_at=cfg.operator_place if cfg.perception.decisions_on_bus else None,
-                                                 recognise=onboard is None)
+                                                 recognise=onboard is None, grammar=grammar_of(cfg))
             helpers.append(tg.create_task(operator, name="operator"))
             # With delays or losses the world cannot wait for every answer: it runs on, as on a real
             # network; on the in-process bus without faults nothing can be lost: it waits for every answer

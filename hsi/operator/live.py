@@ -7,6 +7,7 @@ a few milliseconds of CNN must not stall the event loop); events are published f
 from __future__ import annotations
 
 import asyncio
+import json
 import logging
 import time
 import uuid
@@ -21,18 +22,22 @@ log = logging.getLogger("hsi.operator")
 
 
 async def run_live_operator(
-    bus: Bus, keys: Keys, frames: FrameSource, eyes: FrameEyes, *, pace: bool | None = None, frame_timeout_s: float = 5.0
+    bus: Bus, keys: Keys, frames: FrameSource, eyes: FrameEyes, *, pace: bool | None = None, frame_timeout_s: float = 5.0,
+    grammar: dict | None = None,
 ) -> int:
     """Publishes what the eyes see in ``frames`` (`hsi.sources`) until the source ends; returns
     the number of events. Frames that could not be read are skipped (and counted in the log).
 
     A recording (``pace``, default: any source that is not a camera) is played at its own speed,
     as if a person were in front of the camera. A source that yields nothing for
-    ``frame_timeout_s`` is taken as ended.
+    ``frame_timeout_s`` is taken as ended. ``grammar`` (``{"digest", "name"}``): the grammar it
+    commands with, served on ``hsi/grammar``.
     """
     source, seq, shown = uuid.uuid4().hex[:12], 0, GestureLog()
     bus.declare_presence(keys.alive("operator"))
     bus.serve(keys.gesture_log, shown.encode)
+    if grammar is not None:
+        bus.serve(keys.grammar, lambda: json.dumps(grammar).encode())
     pace = not frames.is_camera if pace is None else pace
     it = iter(frames)
     t0 = time.time()

@@ -3,6 +3,7 @@ planned gestures to its `Eyes` at the camera's frame rate; what the eyes emit go
 
 from __future__ import annotations
 
+import json
 import logging
 import math
 import uuid
@@ -58,6 +59,7 @@ async def run_scripted_operator(
     bus: Bus, keys: Keys, clock: Clock, plan: list[PlanStep], eyes: Eyes, cfg: Operator,
     *, robots: int, wire: Wire | None = None, source: str | None = None, limits: Limits | None = None,
     refusals: dict[int, int] | None = None, batch: bool = False, hand_at: Place | None = None, recognise: bool = True,
+    grammar: dict | None = None,
 ) -> None:
     """Runs the plan to its end (then keeps the hand down until cancelled).
 
@@ -76,7 +78,8 @@ async def run_scripted_operator(
     ``hand_at``: where the operator stands; what the hand shows then goes on
     ``hsi/operator/hand`` (`HandShown`) at every change and every `HAND_REPEAT_S` (for the robots'
     simulated cameras, and the run's decision latency). Without ``recognise`` (onboard
-    perception) nobody recognises for the robots: no gesture event is published."""
+    perception) nobody recognises for the robots: no gesture event is published. ``grammar``
+    (``{"digest", "name"}``): the grammar it commands with, served on ``hsi/grammar``."""
     wire = wire or NativeWire(keys)
     refusals = {} if refusals is None else refusals
     gates: dict[int, PlausibilityGate] = {}
@@ -84,6 +87,8 @@ async def run_scripted_operator(
     shown = GestureLog()  # every event published, served to late-joining robots
     bus.declare_presence(keys.alive("operator"))
     bus.serve(keys.gesture_log, shown.encode)
+    if grammar is not None:  # what it commands with: a robot of the secure profile with another holds still
+        bus.serve(keys.grammar, lambda: json.dumps(grammar).encode())
     if batch:
         odom = bus.subscribe({keys.odom_batch: OdomBatch}, maxsize=64)
         gate_array = GateRows(limits, robots) if limits is not None else None

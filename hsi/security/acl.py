@@ -27,12 +27,12 @@ The roles (certificate common names, `hsi.security.keys`):
 
 | role        | may                                                                                  |
 |-------------|--------------------------------------------------------------------------------------|
-| `operator`  | publish gestures, serve the gesture log; watch robots' presence and odometry (its progress trigger); publish what its eyes see while a console is up; publish what the simulated hand shows (`Keys.hand`, onboard perception) |
-| `robot-<N>` | publish its own cmd_vel (native and ROS 2), state and decisions, serve its state; subscribe to gestures, the emergency stop, its own odometry and its own laser scan; read the gesture log. Onboard perception: publish only its own vote key, subscribe to every robot's vote key and to its own camera, serve its own commit certificates (`Keys.decisions`) and ask everyone's |
+| `operator`  | publish gestures, serve the gesture log; watch robots' presence and odometry (its progress trigger); publish what its eyes see while a console is up; publish what the simulated hand shows (`Keys.hand`, onboard perception); serve its grammar's digest (`Keys.grammar`), the only role that may |
+| `robot-<N>` | publish its own cmd_vel (native and ROS 2), state and decisions, serve its state; subscribe to gestures, the emergency stop, its own odometry and its own laser scan; read the gesture log. Onboard perception: publish only its own vote key, subscribe to every robot's vote key and to its own camera, serve its own commit certificates (`Keys.decisions`) and ask everyone's; ask the operator's grammar (`Keys.grammar`): with another grammar it holds still |
 | `world`     | publish odometry and laser scans (native and ROS 2) and its status, serve its map; subscribe to every cmd_vel; record gestures, states, decisions, votes and the hand; in simulation play every robot's camera (publish every `camera` key, hearing the odometry and the hand) |
 | `tracker`   | publish odometry                                                                     |
 | `console`   | read everything, hold its token; publish only on the emergency-stop key (`Keys.estop`), which an agent obeys as ``Palm`` whatever the payload says: the key, not the payload, carries the authority (an ACL cannot read payloads) |
-| `status`    | read only: presence, robot states, the gesture log, the hub's denial count          |
+| `status`    | read only: presence, robot states, the gesture log, the hub's denial count, the operator's grammar |
 | `hub`       | the hub's own session: hold its token, serve its denial count                       |
 """
 
@@ -81,6 +81,7 @@ def needs(role: str, keys: Keys, ros2: Ros2Profile | None = Ros2Profile()) -> tu
             # onboard perception: its own votes out, everyone's in; its own camera; the certificates
             g("put", keys.vote(robot)), g("sub", keys.vote("*")), g("sub", keys.camera(robot)),
             g("serve", keys.decisions(robot)), g("query", keys.decisions("*")),
+            g("query", keys.grammar),  # the operator's grammar: with another one it holds still
         ]
         if ros2 is not None:
             grants += [g("put", ros2.cmd_vel_key(robot)), g("sub", ros2.odom_key(robot)),  # --ros2, --ros2-odom
@@ -89,7 +90,7 @@ def needs(role: str, keys: Keys, ros2: Ros2Profile | None = Ros2Profile()) -> tu
     if role == "operator":
         return (
             g("token", keys.alive("operator")), g("watch", keys.alive("robot", "*")),
-            g("put", keys.gesture), g("serve", keys.gesture_log),
+            g("put", keys.gesture), g("serve", keys.gesture_log), g("serve", keys.grammar),
             g("sub", keys.odom("*")),  # the scripted operator's progress trigger watches the swarm
             # what its eyes see, for a console, published only while one is up
             g("watch", keys.alive("console")), g("put", keys.operator_eyes), g("put", keys.operator_frame),
@@ -114,7 +115,7 @@ def needs(role: str, keys: Keys, ros2: Ros2Profile | None = Ros2Profile()) -> tu
         return g("token", keys.alive("hub")), g("serve", keys.hub_denied)
     reads = (
         g("watch", keys.alive("**")), g("sub", keys.state("*")),
-        g("query", keys.gesture_log), g("query", keys.state("*")), g("query", keys.hub_denied),
+        g("query", keys.gesture_log), g("query", keys.state("*")), g("query", keys.hub_denied), g("query", keys.grammar),
     )
     if role == "status":
         return reads

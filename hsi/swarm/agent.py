@@ -18,6 +18,7 @@ in an operator's sequence is fetched from the log at most once a second); any me
 
 from __future__ import annotations
 
+import asyncio
 import json
 import logging
 from collections import Counter
@@ -202,6 +203,8 @@ async def fetch_log(bus: Bus, keys: Keys, timeout_s: float, robot: int) -> Gestu
     return served
 
 
+GRAMMAR_ASK_S = 2.0
+"""s (the run's clock) between two questions for the operator's grammar, until it answers."""
 MAX_APPLIED = 4096
 """Gesture events an agent remembers as applied (to tell repeats); beyond, the oldest half goes."""
 FETCH_EVERY_S = 1.0
@@ -247,7 +250,7 @@ class GestureIntake:
 
 async def run_agent(
     bus: Bus, keys: Keys, params: AgentParams, clock: Clock, *, wire: Wire | None = None, join_timeout_s: float = 1.0,
-    limits: Limits | None = None, eyesight: Eyesight | None = None, seed: int = 0,
+    limits: Limits | None = None, eyesight: Eyesight | None = None, seed: int = 0, check_grammar: bool = False,
 ) -> None:
     """The agent's coroutine: runs until cancelled.
 
@@ -262,6 +265,11 @@ async def run_agent(
     brings what its own eyes saw, and its commands are the swarm's agreement
     (`hsi.swarm.onboard`, `hsi.swarm.consensus`) on the robots' votes (``hsi/robot/*/vote``);
     a robot that starts late fetches the decisions so far (``hsi/robot/*/decisions``).
+
+    ``check_grammar`` (the secure profile): it asks the operator which grammar it commands with
+    (``hsi/grammar``, which only the operator's certificate may serve) until it answers; with
+    another grammar than its own the robot holds still, applies no gesture and says why in its
+    state (cause ``grammar``).
     """
     agent = RobotAgent(params, limits)
     me = params.robot
@@ -294,6 +302,32 @@ async def run_agent(
             log.info("robot %d joined late: replayed the gesture log, now %s, cohesion step %d", me, agent.mode.value, agent.cohesion_step)
             agent.last_cause = "joined"
     intake = GestureIntake(bus, keys, clock, applied, join_timeout_s, me)
+    own = params.grammar.digest
+    swarm_grammar: str | None = None  # the operator's, once it answered (check_grammar)
+
+    async def ask_grammar() -> None:
+        """The operator's grammar, asked every `GRAMMAR_ASK_S` until it answers (a task of its
+        own: the agent does not wait for the answer)."""
+        nonlocal swarm_grammar
+        while swarm_grammar is None:
+            for payload in await bus.query(keys.grammar, timeout_s=join_timeout_s):
+                try:
+                    digest = json.loads(payload)["digest"]
+                except (ValueError, TypeError, KeyError):
+                    bus.stats.invalid[keys.grammar] += 1
+                    continue
+                if isinstance(digest, str):
+                    swarm_grammar = digest[:16]
+            if swarm_grammar is None:
+                await clock.sleep_until(clock.now() + GRAMMAR_ASK_S)
+        if refused():
+            log.warning("robot %d: its grammar %s is not the operator's %s: holding still", me, own, swarm_grammar)
+            agent.last_cause = "grammar"
+            command(clock.now(), 0.0, 0.0)
+            bus.put(keys.state(me), agent.state(clock.now()))
+
+    def refused() -> bool:
+        return swarm_grammar is not None and swarm_grammar != own
 
     def publish_state(force: bool = False) -> None:
         """When the core says it is due (`SwarmCore.due`), or when a command was applied."""
@@ -318,6 +352,7 @@ async def run_agent(
             bus.put(keys.vote(me), g)
         return decided
 
+    asking = asyncio.create_task(ask_grammar(), name=f"grammar-{me}") if check_grammar else None
     try:
         publish_state()
         while True:
@@ -341,8 +376,8 @@ async def run_agent(
                 elif msg.robot != me:
                     bus.stats.invalid[key] += 1  # somebody's gossip on another robot's key
             elif isinstance(msg, GestureEvent):
-                if (events := await intake.take(msg)) is None:
-                    continue  # replayed already, or a repeat
+                if (events := await intake.take(msg)) is None or refused():
+                    continue  # replayed already, or a repeat; or another grammar than the operator's
                 for event in events:
                     agent.on_gesture(event.gesture, clock.now())
                     if params.perception.decisions_on_bus:
@@ -358,6 +393,9 @@ async def run_agent(
                 if agent.gate.total_refused == 1 or agent.gate.total_refused % 1000 == 0:
                     log.warning("robot %d: refused implausible odometry (%s), %d so far", me,
                                 ", ".join(f"{r.value} {n}" for r, n in agent.gate.refused.items()), agent.gate.total_refused)
+            elif refused():  # another grammar than the operator's: still
+                agent.on_odom(msg, clock.now())
+                command(msg.stamp, 0.0, 0.0)
             else:
                 command(msg.stamp, *agent.on_odom(msg, clock.now()))
             if agreement is not None:
@@ -366,4 +404,6 @@ async def run_agent(
                 command(clock.now(), 0.0, 0.0)
             publish_state(applied_now)
     finally:
+        if asking is not None:
+            asking.cancel()
         inbox.close()

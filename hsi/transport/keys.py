@@ -8,6 +8,7 @@ the console and the replay all read.
 | `estop`         | ``hsi/estop``                | `GestureEvent` |
 | `world_status`  | ``hsi/world/status``         | `WorldStatus`  |
 | `map`           | ``hsi/world/config``         | JSON (a queryable's answer) |
+| `grammar`       | ``hsi/grammar``              | JSON (a queryable's answer: the operator's grammar digest) |
 | `eyes`          | ``hsi/operator/eyes``        | `EyesView`     |
 | `frame`         | ``hsi/operator/frame``       | JPEG bytes     |
 | `odom_batch`    | ``hsi/swarm/odom``           | `OdomBatch`    |
@@ -89,6 +90,12 @@ class Keys:
         return f"{self.prefix}/estop"
 
     @property
+    def grammar(self) -> str:
+        """Queryable: the grammar the operator commands with, JSON ``{"digest": ..., "name": ...}``
+        (in the secure profile a robot with another grammar holds still)."""
+        return f"{self.prefix}/grammar"
+
+    @property
     def hub_denied(self) -> str:
         """The secure hub's count of access-control denials (a queryable, for ``hsi status``)."""
         return f"{self.prefix}/hub/denied"
@@ -151,7 +158,7 @@ class Keys:
     @cached_property
     def _kinds(self) -> dict[str, Kind]:
         fixed = [("gesture", self.gesture, GestureEvent), ("estop", self.estop, GestureEvent),
-                 ("world_status", self.world_status, WorldStatus), ("map", self.world_config, None),
+                 ("world_status", self.world_status, WorldStatus), ("map", self.world_config, None), ("grammar", self.grammar, None),
                  ("eyes", self.operator_eyes, EyesView), ("frame", self.operator_frame, None),
                  ("odom_batch", self.odom_batch, OdomBatch), ("cmd_vel_batch", self.cmd_vel_batch, CmdVelBatch),
                  ("scan_batch", self.scan_batch, ScanBatch), ("hand", self.hand, HandShown)]

@@ -16,7 +16,7 @@ def test_every_kinds_keys_are_read_back_as_that_kind(prefix):
     keys = Keys(prefix)
     kinds = keys.kinds()
     assert {"gesture", "estop", "odom", "cmd_vel", "state", "odom_batch", "cmd_vel_batch", "world_status", "eyes",
-            "frame", "map", "presence", "scan", "scan_batch", "decision", "vote", "camera", "hand"} == set(kinds)
+            "frame", "map", "presence", "scan", "scan_batch", "decision", "vote", "camera", "hand", "grammar"} == set(kinds)
     for name, kind in kinds.items():
         assert keys.kind(example_key(keys, kind.expr)).name == name, name
 

@@ -1,0 +1,39 @@
+"""The secure profile's grammar check (issue 19): the operator serves the digest of the grammar
+it commands with on ``hsi/grammar`` (only its certificate may), and a robot whose own grammar is
+another holds still and says why; the others go on."""
+
+import json
+
+import pytest
+
+from hsi.transport.zenoh_bus import free_port
+from tests.processes import hsi, hsi_processes, status_when
+
+pytestmark = pytest.mark.slow  # five processes over mutual TLS
+
+
+@pytest.fixture(scope="module")
+def testbed(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("grammar-keys") / "testbed"
+    p = hsi("keys", "init", str(folder), "--robots", "3", timeout=60)
+    assert p.returncode == 0, p.stderr
+    return folder
+
+
+def test_a_robot_with_another_grammar_holds_still(testbed):
+    tb = str(testbed)
+    endpoint = f"tls/127.0.0.1:{free_port()}"
+    with hsi_processes() as start:
+        world = start("world", "--world", "testbed3", "--listen", endpoint, "--secure", tb, "--json", "--wait", "60")
+        for i in range(3):  # robot 2 was given another grammar than the swarm's
+            extra = ("--grammar", "extended") if i == 2 else ()
+            start("robot", "--id", str(i), "--world", "testbed3", "--connect", endpoint, "--secure", tb, *extra)
+        start("operator", "--world", "testbed3", "--connect", endpoint, "--secure", tb)
+        report = status_when(lambda r: (r["states"].get("2") or {}).get("cause") == "grammar", "--connect", endpoint,
+                             "--secure", tb, timeout_s=120)
+        assert report["decided"]["robots"]["2"]["another_grammar"]  # hsi status flags it too
+        out, err = world.communicate(timeout=240)
+    assert world.returncode == 0, err
+    s = json.loads(out.strip().splitlines()[-1])
+    assert s["reached"] == [True, True, False]  # robots 0 and 1 went; robot 2 held still
+    assert s["denied"]["total"] == 0, s["denied"]
