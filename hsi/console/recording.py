@@ -364,7 +364,8 @@ def summarise_recording(path: Path, prefix: str = "hsi") -> dict:
             st = RobotState.model_validate_json(r.data)
             interventions[st.robot] = st.interventions
             perceptions[st.perception] += 1
-            states.append({"t": st.stamp, **st.model_dump(mode="json", include={"robot", "mode", "cohesion_step", "cause", "spacing"})})
+            states.append({"t": st.stamp, **st.model_dump(mode="json", include={
+                "robot", "mode", "cohesion_step", "cause", "spacing", "slot", "formation", "heading"})})
         elif kind == "decision":
             d = Decision.model_validate_json(r.data)
             if keys.robot_of(key) == d.robot:  # (a decision on another robot's key is nobody's)

@@ -59,7 +59,8 @@ class Recorder:
                 elif isinstance(msg, RobotState):
                     self.states.append({"t": msg.stamp, "kind": "state", **msg.model_dump(mode="json", exclude={"stamp"})})
                     if self.metrics is not None:
-                        self.metrics.state(msg.stamp, msg.robot, msg.spacing)
+                        self.metrics.state(msg.stamp, msg.robot, msg.spacing, slot=msg.slot, formation=msg.formation,
+                                           heading=msg.heading)
                 elif isinstance(msg, Decision):
                     self.decisions.append({"t": msg.stamp, "kind": "decision", **msg.model_dump(mode="json", exclude={"stamp"})})
                 elif isinstance(msg, HandShown):

@@ -13,12 +13,18 @@ for polarization). For poses ``p_i = (x_i, y_i)``, headings ``theta_i``, ``i = 1
 | polarization      | ``|mean_i (cos theta_i, sin theta_i)|``: 1 all aligned, ~1/sqrt(N) random | -    |
 | formation error   | ``mean_i |(p_i - c) - (q_i - q_bar)|``                           | m    |
 
-``q_i = (-row_i * row_pitch, rank_i * s_i)`` is robot ``i``'s slot (`hsi.formation`: its lateral
-rank across, its row from the front along), ``q_bar`` their mean, ``s_i`` the lateral spacing
-robot ``i`` holds at that tick: the ``spacing`` of its latest `RobotState` stamped before the tick
-(the world's initial spacing before its first), ``row_pitch`` the world's fixed distance between
-rows. The error is translation-free (the swarm may be anywhere) but not rotation-free: the
-formation is held in the world frame, rows across x, as the agents hold it.
+``q_i = R(psi_i) (-row_i * pitch_i, rank_i * s_i)`` is robot ``i``'s slot (`hsi.formation`: its
+lateral rank across, its row from the front along, of the place ``slot`` of the shape
+``formation``), ``q_bar`` their mean, all from robot ``i``'s latest `RobotState` stamped before the
+tick (the start's before its first): ``s_i`` its ``spacing``, ``psi_i`` its ``heading`` (the
+swarm's direction of travel), ``slot`` its place (None: its id) in ``formation``. ``pitch_i`` is the
+world's distance between rows until the robot changes formation, then ``hsi.formation.pitch`` of
+the new shape at the spacing it then holds, as the agents take it; the new shape's columns are the
+start's if it is the start's shape, else the default (states do not say the columns). The error is
+translation-free (the swarm may be anywhere) but not rotation-free: the formation is held turned
+by ``psi``, rows across the direction of travel, as the agents hold it. Before any turn or
+formation change (``psi = 0``, the start's shape, each robot in its own slot) the slots are the
+start formation's in the world frame, exactly.
 
 **Response time** of a command (a `Command`: a gesture some robot acted on) at ``t_c``: the time
 from ``t_c`` to the first computed tick at which the metric the command changes has covered 90 %
@@ -108,13 +114,15 @@ class Formation:
     rows: np.ndarray  # (N,) row, 0 = the front row
     row_pitch: float  # m between rows
     spacing: float  # m, the initial lateral spacing
+    shape: str = "line"  # the start's shape (`hsi.formation.Shape`)
+    columns: int | None = None  # the start's columns asked for
 
     @classmethod
     def of(cls, n: int, shape: lattice.Shape = "line", columns: int | None = None, *, spacing: float,
            row_pitch: float) -> "Formation":
         places = [lattice.place(i, n, shape, columns) for i in range(n)]
         return cls(ranks=np.array([p.rank for p in places]), rows=np.array([p.row for p in places], dtype=float),
-                   row_pitch=float(row_pitch), spacing=float(spacing))
+                   row_pitch=float(row_pitch), spacing=float(spacing), shape=shape, columns=columns)
 
     @property
     def n(self) -> int:
@@ -123,6 +131,33 @@ class Formation:
     def slots(self, spacing: np.ndarray) -> np.ndarray:
         """``(N, 2)``: each robot's slot at the lateral spacings ``spacing`` (N,), about their mean."""
         q = np.stack([-self.rows * self.row_pitch, self.ranks * spacing], axis=1)
+        return q - q.mean(axis=0)
+
+    def places(self, shape: str) -> tuple[np.ndarray, np.ndarray]:
+        """``(ranks, rows)`` ``(N,)`` of every place of ``shape`` (the start's columns if it is the
+        start's shape, else the default), indexed by place."""
+        if shape == self.shape:
+            return self.ranks, self.rows
+        cached = self.__dict__.setdefault("_places", {})
+        if shape not in cached:
+            places = [lattice.place(i, self.n, shape, None) for i in range(self.n)]  # type: ignore[arg-type]
+            cached[shape] = (np.array([p.rank for p in places], float), np.array([p.row for p in places], float))
+        return cached[shape]
+
+    def turned_slots(self, spacing: np.ndarray, slot: np.ndarray, shapes: list[str], heading: np.ndarray,
+                     pitch: np.ndarray) -> np.ndarray:
+        """``(N, 2)``: each robot's slot about their mean when robot ``i`` holds place ``slot[i]`` of
+        ``shapes[i]`` at lateral spacing ``spacing[i]`` and row pitch ``pitch[i]``, turned by
+        ``heading[i]`` (rad): ``R(psi) (-row * pitch, rank * s)``. Equal to `slots` for the start
+        (every slot its id, the start's shape and pitch, heading 0)."""
+        ranks, rows = np.empty(self.n), np.empty(self.n)
+        for shape in set(shapes):
+            mine = np.array([sh == shape for sh in shapes])
+            r, w = self.places(shape)
+            ranks[mine], rows[mine] = r[slot[mine]], w[slot[mine]]
+        u, v = -rows * pitch, ranks * spacing
+        c, s = np.cos(heading), np.sin(heading)
+        q = np.stack([c * u - s * v, s * u + c * v], axis=1)
         return q - q.mean(axis=0)
 
     def lateral_spread(self, spacing: np.ndarray) -> float:
@@ -204,7 +239,12 @@ class SwarmMetrics:
         self.formation = formation
         self.every, self.lag = max(1, every), max(0, lag)
         self.spacing = np.full(formation.n, formation.spacing)
-        self._states: list[tuple[float, int, int, float]] = []  # (t, order, robot, spacing), sorted, not yet applied
+        self.slot = np.arange(formation.n)  # the place each robot holds
+        self.shapes = [formation.shape] * formation.n  # the shape it holds it in
+        self.heading = np.zeros(formation.n)  # rad, the direction of travel it holds the formation turned by
+        self.pitch = np.full(formation.n, formation.row_pitch)  # m between its formation's rows
+        self._start = True  # no turn or formation change yet: the slots are `Formation.slots`
+        self._states: list[tuple] = []  # (t, order, robot, spacing, slot, shape, heading), sorted, not yet applied
         self._order = 0
         self._pending: deque[tuple[float, np.ndarray]] = deque()
         self._fed = 0
@@ -214,10 +254,15 @@ class SwarmMetrics:
                                                 "formation_error_m")}
         self._spacing_at: list[tuple[float, np.ndarray]] = []  # (t, spacings) at each change, for the targets
 
-    def state(self, t: float, robot: int, spacing: float) -> None:
-        """Robot ``robot`` holds ``spacing`` (m) from ``t`` on (a `RobotState`'s stamp and spacing)."""
+    def state(self, t: float, robot: int, spacing: float, *, slot: int | None = None, formation: str | None = None,
+              heading: float = 0.0) -> None:
+        """Robot ``robot`` holds ``spacing`` (m) from ``t`` on, in place ``slot`` (None: its id) of
+        ``formation`` (None: the start's shape) turned by ``heading`` (rad): a `RobotState`'s
+        stamp, spacing, slot, formation and heading."""
         if 0 <= robot < self.formation.n:
-            bisect.insort(self._states, (t, self._order, robot, spacing))
+            slot = robot if slot is None or not 0 <= slot < self.formation.n else int(slot)
+            bisect.insort(self._states, (t, self._order, robot, spacing, slot, formation or self.formation.shape,
+                                         float(heading)))
             self._order += 1
 
     def tick(self, t: float, poses: np.ndarray) -> None:
@@ -235,13 +280,22 @@ class SwarmMetrics:
 
     def _compute(self, t: float, poses: np.ndarray) -> None:
         changed = False
+        placed = False
         while self._states and self._states[0][0] < t:
-            _, _, robot, s = self._states.pop(0)
+            _, _, robot, s, slot, shape, heading = self._states.pop(0)
             changed |= self.spacing[robot] != s
             self.spacing[robot] = s
-        if changed or not self._spacing_at:
-            self._spacing_at.append((t, self.spacing.copy()))
-            self._slots = self.formation.slots(self.spacing)  # (only when a spacing changes)
+            if shape != self.shapes[robot]:  # a formation change: the agents' new pitch, at the spacing they then hold
+                self.pitch[robot] = lattice.pitch(shape, s)  # type: ignore[arg-type]
+            if (slot, shape, heading) != (self.slot[robot], self.shapes[robot], self.heading[robot]):
+                placed = True
+                self.slot[robot], self.shapes[robot], self.heading[robot] = slot, shape, heading
+        self._start = self._start and not placed
+        if changed or placed or not self._spacing_at:
+            if changed or not self._spacing_at:
+                self._spacing_at.append((t, self.spacing.copy()))
+            self._slots = (self.formation.slots(self.spacing) if self._start else  # (only when a slot or spacing changes)
+                           self.formation.turned_slots(self.spacing, self.slot, self.shapes, self.heading, self.pitch))
         spread_, lateral, pol, err, c = measure(poses, self._slots)
         speed = float(math.hypot(*(c - self._last[1])) / (t - self._last[0])) if self._last and t > self._last[0] else 0.0
         self._last = (t, c)
@@ -307,7 +361,8 @@ def recompute(formation: Formation, ticks: Iterable[tuple[float, np.ndarray]], s
     events (`command_events`); times since the first tick."""
     m = SwarmMetrics(formation, every=every, lag=0)
     for st in states:
-        m.state(st["t"], st["robot"], st["spacing"])
+        m.state(st["t"], st["robot"], st["spacing"], slot=st.get("slot"), formation=st.get("formation"),
+                heading=st.get("heading", 0.0))
     t0 = None
     for t, poses in ticks:
         t0 = t if t0 is None else t0

@@ -285,3 +285,51 @@ def test_the_recording_gives_the_same_swarm_metrics(testbed3_run):
 
     summary, out = testbed3_run
     assert summarise_recording(out / "run.mcap")["swarm_metrics"] == summary["swarm_metrics"]
+
+
+# -- turns and formation changes: the slots the robots' states say ---------------------------
+def block_turned(psi, spacing=1.0, pitch=1.0, centre=(4.0, -2.0)):
+    """A 3 x 3 grid in its slots (robot i in place i), turned by ``psi``, about ``centre``."""
+    f = Formation.of(9, "grid", spacing=spacing, row_pitch=pitch)
+    u, v = -f.rows * pitch, f.ranks * spacing
+    c, s = math.cos(psi), math.sin(psi)
+    return f, np.stack([centre[0] + c * u - s * v, centre[1] + s * u + c * v, np.full(9, psi)], 1)
+
+
+def test_a_block_turned_by_90_degrees_in_its_turned_slots_has_no_formation_error():
+    f, p = block_turned(math.pi / 2)
+    assert formation_error(p, f.slots(np.full(9, 1.0))) > 1.0  # the old rule: held in the world frame
+    m = SwarmMetrics(f, lag=0)
+    m.tick(0.0, block_turned(0.0)[1])  # at the start, in formation
+    for robot in range(9):
+        m.state(0.05, robot, 1.0, slot=robot, formation="grid", heading=math.pi / 2)
+    m.tick(0.1, p)  # turned, every robot in its turned slot
+    m.finish()
+    assert m.series["formation_error_m"] == pytest.approx([0.0, 0.0], abs=1e-12)
+    m = SwarmMetrics(f, lag=0)  # states that say nothing of the turn: the old rule's large error
+    m.tick(0.1, p)
+    assert m.series["formation_error_m"][0] > 1.0
+
+
+def test_a_formation_change_takes_the_new_shapes_place_and_pitch():
+    f = Formation.of(3, "line", spacing=0.6, row_pitch=0.6)
+    m = SwarmMetrics(f, lag=0)
+    # line -> wedge, robot 0 moved to place 2, robot 2 to place 0 (the tip); wedge pitch 0.6 * sqrt(3)/2
+    slots = {0: 2, 1: 1, 2: 0}
+    for robot, slot in slots.items():
+        m.state(0.0, robot, 0.6, slot=slot, formation="wedge", heading=0.0)
+    h = 0.6 * math.sqrt(3) / 2
+    wedge = {0: (0.0, 0.0), 1: (-h, -0.3), 2: (-h, 0.3)}  # place -> (x, y): the tip ahead, the arms a row behind
+    p = np.array([(*wedge[slots[r]], 0.0) for r in range(3)])
+    m.tick(0.1, p)
+    assert m.series["formation_error_m"] == pytest.approx([0.0], abs=1e-12)
+
+
+def test_the_start_state_repeated_keeps_the_start_slots_exactly():
+    f = Formation.of(5, "grid", spacing=1.0, row_pitch=0.9)
+    p = np.random.default_rng(1).normal(size=(5, 3))
+    a, b = SwarmMetrics(f, lag=0), SwarmMetrics(f, lag=0)
+    for robot in range(5):
+        b.state(0.0, robot, 1.0, slot=robot, formation="grid", heading=0.0)
+    a.tick(0.1, p), b.tick(0.1, p)
+    assert a.series == b.series
