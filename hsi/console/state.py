@@ -25,25 +25,43 @@ most robots' states say; a robot whose state's ``grammar`` digest differs from i
 ``another_grammar`` (drawn red, as a robot whose commands differ). With the grammar's rules the
 console shows them, and for an armed robot (a sequence begun, its state's ``armed``) the
 sequences that can still complete (``open``: `hsi.grammar_file.Grammar.open_after`).
+
+Swarm metrics (``metrics`` of the snapshot; `hsi.world.metrics`): the current spread, lateral
+spread, polarization and formation error of the robots' latest poses, the centroid speed between
+the last two odometry ticks (a tick is complete when a newer stamp arrives), and the latest
+command's response time (``response``: a Palm, Peace, C or L some robot's state acted on, its
+``response_s`` None until it has covered 90 % of the change asked for, as the run's summary
+computes it over the last `METRIC_TICKS` ticks). The formation error takes every robot's slot,
+shape, heading and spacing from its latest state, the start's row pitch from the world's map
+(``formation``), `hsi.formation.pitch` of another shape at the robot's current spacing; None
+until every robot 0..N-1 has a pose and a state.
 """
 
 from __future__ import annotations
 
 import json
+import math
 from collections import Counter, deque
 from dataclasses import dataclass, field
+
+import numpy as np
+
+from hsi import formation as lattice
 
 from hsi.grammar_file import Grammar
 from hsi.messages import CameraFrame, Decision, EyesView, GestureEvent, Gossip, HandShown, Message, Odom, OdomBatch, RobotState, WorldStatus
 from hsi.swarm.gesture_log import GestureLog
 from hsi.transport import Keys
 from hsi.transport.base import Presence
+from hsi.world import metrics as swarm_metrics
 
 TRAIL = 200  # points kept per robot for its trail
 TRAIL_STEP = 0.02  # m a robot moves before its trail gets a new point
 LAG_S = 2.0
 """s of the run's clock a robot's count of applied commands may stay behind the most common
 count before it is shown as lagging."""
+METRIC_TICKS = 1200
+"""Odometry ticks of lateral spread and centroid speed kept for the latest command's response time."""
 HEIGHTS = 512  # applied commands remembered per robot (and heights across the swarm), to compare sequences
 
 
@@ -97,6 +115,9 @@ class SwarmView:
         self._decided: Counter[int] = Counter()  # robots per count of applied commands (their states' ``decided``)
         self._reached: dict[int, float] = {}  # count k -> when (the run's clock) the most common count first reached k
         self._heights: dict[int, Counter[str]] = {}  # height -> gestures applied there, one per robot (Decisions)
+        self._tick: float | None = None  # the odometry stamp being filled
+        self._ticks: deque = deque(maxlen=METRIC_TICKS)  # (t, lateral spread, centroid speed, centroid x, y) of complete ticks
+        self.command: dict | None = None  # the latest command some robot acted on: t, gesture, robots
 
     def _clock(self, stamp: float) -> None:
         if self.t is None or stamp > self.t:
@@ -108,12 +129,111 @@ class SwarmView:
         if not r.trail or abs(x - r.trail[-1][0]) + abs(y - r.trail[-1][1]) >= TRAIL_STEP:
             r.trail.append((round(x, 3), round(y, 3)))
 
+    def _odom_tick(self, stamp: float) -> None:
+        """An odometry message at ``stamp``: a newer stamp completes the tick before it."""
+        if self._tick is not None and stamp != self._tick:
+            poses = self._poses()
+            if poses is not None:
+                _, lateral, _, _, c = swarm_metrics.measure(poses)
+                speed = 0.0
+                if self._ticks and self._tick > self._ticks[-1][0]:
+                    last = self._ticks[-1]
+                    speed = math.hypot(c[0] - last[3], c[1] - last[4]) / (self._tick - last[0])
+                self._ticks.append((self._tick, lateral, speed, float(c[0]), float(c[1])))
+        self._tick = stamp
+
+    def _poses(self) -> np.ndarray | None:
+        """``(N, 3)`` of the robots with a pose, in id order (None: none)."""
+        posed = [r.pose for _, r in sorted(self.robots.items()) if r.pose is not None]
+        return np.array(posed, float) if posed else None
+
+    def _acted(self, msg: RobotState, before: dict | None) -> None:
+        """A state whose mode or cohesion step changed with a command as its cause: the robot
+        acted on the latest event of that gesture at or before the state's stamp."""
+        if msg.cause not in swarm_metrics.COMMANDS or before is None:
+            return
+        if (before["mode"], before["cohesion_step"]) == (msg.mode.value, msg.cohesion_step):
+            return
+        t = max((g["t"] for g in self.gestures if g["gesture"] == msg.cause and g["t"] <= msg.stamp), default=None)
+        if t is None:  # (onboard perception: the robot's own decision, at its state's stamp)
+            t = msg.stamp
+        c = self.command
+        if c is not None and c["gesture"] == msg.cause and c["t"] == t:
+            c["robots"].add(msg.robot)
+        elif c is None or t >= c["t"]:
+            self.command = {"t": t, "gesture": msg.cause, "robots": {msg.robot}}
+
+    def metrics(self) -> dict:
+        """The swarm metrics now (see the module's docstring), JSON-ready."""
+        poses = self._poses()
+        out: dict = {"robots": 0 if poses is None else len(poses), "spread_m": None, "lateral_spread_m": None,
+                     "polarization": None, "formation_error_m": None, "centroid_speed_mps": None, "response": None}
+        if poses is None:
+            return out
+        n = len(poses)
+        ids = sorted(i for i, r in self.robots.items() if r.pose is not None)
+        states = [self.robots[i].state for i in ids]
+        slots = None
+        if ids == list(range(n)) and all(states):
+            f = self._formation(n, states)
+            spacing = np.array([st["spacing"] for st in states], float)
+            shapes = [st.get("formation") or f.shape for st in states]
+            pitch = np.array([f.row_pitch if sh == f.shape else lattice.pitch(sh, st["spacing"])
+                              for sh, st in zip(shapes, states)], float)
+            slot = np.array([st["slot"] if st.get("slot") is not None and 0 <= st["slot"] < n else i
+                             for i, st in enumerate(states)])
+            slots = f.turned_slots(spacing, slot, shapes, np.array([st.get("heading", 0.0) for st in states], float), pitch)
+        spread_, lateral, pol, err, _ = swarm_metrics.measure(poses, slots)
+        out |= {"spread_m": round(spread_, 4), "lateral_spread_m": round(lateral, 4), "polarization": round(pol, 4),
+                "formation_error_m": None if slots is None else round(err, 4),
+                "centroid_speed_mps": round(self._ticks[-1][2], 4) if len(self._ticks) > 1 else None}
+        out["response"] = self._response(n, states if slots is not None else None)
+        return out
+
+    def _formation(self, n: int, states: list[dict]) -> swarm_metrics.Formation:
+        f = (self.map or {}).get("formation") or {}
+        spacing = f.get("spacing", states[0]["spacing"])
+        return swarm_metrics.Formation.of(n, f.get("shape", "line"), f.get("columns"), spacing=spacing,
+                                          row_pitch=f.get("row_pitch", spacing))
+
+    def _response(self, n: int, states: list[dict] | None) -> dict | None:
+        """The latest command's response (`hsi.world.metrics.response_time`) over the ticks kept."""
+        c = self.command
+        if c is None:
+            return None
+        out = {"gesture": c["gesture"], "t": c["t"], "robots": len(c["robots"]), "response_s": None}
+        if not self._ticks:
+            return out
+        t, lateral, speed = (np.array(col, float) for col in list(zip(*self._ticks))[:3])
+        at = max(int(np.searchsorted(t, c["t"], side="right")) - 1, 0)
+        if c["gesture"] in ("C", "L"):
+            if states is None:
+                return out
+            f = self._formation(n, states)
+            y = np.array([f.places(st.get("formation") or f.shape)[0][st["slot"] if st.get("slot") is not None
+                                                                      and 0 <= st["slot"] < n else i] * st["spacing"]
+                          for i, st in enumerate(states)])
+            m, m0, target = lateral, float(lateral[at]), float(np.abs(y - y.mean()).mean())
+        elif c["gesture"] == "Palm":
+            before = speed[(t > c["t"] - swarm_metrics.BEFORE_S) & (t <= c["t"])]
+            m, m0, target = speed, float(np.median(before)) if len(before) else float(speed[at]), 0.0
+        else:
+            v0 = ((self.map or {}).get("formation") or {}).get("v0")
+            if v0 is None:
+                return out
+            m, m0, target = speed, float(speed[at]), v0 * len(c["robots"]) / n
+        rt = swarm_metrics.response_time(t, m, c["t"], math.inf, m0, target)
+        return out | {"metric": "lateral_spread_m" if c["gesture"] in ("C", "L") else "centroid_speed_mps",
+                      "response_s": None if rt is None else round(rt, 4)}
+
     def feed(self, key: str, msg: Message) -> None:
         if isinstance(msg, Odom):
+            self._odom_tick(msg.stamp)
             self._pose(msg.robot, msg.x, msg.y, msg.theta)
             self._clock(msg.stamp)
             self.counts["odom"] += 1
         elif isinstance(msg, OdomBatch):  # the vectorised kernel's wire: every robot at one tick
+            self._odom_tick(msg.stamp)
             for robot, x, y, theta in zip(msg.robot, msg.x, msg.y, msg.theta, strict=True):
                 self._pose(robot, x, y, theta)
             self._clock(msg.stamp)
@@ -122,6 +242,7 @@ class SwarmView:
             r = self.robots.setdefault(msg.robot, RobotView())
             if r.state is not None:
                 self._decided[r.state["decided"]] -= 1
+            self._acted(msg, r.state)
             r.state = msg.model_dump(mode="json")
             self._decided[msg.decided] += 1
             self._clock(msg.stamp)
@@ -308,7 +429,7 @@ class SwarmView:
             "type": "state", "t": self.t, "robots": robots, "gestures": self.gestures[-40:],
             "gesture_count": len(self.gestures), "status": self.status, "eyes": self.eyes,
             "presence": dict(sorted(self.presence.items())), "collisions": self.collisions[-50:], "map": self.map,
-            "counts": dict(self.counts), "dropped": self.dropped,
+            "counts": dict(self.counts), "dropped": self.dropped, "metrics": self.metrics(),
         }
 
     def snapshot_json(self) -> str:

@@ -125,3 +125,35 @@ def test_without_a_grammar_the_console_takes_the_robots_majority_and_knows_no_ru
     for i, digest in enumerate(["aaaa", "bbbb"]):
         tie.feed(f"hsi/robot/{i}/state", state(i, Mode.STOPPED).model_copy(update={"grammar": digest}))
     assert tie.snapshot()["grammar"]["digest"] is None and tie.snapshot()["grammar"]["another"] == []
+
+
+# -- the metrics panel: the swarm metrics now, from the poses and states the view holds ----------
+def test_the_metrics_panel_shows_the_swarm_metrics_now_and_the_latest_commands_response():
+    import math
+
+    v = SwarmView()
+    v.map = {"formation": {"shape": "line", "columns": None, "spacing": 0.6, "row_pitch": 0.6, "v0": 0.2}}
+    assert v.snapshot()["metrics"]["spread_m"] is None
+    for i in range(3):
+        v.feed(f"hsi/robot/{i}/state", RobotState(robot=i, stamp=0.0, mode=Mode.STOPPED, cohesion_step=0, spacing=0.6,
+                                                  waypoint=0, x=0, y=0))
+    # the line turned by 90 degrees (travelling along +y), in its turned slots: robot i at x = -(i - 1) * 0.6
+    for i in range(3):
+        v.feed(f"hsi/robot/{i}/state", RobotState(robot=i, stamp=0.01, mode=Mode.STOPPED, cohesion_step=0, spacing=0.6,
+                                                  waypoint=0, x=0, y=0, heading=math.pi / 2, slot=i))
+    v.feed("hsi/gesture", GestureEvent(gesture="Peace", stamp=0.05, seq=0, source="op"))
+    for i in range(3):  # every robot acts on Peace
+        v.feed(f"hsi/robot/{i}/state", RobotState(robot=i, stamp=0.06, mode=Mode.MOVING, cohesion_step=0, spacing=0.6,
+                                                  waypoint=0, x=0, y=0, heading=math.pi / 2, slot=i, cause="Peace"))
+    for k in range(4):  # ticks 0.1 s apart, the swarm standing still, then driving at 0.2 m/s along +y
+        y = 0.0 if k < 2 else 0.02 * (k - 1)
+        for i in range(3):
+            v.feed(f"hsi/robot/{i}/odom", Odom(robot=i, stamp=k * 0.1, x=-(i - 1) * 0.6, y=y, theta=math.pi / 2))
+    m = v.snapshot()["metrics"]
+    assert m["robots"] == 3
+    assert m["spread_m"] == pytest.approx(0.4) and m["polarization"] == pytest.approx(1.0)
+    assert m["formation_error_m"] == pytest.approx(0.0, abs=1e-9)  # held turned: in formation
+    assert m["centroid_speed_mps"] == pytest.approx(0.2)  # between the last two complete ticks (0.1 and 0.2)
+    r = m["response"]
+    assert (r["gesture"], r["robots"], r["metric"]) == ("Peace", 3, "centroid_speed_mps")
+    assert r["response_s"] == pytest.approx(0.15)  # the tick at 0.2 reached v0 * 3/3, 0.15 s after the command
