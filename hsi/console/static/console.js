@@ -54,6 +54,7 @@ function render(s) {
   renderPerception(s);
   renderGestures(s.gestures, s.gesture_count);
   renderCounters(s);
+  renderMetrics(s.metrics);
   renderPresence(s.presence);
   renderEyes(s.eyes);
   drawMap(s);
@@ -124,6 +125,16 @@ function renderCounters(s) {
   $("clearance").textContent = st && st.min_clearance !== null ? fmt(st.min_clearance, 3) + " m" : "–";
   $("dropped").textContent = s.dropped + (s.console && s.console.dropped_by_browsers ? ` (+${s.console.dropped_by_browsers} by slow browsers)` : "");
   $("reached").textContent = st ? `${st.reached.filter(Boolean).length} / ${st.reached.length}` + (st.final ? " — run ended" : "") : "–";
+}
+
+function renderMetrics(m) {
+  const v = (x, digits, unit) => (m && x !== null && x !== undefined ? fmt(x, digits) + unit : "–");
+  $("m-spread").textContent = v(m && m.spread_m, 3, " m");
+  $("m-speed").textContent = v(m && m.centroid_speed_mps, 3, " m/s");
+  $("m-polarization").textContent = v(m && m.polarization, 3, "");
+  $("m-error").textContent = v(m && m.formation_error_m, 3, " m");
+  const r = m && m.response;
+  $("m-response").textContent = !r ? "–" : `${r.gesture} (${r.robots} robots): ` + (r.response_s === null ? "not yet" : fmt(r.response_s, 2) + " s");
 }
 
 function renderPresence(p) {
