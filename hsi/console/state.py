@@ -53,7 +53,7 @@ from hsi.messages import CameraFrame, Decision, EyesView, GestureEvent, Gossip, 
 from hsi.swarm.gesture_log import GestureLog
 from hsi.transport import Keys
 from hsi.transport.base import Presence
-from hsi.world import metrics as swarm_metrics
+from hsi.world.metrics import BEFORE_S, COMMANDS, Formation, measure, response_time
 
 TRAIL = 200  # points kept per robot for its trail
 TRAIL_STEP = 0.02  # m a robot moves before its trail gets a new point
@@ -134,7 +134,7 @@ class SwarmView:
         if self._tick is not None and stamp != self._tick:
             poses = self._poses()
             if poses is not None:
-                _, lateral, _, _, c = swarm_metrics.measure(poses)
+                _, lateral, _, _, c = measure(poses)
                 speed = 0.0
                 if self._ticks and self._tick > self._ticks[-1][0]:
                     last = self._ticks[-1]
@@ -150,7 +150,7 @@ class SwarmView:
     def _acted(self, msg: RobotState, before: dict | None) -> None:
         """A state whose mode or cohesion step changed with a command as its cause: the robot
         acted on the latest event of that gesture at or before the state's stamp."""
-        if msg.cause not in swarm_metrics.COMMANDS or before is None:
+        if msg.cause not in COMMANDS or before is None:
             return
         if (before["mode"], before["cohesion_step"]) == (msg.mode.value, msg.cohesion_step):
             return
@@ -183,17 +183,17 @@ class SwarmView:
             slot = np.array([st["slot"] if st.get("slot") is not None and 0 <= st["slot"] < n else i
                              for i, st in enumerate(states)])
             slots = f.turned_slots(spacing, slot, shapes, np.array([st.get("heading", 0.0) for st in states], float), pitch)
-        spread_, lateral, pol, err, _ = swarm_metrics.measure(poses, slots)
+        spread_, lateral, pol, err, _ = measure(poses, slots)
         out |= {"spread_m": round(spread_, 4), "lateral_spread_m": round(lateral, 4), "polarization": round(pol, 4),
                 "formation_error_m": None if slots is None else round(err, 4),
                 "centroid_speed_mps": round(self._ticks[-1][2], 4) if len(self._ticks) > 1 else None}
         out["response"] = self._response(n, states if slots is not None else None)
         return out
 
-    def _formation(self, n: int, states: list[dict]) -> swarm_metrics.Formation:
+    def _formation(self, n: int, states: list[dict]) -> Formation:
         f = (self.map or {}).get("formation") or {}
         spacing = f.get("spacing", states[0]["spacing"])
-        return swarm_metrics.Formation.of(n, f.get("shape", "line"), f.get("columns"), spacing=spacing,
+        return Formation.of(n, f.get("shape", "line"), f.get("columns"), spacing=spacing,
                                           row_pitch=f.get("row_pitch", spacing))
 
     def _response(self, n: int, states: list[dict] | None) -> dict | None:
@@ -215,14 +215,14 @@ class SwarmView:
                           for i, st in enumerate(states)])
             m, m0, target = lateral, float(lateral[at]), float(np.abs(y - y.mean()).mean())
         elif c["gesture"] == "Palm":
-            before = speed[(t > c["t"] - swarm_metrics.BEFORE_S) & (t <= c["t"])]
+            before = speed[(t > c["t"] - BEFORE_S) & (t <= c["t"])]
             m, m0, target = speed, float(np.median(before)) if len(before) else float(speed[at]), 0.0
         else:
             v0 = ((self.map or {}).get("formation") or {}).get("v0")
             if v0 is None:
                 return out
             m, m0, target = speed, float(speed[at]), v0 * len(c["robots"]) / n
-        rt = swarm_metrics.response_time(t, m, c["t"], math.inf, m0, target)
+        rt = response_time(t, m, c["t"], math.inf, m0, target)
         return out | {"metric": "lateral_spread_m" if c["gesture"] in ("C", "L") else "centroid_speed_mps",
                       "response_s": None if rt is None else round(rt, 4)}
 
