@@ -137,9 +137,8 @@ def _interval(v: tuple[float, float], axis: str) -> tuple[float, float]:
     return v
 
 
-class Block(Frozen):
-    """A solid axis-aligned box, ``x = [x0, x1]`` by ``y = [y0, y1]``: a wall in any direction
-    (the sides of an L-shaped corridor), with no openings of its own."""
+class Box(Frozen):
+    """An axis-aligned box, ``x = [x0, x1]`` by ``y = [y0, y1]`` (m), each low end below its high end."""
 
     x: tuple[float, float] = Field(description="m, (x_low, x_high)")
     y: tuple[float, float] = Field(description="m, (y_low, y_high)")
@@ -154,18 +153,15 @@ class Block(Frozen):
         return (self.x[0], self.y[0], self.x[1], self.y[1])
 
 
-class GoalRegion(Frozen):
-    """The goal as an axis-aligned region, ``x = [x0, x1]`` by ``y = [y0, y1]``: a robot has
-    reached it when its centre lies inside (within the world's ``goal_tolerance``). Without it
-    the goal is the line ``x = swarm.goal_x``: a robot has reached it once past it."""
+class Block(Box):
+    """A solid axis-aligned box: a wall in any direction (the sides of an L-shaped corridor),
+    with no openings of its own."""
 
-    x: tuple[float, float] = Field(description="m, (x_low, x_high)")
-    y: tuple[float, float] = Field(description="m, (y_low, y_high)")
 
-    @field_validator("x", "y")
-    @classmethod
-    def _ordered(cls, v: tuple[float, float], info) -> tuple[float, float]:
-        return _interval(v, info.field_name)
+class GoalRegion(Box):
+    """The goal as an axis-aligned region: a robot has reached it when its centre lies inside
+    (within the world's ``goal_tolerance``). Without it the goal is the line ``x = swarm.goal_x``:
+    a robot has reached it once past it."""
 
 
 class Swarm(Frozen):

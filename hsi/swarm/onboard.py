@@ -51,14 +51,10 @@ class Agreement:
         self.behind: dict[int, float] = {}  # height a neighbour lacks -> when its certificate was last sent
         self.owed: list[int] = []  # heights to send the certificate of
         self.next_resend = -math.inf
-        self.sent = self.relayed = self.out_of_range = 0
-        self.latest_seen: str | None = None  # the latest gesture its own camera saw
 
     # -- in ----------------------------------------------------------------------------------
     def observe(self, gesture: str, stamp: float, confidence: float, now: float) -> None:
         """Its own camera (its eyes' filter) saw ``gesture`` at ``stamp``."""
-        if gesture != "None":
-            self.latest_seen = gesture
         self.consensus.observe(gesture, stamp, confidence, now)
 
     def hear(self, g: Gossip, now: float, at: tuple[float, float] | None) -> bool:
@@ -66,7 +62,6 @@ class Agreement:
         from out of radio range (and was ignored)."""
         r = self.cfg.radio_range_m
         if r is not None and at is not None and g.x is not None and g.y is not None and math.hypot(g.x - at[0], g.y - at[1]) > r:
-            self.out_of_range += 1
             return False
         c = self.consensus
         relay = self.cfg.relays
@@ -105,7 +100,6 @@ class Agreement:
         votes = c.take_outbox()
         if self.relays:
             votes += self.relays
-            self.relayed += len(self.relays)
             self.relays = []
         recent = [o for o in c.obs.get(self.me, ()) if o.stamp > max(c.after, now - RECENT_S)]
         if (c.s.active or recent) and now >= self.next_resend:
@@ -121,7 +115,6 @@ class Agreement:
                 votes += [cert.proposal, *cert.precommits]
         if not votes:
             return None
-        self.sent += 1
         return Gossip(robot=self.me, stamp=now, height=c.height, x=None if at is None else at[0],
                       y=None if at is None else at[1], votes=votes[:MAX_VOTES])
 

@@ -41,10 +41,11 @@ def browser_or_skip():
 
 
 class Console:
-    """``hsi run --console`` in a subprocess; its URL read from stdout (bounded)."""
+    """``hsi run --console`` (or ``python -m <command>`` with a console) in a subprocess; its URL
+    read from stdout (bounded)."""
 
-    def __init__(self, *args: str) -> None:
-        self.proc = subprocess.Popen([sys.executable, "-m", "hsi", "run", *args], cwd=ROOT, stdout=subprocess.PIPE,
+    def __init__(self, *args: str, command: tuple[str, ...] = ("hsi", "run")) -> None:
+        self.proc = subprocess.Popen([sys.executable, "-m", *command, *args], cwd=ROOT, stdout=subprocess.PIPE,
                                      stderr=subprocess.STDOUT, text=True)
         self.lines: list[str] = []
         self.reader = threading.Thread(target=lambda: self.lines.extend(self.proc.stdout), daemon=True)

@@ -9,44 +9,14 @@ screenshot is saved as runs/console-onboard.png.
 """
 
 import re
-import subprocess
-import sys
-import threading
-import time
 
 import pytest
 
-from tests.console.test_browser import CHROMIUM, ROOT, browser_or_skip
+from tests.console.test_browser import CHROMIUM, ROOT, Console, browser_or_skip
 
 pytestmark = pytest.mark.slow  # a real-time run in its own process, a browser
 
 CUT, AT = 3, 3.0
-
-
-class OnboardConsole:
-    def __init__(self, *args: str) -> None:
-        self.proc = subprocess.Popen([sys.executable, "-m", "tests.console.onboard_console_run", *args], cwd=ROOT,
-                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        self.lines: list[str] = []
-        threading.Thread(target=lambda: self.lines.extend(self.proc.stdout), daemon=True).start()
-
-    def url(self, timeout_s: float = 90.0) -> str:
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline and self.proc.poll() is None:
-            for line in list(self.lines):
-                if m := re.match(r"console: (http://127\.0\.0\.1:\d+/)", line):
-                    return m.group(1)
-            time.sleep(0.05)
-        raise AssertionError("no console URL; output:\n" + "".join(self.lines))
-
-    def stop(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(10)
 
 
 ODD = "[...document.querySelectorAll('#seen tr.odd')].map(r => Number(r.dataset.robot))"
@@ -59,10 +29,10 @@ def test_the_operator_sees_what_each_robot_saw_and_decided_and_which_one_fell_be
 
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"], timeout=60_000)
-        run = OnboardConsole("--cut", str(CUT), "--at", str(AT))
+        run = Console("--cut", str(CUT), "--at", str(AT), command=("tests.console.onboard_console_run",))
         try:
             page = browser.new_page(viewport={"width": 1500, "height": 1000})
-            page.goto(run.url(), timeout=30_000)
+            page.goto(run.url(timeout_s=90.0), timeout=30_000)
             page.wait_for_function("document.getElementById('perception').textContent.startsWith('perception: onboard')",
                                    timeout=60_000)
             page.wait_for_function("document.querySelectorAll('#seen tbody tr').length === 4", timeout=30_000)
@@ -83,7 +53,6 @@ def test_the_operator_sees_what_each_robot_saw_and_decided_and_which_one_fell_be
                 assert int(rows[robot][3]) >= 3 and rows[robot][5] == rows[0][5] != rows[CUT][5]
             assert rows[robot][4].split()[0] in ("C", "Fist", "L", "Ok", "Palm", "Peace")
             assert f"robot {CUT}: lags" in page.locator("#sequences").text_content()
-            # frames are thinned: at most camera_hz (3) per robot and second reach the page
             (ROOT / "runs").mkdir(exist_ok=True)
             page.screenshot(path=str(ROOT / "runs" / "console-onboard.png"), full_page=True)
             # frames are thinned: at most camera_hz (3) per robot and second reach the page, of 15 heard

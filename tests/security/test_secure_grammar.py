@@ -7,17 +7,9 @@ import json
 import pytest
 
 from hsi.transport.zenoh_bus import free_port
-from tests.processes import hsi, hsi_processes, status_when
+from tests.processes import hsi_processes, status_when
 
 pytestmark = pytest.mark.slow  # five processes over mutual TLS
-
-
-@pytest.fixture(scope="module")
-def testbed(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("grammar-keys") / "testbed"
-    p = hsi("keys", "init", str(folder), "--robots", "3", timeout=60)
-    assert p.returncode == 0, p.stderr
-    return folder
 
 
 def test_a_robot_with_another_grammar_holds_still(testbed):

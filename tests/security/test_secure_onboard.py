@@ -13,14 +13,6 @@ from tests.processes import hsi
 pytestmark = pytest.mark.slow  # a whole run over mutual TLS, as a user starts it
 
 
-@pytest.fixture(scope="module")
-def testbed(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("onboard-keys") / "testbed"
-    p = hsi("keys", "init", str(folder), "--robots", "3", timeout=60)
-    assert p.returncode == 0, p.stderr
-    return folder
-
-
 def test_a_secure_onboard_run_agrees_and_the_hub_denies_nothing(testbed, tmp_path):
     """Every robot's votes, decisions, certificates and camera pass the hub; nothing the run does
     is denied; the world's recorder hears the decisions and the votes (its summary's sequences
