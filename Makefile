@@ -36,7 +36,7 @@ browser:
 	  && { apt-get update -qq && apt-get install -y -qq chromium >/dev/null; } \
 	  || echo "make: could not install chromium: the console's browser test will be skipped"; }
 
-bench: $(STAMP)   # every figure of the README: tables on stdout, JSON under runs/
+bench: $(STAMP)   # every figure of docs/results.md: tables on stdout, JSON under runs/
 	$(BIN)/python scripts/bench_sim.py
 	$(BIN)/python scripts/bench_vision.py
 	$(BIN)/python scripts/bench_recognition.py

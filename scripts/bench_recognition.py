@@ -224,7 +224,7 @@ def section_speed(clf: GestureClassifier, sets: list[PersonSet]) -> dict:
 
 
 def markdown(r: dict) -> str:
-    """The README's tables from a result (``--markdown FILE.json`` prints them)."""
+    """The tables of docs/results.md from a result (``--markdown FILE.json`` prints them)."""
     out = []
     if "frames" in r:
         out += ["| per frame, held-out (%) | hand frames | right | abstained | wrong | unknown gestures commanded | right per class |",
@@ -273,7 +273,7 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="fewer frames and chains (a smoke run)")
     ap.add_argument("--filter-sweep", action="store_true", help="video: also judge other temporal filters")
     ap.add_argument("--markdown", type=Path, default=None, metavar="FILE.json",
-                    help="print the README's tables from an earlier result and exit")
+                    help="print the tables of docs/results.md from an earlier result and exit")
     a = ap.parse_args(argv)
     if a.markdown is not None:
         print(markdown(json.loads(a.markdown.read_text())))

@@ -129,7 +129,7 @@ async def test_half_a_second_of_delay_with_the_slow_network_profile():
 async def test_lost_gestures_are_recovered_from_the_operators_log(seed):
     """(Without the safety filter: with seed 5 the C that came late through the log leaves robot 2
     aimed 2 cm past the opening's edge, and the filter holds it 4 cm off, where it waits: it
-    limits the speed, it never steers. README, "Where the guarantee ends".)"""
+    limits the speed, it never steers. docs/safety.md, "Where the guarantee ends".)"""
     world = with_safety(load_world("testbed3"), False)
     s = await run(RunOptions(world=world, transport=TransportConfig(kind="memory", loss=0.3), seed=seed))
     received = s["lost_messages"] + s["delivered_messages"]  # (the recorder's few, on a loss-free bus, included)

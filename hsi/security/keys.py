@@ -151,7 +151,7 @@ def add(folder: str | Path, role: str, *, hub_addresses: list[str] | None = None
     """A new key and certificate for ``role``, signed by the folder's authority.
 
     An existing role is refused unless ``replace`` (a routine rotation: the old certificate stays
-    valid until it expires, see `docs/deployment.md`)."""
+    valid until it expires, see `docs/security.md`)."""
     check_role(role)
     if not 1 <= days <= 36500:
         raise KeyFileError("--days must be in 1..36500")
