@@ -33,9 +33,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Literal
+from typing import Literal, get_args
 
 Shape = Literal["line", "grid", "hex", "wedge"]
+SHAPES: tuple[str, ...] = get_args(Shape)
+"""The shapes, by code (the decision core holds a row's shape as its index here)."""
 
 
 @dataclass(frozen=True)

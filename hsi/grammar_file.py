@@ -43,12 +43,11 @@ from typing import Annotated, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, field_validator
 
-from hsi import GESTURES
+from hsi import GESTURES, Gesture
+from hsi.formation import Shape
 
-Gesture = Literal["C", "Fist", "L", "Ok", "Palm", "Peace", "None"]
 SHOWN = tuple(g for g in GESTURES if g != "None")
 """The gestures a sequence can hold: every label but None (no hand)."""
-SHAPES = ("line", "grid", "hex", "wedge")
 MAX_SEQUENCE = 8
 
 
@@ -111,7 +110,7 @@ class Formation(_Rule):
     """Every robot takes its place in another shape (`hsi.formation`), at the same spacing."""
 
     behaviour: Literal["formation"]
-    shape: Literal["line", "grid", "hex", "wedge"]
+    shape: Shape
     columns: int | None = Field(None, ge=1, le=10_000, description="robots per row of a grid or hex (default ceil(sqrt(N)))")
 
 

@@ -1,28 +1,6 @@
 """Wire messages: frozen pydantic models, JSON-encoded on the bus.
 
-Key space (the prefix is configurable, default ``hsi``; robot ids are 0..N-1):
-
-| key                       | message      | rate                                   |
-|---------------------------|--------------|----------------------------------------|
-| ``hsi/gesture``           | GestureEvent | one per debounced gesture              |
-| ``hsi/robot/<id>/odom``   | Odom         | the world's odometry rate (10 Hz)      |
-| ``hsi/robot/<id>/cmd_vel``| CmdVel       | one per Odom received                  |
-| ``hsi/robot/<id>/scan``   | Scan         | the laser scanner's rate (5 Hz)        |
-| ``hsi/robot/<id>/state``  | RobotState   | on every change of mode or cohesion    |
-| ``hsi/robot/<id>/decision``| Decision    | one per command the robot applies (both perceptions) |
-| ``hsi/robot/<id>/vote``   | Gossip       | ``--perception onboard``: what it saw and voted, and what it relays |
-| ``hsi/robot/<id>/camera`` | CameraFrame  | ``--perception onboard`` in simulation: its camera, 15 Hz |
-| ``hsi/robot/<id>/decisions``| (queryable)| the commit certificates it holds, a JSON list of `Certificate` |
-| ``hsi/operator/hand``     | HandShown    | what the simulated hand shows, on change (onboard perception) |
-| ``hsi/swarm/odom``        | OdomBatch    | the odometry rate, instead of per-robot Odom (``--agents vector`` only) |
-| ``hsi/swarm/cmd_vel``     | CmdVelBatch  | one per OdomBatch (``--agents vector`` only) |
-| ``hsi/swarm/scan``        | ScanBatch    | the scanner's rate, instead of per-robot Scan (``--agents vector`` only) |
-| ``hsi/gesture/log``       | (queryable)  | the operator's events so far, a JSON list of GestureEvent |
-| ``hsi/alive/<role>[/<id>]``| (liveliness)| one token per running process: world, operator, console, robot/<id> |
-| ``hsi/world/status``      | WorldStatus  | per odometry tick, and once at the end |
-| ``hsi/world/config``      | (queryable)  | the world's config as JSON, for the console's map |
-| ``hsi/operator/eyes``     | EyesView     | <= 15 Hz, only while a console is up   |
-| ``hsi/operator/frame``    | JPEG bytes   | <= 15 Hz, only while a console is up   |
+Which key carries which message, and how often: the key space's one table, `hsi.transport.keys`.
 
 Everything is SI: metres, seconds, radians; ``stamp`` is seconds on the sender's clock
 (simulated time in a simulated run, Unix time in a real-time run).
@@ -44,14 +22,13 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from hsi import GESTURES
+from hsi import Gesture
+from hsi.formation import Shape
 
 MAX_ROBOT_ID = 999_999
 """Robot ids are 0..MAX_ROBOT_ID (a swarm config allows at most 10 000 robots)."""
 MAX_SEQ = 2**53 - 1  # exact as a JSON number anywhere
 
-Gesture = Literal["C", "Fist", "L", "Ok", "Palm", "Peace", "None"]
-assert set(Gesture.__args__) == set(GESTURES)
 
 
 class Message(BaseModel):
@@ -237,7 +214,7 @@ class RobotState(Message):
     grammar: str = Field("", max_length=16, description="digest of the grammar it runs (`hsi.grammar_file.Grammar.digest`): every robot of a swarm must show the same")
     heading: float = Field(0.0, allow_inf_nan=False, description="rad, the swarm's direction of travel as this robot plans it (0: +x, the start; counter-clockwise)")
     speed: float = Field(0.0, ge=0, allow_inf_nan=False, description="m/s, its forward speed (v0, or as speed rules changed it)")
-    formation: Literal["line", "grid", "hex", "wedge"] = Field("line", description="the formation's shape it holds its place in")
+    formation: Shape = Field("line", description="the formation's shape it holds its place in")
     slot: int | None = Field(None, ge=0, le=MAX_ROBOT_ID, description="the place of the formation it holds, "
                              "`hsi.formation.place(slot, N, formation)`, turned by ``heading`` (None: its id, as at the start)")
     perception: Perception = Field("central", description="who decides its commands: the operator's recogniser, or the swarm's agreement on what every robot saw")

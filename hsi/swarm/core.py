@@ -35,7 +35,7 @@ import numpy as np
 from hsi import formation as lattice
 from hsi.config import AgentParams
 from hsi.messages import Mode, RobotState
-from hsi.grammar_file import SHAPES, Formation, Speed, Turn
+from hsi.grammar_file import Formation, Speed, Turn
 from hsi.swarm import behaviours, cohesion, grammar, safety
 from hsi.swarm.consensus import digest
 from hsi.swarm.controller import unicycle
@@ -108,7 +108,7 @@ class SwarmCore:
         self.end_u = xp.of([q.goal_x for q in params])
         self.ahead = xp.of([q.place.rows_ahead_of_back * q.row_spacing for q in params])  # m ahead of the back row
         self.depth = xp.of([lattice.depth_rows(p.count, q.formation, q.columns) * q.row_spacing for q in params])
-        self.shape = xp.of([SHAPES.index(q.formation) for q in params], np.int8)
+        self.shape = xp.of([lattice.SHAPES.index(q.formation) for q in params], np.int8)
         self.columns = xp.of([q.columns or 0 for q in params], np.int64)  # (0: the default)
         self.pitch = xp.of([q.row_spacing for q in params])  # m between rows
         self.slot = xp.of([q.robot for q in params], np.int64)  # which place of the formation it holds (`hsi.formation.place`)
@@ -269,7 +269,7 @@ class SwarmCore:
         for q in xp.distinct(quarters, rows):  # (every robot draws the same places; a right angle is exact)
             group = rows & (quarters == q)
             r0 = xp.each(group)[0]
-            shape, columns = SHAPES[int(get(self.shape, r0))], int(get(self.columns, r0)) or None
+            shape, columns = lattice.SHAPES[int(get(self.shape, r0))], int(get(self.columns, r0)) or None
             spacing, pitch, hi = float(get(self.spacing, r0)), float(get(self.pitch, r0)), float(get(self.hi, r0))
             new_shape, new_columns, new_spacing, new_pitch = shape, columns, spacing, pitch
             if action is Action.FORMATION:
@@ -290,7 +290,7 @@ class SwarmCore:
             self.ahead = where(group, xp.take(new[1], slot) * new_pitch, self.ahead)
             self.depth, self.pitch = where(group, new_depth, self.depth), where(group, new_pitch, self.pitch)
             self.spacing, self.hi = where(group, new_spacing, self.spacing), where(group, hi, self.hi)
-            self.shape = where(group, SHAPES.index(new_shape), self.shape)
+            self.shape = where(group, lattice.SHAPES.index(new_shape), self.shape)
             self.columns = where(group, new_columns or 0, self.columns)
         self.psi = where(rows, psi, self.psi)
         self.cos, self.sin = where(rows, xp.cos(psi), self.cos), where(rows, xp.sin(psi), self.sin)
@@ -508,7 +508,7 @@ class SwarmCore:
                    (float(point(get(self.path_x, row), get(self.path_dx, row), k)), float(point(get(self.path_y, row), get(self.path_dy, row), k))),
             expires=armed_at + self.machine.arm_timeout_s if begun else None,
             armed=list(self.machine.shown[int(get(self.node, row))]) if begun else [], grammar=self.digest,
-            heading=float(get(self.psi, row)), formation=SHAPES[int(get(self.shape, row))],
+            heading=float(get(self.psi, row)), formation=lattice.SHAPES[int(get(self.shape, row))],
             speed=float(get(self.speed, row)) if self.speed is not None else self._v0,
             slot=int(get(self.slot, row)),
             rejected_odom=int(get(self.gate.total_refused, row)),

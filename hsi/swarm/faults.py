@@ -12,10 +12,9 @@ from __future__ import annotations
 import random
 from collections.abc import Callable
 
-from hsi import GESTURES
+from hsi.grammar_file import SHOWN
 from hsi.messages import Vote
 
-HAND = tuple(g for g in GESTURES if g != "None")
 STUCK, LIAR = "stuck", "liar"
 KINDS = (STUCK, LIAR)
 STUCK_GESTURE = "Fist"
@@ -29,7 +28,7 @@ def liar(rng: random.Random, n: int) -> Callable[[Vote], list[Vote]]:
     ``lie``); seeded by ``rng``. The votes it returns are signed by the robot's own key."""
 
     def lie(v: Vote) -> list[Vote]:
-        other = rng.choice([g for g in HAND if g != v.gesture])
+        other = rng.choice([g for g in SHOWN if g != v.gesture])
         if v.kind == "obs":
             return [v.model_copy(update={"gesture": other, "sig": ""})]
         if v.kind == "proposal":  # a gesture with no evidence, or with another gesture's

@@ -2,27 +2,32 @@
 key carries (`Keys.kind`, `Keys.kinds`): the one table the recorder, the recording's reader,
 the console and the replay all read.
 
-| kind            | key                          | message        |
-|-----------------|------------------------------|----------------|
-| `gesture`       | ``hsi/gesture``              | `GestureEvent` |
-| `estop`         | ``hsi/estop``                | `GestureEvent` |
-| `world_status`  | ``hsi/world/status``         | `WorldStatus`  |
-| `map`           | ``hsi/world/config``         | JSON (a queryable's answer) |
-| `grammar`       | ``hsi/grammar``              | JSON (a queryable's answer: the operator's grammar digest) |
-| `eyes`          | ``hsi/operator/eyes``        | `EyesView`     |
-| `frame`         | ``hsi/operator/frame``       | JPEG bytes     |
-| `odom_batch`    | ``hsi/swarm/odom``           | `OdomBatch`    |
-| `cmd_vel_batch` | ``hsi/swarm/cmd_vel``        | `CmdVelBatch`  |
-| `scan_batch`    | ``hsi/swarm/scan``           | `ScanBatch`    |
-| `odom`          | ``hsi/robot/<id>/odom``      | `Odom`         |
-| `cmd_vel`       | ``hsi/robot/<id>/cmd_vel``   | `CmdVel`       |
-| `state`         | ``hsi/robot/<id>/state``     | `RobotState`   |
-| `scan`          | ``hsi/robot/<id>/scan``      | `Scan`         |
-| `decision`      | ``hsi/robot/<id>/decision``  | `Decision`     |
-| `vote`          | ``hsi/robot/<id>/vote``      | `Gossip` (onboard perception) |
-| `camera`        | ``hsi/robot/<id>/camera``    | `CameraFrame` (onboard perception, simulated) |
-| `hand`          | ``hsi/operator/hand``        | `HandShown` (onboard perception, simulated) |
-| `presence`      | ``hsi/alive/**``             | `Presence` (liveliness, seen by `Bus.watch_presence`) |
+| kind            | key                           | message        | rate, and who publishes it                                   |
+|-----------------|-------------------------------|----------------|--------------------------------------------------------------|
+| `gesture`       | ``hsi/gesture``               | `GestureEvent` | one per debounced gesture (the operator)                     |
+| `estop`         | ``hsi/estop``                 | `GestureEvent` | the emergency stop (the console)                             |
+| `world_status`  | ``hsi/world/status``          | `WorldStatus`  | per odometry tick, and once at the end                       |
+| `map`           | ``hsi/world/config``          | JSON           | queryable: the world's config, for the console's map         |
+| `grammar`       | ``hsi/grammar``               | JSON           | queryable: the operator's grammar digest                     |
+| `eyes`          | ``hsi/operator/eyes``         | `EyesView`     | <= 15 Hz, only while a console is up                         |
+| `frame`         | ``hsi/operator/frame``        | JPEG bytes     | <= 15 Hz, only while a console is up                         |
+| `odom_batch`    | ``hsi/swarm/odom``            | `OdomBatch`    | the odometry rate, instead of per-robot Odom (``--agents vector``) |
+| `cmd_vel_batch` | ``hsi/swarm/cmd_vel``         | `CmdVelBatch`  | one per OdomBatch (``--agents vector``)                      |
+| `scan_batch`    | ``hsi/swarm/scan``            | `ScanBatch`    | the scanner's rate, instead of per-robot Scan (``--agents vector``) |
+| `odom`          | ``hsi/robot/<id>/odom``       | `Odom`         | the world's odometry rate (10 Hz)                            |
+| `cmd_vel`       | ``hsi/robot/<id>/cmd_vel``    | `CmdVel`       | one per Odom received                                        |
+| `state`         | ``hsi/robot/<id>/state``      | `RobotState`   | on every change of mode, cohesion or plan (also a queryable) |
+| `scan`          | ``hsi/robot/<id>/scan``       | `Scan`         | the laser scanner's rate (5 Hz)                              |
+| `decision`      | ``hsi/robot/<id>/decision``   | `Decision`     | one per command the robot applies (both perceptions)         |
+| `vote`          | ``hsi/robot/<id>/vote``       | `Gossip`       | onboard perception: what it saw and voted, and what it relays |
+| `camera`        | ``hsi/robot/<id>/camera``     | `CameraFrame`  | onboard perception in simulation: its camera, 15 Hz          |
+| `hand`          | ``hsi/operator/hand``         | `HandShown`    | what the simulated hand shows, on change (onboard perception) |
+| `presence`      | ``hsi/alive/<role>[/<id>]``   | `Presence`     | liveliness, one token per running process (`Bus.watch_presence`) |
+
+Queryables that are no kind of message: ``hsi/gesture/log`` (the operator's events so far, a
+JSON list of `GestureEvent`), ``hsi/robot/<id>/decisions`` (the commit certificates a robot
+holds, a JSON list of `Certificate`), ``hsi/hub/denied`` (the secure hub's denial count).
+Everything is SI and every ``stamp`` is seconds on the sender's clock (`hsi.messages`).
 """
 
 from __future__ import annotations

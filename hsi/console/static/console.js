@@ -3,7 +3,6 @@
 // {"type": "stop"|"resume"|"pause"|"play"|"speed"|"seek"}, a chosen robot {"type": "watch"}. No libraries.
 "use strict";
 const $ = (id) => document.getElementById(id);
-const GESTURES = ["C", "Fist", "L", "Ok", "Palm", "Peace", "None"];
 let ws = null, last = null, frameUrl = null, seeking = false;
 
 function connect() {
@@ -159,9 +158,8 @@ function renderEyes(e) {
   if (!e) { $("votes").textContent = "filter: no view from the operator yet"; return; }
   const probs = e.probs || {};
   const top = Object.keys(probs).length ? Object.entries(probs).sort((a, b) => b[1] - a[1])[0][0] : null;
-  for (const g of GESTURES) {
-    if (!(g in probs)) continue;
-    const pct = Math.round(100 * probs[g]);
+  for (const [g, p] of Object.entries(probs)) {  // (in the classifier's order, as the eyes sent them)
+    const pct = Math.round(100 * p);
     box.insertAdjacentHTML("beforeend", `<div class="bar${g === top ? " top" : ""}"><span>${g}</span>` +
       `<div class="track"><div class="fill" style="width:${pct}%"></div></div><span>${pct}%</span></div>`);
   }
