@@ -9,9 +9,9 @@ Peace and at 200 ticks Palm, Fist, L, Peace, its odometry at 10 Hz following its
 agent. It is recorded once, by the code measured, and replayed for timing. Three rows:
 
 - ``decide``: the decisions of one tick, as the agent's loop takes them for an odometry
-  message: ``admit`` (the plausibility gate), ``on_odom`` (the command) and ``on_tick`` (arm
-  timeout, staleness), and, where the code has one (`RobotAgent.due`), the publish-on-change
-  rule;
+  message: the plausibility gate and the command (``SwarmCore.on_odom``), ``on_tick`` (arm
+  timeout, staleness) and the publish-on-change rule (``due``), on the core of one robot
+  (`Decider`: older code's `RobotAgent` too, for ``--baseline``);
 - ``decide, predict``: the same with ``predict_latency`` (the robot profile of a slow network),
   its odometry 0.3 s old when it arrives;
 - ``loop``: the whole agent coroutine (`run_agent`) on the in-process bus, wall clock: the
@@ -62,55 +62,78 @@ PLAN = {0: ("Peace",), 100: ("Palm", "Fist", "C", "Peace"), 200: ("Palm", "Fist"
 LAG_S = 0.3  # how old the odometry is when it arrives, with predict_latency
 
 
+class Decider:
+    """One robot's decisions as the code measured holds them: the core of one robot, or in older
+    code (``--baseline``) its `RobotAgent`; ``odom`` answers (0, 0) for odometry the gate refused."""
+
+    def __init__(self, p, lim) -> None:
+        try:
+            from hsi.swarm.agent import RobotAgent  # (older code)
+        except ImportError:
+            from hsi.swarm.core import SwarmCore
+            from hsi.swarm.rows import ONE
+
+            core = SwarmCore([p], lim, ONE)
+            self.gesture, self.tick, self.due = core.on_gesture, core.on_tick, core.due
+            self.done = lambda: core.done
+
+            def odom(o, now):
+                ok, v, w = core.on_odom(True, o.x, o.y, o.theta, o.stamp, now)
+                return (float(v), float(w)) if ok else (0.0, 0.0)
+
+            self.odom = odom
+            return
+        a = RobotAgent(p, lim)
+        self.gesture, self.tick, self.due = a.on_gesture, a.on_tick, getattr(a, "due", None)
+        self.done = lambda: a.done
+        self.odom = lambda o, now: a.on_odom(o, now) if a.admit(o, now) else (0.0, 0.0)
+
+
 def record(ticks: int, predict: bool) -> list:
     """The inputs of ``ticks`` ticks: per tick the gestures shown, then the odometry message."""
     import math
 
     from hsi.messages import Odom
-    from hsi.swarm.agent import RobotAgent
 
     p, lim = params(predict), limits()
-    agent, pose, k, inputs = RobotAgent(p, lim), None, 0, []
+    agent, pose, k, inputs = Decider(p, lim), None, 0, []
     for t in range(ticks):
         stamp = 10.0 + 0.1 * t
         now = stamp + (LAG_S if predict else 0.0)
         if pose is None:
-            agent, pose, k = RobotAgent(p, lim), [p.own_start_x, p.centre_y + p.rank * p.spacing, 0.0], 0
+            agent, pose, k = Decider(p, lim), [p.own_start_x, p.centre_y + p.rank * p.spacing, 0.0], 0
         gestures = PLAN.get(k, ())
         for g in gestures:
-            agent.on_gesture(g, now)
+            agent.gesture(g, now)
         odom = Odom(robot=p.robot, stamp=stamp, x=pose[0], y=pose[1], theta=pose[2])
-        v, w = agent.on_odom(odom, now) if agent.admit(odom, now) else (0.0, 0.0)
-        agent.on_tick(now)
+        v, w = agent.odom(odom, now)
+        agent.tick(now)
         inputs.append((gestures, odom, now, k == 0))
         pose[0] += v * math.cos(pose[2]) * 0.1
         pose[1] += v * math.sin(pose[2]) * 0.1
         pose[2] += w * 0.1
         k += 1
-        if agent.done:
+        if agent.done():
             pose = None
     return inputs
 
 
 def time_decide(inputs: list, predict: bool) -> tuple[float, str]:
     """Microseconds per tick (best of three passes) and a checksum of the commands."""
-    from hsi.swarm.agent import RobotAgent
-
     p, lim = params(predict), limits()
     best, digest = float("inf"), ""
     for _ in range(3):
         h, agent, total = hashlib.sha256(), None, 0.0
         for gestures, odom, now, fresh in inputs:
             if fresh:
-                agent = RobotAgent(p, lim)
-                due = getattr(agent, "due", None)  # the publish rule, where the agent has it
+                agent = Decider(p, lim)
             for g in gestures:  # (not timed: gestures come a few times a minute)
-                agent.on_gesture(g, now)
+                agent.gesture(g, now)
             started = time.perf_counter()
-            v, w = agent.on_odom(odom, now) if agent.admit(odom, now) else (0.0, 0.0)
-            agent.on_tick(now)
-            if due is not None:
-                due(now)
+            v, w = agent.odom(odom, now)
+            agent.tick(now)
+            if agent.due is not None:  # (the publish rule, where the code has one)
+                agent.due(now)
             total += time.perf_counter() - started
             h.update(struct.pack("<dd", v, w))
         best, digest = min(best, total), h.hexdigest()[:16]

@@ -116,23 +116,25 @@ def right(jobs: int) -> tuple[list[dict], list[dict]]:
 def tick_cost(repeats: int = 2000) -> dict:
     """µs per robot and tick: an agent's scan (every other tick) and odometry, filter on and off;
     the kernel's batches at N = 1000."""
-    from hsi.swarm.agent import RobotAgent
     from hsi.swarm.core import SwarmCore
-    from hsi.swarm.kernel import RowOf, decide_batch, take_scans
+    from hsi.swarm.kernel import RowOf, take_scans
+    from hsi.swarm.rows import ONE
 
     rng = np.random.default_rng(0)
     out = {}
     cfg = load_world("testbed3")
     ranges = np.where(rng.random(360) < 0.5, rng.uniform(0.15, 3.4, 360), 0.0).astype("<f4")
     for on in (True, False):
-        a = RobotAgent(AgentParams.from_world(with_safety(cfg, on), 1))
+        a = SwarmCore([AgentParams.from_world(with_safety(cfg, on), 1)], xp=ONE)  # (one robot's core, as its agent holds it)
         a.on_gesture("Peace", 0.0)
         times = []
         for k in range(repeats):
             t0 = time.perf_counter()
             if k % 2 == 0:
-                a.on_scan(Scan(robot=1, stamp=k * 0.1, ranges=ranges.tobytes()))
-            a.on_odom(Odom(robot=1, stamp=k * 0.1, x=0.5 + 1e-5 * k, y=1.25, theta=0.0), k * 0.1)
+                s = Scan(robot=1, stamp=k * 0.1, ranges=ranges.tobytes())
+                a.on_scan(True, s.array, s.stamp, s.angle_min, s.angle_increment, s.range_min, s.range_max)
+            o = Odom(robot=1, stamp=k * 0.1, x=0.5 + 1e-5 * k, y=1.25, theta=0.0)
+            a.on_odom(True, o.x, o.y, o.theta, o.stamp, k * 0.1)
             a.on_tick(k * 0.1)
             times.append(time.perf_counter() - t0)
         out[f"agent_us_{'on' if on else 'off'}"] = round(statistics.median(times) * 1e6, 2)
@@ -151,7 +153,7 @@ def tick_cost(repeats: int = 2000) -> dict:
             t0 = time.perf_counter()
             if on and k % 2 == 0:
                 take_scans(core, row_of, ScanBatch(robot=ids.tolist(), stamp=k * 0.1, beams=360, ranges=ranges.tobytes()))
-            decide_batch(core, ids, x + 1e-5 * k, y, np.zeros(n), np.full(n, k * 0.1), k * 0.1)
+            core.on_odom_batch(ids, x + 1e-5 * k, y, np.zeros(n), np.full(n, k * 0.1), k * 0.1)
             core.on_tick(k * 0.1)
             times.append(time.perf_counter() - t0)
         out[f"kernel_1000_us_per_robot_{'on' if on else 'off'}"] = round(statistics.median(times) / n * 1e6, 3)

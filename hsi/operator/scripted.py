@@ -17,7 +17,6 @@ from hsi.messages import GestureEvent, HandShown, OdomBatch
 from hsi.operator.feedback import EyesFeed
 from hsi.operator.plan import PlanStep
 from hsi.swarm.gesture_log import GestureLog
-from hsi.swarm.core import by_occurrence
 from hsi.swarm.plausible import GateRows, Limits, PlausibilityGate
 from hsi.transport import Bus, Keys
 from hsi.transport.wire import NativeWire, Wire
@@ -103,21 +102,19 @@ async def run_scripted_operator(
     def believe_batch(b: OdomBatch) -> None:
         """What the loop below does for each Odom, for a batch of them (robot by robot, in order)."""
         ids = np.asarray(b.robot, dtype=np.int64)
-        mine = np.flatnonzero(ids < robots)
+        e = np.flatnonzero(ids < robots)
         xs, ys = np.asarray(b.x, dtype=float), np.asarray(b.y, dtype=float)
-        for group in by_occurrence(ids[mine]):
-            e = mine[group]
-            if gate_array is not None:
-                before = int(gate_array.total_refused.sum())
-                ok = gate_array.admit_entries(ids[e], xs[e], ys[e], np.full(len(e), b.stamp), clock.now())
-                for r in ids[e[~ok]].tolist():
-                    refusals[r] = int(gate_array.total_refused[r])
-                if before == 0 and not ok.all():
-                    log.warning("refused implausible odometry of %d robots; counting the rest", int((~ok).sum()))
-                e = e[ok]
-            for r, x in zip(ids[e].tolist(), xs[e].tolist()):
-                latest[r] = x
-                first.setdefault(r, x)
+        if gate_array is not None:
+            before = int(gate_array.total_refused.sum())
+            ok = gate_array.admit_batch(ids[e], xs[e], ys[e], np.full(len(e), b.stamp), clock.now())
+            for r in ids[e[~ok]].tolist():
+                refusals[r] = int(gate_array.total_refused[r])
+            if before == 0 and not ok.all():
+                log.warning("refused implausible odometry of %d robots; counting the rest", int((~ok).sum()))
+            e = e[ok]
+        for r, x in zip(ids[e].tolist(), xs[e].tolist()):
+            latest[r] = x
+            first.setdefault(r, x)
     repeat_every = max(1, round(cfg.repeat_s / period))  # frames between repeats of the latest event
     last_shown, shown_at = None, -float("inf")  # (onboard: what the hand showed, and when it was last said)
     try:

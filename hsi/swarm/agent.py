@@ -1,19 +1,22 @@
-"""One robot agent: grammar -> cohesion -> waypoints -> controller -> safety filter, wired to the bus.
+"""One robot's driver of the decision core: its process on its own keys of the bus.
 
 Every robot runs its own agent and never talks to the others: it listens to the operator's
-gestures, its own odometry and (with its safety filter, the default) its own laser scan, and
-publishes its own velocity commands and state. Its decisions
-are the swarm's decision core (`hsi.swarm.core`) for one row: `RobotAgent` is that core of one
-robot, fed one message at a time, and does no I/O; `run_agent` is the coroutine that connects it
-to a `Bus` on the robot's own keys (the vectorised kernel, `hsi.swarm.kernel`, is the other
-driver of the same core, for N robots on the batch keys).
+gestures (or, with onboard perception, its own eyes and the swarm's agreement), the emergency
+stop and the console's Resume, its own odometry and (with its safety filter, the default) its own
+laser scan, and publishes its own velocity commands and state. Its decisions are the swarm's
+decision core (`hsi.swarm.core.SwarmCore`) of one row, held as one robot's numbers
+(`hsi.swarm.rows.ONE`); `run_agent` feeds it one message at a time and sends what it answers
+(the vectorised kernel, `hsi.swarm.kernel`, is the other driver of the same core, for N robots on
+the batch keys). The rules, the emergency stop's among them, are the core's; what is here is the
+bus: subscriptions, repeats and gaps of the gesture events, the late joiner's replay, the
+operator's grammar in the secure profile, the agreement's gossip.
 
 What it hears may be hostile or broken: odometry that the robot cannot have produced (a jump
 faster than it can drive, a stamp from the future or long past, a pose outside the arena) is
-refused by its plausibility gate (`hsi.swarm.plausible`), counted, and said in its state (``rejected_odom``); a flood
-of gestures neither grows its memory (the log of applied events is bounded) nor stalls it (a gap
-in an operator's sequence is fetched from the log at most once a second); any message on
-``Keys.estop`` stops it, as ``Palm`` does.
+refused by the core's plausibility gate (`hsi.swarm.plausible`), counted, and said in its state
+(``rejected_odom``); a flood of gestures neither grows its memory (the log of applied events is
+bounded) nor stalls it (a gap in an operator's sequence is fetched from the log at most once a
+second); any message on ``Keys.estop`` stops it, whatever the grammar's stop gesture is.
 """
 
 from __future__ import annotations
@@ -21,16 +24,14 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
-from collections import Counter
 
 from hsi.clock import Clock
 from hsi.config import AgentParams
-from hsi.messages import Certificate, CmdVel, Decision, GestureEvent, Gossip, Mode, Odom, RobotState, Scan, Vote
+from hsi.messages import Certificate, CmdVel, Decision, GestureEvent, Gossip, RobotState, Scan, Vote
 from hsi.swarm.core import MODES, SwarmCore
 from hsi.swarm.gesture_log import GestureLog
-from hsi.swarm.plausible import GateRows, Limits, Reason
+from hsi.swarm.plausible import Limits
 from hsi.swarm.rows import ONE
-from hsi.swarm.waypoints import Point, point
 from hsi.transport import Bus, Keys
 from hsi.transport.base import READY
 from hsi.transport.wire import NativeWire, Wire
@@ -38,130 +39,11 @@ from hsi.transport.wire import NativeWire, Wire
 log = logging.getLogger("hsi.agent")
 
 
-class RobotAgent:
-    """The decisions of one robot: a `SwarmCore` of one row, held as one robot's numbers
-    (`hsi.swarm.rows.ONE`), fed one message at a time. Feed it gestures and odometry; it answers
-    commands."""
-
-    def __init__(self, params: AgentParams, limits: Limits | None = None) -> None:
-        self.p = params
-        self.core = SwarmCore([params], limits, ONE)
-        self.gate = PlausibilityView(self.core.gate)
-        self.perception, self.vote, self.faulty = params.perception.mode, None, ""
-
-    # -- what it is (its core's one row) -------------------------------------------------------
-    @property
-    def done(self) -> bool:
-        return self.core.done
-
-    @property
-    def mode(self) -> Mode:
-        return MODES[self.core.modes]
-
-    @property
-    def stale(self) -> bool:
-        return self.core.stale
-
-    @property
-    def spacing(self) -> float:
-        return self.core.spacing
-
-    @property
-    def cohesion_step(self) -> int:
-        return self.core.cohesion_step
-
-    @property
-    def index(self) -> int:
-        return self.core.index
-
-    @property
-    def start_x(self) -> float:
-        return self.core.start_x
-
-    @property
-    def path(self) -> list[Point]:
-        c = self.core
-        return [(point(c.path_x, c.path_dx, k), point(c.path_y, c.path_dy, k)) for k in range(c.m + 1)]
-
-    @property
-    def last_cause(self) -> str:
-        return self.core.cause
-
-    @last_cause.setter
-    def last_cause(self, cause: str) -> None:
-        self.core.cause = cause
-
-    # -- the decisions -------------------------------------------------------------------------
-    def on_gesture(self, gesture: str, now: float, *, command: bool = True) -> bool:
-        """Apply one gesture event (``command``: one of its sequence, not an e-stop); True when
-        the state changed."""
-        return self.core.on_gesture(gesture, now, command=command)
-
-    @property
-    def applied(self) -> list[str]:
-        """The commands applied, in order (an e-stop is none)."""
-        return self.core.applied
-
-    def on_tick(self, now: float) -> bool:
-        """Time passing: an armed behaviour may expire, odometry may go stale."""
-        return self.core.on_tick(now)
-
-    def admit(self, odom: Odom, now: float) -> bool:
-        """Whether ``odom`` is plausible (`hsi.swarm.plausible`); a refusal is counted, and the
-        odometry must then be ignored, as if it never came."""
-        return self.core.gate.admit(True, odom.x, odom.y, odom.stamp, now)
-
-    def on_odom(self, odom: Odom, now: float | None = None) -> tuple[float, float]:
-        """New odometry (``now``: this agent's clock, for latency compensation): returns the
-        (v, omega) command to send."""
-        v, omega = self.core.on_odom(True, odom.x, odom.y, odom.theta, odom.stamp, odom.stamp if now is None else now)
-        return float(v), float(omega)
-
-    def on_scan(self, scan: Scan) -> bool:
-        """A new laser scan, for the safety filter; False (and ignored) when it does not have the
-        beams of this robot's scanner (`hsi.config.LidarConfig`)."""
-        core = self.core
-        if len(scan.ranges) != 4 * len(core.scan_bearings):
-            return False
-        core.on_scan(True, scan.array, scan.stamp, scan.angle_min, scan.angle_increment, scan.range_min, scan.range_max)
-        return True
-
-    def due(self, now: float) -> bool:
-        """Whether its state is to be published now (`SwarmCore.due`): noted as published."""
-        return self.core.due(now)
-
-    def state(self, stamp: float) -> RobotState:
-        st = self.core.state(0, stamp)
-        if self.perception == "central":
-            return st  # (what the kernel's rows say)
-        return st.model_copy(update={"perception": self.perception, "vote": self.vote, "faulty": self.faulty})
-
-    def decision(self, stamp: float, seen: float, *, rnd: int = 0, voters: tuple[int, ...] = ()) -> Decision:
-        """The latest command applied, as the robot says it (`Decision`)."""
-        return Decision(robot=self.p.robot, stamp=stamp, height=len(self.applied) - 1, gesture=self.applied[-1], seen=seen,
-                        round=rnd, voters=list(voters), perception=self.perception)
-
-
-class PlausibilityView:
-    """The gate of an agent's core, read as `PlausibilityGate` reads: refusals by reason and in all."""
-
-    def __init__(self, rows: GateRows, row: int = 0) -> None:
-        self.rows, self.row = rows, row
-
-    @property
-    def refused(self) -> Counter[Reason]:
-        return self.rows.refused_of(self.row)
-
-    @property
-    def total_refused(self) -> int:
-        return int(self.rows.xp.get(self.rows.total_refused, self.row))
-
-
-def replay(agent: "RobotAgent | SwarmCore", events: GestureLog) -> None:
-    """Bring a late or restarted agent up to date: the operator's events so far, oldest first,
-    through its own grammar."""
+def replay(core: SwarmCore, events: GestureLog) -> None:
+    """Bring a late or restarted robot (or kernel) up to date: the operator's events so far,
+    oldest first, through its own grammar."""
     for event in events.in_order():
-        agent.on_gesture(event.gesture, event.stamp)
+        core.on_gesture(event.gesture, event.stamp)
 
 
 SEEN = "local/seen"
@@ -271,20 +153,31 @@ async def run_agent(
     another grammar than its own the robot holds still, applies no gesture and says why in its
     state (cause ``grammar``).
     """
-    agent = RobotAgent(params, limits)
+    core = SwarmCore([params], limits, ONE)
     me = params.robot
     wire = wire or NativeWire(keys)
-    onboard = params.perception.mode == "onboard"
-    agreement = None
+    perception = params.perception.mode
+    onboard = perception == "onboard"
+    agreement, vote, faulty = None, None, ""  # (onboard: the agreement, what its eyes saw last, its injected fault)
     if onboard:
         from hsi.swarm.onboard import Agreement  # (central perception never loads it)
 
         eyesight = eyesight or Eyesight()
-        agent.faulty = eyesight.fault
+        faulty = eyesight.fault
         agreement = Agreement(me, params.count, params.perception, fault=eyesight.fault, seed=seed)
         bus.serve(keys.decisions(me), lambda: json.dumps([c.model_dump(mode="json") for c in agreement.certificates()]).encode())
+
+    def state(now: float) -> RobotState:
+        st = core.state(0, now)
+        return st if not onboard else st.model_copy(update={"perception": perception, "vote": vote, "faulty": faulty})
+
+    def decision(now: float, seen: float, *, rnd: int = 0, voters: tuple[int, ...] = ()) -> Decision:
+        """The latest command applied, as the robot says it."""
+        return Decision(robot=me, stamp=now, height=len(core.applied) - 1, gesture=core.applied[-1], seen=seen,
+                        round=rnd, voters=list(voters), perception=perception)
+
     bus.declare_presence(keys.alive("robot", me))
-    bus.serve(keys.state(me), lambda: agent.state(clock.now()).encode())  # for `hsi status`: read only
+    bus.serve(keys.state(me), lambda: state(clock.now()).encode())  # for `hsi status`: read only
     topics = {keys.estop: GestureEvent, wire.odom_key(me): wire.odom_decoder}
     topics |= {keys.vote("*"): Gossip} if onboard else {keys.gesture: GestureEvent}
     if params.controller.safety.enabled:  # its own laser scanner, for the safety filter
@@ -297,10 +190,11 @@ async def run_agent(
             log.info("robot %d joined late: took %d decisions of the swarm", me, taken)
     else:
         applied = await fetch_log(bus, keys, join_timeout_s, me)  # what this agent has applied
-        replay(agent, applied)
+        replay(core, applied)
         if len(applied):
-            log.info("robot %d joined late: replayed the gesture log, now %s, cohesion step %d", me, agent.mode.value, agent.cohesion_step)
-            agent.last_cause = "joined"
+            log.info("robot %d joined late: replayed the gesture log, now %s, cohesion step %d", me, MODES[core.modes].value,
+                     core.cohesion_step)
+            core.note("joined")
     intake = GestureIntake(bus, keys, clock, applied, join_timeout_s, me)
     own = params.grammar.digest
     swarm_grammar: str | None = None  # the operator's, once it answered (check_grammar)
@@ -322,31 +216,36 @@ async def run_agent(
                 await clock.sleep_until(clock.now() + GRAMMAR_ASK_S)
         if refused():
             log.warning("robot %d: its grammar %s is not the operator's %s: holding still", me, own, swarm_grammar)
-            agent.last_cause = "grammar"
+            core.note("grammar")
             command(clock.now(), 0.0, 0.0)
-            bus.put(keys.state(me), agent.state(clock.now()))
+            bus.put(keys.state(me), state(clock.now()))
 
     def refused() -> bool:
         return swarm_grammar is not None and swarm_grammar != own
 
     def publish_state(force: bool = False) -> None:
         """When the core says it is due (`SwarmCore.due`), or when a command was applied."""
-        if agent.due(now := clock.now()) or force:
-            bus.put(keys.state(me), agent.state(now))
+        if core.due(now := clock.now()) or force:
+            bus.put(keys.state(me), state(now))
 
     def command(stamp: float, v: float, omega: float) -> None:
         bus.put(wire.cmd_vel_key(me), CmdVel(robot=me, stamp=stamp, v=v, omega=omega), wire.cmd_vel_encoder)
 
+    def tick(now: float) -> None:
+        """Time passing (`SwarmCore.on_tick`): a robot gone stale is sent a stop."""
+        if core.on_tick(now)[1]:
+            command(now, 0.0, 0.0)
+
     def where() -> tuple[float, float] | None:
-        return (agent.core.x, agent.core.y) if agent.core.has_pose else None
+        return (core.x, core.y) if core.has_pose else None
 
     def agree(now: float) -> bool:
         """The agreement's step: decisions applied in order; its gossip sent. True when one was applied."""
         agreement.tick(now)
         decided = False
         for d in agreement.take_decided():
-            agent.on_gesture(d.gesture, now)
-            bus.put(keys.decision(me), agent.decision(now, d.seen, rnd=d.round, voters=d.voters))
+            core.on_gesture(d.gesture, now)
+            bus.put(keys.decision(me), decision(now, d.seen, rnd=d.round, voters=d.voters))
             decided = True
         if (g := agreement.gossip(now, where())) is not None:
             bus.put(keys.vote(me), g)
@@ -360,15 +259,14 @@ async def run_agent(
             try:
                 key, msg = await inbox.get(timeout_s=params.controller.stale_odom_s / 2)
             except TimeoutError:  # nothing heard for a while: maybe odometry went stale
-                if agent.on_tick(clock.now()) and agent.stale:
-                    command(clock.now(), 0.0, 0.0)
+                tick(clock.now())
                 publish_state(agreement is not None and agree(clock.now()))
                 continue
-            if key == keys.estop:  # whatever it says: stop, as Palm does
-                agent.on_gesture("Palm", clock.now(), command=False)
-                agent.last_cause = "estop"
+            if key == keys.estop:  # whatever it says: stop
+                if core.on_estop(now := clock.now()):
+                    command(now, 0.0, 0.0)
             elif key == SEEN:
-                agent.vote = msg.gesture if msg.gesture != "None" else agent.vote
+                vote = msg.gesture if msg.gesture != "None" else vote
                 agreement.observe(msg.gesture, msg.stamp, msg.confidence, clock.now())
             elif isinstance(msg, Gossip):
                 if msg.robot != me and keys.robot_of(key) == msg.robot:
@@ -379,29 +277,30 @@ async def run_agent(
                 if (events := await intake.take(msg)) is None or refused():
                     continue  # replayed already, or a repeat; or another grammar than the operator's
                 for event in events:
-                    agent.on_gesture(event.gesture, clock.now())
+                    core.on_gesture(event.gesture, clock.now())
                     if params.perception.decisions_on_bus:
-                        bus.put(keys.decision(me), agent.decision(clock.now(), event.stamp))
+                        bus.put(keys.decision(me), decision(clock.now(), event.stamp))
             elif msg.robot != me:
                 bus.stats.invalid[key] += 1  # odometry or a scan for somebody else on my key
                 continue
             elif isinstance(msg, Scan):
-                if not agent.on_scan(msg):
+                if not core.on_scan(True, msg.array, msg.stamp, msg.angle_min, msg.angle_increment, msg.range_min, msg.range_max):
                     bus.stats.invalid[key] += 1  # not this robot's scanner (another beam count)
                     continue
-            elif not agent.admit(msg, clock.now()):
-                if agent.gate.total_refused == 1 or agent.gate.total_refused % 1000 == 0:
-                    log.warning("robot %d: refused implausible odometry (%s), %d so far", me,
-                                ", ".join(f"{r.value} {n}" for r, n in agent.gate.refused.items()), agent.gate.total_refused)
-            elif refused():  # another grammar than the operator's: still
-                agent.on_odom(msg, clock.now())
-                command(msg.stamp, 0.0, 0.0)
             else:
-                command(msg.stamp, *agent.on_odom(msg, clock.now()))
+                admitted, v, omega = core.on_odom(True, msg.x, msg.y, msg.theta, msg.stamp, clock.now())
+                if not admitted:
+                    gate = core.safety.gate
+                    if gate.total_refused == 1 or gate.total_refused % 1000 == 0:
+                        log.warning("robot %d: refused implausible odometry (%s), %d so far", me,
+                                    ", ".join(f"{r.value} {n}" for r, n in gate.refused_of(0).items()), gate.total_refused)
+                elif refused():  # another grammar than the operator's: still
+                    command(msg.stamp, 0.0, 0.0)
+                else:
+                    command(msg.stamp, float(v), float(omega))
             if agreement is not None:
                 applied_now = agree(clock.now()) or applied_now
-            if agent.on_tick(clock.now()) and agent.stale:  # (also when only junk arrives)
-                command(clock.now(), 0.0, 0.0)
+            tick(clock.now())  # (also when only junk arrives)
             publish_state(applied_now)
     finally:
         if asking is not None:

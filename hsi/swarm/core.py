@@ -3,14 +3,22 @@
 Each robot decides alone, from its own odometry and the operator's gestures; a row holds what
 one robot knows (grammar mode, sequence begun and armed time, the plan: direction of travel,
 formation, its place and spacing, cohesion step, pose and its stamp, waypoint path and index,
-staleness, plausibility gate, what it last published) and every rule is one function over the
-rows: the grammar (`hsi.swarm.grammar`, the machine of a grammar file), cohesion
-(`hsi.swarm.cohesion`), the other behaviours (`hsi.swarm.behaviours`: turn, speed, formation,
-return, hold), waypoints and their advance (`hsi.swarm.waypoints`), the heading controller
-(`hsi.swarm.controller`), the safety filter on its own laser scan (`hsi.swarm.safety`), the
-plausibility gate (`hsi.swarm.plausible`), the latency prediction (`hsi.swarm.predict`, row by
-row) and, here, the stale-odometry and stale-scan rules and the publish-on-change rule. No I/O,
-no clock of its own, no torch, no world.
+what it last published) and every rule is one function over the rows: the grammar
+(`hsi.swarm.grammar`, the machine of a grammar file), cohesion (`hsi.swarm.cohesion`), the other
+behaviours (`hsi.swarm.behaviours`: turn, speed, formation, return, hold), waypoints and their
+advance (`hsi.swarm.waypoints`), the heading controller (`hsi.swarm.controller`), the latency
+prediction (`hsi.swarm.predict`, row by row) and the publish-on-change rule, here; what keeps a
+robot safe is the core's `SafetyRows` (`hsi.swarm.safety`): the plausibility gate on its odometry
+(`hsi.swarm.plausible`), the watchdog on stale odometry and scans, the safety filter on its own
+laser scan. No I/O, no clock of its own, no torch, no world.
+
+Its inputs, each a method: a gesture of the grammar (`on_gesture`: from the operator's
+recogniser, or the swarm's agreement with onboard perception), the emergency stop and the
+console's Resume (`on_estop`, `on_resume`: not gestures; they stop and restart every robot
+whatever gestures the grammar names), time (`on_tick`), odometry (`on_odom`, or `on_odom_batch`
+for a batch that may name a robot twice), laser scans (`on_scan`). It answers commands, the rows
+to be sent a stop now (a stale robot, the e-stop), and, asked (`due`), which states to publish.
+No gesture's name is written here: the grammar file names them.
 
 The rows are row values (`hsi.swarm.rows`): numpy arrays of N entries (`MANY`) or, for one
 robot, plain numbers (`ONE`), so that one robot does not pay a numpy call per operation; every
@@ -19,10 +27,10 @@ row value: odometry comes for the rows of a mask, ``fresh``; the decisions say w
 changed, as a mask too. A row's scan is the one thing wider than a number: one robot's beams as
 a 1-D array, N robots' as ``(N, beams)`` (`Rows.beam`, `Rows.row_min`).
 
-Two thin drivers feed it: `hsi.swarm.agent.run_agent`, one robot's process on its own keys
-(`RobotAgent`, a core of `ONE`), and `hsi.swarm.kernel.run_kernel`, every robot of a simulation
-on the batch keys (a core of `MANY`). The latency prediction is per row, in Python: with
-``predict_latency`` the kernel pays one call per moving robot and tick.
+Two thin drivers feed it, and only they touch the bus: `hsi.swarm.agent.run_agent`, one robot's
+process on its own keys (a core of `ONE`), and `hsi.swarm.kernel.run_kernel`, every robot of a
+simulation on the batch keys (a core of `MANY`). The latency prediction is per row, in Python:
+with ``predict_latency`` the kernel pays one call per moving robot and tick.
 """
 
 from __future__ import annotations
@@ -36,35 +44,22 @@ from hsi import formation as lattice
 from hsi.config import AgentParams
 from hsi.messages import Mode, RobotState
 from hsi.grammar_file import Formation, Speed, Turn
-from hsi.swarm import behaviours, cohesion, grammar, safety
+from hsi.swarm import behaviours, cohesion, grammar
 from hsi.swarm.consensus import digest
 from hsi.swarm.controller import unicycle
 from hsi.swarm.grammar import MOVING, STOPPED, Action
-from hsi.swarm.plausible import GateRows, Limits
+from hsi.swarm.plausible import Limits
 from hsi.swarm.predict import CommandHistory
-from hsi.swarm.rows import MANY, Rows
+from hsi.swarm.rows import MANY, Rows, per_entry
+from hsi.swarm.safety import SafetyRows
 from hsi.swarm.waypoints import advance, point, step
 
-SLACK = 0.1
-"""m: the safety filter keeps a scan's points this much farther than they could matter now."""
 MODES = (*grammar.GRAMMAR_MODES, Mode.DONE, Mode.STALE)
 """A row's published mode by code: the grammar's three, then DONE and STALE."""
 DONE, STALE = 3, 4
 WAYS = ("straight", "along", "across")
 SHARED = ("count", "centre_y", "y_offset", "min_spacing", "max_spacing", "controller", "grammar")
 """What every robot of one core shares (their places differ)."""
-
-
-def by_occurrence(rows: np.ndarray) -> list[np.ndarray]:
-    """Entry indices of ``rows`` in groups with no row twice: first occurrences, then second
-    ones...: a batch that holds a robot twice is decided as that robot would hear it, in order."""
-    if len(np.unique(rows)) == len(rows):
-        return [np.arange(len(rows))]
-    seen: dict[int, int] = {}
-    nth = np.empty(len(rows), dtype=np.int64)
-    for k, r in enumerate(rows.tolist()):
-        nth[k] = seen[r] = seen.get(r, -1) + 1
-    return [np.flatnonzero(nth == j) for j in range(int(nth.max()) + 1)]
 
 
 class SwarmCore:
@@ -119,8 +114,8 @@ class SwarmCore:
         self.speed = None  # m/s, each row's forward speed once a speed rule came (else the controller's v0)
         self.via, self.via_x, self.via_y = xp.full(n, False, bool), xp.full(n, 0.0), xp.full(n, 0.0)  # a point on the way to the path first
         self.revision = xp.full(n, 0, np.int64)  # plans changed by a behaviour other than cohesion (a state to publish)
-        # no arena given: the robot's speed and the stamps are still checked
-        self.gate = GateRows(limits or Limits(arena=None, max_speed=c.max_v), n, xp)
+        # the gate, the watchdog and the safety filter (no arena given: the robot's speed and the stamps are still checked)
+        self.safety = SafetyRows(c, limits or Limits(arena=None, max_speed=c.max_v), n, xp)
         self.mode, self.armed_at = xp.full(n, STOPPED, np.int8), xp.full(n, float("nan"))
         self.node = xp.full(n, 0, np.int64)  # where in the grammar's tree of sequences (0: none begun)
         self.spacing = xp.of([q.spacing for q in params])
@@ -132,35 +127,12 @@ class SwarmCore:
         self.path_dy = xp.full(n, 0.0)  # (and y's step: 0 on the paper's direction of travel)
         self.index = xp.full(n, 0, np.int64)
         self.planned_from_pose = xp.full(n, False, bool)  # replanned from the first odometry: a restarted robot is not at the start
-        self.stale = xp.full(n, False, bool)
         self.cause = xp.full(n, "start", object)
         # `hsi.swarm.predict`, per row: the controller steers from the predicted pose with predict_latency,
         # the safety filter judges it whenever it is on
         self.sent = [CommandHistory() for _ in range(n)] if c.predict_latency or c.safety.enabled else None
-        # the safety filter (`hsi.swarm.safety`): each row's latest scan, the pose it was taken
-        # from (the odometry nearest its stamp) and its obstacle points in the world frame
-        self.safety = c.safety.enabled
-        lid, sf = c.lidar, c.safety
-        self.margin, self.reach = c.radius + sf.distance, sf.reach
-        self.scan_range_max = xp.full(n, lid.range_max)  # m, as far as the latest scan was cast
-        self.kept_x, self.kept_y, self.kept_radius = xp.full(n, 0.0), xp.full(n, 0.0), xp.full(n, 0.0)  # where, and how far, points were kept
-        self.period = xp.full(n, 0.1)  # s between the last two odometry stamps: how long a command is held
-        shape = (lid.beams,) if xp is not MANY else (n, lid.beams)
-        self.scan_ranges = np.zeros(shape, dtype=np.float32)  # (as the scans say: float32)
-        self.scan_angles = (lid.angle_min, lid.angle_increment)
-        self.scan_bearings = lid.angle_min + lid.angle_increment * np.arange(lid.beams)
-        self.scan_range_min = lid.range_min
-        self.scan_stamp = xp.full(n, float("nan"))  # nan: none yet
-        self.scan_gap = xp.full(n, float("inf"))  # s between the scan's stamp and the odometry its pose is from
-        self.scan_x, self.scan_y, self.scan_theta = xp.full(n, 0.0), xp.full(n, 0.0), xp.full(n, 0.0)
-        self.scan_dirty = xp.full(n, False, bool)  # the points are to be computed again (new scan or better pose)
-        self.px, self.py = np.full(shape[:-1] + (0,), np.nan), np.full(shape[:-1] + (0,), np.nan)  # (kept points only)
-        self.first_odom = xp.full(n, float("nan"))  # when the first odometry came: the grace for the first scan starts
-        self.stale_why = xp.full(n, 0, np.int8)  # 0: odometry, 1: the scan
-        self.interventions = xp.full(n, 0, np.int64)  # commands the filter changed
-        self.intervention_dv = xp.full(n, 0.0)  # m/s, how much it changed them, summed
+        # what each row last published (`due`): mode code, cohesion step, spacing, refusals, interventions, when
         self.pub_interventions = xp.full(n, 0, np.int64)
-        # what each row last published (`due`): mode code, cohesion step, spacing, refusals, when
         self.pub_mode = xp.full(n, -1, np.int64)
         self.pub_node = xp.full(n, 0, np.int64)
         self.pub_revision = xp.full(n, 0, np.int64)
@@ -180,7 +152,7 @@ class SwarmCore:
     def modes(self):
         """Each row's mode, as codes into `MODES`: DONE over STALE over the grammar's."""
         xp = self.xp
-        return xp.where(self.index > self.m, DONE, xp.where(self.stale, STALE, self.mode))
+        return xp.where(self.index > self.m, DONE, xp.where(self.safety.stale, STALE, self.mode))
 
     def _plan(self, rows, u_from) -> None:
         """New waypoints for ``rows`` (a row mask), from ``u_from`` (along the direction of travel)
@@ -199,19 +171,23 @@ class SwarmCore:
         xp = self.xp
         return xp.where(self.has_pose, self.x * self.cos + self.y * self.sin, self.start_x * self.cos + self.start_y * self.sin)
 
+    def note(self, cause: str) -> None:
+        """``cause`` is why every row's state is what it is now (a late joiner's replay, a grammar
+        refused by the operator's), as its next state says."""
+        self._say(self.xp.full(self.n, True, bool), cause)
+
     def _say(self, rows, cause: str) -> None:
         """``cause`` is why the state of ``rows`` changed."""
         if self.xp.any(rows):
             self.cause = self.xp.where(rows, cause, self.cause)
 
     # -- the decisions ----------------------------------------------------------------------
-    def on_gesture(self, gesture: str, now: float, *, command: bool = True):
+    def on_gesture(self, gesture: str, now: float):
         """Apply one gesture event to every robot not done: the rows whose state changed (they
-        took an action of the grammar; a completed rule's behaviour is applied). ``command``: one
-        of the rows' command sequence (`applied`); an e-stop is none."""
+        took an action of the grammar; a completed rule's behaviour is applied). It is one of
+        the rows' command sequence (`applied`)."""
         xp = self.xp
-        if command:
-            self.applied.append(gesture)
+        self.applied.append(gesture)
         self._lead(now)
         self.mode, self.node, self.armed_at, acted, action, rule = grammar.on_gesture(
             self.machine, self.mode, self.node, self.armed_at, xp.not_(self.done), gesture, now, xp)
@@ -219,6 +195,27 @@ class SwarmCore:
             for k in xp.distinct(rule, acted & (rule >= 0)):
                 self._apply(k, acted & (rule == k))
         self._say(acted, gesture)
+        return acted
+
+    def on_estop(self, now: float):
+        """The emergency stop (``hsi/estop``): every robot not done stops, as the grammar's stop
+        gesture stops it, whatever gesture that is, and whatever perception brought it; no
+        command of the sequence (`applied`). The rows to be sent a stop now: every one (a robot
+        is not left to its last command until its next odometry)."""
+        xp = self.xp
+        self._lead(now)
+        self.mode, self.node, self.armed_at, _ = grammar.stop(self.mode, self.node, self.armed_at, xp.not_(self.done), xp)
+        self.note("estop")
+        return xp.full(self.n, True, bool)
+
+    def on_resume(self, now: float):
+        """The console's Resume (``hsi/resume``): every robot not done that is not moving goes,
+        as the grammar's resume gesture makes it go, whatever gesture that is; no command of the
+        sequence. The rows that went."""
+        xp = self.xp
+        self._lead(now)
+        self.mode, self.node, self.armed_at, acted = grammar.resume(self.mode, self.node, self.armed_at, xp.not_(self.done), xp)
+        self._say(acted, "resume")
         return acted
 
     def _lead(self, now: float) -> None:
@@ -322,46 +319,49 @@ class SwarmCore:
         return self._place_cache[key]
 
     def on_tick(self, now: float):
-        """Time passing: armed behaviours may expire, odometry may go stale (older than
-        ``stale_odom_s``, or none yet) or be fresh again; the rows that changed. A row with no
-        pose yet is not said stale: it has not started."""
+        """Time passing: armed behaviours may expire, odometry (or the scan) may go stale or be
+        fresh again (`SafetyRows.watch`). ``(changed, stop)``: the rows whose state changed, and
+        those of them that are stale, to be sent a stop now (no odometry comes to answer)."""
         xp = self.xp
         self.mode, self.node, self.armed_at, expired = grammar.on_tick(self.mode, self.node, self.armed_at, now,
                                                                        self.machine.arm_timeout_s, xp)
         self._say(expired, "timeout")
-        stale = xp.not_(now - self.odom_stamp <= self.c.stale_odom_s)  # (nan: no odometry yet, stale)
-        why = 0 * self.stale_why
-        if self.safety:  # a scan older than stale_scan_s, or none stale_scan_s after the first odometry
-            scan_stale = xp.not_(now - xp.where(self.scan_stamp == self.scan_stamp, self.scan_stamp, self.first_odom)
-                                 <= self.c.safety.stale_scan_s)
-            why = xp.where(stale, 0, xp.where(scan_stale, 1, 0))
-            stale = stale | scan_stale
-        flip = (stale != self.stale) & self.has_pose
+        flip = self.safety.watch(now, self.odom_stamp, self.has_pose)
+        stale = self.safety.stale
         if xp.any(flip):
-            back = flip & xp.not_(stale)
-            self._say(back & (self.stale_why == 0), "odom back")
-            self._say(back & (self.stale_why == 1), "scan back")
-            self.stale = xp.where(flip, stale, self.stale)
-            went = flip & stale
-            self.stale_why = xp.where(went, why, self.stale_why)
+            why = self.safety.stale_why
+            back, went = flip & xp.not_(stale), flip & stale
+            self._say(back & (why == 0), "odom back")
+            self._say(back & (why == 1), "scan back")
             self._say(went & (why == 0), "odom stale")
             self._say(went & (why == 1), "scan stale")
-        return expired | flip
+        changed = expired | flip
+        return changed, changed & stale
 
     def on_odom(self, fresh, x, y, theta, stamp, now: float):
-        """New odometry for the rows of ``fresh``, admitted by the gate (``now``: the receiver's
-        clock, for the latency prediction): the (v, omega) commands (0 outside ``fresh``)."""
+        """New odometry for the rows of ``fresh``, judged by the plausibility gate at ``now`` (the
+        receiver's clock; also for the latency prediction): ``(admitted, v, omega)``, the rows it
+        admitted and their (v, omega) commands (0 elsewhere). A refused pose is counted and
+        is as if it never came: the driver sends no command for it."""
+        admitted = self.safety.gate.admit(fresh, x, y, stamp, now)
+        return (admitted, *self._take_odom(admitted, x, y, theta, stamp, now))
+
+    def on_odom_batch(self, rows: np.ndarray, x: np.ndarray, y: np.ndarray, theta: np.ndarray, stamp: np.ndarray,
+                      now: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`on_odom` for the entries of a batch for ``rows`` of a core of `MANY` (a row may repeat:
+        its entries are decided in order, as its agent would hear them, `hsi.swarm.rows.per_entry`):
+        per entry, whether the gate admitted it and its (v, omega) command (0 where it did not)."""
+        ok, v, omega = per_entry(self.n, rows, (x, y, theta, stamp), lambda fresh, *cols: self.on_odom(fresh, *cols, now))
+        return ok, v, omega
+
+    def _take_odom(self, fresh, x, y, theta, stamp, now: float):
+        """Admitted odometry for the rows of ``fresh``: the (v, omega) commands (0 outside ``fresh``)."""
         xp = self.xp
         where = xp.where
         self.x, self.y, self.theta = where(fresh, x, self.x), where(fresh, y, self.y), where(fresh, theta, self.theta)
-        self.period = where(fresh & self.has_pose, xp.minimum(xp.maximum(stamp - self.odom_stamp, 0.0), 1.0), self.period)
+        self.safety.on_odom(fresh, self.x, self.y, self.theta, stamp, self.odom_stamp, self.has_pose, now)
         self.odom_stamp = where(fresh, stamp, self.odom_stamp)
-        self.first_odom = where(fresh & xp.not_(self.has_pose), now, self.first_odom)
         self.has_pose = self.has_pose | fresh
-        if self.safety:  # a pose nearer the scan's stamp than the one it has
-            nearer = fresh & (abs(stamp - self.scan_stamp) < self.scan_gap)
-            if xp.any(nearer):
-                self._scan_pose(nearer, abs(stamp - self.scan_stamp))
         first = fresh & xp.not_(self.planned_from_pose)
         if xp.any(first):
             self.planned_from_pose = self.planned_from_pose | first
@@ -369,70 +369,12 @@ class SwarmCore:
         return self._command(fresh, stamp, now)
 
     def on_scan(self, fresh, ranges: np.ndarray, stamp, angle_min: float, angle_increment: float, range_min: float,
-                range_max: float) -> None:
+                range_max: float) -> bool:
         """A new scan for the rows of ``fresh``: ``ranges`` as `Scan.array` (one robot) or
-        ``(N, beams)`` (N robots; rows outside ``fresh`` are ignored), this core's number of
-        beams, at the bearings the scan says."""
-        xp = self.xp
-        if angle_min != self.scan_angles[0] or angle_increment != self.scan_angles[1]:
-            self.scan_angles = (angle_min, angle_increment)
-            self.scan_bearings = angle_min + angle_increment * np.arange(len(self.scan_bearings))
-        self.scan_range_min = range_min
-        self.scan_range_max = xp.where(fresh, range_max, self.scan_range_max)
-        every = xp is not MANY or bool(np.all(fresh))  # (one robot: a scan is always its own)
-        self.scan_ranges = ranges if every else np.where(xp.beam(fresh), ranges, self.scan_ranges)
-        self.scan_stamp = xp.where(fresh, stamp, self.scan_stamp)
-        self.scan_gap = xp.where(fresh, float("inf"), self.scan_gap)
-        self._scan_pose(fresh & self.has_pose, abs(self.odom_stamp - stamp))
-
-    def _scan_pose(self, rows, gap) -> None:
-        """The latest odometry is where the scans of ``rows`` were taken from (``gap`` s apart)."""
-        where = self.xp.where
-        self.scan_x, self.scan_y, self.scan_theta = where(rows, self.x, self.scan_x), where(rows, self.y, self.scan_y), where(rows, self.theta, self.scan_theta)
-        self.scan_gap = where(rows, gap, self.scan_gap)
-        self.scan_dirty = self.scan_dirty | rows
-
-    def _guard(self, go, x, y, theta, stamp, now: float, v, omega):
-        """The safety filter (`hsi.swarm.safety`) on the commands of the rows of ``go``: a row
-        with no usable scan stops; the others' speeds are limited. Interventions are counted.
-
-        A scan's points within reach are kept only as far as they could limit the speed now
-        (``margin + 2 max_v / gamma``, and `SLACK` m more), measured from where the robot is
-        when they are kept; they are kept again (from the scan) when the robot has moved, or its
-        latency grown, so far that one left out might count: the commands are what all the
-        points give, at a fraction of the cost."""
-        xp, c = self.xp, self.c
-        reach = xp.minimum(self.reach, self.scan_range_max)  # (a scan cast less far than the reach: as far as it was cast)
-        tau = (now - self.scan_stamp) + 2.0 * xp.maximum(now - stamp, 0.0) + self.period  # s, the loop's latency (nan: no scan)
-        gamma = safety.rate(tau, c.safety.gamma_max, xp)
-        need = self.margin + 2.0 * c.max_v / gamma  # m: a point farther than this cannot limit the speed
-        moved = xp.hypot(x - self.kept_x, y - self.kept_y, self.kept_radius)
-        self.scan_dirty = self.scan_dirty | (go & (need + moved > self.kept_radius) & (self.kept_radius < reach))
-        if xp.any(self.scan_dirty):  # obstacle points in the world frame, from the scan's pose
-            radius = xp.minimum(reach, need + SLACK)
-            px, py = safety.points(self.scan_ranges, self.scan_x, self.scan_y, self.scan_theta, self.scan_bearings,
-                                   self.scan_range_min, reach, x, y, radius, xp)
-            dirty = self.scan_dirty
-            if xp is MANY:  # rows of another scan keep theirs: one width for all, NaN-padded
-                width = max(px.shape[1], self.px.shape[1])
-                px, py, old_x, old_y = (safety.pad(a, width) for a in (px, py, self.px, self.py))
-                px, py = np.where(xp.beam(dirty), px, old_x), np.where(xp.beam(dirty), py, old_y)
-            self.px, self.py = px, py
-            self.kept_x, self.kept_y = xp.where(dirty, x, self.kept_x), xp.where(dirty, y, self.kept_y)
-            self.kept_radius = xp.where(dirty, radius, self.kept_radius)
-            self.scan_dirty = self.scan_dirty & False
-        usable = go & (self.scan_gap < float("inf")) & (tau <= (reach - self.margin) / (2.0 * c.max_v))
-        if self.px.shape[-1]:
-            v_lo, v_hi = safety.speed_bounds(self.px, self.py, x, y, theta, self.margin, gamma, omega * self.period, xp)
-        else:  # nothing near enough to count, for any row (the open field's usual tick)
-            v_lo, v_hi = xp.full(self.n, -np.inf), xp.full(self.n, np.inf)
-        limited = xp.where(usable, safety.limit(v, v_lo, v_hi, xp), 0.0)
-        omega = xp.where(usable, omega, 0.0)
-        changed = go & (limited != v)
-        if xp.any(changed):
-            self.interventions = self.interventions + changed
-            self.intervention_dv = self.intervention_dv + xp.where(changed, abs(limited - v), 0.0)
-        return limited, omega
+        ``(N, beams)`` (N robots; rows outside ``fresh`` are ignored), at the bearings the scan
+        says; False (and ignored) when it has not the beams of this core's scanner."""
+        return self.safety.on_scan(fresh, ranges, stamp, angle_min, angle_increment, range_min, range_max,
+                                   self.x, self.y, self.theta, self.odom_stamp, self.has_pose)
 
     def _command(self, fresh, stamp, now: float):
         xp, m, c = self.xp, self.m, self.c
@@ -466,8 +408,8 @@ class SwarmCore:
                 target = (xp.where(self.via, self.via_x, target[0]), xp.where(self.via, self.via_y, target[1]))
             v, omega = self.control(steer, target, self.speed)
             v, omega = xp.where(go, v, 0.0), xp.where(go, omega, 0.0)
-            if self.safety:
-                v, omega = self._guard(go, *landing, stamp, now, v, omega)
+            if self.safety.filter:
+                v, omega = self.safety.guard(go, *landing, stamp, now, v, omega)
         if self.sent is not None:  # the commands sent, for the prediction (with the filter alone: only while the loop lags)
             for r in xp.each(fresh if c.predict_latency else late):
                 self.sent[r].record(now, float(xp.get(v, r)), float(xp.get(omega, r)))
@@ -478,25 +420,25 @@ class SwarmCore:
         of mode, cohesion step or spacing; a new refusal count at most once a second (``now``:
         the run's clock)."""
         xp = self.xp
-        modes, refused = self.modes, self.gate.total_refused
+        modes, refused, interventions = self.modes, self.safety.gate.total_refused, self.safety.interventions
         due = (modes != self.pub_mode) | (self.cohesion_step != self.pub_step) | (self.spacing != self.pub_spacing)
         due = due | ((self.node != self.pub_node) & (modes <= MOVING))  # (a sequence shown on the move; not while stale or done)
         due = due | (self.revision != self.pub_revision)
-        due = due | (((refused != self.pub_refused) | (self.interventions != self.pub_interventions)) & (now - self.pub_at >= 1.0))
+        due = due | (((refused != self.pub_refused) | (interventions != self.pub_interventions)) & (now - self.pub_at >= 1.0))
         if xp.any(due):
             where = xp.where
             self.pub_mode, self.pub_step = where(due, modes, self.pub_mode), where(due, self.cohesion_step, self.pub_step)
             self.pub_node, self.pub_revision = where(due, self.node, self.pub_node), where(due, self.revision, self.pub_revision)
             self.pub_spacing, self.pub_refused = where(due, self.spacing, self.pub_spacing), where(due, refused, self.pub_refused)
-            self.pub_interventions = where(due, self.interventions, self.pub_interventions)
+            self.pub_interventions = where(due, interventions, self.pub_interventions)
             self.pub_at = where(due, now, self.pub_at)
         return due
 
     def state(self, row: int, stamp: float) -> RobotState:
         """What row ``row`` says of itself (`RobotState`)."""
-        get = self.xp.get
+        get, safe = self.xp.get, self.safety
         k = int(get(self.index, row))
-        mode = MODES[DONE if k > self.m else STALE if get(self.stale, row) else int(get(self.mode, row))]
+        mode = MODES[DONE if k > self.m else STALE if get(safe.stale, row) else int(get(self.mode, row))]
         k = min(k, self.m)
         x, y = (get(self.x, row), get(self.y, row)) if get(self.has_pose, row) else (get(self.start_x, row), get(self.path_y, row))
         armed_at = float(get(self.armed_at, row))
@@ -511,7 +453,7 @@ class SwarmCore:
             heading=float(get(self.psi, row)), formation=lattice.SHAPES[int(get(self.shape, row))],
             speed=float(get(self.speed, row)) if self.speed is not None else self._v0,
             slot=int(get(self.slot, row)),
-            rejected_odom=int(get(self.gate.total_refused, row)),
-            interventions=int(get(self.interventions, row)), intervention_dv=round(float(get(self.intervention_dv, row)), 6),
+            rejected_odom=int(get(safe.gate.total_refused, row)),
+            interventions=int(get(safe.interventions, row)), intervention_dv=round(float(get(safe.intervention_dv, row)), 6),
             decided=len(self.applied), last_decision=self.applied[-1] if self.applied else None, sequence=digest(self.applied),
         )

@@ -126,11 +126,10 @@ def on_gesture(machine: Machine, mode, node, armed_at, active, gesture: str, now
     it took a step of a sequence, ARM), or None (the gesture changes nothing)."""
     nan = float("nan")
     where = xp.where
-    if gesture == machine.stop:  # every active robot stops; only a moving one takes an action
-        return where(active, STOPPED, mode), where(active, 0, node), where(active, nan, armed_at), active & (mode == MOVING), Action.STOP, -1
+    if gesture == machine.stop:
+        return (*stop(mode, node, armed_at, active, xp), Action.STOP, -1)
     if gesture == machine.resume:
-        acted = active & (mode != MOVING)
-        return where(acted, MOVING, mode), where(acted, 0, node), where(acted, nan, armed_at), acted, Action.RESUME, -1
+        return (*resume(mode, node, armed_at, active, xp), Action.RESUME, -1)
     tables = machine.tables(gesture, xp)
     if tables is None:
         return mode, node, armed_at, active & False, None, -1
@@ -148,6 +147,24 @@ def on_gesture(machine: Machine, mode, node, armed_at, active, gesture: str, now
     armed_at = where(begun, now, where(done, nan, armed_at))
     mode = where(begun & xp.not_(moving), ARMED, where(done & (mode == ARMED), STOPPED, mode))
     return mode, node, armed_at, acted, Action.SEQUENCE, rule
+
+
+def stop(mode, node, armed_at, active, xp: Rows = MANY):
+    """Every robot of ``active`` stops, the sequence begun forgotten (the grammar's stop gesture,
+    or the emergency stop, whatever gesture the grammar stops on): ``(mode, node, armed_at,
+    acted)``; only a moving robot acted (STOP)."""
+    nan = float("nan")
+    where = xp.where
+    return where(active, STOPPED, mode), where(active, 0, node), where(active, nan, armed_at), active & (mode == MOVING)
+
+
+def resume(mode, node, armed_at, active, xp: Rows = MANY):
+    """Every robot of ``active`` that is not moving goes, the sequence begun forgotten (the
+    grammar's resume gesture, or the console's Resume): ``(mode, node, armed_at, acted)`` (RESUME)."""
+    nan = float("nan")
+    where = xp.where
+    acted = active & (mode != MOVING)
+    return where(acted, MOVING, mode), where(acted, 0, node), where(acted, nan, armed_at), acted
 
 
 def on_tick(mode, node, armed_at, now: float, arm_timeout_s: float, xp: Rows = MANY):

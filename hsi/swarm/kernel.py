@@ -10,8 +10,10 @@ per tick and its commands go out in one `CmdVelBatch` (``hsi/swarm/odom``,
 on the same changes (`SwarmCore.due`), and every robot declares its own presence and serves its
 own state.
 
-What is the kernel's own: which row each robot id is (`RowOf`), a batch that names a robot twice
-(decided entry by entry, in order: `decide_batch`), and the batch of commands it answers with.
+What is the kernel's own: which row each robot id is (`RowOf`), the batches it takes
+(`take_scans`; the odometry's is the core's `SwarmCore.on_odom_batch`, which decides a robot
+named twice entry by entry, in order) and the batch of commands it answers with. Every rule, the
+plausibility gate, the emergency stop and the stop on stale odometry among them, is the core's.
 ``tests/swarm/test_kernel.py`` checks that N robots in one kernel decide as N agents of one
 robot each, on recorded and on hostile inputs; ``tests/test_big_swarm.py`` that whole runs give
 the same summary and states.
@@ -28,7 +30,7 @@ from hsi.clock import Clock
 from hsi.config import AgentParams
 from hsi.messages import CmdVelBatch, GestureEvent, OdomBatch, ScanBatch
 from hsi.swarm.agent import GestureIntake, fetch_log, replay
-from hsi.swarm.core import SwarmCore, by_occurrence
+from hsi.swarm.core import SwarmCore
 from hsi.swarm.plausible import Limits
 from hsi.transport import Bus, Keys
 
@@ -67,36 +69,14 @@ class RowOf:
         return np.where(known, self.of[np.minimum(ids, len(self.of) - 1)], -1)
 
 
-def decide_batch(core: SwarmCore, rows: np.ndarray, x: np.ndarray, y: np.ndarray, theta: np.ndarray, stamp: np.ndarray,
-                 now: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """One batch of odometry entries for ``rows`` of a core of `MANY` (a row may repeat: its
-    entries are decided in order, as its agent would hear them): per entry, whether the gate
-    admitted it and, where it did, the (v, omega) command (0 where it did not)."""
-    ok, v, omega = np.zeros(len(rows), dtype=bool), np.zeros(len(rows)), np.zeros(len(rows))
-    fresh, cols = np.zeros(core.n, dtype=bool), [np.zeros(core.n) for _ in range(4)]
-    for group in by_occurrence(rows):
-        r = rows[group]
-        fresh[:] = False
-        fresh[r] = True
-        for col, values in zip(cols, (x, y, theta, stamp)):
-            col[r] = values[group]
-        admitted = core.gate.admit(fresh, cols[0], cols[1], cols[3], now)
-        cv, cw = core.on_odom(admitted, *cols, now)
-        ok[group], v[group], omega[group] = admitted[r], cv[r], cw[r]  # (0 where not admitted)
-    return ok, v, omega
-
-
 def take_scans(core: SwarmCore, row_of: RowOf, scans: ScanBatch) -> bool:
     """A batch of laser scans for the rows it names (an entry for a robot the core does not
     run is ignored; a later entry for the same robot wins); False for scans of another number
-    of beams than the core's scanner."""
-    if scans.beams != len(core.scan_bearings):
-        return False
+    of beams than the core's scanner (`SwarmCore.on_scan`)."""
     rows = row_of(np.asarray(scans.robot, dtype=np.int64))
     if len(rows) == core.n and (rows == np.arange(core.n)).all():  # every robot, in row order (the world's batches)
-        core.on_scan(np.ones(core.n, dtype=bool), scans.array, scans.stamp, scans.angle_min, scans.angle_increment,
-                     scans.range_min, scans.range_max)
-        return True
+        return core.on_scan(np.ones(core.n, dtype=bool), scans.array, scans.stamp, scans.angle_min, scans.angle_increment,
+                            scans.range_min, scans.range_max)
     known = rows >= 0
     _, from_end = np.unique(rows[::-1], return_index=True)  # a later entry for the same robot wins
     last = np.zeros(len(rows), dtype=bool)
@@ -106,8 +86,7 @@ def take_scans(core: SwarmCore, row_of: RowOf, scans: ScanBatch) -> bool:
     fresh[rows[pick]] = True
     ranges = np.zeros((core.n, scans.beams), dtype=np.float32)
     ranges[rows[pick]] = scans.array[pick]
-    core.on_scan(fresh, ranges, scans.stamp, scans.angle_min, scans.angle_increment, scans.range_min, scans.range_max)
-    return True
+    return core.on_scan(fresh, ranges, scans.stamp, scans.angle_min, scans.angle_increment, scans.range_min, scans.range_max)
 
 
 async def run_kernel(bus: Bus, keys: Keys, params: Sequence[AgentParams], clock: Clock, *,
@@ -122,14 +101,14 @@ async def run_kernel(bus: Bus, keys: Keys, params: Sequence[AgentParams], clock:
         bus.declare_presence(keys.alive("robot", robot))
         bus.serve(keys.state(robot), lambda row=row: k.state(row, clock.now()).encode())
     topics = {keys.gesture: GestureEvent, keys.estop: GestureEvent, keys.odom_batch: OdomBatch}
-    if k.safety:
+    if k.safety.filter:
         topics[keys.scan_batch] = ScanBatch
     inbox = bus.subscribe(topics, maxsize=4096)
     applied = await fetch_log(bus, keys, join_timeout_s, -1)
     replay(k, applied)
     if len(applied):
         log.info("kernel of %d robots joined late: replayed the gesture log", k.n)
-        k.cause[:] = "joined"
+        k.note("joined")
     intake = GestureIntake(bus, keys, clock, applied, join_timeout_s, -1)
     warned = 0
 
@@ -140,7 +119,7 @@ async def run_kernel(bus: Bus, keys: Keys, params: Sequence[AgentParams], clock:
 
     def tick(commands: _Commands) -> None:
         now = clock.now()
-        stop = np.flatnonzero(k.on_tick(now) & k.stale)  # (also when only junk arrives)
+        _, stop = k.on_tick(now)  # (also when only junk arrives)
         commands.add(k.robots[stop], now, 0.0, 0.0)
         if (msg := commands.message()) is not None:
             bus.put(keys.cmd_vel_batch, msg)
@@ -156,9 +135,8 @@ async def run_kernel(bus: Bus, keys: Keys, params: Sequence[AgentParams], clock:
                 tick(commands)
                 continue
             now = clock.now()
-            if key == keys.estop:  # whatever it says: stop, as Palm does
-                k.on_gesture("Palm", now, command=False)
-                k.cause[:] = "estop"
+            if key == keys.estop:  # whatever it says: stop
+                commands.add(k.robots[k.on_estop(now)], now, 0.0, 0.0)
             elif isinstance(msg, GestureEvent):
                 if (events := await intake.take(msg)) is None:
                     continue  # replayed already, or a repeat
@@ -174,9 +152,9 @@ async def run_kernel(bus: Bus, keys: Keys, params: Sequence[AgentParams], clock:
                     bus.stats.invalid[key] += int((~known).sum())  # odometry of robots this kernel does not run
                 rows = rows[known]
                 x, y, theta = (np.asarray(c, dtype=float)[known] for c in (msg.x, msg.y, msg.theta))
-                before = int(k.gate.total_refused.sum())
-                ok, v, omega = decide_batch(k, rows, x, y, theta, np.full(len(rows), msg.stamp), now)
-                if (total := int(k.gate.total_refused.sum())) > before and (warned == 0 or total // 1000 > warned // 1000):
+                before = int(k.safety.gate.total_refused.sum())
+                ok, v, omega = k.on_odom_batch(rows, x, y, theta, np.full(len(rows), msg.stamp), now)
+                if (total := int(k.safety.gate.total_refused.sum())) > before and (warned == 0 or total // 1000 > warned // 1000):
                     log.warning("kernel: refused implausible odometry, %d so far", total)
                     warned = total
                 commands.add(k.robots[rows[ok]], msg.stamp, v[ok], omega[ok])

@@ -40,7 +40,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from hsi.messages import Odom
-from hsi.swarm.rows import MANY, ONE, Rows
+from hsi.swarm.rows import MANY, ONE, Rows, per_entry
 
 
 class Reason(str, Enum):
@@ -135,15 +135,11 @@ class GateRows:
         self.last_x, self.last_y, self.last_stamp = xp.where(ok, x, self.last_x), xp.where(ok, y, self.last_y), xp.where(ok, stamp, self.last_stamp)
         return ok
 
-    def admit_entries(self, rows: np.ndarray, x: np.ndarray, y: np.ndarray, stamp: np.ndarray, now: float) -> np.ndarray:
-        """`admit` for entries of a batch (rows of `MANY`, no row twice): per entry, whether it
-        was admitted."""
-        n = len(self.has_last)
-        fresh, full = np.zeros(n, dtype=bool), [np.zeros(n) for _ in range(3)]
-        fresh[rows] = True
-        for f, v in zip(full, (x, y, stamp)):
-            f[rows] = v
-        return self.admit(fresh, *full, now)[rows]
+    def admit_batch(self, rows: np.ndarray, x: np.ndarray, y: np.ndarray, stamp: np.ndarray, now: float) -> np.ndarray:
+        """`admit` for the entries of a batch (rows of `MANY`; a row may repeat: its entries are
+        judged in order, `hsi.swarm.rows.per_entry`): per entry, whether it was admitted."""
+        (ok,) = per_entry(len(self.has_last), rows, (x, y, stamp), lambda fresh, x, y, s: (self.admit(fresh, x, y, s, now),))
+        return ok
 
     def refused_of(self, row: int) -> Counter[Reason]:
         """One robot's refusals by reason."""

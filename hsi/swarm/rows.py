@@ -37,6 +37,10 @@ every entry of an array; ``hypot``, where numpy may differ from ``math.hypot`` b
 ever compared with a bound, and is redone with ``math.hypot`` near it (`hypot_exact`).
 ``tests/swarm/test_kernel.py`` holds N robots in arrays against N robots of one, on recorded and
 hostile inputs.
+
+A batch from the bus (the world's odometry of every robot at one tick) is entries, not rows: it
+may name a robot twice. `per_entry` hands it to a rule as row values, in groups with no row twice
+(`by_occurrence`), so each robot's entries are decided in the order its own process would hear them.
 """
 
 from __future__ import annotations
@@ -187,6 +191,39 @@ class One:
     @staticmethod
     def row_max(a) -> float:
         return float(np.max(a, initial=-np.inf))
+
+
+def by_occurrence(rows: np.ndarray) -> list[np.ndarray]:
+    """Entry indices of ``rows`` in groups with no row twice: first occurrences, then second
+    ones...: a batch that holds a robot twice is decided as that robot would hear it, in order."""
+    if len(np.unique(rows)) == len(rows):
+        return [np.arange(len(rows))]
+    seen: dict[int, int] = {}
+    nth = np.empty(len(rows), dtype=np.int64)
+    for k, r in enumerate(rows.tolist()):
+        nth[k] = seen[r] = seen.get(r, -1) + 1
+    return [np.flatnonzero(nth == j) for j in range(int(nth.max()) + 1)]
+
+
+def per_entry(n: int, rows: np.ndarray, columns: tuple[np.ndarray, ...], decide) -> list[np.ndarray]:
+    """A rule over `MANY` rows applied to a batch's entries for ``rows`` (of ``n``; a row may
+    repeat): each group of `by_occurrence` in turn becomes row values, a mask of the rows it holds
+    and each of ``columns`` ``n`` wide, for ``decide(fresh, *columns)``; what it answers (a tuple
+    of row values) is read back entry by entry, one array per answer."""
+    fresh, full = np.zeros(n, dtype=bool), [np.zeros(n) for _ in columns]
+    out: list[np.ndarray] = []
+    for group in by_occurrence(rows):
+        r = rows[group]
+        fresh[:] = False
+        fresh[r] = True
+        for f, values in zip(full, columns):
+            f[r] = values[group]
+        answers = decide(fresh, *full)
+        if not out:
+            out = [np.zeros(len(rows), dtype=np.asarray(a).dtype) for a in answers]
+        for o, a in zip(out, answers):
+            o[group] = a[r]
+    return out
 
 
 Rows = Many | One

@@ -43,6 +43,12 @@ it; thinner than the gap between two beams), range noise beyond the safe distanc
 does not run the filter (or is pushed), odometry that lies, and latency measured wrong (clocks
 out of step). The filter is the same function for one robot (plain numbers, a scan as a 1-D
 array) and for N (arrays, scans as ``(N, beams)``): see `hsi.swarm.rows`.
+
+`SafetyRows` is the decision core's safety state (`hsi.swarm.core.SwarmCore` holds one), one row
+per robot: the plausibility gate on its odometry (`hsi.swarm.plausible`), the watchdog that
+says a row stale when its odometry (or, with the filter, its scan) is too old, and this filter's
+memory of each row's latest scan and what it changed. The emergency stop holds no state of its
+own: it is the grammar's stop (`hsi.swarm.grammar.stop`) for every row, whatever the grammar.
 """
 
 from __future__ import annotations
@@ -51,9 +57,13 @@ import math
 
 import numpy as np
 
+from hsi.config import RobotConfig
+from hsi.swarm.plausible import GateRows, Limits
 from hsi.swarm.rows import MANY, Rows
 
 INV_E = 1.0 / math.e
+SLACK = 0.1
+"""m: the filter keeps a scan's points this much farther than they could matter now."""
 
 
 def points(ranges: np.ndarray, x, y, theta, bearings: np.ndarray, range_min: float, reach, near_x, near_y, radius,
@@ -121,3 +131,138 @@ def speed_bounds(px: np.ndarray, py: np.ndarray, x, y, theta, margin: float, gam
 def limit(v, v_lo, v_hi, xp: Rows = MANY):
     """The command's speed moved as little as possible into ``[v_lo, v_hi]`` (which holds 0)."""
     return xp.minimum(xp.maximum(v, v_lo), v_hi)
+
+
+class SafetyRows:
+    """What keeps robots ``0..n-1`` of a core safe, one row each (`hsi.swarm.rows`: arrays for N
+    robots, numbers for one): the gate on their odometry (``gate``, `GateRows`), the watchdog's
+    ``stale`` (and why: ``stale_why``, 0 the odometry, 1 the scan) and, with the filter on
+    (``filter``), each row's latest scan, the pose it was taken from (the odometry nearest its
+    stamp), the obstacle points kept from it in the world frame, and the interventions."""
+
+    def __init__(self, c: RobotConfig, limits: Limits, n: int, xp: Rows = MANY) -> None:
+        self.c, self.xp, self.n = c, xp, n
+        self.gate = GateRows(limits, n, xp)
+        self.stale = xp.full(n, False, bool)
+        self.stale_why = xp.full(n, 0, np.int8)  # 0: odometry, 1: the scan
+        self.first_odom = xp.full(n, float("nan"))  # when the first odometry came: the grace for the first scan starts
+        self.period = xp.full(n, 0.1)  # s between the last two odometry stamps: how long a command is held
+        self.filter = c.safety.enabled
+        lid, sf = c.lidar, c.safety
+        self.margin, self.reach = c.radius + sf.distance, sf.reach
+        self.scan_range_max = xp.full(n, lid.range_max)  # m, as far as the latest scan was cast
+        self.kept_x, self.kept_y, self.kept_radius = xp.full(n, 0.0), xp.full(n, 0.0), xp.full(n, 0.0)  # where, and how far, points were kept
+        shape = (lid.beams,) if xp is not MANY else (n, lid.beams)
+        self.scan_ranges = np.zeros(shape, dtype=np.float32)  # (as the scans say: float32)
+        self.scan_angles = (lid.angle_min, lid.angle_increment)
+        self.scan_bearings = lid.angle_min + lid.angle_increment * np.arange(lid.beams)
+        self.scan_range_min = lid.range_min
+        self.scan_stamp = xp.full(n, float("nan"))  # nan: none yet
+        self.scan_gap = xp.full(n, float("inf"))  # s between the scan's stamp and the odometry its pose is from
+        self.scan_x, self.scan_y, self.scan_theta = xp.full(n, 0.0), xp.full(n, 0.0), xp.full(n, 0.0)
+        self.scan_dirty = xp.full(n, False, bool)  # the points are to be computed again (new scan or better pose)
+        self.px, self.py = np.full(shape[:-1] + (0,), np.nan), np.full(shape[:-1] + (0,), np.nan)  # (kept points only)
+        self.interventions = xp.full(n, 0, np.int64)  # commands the filter changed
+        self.intervention_dv = xp.full(n, 0.0)  # m/s, how much it changed them, summed
+
+    def watch(self, now: float, odom_stamp, has_pose):
+        """The watchdog at ``now``: a row is stale when its odometry is older than
+        ``stale_odom_s`` (or none came), or with the filter, its scan older than ``stale_scan_s``
+        (or none came ``stale_scan_s`` after the first odometry). The rows whose staleness changed;
+        a row with no pose yet is not said stale: it has not started."""
+        xp = self.xp
+        stale = xp.not_(now - odom_stamp <= self.c.stale_odom_s)  # (nan: no odometry yet, stale)
+        why = 0 * self.stale_why
+        if self.filter:
+            scan_stale = xp.not_(now - xp.where(self.scan_stamp == self.scan_stamp, self.scan_stamp, self.first_odom)
+                                 <= self.c.safety.stale_scan_s)
+            why = xp.where(stale, 0, xp.where(scan_stale, 1, 0))
+            stale = stale | scan_stale
+        flip = (stale != self.stale) & has_pose
+        if xp.any(flip):
+            self.stale = xp.where(flip, stale, self.stale)
+            self.stale_why = xp.where(flip & stale, why, self.stale_why)
+        return flip
+
+    def on_odom(self, fresh, x, y, theta, stamp, last_stamp, had_pose, now: float) -> None:
+        """Odometry for the rows of ``fresh``, admitted by the gate: the rows' poses ``(x, y,
+        theta)`` with it, its ``stamp``; ``last_stamp`` and ``had_pose`` as they were before it."""
+        xp = self.xp
+        where = xp.where
+        self.period = where(fresh & had_pose, xp.minimum(xp.maximum(stamp - last_stamp, 0.0), 1.0), self.period)
+        self.first_odom = where(fresh & xp.not_(had_pose), now, self.first_odom)
+        if self.filter:  # a pose nearer the scan's stamp than the one it has
+            nearer = fresh & (abs(stamp - self.scan_stamp) < self.scan_gap)
+            if xp.any(nearer):
+                self._scan_pose(nearer, x, y, theta, abs(stamp - self.scan_stamp))
+
+    def on_scan(self, fresh, ranges: np.ndarray, stamp, angle_min: float, angle_increment: float, range_min: float,
+                range_max: float, x, y, theta, odom_stamp, has_pose) -> bool:
+        """A new scan for the rows of ``fresh`` (``ranges`` as `Scan.array`, one robot, or
+        ``(N, beams)``; rows outside ``fresh`` are ignored), with the rows' latest poses and their
+        stamps; False (and ignored) when it has not the beams of the robots' scanner
+        (`hsi.config.LidarConfig`)."""
+        xp = self.xp
+        if np.shape(ranges)[-1] != len(self.scan_bearings):
+            return False
+        if angle_min != self.scan_angles[0] or angle_increment != self.scan_angles[1]:
+            self.scan_angles = (angle_min, angle_increment)
+            self.scan_bearings = angle_min + angle_increment * np.arange(len(self.scan_bearings))
+        self.scan_range_min = range_min
+        self.scan_range_max = xp.where(fresh, range_max, self.scan_range_max)
+        every = xp is not MANY or bool(np.all(fresh))  # (one robot: a scan is always its own)
+        self.scan_ranges = ranges if every else np.where(xp.beam(fresh), ranges, self.scan_ranges)
+        self.scan_stamp = xp.where(fresh, stamp, self.scan_stamp)
+        self.scan_gap = xp.where(fresh, float("inf"), self.scan_gap)
+        self._scan_pose(fresh & has_pose, x, y, theta, abs(odom_stamp - stamp))
+        return True
+
+    def _scan_pose(self, rows, x, y, theta, gap) -> None:
+        """The poses ``(x, y, theta)`` are where the scans of ``rows`` were taken from (``gap`` s apart)."""
+        where = self.xp.where
+        self.scan_x, self.scan_y, self.scan_theta = where(rows, x, self.scan_x), where(rows, y, self.scan_y), where(rows, theta, self.scan_theta)
+        self.scan_gap = where(rows, gap, self.scan_gap)
+        self.scan_dirty = self.scan_dirty | rows
+
+    def guard(self, go, x, y, theta, stamp, now: float, v, omega):
+        """The filter on the commands of the rows of ``go`` at the poses ``(x, y, theta)`` (the
+        odometry's ``stamp``): a row with no usable scan stops; the others' speeds are limited.
+        Interventions are counted.
+
+        A scan's points within reach are kept only as far as they could limit the speed now
+        (``margin + 2 max_v / gamma``, and `SLACK` m more), measured from where the robot is
+        when they are kept; they are kept again (from the scan) when the robot has moved, or its
+        latency grown, so far that one left out might count: the commands are what all the
+        points give, at a fraction of the cost."""
+        xp, c = self.xp, self.c
+        reach = xp.minimum(self.reach, self.scan_range_max)  # (a scan cast less far than the reach: as far as it was cast)
+        tau = (now - self.scan_stamp) + 2.0 * xp.maximum(now - stamp, 0.0) + self.period  # s, the loop's latency (nan: no scan)
+        gamma = rate(tau, c.safety.gamma_max, xp)
+        need = self.margin + 2.0 * c.max_v / gamma  # m: a point farther than this cannot limit the speed
+        moved = xp.hypot(x - self.kept_x, y - self.kept_y, self.kept_radius)
+        self.scan_dirty = self.scan_dirty | (go & (need + moved > self.kept_radius) & (self.kept_radius < reach))
+        if xp.any(self.scan_dirty):  # obstacle points in the world frame, from the scan's pose
+            radius = xp.minimum(reach, need + SLACK)
+            px, py = points(self.scan_ranges, self.scan_x, self.scan_y, self.scan_theta, self.scan_bearings,
+                            self.scan_range_min, reach, x, y, radius, xp)
+            dirty = self.scan_dirty
+            if xp is MANY:  # rows of another scan keep theirs: one width for all, NaN-padded
+                width = max(px.shape[1], self.px.shape[1])
+                px, py, old_x, old_y = (pad(a, width) for a in (px, py, self.px, self.py))
+                px, py = np.where(xp.beam(dirty), px, old_x), np.where(xp.beam(dirty), py, old_y)
+            self.px, self.py = px, py
+            self.kept_x, self.kept_y = xp.where(dirty, x, self.kept_x), xp.where(dirty, y, self.kept_y)
+            self.kept_radius = xp.where(dirty, radius, self.kept_radius)
+            self.scan_dirty = self.scan_dirty & False
+        usable = go & (self.scan_gap < float("inf")) & (tau <= (reach - self.margin) / (2.0 * c.max_v))
+        if self.px.shape[-1]:
+            v_lo, v_hi = speed_bounds(self.px, self.py, x, y, theta, self.margin, gamma, omega * self.period, xp)
+        else:  # nothing near enough to count, for any row (the open field's usual tick)
+            v_lo, v_hi = xp.full(self.n, -np.inf), xp.full(self.n, np.inf)
+        limited = xp.where(usable, limit(v, v_lo, v_hi, xp), 0.0)
+        omega = xp.where(usable, omega, 0.0)
+        changed = go & (limited != v)
+        if xp.any(changed):
+            self.interventions = self.interventions + changed
+            self.intervention_dv = self.intervention_dv + xp.where(changed, abs(limited - v), 0.0)
+        return limited, omega

@@ -10,9 +10,10 @@ from hsi.clock import WallClock
 from hsi.config import AgentParams, load_world
 from hsi.messages import CmdVel, GestureEvent, Mode, Odom, RobotState
 from hsi.swarm import agent as agent_module
-from hsi.swarm.agent import RobotAgent, run_agent
+from hsi.swarm.agent import run_agent
 from hsi.swarm.plausible import Limits
 from hsi.transport import Keys, MemoryHub
+from tests.swarm.test_kernel import drive, one_robot
 
 WORLD = load_world("testbed3")
 K = Keys()
@@ -24,11 +25,11 @@ def params():
 
 
 def test_the_agents_state_says_how_much_odometry_it_refused(params):
-    a = RobotAgent(params, Limits.from_world(WORLD))
-    assert a.admit(Odom(robot=0, stamp=10.0, x=0.5, y=0.65, theta=0.0), 10.0)
-    assert not a.admit(Odom(robot=0, stamp=1e308, x=1e308, y=0.65, theta=0.0), 10.1)
-    assert not a.admit(Odom(robot=0, stamp=10.1, x=1.5, y=0.65, theta=0.0), 10.1)  # 1 m in 0.1 s
-    assert a.state(10.1).rejected_odom == 2
+    a = one_robot(params, Limits.from_world(WORLD))
+    assert drive(a, Odom(robot=0, stamp=10.0, x=0.5, y=0.65, theta=0.0), 10.0) is not None
+    assert drive(a, Odom(robot=0, stamp=1e308, x=1e308, y=0.65, theta=0.0), 10.1) is None
+    assert drive(a, Odom(robot=0, stamp=10.1, x=1.5, y=0.65, theta=0.0), 10.1) is None  # 1 m in 0.1 s
+    assert a.state(0, 10.1).rejected_odom == 2
 
 
 class ShiftedClock(WallClock):

@@ -5,8 +5,11 @@ import pytest
 from hsi.clock import WallClock
 from hsi.config import AgentParams, load_world, with_safety
 from hsi.messages import CmdVel, GestureEvent, Mode, Odom, RobotState
-from hsi.swarm.agent import RobotAgent, run_agent
+from hsi.swarm.agent import run_agent
+from hsi.swarm.core import MODES
+from hsi.swarm.waypoints import point
 from hsi.transport import Keys, MemoryHub
+from tests.swarm.test_kernel import BY_HAND, drive, one_robot
 
 
 @pytest.fixture
@@ -20,51 +23,74 @@ def odom(x, y=0.65, theta=0.0, stamp=0.0):
     return Odom(robot=0, stamp=stamp, x=x, y=y, theta=theta)
 
 
+def at(a, x, y=0.65):
+    """The robot's core hears it at ``(x, y)``, 0.1 s after its last odometry: its command."""
+    return drive(a, odom(x, y, stamp=a.odom_stamp + 0.1 if a.has_pose else 0.0))
+
+
+def mode(a) -> Mode:
+    return MODES[a.modes]
+
+
+def path(a) -> list[tuple[float, float]]:
+    return [(point(a.path_x, a.path_dx, k), point(a.path_y, a.path_dy, k)) for k in range(a.m + 1)]
+
+
 def test_params_come_from_the_world(params):
     assert params.rank == -1 and params.centre_y == pytest.approx(1.25)
     assert params.spacing == pytest.approx(0.6) and params.y_offset == pytest.approx(0.3)
 
 
 def test_starts_stopped_and_moves_on_peace(params):
-    a = RobotAgent(params)
-    assert a.mode is Mode.STOPPED
-    assert a.on_odom(odom(0.5)) == (0.0, 0.0)
+    a = one_robot(params)
+    assert mode(a) is Mode.STOPPED
+    assert at(a, 0.5) == (0.0, 0.0)
     a.on_gesture("Peace", 0.0)
-    v, omega = a.on_odom(odom(0.5))
+    v, omega = at(a, 0.5)
     assert v > 0 and omega == pytest.approx(0.0, abs=1e-6)
 
 
 def test_palm_stops_and_cohesion_moves_the_lateral_target(params):
-    a = RobotAgent(params)
+    a = one_robot(params, BY_HAND)
     a.on_gesture("Peace", 0.0)
-    a.on_odom(odom(0.9))
+    at(a, 0.9)
     for g in ("Palm", "Fist", "C"):
         a.on_gesture(g, 0.0)
-    assert a.mode is Mode.STOPPED and a.on_odom(odom(0.9)) == (0.0, 0.0)
+    assert mode(a) is Mode.STOPPED and at(a, 0.9) == (0.0, 0.0)
     assert a.cohesion_step == 1 and a.spacing == pytest.approx(0.3)
     # new waypoints start where the robot stands and lie at y = 1.25 - 0.3
-    assert a.path[0] == pytest.approx((0.9, 0.95)) and a.path[-1] == pytest.approx((2.0, 0.95))
+    assert path(a)[0] == pytest.approx((0.9, 0.95)) and path(a)[-1] == pytest.approx((2.0, 0.95))
     a.on_gesture("Peace", 0.0)
-    v, omega = a.on_odom(odom(0.9))
+    v, omega = at(a, 0.9)
     assert omega > 0  # turns left, towards the centre
 
 
 def test_clamped_steps_are_not_counted(params):
-    a = RobotAgent(params)
+    a = one_robot(params)
     for g in ("Fist", "C", "Fist", "C"):  # the second C would go below min_spacing
         a.on_gesture(g, 0.0)
     assert a.cohesion_step == 1 and a.spacing == pytest.approx(0.3)
 
 
 def test_done_at_the_goal(params):
-    a = RobotAgent(params)
+    a = one_robot(params, BY_HAND)
     a.on_gesture("Peace", 0.0)
-    for x, y in a.path[:-1]:  # drive it along its waypoints
-        assert a.on_odom(odom(x, y))[0] > 0
-    assert a.on_odom(odom(1.99)) == (0.0, 0.0)
-    assert a.mode is Mode.DONE
+    for x, y in path(a)[:-1]:  # drive it along its waypoints
+        assert at(a, x, y)[0] > 0
+    assert at(a, 1.99) == (0.0, 0.0)
+    assert mode(a) is Mode.DONE
     a.on_gesture("Fist", 0.0)
-    assert a.mode is Mode.DONE
+    assert mode(a) is Mode.DONE
+
+
+def test_odometry_the_robot_cannot_have_produced_gets_no_command(params):
+    """The gate is the core's: a jump of a metre in a tenth of a second is refused (no command
+    at all, not a stop), counted in the state, and the next plausible pose is answered again."""
+    a = one_robot(params)
+    a.on_gesture("Peace", 0.0)
+    assert at(a, 0.5)[0] > 0
+    assert at(a, 1.5) is None and a.state(0, 0.2).rejected_odom == 1
+    assert at(a, 0.51)[0] > 0
 
 
 async def test_agent_on_the_bus_answers_odometry_and_stops_when_it_goes_stale(params):

@@ -15,7 +15,7 @@ from hsi.config import AgentParams, load_grammar, load_world, with_grammar, with
 from hsi.messages import Mode
 from hsi.swarm.behaviours import MIN_SPEED, to_frame, to_world
 from hsi.swarm.core import MODES, SwarmCore
-from tests.swarm.test_kernel import Pair, neighbours, step
+from tests.swarm.test_kernel import Pair, neighbours, play, step
 
 EXTENDED = load_grammar("extended")
 
@@ -164,7 +164,7 @@ def test_speed_changes_within_the_robots_limits_and_the_commands_follow():
     assert k.speed.tolist() == [min(v0 * 1.5, top)] * 3 == [top] * 3  # 0.225 m/s is beyond the Burger's 0.22
     show(k, "C C")
     assert k.speed.tolist() == pytest.approx([top * 0.75] * 3)
-    v, _ = k.on_odom(np.ones(3, dtype=bool), k.start_x + 0.01, k.start_y, np.zeros(3), 0.1, 0.1)
+    _, v, _ = k.on_odom(np.ones(3, dtype=bool), k.start_x + 0.01, k.start_y, np.zeros(3), 0.1, 0.1)
     assert v.tolist() == pytest.approx([top * 0.75] * 3)  # on its lane, straight ahead: v = speed * cos 0
     for _ in range(12):
         show(k, "C C")
@@ -271,26 +271,7 @@ def test_hold_stops_a_moving_swarm_as_a_rule_and_the_resume_gesture_goes_on():
 def test_any_inputs_give_the_same_decisions_with_every_behaviour(steps, predict):
     """`tests.swarm.test_kernel`'s hostile inputs, under the extended grammar: the kernel's rows
     and the agents decide the same, bit for bit."""
-    cfg = with_grammar(load_world("field", robots=4), EXTENDED)
-    pair, now = Pair(cfg, predict), 0.0
-    for s in steps:
-        if s[0] == "gesture":
-            now += s[2]
-            pair.gesture(s[1], now)
-        elif s[0] == "tick":
-            now += s[1]
-            pair.tick(now)
-        elif s[0] == "scan":
-            _, robots, seed, skew, dt = s
-            now += dt
-            rng = np.random.default_rng(seed)
-            ranges = np.where(rng.random((len(robots), 360)) < 0.3, rng.uniform(0.05, 3.6, (len(robots), 360)), 0.0)
-            pair.scan(robots, ranges, now + skew, now)
-        else:
-            _, entries, skew, dt = s
-            now += dt
-            r, x, y, th = (list(c) for c in zip(*entries))
-            pair.odom(r, x, y, th, now + skew, now)
+    play(Pair(with_grammar(load_world("field", robots=4), EXTENDED), predict), steps)
 
 
 def test_a_drive_with_turns_gives_the_same_commands_all_the_way_and_ends_turned():
@@ -299,7 +280,7 @@ def test_a_drive_with_turns_gives_the_same_commands_all_the_way_and_ends_turned(
     step. The block ends where its plan says: heading +x again, each robot at its last waypoint."""
     cfg = with_grammar(load_world("plaza"), EXTENDED)  # (12 x 12 m: room to turn)
     pair = Pair(cfg)
-    poses = np.array([[a.start_x, a.path[0][1], 0.0] for a in pair.agents])
+    poses = np.array([[a.start_x, a.path_y, 0.0] for a in pair.agents])  # (waypoint 0)
     plan = {1: ("Peace",), 20: ("Ok", "C"), 120: ("Ok", "L"), 200: ("C", "C"), 260: ("Palm", "Ok", "Fist", "C", "Peace")}
     for k in range(1, 3000):
         now = k * 0.1

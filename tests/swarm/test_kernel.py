@@ -1,5 +1,5 @@
-"""N robots in one decision core, fed as the kernel feeds it (batches, `decide_batch`), decide
-as N agents of one robot each (`RobotAgent`, fed as `run_agent` feeds it): the same commands,
+"""N robots in one decision core, fed as the kernel feeds it (batches, `on_odom_batch`), decide
+as N cores of one robot each (`hsi.rows.ONE`, fed as `run_agent` feeds it): the same commands,
 states, refusals and publications, bit for bit. There is one copy of the rules (`hsi.swarm.core`);
 what this proves is that a robot's decisions do not depend on the rows beside it, nor on how
 they are held (`hsi.swarm.rows`: numpy arrays of N in the kernel, one robot's numbers in an
@@ -7,8 +7,8 @@ agent), nor on which driver feeds it (row lookup, batches that name a robot twic
 
 Two kinds of inputs: recorded ones (every gesture and odometry message of real runs of the
 field and testbed3, with the receiver's clock at each) and hostile ones drawn by hypothesis
-(jumps, replays, stale gaps, poses outside the arena, any gesture at any time), with and
-without the latency prediction.
+(jumps, replays, stale gaps, poses outside the arena, any gesture, e-stop or resume at any
+time), with and without the latency prediction.
 """
 
 from __future__ import annotations
@@ -20,14 +20,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from hsi import GESTURES
 from hsi.config import AgentParams, TransportConfig, load_world
 from hsi.messages import GestureEvent, Odom, Scan, ScanBatch
 from hsi.nodes.run import RunOptions, run
 from hsi.geometry import hypot_exact
-from hsi.swarm.agent import RobotAgent
-from hsi.swarm.core import SwarmCore, by_occurrence
-from hsi.swarm.kernel import RowOf, decide_batch, take_scans
+from hsi.swarm.core import SwarmCore
+from hsi.swarm.kernel import RowOf, take_scans
 from hsi.swarm.plausible import Limits
+from hsi.swarm.rows import ONE, by_occurrence
 
 # -- one input to both ------------------------------------------------------------------------
 
@@ -36,14 +37,35 @@ def predicting(p: AgentParams) -> AgentParams:
     return p.model_copy(update={"controller": p.controller.model_copy(update={"predict_latency": True})})
 
 
+BY_HAND = Limits(arena=None, max_speed=100.0)
+"""A gate that lets a test move a robot by hand, faster than it drives (the gate is tested in
+`tests/security/test_plausible.py` and, through the agent, in `test_agent_hardening.py`)."""
+
+
+def one_robot(params: AgentParams, limits: Limits | None = None) -> SwarmCore:
+    """The core of one robot, as its agent holds it (`hsi.swarm.agent.run_agent`)."""
+    return SwarmCore([params], limits, ONE)
+
+
+def drive(core: SwarmCore, o: Odom, now: float | None = None) -> tuple[float, float] | None:
+    """One robot's odometry, as its agent hands it to the core: its command, None when the gate refused it."""
+    admitted, v, omega = core.on_odom(True, o.x, o.y, o.theta, o.stamp, o.stamp if now is None else now)
+    return (float(v), float(omega)) if admitted else None
+
+
+def sense(core: SwarmCore, s: Scan) -> bool:
+    """One robot's laser scan, as its agent hands it to the core."""
+    return core.on_scan(True, s.array, s.stamp, s.angle_min, s.angle_increment, s.range_min, s.range_max)
+
+
 class Pair:
-    """N `RobotAgent` and one `SwarmCore` of the same robots, fed the same inputs."""
+    """N cores of one robot each (the agents') and one `SwarmCore` of the same robots, fed the same inputs."""
 
     def __init__(self, cfg, predict: bool = False) -> None:
         params = [AgentParams.from_world(cfg, i) for i in range(cfg.swarm.count)]
         params = [predicting(p) for p in params] if predict else params
         limits = Limits.from_world(cfg)
-        self.agents = [RobotAgent(p, limits) for p in params]
+        self.agents = [one_robot(p, limits) for p in params]
         self.kernel = SwarmCore(params, limits)
         self.row_of = RowOf(self.kernel.robots)
         self.compared = 0
@@ -53,15 +75,24 @@ class Pair:
         assert self.kernel.on_gesture(gesture, now).tolist() == expected
         self.tick(now)
 
+    def estop(self, now: float) -> None:
+        expected = [a.on_estop(now) for a in self.agents]
+        assert self.kernel.on_estop(now).tolist() == expected == [True] * len(self.agents)  # every robot is sent a stop
+        self.tick(now)
+
+    def resume(self, now: float) -> None:
+        expected = [a.on_resume(now) for a in self.agents]
+        assert self.kernel.on_resume(now).tolist() == expected
+        self.tick(now)
+
     def odom(self, robots: list[int], xs, ys, thetas, stamp: float, now: float) -> dict:
         """A tick's odometry (``robots`` may repeat): each entry in order, as each agent hears it."""
         expected = {}
         for r, x, y, th in zip(robots, xs, ys, thetas):
-            a, o = self.agents[r], Odom(robot=r, stamp=stamp, x=x, y=y, theta=th)
-            expected.setdefault(r, []).append(a.on_odom(o, now) if a.admit(o, now) else None)
+            expected.setdefault(r, []).append(drive(self.agents[r], Odom(robot=r, stamp=stamp, x=x, y=y, theta=th), now))
         ids = np.array(robots, dtype=np.int64)  # (rows: row i is robot i)
-        ok, v, w = decide_batch(self.kernel, ids, *(np.asarray(c, dtype=float) for c in (xs, ys, thetas)),
-                                np.full(len(ids), stamp), now)
+        ok, v, w = self.kernel.on_odom_batch(ids, *(np.asarray(c, dtype=float) for c in (xs, ys, thetas)),
+                                             np.full(len(ids), stamp), now)
         got = {}
         for robot, admitted, cv, cw in zip(ids.tolist(), ok.tolist(), v.tolist(), w.tolist()):
             got.setdefault(robot, []).append((cv, cw) if admitted else None)
@@ -73,22 +104,23 @@ class Pair:
         """One tick's laser scans (``ranges``: one row per entry), as each agent hears its own
         and the kernel the batch."""
         for r, row in zip(robots, ranges):
-            assert self.agents[r].on_scan(Scan(robot=r, stamp=stamp, ranges=np.asarray(row, dtype="<f4").tobytes()))
+            assert sense(self.agents[r], Scan(robot=r, stamp=stamp, ranges=np.asarray(row, dtype="<f4").tobytes()))
         batch = ScanBatch(robot=robots, stamp=stamp, beams=ranges.shape[1], ranges=np.asarray(ranges, dtype="<f4").tobytes())
         assert take_scans(self.kernel, self.row_of, batch)
         self.tick(now)
 
     def tick(self, now: float) -> None:
-        expected = [a.on_tick(now) for a in self.agents]
-        assert self.kernel.on_tick(now).tolist() == expected
+        expected = [a.on_tick(now) for a in self.agents]  # (changed, to be stopped)
+        changed, stop = self.kernel.on_tick(now)
+        assert list(zip(changed.tolist(), stop.tolist())) == expected
         self.same_states(now)
 
     def same_states(self, now: float) -> None:
         assert self.kernel.due(now).tolist() == [a.due(now) for a in self.agents]  # the same states published
         for i, a in enumerate(self.agents):
-            assert self.kernel.state(i, now) == a.state(now), f"robot {i}"
-            assert self.kernel.gate.refused_of(i) == a.gate.refused
-            assert self.kernel.interventions[i] == a.core.interventions
+            assert self.kernel.state(i, now) == a.state(0, now), f"robot {i}"
+            assert self.kernel.safety.gate.refused_of(i) == a.safety.gate.refused_of(0)
+            assert self.kernel.safety.interventions[i] == a.safety.interventions
         self.compared += 1
 
 
@@ -140,15 +172,15 @@ def test_recorded_runs_give_the_same_commands_and_states(world, robots, seconds)
     assert pair.kernel.cohesion_step.tolist() == [a.cohesion_step for a in pair.agents]
     assert pair.compared > 100
     assert any(a.index > 0 for a in pair.agents)  # the robots drove
-    assert sum(a.core.interventions for a in pair.agents) > 0  # and their safety filters acted
+    assert sum(a.safety.interventions for a in pair.agents) > 0  # and their safety filters acted
 
 
 # -- hostile inputs ---------------------------------------------------------------------------
 
-GESTURES = ["Palm", "Peace", "Fist", "C", "L", "Ok", "None"]
 coord = st.floats(-2.0, 12.0, allow_nan=False)
 step = st.one_of(
     st.tuples(st.just("gesture"), st.sampled_from(GESTURES), st.floats(0.0, 8.0)),
+    st.tuples(st.sampled_from(["estop", "resume"]), st.floats(0.0, 8.0)),
     st.tuples(st.just("tick"), st.floats(0.0, 8.0)),
     st.tuples(st.just("scan"), st.lists(st.integers(0, 3), min_size=1, max_size=5), st.integers(0, 2**16), st.floats(-1.0, 1.0),
               st.floats(0.0, 3.0)),
@@ -157,18 +189,16 @@ step = st.one_of(
 )
 
 
-@settings(deadline=None)
-@given(st.lists(step, max_size=40), st.booleans())
-def test_any_inputs_give_the_same_decisions(steps, predict):
-    cfg = load_world("field", robots=4)
-    pair, now = Pair(cfg, predict), 0.0
+def play(pair: Pair, steps: list) -> None:
+    """Hostile inputs (`step`), in order, to both sides of ``pair``."""
+    now = 0.0
     for s in steps:
         if s[0] == "gesture":
             now += s[2]
             pair.gesture(s[1], now)
-        elif s[0] == "tick":
+        elif s[0] in ("tick", "estop", "resume"):
             now += s[1]
-            pair.tick(now)
+            getattr(pair, s[0])(now)
         elif s[0] == "scan":  # obstacles anywhere from inside the margin to beyond reach, and no returns
             _, robots, seed, skew, dt = s
             now += dt
@@ -180,6 +210,12 @@ def test_any_inputs_give_the_same_decisions(steps, predict):
             now += dt
             r, x, y, th = (list(c) for c in zip(*entries))
             pair.odom(r, x, y, th, now + skew, now)
+
+
+@settings(deadline=None)
+@given(st.lists(step, max_size=40), st.booleans())
+def test_any_inputs_give_the_same_decisions(steps, predict):
+    play(Pair(load_world("field", robots=4), predict), steps)
 
 
 def neighbours(poses: np.ndarray) -> np.ndarray:
@@ -201,7 +237,7 @@ def test_a_drive_to_the_goal_gives_the_same_commands_all_the_way(predict):
     predicts from the commands it sent."""
     cfg = load_world("field", robots=9)
     pair = Pair(cfg, predict)
-    poses = np.array([[a.start_x, a.path[0][1], 0.0] for a in pair.agents])
+    poses = np.array([[a.start_x, a.path_y, 0.0] for a in pair.agents])  # (on the start line: waypoint 0)
     pair.gesture("Peace", 0.0)
     plan = {30: ("Palm", "Fist", "C", "Peace"), 120: ("Palm", "Fist", "L", "Peace")}
     lag = 0.3 if predict else 0.0

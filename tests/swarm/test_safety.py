@@ -12,8 +12,9 @@ from hypothesis import strategies as st
 from hsi.config import AgentParams, load_world, with_safety
 from hsi.messages import Mode, Odom, Scan
 from hsi.swarm import safety
-from hsi.swarm.agent import RobotAgent
+from hsi.swarm.core import MODES, SwarmCore
 from hsi.swarm.rows import MANY, ONE
+from tests.swarm.test_kernel import BY_HAND, drive, one_robot, sense
 
 BEARINGS = np.deg2rad(np.arange(360.0))
 MARGIN = 0.105 + 0.04
@@ -163,8 +164,9 @@ def test_without_the_latency_rule_a_slow_loop_would_overshoot():
 
 
 @pytest.fixture
-def agent() -> RobotAgent:
-    a = RobotAgent(AgentParams.from_world(load_world("testbed3"), 1))  # the middle robot, y = 1.25
+def agent() -> SwarmCore:
+    """The middle robot's core (y = 1.25), moving; moved by hand (`BY_HAND`)."""
+    a = one_robot(AgentParams.from_world(load_world("testbed3"), 1), BY_HAND)
     a.on_gesture("Peace", 0.0)
     return a
 
@@ -174,41 +176,47 @@ def scan(robot: int, stamp: float, ranges: np.ndarray) -> Scan:
 
 
 def test_with_no_scan_the_robot_does_not_move_and_goes_stale_after_the_grace(agent):
-    assert agent.on_odom(Odom(robot=1, stamp=0.0, x=0.5, y=1.25, theta=0.0), 0.0) == (0.0, 0.0)
-    assert not agent.on_tick(0.5) and agent.mode is Mode.MOVING
-    assert agent.on_odom(Odom(robot=1, stamp=1.0, x=0.5, y=1.25, theta=0.0), 1.0) == (0.0, 0.0)
-    assert agent.on_tick(1.01) and agent.mode is Mode.STALE and agent.last_cause == "scan stale"
-    assert agent.on_scan(scan(1, 1.0, np.zeros(360)))
-    assert agent.on_tick(1.05) and agent.mode is Mode.MOVING and agent.last_cause == "scan back"
-    v, _ = agent.on_odom(Odom(robot=1, stamp=1.1, x=0.5, y=1.25, theta=0.0), 1.1)
+    assert drive(agent, Odom(robot=1, stamp=0.0, x=0.5, y=1.25, theta=0.0), 0.0) == (0.0, 0.0)
+    assert agent.on_tick(0.5) == (False, False) and MODES[agent.modes] is Mode.MOVING
+    assert drive(agent, Odom(robot=1, stamp=1.0, x=0.5, y=1.25, theta=0.0), 1.0) == (0.0, 0.0)
+    assert agent.on_tick(1.01) == (True, True)  # stale: to be sent a stop now
+    assert MODES[agent.modes] is Mode.STALE and agent.cause == "scan stale"
+    assert sense(agent, scan(1, 1.0, np.zeros(360)))
+    assert agent.on_tick(1.05) == (True, False) and MODES[agent.modes] is Mode.MOVING and agent.cause == "scan back"
+    v, _ = drive(agent, Odom(robot=1, stamp=1.1, x=0.5, y=1.25, theta=0.0), 1.1)
     assert v > 0
 
 
+def test_a_scan_of_another_scanner_is_refused(agent):
+    assert not sense(agent, scan(1, 0.0, np.zeros(180)))  # 180 beams: not this robot's LDS-01
+    assert agent.safety.scan_stamp != agent.safety.scan_stamp  # (nan: none taken)
+
+
 def test_a_wall_ahead_slows_and_stops_the_robot_and_each_intervention_is_counted(agent):
-    agent.on_scan(scan(1, 0.0, scan_of({0: 0.25})))
-    v, _ = agent.on_odom(Odom(robot=1, stamp=0.0, x=0.5, y=1.25, theta=0.0), 0.0)
+    sense(agent, scan(1, 0.0, scan_of({0: 0.25})))
+    v, _ = drive(agent, Odom(robot=1, stamp=0.0, x=0.5, y=1.25, theta=0.0), 0.0)
     assert 0 < v < 0.15  # the controller asked for v0 = 0.15
-    state = agent.state(0.0)
+    state = agent.state(0, 0.0)
     assert state.interventions == 1 and state.intervention_dv == pytest.approx(0.15 - v)
-    agent.on_scan(scan(1, 0.1, scan_of({0: 0.14})))  # inside the margin
-    assert agent.on_odom(Odom(robot=1, stamp=0.1, x=0.5, y=1.25, theta=0.0), 0.1)[0] == 0.0
-    assert agent.state(0.1).interventions == 2
+    sense(agent, scan(1, 0.1, scan_of({0: 0.14})))  # inside the margin
+    assert drive(agent, Odom(robot=1, stamp=0.1, x=0.5, y=1.25, theta=0.0), 0.1)[0] == 0.0
+    assert agent.state(0, 0.1).interventions == 2
 
 
 def test_the_scan_is_seen_from_where_it_was_taken(agent):
     """A scan is taken at the pose whose odometry is nearest its stamp: a wall 0.5 m ahead of
     that pose is 0.3 m ahead after the robot drove 0.2 m (and beside it after a quarter turn)."""
-    agent.on_odom(Odom(robot=1, stamp=0.0, x=0.5, y=1.25, theta=0.0), 0.0)
-    agent.on_scan(scan(1, 0.0, scan_of({0: 0.5})))
-    v, _ = agent.on_odom(Odom(robot=1, stamp=0.1, x=0.7, y=1.25, theta=0.0), 0.1)
+    drive(agent, Odom(robot=1, stamp=0.0, x=0.5, y=1.25, theta=0.0), 0.0)
+    sense(agent, scan(1, 0.0, scan_of({0: 0.5})))
+    v, _ = drive(agent, Odom(robot=1, stamp=0.1, x=0.7, y=1.25, theta=0.0), 0.1)
     tau = 0.1 + 0.0 + 0.1  # the scan's age, twice the odometry's, the period
     assert v == pytest.approx(min(0.15, safety.rate(tau, 2.0, ONE) / 2 * (0.3 - MARGIN)))
-    before = agent.state(0.1).interventions  # (the first command, with no scan yet, was one: a stop)
-    agent.on_odom(Odom(robot=1, stamp=0.2, x=0.7, y=1.25, theta=math.pi / 2), 0.2)
-    assert agent.state(0.2).interventions == before == 2  # the wall is beside it now: no limit
+    before = agent.state(0, 0.1).interventions  # (the first command, with no scan yet, was one: a stop)
+    drive(agent, Odom(robot=1, stamp=0.2, x=0.7, y=1.25, theta=math.pi / 2), 0.2)
+    assert agent.state(0, 0.2).interventions == before == 2  # the wall is beside it now: no limit
 
 
 def test_safety_off_is_the_controller_alone():
-    a = RobotAgent(AgentParams.from_world(with_safety(load_world("testbed3"), False), 1))
+    a = one_robot(AgentParams.from_world(with_safety(load_world("testbed3"), False), 1))
     a.on_gesture("Peace", 0.0)
-    assert a.on_odom(Odom(robot=1, stamp=0.0, x=0.5, y=1.25, theta=0.0), 0.0)[0] == pytest.approx(0.15)
+    assert drive(a, Odom(robot=1, stamp=0.0, x=0.5, y=1.25, theta=0.0), 0.0)[0] == pytest.approx(0.15)
