@@ -48,6 +48,22 @@ class GestureEvent(Message):
     source: str = Field("", max_length=64, description="the operator's id, new at every start")
 
 
+class Override(Message):
+    """The person in charge overriding the grammar: on ``hsi/estop`` every robot stops, on
+    ``hsi/resume`` every robot not done goes, whatever gestures the grammar names and whatever
+    the perception (the console's two buttons). The key says which: an access control grants
+    keys, not payloads. A repeat (the same ``source`` and ``seq``) is the same override.
+
+    Unknown fields are ignored, not refused: a stop must not fail on its payload's shape, and an
+    e-stop in the shape older senders published on ``hsi/estop`` (a `GestureEvent`) still stops."""
+
+    model_config = ConfigDict(frozen=True, extra="ignore", allow_inf_nan=False)
+
+    stamp: float = Field(description="s, when it was given (the run's clock, as the sender knows it)")
+    seq: int = Field(ge=0, le=MAX_SEQ, description="counts the sender's overrides, from 0")
+    source: str = Field("", max_length=64, description="who gave it, e.g. console-<id>")
+
+
 class Odom(Message):
     """Where a robot is: pose in the world frame, as measured (simulator or overhead camera)."""
 

@@ -2,7 +2,7 @@
 
     browser <──websocket── Console ──subscribes── hsi/** (gesture, odom, state, world status, eyes, frame;
             │                                      onboard perception: decision, vote, hand, camera)
-            ──stop/resume──> Console ──publishes── hsi/estop (Palm) or hsi/gesture (Peace), source "console-…"
+            ──stop/resume──> Console ──publishes── hsi/estop or hsi/resume (an Override), source "console-…"
 
 The server is aiohttp (HTTP and websocket in one maintained asyncio library, no thread of its
 own: it runs on the event loop of the process it watches). The page (``static/``) is plain
@@ -41,12 +41,12 @@ from aiohttp import WSMsgType, web
 from hsi.clock import Clock
 from hsi.console.state import SwarmView
 from hsi.grammar_file import Grammar
-from hsi.messages import CameraFrame, Decision, GestureEvent, RobotState
+from hsi.messages import CameraFrame, Decision, GestureEvent, Override, RobotState
 from hsi.transport import Bus, Keys
 
 log = logging.getLogger("hsi.console")
 STATIC = files("hsi.console") / "static"
-CONSOLE_KINDS = ("gesture", "estop", "odom", "odom_batch", "state", "world_status", "eyes", "frame",
+CONSOLE_KINDS = ("gesture", "estop", "resume", "odom", "odom_batch", "state", "world_status", "eyes", "frame",
                  "decision", "vote", "hand", "camera")
 """The kinds of message (`hsi.transport.keys`) the console follows on the bus."""
 RAW_KINDS = ("frame", "camera")
@@ -105,8 +105,8 @@ class Client:
 class Console:
     """The console's server: a `SwarmView`, the browsers, and what the page may ask for.
 
-    ``on_gesture`` (set when on a bus) publishes the emergency stop and the resume;
-    ``on_control`` (set by a replay) takes pause, play, speed and seek."""
+    ``on_command`` (set when on a bus) publishes the emergency stop (``"stop"``) and the Resume
+    (``"resume"``); ``on_control`` (set by a replay) takes pause, play, speed and seek."""
 
     def __init__(self, opts: ConsoleOptions = ConsoleOptions(), keys: Keys = Keys(), grammar: Grammar | None = None) -> None:
         self.opts = opts
@@ -118,7 +118,7 @@ class Console:
         self._urgent = asyncio.Event()
         self.stats: Counter[str] = Counter()
         self.url: str | None = None
-        self.on_gesture: Callable[[str], GestureEvent] | None = None
+        self.on_command: Callable[[str], Override] | None = None
         self.on_control: Callable[[dict], None] | None = None
         self.extra: Callable[[], dict] | None = None  # more for the snapshot (the replay's position)
         self.cameras: dict[int, bytes | CameraFrame] = {}  # each robot's newest camera frame, as heard
@@ -201,16 +201,15 @@ class Console:
         return web.Response(text=self.snapshot_json(), content_type="application/json")
 
     async def _stop(self, _request: web.Request) -> web.Response:
-        return await self._gesture_reply("Palm")
+        return await self._command_reply("stop")
 
     async def _resume(self, _request: web.Request) -> web.Response:
-        return await self._gesture_reply("Peace")
+        return await self._command_reply("resume")
 
-    async def _gesture_reply(self, gesture: str) -> web.Response:
-        if self.on_gesture is None:
+    async def _command_reply(self, command: str) -> web.Response:
+        if self.on_command is None:
             return web.json_response({"error": "this console is a replay: it publishes nothing"}, status=409)
-        event = self.on_gesture(gesture)
-        return web.json_response({"published": event.model_dump()})
+        return web.json_response({"published": self.on_command(command).model_dump(), "command": command})
 
     async def _ws(self, request: web.Request) -> web.WebSocketResponse:
         ws = web.WebSocketResponse(heartbeat=10.0)
@@ -228,8 +227,8 @@ class Console:
                     kind = cmd.get("type")
                 except (ValueError, AttributeError):
                     continue
-                if kind in ("stop", "resume") and self.on_gesture is not None:
-                    self.on_gesture("Palm" if kind == "stop" else "Peace")
+                if kind in ("stop", "resume") and self.on_command is not None:
+                    self.on_command(kind)
                 elif kind == "watch":
                     robot = cmd.get("robot")
                     if isinstance(robot, int) and not isinstance(robot, bool) and robot in self.cameras:
@@ -246,7 +245,7 @@ class Console:
 
     def snapshot_json(self) -> str:
         snap = self.view.snapshot()
-        snap["live"] = self.on_gesture is not None
+        snap["live"] = self.on_command is not None
         snap["console"] = {"browsers": len(self.clients), **self.stats}
         snap["cameras"] = {"robots": sorted(self.cameras), "thumbnails": len(self.cameras) <= THUMBNAILS,
                            "hz": self.opts.camera_hz}
@@ -330,28 +329,28 @@ class Console:
 async def run_console(bus: Bus, keys: Keys, clock: Clock, console: Console,
                       *, announce: Callable[[str], None] | None = None) -> None:
     """The console on a bus until cancelled: serves the page, follows the swarm, and publishes
-    its two commands: the emergency stop as a ``Palm`` event on ``hsi/estop`` (the key every
-    agent obeys as Palm; in the secure profile the console's only right), and resume as a
-    ``Peace`` event on ``hsi/gesture`` (the operator's key: the secure hub denies it to the
+    its two commands, each an `Override` (no gesture: they act whatever the grammar's stop and
+    resume gestures are, and with onboard perception as with central): the emergency stop on
+    ``hsi/estop`` (every robot stops; in the secure profile the console's only right) and the
+    Resume on ``hsi/resume`` (every robot not done goes; the secure hub denies it to the
     console, so there only the operator resumes)."""
     source = f"console-{uuid.uuid4().hex[:8]}"
     seq = [0]
     loop = asyncio.get_running_loop()
 
-    def publish(gesture: str) -> GestureEvent:
-        # stamped on the run's clock as the console sees it (the newest stamp heard), so a
-        # simulated run's robots order it among the operator's events
+    def publish(command: str) -> Override:
+        # stamped on the run's clock as the console sees it (the newest stamp heard)
         t = console.view.t if console.view.t is not None else clock.now()
-        event = GestureEvent(gesture=gesture, stamp=t, seq=seq[0], confidence=1.0, source=source)
+        override = Override(stamp=t, seq=seq[0], source=source)
         seq[0] += 1
-        key = keys.estop if gesture == "Palm" else keys.gesture
-        bus.put(key, event)
-        for delay in (0.1, 0.3):  # repeats (robots drop a repeated (source, seq); a stop twice is a stop)
-            loop.call_later(delay, bus.put, key, event)
-        log.warning("console: published %s (%s #%d)", gesture, source, event.seq)
-        return event
+        key = keys.estop if command == "stop" else keys.resume
+        bus.put(key, override)
+        for delay in (0.1, 0.3):  # repeats (robots drop a repeated Resume; a stop twice is a stop)
+            loop.call_later(delay, bus.put, key, override)
+        log.warning("console: published %s (%s #%d)", "the emergency stop" if command == "stop" else "Resume", source, override.seq)
+        return override
 
-    console.on_gesture = publish
+    console.on_command = publish
     bus.declare_presence(keys.alive("console"))
     kinds = keys.kinds()  # what the page shows, each kind with its message class (the frames: as heard)
     raw = lambda _k, payload: payload  # noqa: E731
@@ -400,7 +399,7 @@ async def run_console(bus: Bus, keys: Keys, clock: Clock, console: Console,
                     console.set_frame(msg)
                 continue
             console.view.feed(key, msg)
-            if isinstance(msg, (GestureEvent, RobotState, Decision)):
+            if isinstance(msg, (GestureEvent, Override, RobotState, Decision)):
                 console.urgent()
             console.view.dropped = sum(stats.overflow.values()) + sum(stats.invalid.values())
 

@@ -49,7 +49,8 @@ import numpy as np
 from hsi import formation as lattice
 
 from hsi.grammar_file import Grammar
-from hsi.messages import CameraFrame, Decision, EyesView, GestureEvent, Gossip, HandShown, Message, Odom, OdomBatch, RobotState, WorldStatus
+from hsi.messages import (CameraFrame, Decision, EyesView, GestureEvent, Gossip, HandShown, Message, Odom, OdomBatch, Override,
+                          RobotState, WorldStatus)
 from hsi.swarm.gesture_log import GestureLog
 from hsi.transport import Keys
 from hsi.transport.base import Presence
@@ -103,6 +104,7 @@ class SwarmView:
         self.robots: dict[int, RobotView] = {}
         self.gestures: list[dict] = []  # each event once, in arrival order
         self._log = GestureLog()  # de-duplication by (source, seq)
+        self._overrides: set[tuple[str, str, int]] = set()  # (key, source, seq) of the e-stops and Resumes listed
         self.status: dict | None = None  # the world's latest WorldStatus
         self.eyes: dict | None = None
         self.presence: dict[str, bool] = {}  # role ("world", "operator", "robot/0", ...) -> up
@@ -274,6 +276,12 @@ class SwarmView:
             if self._log.add(msg):
                 self.gestures.append({"gesture": msg.gesture, "t": msg.stamp, "source": msg.source, "seq": msg.seq,
                                       "confidence": round(msg.confidence, 3)})
+        elif isinstance(msg, Override):  # the e-stop or the Resume: no gesture, listed with them by its kind (estop, resume)
+            kind = self.keys.kind(key).name
+            self.counts[kind] += 1
+            if (key, msg.source, msg.seq) not in self._overrides:
+                self._overrides.add((key, msg.source, msg.seq))
+                self.gestures.append({"gesture": kind, "t": msg.stamp, "source": msg.source, "seq": msg.seq, "confidence": 1.0})
         elif isinstance(msg, WorldStatus):
             for x, y in msg.new_collisions:
                 self.collisions.append({"t": msg.stamp, "x": x, "y": y})

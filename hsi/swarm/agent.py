@@ -27,7 +27,7 @@ import logging
 
 from hsi.clock import Clock
 from hsi.config import AgentParams
-from hsi.messages import Certificate, CmdVel, Decision, GestureEvent, Gossip, RobotState, Scan, Vote
+from hsi.messages import Certificate, CmdVel, Decision, GestureEvent, Gossip, Override, RobotState, Scan, Vote
 from hsi.swarm.core import MODES, SwarmCore
 from hsi.swarm.gesture_log import GestureLog
 from hsi.swarm.plausible import Limits
@@ -101,16 +101,33 @@ def bounded(applied: GestureLog, limit: int | None = None) -> GestureLog:
     return applied if len(applied) < limit else GestureLog(applied.in_order()[-(limit // 2):])
 
 
+MAX_RESUMERS = 256
+"""Senders of the Resume whose newest override an agent remembers (beyond, the oldest is forgotten)."""
+
+
 class GestureIntake:
     """What an agent does with each gesture event it hears, before its grammar sees it: a repeat
     (or an event replayed already) is dropped; a gap in an operator's sequence is fetched from
     the gesture log, at most once every `FETCH_EVERY_S` of the run's clock; the log of applied
-    events stays `bounded`. Shared by `run_agent` and the vectorised kernel's coroutine."""
+    events stays `bounded`. And a repeated Resume is dropped (`new_resume`). Shared by
+    `run_agent` and the vectorised kernel's coroutine."""
 
     def __init__(self, bus: Bus, keys: Keys, clock: Clock, applied: GestureLog, timeout_s: float, robot: int) -> None:
         self.bus, self.keys, self.clock, self.applied = bus, keys, clock, applied
         self.timeout_s, self.robot = timeout_s, robot
         self.next_fetch = -float("inf")
+        self.resumed: dict[str, int] = {}  # sender -> its newest Resume's seq
+
+    def new_resume(self, msg: Override) -> bool:
+        """Whether a Resume is newer than any of its sender's (its repeats, sent in case one is
+        lost, must not restart robots stopped since). An e-stop needs no such check: a stop
+        again is a stop."""
+        if msg.seq <= self.resumed.get(msg.source, -1):
+            return False
+        if msg.source not in self.resumed and len(self.resumed) >= MAX_RESUMERS:
+            self.resumed.pop(next(iter(self.resumed)))
+        self.resumed[msg.source] = msg.seq
+        return True
 
     async def take(self, msg: GestureEvent) -> list[GestureEvent] | None:
         """The events to apply now, in order (the lost ones found, then ``msg``); None for a repeat."""
@@ -146,7 +163,9 @@ async def run_agent(
     With onboard perception (``params.perception.mode``) it hears no operator: ``eyesight``
     brings what its own eyes saw, and its commands are the swarm's agreement
     (`hsi.swarm.onboard`, `hsi.swarm.consensus`) on the robots' votes (``hsi/robot/*/vote``);
-    a robot that starts late fetches the decisions so far (``hsi/robot/*/decisions``).
+    a robot that starts late fetches the decisions so far (``hsi/robot/*/decisions``). The
+    emergency stop (``hsi/estop``) and the Resume (``hsi/resume``) reach it in both
+    perceptions, outside the agreement (`SwarmCore.on_estop`, `SwarmCore.on_resume`).
 
     ``check_grammar`` (the secure profile): it asks the operator which grammar it commands with
     (``hsi/grammar``, which only the operator's certificate may serve) until it answers; with
@@ -178,7 +197,7 @@ async def run_agent(
 
     bus.declare_presence(keys.alive("robot", me))
     bus.serve(keys.state(me), lambda: state(clock.now()).encode())  # for `hsi status`: read only
-    topics = {keys.estop: GestureEvent, wire.odom_key(me): wire.odom_decoder}
+    topics = {keys.estop: Override, keys.resume: Override, wire.odom_key(me): wire.odom_decoder}
     topics |= {keys.vote("*"): Gossip} if onboard else {keys.gesture: GestureEvent}
     if params.controller.safety.enabled:  # its own laser scanner, for the safety filter
         topics[wire.scan_key(me)] = wire.scan_decoder
@@ -265,6 +284,9 @@ async def run_agent(
             if key == keys.estop:  # whatever it says: stop
                 if core.on_estop(now := clock.now()):
                     command(now, 0.0, 0.0)
+            elif key == keys.resume:
+                if intake.new_resume(msg) and not refused():  # (another grammar than the operator's: still)
+                    core.on_resume(clock.now())
             elif key == SEEN:
                 vote = msg.gesture if msg.gesture != "None" else vote
                 agreement.observe(msg.gesture, msg.stamp, msg.confidence, clock.now())

@@ -28,7 +28,7 @@ import numpy as np
 
 from hsi.clock import Clock
 from hsi.config import AgentParams
-from hsi.messages import CmdVelBatch, GestureEvent, OdomBatch, ScanBatch
+from hsi.messages import CmdVelBatch, GestureEvent, OdomBatch, Override, ScanBatch
 from hsi.swarm.agent import GestureIntake, fetch_log, replay
 from hsi.swarm.core import SwarmCore
 from hsi.swarm.plausible import Limits
@@ -93,14 +93,14 @@ async def run_kernel(bus: Bus, keys: Keys, params: Sequence[AgentParams], clock:
                      join_timeout_s: float = 1.0, limits: Limits | None = None) -> None:
     """The kernel's coroutine, until cancelled: `hsi.swarm.agent.run_agent` for every robot of
     ``params`` at once, on one bus. Each robot declares its own presence and serves its own
-    state; the kernel hears gestures, the e-stop and odometry batches, and answers each batch
-    with one batch of commands."""
+    state; the kernel hears gestures, the e-stop, the Resume and odometry batches, and answers
+    each batch with one batch of commands."""
     k = SwarmCore(params, limits)
     row_of = RowOf(k.robots)
     for row, robot in enumerate(k.robots.tolist()):
         bus.declare_presence(keys.alive("robot", robot))
         bus.serve(keys.state(robot), lambda row=row: k.state(row, clock.now()).encode())
-    topics = {keys.gesture: GestureEvent, keys.estop: GestureEvent, keys.odom_batch: OdomBatch}
+    topics = {keys.gesture: GestureEvent, keys.estop: Override, keys.resume: Override, keys.odom_batch: OdomBatch}
     if k.safety.filter:
         topics[keys.scan_batch] = ScanBatch
     inbox = bus.subscribe(topics, maxsize=4096)
@@ -137,6 +137,9 @@ async def run_kernel(bus: Bus, keys: Keys, params: Sequence[AgentParams], clock:
             now = clock.now()
             if key == keys.estop:  # whatever it says: stop
                 commands.add(k.robots[k.on_estop(now)], now, 0.0, 0.0)
+            elif key == keys.resume:
+                if intake.new_resume(msg):
+                    k.on_resume(now)
             elif isinstance(msg, GestureEvent):
                 if (events := await intake.take(msg)) is None:
                     continue  # replayed already, or a repeat

@@ -5,7 +5,8 @@ the console and the replay all read.
 | kind            | key                           | message        | rate, and who publishes it                                   |
 |-----------------|-------------------------------|----------------|--------------------------------------------------------------|
 | `gesture`       | ``hsi/gesture``               | `GestureEvent` | one per debounced gesture (the operator)                     |
-| `estop`         | ``hsi/estop``                 | `GestureEvent` | the emergency stop (the console)                             |
+| `estop`         | ``hsi/estop``                 | `Override`     | the emergency stop: every robot stops (the console)          |
+| `resume`        | ``hsi/resume``                | `Override`     | every robot not done goes (the console's Resume)             |
 | `world_status`  | ``hsi/world/status``          | `WorldStatus`  | per odometry tick, and once at the end                       |
 | `map`           | ``hsi/world/config``          | JSON           | queryable: the world's config, for the console's map         |
 | `grammar`       | ``hsi/grammar``               | JSON           | queryable: the operator's grammar digest                     |
@@ -36,7 +37,7 @@ from dataclasses import dataclass
 from functools import cached_property
 
 from hsi.messages import (CameraFrame, CmdVel, CmdVelBatch, Decision, EyesView, GestureEvent, Gossip, HandShown, Message, Odom,
-                          OdomBatch, RobotState, Scan, ScanBatch, WorldStatus)
+                          OdomBatch, Override, RobotState, Scan, ScanBatch, WorldStatus)
 from hsi.transport.base import Presence
 
 
@@ -90,9 +91,16 @@ class Keys:
 
     @property
     def estop(self) -> str:
-        """An emergency stop: any valid message here acts as ``Palm`` on every robot (the
-        console's only publication in the secure profile: this key can mean nothing but stop)."""
+        """`Override`: the emergency stop. Any valid message here stops every robot, whatever the
+        grammar's stop gesture (the console's only publication in the secure profile: this key
+        can mean nothing but stop)."""
         return f"{self.prefix}/estop"
+
+    @property
+    def resume(self) -> str:
+        """`Override`: every robot not done goes, whatever the grammar's resume gesture (the
+        console's Resume; in the secure profile only the operator's role may publish it)."""
+        return f"{self.prefix}/resume"
 
     @property
     def grammar(self) -> str:
@@ -162,7 +170,7 @@ class Keys:
 
     @cached_property
     def _kinds(self) -> dict[str, Kind]:
-        fixed = [("gesture", self.gesture, GestureEvent), ("estop", self.estop, GestureEvent),
+        fixed = [("gesture", self.gesture, GestureEvent), ("estop", self.estop, Override), ("resume", self.resume, Override),
                  ("world_status", self.world_status, WorldStatus), ("map", self.world_config, None), ("grammar", self.grammar, None),
                  ("eyes", self.operator_eyes, EyesView), ("frame", self.operator_frame, None),
                  ("odom_batch", self.odom_batch, OdomBatch), ("cmd_vel_batch", self.cmd_vel_batch, CmdVelBatch),

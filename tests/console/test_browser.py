@@ -102,7 +102,7 @@ def test_the_operator_sees_the_swarm_and_stops_it():
             page.click("#stop")
             page.wait_for_function(f"{MODES}.every(m => m === 'stopped')", timeout=10_000)
             last = page.locator("#gestures .chip").last
-            assert last.text_content() == "Palm" and "console" in last.get_attribute("class")
+            assert last.text_content() == "estop" and "console" in last.get_attribute("class")  # the override, no gesture
             page.wait_for_function("Number(document.body.dataset.frames || 0) > 0", timeout=10_000)
             assert page.locator("#probs .bar").count() == 7  # the CNN's seven classes
             # central perception looks as it did before onboard perception came: only a label says so

@@ -1,6 +1,6 @@
 """The console's server on 127.0.0.1 (ephemeral port) with a memory bus: it shows what is on the
-bus, publishes only the operator's stop and resume on hsi/gesture, and a browser that does not
-read never holds anything up."""
+bus, publishes only its emergency stop and Resume (on hsi/estop and hsi/resume), which stop and
+restart robots whatever their grammar, and a browser that does not read never holds anything up."""
 
 import asyncio
 import json
@@ -11,7 +11,7 @@ import pytest
 from hsi.clock import WallClock
 from hsi.config import TransportConfig
 from hsi.console.server import Client, Console, ConsoleOptions, run_console
-from hsi.messages import GestureEvent, Mode, Odom, RobotState
+from hsi.messages import GestureEvent, Mode, Odom, Override, RobotState
 from hsi.operator.feedback import EyesFeed
 from hsi.transport import Keys, local_network
 from hsi.vision.eyes import LabelEyes
@@ -51,10 +51,10 @@ async def test_the_page_and_its_files_are_served_from_the_package(console_on_bus
             assert r.status == 404
 
 
-async def test_the_state_follows_the_bus_and_the_stop_is_a_palm_from_the_console(console_on_bus):
+async def test_the_state_follows_the_bus_and_the_stop_and_resume_are_overrides_from_the_console(console_on_bus):
     console, url, open_bus = console_on_bus
     bus = open_bus()
-    heard = bus.subscribe({KEYS.gesture: GestureEvent, KEYS.estop: GestureEvent})
+    heard = bus.subscribe({KEYS.gesture: GestureEvent, KEYS.estop: Override, KEYS.resume: Override})
     bus.put(KEYS.odom(0), Odom(robot=0, stamp=3.0, x=1.0, y=2.0, theta=0.5))
     bus.put(KEYS.state(0), RobotState(robot=0, stamp=3.0, mode=Mode.MOVING, cohesion_step=0, spacing=0.6, waypoint=1, x=1, y=2))
     async with aiohttp.ClientSession() as http:
@@ -74,10 +74,36 @@ async def test_the_state_follows_the_bus_and_the_stop_is_a_palm_from_the_console
                 while len({e.seq for _, e in events}) < 2:
                     events.append(await heard.get())
     (stop_key, stop), (resume_key, resume) = events[0], next(e for e in events if e[1].seq == 1)
-    assert (stop_key, stop.gesture) == (KEYS.estop, "Palm")  # the stop on the key every agent obeys as Palm
-    assert (resume_key, resume.gesture) == (KEYS.gesture, "Peace")
+    assert (stop_key, resume_key) == (KEYS.estop, KEYS.resume)  # no gesture: nothing on the operator's key
+    assert {key for key, _ in events} == {KEYS.estop, KEYS.resume}
     assert stop.source.startswith("console-") and stop.source == resume.source
     assert stop.stamp == 3.0  # on the run's clock as the console heard it
+    await wait_until(lambda: console.view.counts["estop"] == console.view.counts["resume"] == 3)  # each and its two repeats heard
+    assert [g["gesture"] for g in console.view.gestures] == ["estop", "resume"]  # listed once each
+
+
+@pytest.mark.parametrize("perception", ["central", "onboard"])
+async def test_the_consoles_buttons_stop_and_restart_robots_whatever_their_grammar(console_on_bus, perception):
+    """Three agents whose grammar stops on Ok and resumes on L (`tests.swarm.test_estop`): the
+    page's Resume sets them moving and its EMERGENCY STOP stops them, with central perception
+    and with onboard, where the robots hear no operator."""
+    from tests.swarm.test_estop import Drivers, Watch, params
+
+    console, url, open_bus = console_on_bus
+    watch = Watch(open_bus(), 3)
+    robots = Drivers(open_bus, WallClock(), params(perception), False)
+    try:
+        await watch.all(Mode.STOPPED, None, "every robot up, stopped")
+        async with aiohttp.ClientSession() as http:
+            async with http.post(url + "api/resume") as r:
+                assert r.status == 200 and (await r.json())["command"] == "resume"
+            await watch.all(Mode.MOVING, "resume", "the console's Resume")
+            async with http.ws_connect(url + "ws") as ws:  # the page's button: a message on its websocket
+                await ws.send_str(json.dumps({"type": "stop"}))
+                await watch.all(Mode.STOPPED, "estop", "the console's emergency stop")
+        assert {st.perception for st in watch.states.values()} == {perception}
+    finally:
+        await robots.stop()
 
 
 async def test_a_replay_console_publishes_nothing():

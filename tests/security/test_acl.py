@@ -117,7 +117,7 @@ def test_each_role_writes_what_the_issue_says():
     # issue 11's table, plus what issue 8's console needs: the operator's eyes, the world's status;
     # issue 17's laser scans, which the world plays in simulation; issue 18's onboard perception:
     # the hand (operator), each robot's decisions and votes, the simulated cameras (world)
-    assert {k for v, k in writes("operator") if v == "put"} == {K.gesture, K.operator_eyes, K.operator_frame, K.hand}
+    assert {k for v, k in writes("operator") if v == "put"} == {K.gesture, K.resume, K.operator_eyes, K.operator_frame, K.hand}
     assert ("serve", K.gesture_log) in writes("operator")
     assert {k for v, k in writes("robot-0") if v == "put"} == {K.cmd_vel(0), K.state(0), "tb3_0/cmd_vel", K.decision(0), K.vote(0)}
     assert {k for v, k in writes("robot-0") if v == "serve"} == {K.state(0), K.decisions(0)}

@@ -8,7 +8,7 @@ import pytest
 
 from hsi.clock import WallClock
 from hsi.config import AgentParams, load_world
-from hsi.messages import CmdVel, GestureEvent, Mode, Odom, RobotState
+from hsi.messages import CmdVel, GestureEvent, Mode, Odom, Override, RobotState
 from hsi.swarm import agent as agent_module
 from hsi.swarm.agent import run_agent
 from hsi.swarm.plausible import Limits
@@ -114,9 +114,17 @@ async def test_any_message_on_the_estop_key_stops_the_robot(params):
         await a.ready()
         a.world.put(K.gesture, GestureEvent(gesture="Peace", stamp=a.clock.now(), seq=0))
         assert [m.mode for m in await a.drain(a.clock.now()) if isinstance(m, RobotState)][-1] is Mode.MOVING
-        a.world.put(K.estop, GestureEvent(gesture="Peace", stamp=0.0, seq=0, source="console"))  # says Peace: stops anyway
-        states = [m for m in await a.drain(a.clock.now() + 0.01) if isinstance(m, RobotState)]
+        a.world.put(K.estop, Override(stamp=0.0, seq=0, source="console"))  # from long ago, a stamp of another clock: stops anyway
+        said = await a.drain(a.clock.now() + 0.01)
+        states = [m for m in said if isinstance(m, RobotState)]
         assert states[-1].mode is Mode.STOPPED and states[-1].cause == "estop"
+        assert [(c.v, c.omega) for c in said if isinstance(c, CmdVel)] == [(0.0, 0.0)]  # a stop sent at once
+        a.world.put(K.gesture, GestureEvent(gesture="Peace", stamp=a.clock.now(), seq=1))
+        assert [m.mode for m in await a.drain(a.clock.now() + 0.02) if isinstance(m, RobotState)][-1] is Mode.MOVING
+        # an older sender's e-stop, a GestureEvent (saying Peace): stops as well
+        a.world.put_bytes(K.estop, GestureEvent(gesture="Peace", stamp=0.0, seq=0, source="old").encode())
+        assert [m.mode for m in await a.drain(a.clock.now() + 0.03) if isinstance(m, RobotState)][-1] is Mode.STOPPED
+        assert a.me.stats.invalid[K.estop] == 0
     finally:
         await a.stop()
 

@@ -7,7 +7,7 @@ import json
 import pytest
 import zenoh
 
-from hsi.messages import CameraFrame, CmdVel, Decision, GestureEvent, Gossip, Odom, RobotState
+from hsi.messages import CameraFrame, CmdVel, Decision, GestureEvent, Gossip, Odom, Override, RobotState
 from hsi.security.hub import DenialCounter, SecureHub, serve_denials
 from hsi.security.tls import client_config
 from hsi.transport.keys import Keys
@@ -278,19 +278,21 @@ def test_the_counter_stays_bounded_under_random_keys():
 
 
 async def test_the_console_may_stop_the_robots_but_not_start_them(folders, hub):
-    """The console's one right: ``hsi/estop``, which agents obey as Palm; its Peace is denied."""
+    """The console's one right: ``hsi/estop``, on which every robot stops; its Resume
+    (``hsi/resume``) and any gesture are denied."""
     tb = folders[0]
     robot0, console = session(tb, "robot-0", hub), session(tb, "console", hub)
     try:
-        at_robot = Heard(robot0.subscribe({K.gesture: GestureEvent, K.estop: GestureEvent}))
+        at_robot = Heard(robot0.subscribe({K.gesture: GestureEvent, K.estop: Override, K.resume: Override}))
         console.subscribe({"hsi/**": lambda key, payload: payload})
-        await reached(console, robot0, key=K.estop, payload=probe(GestureEvent, gesture="Palm", seq=0, source="probe"))
-        console.put(K.estop, GestureEvent(gesture="Palm", stamp=1.0, seq=0, source="console"))
-        console.put(K.gesture, GestureEvent(gesture="Peace", stamp=1.0, seq=1, source="console"))
-        # the estop arrives; the Peace was denied at the hub (counted): it cannot come later
-        await until(lambda: at_robot() and hub.denials.by_role["console"] >= 1, 10, "the estop delivered and the Peace denied")
+        await reached(console, robot0, key=K.estop, payload=probe(Override, seq=0, source="probe"))
+        console.put(K.estop, Override(stamp=1.0, seq=0, source="console"))
+        console.put(K.resume, Override(stamp=1.0, seq=1, source="console"))
+        console.put(K.gesture, GestureEvent(gesture="Peace", stamp=1.0, seq=2, source="console"))
+        # the estop arrives; the Resume and the Peace were denied at the hub (counted): they cannot come later
+        await until(lambda: at_robot() and hub.denials.by_role["console"] >= 2, 10, "the estop delivered, the Resume and the Peace denied")
         assert [key for key, _ in at_robot()] == [K.estop]
-        assert hub.denials.by_role["console"] >= 1 and hub.denials.snapshot()["last"]["key"] == K.gesture
+        assert hub.denials.by_role["console"] >= 2 and hub.denials.snapshot()["last"]["key"] == K.gesture
     finally:
         await robot0.close()
         await console.close()

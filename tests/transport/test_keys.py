@@ -3,7 +3,7 @@ under any prefix, and keys outside the table are no kind."""
 
 import pytest
 
-from hsi.messages import CmdVelBatch, GestureEvent, Odom, OdomBatch, Scan, ScanBatch
+from hsi.messages import CmdVelBatch, Odom, OdomBatch, Override, Scan, ScanBatch
 from hsi.transport import Keys
 
 
@@ -15,7 +15,7 @@ def example_key(keys: Keys, expr: str) -> str:
 def test_every_kinds_keys_are_read_back_as_that_kind(prefix):
     keys = Keys(prefix)
     kinds = keys.kinds()
-    assert {"gesture", "estop", "odom", "cmd_vel", "state", "odom_batch", "cmd_vel_batch", "world_status", "eyes",
+    assert {"gesture", "estop", "resume", "odom", "cmd_vel", "state", "odom_batch", "cmd_vel_batch", "world_status", "eyes",
             "frame", "map", "presence", "scan", "scan_batch", "decision", "vote", "camera", "hand", "grammar"} == set(kinds)
     for name, kind in kinds.items():
         assert keys.kind(example_key(keys, kind.expr)).name == name, name
@@ -24,7 +24,7 @@ def test_every_kinds_keys_are_read_back_as_that_kind(prefix):
 def test_the_batches_and_the_robot_keys_carry_their_messages():
     keys = Keys()
     assert keys.kind(keys.odom_batch).message is OdomBatch and keys.kind(keys.cmd_vel_batch).message is CmdVelBatch
-    assert keys.kind(keys.odom(4)).message is Odom and keys.kind(keys.estop).message is GestureEvent
+    assert keys.kind(keys.odom(4)).message is Odom and keys.kind(keys.estop).message is Override is keys.kind(keys.resume).message
     assert keys.kind("hsi/alive").name == "presence"  # a recording's presence channel
     assert keys.kind(keys.scan(4)).message is Scan and keys.kind(keys.scan_batch).message is ScanBatch
 

@@ -1,0 +1,194 @@
+"""The emergency stop and the console's Resume are the decision core's own inputs, not gestures:
+they stop and restart every robot whatever the grammar's stop and resume gestures are. Here under
+a grammar that stops on Ok and resumes on L, and whose rules begin with Palm (the gesture the
+e-stop used to be turned into, which under this grammar stops nobody): in the core (one robot's
+numbers and N robots' arrays), through the agents and the kernel on a real bus (memory and
+zenoh), and with onboard perception, where the Resume used to reach no robot."""
+
+from __future__ import annotations
+
+import asyncio
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hsi.clock import WallClock
+from hsi.config import AgentParams, load_world, with_grammar, with_perception, with_safety
+from hsi.grammar_file import parse
+from hsi.messages import CmdVel, CmdVelBatch, GestureEvent, Mode, Override, RobotState
+from hsi.swarm.agent import Eyesight, GestureIntake, run_agent
+from hsi.swarm.core import MODES, SwarmCore
+from hsi.swarm.gesture_log import GestureLog
+from hsi.swarm.kernel import run_kernel
+from hsi.transport import Keys
+from tests.swarm.test_kernel import one_robot
+
+sys.path.insert(0, str(Path(__file__).parents[1]))
+from waiting import reached, until  # noqa: E402
+
+OK_STOPS = parse({"name": "ok-stops", "stop": "Ok", "resume": "L", "arm_timeout_s": 5.0, "rule": [
+    {"sequence": ["Palm", "C"], "behaviour": "cohesion", "direction": "closer"},
+    {"sequence": ["Palm", "Fist"], "behaviour": "cohesion", "direction": "farther"}]}, "ok-stops")
+KEYS = Keys()
+
+
+def world(perception: str = "central"):
+    """testbed3's three robots under `OK_STOPS`, no safety filter (no scans needed to move)."""
+    return with_perception(with_safety(with_grammar(load_world("testbed3"), OK_STOPS), False), perception)
+
+
+def params(perception: str = "central") -> list[AgentParams]:
+    cfg = world(perception)
+    return [AgentParams.from_world(cfg, i) for i in range(cfg.swarm.count)]
+
+
+# -- in the core ------------------------------------------------------------------------------
+
+
+class Swarm:
+    """testbed3's three robots as three cores of one robot (`ONE`, the agents') or one of three (`MANY`, the kernel's)."""
+
+    def __init__(self, many: bool) -> None:
+        ps = params()
+        self.cores = [SwarmCore(ps)] if many else [one_robot(p) for p in ps]
+
+    def __getattr__(self, name):  # one input to every core; what they answer, per robot
+        def call(*args):
+            return [bool(r) for c in self.cores for r in np.atleast_1d(getattr(c, name)(*args))]
+        return call
+
+    def modes(self) -> list[Mode]:
+        return [MODES[int(m)] for c in self.cores for m in np.atleast_1d(c.modes)]
+
+    def causes(self) -> list[str]:
+        return [str(x) for c in self.cores for x in np.atleast_1d(c.cause)]
+
+
+@pytest.mark.parametrize("many", [False, True], ids=["one robot each", "N robots"])
+def test_the_estop_stops_every_robot_whatever_the_grammars_stop_gesture(many):
+    s = Swarm(many)
+    s.on_gesture("L", 1.0)  # this grammar's resume
+    assert s.modes() == [Mode.MOVING] * 3
+    s.on_gesture("Palm", 2.0)  # not this grammar's stop: a rule's first gesture, which a moving robot does not take
+    assert s.modes() == [Mode.MOVING] * 3
+    assert s.on_estop(3.0) == [True] * 3  # every robot to be sent a stop now
+    assert s.modes() == [Mode.STOPPED] * 3 and s.causes() == ["estop"] * 3
+    assert all(c.applied == ["L", "Palm"] for c in s.cores)  # no command of the sequence
+    assert s.on_resume(4.0) == [True] * 3
+    assert s.modes() == [Mode.MOVING] * 3 and s.causes() == ["resume"] * 3
+    assert s.on_resume(4.5) == [False] * 3  # moving already: nothing to do
+    s.on_gesture("Ok", 5.0)  # the grammar's own stop still stops
+    assert s.modes() == [Mode.STOPPED] * 3
+
+
+@pytest.mark.parametrize("many", [False, True], ids=["one robot each", "N robots"])
+def test_the_estop_forgets_a_sequence_begun(many):
+    s = Swarm(many)
+    s.on_gesture("Palm", 1.0)  # stopped: the sequence Palm C begins
+    assert s.modes() == [Mode.ARMED] * 3
+    s.on_estop(1.5)
+    assert s.modes() == [Mode.STOPPED] * 3
+    s.on_gesture("C", 2.0)  # would have completed Palm C: forgotten
+    assert [c.state(r, 2.0).cohesion_step for c in s.cores for r in range(c.n)] == [0] * 3
+
+
+def test_a_repeated_resume_does_not_restart_robots_stopped_since():
+    """The console sends each Resume three times (a lost packet must not lose it); a repeat that
+    comes after the grammar's stop must not undo it. An e-stop needs no such check."""
+    intake = GestureIntake(None, KEYS, WallClock(), GestureLog(), 0.1, 0)
+    first = Override(stamp=1.0, seq=0, source="console-a")
+    assert intake.new_resume(first) and not intake.new_resume(first)
+    assert intake.new_resume(Override(stamp=2.0, seq=1, source="console-a"))
+    assert intake.new_resume(Override(stamp=2.0, seq=0, source="console-b"))  # another console counts its own
+
+
+# -- through the drivers, on a real bus -------------------------------------------------------
+
+
+class Watch:
+    """Every robot's newest state and the commands heard, on a bus of its own."""
+
+    def __init__(self, bus, n: int) -> None:
+        self.n, self.states, self.stops = n, {}, set()
+        self.inbox = bus.subscribe({KEYS.state("*"): RobotState, KEYS.cmd_vel("*"): CmdVel, KEYS.cmd_vel_batch: CmdVelBatch},
+                                   maxsize=1 << 12)
+
+    def poll(self) -> None:
+        while (item := self.inbox.get_nowait()) is not None:
+            msg = item[1]
+            if isinstance(msg, RobotState):
+                self.states[msg.robot] = msg
+            elif isinstance(msg, CmdVel):
+                self.stops |= {msg.robot} if msg.v == 0.0 and msg.omega == 0.0 else set()
+            else:
+                self.stops |= {r for r, v, w in zip(msg.robot, msg.v, msg.omega) if v == 0.0 and w == 0.0}
+
+    async def all(self, mode: Mode, cause: str | None, what: str) -> None:
+        def there():
+            self.poll()
+            return len(self.states) == self.n and all(st.mode is mode and cause in (None, st.cause) for st in self.states.values())
+        await until(there, 15, what)
+
+
+class Drivers:
+    """The robots of ``ps`` on buses of their own: one agent each, or one kernel for all."""
+
+    def __init__(self, open_bus, clock, ps: list[AgentParams], kernel: bool, sights=None) -> None:
+        self.buses = [open_bus() for _ in ([0] if kernel else ps)]
+        self.tasks = [asyncio.create_task(run_kernel(self.buses[0], KEYS, ps, clock, join_timeout_s=0.2), name="kernel")] if kernel \
+            else [asyncio.create_task(run_agent(b, KEYS, p, clock, join_timeout_s=0.2, eyesight=None if sights is None else sights[i]),
+                                      name=f"agent-{i}") for i, (b, p) in enumerate(zip(self.buses, ps))]
+
+    async def hear(self, *publishers) -> None:
+        """Until every robot's subscriptions have reached each of ``publishers`` (zenoh: a
+        publisher that knows of no subscriber drops its puts)."""
+        for pub in publishers:
+            for b in self.buses:
+                await reached(pub, b)
+
+    async def stop(self) -> None:
+        for t in self.tasks:
+            t.cancel()
+        await asyncio.gather(*self.tasks, return_exceptions=True)
+
+
+@pytest.mark.parametrize("kernel", [False, True], ids=["agents", "kernel"])
+async def test_the_estop_and_the_resume_reach_every_robot_on_the_bus(network, kernel):
+    clock = WallClock()
+    async with network() as open_bus:
+        watch, operator, console = Watch(open_bus(), 3), open_bus(), open_bus()
+        robots = Drivers(open_bus, clock, params(), kernel)
+        try:
+            await watch.all(Mode.STOPPED, None, "every robot up, stopped")
+            await robots.hear(operator, console)
+            operator.put(KEYS.gesture, GestureEvent(gesture="L", stamp=clock.now(), seq=0, source="op"))
+            await watch.all(Mode.MOVING, "L", "the grammar's resume")
+            console.put(KEYS.estop, Override(stamp=clock.now(), seq=0, source="console-test"))
+            await watch.all(Mode.STOPPED, "estop", "the e-stop")
+            await until(lambda: watch.poll() or watch.stops == {0, 1, 2}, 10, "a stop sent to every robot")
+            console.put(KEYS.resume, Override(stamp=clock.now(), seq=1, source="console-test"))
+            await watch.all(Mode.MOVING, "resume", "the Resume")
+        finally:
+            await robots.stop()
+
+
+async def test_onboard_robots_obey_the_estop_and_the_resume(network):
+    """With onboard perception the robots hear no operator: the e-stop and the Resume come
+    outside their agreement, and reach them as they reach central robots."""
+    clock = WallClock()
+    async with network() as open_bus:
+        watch, console = Watch(open_bus(), 3), open_bus()
+        sights = [Eyesight() for _ in range(3)]
+        robots = Drivers(open_bus, clock, params("onboard"), False, sights)
+        try:
+            await watch.all(Mode.STOPPED, None, "every robot up, stopped")
+            await robots.hear(console)
+            console.put(KEYS.resume, Override(stamp=clock.now(), seq=0, source="console-test"))
+            await watch.all(Mode.MOVING, "resume", "the Resume")
+            assert {st.perception for st in watch.states.values()} == {"onboard"} and {st.decided for st in watch.states.values()} == {0}
+            console.put(KEYS.estop, Override(stamp=clock.now(), seq=1, source="console-test"))
+            await watch.all(Mode.STOPPED, "estop", "the e-stop")
+        finally:
+            await robots.stop()
