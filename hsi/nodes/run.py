@@ -78,7 +78,7 @@ class RunOptions:
     video: bool = True  # also write run.mp4 (swarms of up to 60 robots)
     record: bool = True  # also write run.mcap, every message of the run (`hsi.console.recording`)
     agents: Literal["coroutine", "vector"] = "coroutine"
-    """One `RobotAgent` coroutine per robot on its own bus (what a deployment runs), or every
+    """One `run_agent` coroutine per robot on its own bus (what a deployment runs), or every
     robot in the vectorised kernel (`hsi.swarm.kernel`) on one bus, for big swarms."""
     onboard: "OnboardOptions | None" = None
     """With ``world.perception.mode == "onboard"``: how the hand looks, the robots' eyes, the faults."""

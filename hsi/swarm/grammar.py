@@ -27,6 +27,10 @@ In general, for a gesture ``g`` (each robot its own transition):
 - anything else (``Ok`` and ``None`` in the paper's grammar, or any unknown label) changes
   nothing.
 
+The emergency stop and the console's Resume are no gestures: they are `stop` and `resume`, the
+transitions of the grammar's stop and resume gestures, given to every robot whatever gestures
+the grammar names (`hsi.swarm.core.SwarmCore.on_estop`, `on_resume`).
+
 A sequence begun that sees no next gesture within the grammar's ``arm_timeout_s`` expires: the
 robot forgets it, an armed robot is stopped again (EXPIRE). So Palm, Fist, C, Fist, C, Peace
 applies two cohesion steps and then resumes.
