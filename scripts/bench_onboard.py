@@ -69,7 +69,6 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-from types import SimpleNamespace
 
 ROOT = Path(__file__).resolve().parents[1]
 CODE = ROOT  # where hsi is imported from (--code: a snapshot, e.g. a clone of one commit)
@@ -108,7 +107,7 @@ def one_run(spec: dict) -> dict:
     logging.basicConfig(level=logging.ERROR)
     from hsi.config import TransportConfig, load_world, with_perception
     from hsi.messages import CameraFrame, Decision, Gossip, HandShown
-    from hsi.nodes.perception_report import latencies
+    from hsi.report import RunReport, Setup
     from hsi.nodes.run import RunOptions, run
 
     cfg = load_world(spec["world"], robots=spec.get("robots"), plan=spec.get("plan"))
@@ -137,6 +136,7 @@ def one_run(spec: dict) -> dict:
     obs: dict[int, dict[str, tuple[float, str]]] = {}
     decisions: list[dict] = []
     frames_seen: dict[int, list[int]] = {}  # robot -> [frames with the hand in sight, frames]
+    report = RunReport(Setup(robots=cfg.swarm.count))  # (the decisions and the hand: the per-decision latencies)
 
     async def collect(bus, keys, clock) -> None:
         wanted = {keys.vote("*"): Gossip, keys.hand: HandShown, keys.decision("*"): Decision}
@@ -144,7 +144,9 @@ def one_run(spec: dict) -> dict:
             wanted[keys.camera("*")] = CameraFrame
         inbox = bus.subscribe(wanted, maxsize=1 << 18)
         try:
-            async for _, m in inbox:
+            async for key, m in inbox:
+                if isinstance(m, (HandShown, Decision)):
+                    report.feed(key, m)
                 if isinstance(m, CameraFrame):
                     c = frames_seen.setdefault(m.robot, [0, 0])
                     c[0] += not m.seen
@@ -165,11 +167,7 @@ def one_run(spec: dict) -> dict:
     s = asyncio.run(run(RunOptions(world=cfg, transport=TransportConfig(kind="memory", loss=spec.get("loss", 0.0)),
                                    seed=seed, components=(collect,), **kw)))
     wall = time.perf_counter() - t0
-    seqs: dict[int, dict[int, str]] = {r: {} for r in range(cfg.swarm.count)}
-    for d in decisions:
-        seqs.setdefault(d["robot"], {}).setdefault(d["height"], d["gesture"])
-    lat = latencies(SimpleNamespace(decisions=decisions, hand=[{"t": t, "gesture": g} for t, g in hand]),
-                    {r: [h[k] for k in sorted(h)] for r, h in seqs.items()})
+    lat = report.latencies({r: seq for r, seq in report.robot_sequences().items() if isinstance(seq, list)})
     keep = ("success", "collisions", "sim_time_s", "sequences_agree", "applied_sequences", "decision_latency_s", "agreement",
             "lost_messages")
     place = cfg.operator_place

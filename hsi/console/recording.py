@@ -2,7 +2,7 @@
 
     McapRecorder(path).run(bus, keys, clock)   # a component: subscribes to everything, writes run.mcap
     read_recording(path)                        # -> [Recorded(topic, t, payload)], oldest first
-    summarise_recording(path)                   # the run's summary, recomputed from the file
+    summarise_recording(path)                   # the run's summary, made again from the file (`hsi.report`)
 
 One MCAP channel per key (topic ``/<key>``, e.g. ``/hsi/robot/0/odom``), JSON-encoded, each
 with the JSON schema of its pydantic message, so Foxglove's Raw Messages and Plot panels read
@@ -38,12 +38,10 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
 from hsi.clock import Clock
-from hsi.messages import Decision, GestureEvent, Message, RobotState, WorldStatus
-from hsi.outcome import outcome, ranges
-from hsi.swarm.gesture_log import GestureLog
+from hsi.messages import Message
+from hsi.report import RunReport, Setup
 from hsi.transport import Bus, Keys
 from hsi.transport.base import Presence
-from hsi.world.metrics import Formation, command_events, recompute, ticks_from_odometry
 
 POSE_IN_FRAME = {
     "title": "foxglove.PoseInFrame", "type": "object",
@@ -304,105 +302,52 @@ def decode(record: Recorded, keys: Keys = Keys()) -> tuple[str, object] | None:
     return key, kind.message.model_validate_json(record.data)
 
 
-def applied_sequences(sequences: dict[int, list[str]]) -> list[dict]:
-    """Robots grouped by the command sequence they applied, the biggest group first (a tie: the
-    group of the lowest robot id first), as in a run's summary."""
-    groups: dict[tuple[str, ...], list[int]] = {}
-    for r in sorted(sequences):
-        groups.setdefault(tuple(sequences[r]), []).append(r)
-    return [{"robots": ranges(rs), "sequence": list(seq)} for seq, rs in sorted(groups.items(), key=lambda kv: -len(kv[1]))]
-
-
 def summarise_recording(path: Path, prefix: str = "hsi") -> dict:
-    """The run's summary recomputed from a recording: gestures (each event once, in the order
-    recorded), the outcome (`hsi.outcome`, from the world's last `WorldStatus`; ``ended`` says
-    whether that was its final one), robots, messages per kind (`Keys.kind`) and the commands the
-    robots' safety filters changed (their latest states).
+    """The run's summary made again from a recording: every message in it fed, in log-time order,
+    into the run's report (`hsi.report.RunReport`, set up from the recorded map: the same figures
+    as the run's own summary), and what only the file says: ``messages`` (per kind, `Keys.kind`),
+    ``duration_s``, ``robots`` heard when the map does not say, ``interventions`` (the safety
+    filters', as the robots' latest states say) and ``malformed_messages`` (recorded as received,
+    left out of the figures, as the run left them out).
 
-    And what the perception decided: ``perception`` (what the robots' decisions and states say:
-    central or onboard), each robot's applied commands from its `Decision` messages by height,
-    grouped (``applied_sequences``: robots with identical sequences together, the biggest group
-    first) and ``sequences_agree`` (one group). A recording of the vectorised kernel has no
-    decisions: every robot applied the gesture events. With onboard perception nobody recognised
-    for the swarm: ``gestures`` is the biggest group's sequence, as in the run's summary.
-
-    And ``swarm_metrics`` (`hsi.world.metrics.recompute`), the run summary's, from the recorded
-    odometry, states and commands, when the recorded map holds the formation (newer recordings)."""
+    The outcome is the world's, from its last `WorldStatus` (``ended``: whether that was its
+    final one); the applied sequences come from the robots' decisions, else from their last
+    published states (the run itself also asks every robot at the end: a command that changed
+    nothing in a robot's state publishes none)."""
     records = read_recording(path)
     keys = Keys(prefix)
-    log = GestureLog()
-    gestures: list[str] = []
+    world_map = next((json.loads(r.data) for r in records if r.topic == "/" + keys.world_config), {})
+    report = RunReport(Setup.from_map(world_map), keys=keys)
     counts: Counter[str] = Counter()
-    robots: set[int] = set()
-    last: WorldStatus | None = None
-    interventions: dict[int, int] = {}  # each robot's latest count of commands its safety filter changed
-    applied: dict[int, dict[int, str]] = {}  # robot -> height -> the command it applied there (its Decisions)
-    perceptions: Counter[str] = Counter()
-    batches = False
-    world_map: dict = {}
-    odometry: list[tuple[float, int, float, float, float]] = []  # (stamp, robot, x, y, theta), for the swarm metrics
-    states: list[dict] = []
-    events: list[tuple[float, str]] = []
-    decided: list[tuple[int, float, str]] = []
+    robots: set[int] = set()  # heard in the odometry
+    malformed = 0
     for r in records:
         key = r.topic.removeprefix("/")
         k = keys.kind(key)
-        if k is not None and k.name == "map":
-            world_map = json.loads(r.data)
         if k is None or k.name == "map":
             continue  # derived channels (poses, twists) and the world's map are no messages of the run
-        kind = k.name
-        counts[kind] += 1
-        if kind == "gesture":
-            e = GestureEvent.model_validate_json(r.data)
-            if log.add(e):
-                gestures.append(e.gesture)
-                events.append((e.stamp, e.gesture))
-        elif kind == "world_status":
-            last = WorldStatus.model_validate_json(r.data)
-        elif kind == "state":
-            st = RobotState.model_validate_json(r.data)
-            interventions[st.robot] = st.interventions
-            perceptions[st.perception] += 1
-            states.append({"t": st.stamp, **st.model_dump(mode="json", include={
-                "robot", "mode", "cohesion_step", "cause", "spacing", "slot", "formation", "heading"})})
-        elif kind == "decision":
-            d = Decision.model_validate_json(r.data)
-            if keys.robot_of(key) == d.robot:  # (a decision on another robot's key is nobody's)
-                applied.setdefault(d.robot, {}).setdefault(d.height, d.gesture)
-                perceptions[d.perception] += 1
-                decided.append((d.height, d.seen, d.gesture))
-        elif kind == "odom":
-            robots.add(keys.robot_of(key))
-            o = json.loads(r.data)
-            odometry.append((o["stamp"], keys.robot_of(key), o["x"], o["y"], o["theta"]))
-        elif kind == "odom_batch":
-            o = json.loads(r.data)
-            robots.update(o.get("robot", []))
-            odometry += [(o["stamp"], *p) for p in zip(o["robot"], o["x"], o["y"], o["theta"], strict=True)]
-            batches = True
-    summary = {
-        "gestures": gestures, "robots": len(robots), "messages": dict(sorted(counts.items())),
+        counts[k.name] += 1
+        if k.name not in FED:
+            continue
+        try:
+            msg = k.message.model_validate_json(r.data)
+        except ValueError:
+            malformed += 1  # recorded as received; the run dropped it too
+            continue
+        if k.name == "odom":
+            robots.add(msg.robot)
+        elif k.name == "odom_batch":
+            robots.update(msg.robot)
+        report.feed(key, msg)
+    figures = report.figures()
+    return figures | {
+        "robots": figures["robots"] if report.setup.robots is not None else len(robots),
+        "messages": dict(sorted(counts.items())),
         "duration_s": round(records[-1].t - records[0].t, 3) if records else 0.0,
-        "gesture_events": len(log),
-        "interventions": sum(interventions.values()),  # (the safety filter's, as the robots' latest states say)
+        "interventions": figures["safety"]["interventions"],
+        "malformed_messages": malformed,
     }
-    if batches and not applied:  # the vectorised kernel: one core applied every event to every robot
-        sequences = {r: list(gestures) for r in robots}
-    else:
-        sequences = {r: [h[k] for k in sorted(h)] for r, h in ((r, applied.get(r, {})) for r in robots | set(applied))}
-    groups = applied_sequences(sequences)
-    perception = "onboard" if perceptions["onboard"] > perceptions["central"] else "central"
-    summary |= {"perception": perception, "sequences_agree": len(groups) <= 1, "applied_sequences": groups}
-    if perception == "onboard" and groups:
-        summary["gestures"] = groups[0]["sequence"]
-    if last is not None:
-        summary |= {"ended": last.final} | outcome(
-            reached=last.reached, collisions=last.collisions, robot_wall=last.robot_wall, robot_robot=last.robot_robot,
-            boundary=last.boundary, min_clearance=last.min_clearance, sim_time_s=last.sim_time_s)
-    if (f := world_map.get("formation")) and robots:
-        n = world_map.get("robots", max(robots) + 1)
-        summary["swarm_metrics"] = recompute(
-            Formation.of(n, f["shape"], f["columns"], spacing=f["spacing"], row_pitch=f["row_pitch"]),
-            ticks_from_odometry(odometry, n), states, command_events(events, decided), cruise_speed=f["v0"])
-    return summary
+
+
+FED = {"gesture", "estop", "state", "decision", "hand", "vote", "odom", "odom_batch", "world_status"}
+"""The kinds of message the run's report folds (`hsi.report.RunReport.feed`)."""

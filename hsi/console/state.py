@@ -9,15 +9,20 @@ No bus, no clock, no I/O: the live console (`hsi.console.server`) and the replay
 (`hsi.console.replay`) feed the same view. Time is the run's clock as the messages say it (the
 newest stamp seen), so a simulated run shows simulated seconds.
 
+The figures (the majority's sequence, the commands applied at each height, the swarm metrics,
+the commands and their response times) are the run's report's (`hsi.report.RunReport`, fed
+every message the view is fed): the console shows what ``summary.json`` and ``hsi replay`` say.
+
 Perception (`perception` of each robot's snapshot): what the robot says of its own eyes and
 decisions: its own latest sighting (``sees``: its state's ``vote``; ``said``: the newest
 sighting it signed in its gossip, which a lying robot makes differ), the commands it applied
 (``decided``, its last `Decision`), its sequence digest and its injected fault. A robot stands
-out (``sequence_differs``) when its digest differs from the majority's at the same count, or
-when a command it applied differs from the one most robots applied at that height (its
-`Decision` messages); and (``lags``) when its count has been behind the most common count for
-`LAG_S` or more of the run's clock (robots apply each decision within a few hundred ms of each
-other; a robot cut off from the agreement falls behind and stays there).
+out (``sequence_differs``) when its digest differs from the majority's (the digest strictly
+more robots hold than any other: `hsi.report.sequence_majority`, as ``hsi status`` says it) at
+the same count, or when a command it applied differs from the one most robots applied at that
+height (its `Decision` messages); and (``lags``) when its count has been behind the majority's
+for `LAG_S` or more of the run's clock (robots apply each decision within a few hundred ms of
+each other; a robot cut off from the agreement falls behind and stays there).
 
 Grammar (``grammar`` of the snapshot; issue 19): every robot must run the same grammar. The
 active one is the grammar the console was given (``--grammar``, or the run's), else the digest
@@ -26,52 +31,33 @@ most robots' states say; a robot whose state's ``grammar`` digest differs from i
 console shows them, and for an armed robot (a sequence begun, its state's ``armed``) the
 sequences that can still complete (``open``: `hsi.grammar_file.Grammar.open_after`).
 
-Swarm metrics (``metrics`` of the snapshot; `hsi.world.metrics`): the current spread, lateral
-spread, polarization and formation error of the robots' latest poses, the centroid speed between
-the last two odometry ticks (a tick is complete when a newer stamp arrives), and the latest
-command's response time (``response``: a Palm, Peace, C or L some robot's state acted on, its
-``response_s`` None until it has covered 90 % of the change asked for, as the run's summary
-computes it over the last `METRIC_TICKS` ticks). The formation error takes every robot's slot,
-shape, heading and spacing from its latest state, the start's row pitch from the world's map
-(``formation``), `hsi.formation.pitch` of another shape at the robot's current spacing; None
-until every robot 0..N-1 has a pose and a state.
+Swarm metrics (``metrics`` of the snapshot; `hsi.world.metrics`, as the report computes them):
+the spread, lateral spread, polarization, formation error and centroid speed of the latest
+complete odometry tick (a tick is complete when a newer stamp arrives), and the latest command's
+response time (``response``: a Palm, Peace, C or L some robot's state acted on, its
+``response_s`` None until it has covered 90 % of the change asked for). They need the world's
+map (its formation and cruise speed): they begin with the first tick after it (None before).
 """
 
 from __future__ import annotations
 
 import json
-import math
 from collections import Counter, deque
 from dataclasses import dataclass, field
 
-import numpy as np
-
-from hsi import formation as lattice
-
 from hsi.grammar_file import Grammar
 from hsi.messages import CameraFrame, Decision, EyesView, GestureEvent, Gossip, HandShown, Message, Odom, OdomBatch, RobotState, WorldStatus
+from hsi.report import RunReport, Setup, majority
 from hsi.swarm.gesture_log import GestureLog
 from hsi.transport import Keys
 from hsi.transport.base import Presence
-from hsi.world.metrics import BEFORE_S, COMMANDS, Formation, measure, response_time
 
 TRAIL = 200  # points kept per robot for its trail
 TRAIL_STEP = 0.02  # m a robot moves before its trail gets a new point
 LAG_S = 2.0
 """s of the run's clock a robot's count of applied commands may stay behind the most common
 count before it is shown as lagging."""
-METRIC_TICKS = 1200
-"""Odometry ticks of lateral spread and centroid speed kept for the latest command's response time."""
 HEIGHTS = 512  # applied commands remembered per robot (and heights across the swarm), to compare sequences
-
-
-def _majority(counts: Counter) -> object | None:
-    """The most common value of ``counts``, when it is strictly more common than any other (a
-    tie has no majority)."""
-    top = counts.most_common(2)
-    if not top or (len(top) == 2 and top[0][1] == top[1][1]):
-        return None
-    return top[0][0]
 
 
 def _rule(rule) -> dict:
@@ -86,7 +72,6 @@ class RobotView:
     pose: tuple[float, float, float] | None = None  # m, m, rad
     trail: deque = field(default_factory=lambda: deque(maxlen=TRAIL))
     state: dict | None = None  # the robot's latest RobotState, as JSON
-    applied: dict[int, str] = field(default_factory=dict)  # height -> gesture, from its Decision messages (the newest HEIGHTS)
     decision: dict | None = None  # its latest Decision (highest height), as the page shows it
     said: dict | None = None  # the newest sighting it signed in its own gossip: gesture, t, confidence
     gossip: int = 0  # its gossip messages heard
@@ -99,6 +84,7 @@ class SwarmView:
     def __init__(self, keys: Keys = Keys(), grammar: Grammar | None = None) -> None:
         self.keys = keys
         self.grammar = grammar  # the swarm's grammar as the console was told it (None: the robots' majority)
+        self.report = RunReport(keys=keys, heights=HEIGHTS)  # every figure (its setup: the world's map, when it comes)
         self.t: float | None = None  # s, newest stamp seen on the run's clock
         self.robots: dict[int, RobotView] = {}
         self.gestures: list[dict] = []  # each event once, in arrival order
@@ -107,17 +93,23 @@ class SwarmView:
         self.eyes: dict | None = None
         self.presence: dict[str, bool] = {}  # role ("world", "operator", "robot/0", ...) -> up
         self.collisions: list[dict] = []  # where and when the collision counter went up
-        self.map: dict | None = None  # the world's map config (arena, walls, goal)
+        self._map: dict | None = None  # the world's map config (arena, walls, goal)
         self.counts: Counter[str] = Counter()  # messages seen per kind
         self.dropped = 0  # messages the console itself dropped (its inbox overflowed)
         self.frame_stamp: float | None = None
         self.hand: dict | None = None  # what the simulated hand shows (onboard perception)
-        self._decided: Counter[int] = Counter()  # robots per count of applied commands (their states' ``decided``)
-        self._reached: dict[int, float] = {}  # count k -> when (the run's clock) the most common count first reached k
-        self._heights: dict[int, Counter[str]] = {}  # height -> gestures applied there, one per robot (Decisions)
-        self._tick: float | None = None  # the odometry stamp being filled
-        self._ticks: deque = deque(maxlen=METRIC_TICKS)  # (t, lateral spread, centroid speed, centroid x, y) of complete ticks
-        self.command: dict | None = None  # the latest command some robot acted on: t, gesture, robots
+        self._reached: dict[int, float] = {}  # count k -> when (the run's clock) the majority's count first reached k
+
+    @property
+    def map(self) -> dict | None:
+        return self._map
+
+    @map.setter
+    def map(self, world_map: dict | None) -> None:
+        """The world's map; the first one sets the report up (the swarm, its formation, cruise speed)."""
+        if world_map is not None and self._map is None:
+            self.report.set_up(Setup.from_map(world_map))
+        self._map = world_map
 
     def _clock(self, stamp: float) -> None:
         if self.t is None or stamp > self.t:
@@ -129,122 +121,37 @@ class SwarmView:
         if not r.trail or abs(x - r.trail[-1][0]) + abs(y - r.trail[-1][1]) >= TRAIL_STEP:
             r.trail.append((round(x, 3), round(y, 3)))
 
-    def _odom_tick(self, stamp: float) -> None:
-        """An odometry message at ``stamp``: a newer stamp completes the tick before it."""
-        if self._tick is not None and stamp != self._tick:
-            poses = self._poses()
-            if poses is not None:
-                _, lateral, _, _, c = measure(poses)
-                speed = 0.0
-                if self._ticks and self._tick > self._ticks[-1][0]:
-                    last = self._ticks[-1]
-                    speed = math.hypot(c[0] - last[3], c[1] - last[4]) / (self._tick - last[0])
-                self._ticks.append((self._tick, lateral, speed, float(c[0]), float(c[1])))
-        self._tick = stamp
-
-    def _poses(self) -> np.ndarray | None:
-        """``(N, 3)`` of the robots with a pose, in id order (None: none)."""
-        posed = [r.pose for _, r in sorted(self.robots.items()) if r.pose is not None]
-        return np.array(posed, float) if posed else None
-
-    def _acted(self, msg: RobotState, before: dict | None) -> None:
-        """A state whose mode or cohesion step changed with a command as its cause: the robot
-        acted on the latest event of that gesture at or before the state's stamp."""
-        if msg.cause not in COMMANDS or before is None:
-            return
-        if (before["mode"], before["cohesion_step"]) == (msg.mode.value, msg.cohesion_step):
-            return
-        t = max((g["t"] for g in self.gestures if g["gesture"] == msg.cause and g["t"] <= msg.stamp), default=None)
-        if t is None:  # (onboard perception: the robot's own decision, at its state's stamp)
-            t = msg.stamp
-        c = self.command
-        if c is not None and c["gesture"] == msg.cause and c["t"] == t:
-            c["robots"].add(msg.robot)
-        elif c is None or t >= c["t"]:
-            self.command = {"t": t, "gesture": msg.cause, "robots": {msg.robot}}
-
     def metrics(self) -> dict:
         """The swarm metrics now (see the module's docstring), JSON-ready."""
-        poses = self._poses()
-        out: dict = {"robots": 0 if poses is None else len(poses), "spread_m": None, "lateral_spread_m": None,
+        out: dict = {"robots": sum(r.pose is not None for r in self.robots.values()), "spread_m": None, "lateral_spread_m": None,
                      "polarization": None, "formation_error_m": None, "centroid_speed_mps": None, "response": None}
-        if poses is None:
-            return out
-        n = len(poses)
-        ids = sorted(i for i, r in self.robots.items() if r.pose is not None)
-        states = [self.robots[i].state for i in ids]
-        slots = None
-        if ids == list(range(n)) and all(states):
-            f = self._formation(n, states)
-            spacing = np.array([st["spacing"] for st in states], float)
-            shapes = [st.get("formation") or f.shape for st in states]
-            pitch = np.array([f.row_pitch if sh == f.shape else lattice.pitch(sh, st["spacing"])
-                              for sh, st in zip(shapes, states)], float)
-            slot = np.array([st["slot"] if st.get("slot") is not None and 0 <= st["slot"] < n else i
-                             for i, st in enumerate(states)])
-            slots = f.turned_slots(spacing, slot, shapes, np.array([st.get("heading", 0.0) for st in states], float), pitch)
-        spread_, lateral, pol, err, _ = measure(poses, slots)
-        out |= {"spread_m": round(spread_, 4), "lateral_spread_m": round(lateral, 4), "polarization": round(pol, 4),
-                "formation_error_m": None if slots is None else round(err, 4),
-                "centroid_speed_mps": round(self._ticks[-1][2], 4) if len(self._ticks) > 1 else None}
-        out["response"] = self._response(n, states if slots is not None else None)
+        m = self.report.metrics
+        latest = m.latest() if m is not None else None
+        if latest is not None:
+            out |= {k: None if latest[k] is None else round(latest[k], 4) for k in
+                    ("spread_m", "lateral_spread_m", "polarization", "formation_error_m", "centroid_speed_mps")}
+        commands = self.report.commands()
+        if commands:
+            c = commands[-1]
+            out["response"] = {"gesture": c.gesture, "t": c.t, "robots": c.robots, "response_s": None}
+            if latest is not None:
+                (out["response"],) = m.responses([c], cruise_speed=self.report.setup.cruise_speed or 0.0)
         return out
 
-    def _formation(self, n: int, states: list[dict]) -> Formation:
-        f = (self.map or {}).get("formation") or {}
-        spacing = f.get("spacing", states[0]["spacing"])
-        return Formation.of(n, f.get("shape", "line"), f.get("columns"), spacing=spacing,
-                                          row_pitch=f.get("row_pitch", spacing))
-
-    def _response(self, n: int, states: list[dict] | None) -> dict | None:
-        """The latest command's response (`hsi.world.metrics.response_time`) over the ticks kept."""
-        c = self.command
-        if c is None:
-            return None
-        out = {"gesture": c["gesture"], "t": c["t"], "robots": len(c["robots"]), "response_s": None}
-        if not self._ticks:
-            return out
-        t, lateral, speed = (np.array(col, float) for col in list(zip(*self._ticks))[:3])
-        at = max(int(np.searchsorted(t, c["t"], side="right")) - 1, 0)
-        if c["gesture"] in ("C", "L"):
-            if states is None:
-                return out
-            f = self._formation(n, states)
-            y = np.array([f.places(st.get("formation") or f.shape)[0][st["slot"] if st.get("slot") is not None
-                                                                      and 0 <= st["slot"] < n else i] * st["spacing"]
-                          for i, st in enumerate(states)])
-            m, m0, target = lateral, float(lateral[at]), float(np.abs(y - y.mean()).mean())
-        elif c["gesture"] == "Palm":
-            before = speed[(t > c["t"] - BEFORE_S) & (t <= c["t"])]
-            m, m0, target = speed, float(np.median(before)) if len(before) else float(speed[at]), 0.0
-        else:
-            v0 = ((self.map or {}).get("formation") or {}).get("v0")
-            if v0 is None:
-                return out
-            m, m0, target = speed, float(speed[at]), v0 * len(c["robots"]) / n
-        rt = response_time(t, m, c["t"], math.inf, m0, target)
-        return out | {"metric": "lateral_spread_m" if c["gesture"] in ("C", "L") else "centroid_speed_mps",
-                      "response_s": None if rt is None else round(rt, 4)}
-
     def feed(self, key: str, msg: Message) -> None:
+        self.report.feed(key, msg)
         if isinstance(msg, Odom):
-            self._odom_tick(msg.stamp)
             self._pose(msg.robot, msg.x, msg.y, msg.theta)
             self._clock(msg.stamp)
             self.counts["odom"] += 1
         elif isinstance(msg, OdomBatch):  # the vectorised kernel's wire: every robot at one tick
-            self._odom_tick(msg.stamp)
             for robot, x, y, theta in zip(msg.robot, msg.x, msg.y, msg.theta, strict=True):
                 self._pose(robot, x, y, theta)
             self._clock(msg.stamp)
             self.counts["odom_batch"] += 1
         elif isinstance(msg, RobotState):
             r = self.robots.setdefault(msg.robot, RobotView())
-            if r.state is not None:
-                self._decided[r.state["decided"]] -= 1
-            self._acted(msg, r.state)
             r.state = msg.model_dump(mode="json")
-            self._decided[msg.decided] += 1
             self._clock(msg.stamp)
             self._note_majority()
             self.counts["state"] += 1
@@ -293,44 +200,29 @@ class SwarmView:
             return  # a decision on another robot's key says nothing of either
         r = self.robots.setdefault(msg.robot, RobotView())
         self._clock(msg.stamp)
-        if msg.height not in r.applied:
-            r.applied[msg.height] = msg.gesture
-            self._heights.setdefault(msg.height, Counter())[msg.gesture] += 1
-            while len(r.applied) > HEIGHTS:
-                r.applied.pop(min(r.applied))
-            while len(self._heights) > HEIGHTS:
-                self._heights.pop(min(self._heights))
         if r.decision is None or msg.height >= r.decision["height"]:
             r.decision = {"gesture": msg.gesture, "height": msg.height, "t": msg.stamp, "seen": msg.seen, "round": msg.round,
                           "voters": msg.voters[:12], "voter_count": len(msg.voters), "perception": msg.perception}
 
     def _note_majority(self) -> None:
-        """When the most common count of applied commands first reached each value (for lags)."""
-        counts = +self._decided
-        if not counts or self.t is None:
+        """When the majority's count of applied commands first reached each value (for lags)."""
+        common = self.majority()["decided"]
+        if common is None or self.t is None:
             return
-        most = max(counts.values())
-        common = max(k for k, n in counts.items() if n == most)  # a tie: the larger count (the others lag)
         for k in range(common, 0, -1):
             if k in self._reached:
                 break
             self._reached[k] = self.t
 
     def majority(self) -> dict:
-        """The most common count of applied commands (its robots' states), and the sequence
-        digest most robots at that count hold (None when tied)."""
-        counts = +self._decided
-        if not counts:
-            return {"decided": None, "sequence": None}
-        most = max(counts.values())
-        common = max(k for k, n in counts.items() if n == most)
-        digests = Counter(r.state["sequence"] for r in self.robots.values() if r.state is not None and r.state["decided"] == common)
-        return {"decided": common, "sequence": _majority(digests)}
+        """The sequence digest most robots' states hold (None when tied) and its count of
+        commands (`hsi.report.sequence_majority`)."""
+        return self.report.sequence_majority()
 
     def _height_majorities(self) -> dict[int, str | None]:
         """Height -> the command most robots applied there (None: a tie), for the heights where
         robots applied different commands (elsewhere nobody differs from anybody)."""
-        return {h: _majority(c) for h, c in self._heights.items() if len(c) > 1}
+        return {h: majority(c) for h, c in self.report.heights.items() if len(c) > 1}
 
     def perception(self, robot: int, majority: dict | None = None, heights: dict[int, str | None] | None = None) -> dict | None:
         """What ``robot`` says it saw and decided, and whether it stands out (the module's
@@ -347,7 +239,8 @@ class SwarmView:
             decided = max(decided or 0, r.decision["height"] + 1)
         differs = bool(st) and majority["sequence"] is not None and st["decided"] == majority["decided"] \
             and st["sequence"] != majority["sequence"]
-        wrong = sorted(h for h, m in heights.items() if m is not None and r.applied.get(h, m) != m)
+        applied = self.report.applied.get(robot, {})
+        wrong = sorted(h for h, m in heights.items() if m is not None and applied.get(h, m) != m)
         lag = None
         if st and majority["decided"] is not None and st["decided"] < majority["decided"] and self.t is not None:
             lag = round(max(0.0, self.t - self._reached.get(st["decided"] + 1, self.t)), 3)
@@ -379,7 +272,7 @@ class SwarmView:
         whose digest differs from the active one, by id)."""
         held = Counter(r.state.get("grammar", "") for r in self.robots.values() if r.state is not None)
         g = self.grammar
-        digest = g.digest if g is not None else _majority(held)
+        digest = g.digest if g is not None else majority(held)
         another = sorted(i for i, r in self.robots.items()
                          if r.state is not None and digest is not None and r.state.get("grammar", "") != digest)
         out = {"given": g is not None, "digest": digest, "held": dict(sorted(held.items())), "another": another,

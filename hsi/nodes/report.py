@@ -1,7 +1,9 @@
-"""The run report: what a run showed (the recorder), its summary, and its output files.
+"""The run report on the bus: the recorder that feeds a run's messages into its report
+(`hsi.report.RunReport`, where every figure is computed), the summary, and the output files.
 
-    summary.json   the summary (`summarise`): the outcome (`hsi.outcome`: success, collisions,
-                   clearance, time), gestures, message counts, the swarm metrics (`hsi.world.metrics`)
+    summary.json   the summary (`summarise`): the world's own figures (path length, actuator
+                   limits, refused commands, the buses' counters, time) and the report's
+                   (`hsi.report`: the outcome, gestures, states, perception, swarm metrics, goal)
     events.jsonl   every gesture, state change, presence change and collision, one time axis
     trajectory.png the top-down picture; run.mp4 the run seen from above (up to 60 robots)
     metrics.png    spread, centroid speed, polarization and formation error over time, the commands marked
@@ -19,120 +21,76 @@ from pathlib import Path
 
 from hsi.config import WorldConfig
 from hsi.messages import Decision, GestureEvent, Gossip, HandShown, RobotState
-from hsi.outcome import outcome as run_outcome
-from hsi.swarm.gesture_log import GestureLog
+from hsi.report import WORLD_LAG, RunReport, Setup
+from hsi.swarm.goal import PlannedGoal
 from hsi.transport import Bus, Keys
-from hsi.world.metrics import Command, Formation, SwarmMetrics, command_events, commands
 from hsi.world.node import Outcome
 from hsi.world.sim import World
 
 
-def swarm_metrics(cfg: WorldConfig) -> SwarmMetrics:
-    """The accumulator of a run's swarm metrics in world ``cfg``'s formation: the world node feeds it
-    every tick (`hsi.world.node.run_world`'s ``metrics``), the recorder the robots' states."""
-    s = cfg.swarm
-    return SwarmMetrics(Formation.of(s.count, s.formation, s.columns, spacing=s.spacing, row_pitch=s.row_pitch))
+def run_report(cfg: WorldConfig, keys: Keys) -> RunReport:
+    """The report of a run in world ``cfg``: the world node feeds it every tick and status
+    (`hsi.world.node.run_world`'s ``report``), the recorder every message it hears; its judge of
+    the goal follows the commands the swarm applied (`hsi.swarm.goal`)."""
+    return RunReport(Setup.of(cfg), keys=keys, goal=PlannedGoal(cfg), lag=WORLD_LAG)
 
 
 @dataclass
 class Recorder:
-    """Keeps what the run's gesture and state messages said, for the summary and the logs."""
+    """Feeds what the run's gesture, e-stop, state, decision, hand and agreement messages say into
+    its report, and keeps every state for the logs and the picture."""
 
-    gestures: list[dict] = field(default_factory=list)  # in the order they arrived, each once
-    states: list[dict] = field(default_factory=list)
-    log: GestureLog = field(default_factory=GestureLog)
-    decisions: list[dict] = field(default_factory=list)  # every command each robot applied (`Decision`)
-    hand: list[dict] = field(default_factory=list)  # what the scripted hand showed, at each change (`HandShown`)
-    gossip: int = 0  # agreement messages (onboard perception)
-    votes: int = 0  # votes in them (own and relayed)
-    metrics: SwarmMetrics | None = None  # told every robot's spacing as its states say it (`swarm_metrics`)
+    report: RunReport = field(default_factory=RunReport)
+    states: list[dict] = field(default_factory=list)  # every state heard (the report's dicts), in order
 
     async def run(self, bus: Bus, keys: Keys) -> None:
-        inbox = bus.subscribe({keys.gesture: GestureEvent, keys.state("*"): RobotState, keys.decision("*"): Decision,
-                               keys.hand: HandShown, keys.vote("*"): Gossip}, maxsize=1 << 16)
+        inbox = bus.subscribe({keys.gesture: GestureEvent, keys.estop: GestureEvent, keys.state("*"): RobotState,
+                               keys.decision("*"): Decision, keys.hand: HandShown, keys.vote("*"): Gossip}, maxsize=1 << 16)
         try:
-            async for _, msg in inbox:
-                if isinstance(msg, GestureEvent):
-                    if not self.log.add(msg):
-                        continue  # a repeat
-                    self.gestures.append({"t": msg.stamp, "kind": "gesture", **msg.model_dump(exclude={"stamp"})})
-                elif isinstance(msg, RobotState):
-                    self.states.append({"t": msg.stamp, "kind": "state", **msg.model_dump(mode="json", exclude={"stamp"})})
-                    if self.metrics is not None:
-                        self.metrics.state(msg.stamp, msg.robot, msg.spacing, slot=msg.slot, formation=msg.formation,
-                                           heading=msg.heading)
-                elif isinstance(msg, Decision):
-                    self.decisions.append({"t": msg.stamp, "kind": "decision", **msg.model_dump(mode="json", exclude={"stamp"})})
-                elif isinstance(msg, HandShown):
-                    if not self.hand or self.hand[-1]["gesture"] != msg.gesture:
-                        self.hand.append({"t": msg.stamp, "kind": "hand", "gesture": msg.gesture})
-                else:
-                    self.gossip += 1
-                    self.votes += len(msg.votes)
+            async for key, msg in inbox:
+                self.report.feed(key, msg)
+                if isinstance(msg, RobotState):
+                    self.states.append(self.report.latest[msg.robot])
         finally:
             inbox.close()
 
 
-def refused_odometry(recorder: Recorder) -> dict[str, int]:
-    """Per robot, the odometry its agent refused as implausible (its latest state says)."""
-    latest: dict[str, int] = {}
-    for st in recorder.states:
-        latest[str(st["robot"])] = max(latest.get(str(st["robot"]), 0), st.get("rejected_odom", 0))
-    return latest
+async def final_states(bus, keys, timeout_s: float = 2.0) -> dict[int, RobotState]:
+    """Every robot's state as it answers now (each serves its own), by robot (malformed answers ignored)."""
+    states = {}
+    for payload in await bus.query(keys.state("*"), timeout_s=timeout_s):
+        try:
+            st = RobotState.model_validate_json(payload)
+        except ValueError:
+            continue
+        states[st.robot] = st
+    return states
 
 
-def safety_summary(cfg: WorldConfig, recorder: Recorder, sim_time_s: float) -> dict:
-    """What the robots' safety filters did (`hsi.swarm.safety`), as each robot's latest state
-    says (a state goes out at every change of mode, and at most once a second for a new count):
-    commands changed, by robot, and how much speed they took off or added in all."""
-    latest: dict[int, dict] = {}
-    for st in recorder.states:
-        latest[st["robot"]] = st
-    by_robot = {str(r): latest[r].get("interventions", 0) for r in sorted(latest)}
-    total = sum(by_robot.values())
-    minutes = sim_time_s / 60.0
-    return {
-        "on": cfg.robot.safety.enabled,
-        "interventions": total,
-        "interventions_by_robot": {r: n for r, n in by_robot.items() if n},
-        "intervention_dv": round(sum(st.get("intervention_dv", 0.0) for st in latest.values()), 4),
-        "interventions_per_robot_per_min": round(total / cfg.swarm.count / minutes, 3) if minutes > 0 else 0.0,
-    }
+OUTCOME = ("success", "reached", "collisions", "collisions_by_kind", "min_clearance_m", "sim_time_s", "ended")
 
 
-def run_commands(recorder: Recorder) -> list[Command]:
-    """The commands the robots acted on (`hsi.world.metrics.commands`): at the gesture events'
-    stamps, or without events (onboard perception) at each decision's earliest ``seen``."""
-    events = command_events([(g["t"], g["gesture"]) for g in recorder.gestures],
-                            [(d["height"], d["seen"], d["gesture"]) for d in recorder.decisions])
-    return commands(events, sorted(recorder.states, key=lambda st: st["t"]))
-
-
-def summarise(cfg: WorldConfig, world: World, outcome: Outcome, recorder: Recorder, buses: list[Bus], *, started: float) -> dict:
-    """The run's summary: what the JSON line of ``hsi run`` and ``hsi world`` holds."""
+def summarise(cfg: WorldConfig, world: World, outcome: Outcome, recorder: Recorder, buses: list[Bus], *, started: float,
+              final: dict[int, RobotState] | None = None) -> dict:
+    """The run's summary: what the JSON line of ``hsi run`` and ``hsi world`` holds: the world's
+    own figures and the report's (``final``: what every robot answers it applied, at the end)."""
+    report = recorder.report
+    if final is not None:
+        report.answered(final)
+    figures = report.figures(t0=outcome.t0)
     m = world.metrics
-    return {
-        "world": cfg.name,
-        **run_outcome(reached=outcome.reached, collisions=m.collisions, robot_wall=m.robot_wall, robot_robot=m.robot_robot,
-                      boundary=m.boundary, min_clearance=m.min_clearance, sim_time_s=outcome.sim_time_s),
+    return {"world": cfg.name, **{k: figures[k] for k in OUTCOME}} | {
         "path_length_m": round(sum(outcome.path_m) / len(outcome.path_m), 4) if outcome.path_m else 0.0,
         "actuator_violations": m.actuator,
         "refused_commands": {"absurd": outcome.refused_commands, "non_finite": m.non_finite},
-        "refused_odometry": refused_odometry(recorder),
-        "safety": safety_summary(cfg, recorder, outcome.sim_time_s),
         "wall_time_s": round(time.perf_counter() - started, 3),
-        "gestures": [g["gesture"] for g in recorder.gestures],
-        "robots": cfg.swarm.count,
         "dropped_messages": {"invalid": sum(sum(b.stats.invalid.values()) for b in buses),
                              "overflow": sum(sum(b.stats.overflow.values()) for b in buses)},
         "lost_messages": sum(b.stats.lost for b in buses),
         "delivered_messages": sum(b.stats.delivered for b in buses),
         "late_ticks": outcome.late_ticks,
         "ticks": len(outcome.times),
-        "state_messages": len(recorder.states),
-        **({"swarm_metrics": recorder.metrics.summary(run_commands(recorder), cruise_speed=cfg.robot.v0, t0=outcome.t0)}
-           if recorder.metrics is not None else {}),
-    }
+    } | {k: v for k, v in figures.items() if k not in OUTCOME}
 
 
 def write_outputs(out: Path, cfg: WorldConfig, outcome: Outcome, recorder: Recorder, world: World, summary: dict,
@@ -144,7 +102,8 @@ def write_outputs(out: Path, cfg: WorldConfig, outcome: Outcome, recorder: Recor
     out.mkdir(parents=True, exist_ok=True)
     # messages carry stamps on the run's clock (Unix time on the wall clock); the world counts
     # from its start: one time axis, seconds since the world started
-    on_clock = recorder.gestures + recorder.states + outcome.presence
+    heard = [{"t": e.stamp, "kind": "gesture", **e.model_dump(exclude={"stamp"})} for e in recorder.report.events]
+    on_clock = heard + recorder.states + outcome.presence
     events = [e | {"t": round(e["t"] - outcome.t0, 4)} for e in on_clock] + world.metrics.events
     events.sort(key=lambda e: e["t"])
     with (out / "events.jsonl").open("w") as f:
@@ -152,10 +111,11 @@ def write_outputs(out: Path, cfg: WorldConfig, outcome: Outcome, recorder: Recor
             f.write(json.dumps(e) + "\n")
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     save_png(out / "trajectory.png", draw_run(cfg, outcome.trajectory, recorder.states, world.metrics.events))
-    if recorder.metrics is not None and recorder.metrics.series["t"]:
-        recorder.metrics.finish()
-        series = recorder.metrics.series | {"t": [t - outcome.t0 for t in recorder.metrics.series["t"]]}
-        marks = [(c.t - outcome.t0, c.gesture) for c in run_commands(recorder)]
+    metrics = recorder.report.metrics
+    if metrics is not None and metrics.series["t"]:
+        metrics.finish()
+        series = metrics.series | {"t": [t - outcome.t0 for t in metrics.series["t"]]}
+        marks = [(c.t - outcome.t0, c.gesture) for c in recorder.report.commands()]
         save_png(out / "metrics.png", draw_metrics(series, marks, title=f"{cfg.name}: {cfg.swarm.count} robots"))
     if video and cfg.swarm.count <= 60 and len(outcome.times) > 1:
         gestures = [e for e in events if e["kind"] == "gesture"]

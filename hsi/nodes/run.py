@@ -21,8 +21,7 @@ from hsi.config import AgentParams, TransportConfig, WorldConfig
 from hsi.messages import RobotState
 from hsi.nodes.common import network
 from hsi.nodes.operator import grammar_of
-from hsi.nodes.perception_report import final_states, perception_summary
-from hsi.nodes.report import Recorder, summarise, swarm_metrics, write_outputs
+from hsi.nodes.report import Recorder, final_states, run_report, summarise, write_outputs
 from hsi.operator.live import run_live_operator
 from hsi.operator.plan import format_plan, is_fuzz, parse_plan
 from hsi.operator.scripted import run_scripted_operator
@@ -143,7 +142,7 @@ async def run(opts: RunOptions) -> dict:
     plan = parse_plan(cfg.plan, horizon_s=cfg.time_limit_s, grammar=cfg.grammar)
     keys = Keys(net.prefix)
     clock = WallClock() if opts.realtime or opts.live is not None else SimClock()
-    recorder = Recorder(metrics=swarm_metrics(cfg))
+    recorder = Recorder(run_report(cfg, keys))
     limits, refusals = Limits.from_world(cfg), {}  # what odometry may say; the operator's refusals of it
     started = time.perf_counter()
     faulty = net.delay_s > 0 or net.loss > 0
@@ -215,7 +214,7 @@ async def run(opts: RunOptions) -> dict:
             outcome = await tg.create_task(
                 run_world(world, world_bus, keys, clock, seed=opts.seed, lockstep=lockstep,
                           answer_wait_s=2.0 + cfg.swarm.count / 500, batch=vector,
-                          keep_trajectory=opts.out is not None, metrics=recorder.metrics), name="world"  # 10 000 agents need more than 2 s of wall time per tick
+                          keep_trajectory=opts.out is not None, report=recorder.report), name="world"  # 10 000 agents need more than 2 s of wall time per tick
             )
             if net.kind == "zenoh" and not vector:  # the agents' last states, in flight on zenoh
                 if not await _states_recorded(ask_bus, keys, recorder, cfg.swarm.count, timeout_s=5.0):
@@ -228,7 +227,7 @@ async def run(opts: RunOptions) -> dict:
         buses = [world_bus, op_bus, rec_bus, *agent_buses]  # (components' buses are theirs to count; ask_bus is no part of the run)
         hub = getattr(open_plain_bus, "hub", None)  # the secure hub, when there is one
         denied = hub.denials.snapshot() if hub is not None else None
-    summary = summarise(cfg, world, outcome, recorder, buses, started=started) | {
+    summary = summarise(cfg, world, outcome, recorder, buses, started=started, final=final) | {
         "plan": cfg.plan.strip() if is_fuzz(cfg.plan) else format_plan(plan),
         "transport": net.kind,
         "realtime": clock.realtime,
@@ -238,9 +237,7 @@ async def run(opts: RunOptions) -> dict:
         "loss": net.loss,
         "secure": net.secure is not None,
         "agents": opts.agents,
-    } | perception_summary(cfg, recorder, outcome.sim_time_s, final=final, faulty=onboard.faulty if onboard else None)
-    if onboard is not None and summary["applied_sequences"]:  # nobody recognised for the swarm: what it agreed on
-        summary["gestures"] = summary["applied_sequences"][0]["sequence"]
+    }
     summary["refused_odometry_by_operator"] = {str(r): n for r, n in sorted(refusals.items()) if n}
     if denied is not None:
         summary["denied"] = denied

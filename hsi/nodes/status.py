@@ -1,35 +1,22 @@
 """``hsi status``: who is up, what each robot last said, and the gestures so far; with onboard
 perception also who decided what (`who_decided`: each robot's perception, applied commands,
 last decision, sequence digest, own sighting and fault, and the robots whose digest differs from
-the majority's) and which grammar each robot runs (`grammars`: the robots whose grammar digest
-differs from the majority's run "another grammar")."""
+the majority's) and which grammar each robot runs (`hsi.report.grammar_majority`: the robots
+whose grammar digest differs from the majority's run "another grammar")."""
 
 from __future__ import annotations
 
 import asyncio
 import json
 import time
-from collections import Counter
 
 from hsi.clock import WallClock
 from hsi.config import TransportConfig
 from hsi.messages import RobotState
 from hsi.swarm.gesture_log import GestureLog
 from hsi.nodes.common import node_bus
+from hsi.report import grammar_majority, sequence_majority
 from hsi.transport import Keys
-
-
-def grammars(states: dict[int, dict]) -> dict:
-    """Which grammar each robot runs, from its state's ``grammar`` digest (`hsi.grammar_file.Grammar.digest`).
-
-    ``majority``: the digest most robots hold (strictly more than any other; None for a tie),
-    ``held``: robots per digest, ``another``: the robots whose digest differs from the
-    majority's, by id (none when there is no majority: nobody can say which is the swarm's)."""
-    held = Counter(st.get("grammar", "") for st in states.values())
-    top = held.most_common(2)
-    majority = top[0][0] if top and (len(top) == 1 or top[0][1] > top[1][1]) else None
-    another = sorted(r for r, st in states.items() if majority is not None and st.get("grammar", "") != majority)
-    return {"majority": majority, "held": dict(sorted(held.items())), "another": another}
 
 
 def who_decided(states: dict[int, dict]) -> dict:
@@ -42,13 +29,11 @@ def who_decided(states: dict[int, dict]) -> dict:
     (as many commands, other ones: no lag explains it), ``"behind"`` or ``"ahead"`` (a robot
     still applying a decision, or one cut off). ``disagree``: those robots, by id. Per robot
     also ``grammar`` (its grammar's digest) and ``another_grammar`` (it differs from the
-    majority's, `grammars`, which the report holds under ``grammars``)."""
-    held = grammars(states)
-    digests = Counter(st.get("sequence", "") for st in states.values())
-    top = digests.most_common(2)
-    majority = top[0][0] if top and (len(top) == 1 or top[0][1] > top[1][1]) else None
-    count = next((st.get("decided", 0) for st in states.values() if st.get("sequence", "") == majority), None) \
-        if majority is not None else None
+    majority's, `hsi.report.grammar_majority`, which the report holds under ``grammars``). The
+    majorities are the run report's rules (`hsi.report`), as the console decides them."""
+    held = grammar_majority(states)
+    top = sequence_majority(states)
+    majority, count = top["sequence"], top["decided"]
     robots = {}
     for robot, st in sorted(states.items()):
         differs = majority is not None and st.get("sequence", "") != majority

@@ -10,8 +10,7 @@ from typing import TYPE_CHECKING
 from hsi.clock import WallClock
 from hsi.config import Ros2Config, TransportConfig, WorldConfig
 from hsi.nodes.common import node_bus, ros2_wire, wait_for_robots
-from hsi.nodes.perception_report import final_states, perception_summary
-from hsi.nodes.report import Recorder, summarise, swarm_metrics, write_outputs
+from hsi.nodes.report import Recorder, final_states, run_report, summarise, write_outputs
 from hsi.transport import Keys
 from hsi.transport.wire import NativeWire
 from hsi.world.node import run_world
@@ -38,7 +37,7 @@ async def world_node(
     wire, also_odom = (ros2_wire(ros2), NativeWire(keys)) if ros2 else (None, None)
     started = time.perf_counter()
     bus = await node_bus(net, hub=True, clock=clock, seed=seed, role="world")
-    recorder = Recorder(metrics=swarm_metrics(cfg))
+    recorder = Recorder(run_report(cfg, keys))
     try:
         bus.declare_presence(keys.alive("world"))  # up while it waits for the robots, too
         recording = asyncio.create_task(recorder.run(bus, keys), name="recorder")
@@ -51,18 +50,16 @@ async def world_node(
             cameras = asyncio.create_task(run_cameras(bus, keys, clock, cfg, onboard.hand(seed), view=view_config(cfg, onboard.view),
                                                       seed=seed), name="cameras")
         outcome = await run_world(world, bus, keys, clock, seed=seed, lockstep=False, wire=wire, also_odom=also_odom,
-                                  metrics=recorder.metrics)
+                                  report=recorder.report)
         await asyncio.sleep(0.2)  # the last states in flight
         for task in (recording, cameras):
             if task is not None:
                 task.cancel()
         await asyncio.gather(*(t for t in (recording, cameras) if t is not None), return_exceptions=True)
-        summary = summarise(cfg, world, outcome, recorder, [bus], started=started) | {
+        summary = summarise(cfg, world, outcome, recorder, [bus], started=started, final=await final_states(bus, keys)) | {
             "transport": "zenoh", "realtime": True, "seed": seed, "delay_s": net.delay_s, "loss": net.loss,
             "presence": [p | {"t": round(p["t"] - outcome.t0, 3)} for p in outcome.presence],
-        } | perception_summary(cfg, recorder, outcome.sim_time_s, final=await final_states(bus, keys))
-        if onboard is not None and summary["applied_sequences"]:  # nobody recognised for the swarm: what it agreed on
-            summary["gestures"] = summary["applied_sequences"][0]["sequence"]
+        }
         if (hub := getattr(bus, "hub", None)) is not None:  # the secure hub runs in this process
             summary["denied"] = hub.denials.snapshot()
         if out is not None:

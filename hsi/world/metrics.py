@@ -150,19 +150,27 @@ class Formation:
         ``shapes[i]`` at lateral spacing ``spacing[i]`` and row pitch ``pitch[i]``, turned by
         ``heading[i]`` (rad): ``R(psi) (-row * pitch, rank * s)``. Equal to `slots` for the start
         (every slot its id, the start's shape and pitch, heading 0)."""
-        ranks, rows = np.empty(self.n), np.empty(self.n)
-        for shape in set(shapes):
-            mine = np.array([sh == shape for sh in shapes])
-            r, w = self.places(shape)
-            ranks[mine], rows[mine] = r[slot[mine]], w[slot[mine]]
+        ranks, rows = self.placed(slot, shapes)
         u, v = -rows * pitch, ranks * spacing
         c, s = np.cos(heading), np.sin(heading)
         q = np.stack([c * u - s * v, s * u + c * v], axis=1)
         return q - q.mean(axis=0)
 
-    def lateral_spread(self, spacing: np.ndarray) -> float:
-        """The slots' lateral spread at ``spacing``: what a swarm in formation would measure."""
-        y = self.ranks * spacing
+    def placed(self, slot: np.ndarray, shapes: list[str]) -> tuple[np.ndarray, np.ndarray]:
+        """``(ranks, rows)`` ``(N,)`` of each robot ``i`` in place ``slot[i]`` of ``shapes[i]``."""
+        ranks, rows = np.empty(self.n), np.empty(self.n)
+        for shape in set(shapes):
+            mine = np.array([sh == shape for sh in shapes])
+            r, w = self.places(shape)
+            ranks[mine], rows[mine] = r[slot[mine]], w[slot[mine]]
+        return ranks, rows
+
+    def lateral_spread(self, spacing: np.ndarray, slot: np.ndarray | None = None, shapes: list[str] | None = None) -> float:
+        """The slots' lateral spread at ``spacing``, robot ``i`` in place ``slot[i]`` of
+        ``shapes[i]`` (None: each in its own place of the start's shape): what a swarm in
+        formation would measure."""
+        ranks = self.ranks if slot is None or shapes is None else self.placed(slot, shapes)[0]
+        y = ranks * spacing
         return float(np.abs(y - y.mean()).mean())
 
 
@@ -189,19 +197,47 @@ def commands(events: Iterable[tuple[float, str]], states: Iterable[dict]) -> lis
     ``cause``), in time order. A robot acted on gesture ``g`` when a state of it says cause ``g``
     and its mode or cohesion step differs from its previous state's (a state goes out again for
     other reasons with the old cause); the act belongs to the latest event of ``g`` at or before
-    the state's stamp."""
-    events = [(float(t), g) for t, g in events if g in COMMANDS]
-    acted: list[set[int]] = [set() for _ in events]
-    held: dict[int, tuple] = {}
+    the state's stamp. (`Acts`, fed the states one by one.)"""
+    acts = Acts()
     for st in states:
-        robot, now = st["robot"], (st["mode"], st["cohesion_step"])
-        before, held[robot] = held.get(robot), now
-        if st["cause"] not in COMMANDS or before == now:
-            continue
-        j = max((k for k, (t, g) in enumerate(events) if g == st["cause"] and t <= st["t"]), default=None)
-        if j is not None:
-            acted[j].add(robot)
-    return [Command(t, g, len(a)) for (t, g), a in zip(events, acted) if a]
+        acts.state(st["t"], st["robot"], st["mode"], st["cohesion_step"], st["cause"])
+    return acts.commands(events)
+
+
+class Acts:
+    """The acts of a run on its commands, folded state by state (`commands`' rule): a state whose
+    mode or cohesion step differs from the robot's previous one, with a command as its cause.
+    Memory: one entry per robot and act, not per state."""
+
+    def __init__(self) -> None:
+        self._held: dict[int, tuple] = {}  # robot -> (mode, cohesion step) of its latest state
+        self.acts: list[tuple[float, int, str]] = []  # (t, robot, gesture), in the order heard
+
+    def state(self, t: float, robot: int, mode: str, cohesion_step: int, cause: str) -> None:
+        now = (mode, cohesion_step)
+        before, self._held[robot] = self._held.get(robot), now
+        if cause in COMMANDS and before != now:
+            self.acts.append((float(t), robot, cause))
+
+    def commands(self, events: Iterable[tuple[float, str]]) -> list[Command]:
+        """The commands among ``events`` ((t, gesture), in the order applied) that some act belongs to."""
+        events = [(float(t), g) for t, g in events if g in COMMANDS]
+        by_gesture: dict[str, tuple[list[int], list[float]]] = {}  # gesture -> its events' indices, suffix minima of their times
+        for k, (t, g) in enumerate(events):
+            by_gesture.setdefault(g, ([], []))[0].append(k)
+        for g, (ks, low) in by_gesture.items():
+            low.extend(events[k][0] for k in ks)
+            for j in range(len(low) - 2, -1, -1):
+                low[j] = min(low[j], low[j + 1])
+        acted: list[set[int]] = [set() for _ in events]
+        for t, robot, g in self.acts:
+            if g in by_gesture:
+                ks, low = by_gesture[g]
+                # the latest event of g at or before t: the last whose suffix minimum is <= t is itself <= t
+                j = bisect.bisect_right(low, t) - 1
+                if j >= 0:
+                    acted[ks[j]].add(robot)
+        return [Command(t, g, len(a)) for (t, g), a in zip(events, acted) if a]
 
 
 def command_events(gestures: Iterable[tuple[float, str]], decisions: Iterable[tuple[int, float, str]]) -> list[tuple[float, str]]:
@@ -252,7 +288,7 @@ class SwarmMetrics:
         self.series: dict[str, list[float]] = {k: [] for k in
                                                ("t", "spread_m", "lateral_spread_m", "centroid_speed_mps", "polarization",
                                                 "formation_error_m")}
-        self._spacing_at: list[tuple[float, np.ndarray]] = []  # (t, spacings) at each change, for the targets
+        self._held_at: list[tuple[float, np.ndarray, np.ndarray, list[str]]] = []  # (t, spacings, slots, shapes) at each change, for the targets
 
     def state(self, t: float, robot: int, spacing: float, *, slot: int | None = None, formation: str | None = None,
               heading: float = 0.0) -> None:
@@ -291,9 +327,8 @@ class SwarmMetrics:
                 placed = True
                 self.slot[robot], self.shapes[robot], self.heading[robot] = slot, shape, heading
         self._start = self._start and not placed
-        if changed or placed or not self._spacing_at:
-            if changed or not self._spacing_at:
-                self._spacing_at.append((t, self.spacing.copy()))
+        if changed or placed or not self._held_at:
+            self._held_at.append((t, self.spacing.copy(), self.slot.copy(), list(self.shapes)))
             self._slots = (self.formation.slots(self.spacing) if self._start else  # (only when a slot or spacing changes)
                            self.formation.turned_slots(self.spacing, self.slot, self.shapes, self.heading, self.pitch))
         spread_, lateral, pol, err, c = measure(poses, self._slots)
@@ -302,14 +337,24 @@ class SwarmMetrics:
         for name, v in zip(self.series, (t, spread_, lateral, speed, pol, err), strict=True):
             self.series[name].append(v)
 
-    def spacing_before(self, t: float) -> np.ndarray:
-        """The spacings the robots held at the last computed tick before ``t``."""
-        held = self._spacing_at[0][1] if self._spacing_at else self.spacing
-        for at, spacing in self._spacing_at:
+    def held_before(self, t: float) -> tuple[np.ndarray, np.ndarray, list[str]]:
+        """The spacings, places and shapes the robots held at the last computed tick before ``t``."""
+        held = self._held_at[0][1:] if self._held_at else (self.spacing, self.slot, self.shapes)
+        for at, *now in self._held_at:
             if at >= t:
                 break
-            held = spacing
-        return held
+            held = tuple(now)
+        return held  # type: ignore[return-value]
+
+    def latest(self) -> dict | None:
+        """The last computed tick's metrics (its time ``t`` on the run's clock; the centroid speed
+        None at the first), or None before any."""
+        if not self.series["t"]:
+            return None
+        out = {k: v[-1] for k, v in self.series.items()}
+        if len(self.series["t"]) < 2:
+            out["centroid_speed_mps"] = None
+        return out
 
     def responses(self, cmds: list[Command], *, cruise_speed: float) -> list[dict]:
         """Each command's response (see the module's docstring); times as the commands' (the run's clock)."""
@@ -326,7 +371,7 @@ class SwarmMetrics:
             t_end = next((d.t for d in cmds[k + 1:] if d.gesture in family), end)
             at = max(int(np.searchsorted(t, c.t, side="right")) - 1, 0)  # the last tick at or before t_c
             if cohesion:
-                m, m0, target = lateral, float(lateral[at]), self.formation.lateral_spread(self.spacing_before(t_end))
+                m, m0, target = lateral, float(lateral[at]), self.formation.lateral_spread(*self.held_before(t_end))
             elif c.gesture == "Palm":
                 before = speed[(t > c.t - BEFORE_S) & (t <= c.t)]
                 m, m0, target = speed, float(np.median(before)) if len(before) else float(speed[at]), 0.0
@@ -354,33 +399,36 @@ class SwarmMetrics:
         return out
 
 
-def recompute(formation: Formation, ticks: Iterable[tuple[float, np.ndarray]], states: list[dict],
-              events: list[tuple[float, str]], *, cruise_speed: float, every: int = 1) -> dict:
-    """The summary `SwarmMetrics` gives in a live run, from what a recording holds: the world's
-    ticks (`ticks_from_odometry`), the robots' states (dicts, in time order) and the command
-    events (`command_events`); times since the first tick."""
-    m = SwarmMetrics(formation, every=every, lag=0)
-    for st in states:
-        m.state(st["t"], st["robot"], st["spacing"], slot=st.get("slot"), formation=st.get("formation"),
-                heading=st.get("heading", 0.0))
-    t0 = None
-    for t, poses in ticks:
-        t0 = t if t0 is None else t0
-        m.tick(t, poses)
-    return m.summary(commands(events, states), cruise_speed=cruise_speed, t0=t0 or 0.0)
-
-
 def ticks_from_odometry(samples: Iterable[tuple[float, int, float, float, float]], n: int) -> Iterator[tuple[float, np.ndarray]]:
     """Recorded odometry ``(stamp, robot, x, y, theta)`` in stamp order, as the world's ticks:
     ``(stamp, poses (n, 3))``, a robot not heard at a stamp where it was last; ticks before every
-    robot has been heard once are left out."""
-    poses = np.full((n, 3), np.nan)
-    stamp: float | None = None
-    for t, robot, x, y, th in samples:
-        if stamp is not None and t != stamp and not np.isnan(poses).any():
-            yield stamp, poses.copy()
-        stamp = t
-        if 0 <= robot < n:
-            poses[robot] = (x, y, th)
-    if stamp is not None and not np.isnan(poses).any():
-        yield stamp, poses.copy()
+    robot has been heard once are left out (`Ticks`, fed sample by sample)."""
+    ticks = Ticks(n)
+    for sample in samples:
+        if (done := ticks.add(*sample)) is not None:
+            yield done
+    if (done := ticks.flush()) is not None:
+        yield done
+
+
+class Ticks:
+    """Odometry, message by message, as the world's ticks: a tick is complete when a sample with
+    a newer stamp arrives (`add` returns it) or at the end (`flush`); a robot not heard at a
+    stamp is where it was last; ticks before every robot 0..n-1 has been heard are left out."""
+
+    def __init__(self, n: int) -> None:
+        self.poses = np.full((n, 3), np.nan)
+        self.stamp: float | None = None
+
+    def add(self, t: float, robot: int, x: float, y: float, theta: float) -> tuple[float, np.ndarray] | None:
+        done = self.flush() if self.stamp is not None and t != self.stamp else None
+        self.stamp = t
+        if 0 <= robot < len(self.poses):
+            self.poses[robot] = (x, y, theta)
+        return done
+
+    def flush(self) -> tuple[float, np.ndarray] | None:
+        """The tick being filled (a copy of the poses), when every robot has been heard."""
+        if self.stamp is None or np.isnan(self.poses).any():
+            return None
+        return self.stamp, self.poses.copy()

@@ -20,7 +20,7 @@ import json
 import logging
 import math
 from dataclasses import dataclass, field
-from typing import Literal, TypedDict
+from typing import TYPE_CHECKING, Literal, TypedDict
 
 import numpy as np
 
@@ -29,8 +29,10 @@ from hsi.messages import CmdVelBatch, Odom, OdomBatch, WorldStatus
 from hsi.transport import Bus, Keys
 from hsi.transport.wire import NativeWire, Wire
 from hsi.world.lidar import Lidar
-from hsi.world.metrics import SwarmMetrics
 from hsi.world.sim import World
+
+if TYPE_CHECKING:
+    from hsi.report import RunReport
 
 log = logging.getLogger("hsi.world")
 
@@ -82,13 +84,14 @@ def status(world: World, stamp: float, reached: np.ndarray, *, since: int = 0, f
 
 def map_config(world: World) -> bytes:
     """What a map of the world needs (JSON): arena, wall boxes, start and goal lines, robot radius;
-    and the formation (shape, columns, initial spacing, row pitch) and cruise speed, from which a
-    recording's swarm metrics are recomputed (`hsi.world.metrics`)."""
+    and the formation (shape, columns, initial spacing, row pitch), cruise speed, perception and
+    safety filter, from which a recording's report is made again (`hsi.report.Setup.from_map`)."""
     cfg = world.cfg
     return json.dumps({
         "name": cfg.name, "length": cfg.length, "width": cfg.width, "robots": world.n,
         "walls": [list(map(float, b)) for b in world.boxes], "goal_x": cfg.swarm.goal_x,
         "start_x": cfg.swarm.start_x, "radius": cfg.robot.radius, "plan": cfg.plan,
+        "perception": cfg.perception.mode, "safety": cfg.robot.safety.enabled,
         "formation": {"shape": cfg.swarm.formation, "columns": cfg.swarm.columns, "spacing": cfg.swarm.spacing,
                       "row_pitch": cfg.swarm.row_pitch, "v0": cfg.robot.v0},
     } | ({} if cfg.goal is None else {"goal": {"x": list(cfg.goal.x), "y": list(cfg.goal.y)}})).encode()
@@ -97,9 +100,11 @@ def map_config(world: World) -> bytes:
 async def run_world(
     world: World, bus: Bus, keys: Keys, clock: Clock, *, seed: int | None, lockstep: bool | Literal["exact"] | None = None,
     wire: Wire | None = None, also_odom: Wire | None = None, answer_wait_s: float = 2.0, watchdog_s: float = 0.5,
-    batch: bool = False, keep_trajectory: bool = True, hang_s: float = 120.0, metrics: SwarmMetrics | None = None,
+    batch: bool = False, keep_trajectory: bool = True, hang_s: float = 120.0, report: "RunReport | None" = None,
 ) -> Outcome:
-    """Run the world until every robot has reached the goal (`WorldConfig.reached`) or the time limit.
+    """Run the world until every robot has reached the goal or the time limit: the goal as
+    ``report``'s judge says it (`hsi.swarm.goal`: the world's goal, moved by the commands the
+    swarm applied), else the world's (`WorldConfig.reached`).
 
     ``lockstep`` (default: on the simulated clock) waits, at most ``answer_wait_s`` of wall
     time per tick, for every robot's answer. ``lockstep="exact"`` (a bus that loses nothing) waits
@@ -111,8 +116,9 @@ async def run_world(
     odometry as one `OdomBatch` instead (for the vectorised agent kernel, `hsi.swarm.kernel`)
     and also takes its `CmdVelBatch` answers. Without ``keep_trajectory`` (nothing will draw it)
     the outcome's trajectory holds the final poses only: 10 000 robots for 200 s would be 480 MB.
-    ``metrics`` is fed every tick's poses, as its odometry says them (`hsi.world.metrics`: the
-    swarm's spread, speed, alignment and formation error, without keeping the trajectory).
+    ``report`` (`hsi.report.RunReport`) is fed every tick's poses, as its odometry says them (for
+    the swarm's spread, speed, alignment and formation error, without keeping the trajectory),
+    and every status the world publishes (the run's outcome).
     """
     cfg, n = world.cfg, world.n
     wire = wire or NativeWire(keys)
@@ -215,6 +221,7 @@ async def run_world(
             presence_events.append({"t": round(clock.now(), 4), "kind": "presence", "robot": robot, "alive": p.alive})
             log.info("robot %s %s", robot, "is up" if p.alive else "is gone")
 
+    judge = report.goal.reached if report is not None and report.goal is not None else cfg.reached
     poses = world.reset(seed=seed)
     lidar = Lidar(world, cfg.robot.lidar, seed=None if seed is None else [seed, 1]) if cfg.robot.safety.enabled else None
     scan_every = lidar.period_ticks(cfg.odom_rate) if lidar is not None else 0
@@ -250,16 +257,19 @@ async def run_world(
             if lidar is not None and tick % scan_every == 0:
                 publish_scans(stamp, poses)
             publish_odometry(stamp, poses, range(n))
-            if metrics is not None:
-                metrics.tick(stamp, poses)
+            if report is not None:
+                report.tick(stamp, poses)
             if keep_trajectory or not traj:
                 traj.append(poses)
                 times.append(world.time)
             else:
                 traj[0], times[0] = poses, world.time
-            reached = cfg.reached(poses)
+            reached = judge(poses)
             ended = bool(reached.all() or world.time >= cfg.time_limit_s - 1e-9)
-            bus.put(keys.world_status, status(world, stamp, reached, since=reported, final=ended))
+            now = status(world, stamp, reached, since=reported, final=ended)
+            bus.put(keys.world_status, now)
+            if report is not None:
+                report.feed(keys.world_status, now)
             reported = len(world.metrics.events)
             if ended:
                 break
@@ -281,9 +291,9 @@ async def run_world(
         await asyncio.gather(listener, watcher, return_exceptions=True)  # re-raises if *we* are cancelled
         inbox.close()
         robots_alive.close()
-    final = poses  # (``metrics`` holds its last ticks back for the last states: its reader calls ``finish``)
+    final = poses  # (``report`` holds its last ticks back for the last states: its figures compute them)
     return Outcome(
-        reached=[bool(x) for x in cfg.reached(final)],
+        reached=[bool(x) for x in reached],  # (the final status's)
         sim_time_s=round(world.time, 6),
         trajectory=np.array(traj) if traj else final[None],
         times=np.array(times),

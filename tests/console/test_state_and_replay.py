@@ -132,7 +132,7 @@ def test_the_metrics_panel_shows_the_swarm_metrics_now_and_the_latest_commands_r
     import math
 
     v = SwarmView()
-    v.map = {"formation": {"shape": "line", "columns": None, "spacing": 0.6, "row_pitch": 0.6, "v0": 0.2}}
+    v.map = {"robots": 3, "formation": {"shape": "line", "columns": None, "spacing": 0.6, "row_pitch": 0.6, "v0": 0.2}}
     assert v.snapshot()["metrics"]["spread_m"] is None
     for i in range(3):
         v.feed(f"hsi/robot/{i}/state", RobotState(robot=i, stamp=0.0, mode=Mode.STOPPED, cohesion_step=0, spacing=0.6,
