@@ -157,8 +157,7 @@ class Setup:
 class Goal(Protocol):
     """A judge of the run's goal that follows the swarm's commands (`hsi.swarm.goal.PlannedGoal`)."""
 
-    def command(self, t: float, gesture: str) -> None: ...
-    def stop(self, t: float) -> None: ...
+    def follow(self, commands: list[tuple[float, str]], stops: list[float]) -> None: ...
     def done(self, robot: int, applied: int) -> None: ...
     def reached(self, poses: np.ndarray) -> np.ndarray: ...
     def describe(self) -> dict: ...
@@ -183,7 +182,7 @@ class RunReport:
         self.setup, self.keys, self.goal, self._keep = setup, keys, goal, heights
         self.log = GestureLog()
         self.events: list[GestureEvent] = []  # each once, in the order heard
-        self.estops = 0
+        self.estops: list[float] = []  # the emergency stops' stamps
         self.latest: dict[int, dict] = {}  # robot -> its latest state (`RobotState` as JSON, its stamp as "t", "kind": "state")
         self._answers: dict[int, dict] = {}  # robot -> what it answered it applied, at the end (`answered`)
         self.state_messages = 0
@@ -203,9 +202,10 @@ class RunReport:
         self.metrics = SwarmMetrics(setup.formation, lag=lag) if setup.formation is not None else None
         self._ticks = Ticks(setup.robots) if setup.robots is not None else None
         self._commands: tuple[tuple, list[Command]] | None = None  # (what they were computed from, the commands)
-        self._swarm_at: list[float] = []  # when the swarm applied each command (the earliest robot saying so)
+        self._said_at: dict[int, float] = {}  # height -> when the swarm applied its command (the first robot to say so)
+        self._said_upto = 0  # heights whose time states have said
         self._said: dict[int, str] = {}  # height -> the command a state said was applied there
-        self._told = 0  # commands told to the goal
+        self._told: tuple = ([], [])  # what the goal was told last
 
     # -- feeding ---------------------------------------------------------------------------
     def feed(self, key: str, msg: Message) -> None:
@@ -215,9 +215,8 @@ class RunReport:
             self._odometry(msg)
         elif isinstance(msg, GestureEvent):
             if key == self.keys.estop:
-                self.estops += 1
-                if self.goal is not None:
-                    self.goal.stop(msg.stamp)
+                self.estops.append(msg.stamp)
+                self._tell_goal()
             elif self.log.add(msg):
                 self.events.append(msg)
                 self._tell_goal()
@@ -281,7 +280,11 @@ class RunReport:
             self.metrics.state(msg.stamp, robot, msg.spacing, slot=msg.slot, formation=msg.formation, heading=msg.heading)
         if msg.decided and msg.last_decision is not None:
             self._said.setdefault(msg.decided - 1, msg.last_decision)
-        self._applied_until(msg.decided, msg.stamp)
+        if msg.decided > self._said_upto:  # some robot says, now, that it has applied this many commands
+            for k in range(self._said_upto, msg.decided):
+                self._said_at.setdefault(k, msg.stamp)
+            self._said_upto = msg.decided
+            self._tell_goal()
         if first_done and self.goal is not None:
             self.goal.done(robot, msg.decided)
 
@@ -301,7 +304,9 @@ class RunReport:
             self._first_seen[d.height] = (d.seen, d.gesture)
         first, last = self._applied_at.get((d.height, d.gesture), (d.stamp, d.stamp))
         self._applied_at[(d.height, d.gesture)] = (min(first, d.stamp), max(last, d.stamp))
-        self._applied_until(d.height + 1, d.stamp)
+        if d.stamp < self._said_at.get(d.height, float("inf")):
+            self._said_at[d.height] = d.stamp
+            self._tell_goal()
 
     def _odometry(self, msg: Odom | OdomBatch) -> None:
         if self._ticks is None or self.metrics is None:
@@ -313,12 +318,6 @@ class RunReport:
                 self.metrics.tick(*done)
 
     # -- the commands the swarm applied, for the goal ---------------------------------------
-    def _applied_until(self, count: int, t: float) -> None:
-        """Some robot says, at ``t``, that it has applied ``count`` commands."""
-        while len(self._swarm_at) < count:
-            self._swarm_at.append(t)
-        self._tell_goal()
-
     def swarm_command(self, height: int) -> str | None:
         """The swarm's command at ``height``: the operator's event there (every robot applies the
         operator's events, in order), else the one most robots' decisions applied there, else
@@ -329,13 +328,29 @@ class RunReport:
             return c.most_common(1)[0][0]
         return self._said.get(height)
 
+    def swarm_commands(self) -> list[tuple[float, str]]:
+        """The commands the swarm applied, in order, with their times: when the first robot said it
+        had applied each (its state's count, its decision), else (not said yet) the operator's
+        event's stamp; up to the first whose command or time is not known yet. Times never go
+        back (a command is applied after the one before it)."""
+        out: list[tuple[float, str]] = []
+        k = 0
+        while (g := self.swarm_command(k)) is not None:
+            t = self._said_at.get(k, self.events[k].stamp if k < len(self.events) else None)
+            if t is None:
+                break
+            out.append((max(t, out[-1][0]) if out else t, g))
+            k += 1
+        return out
+
     def _tell_goal(self) -> None:
-        """Tell the goal the commands the swarm has applied, in order, once each is known with its time."""
+        """Tell the goal the commands the swarm applied and the emergency stops, when they changed."""
         if self.goal is None:
             return
-        while self._told < len(self._swarm_at) and (g := self.swarm_command(self._told)) is not None:
-            self.goal.command(self._swarm_at[self._told], g)
-            self._told += 1
+        told = (self.swarm_commands(), list(self.estops))
+        if told != self._told:
+            self.goal.follow(*told)
+            self._told = told
 
     # -- figures ---------------------------------------------------------------------------
     @property

@@ -110,7 +110,7 @@ def write_outputs(out: Path, cfg: WorldConfig, outcome: Outcome, recorder: Recor
         for e in events:
             f.write(json.dumps(e) + "\n")
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    save_png(out / "trajectory.png", draw_run(cfg, outcome.trajectory, recorder.states, world.metrics.events))
+    save_png(out / "trajectory.png", draw_run(cfg, outcome.trajectory, recorder.states, world.metrics.events, goal=summary.get("goal")))
     metrics = recorder.report.metrics
     if metrics is not None and metrics.series["t"]:
         metrics.finish()

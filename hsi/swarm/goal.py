@@ -2,24 +2,32 @@
 have moved it.
 
 At the start the goal is the world's: past the goal line ``x = swarm.goal_x`` (or inside its
-goal region, `WorldConfig.reached`). A turn or a return (`hsi.swarm.behaviours`) moves the plan:
-a new direction of travel ``psi`` and a new end of the leg ``U_e`` (the back row's, along
-``psi``), computed by every robot from the commands and the times it applied them. This module
-makes the same computation, by calling it: one row of the swarm's decision core
-(`hsi.swarm.core.SwarmCore`, the world's config for robot 0; the plan is the same in every
-robot) fed the commands at the times the swarm applied them, with no odometry. A robot has then
-reached the goal when it is past the plan's goal line, ``x cos psi + y sin psi >= U_e -
-goal_tolerance``: at the start (``psi = 0``, ``U_e = goal_x``) exactly the world's rule. A robot
-that reached its goal takes no more commands (as in the paper): it is judged by the plan it had
-then (`done`). A world with a goal region keeps its region: the world's author put it where the
-swarm is to go, turns and all (the corridor).
+goal region: `WorldConfig.reached`). A turn or a return (`hsi.swarm.behaviours`) moves the plan:
+a new direction of travel ``psi``, centre line ``W_c`` and end of the leg ``U_e`` (the back
+row's, along ``psi``), which every robot computes from the commands and the times it applied
+them. This module makes the same computation by calling it: one row of the swarm's decision
+core (`hsi.swarm.core.SwarmCore`, the world's config for robot 0: the plan is the same in every
+robot) fed the commands at the times the swarm applied them, with no odometry.
+
+Once the plan has moved, a robot has reached the goal when it is past the plan's goal line and
+within its lanes: in the plan's frame ``(u, w) = (x cos psi + y sin psi, y cos psi - x sin psi)``,
+
+    u >= U_e - goal_tolerance    and    |w - W_c| <= R s + s / 2
+
+(``R``: the formation's widest lateral rank, `hsi.formation.reach`; ``s``: the spacing the plan
+holds): the leg's end across the formation, half a lane of slack outside its outer lanes. A
+robot that drove on along the old direction is not there. While the plan has not moved (no
+turn or return; cohesion, speed and formation changes keep the goal line and the centre line)
+the world's rule stands, exactly. A robot that reached its goal takes no more commands (as in
+the paper): it is judged by the plan it had then (`done`). A world with a goal region keeps its
+region: the world's author put it where the swarm is to go, turns and all (the corridor).
 
     goal = PlannedGoal(cfg)
-    goal.command(t, gesture)     # the swarm applied its next command at t (in order)
-    goal.stop(t)                 # an emergency stop at t (as the robots take it: the grammar's stop)
+    goal.follow(commands, stops) # the commands the swarm applied, in order, with the times it applied them,
+                                 # and the emergency stops' times (each stops the robots as the grammar's stop does)
     goal.done(robot, applied)    # robot reached its goal, having applied that many commands
     goal.reached(poses)          # which robots have reached the goal now
-    goal.describe()              # the goal line now, for the run's summary
+    goal.describe()              # the goal now, for the run's summary
 
 Pure: no bus, no clock, no I/O.
 """
@@ -30,9 +38,13 @@ import math
 
 import numpy as np
 
+from hsi import formation as lattice
 from hsi.config import AgentParams, WorldConfig
+from hsi.grammar_file import SHAPES
 from hsi.swarm.core import SwarmCore
 from hsi.swarm.rows import ONE
+
+DONE_NEVER = np.iinfo(np.int64).max
 
 
 class PlannedGoal:
@@ -40,55 +52,83 @@ class PlannedGoal:
 
     def __init__(self, cfg: WorldConfig) -> None:
         self.cfg = cfg
-        self.core = SwarmCore([AgentParams.from_world(cfg, 0)], xp=ONE)
-        self._psi, self._end = [float(self.core.psi)], [float(self.core.end_u)]  # the plan after k commands
-        self._done = np.full(cfg.swarm.count, np.iinfo(np.int64).max)  # commands each robot had applied when it reached its goal
+        self._done = np.full(cfg.swarm.count, DONE_NEVER)  # commands each robot had applied when it reached its goal
+        self._start()
+
+    def _start(self) -> None:
+        self.core = SwarmCore([AgentParams.from_world(self.cfg, 0)], xp=ONE)
+        self._plans = [self._plan()]  # (psi, U_e, W_c, half width) after k commands
+        self._moves = [False]  # whether that plan has moved off the start's (direction, goal line, centre line)
         self._t = -math.inf
+        self._commands: list[tuple[float, str]] = []  # what it was told
+        self._stops: list[float] = []
+
+    def _plan(self) -> tuple[float, float, float, float]:
+        c = self.core
+        s = float(c.spacing)
+        reach = lattice.reach(c.count, SHAPES[int(c.shape)], int(c.columns) or None)  # type: ignore[arg-type]
+        return float(c.psi), float(c.end_u), float(c.centre_w), reach * s + s / 2
 
     @property
     def applied(self) -> int:
         """Commands applied so far."""
-        return len(self._psi) - 1
+        return len(self._plans) - 1
 
     def _at(self, t: float) -> float:
         self._t = max(self._t, float(t))  # (the core's plan moves on with time: never backwards)
         self.core.on_tick(self._t)  # a sequence begun may have expired since
         return self._t
 
-    def command(self, t: float, gesture: str) -> None:
-        """The swarm applied its next command, ``gesture``, at ``t`` (s on the run's clock)."""
-        self.core.on_gesture(gesture, self._at(t))
-        self._psi.append(float(self.core.psi))
-        self._end.append(float(self.core.end_u))
-
-    def stop(self, t: float) -> None:
-        """An emergency stop at ``t``: the robots stop as the grammar's stop gesture stops them (no command)."""
-        self.core.on_gesture(self.cfg.grammar.stop, self._at(t), command=False)
+    def follow(self, commands: list[tuple[float, str]], stops: list[float]) -> None:
+        """The commands the swarm applied, ``(t, gesture)`` in the order applied (t: s on the run's
+        clock), and the emergency stops' times: the plans after each, in time order (at one
+        instant a command before a stop). Computed again from the start when what was told before
+        changes (a robot's state says when the swarm applied a command) or something new comes
+        before it; else only the new ones."""
+        def new() -> list[tuple[float, int, str | None]]:
+            return sorted([(t, 0, g) for t, g in commands[len(self._commands):]] + [(t, 1, None) for t in stops[len(self._stops):]],
+                          key=lambda e: e[:2])  # (a stable sort: commands in the order applied)
+        if commands[:len(self._commands)] != self._commands or stops[:len(self._stops)] != self._stops or \
+                any(t < self._t for t, _, _ in new()):
+            self._start()
+        for t, _, gesture in new():
+            if gesture is None:  # an emergency stop: as the agents take it
+                self.core.on_gesture(self.cfg.grammar.stop, self._at(t), command=False)
+                continue
+            self.core.on_gesture(gesture, self._at(t))
+            plan = self._plan()
+            self._plans.append(plan)
+            self._moves.append(plan[:3] != self._plans[0][:3])
+        self._commands, self._stops = list(commands), list(stops)
 
     def done(self, robot: int, applied: int) -> None:
         """``robot`` reached its goal having applied ``applied`` commands: later ones do not move its goal."""
         if 0 <= robot < len(self._done):
             self._done[robot] = min(self._done[robot], applied)
 
-    def lines(self) -> tuple[np.ndarray, np.ndarray]:
-        """Each robot's goal line: ``(psi, U_e)`` ``(N,)``, the plan's direction and the back row's end along it."""
-        k = np.minimum(self._done, self.applied)
-        return np.asarray(self._psi)[k], np.asarray(self._end)[k]
-
     def reached(self, poses: np.ndarray) -> np.ndarray:
         """Which robots of ``poses`` ``(N, >= 2)`` have reached the goal (see the module's docstring)."""
-        if self.cfg.goal is not None:
-            return self.cfg.reached(poses)
-        psi, end = self.lines()
-        return poses[:, 0] * np.cos(psi) + poses[:, 1] * np.sin(psi) >= end - self.cfg.goal_tolerance
+        world = self.cfg.reached(poses)
+        if self.cfg.goal is not None or not any(self._moves):
+            return world
+        k = np.minimum(self._done, self.applied)  # each robot's plan
+        psi, end, centre, half = np.asarray(self._plans)[k].T
+        c, s = np.cos(psi), np.sin(psi)
+        x, y = poses[:, 0], poses[:, 1]
+        there = (x * c + y * s >= end - self.cfg.goal_tolerance) & (np.abs(y * c - x * s - centre) <= half)
+        return np.where(np.asarray(self._moves)[k], there, world)
 
     def describe(self) -> dict:
-        """The goal now: a region (the world's), or the plan's goal line, ``heading_deg`` (the
-        direction of travel it faces) and ``through`` (its point nearest the origin, m), after
-        ``commands`` commands; ``moved``: whether the swarm's commands moved it off the world's."""
+        """The goal now: the world's region, or the plan's goal line (``moved``: the swarm's
+        commands moved it off the world's), facing ``heading_deg``, through ``through`` (its point
+        nearest the origin, m), the lanes ``half_width_m`` either side of ``centre`` (its point
+        on the plan's centre line), after ``commands`` commands."""
         if self.cfg.goal is not None:
             return {"kind": "region", "x": list(self.cfg.goal.x), "y": list(self.cfg.goal.y)}
-        psi, end = self._psi[-1], self._end[-1]
-        return {"kind": "line", "heading_deg": round(math.degrees(psi), 3),
-                "through": [round(end * math.cos(psi), 4), round(end * math.sin(psi), 4)],
-                "commands": self.applied, "moved": (psi, end) != (self._psi[0], self._end[0])}
+        psi, end, centre, half = self._plans[-1]
+        c, s = math.cos(psi), math.sin(psi)
+        out = {"kind": "line", "heading_deg": round(math.degrees(psi), 3), "through": [round(end * c, 4), round(end * s, 4)],
+               "commands": self.applied, "moved": self._moves[-1]}
+        if out["moved"]:
+            out |= {"centre": [round(end * c - centre * s, 4), round(end * s + centre * c, 4)], "half_width_m": round(half, 4)}
+        return out

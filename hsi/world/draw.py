@@ -42,11 +42,27 @@ class Canvas:
 
 
 def draw_run(
-    cfg: WorldConfig, trajectory: np.ndarray, effects: list[dict], collisions: list[dict], *, max_px: int = 900
+    cfg: WorldConfig, trajectory: np.ndarray, effects: list[dict], collisions: list[dict], *, max_px: int = 900,
+    goal: dict | None = None,
 ) -> np.ndarray:
-    """``trajectory`` is ``(T, N, 3)``; ``effects`` are state changes with x, y, robot, cause."""
+    """``trajectory`` is ``(T, N, 3)``; ``effects`` are state changes with x, y, robot, cause;
+    ``goal``: the goal the run was judged by (the summary's ``goal``): a goal line the swarm's
+    commands moved is drawn light green, its lanes (where the robots are to arrive) green, named."""
     canvas = Canvas(cfg, max_px)
     img, px, r_px, margin = canvas.background.copy(), canvas.px, canvas.r_px, canvas.margin
+    if goal is not None and goal.get("kind") == "line" and goal.get("moved"):
+        psi = np.radians(goal["heading_deg"])
+        along = np.array([-np.sin(psi), np.cos(psi)])  # (the line's direction)
+        centre, half = np.array(goal["centre"]), goal["half_width_m"]
+        far = 2 * (cfg.length + cfg.width)  # (both ends outside the arena: the line is clipped to it)
+        arena = (*px(0, cfg.width), int(cfg.length * canvas.scale), int(cfg.width * canvas.scale))  # (x, y, w, h) in pixels
+        inside, a, b = cv2.clipLine(arena, px(*(centre - far * along)), px(*(centre + far * along)))
+        if inside:
+            cv2.line(img, a, b, (170, 215, 170), 1, cv2.LINE_AA)
+        a, b = px(*(centre - half * along)), px(*(centre + half * along))  # the lanes: where the robots are to arrive
+        cv2.line(img, a, b, (60, 160, 60), 3, cv2.LINE_AA)
+        cv2.putText(img, "goal", (max(a[0], b[0]) + 4, min(a[1], b[1]) + 4), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (60, 160, 60), 1,
+                    cv2.LINE_AA)
     h_px = img.shape[0]
     n = trajectory.shape[1]
     stride = max(1, n // 60)  # a legible picture for a big swarm: draw at most ~60 paths
