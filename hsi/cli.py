@@ -436,13 +436,16 @@ def world_cmd(
     seed: int = typer.Option(0, help="seed of the start-pose noise"),
     robots_wait: float = typer.Option(60.0, "--wait", help="s to wait for every robot agent before starting"),
     ros2: bool = ROS2, ros2_distro: str = DISTRO, ros2_namespace: str = NAMESPACE,
-    safety: Optional[str] = SAFETY,
+    safety: Optional[str] = SAFETY, grammar: Optional[str] = GRAMMAR,
     perception: Optional[str] = PERCEPTION, frames: Optional[Path] = FRAMES,
     out: Optional[Path] = typer.Option(None, help="output folder (default: none)"),
     as_json: bool = AS_JSON, verbose: bool = VERBOSE,
     *, net: TransportConfig,
 ) -> None:
     """The simulator alone: robots' cmd_vel in, odom out; ends when all reach the goal or time runs out.
+
+    The goal follows the commands the swarm applied (a turn or a return moves it), as --grammar
+    (the one the robots run) makes them.
 
     With --perception onboard it also simulates every robot's camera (the hand that hsi operator
     --perception onboard shows, rendered or real --frames), for hsi robot --perception onboard.
@@ -454,7 +457,7 @@ def world_cmd(
     from hsi.nodes.world import world_node
 
     _logging(verbose)
-    cfg = _perception(_safety(load_world(world), safety), perception)  # (safety on: the world simulates every robot's laser scanner)
+    cfg = _perception(_grammar(_safety(load_world(world), safety), grammar), perception)  # (safety on: the world simulates every robot's laser scanner)
     ros = _ros2(ros2, ros2_distro, ros2_namespace)
     onboard = None
     if cfg.perception.mode == "onboard":

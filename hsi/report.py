@@ -203,7 +203,8 @@ class RunReport:
         self._ticks = Ticks(setup.robots) if setup.robots is not None else None
         self._commands: tuple[tuple, list[Command]] | None = None  # (what they were computed from, the commands)
         self._said_at: dict[int, float] = {}  # height -> when the swarm applied its command (the first robot to say so)
-        self._said_upto = 0  # heights whose time states have said
+        self._by: dict[int, float] = {}  # height -> when the first robot said it had applied it, or more
+        self._by_upto = 0  # heights in ``_by``
         self._said: dict[int, str] = {}  # height -> the command a state said was applied there
         self._told: tuple = ([], [])  # what the goal was told last
 
@@ -280,10 +281,15 @@ class RunReport:
             self.metrics.state(msg.stamp, robot, msg.spacing, slot=msg.slot, formation=msg.formation, heading=msg.heading)
         if msg.decided and msg.last_decision is not None:
             self._said.setdefault(msg.decided - 1, msg.last_decision)
-        if msg.decided > self._said_upto:  # some robot says, now, that it has applied this many commands
-            for k in range(self._said_upto, msg.decided):
-                self._said_at.setdefault(k, msg.stamp)
-            self._said_upto = msg.decided
+        said = False
+        if msg.decided and msg.cause == msg.last_decision and msg.decided - 1 not in self._said_at:
+            self._said_at[msg.decided - 1] = msg.stamp  # its state changed with the command it applied last: then
+            said = True
+        if msg.decided > self._by_upto:  # it has applied this many commands by now
+            for k in range(self._by_upto, msg.decided):
+                self._by[k] = msg.stamp
+            self._by_upto, said = msg.decided, True
+        if said:
             self._tell_goal()
         if first_done and self.goal is not None:
             self.goal.done(robot, msg.decided)
@@ -330,13 +336,15 @@ class RunReport:
 
     def swarm_commands(self) -> list[tuple[float, str]]:
         """The commands the swarm applied, in order, with their times: when the first robot said it
-        had applied each (its state's count, its decision), else (not said yet) the operator's
-        event's stamp; up to the first whose command or time is not known yet. Times never go
-        back (a command is applied after the one before it)."""
+        applied each (its decision; or its state, when the state changed with it: cause and last
+        decision the command, its count the command's), else the operator's event's stamp (a
+        command that changed no robot's state), else when the first robot said it had applied
+        it or more; up to the first whose command or time is not known yet. Times never go back
+        (a command is applied after the one before it)."""
         out: list[tuple[float, str]] = []
         k = 0
         while (g := self.swarm_command(k)) is not None:
-            t = self._said_at.get(k, self.events[k].stamp if k < len(self.events) else None)
+            t = self._said_at.get(k, self.events[k].stamp if k < len(self.events) else self._by.get(k))
             if t is None:
                 break
             out.append((max(t, out[-1][0]) if out else t, g))
