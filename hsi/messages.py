@@ -350,7 +350,8 @@ class WorldStatus(Message):
     robot_robot: int = Field(0, ge=0)
     boundary: int = Field(0, ge=0)
     min_clearance: float | None = Field(None, description="m, smallest body clearance so far; None before the first measure")
-    reached: list[bool] = Field(default_factory=list, description="per robot: past the goal line")
+    reached: list[bool] = Field(default_factory=list, description="per robot: it has reached the goal (the world's goal, "
+                                "moved by the turns and returns the swarm applied: hsi.swarm.goal)")
     new_collisions: list[tuple[float, float]] = Field(
         default_factory=list, description="m, (x, y) where each contact counted since the previous status began")
     final: bool = Field(False, description="the run has ended; these are its totals")

@@ -1,15 +1,15 @@
 """A run's outcome: the success rule, the figures every summary of a run holds, and the line a
 person reads. One place for all of them:
 
-    succeeded(reached, collisions)    # the rule: every robot reached the goal (past the goal line, or inside
-                                      # the world's goal region: WorldConfig.reached), and no collision
+    succeeded(reached, collisions)    # the rule: every robot reached the goal (as the world judges it:
+                                      # hsi.swarm.goal, the world's goal moved by the swarm's turns), and no collision
     outcome(reached=..., ...)         # success, reached, collisions (and by kind), clearance, time
     describe(summary)                 # "SUCCESS: 3/3 robots reached the goal, 0 collisions, min clearance 0.095 m"
 
-`hsi.nodes.report.summarise` takes the figures from the world at the end of a run,
-`hsi.console.recording.summarise_recording` from the world's last `WorldStatus` in a recording,
-and `hsi.nodes.sweep` reads them from each run's summary; the CLI prints `describe` for
-``hsi run``, ``hsi world`` and ``hsi replay``. Pure: no I/O.
+The run's report (`hsi.report.RunReport`) takes the figures from the world's latest
+`WorldStatus`, which the world hands it in a run and a recording holds for ``hsi replay``;
+`hsi.nodes.sweep` reads them from each run's summary; the CLI prints `describe` for ``hsi run``,
+``hsi world`` and ``hsi replay``. Pure: no I/O.
 """
 
 from __future__ import annotations

@@ -94,12 +94,18 @@ FORBIDDEN = {
     "hsi.console": ["hsi.swarm", "hsi.vision", "hsi.world", "hsi.operator", "hsi.tracker", "hsi.security", "hsi.nodes",
                     "hsi.cli"],
     "hsi.nodes": ["hsi.cli"],
+    # the run's report: messages in, figures out, for the nodes and the console alike
+    "hsi.report": ["hsi.swarm", "hsi.vision", "hsi.world", "hsi.operator", "hsi.tracker", "hsi.security", "hsi.nodes",
+                   "hsi.console", "hsi.cli"],
 }
 # exceptions, by name: the gesture log is pure (messages in, messages out) and is the one place
 # that de-duplicates gesture events, for the agents, the operator, the console and its recordings;
 # the swarm metrics are pure (poses and states in, numbers out; numpy and hsi.formation only), one
-# definition for the run's summary and the recording's (``hsi replay``)
-ALLOWED = {"hsi.console": ["hsi.swarm.gesture_log", "hsi.world.metrics"]}
+# definition for the run's summary and the recording's (``hsi replay``); the run's report folds
+# them, with the robots' sequence digest (one definition: `hsi.swarm.consensus.digest`); the judge
+# of the goal, which runs the swarm's own plan (`hsi.swarm.goal`), is handed to it by the nodes
+ALLOWED = {"hsi.console": ["hsi.swarm.gesture_log", "hsi.world.metrics"],
+           "hsi.report": ["hsi.swarm.gesture_log", "hsi.swarm.consensus", "hsi.world.metrics"]}
 
 
 def upward_imports(graph: dict[str, set[str]], layer: str) -> list[str]:

@@ -156,9 +156,12 @@ def test_who_holds_the_majority_is_one_rule_for_status_and_the_console():
     assert held.majority() == "A" and held.counts == {"A": 3, "B": 1}
 
 
-def test_groups_biggest_first_lowest_id_first_on_a_tie():
-    assert applied_sequences({0: ["Peace"], 1: ["Peace", "L"], 2: ["Peace"], 3: None, 5: ["Peace", "L"]}) == [
-        {"robots": "0,2", "sequence": ["Peace"]}, {"robots": "1,5", "sequence": ["Peace", "L"]}]
+def test_groups_of_robots_with_the_same_sequence_biggest_first_lowest_id_first_on_a_tie():
+    """(Robots that said nothing are in no group.)"""
+    assert applied_sequences({0: ["Peace"], 1: ["Peace", "L"], 2: ["Peace"], 3: ["Peace"], 4: None, 5: ["Peace", "L"]}) == [
+        {"robots": "0,2-3", "sequence": ["Peace"]}, {"robots": "1,5", "sequence": ["Peace", "L"]}]
+    assert applied_sequences({0: ["Peace"], 1: ["Peace", "L"]}) == [
+        {"robots": "0", "sequence": ["Peace"]}, {"robots": "1", "sequence": ["Peace", "L"]}]  # a tie: robot 0's first
 
 
 # -- one report: the live run, its recording, the console -----------------------------------------------------

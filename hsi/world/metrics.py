@@ -35,7 +35,7 @@ the end of the run; ``None`` if it is not reached by then, or if the change aske
 
 | command     | metric          | ``m_0``                                  | ``m*`` (asked for)                                    |
 |-------------|-----------------|------------------------------------------|-------------------------------------------------------|
-| C, L        | lateral spread  | at ``t_c``                                | the slots' lateral spread at the spacings held when the window ends |
+| C, L        | lateral spread  | at ``t_c``                                | the slots' lateral spread: each robot's place, shape and spacing as held when the window ends |
 | Palm (stop) | centroid speed  | median over the second before ``t_c``     | 0 (so: below 10 % of the speed before)                 |
 | Peace (resume) | centroid speed | at ``t_c``                              | ``v0 * k / N``: the k robots that resumed driving straight at the cruise speed ``v0`` |
 
@@ -57,7 +57,7 @@ import bisect
 import math
 from collections import deque
 from dataclasses import dataclass
-from typing import Iterable, Iterator
+from typing import Iterable
 
 import numpy as np
 
@@ -397,18 +397,6 @@ class SwarmMetrics:
                           "max": round(float(v.max()), 4)} if len(v) else None)
         out["responses"] = [r | {"t": round(r["t"] - t0, 4)} for r in self.responses(cmds, cruise_speed=cruise_speed)]
         return out
-
-
-def ticks_from_odometry(samples: Iterable[tuple[float, int, float, float, float]], n: int) -> Iterator[tuple[float, np.ndarray]]:
-    """Recorded odometry ``(stamp, robot, x, y, theta)`` in stamp order, as the world's ticks:
-    ``(stamp, poses (n, 3))``, a robot not heard at a stamp where it was last; ticks before every
-    robot has been heard once are left out (`Ticks`, fed sample by sample)."""
-    ticks = Ticks(n)
-    for sample in samples:
-        if (done := ticks.add(*sample)) is not None:
-            yield done
-    if (done := ticks.flush()) is not None:
-        yield done
 
 
 class Ticks:

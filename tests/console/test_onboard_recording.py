@@ -10,7 +10,7 @@ import pytest
 
 from hsi.clock import WallClock
 from hsi.config import TransportConfig, load_world, with_perception
-from hsi.console.recording import CAMERA_HZ, CAMERAS, McapRecorder, applied_sequences, read_recording, summarise_recording
+from hsi.console.recording import CAMERA_HZ, CAMERAS, McapRecorder, read_recording, summarise_recording
 from hsi.console.replay import feed
 from hsi.console.server import Console, ConsoleOptions
 from hsi.messages import CameraFrame, Decision, Gossip
@@ -93,11 +93,6 @@ async def test_the_recorder_keeps_only_the_first_robots_cameras(tmp_path):
     assert f"/hsi/robot/{CAMERAS}/camera" not in topics and f"/hsi/robot/{CAMERAS}/image" not in topics
     stamps = [round(r.t, 6) for r in read_recording(tmp_path / "r.mcap", topics={"/hsi/robot/0/camera"})]
     assert stamps == [round(k / 5, 6) for k in range(10)]  # every third frame of 15 Hz: 5 Hz
-
-
-def test_groups_of_robots_with_the_same_sequence():
-    assert applied_sequences({0: ["Peace"], 1: ["Peace", "L"], 2: ["Peace"], 3: ["Peace"], 5: ["Peace", "L"]}) == [
-        {"robots": "0,2-3", "sequence": ["Peace"]}, {"robots": "1,5", "sequence": ["Peace", "L"]}]
 
 
 def test_a_replay_shows_each_robots_perception_and_its_camera(onboard):

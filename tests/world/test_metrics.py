@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from hsi.world.metrics import (
-    Command, Formation, SwarmMetrics, command_events, commands, formation_error, lateral_spread, polarization, response_time,
-    spread, ticks_from_odometry,
+    Command, Formation, SwarmMetrics, Ticks, command_events, commands, formation_error, lateral_spread, polarization,
+    response_time, spread,
 )
 
 
@@ -223,9 +223,16 @@ def test_a_stop_of_a_swarm_standing_still_has_no_response_time():
 
 
 # -- recorded odometry as ticks -----------------------------------------------------------------
+def ticks_from_odometry(samples, n):
+    """Odometry samples ``(stamp, robot, x, y, theta)`` through `Ticks`, to the end."""
+    ticks = Ticks(n)
+    got = [done for sample in samples if (done := ticks.add(*sample)) is not None]
+    return got + [done] if (done := ticks.flush()) is not None else got
+
+
 def test_ticks_from_odometry_group_by_stamp_and_carry_a_missing_robot():
     samples = [(0.0, 0, 0, 0, 0), (0.1, 0, 1, 0, 0), (0.1, 1, 1, 1, 0), (0.2, 1, 2, 1, 0)]
-    got = list(ticks_from_odometry(samples, 2))
+    got = ticks_from_odometry(samples, 2)
     assert [t for t, _ in got] == [0.1, 0.2]  # 0.0: robot 1 not heard yet
     assert got[1][1].tolist() == [[1, 0, 0], [2, 1, 0]]
 
