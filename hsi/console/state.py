@@ -46,8 +46,8 @@ from collections import Counter, deque
 from dataclasses import dataclass, field
 
 from hsi.grammar_file import Grammar
-from hsi.messages import CameraFrame, Decision, EyesView, GestureEvent, Gossip, HandShown, Message, Odom, OdomBatch, Override,
-                          RobotState, WorldStatus
+from hsi.messages import (CameraFrame, Decision, EyesView, GestureEvent, Gossip, HandShown, Message, Odom, OdomBatch, Override,
+                          RobotState, WorldStatus)
 from hsi.report import RunReport, Setup, majority
 from hsi.swarm.gesture_log import GestureLog
 from hsi.transport import Keys

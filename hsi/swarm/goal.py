@@ -40,7 +40,6 @@ import numpy as np
 
 from hsi import formation as lattice
 from hsi.config import AgentParams, WorldConfig
-from hsi.grammar_file import SHAPES
 from hsi.swarm.core import SwarmCore
 from hsi.swarm.rows import ONE
 
@@ -66,7 +65,7 @@ class PlannedGoal:
     def _plan(self) -> tuple[float, float, float, float]:
         c = self.core
         s = float(c.spacing)
-        reach = lattice.reach(c.count, SHAPES[int(c.shape)], int(c.columns) or None)  # type: ignore[arg-type]
+        reach = lattice.reach(c.count, lattice.SHAPES[int(c.shape)], int(c.columns) or None)  # type: ignore[arg-type]
         return float(c.psi), float(c.end_u), float(c.centre_w), reach * s + s / 2
 
     @property
