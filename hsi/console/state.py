@@ -55,7 +55,7 @@ from hsi.transport.base import Presence
 TRAIL = 200  # points kept per robot for its trail
 TRAIL_STEP = 0.02  # m a robot moves before its trail gets a new point
 LAG_S = 2.0
-"""s of the run's clock a robot's count of applied commands may stay behind the most common
+"""s of the run's clock a robot's count of applied commands may stay behind the majority's
 count before it is shown as lagging."""
 HEIGHTS = 512  # applied commands remembered per robot (and heights across the swarm), to compare sequences
 
