@@ -30,10 +30,10 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
-import onnxruntime as ort
 
 from hsi import GESTURES
 from hsi.vision.config import PreprocessConfig, RejectConfig
+from hsi.vision.onnx_session import open_session
 from hsi.vision.prediction import Classifies, batch_inputs, softmax
 from hsi.vision.preprocess import HandGeometry
 from hsi.vision.weights_path import DEFAULT_ONNX
@@ -62,24 +62,6 @@ def read_metadata(path: Path, meta: dict[str, str]) -> tuple[int, PreprocessConf
     if tuple(labels) != GESTURES:
         raise ValueError(f"{path}: labels {labels} differ from hsi.GESTURES {GESTURES}")
     return size, pre, rej
-
-
-def open_session(path: str | Path, threads: int = 1):
-    """An onnxruntime CPU session on `threads` threads (intra- and inter-op), sequential, all
-    graph optimisations. A one-line `ValueError` for a missing or unreadable file."""
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"ONNX weights file not found: {path} (make one with `hsi export`)")
-    opts = ort.SessionOptions()
-    opts.intra_op_num_threads = threads
-    opts.inter_op_num_threads = threads
-    opts.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
-    opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-    opts.log_severity_level = 3  # errors only: a robot's log is not the place for optimiser notes
-    try:
-        return ort.InferenceSession(str(path), sess_options=opts, providers=["CPUExecutionProvider"])
-    except Exception as e:  # onnxruntime raises its own pybind types (InvalidProtobuf, Fail, ...)
-        raise ValueError(f"{path}: not a readable ONNX model ({type(e).__name__})") from None
 
 
 class OnnxGestureClassifier(Classifies):
