@@ -10,9 +10,9 @@ not run. Unlike MediaPipe, a frame whose tracked crop loses the hand runs the de
 on that same frame, instead of returning nothing and detecting on the next.
 
 Detection (the first frame, after a loss, every frame with `tracking=False`): the detector on
-the letterboxed frame; when it finds no palm, a second look at the frame inside a black border
-(`retry_border`: hands that fill the frame are larger than any palm the detector learnt); the
-best palms (`max_palms`) go to the landmark model, the first with presence >= 0.5 is the hand.
+the letterboxed frame, its best palms (`max_palms`) to the landmark model, the first with
+presence >= 0.5 is the hand; when there is none, the same again on the frame inside a black
+border (`retry_border`: hands that fill the frame are larger than any palm the detector learnt).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import numpy as np
 from hsi.vision.landmarks.config import LandmarkerConfig
 from hsi.vision.landmarks.hand_model import HandModel
 from hsi.vision.landmarks.image import model_rgb
-from hsi.vision.landmarks.palm import Palm, PalmDetector
+from hsi.vision.landmarks.palm import PalmDetector
 from hsi.vision.landmarks.roi import landmarks_roi, palm_roi
 from hsi.vision.landmarks.square import RotatedSquare
 
@@ -96,18 +96,18 @@ class HandLandmarker:
             return None
         return HandLandmarks(points, presence, handedness, square.corners(), palm_score, tracked)
 
-    def _palms(self, rgb: np.ndarray) -> list[Palm]:
-        h, w = rgb.shape[:2]
-        self.stats.detector_runs += 1
-        palms = self.detector.detect(rgb, RotatedSquare.around_frame(w, h))
-        if not palms and self.cfg.retry_border > 0:
-            self.stats.detector_runs += 1
-            self.stats.retries += 1
-            palms = self.detector.detect(rgb, RotatedSquare.around_frame(w, h, self.cfg.retry_border))
-        return palms
-
     def _detect(self, rgb: np.ndarray) -> HandLandmarks | None:
-        for palm in self._palms(rgb)[:self.cfg.max_palms]:
+        h, w = rgb.shape[:2]
+        hand = self._detect_in(rgb, RotatedSquare.around_frame(w, h))
+        if hand is None and self.cfg.retry_border > 0:
+            self.stats.retries += 1
+            hand = self._detect_in(rgb, RotatedSquare.around_frame(w, h, self.cfg.retry_border))
+        return hand
+
+    def _detect_in(self, rgb: np.ndarray, square: RotatedSquare) -> HandLandmarks | None:
+        """The detector on `square`, then the landmark model on its best palms."""
+        self.stats.detector_runs += 1
+        for palm in self.detector.detect(rgb, square)[:self.cfg.max_palms]:
             hand = self._look(rgb, palm_roi(palm, self.cfg.palm_roi), palm.score, False)
             if hand is not None:
                 return hand
