@@ -75,7 +75,10 @@ def main() -> None:
     for k in ("points", "box", "presence", "handedness", "palm_score"):
         arrays[k] = arrays[k].astype(np.float32)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(args.out, **arrays)
+    partial = args.out.with_name(args.out.name + ".partial")
+    with open(partial, "wb") as f:
+        np.savez_compressed(f, **arrays)
+    partial.replace(args.out)  # whole or not at all, for whoever polls for the file
     for variant in VARIANTS:
         sel = arrays["variant"] == variant
         print(f"{variant}: hand found in {arrays['found'][sel].sum()} of {sel.sum()} photos")
