@@ -182,3 +182,25 @@ def test_an_onboard_robot_imports_no_torch():
     assert {"onnxruntime", "hsi.vision.onnx_classifier", "hsi.swarm.consensus"} <= loaded
     assert not {"torch", "pymunk"} & loaded
     assert not {m for m in loaded if m.startswith(("hsi.world", "hsi.tracker", "hsi.nodes.run", "hsi.vision.training"))}
+
+
+def test_hand_landmarks_import_neither_torch_nor_tensorflow():
+    """What a robot's process loads to find hand landmarks: the package, the shipped models, one
+    frame through them (detector, landmark model, tracking). onnxruntime only: no torch, no
+    tensorflow, no mediapipe (the models' conversion tools stay in their own environment)."""
+    code = (
+        "import sys\n"
+        "import numpy as np\n"
+        "from hsi.vision.landmarks import load_landmarker\n"
+        "lm = load_landmarker(threads=1, tracking=True)\n"
+        "lm.find(np.zeros((480, 640, 3), np.uint8))\n"
+        "assert lm.stats.detector_runs >= 1\n"
+        "print(' '.join(sorted(sys.modules)))\n"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert p.returncode == 0, p.stderr
+    loaded = set(p.stdout.split())
+    assert {"onnxruntime", "hsi.vision.landmarks.landmarker", "hsi.vision.landmarks.palm"} <= loaded
+    heavy = {"torch", "tensorflow", "tf2onnx", "ai_edge_litert", "mediapipe", "jax"}
+    assert not {m.split(".")[0] for m in loaded} & heavy
+    assert not {m for m in loaded if m.startswith(("hsi.vision.training", "hsi.vision.classifier", "hsi.world"))}

@@ -14,11 +14,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from hsi.vision.landmarks.config import LandmarkerConfig
-from hsi.vision.landmarks import hand_model as hand_io
-from hsi.vision.landmarks import palm as palm_io
-from hsi.vision.landmarks.hand_model import HandModel
+import hsi.vision.landmarks.hand_model as hand_io
+import hsi.vision.landmarks.palm as palm_io
 from hsi.vision.landmarks.landmarker import HandLandmarker
-from hsi.vision.landmarks.palm import PalmDetector
 from hsi.vision.onnx_session import open_session
 from hsi.vision.weights_path import WEIGHTS_DIR
 
@@ -46,5 +44,6 @@ def load_landmarker(threads: int = 1, tracking: bool = True, *, palm_model: str 
     keeps its core). `palm_model` / `hand_model` default to the shipped files."""
     palm = _session(Path(palm_model or DEFAULT_PALM), threads, palm_io, config.palm.anchors.input_size)
     hand = _session(Path(hand_model or DEFAULT_HAND), threads, hand_io, config.landmark_size)
-    return HandLandmarker(PalmDetector(palm, config.palm), HandModel(hand, config.landmark_size, config.z_scale),
+    return HandLandmarker(palm_io.PalmDetector(palm, config.palm),
+                          hand_io.HandModel(hand, config.landmark_size, config.z_scale),
                           config, tracking)
