@@ -50,6 +50,7 @@ bench: $(STAMP)   # every figure of the README: tables on stdout, JSON under run
 	$(BIN)/python scripts/bench_onnx.py
 	$(BIN)/python scripts/bench_view.py
 	$(BIN)/python scripts/bench_onboard.py
+	$(BIN)/python scripts/bench_landmarks.py
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache
