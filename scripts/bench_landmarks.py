@@ -4,9 +4,14 @@
                                       [--data ../shared/datasets/rgb-hands] [--json-out runs/bench_landmarks.json]
 
 Latency, one thread per model, on rgb-hands photos (640x480), the pipelines interleaved call by
-call so that a busy machine slows each alike; median and p90 in ms:
-- "detect": a photo read from scratch (`tracking=False`): detector, landmark model, refinement
-  (and the retry where the first look finds nothing): what a frame costs when no hand is tracked;
+call so that a busy machine slows each alike; median and p90 in ms of wall-clock time, and the
+median of the process's CPU time per call ("cpu": both runtimes compute on the calling thread
+with one thread, so on a machine shared with other jobs it is the better estimate of what the
+call costs on a quiet one):
+- "photo": a photo read from scratch (`tracking=False`): detector, landmark model, refinement
+  (and the retry where the first look finds nothing);
+- "detect": a tracking landmarker's frame when it has no hand to track (`reset()` before each):
+  detector and landmark model, no refinement: what a frame costs when the detector runs;
 - "track": the same photo shifted 2 px per frame with `tracking=True`: after the first frame
   only the landmark model runs (the bench checks that the detector ran once);
 - "model": each network's `run` alone on a real input.
@@ -30,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import sys
 import time
@@ -105,35 +111,53 @@ def pipelines(compare: Path | None, tflite: Path | None, tracking: bool) -> dict
     return out
 
 
-def ms(times: list[float]) -> dict[str, float]:
-    return {"median": round(1000 * float(np.median(times)), 2), "p90": round(1000 * float(np.percentile(times, 90)), 2)}
+class Timer:
+    """Wall-clock and CPU time of each timed call."""
+
+    def __init__(self) -> None:
+        self.wall: list[float] = []
+        self.cpu: list[float] = []
+
+    def __call__(self, fn, *args):
+        w, c = time.perf_counter(), time.process_time()
+        fn(*args)
+        self.cpu.append(time.process_time() - c)
+        self.wall.append(time.perf_counter() - w)
+
+    def ms(self) -> dict[str, float]:
+        return {"median": round(1000 * float(np.median(self.wall)), 2),
+                "p90": round(1000 * float(np.percentile(self.wall, 90)), 2),
+                "cpu": round(1000 * float(np.median(self.cpu)), 2)}
 
 
 def latency(frames: list[np.ndarray], compare: Path | None, tflite: Path | None, repeats: int) -> dict:
-    """Per pipeline: detect and track times (see the module docstring)."""
-    detect = pipelines(compare, tflite, tracking=False)
+    """Per pipeline: photo, detect and track times (see the module docstring)."""
+    photo = pipelines(compare, tflite, tracking=False)
     track = pipelines(compare, tflite, tracking=True)
-    t_detect = {k: [] for k in detect}
-    t_track = {k: [] for k in track}
+    t_photo = {k: Timer() for k in photo}
+    t_detect = {k: Timer() for k in photo}
+    t_track = {k: Timer() for k in track}
     for i in range(repeats):
         frame = frames[i % len(frames)]
-        for name, lm in detect.items():
-            t = time.perf_counter()
-            lm.find(frame)
-            t_detect[name].append(time.perf_counter() - t)
+        for name in photo:
+            t_photo[name](photo[name].find, frame)
+            track[name].reset()
+            t_detect[name](track[name].find, frame)
+    for lm in track.values():
+        lm.reset()
+    runs_before = {k: lm.stats.detector_runs for k, lm in track.items()}
     seq = [cv2.warpAffine(frames[0], np.float32([[1, 0, 2 * k], [0, 1, k]]), (640, 480),
                           borderMode=cv2.BORDER_REPLICATE) for k in range(repeats + 1)]
     for name, lm in track.items():
         lm.find(seq[0])  # the one detection
     for frame in seq[1:]:
         for name, lm in track.items():
-            t = time.perf_counter()
-            lm.find(frame)
-            t_track[name].append(time.perf_counter() - t)
+            t_track[name](lm.find, frame)
     result = {}
-    for name in detect:
-        runs = track[name].stats.detector_runs
-        result[name] = {"detect": ms(t_detect[name]), "track": ms(t_track[name]), "track_detector_runs": runs}
+    for name in photo:
+        runs = track[name].stats.detector_runs - runs_before[name]
+        result[name] = {"photo": t_photo[name].ms(), "detect": t_detect[name].ms(), "track": t_track[name].ms(),
+                        "track_detector_runs": runs}
     return result
 
 
@@ -152,13 +176,11 @@ def model_latency(frame: np.ndarray, compare: Path | None, tflite: Path | None, 
         if tflite:
             sessions[f"{name} litert"] = (LiteSession(next(tflite.rglob(f"{name}.tflite")), MODELS[name][1]),
                                           MODELS[name][1], name.split("_")[0])
-    times = {k: [] for k in sessions}
+    times = {k: Timer() for k in sessions}
     for _ in range(repeats):
         for k, (s, outputs, kind) in sessions.items():
-            t = time.perf_counter()
-            s.run(list(outputs), {"image": x[kind]})
-            times[k].append(time.perf_counter() - t)
-    return {k: ms(v) for k, v in times.items()}
+            times[k](s.run, list(outputs), {"image": x[kind]})
+    return {k: v.ms() for k, v in times.items()}
 
 
 def photo_pass(lm: HandLandmarker, photos: list[tuple[str, np.ndarray]], grey: bool) -> list[dict]:
@@ -242,13 +264,17 @@ def main() -> None:
     timing_frames = [img for _, img in photos[:: max(1, len(photos) // 40)]]
 
     lat = latency(timing_frames, args.compare, args.tflite, args.repeats)
-    _table("per 640x480 frame, one thread, ms (median / p90)", ["pipeline", "detect", "track", "detector runs while tracking"],
-           [[k, f"{v['detect']['median']} / {v['detect']['p90']}", f"{v['track']['median']} / {v['track']['p90']}",
-             v["track_detector_runs"]] for k, v in lat.items()])
+    show = lambda t: f"{t['median']} / {t['p90']} ({t['cpu']})"  # noqa: E731
+    _table("per 640x480 frame, one thread, ms: wall median / p90 (CPU median)",
+           ["pipeline", "photo", "detect", "track", "detector runs while tracking"],
+           [[k, show(v["photo"]), show(v["detect"]), show(v["track"]), v["track_detector_runs"]] for k, v in lat.items()])
     models = model_latency(timing_frames[0], args.compare, args.tflite, args.repeats)
-    _table("one network's run, one thread, ms (median / p90)", ["model", "ms"],
-           [[k, f"{v['median']} / {v['p90']}"] for k, v in models.items()])
+    _table("one network's run, one thread, ms: wall median / p90 (CPU median)", ["model", "ms"],
+           [[k, show(v)] for k, v in models.items()])
+    load = os.getloadavg()[0]
+    print(f"\nload average (1 min) {load:.1f} on {os.cpu_count()} cores: wall times count the waits for a core")
     result = {"machine": platform.processor() or platform.machine(), "onnxruntime": onnxruntime.__version__,
+              "load_average": round(load, 2), "cores": os.cpu_count(),
               "latency": lat, "models": models, "repeats": args.repeats}
     if not args.skip_rates:
         print(f"\ndetection rates on every {args.every}-th photo ...")

@@ -84,9 +84,10 @@ class LandmarkerConfig(_Frozen):
     z_scale: float = Field(0.4, gt=0, description="the model's z over its x scale (`normalize_z`)")
     max_palms: int = Field(2, ge=1, description="ours: palms (best first) given to the landmark model before "
                            "a detection gives up (MediaPipe takes the best `num_hands`=1)")
-    refine: bool = Field(True, description="ours: after a detection, the landmark model runs once more on the crop "
-                         "its own landmarks give (what a track's next frame sees); on greyscale photos the points "
-                         "then agree with the colour photo's more often (handoff/landmarks.md)")
+    refine: bool = Field(True, description="ours, photo mode only (tracking=False): after a detection, the landmark "
+                         "model runs once more on the crop its own landmarks give (what a track's next frame sees); "
+                         "on greyscale photos the points then agree with the colour photo's more often "
+                         "(handoff/landmarks.md)")
     retry_border: float = Field(0.25, ge=0, description="ours: when a detection finds no hand it looks again at "
                                 "the frame inside a black border this wide (fraction of the longer side, each "
                                 "side): hands that fill the frame are too large for its anchors; 0 turns it off")

@@ -13,8 +13,10 @@ Detection (the first frame, after a loss, every frame with `tracking=False`): th
 the letterboxed frame, its best palms (`max_palms`) to the landmark model, the first with
 presence >= 0.5 is the hand; when there is none, the same again on the frame inside a black
 border (`retry_border`: hands that fill the frame are larger than any palm the detector learnt).
-With `refine`, the hand found from a palm is looked at once more, in the crop its own landmarks
-give (the crop a track's next frame would use), and that answer is kept when it has a hand.
+In photo mode (`tracking=False`) with `refine`, the hand found from a palm is looked at once
+more, in the crop its own landmarks give (the crop a track's next frame would use), and that
+answer is kept when it has a hand; a track does this on its next frame anyway, so a tracking
+landmarker skips it and a detection frame costs one landmark run less.
 """
 
 from __future__ import annotations
@@ -108,12 +110,12 @@ class HandLandmarker:
 
     def _detect_in(self, rgb: np.ndarray, square: RotatedSquare) -> HandLandmarks | None:
         """The detector on `square`, then the landmark model on its best palms (and once more on
-        the crop the first hand's landmarks give, with `refine`)."""
+        the crop the first hand's landmarks give, with `refine` in photo mode)."""
         self.stats.detector_runs += 1
         for palm in self.detector.detect(rgb, square)[:self.cfg.max_palms]:
             hand = self._look(rgb, palm_roi(palm, self.cfg.palm_roi), palm.score, False)
             if hand is not None:
-                if self.cfg.refine:
+                if self.cfg.refine and not self.tracking:  # a track's next frame does the same
                     hand = self._look(rgb, landmarks_roi(hand.points, self.cfg.track_roi), palm.score, False) or hand
                 return hand
         return None
