@@ -1,7 +1,8 @@
 """Hand landmarks (`hsi.vision.landmarks`): time per 640x480 frame and detection rate on rgb-hands.
 
     python scripts/bench_landmarks.py [--compare DIR] [--tflite DIR] [--every 2] [--repeats 40]
-                                      [--data ../shared/datasets/rgb-hands] [--json-out runs/bench_landmarks.json]
+                                      [--sections latency rates fill] [--data ../shared/datasets/rgb-hands]
+                                      [--json-out runs/bench_landmarks.json]
 
 Latency, one thread per model, on rgb-hands photos (640x480), the pipelines interleaved call by
 call so that a busy machine slows each alike; median and p90 in ms of wall-clock time, and the
@@ -27,8 +28,13 @@ and in the same photo made greyscale, by the shipped configuration; "no retry" c
 that needed no zoom-out retry (what `retry_border=0` would give). Then the alternatives the
 defaults were chosen against, on the same photos: the detector's threshold at MediaPipe's 0.5,
 greyscale contrast normalisation (global equalisation, CLAHE), no refinement, and the full
-models (with `--compare`). "grey = colour" is the share of greyscale finds whose points lie
+models (with `--compare`; then also how far the lite landmark model's points lie from the full
+one's on the same crops). "grey = colour" is the share of greyscale finds whose points lie
 within 0.15 palm lengths (median over the 21) of the colour photo's.
+
+Hands that fill the frame ("fill"): each photo zoomed until the hand its colour version shows
+fills a 640x480 frame (`tests/vision/landmarks/hands.fill_frame`), found with and without the
+zoom-out retry.
 """
 
 from __future__ import annotations
@@ -50,12 +56,16 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from convert_hand_models import MODELS  # noqa: E402
+
 from hsi.sources import read_image  # noqa: E402
 from hsi.vision.landmarks import HandLandmarker, load_landmarker  # noqa: E402
 from hsi.vision.landmarks.config import LandmarkerConfig, PalmConfig  # noqa: E402
 from hsi.vision.landmarks.hand_model import HandModel  # noqa: E402
+from hsi.vision.landmarks.image import model_rgb  # noqa: E402
 from hsi.vision.landmarks.models import HANDS_DIR  # noqa: E402
 from hsi.vision.landmarks.palm import PalmDetector  # noqa: E402
+from hsi.vision.landmarks.roi import landmarks_roi  # noqa: E402
+from tests.vision.landmarks.hands import fill_frame  # noqa: E402  (the tests' hand that fills the frame)
 
 SETS = ("thanakrit", "hands4all", "hawkcodesz", "habul")
 
@@ -183,6 +193,24 @@ def model_latency(frame: np.ndarray, compare: Path | None, tflite: Path | None, 
     return {k: v.ms() for k, v in times.items()}
 
 
+def lite_vs_full(frames: list[np.ndarray], compare: Path) -> dict:
+    """The two landmark models on the same crop of each photo (the crop the full pair's landmarks
+    give): median distance of their 21 points, over the palm length."""
+    full = load_landmarker(1, False, palm_model=compare / "palm_detection_full.onnx",
+                           hand_model=compare / "hand_landmark_full.onnx")
+    lite = load_landmarker(1, False).hand_model
+    d = []
+    for frame in frames:
+        hand = full.find(frame)
+        if hand is None:
+            continue
+        crop = landmarks_roi(hand.points, full.cfg.track_roi)
+        rgb = model_rgb(frame)
+        a, b = full.hand_model.run(rgb, crop)[0], lite.run(rgb, crop)[0]
+        d.append(np.median(np.linalg.norm(a[:, :2] - b[:, :2], axis=1)) / np.linalg.norm(a[0, :2] - a[9, :2]))
+    return {"photos": len(d), "median": round(float(np.median(d)), 4), "p90": round(float(np.percentile(d, 90)), 4)}
+
+
 def photo_pass(lm: HandLandmarker, photos: list[tuple[str, np.ndarray]], grey: bool) -> list[dict]:
     """One find per photo: found, whether a retry was needed, the points."""
     out = []
@@ -242,6 +270,64 @@ def detection(photos: list[tuple[str, np.ndarray]], compare: Path | None) -> dic
     return out
 
 
+def filled(photos: list[tuple[str, np.ndarray]]) -> dict:
+    """Each photo zoomed until its hand (found by the shipped photo reader) fills the frame: found
+    with and without the zoom-out retry, per set."""
+    ref, plain = load_landmarker(1, False), load_landmarker(1, False, config=LandmarkerConfig(retry_border=0))
+    out = {s: {"photos": 0, "no_retry": 0, "retry": 0} for s in SETS}
+    for s, img in photos:
+        hand = ref.find(img)
+        if hand is None:
+            continue
+        frame = fill_frame(img, hand.points)
+        out[s]["photos"] += 1
+        out[s]["no_retry"] += plain.find(frame) is not None
+        out[s]["retry"] += ref.find(frame) is not None
+    return out
+
+
+def latency_section(args, timing_frames: list[np.ndarray]) -> dict:
+    lat = latency(timing_frames, args.compare, args.tflite, args.repeats)
+    show = lambda t: f"{t['median']} / {t['p90']} ({t['cpu']})"  # noqa: E731
+    _table("per 640x480 frame, one thread, ms: wall median / p90 (CPU median)",
+           ["pipeline", "photo", "detect", "track", "detector runs while tracking"],
+           [[k, show(v["photo"]), show(v["detect"]), show(v["track"]), v["track_detector_runs"]] for k, v in lat.items()])
+    models = model_latency(timing_frames[0], args.compare, args.tflite, args.repeats)
+    _table("one network's run, one thread, ms: wall median / p90 (CPU median)", ["model", "ms"],
+           [[k, show(v)] for k, v in models.items()])
+    result = {"latency": lat, "models": models, "repeats": args.repeats}
+    if args.compare:
+        gap = result["lite_vs_full_landmarks"] = lite_vs_full(timing_frames, args.compare)
+        print(f"\nlite vs full landmark model on the same crop ({gap['photos']} photos): points differ by "
+              f"{gap['median']} palm lengths (median over photos of the median over points; p90 {gap['p90']})")
+    return result
+
+
+def rates_section(args, photos: list[tuple[str, np.ndarray]]) -> dict:
+    print(f"\ndetection rates on every {args.every}-th photo ...")
+    det = detection(photos[:: args.every], args.compare)
+    ship = det["shipped"]
+    cell = lambda r, s: f"{r['per_set'][s]['found']}/{r['per_set'][s]['photos']}"  # noqa: E731
+    _table("shipped, photo mode: hand found / photos per set", ["set", "colour", "colour, no retry", "grey",
+                                                                  "grey, no retry"],
+           [[s, cell(ship["colour"], s), ship["colour"]["per_set"][s]["no_retry"], cell(ship["grey"], s),
+             ship["grey"]["per_set"][s]["no_retry"]] for s in SETS])
+    _table("the alternatives, all sets", ["configuration", "colour", "grey", "grey, no retry", "grey = colour"],
+           [[k, f"{v['colour']['found']:.3f}", f"{v['grey']['found']:.3f}", f"{v['grey']['no_retry']:.3f}",
+             "-" if v["grey_agrees"] is None else f"{v['grey_agrees']:.3f}"] for k, v in det.items()])
+    return {"detection": det, "every": args.every}
+
+
+def fill_section(args, photos: list[tuple[str, np.ndarray]]) -> dict:
+    fill = filled(photos[:: args.every])
+    _table("hands that fill the frame (shipped, photo mode): found / photos", ["set", "no retry", "retry"],
+           [[s, f"{v['no_retry']}/{v['photos']}", f"{v['retry']}/{v['photos']}"] for s, v in fill.items()])
+    return {"fill_frame": fill, "every": args.every}
+
+
+SECTIONS = {"latency": latency_section, "rates": rates_section, "fill": fill_section}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", type=Path, default=ROOT.parent / "shared" / "datasets" / "rgb-hands")
@@ -249,7 +335,7 @@ def main() -> None:
     ap.add_argument("--tflite", type=Path, help="folder with the four .tflite files (LiteRT rows)")
     ap.add_argument("--every", type=int, default=2, help="every n-th photo for the detection rates")
     ap.add_argument("--repeats", type=int, default=40, help="timed calls per pipeline and mode")
-    ap.add_argument("--skip-rates", action="store_true", help="latency only")
+    ap.add_argument("--sections", nargs="+", choices=sorted(SECTIONS), default=list(SECTIONS))
     ap.add_argument("--json-out", type=Path, default=ROOT / "runs" / "bench_landmarks.json")
     args = ap.parse_args()
     if args.tflite:
@@ -262,34 +348,13 @@ def main() -> None:
         sys.exit(f"error: no photos under {args.data}/<set>/<label>/*.jpg")
     photos = [(f.relative_to(args.data).parts[0], read_image(f)) for f in files]
     timing_frames = [img for _, img in photos[:: max(1, len(photos) // 40)]]
-
-    lat = latency(timing_frames, args.compare, args.tflite, args.repeats)
-    show = lambda t: f"{t['median']} / {t['p90']} ({t['cpu']})"  # noqa: E731
-    _table("per 640x480 frame, one thread, ms: wall median / p90 (CPU median)",
-           ["pipeline", "photo", "detect", "track", "detector runs while tracking"],
-           [[k, show(v["photo"]), show(v["detect"]), show(v["track"]), v["track_detector_runs"]] for k, v in lat.items()])
-    models = model_latency(timing_frames[0], args.compare, args.tflite, args.repeats)
-    _table("one network's run, one thread, ms: wall median / p90 (CPU median)", ["model", "ms"],
-           [[k, show(v)] for k, v in models.items()])
+    result = {"machine": platform.processor() or platform.machine(), "onnxruntime": onnxruntime.__version__,
+              "cores": os.cpu_count()}
+    for name in args.sections:
+        result.update(SECTIONS[name](args, timing_frames if name == "latency" else photos))
     load = os.getloadavg()[0]
     print(f"\nload average (1 min) {load:.1f} on {os.cpu_count()} cores: wall times count the waits for a core")
-    result = {"machine": platform.processor() or platform.machine(), "onnxruntime": onnxruntime.__version__,
-              "load_average": round(load, 2), "cores": os.cpu_count(),
-              "latency": lat, "models": models, "repeats": args.repeats}
-    if not args.skip_rates:
-        print(f"\ndetection rates on every {args.every}-th photo ...")
-        det = detection(photos[:: args.every], args.compare)
-        ship = det["shipped"]
-        _table("shipped, photo mode: hand found / photos per set",
-               ["set", "colour", "colour, no retry", "grey", "grey, no retry"],
-               [[s, f"{ship['colour']['per_set'][s]['found']}/{ship['colour']['per_set'][s]['photos']}",
-                 ship["colour"]["per_set"][s]["no_retry"], f"{ship['grey']['per_set'][s]['found']}/{ship['grey']['per_set'][s]['photos']}",
-                 ship["grey"]["per_set"][s]["no_retry"]] for s in SETS])
-        _table("the alternatives, all sets", ["configuration", "colour", "grey", "grey, no retry", "grey = colour"],
-               [[k, f"{v['colour']['found']:.3f}", f"{v['grey']['found']:.3f}", f"{v['grey']['no_retry']:.3f}",
-                 "-" if v["grey_agrees"] is None else f"{v['grey_agrees']:.3f}"] for k, v in det.items()])
-        result["detection"] = det
-        result["every"] = args.every
+    result["load_average"] = round(load, 2)
     args.json_out.parent.mkdir(parents=True, exist_ok=True)
     args.json_out.write_text(json.dumps(result, indent=2) + "\n")
     print(f"\nwrote {args.json_out}")

@@ -47,7 +47,7 @@ class HandLandmarks:
     here, 1 - handedness is the probability of the right hand. A horizontally flipped frame
     gives about 1 - handedness."""
 
-    points: np.ndarray  # (21, 3) float32: x, y frame px; z relative depth (to the wrist, nearer < 0) in the same px scale
+    points: np.ndarray  # (21, 3) float32: x, y frame px; z depth relative to the wrist (nearer < 0), same px scale
     presence: float  # 0..1, the landmark model's hand-presence score
     handedness: float  # 0..1, probability it is the person's right hand (see above)
     box: np.ndarray  # (4, 2) float32 corners (frame px) of the rotated crop: the crop's top-left, top-right,

@@ -13,9 +13,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from hsi.vision.landmarks.config import LandmarkerConfig
 import hsi.vision.landmarks.hand_model as hand_io
 import hsi.vision.landmarks.palm as palm_io
+from hsi.vision.landmarks.config import LandmarkerConfig
 from hsi.vision.landmarks.landmarker import HandLandmarker
 from hsi.vision.onnx_session import open_session
 from hsi.vision.weights_path import WEIGHTS_DIR
@@ -33,13 +33,15 @@ def _session(path: Path, threads: int, io, side: int):
     names = {o.name for o in session.get_outputs()}
     if (len(inputs) != 1 or inputs[0].name != io.INPUT or list(inputs[0].shape) != [1, side, side, 3]
             or not set(io.OUTPUTS) <= names):
-        raise ValueError(f"{path}: expected input '{io.INPUT}' [1, {side}, {side}, 3] and outputs {list(io.OUTPUTS)}, got "
+        raise ValueError(f"{path}: expected input '{io.INPUT}' [1, {side}, {side}, 3] and outputs "
+                         f"{list(io.OUTPUTS)}, got "
                          f"{[(i.name, i.shape) for i in inputs]} -> {sorted(names)}")
     return session
 
 
 def load_landmarker(threads: int = 1, tracking: bool = True, *, palm_model: str | Path | None = None,
-                    hand_model: str | Path | None = None, config: LandmarkerConfig = LandmarkerConfig()) -> HandLandmarker:
+                    hand_model: str | Path | None = None,
+                    config: LandmarkerConfig = LandmarkerConfig()) -> HandLandmarker:
     """A `HandLandmarker` on onnxruntime with `threads` threads per model (one: a robot's other work
     keeps its core). `palm_model` / `hand_model` default to the shipped files."""
     palm = _session(Path(palm_model or DEFAULT_PALM), threads, palm_io, config.palm.anchors.input_size)

@@ -21,7 +21,7 @@ from hsi.vision.landmarks.config import PalmConfig
 from hsi.vision.landmarks.square import RotatedSquare
 
 INPUT = "image"  # (1, 192, 192, 3) float32 RGB in [0, 1]
-OUTPUTS = ("boxes", "scores")  # (1, 2016, 18) raw rows, (1, 2016, 1) raw scores (names by scripts/convert_hand_models.py)
+OUTPUTS = ("boxes", "scores")  # (1, 2016, 18) raw rows, (1, 2016, 1) raw scores; named by convert_hand_models.py
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,6 @@ import pytest
 
 from hsi.sources import read_image
 from hsi.vision.landmarks import load_landmarker
-
 from tests.vision.landmarks.hands import RGB_HANDS, SETS
 
 PER_SET = 5

@@ -8,7 +8,7 @@ import pytest
 
 from hsi.vision.landmarks import HandLandmarks, load_landmarker
 from hsi.vision.landmarks.config import LandmarkerConfig
-from tests.vision.landmarks.hands import SETS, palm_length
+from tests.vision.landmarks.hands import SETS, fill_frame, palm_length
 
 
 def skin_share(bgr: np.ndarray, points: np.ndarray) -> float:
@@ -146,19 +146,10 @@ def test_greyscale_frames_work(found, photo_reader):
     assert len(close) >= 0.7 * len(found) and sum(close) >= 0.8 * len(close)
 
 
-def fill_frame(img: np.ndarray, hand: HandLandmarks) -> np.ndarray:
-    """The photo zoomed so that the hand's landmarks fill a 640x480 frame (10 % margin)."""
-    (x0, y0), (x1, y1) = hand.points[:, :2].min(0), hand.points[:, :2].max(0)
-    half_w = 0.55 * max(x1 - x0, (y1 - y0) * 4 / 3)
-    zoom = 320 / half_w
-    m = np.float32([[zoom, 0, 320 - zoom * (x0 + x1) / 2], [0, zoom, 240 - zoom * (y0 + y1) / 2]])
-    return cv2.warpAffine(img, m, (640, 480), borderMode=cv2.BORDER_REPLICATE)
-
-
 def test_the_zoom_out_retry_finds_hands_that_fill_the_frame(found):
     plain = load_landmarker(tracking=False, config=LandmarkerConfig(retry_border=0))
     retry = load_landmarker(tracking=False)
-    frames = [fill_frame(img, hand) for _, img, hand in found]
+    frames = [fill_frame(img, hand.points) for _, img, hand in found]
     without = [plain.find(f) is not None for f in frames]
     with_retry = [retry.find(f) is not None for f in frames]
     assert plain.stats.retries == 0 and retry.stats.retries == without.count(False)
