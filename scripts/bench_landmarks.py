@@ -1,7 +1,7 @@
 """Hand landmarks (`hsi.vision.landmarks`): time per 640x480 frame and detection rate on rgb-hands.
 
     python scripts/bench_landmarks.py [--compare DIR] [--tflite DIR] [--every 2] [--repeats 40]
-                                      [--sections latency rates fill] [--data ../shared/datasets/rgb-hands]
+                                      [--sections latency rates fill empty] [--data ../shared/datasets/rgb-hands]
                                       [--json-out runs/bench_landmarks.json]
 
 Latency, one thread per model, on rgb-hands photos (640x480), the pipelines interleaved call by
@@ -34,7 +34,8 @@ within 0.15 palm lengths (median over the 21) of the colour photo's.
 
 Hands that fill the frame ("fill"): each photo zoomed until the hand its colour version shows
 fills a 640x480 frame (`tests/vision/landmarks/hands.fill_frame`), found with and without the
-zoom-out retry.
+zoom-out retry. False hands ("empty"): the side of each photo that the hand leaves free
+(`hands.hand_free`: a face, a room), colour and greyscale, at detector thresholds 0.3 and 0.5.
 """
 
 from __future__ import annotations
@@ -65,7 +66,7 @@ from hsi.vision.landmarks.image import model_rgb  # noqa: E402
 from hsi.vision.landmarks.models import HANDS_DIR  # noqa: E402
 from hsi.vision.landmarks.palm import PalmDetector  # noqa: E402
 from hsi.vision.landmarks.roi import landmarks_roi  # noqa: E402
-from tests.vision.landmarks.hands import fill_frame  # noqa: E402  (the tests' hand that fills the frame)
+from tests.vision.landmarks.hands import fill_frame, hand_free  # noqa: E402  (the tests' frames)
 
 SETS = ("thanakrit", "hands4all", "hawkcodesz", "habul")
 
@@ -325,7 +326,22 @@ def fill_section(args, photos: list[tuple[str, np.ndarray]]) -> dict:
     return {"fill_frame": fill, "every": args.every}
 
 
-SECTIONS = {"latency": latency_section, "rates": rates_section, "fill": fill_section}
+def empty_section(args, photos: list[tuple[str, np.ndarray]]) -> dict:
+    """False hands: the photos' hand-free sides (`hands.hand_free`), colour and greyscale, at the
+    shipped detector threshold and at MediaPipe's."""
+    ref = load_landmarker(1, False)
+    frames = [e for _, img in photos[:: args.every] if (h := ref.find(img)) and (e := hand_free(img, h.points)) is not None]
+    out = {}
+    for score in (0.3, 0.5):
+        lm = load_landmarker(1, False, config=LandmarkerConfig(palm=PalmConfig(min_score=score)))
+        out[str(score)] = {"frames": len(frames), "colour": sum(lm.find(f) is not None for f in frames),
+                           "grey": sum(lm.find(cv2.cvtColor(f, cv2.COLOR_BGR2GRAY)) is not None for f in frames)}
+    _table("hands found where there is none (the photos' hand-free sides)", ["detector threshold", "colour", "grey"],
+           [[k, f"{v['colour']}/{v['frames']}", f"{v['grey']}/{v['frames']}"] for k, v in out.items()])
+    return {"empty": out}
+
+
+SECTIONS = {"latency": latency_section, "rates": rates_section, "fill": fill_section, "empty": empty_section}
 
 
 def main() -> None:

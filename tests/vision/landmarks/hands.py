@@ -1,5 +1,5 @@
 """What the landmark tests (and scripts/bench_landmarks.py) share besides fixtures: where the
-photos are, the hand's own scale, a hand that fills the frame."""
+photos are, the hand's own scale, a hand that fills the frame, a photo without its hand."""
 
 from __future__ import annotations
 
@@ -24,3 +24,16 @@ def fill_frame(img: np.ndarray, points: np.ndarray) -> np.ndarray:
     zoom = 320 / half_w
     m = np.float32([[zoom, 0, 320 - zoom * (x0 + x1) / 2], [0, zoom, 240 - zoom * (y0 + y1) / 2]])
     return cv2.warpAffine(img, m, (640, 480), borderMode=cv2.BORDER_REPLICATE)
+
+
+def hand_free(img: np.ndarray, points: np.ndarray) -> np.ndarray | None:
+    """The side of the photo left or right of the hand's landmarks (with a margin of 30 % of the
+    hand's width), if the hand leaves one: a real scene (a face, a room) without the hand."""
+    w = img.shape[1]
+    x0, x1 = points[:, 0].min(), points[:, 0].max()
+    margin = 0.3 * (x1 - x0)
+    if x0 - margin > w / 2:
+        return img[:, : int(x0 - margin)]
+    if x1 + margin < w / 2:
+        return img[:, int(x1 + margin):]
+    return None

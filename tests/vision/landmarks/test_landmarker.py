@@ -8,7 +8,7 @@ import pytest
 
 from hsi.vision.landmarks import HandLandmarks, load_landmarker
 from hsi.vision.landmarks.config import LandmarkerConfig
-from tests.vision.landmarks.hands import SETS, fill_frame, palm_length
+from tests.vision.landmarks.hands import SETS, fill_frame, hand_free, palm_length
 
 
 def skin_share(bgr: np.ndarray, points: np.ndarray) -> float:
@@ -108,21 +108,9 @@ def test_reset_forgets_the_tracked_hand(found):
     assert not lm.find(img).tracked and lm.stats.detector_runs == 2
 
 
-def hand_free(img: np.ndarray, hand: HandLandmarks) -> np.ndarray | None:
-    """The side of the photo left or right of the hand (with a margin), if the hand leaves one."""
-    w = img.shape[1]
-    x0, x1 = hand.points[:, 0].min(), hand.points[:, 0].max()
-    margin = 0.3 * (x1 - x0)
-    if x0 - margin > w / 2:
-        return img[:, : int(x0 - margin)]
-    if x1 + margin < w / 2:
-        return img[:, int(x1 + margin):]
-    return None
-
-
 def test_no_hand_gives_none(found, photo_reader):
     """Real photos with the hand cut out (a face, a room), a plain wall patch, a black frame."""
-    empty = [e for _, img, hand in found if (e := hand_free(img, hand)) is not None]
+    empty = [e for _, img, hand in found if (e := hand_free(img, hand.points)) is not None]
     assert len(empty) >= 5
     _, img, _ = found[0]
     wall = cv2.resize(img[:40, :40], (640, 480))  # the photo's top-left corner: wall or ceiling
