@@ -50,6 +50,7 @@ bench: $(STAMP)   # every figure of docs/results.md: tables on stdout, JSON unde
 	$(BIN)/python scripts/bench_onnx.py
 	$(BIN)/python scripts/bench_view.py
 	$(BIN)/python scripts/bench_onboard.py
+	$(BIN)/python scripts/bench_landmarks.py
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache
