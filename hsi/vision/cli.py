@@ -3,18 +3,32 @@
 `register(app)` adds the first four; `hsi.cli` adds `export_cmd` beside them. The commands only
 parse arguments and call library functions; every user error (missing folder, unreadable file,
 bad weights) ends in one line on stderr and a non-zero exit code, never a traceback.
+
+`train`, `eval`, `classify` and `adapt` take `--recognizer`: `silhouette` (the default: the
+paper's SqueezeNet over black-and-white silhouettes) or `landmarks` (hand landmarks from a colour
+frame, then the landmark gesture model: `hsi.vision.landmarks.recognizer`). With `landmarks`,
+`--weights` names a landmark gesture model (`.npz`, default weights/gesture_landmarks.npz).
 """
 
 from __future__ import annotations
 
 import json
 import sys
+from enum import Enum
 from pathlib import Path
 from typing import Optional
 
 import typer
 
 from hsi import GESTURES
+
+
+class Recognizer(str, Enum):
+    silhouette = "silhouette"
+    landmarks = "landmarks"
+
+
+RECOGNIZER_HELP = "silhouette (black-and-white silhouettes, the paper's) or landmarks (hand landmarks of a colour frame)"
 
 
 def _fail(msg: str, code: int = 2) -> None:
@@ -32,6 +46,41 @@ def _load_classifier(weights: Optional[Path]):
         _fail(str(e))
 
 
+def _load_recognizer(weights: Optional[Path]):
+    """The landmark recognizer for still photos (no tracking between them), or a one-line exit 2."""
+    from hsi.vision.landmarks.recognizer import load_recognizer
+
+    try:
+        return load_recognizer(weights, threads=1, tracking=False)
+    except ValueError as e:
+        _fail(str(e))
+
+
+def _train_landmarks(data: Optional[Path], landmarks: Optional[Path], out: Path, seed: Optional[int],
+                     epochs: Optional[int]) -> None:
+    """`hsi train --recognizer landmarks`: the landmark cache of the photos (made once when
+    missing), the model, its manifest."""
+    from hsi.vision.training.landmark_data import find_rgb_hands, load_or_build
+    from hsi.vision.training.landmark_train import LandmarkTrainConfig, train_model
+
+    try:
+        root = find_rgb_hands(data)
+        hands, cache = load_or_build(root, landmarks, log=lambda m: typer.echo(m, err=True))
+        cfg = LandmarkTrainConfig(**{k: v for k, v in {"seed": seed, "epochs": epochs}.items() if v is not None})
+        model = train_model(hands, cfg, provenance={"data": str(root), "landmark_cache": str(cache)})
+        path = model.save(out / "gesture_landmarks.npz")
+    except (ValueError, OSError) as e:
+        _fail(str(e).splitlines()[0] if str(e) else type(e).__name__)
+    t = model.meta["training"]
+    manifest = {"weights": str(path), "parameters": model.parameters, "reject": model.reject.model_dump(), **t}
+    path.with_suffix(".json").write_text(json.dumps(manifest, indent=2))
+    oof = t["out_of_fold_scores"] or {}
+    typer.echo(json.dumps({"weights": str(path), "manifest": str(path.with_suffix(".json")), "seconds": t["seconds"],
+                           "sets": t["sets"], "leave_one_set_out_right": oof.get("right"),
+                           "leave_one_set_out_none_commanded": oof.get("none_commanded"),
+                           "leave_one_set_out_wrong": oof.get("wrong")}))
+
+
 def train_cmd(
     preset: str = typer.Option("fast", help="training preset: fast (shipped default), paper, squeezenet11, no-user-augment, no-render"),
     data: Optional[Path] = typer.Option(None, help="dataset folder (default: $HSI_DATA or ../shared/datasets/silhouettes)"),
@@ -43,8 +92,16 @@ def train_cmd(
     epochs: Optional[int] = typer.Option(None, min=1, help="override the preset's epoch count"),
     seed: Optional[int] = typer.Option(None, help="override the preset's seed"),
     threads: Optional[int] = typer.Option(None, min=1, help="torch threads (preset default: 1)"),
+    recognizer: Recognizer = typer.Option(Recognizer.silhouette, help=RECOGNIZER_HELP),
+    landmarks: Optional[Path] = typer.Option(None, help="landmarks: the landmark cache of --data's photos (default "
+                                             "runs/landmarks/FOLDER-landmarks.npz, made once when missing)"),
 ) -> None:
-    """Train the gesture classifier (seeded, reproducible) and write weights + manifest."""
+    """Train the gesture classifier (seeded, reproducible) and write weights + manifest. With
+    --recognizer landmarks: the landmark gesture model on colour photos (--data, default
+    ../shared/datasets/rgb-hands), its reject rule chosen leaving one set out, in seconds."""
+    if recognizer is Recognizer.landmarks:
+        _train_landmarks(data, landmarks, out, seed, epochs)
+        return
     from hsi.vision.config import TrainConfig
     from hsi.vision.dataset import DatasetError
     from hsi.vision.training.train import train
@@ -69,9 +126,16 @@ def eval_cmd(
     weights: Optional[Path] = typer.Option(None, help="weights file (default: shipped)"),
     png: Path = typer.Option(Path("runs/vision/confusion.png"), help="where to save the confusion matrix PNG"),
     json_out: bool = typer.Option(False, "--json", help="print the metrics as JSON instead of tables"),
+    recognizer: Recognizer = typer.Option(Recognizer.silhouette, help=RECOGNIZER_HELP),
+    data: Optional[Path] = typer.Option(None, help="landmarks: the labelled colour photos (same as DIRECTORY; "
+                                        "default ../shared/datasets/rgb-hands)"),
 ) -> None:
     """Per-class precision/recall and the confusion matrix of the classifier on labelled images
-    (the model's own labels), and what the reject rule makes of them."""
+    (the model's own labels), and what the reject rule makes of them. With --recognizer
+    landmarks: every colour photo through the whole pipeline, the commands per set and per class."""
+    if recognizer is Recognizer.landmarks:
+        _eval_landmarks(directory or data, weights, png, json_out)
+        return
     from hsi.vision.dataset import DatasetError
     from hsi.vision.training.evaluate import evaluate_folder, evaluate_heldout
 
@@ -112,15 +176,76 @@ def eval_cmd(
         raise typer.Exit(1)
 
 
+def _eval_landmarks(directory: Optional[Path], weights: Optional[Path], png: Path, json_out: bool) -> None:
+    import time
+
+    import numpy as np
+
+    from hsi.vision.training.landmark_data import find_rgb_hands, from_arrays, list_photos, read_hands
+    from hsi.vision.training.landmark_train import predict_data, report
+    from hsi.vision.training.metrics import format_confusion, save_confusion_png
+
+    rec = _load_recognizer(weights)
+    try:
+        root = find_rgb_hands(directory)
+        photos = list_photos(root)
+    except ValueError as e:
+        _fail(str(e))
+    t0 = time.perf_counter()
+    arrays, errors = read_hands(photos, rec.landmarker)
+    hands = from_arrays(arrays)
+    preds = predict_data(rec.model, hands)
+    ms = 1000 * (time.perf_counter() - t0) / max(1, len(hands))
+    r = report(preds, hands)
+    r.update(source=str(root), weights=str(rec.path), ms_per_photo=round(ms, 1), errors=errors, png=str(png))
+    m = np.array(r["confusion"])
+    try:
+        save_confusion_png(m, png, title=f"{root.name}: commands (rows truth)")
+    except OSError as e:
+        _fail(str(e))
+    if json_out:
+        typer.echo(json.dumps(r))
+    else:
+        from rich.console import Console
+        from rich.table import Table
+
+        con = Console()
+        pct = lambda v: "-" if v is None else f"{100 * v:.1f}"  # noqa: E731
+        t = Table(title=f"{root}: {r['all']['photos']} photos, a hand found in {pct(r['hands_found'])} %, "
+                        f"{ms:.0f} ms per photo")
+        for col in ("set", "photos", "gestures right %", "None commanded %", "wrong commands %"):
+            t.add_column(col, justify="left" if col == "set" else "right")
+        for name, s in [*r["per_set"].items(), ("all", r["all"])]:
+            t.add_row(name, str(s["photos"]), pct(s["right"]), pct(s["none_commanded"]), pct(s["wrong"]))
+        con.print(t)
+        t = Table(title="per class (gestures: right %; None: commanded %)")
+        for col in ("class", "photos", "%"):
+            t.add_column(col, justify="left" if col == "class" else "right")
+        for g, v in r["all"]["per_class_right"].items():
+            t.add_row(g, str(int((hands.labels == g).sum())), pct(v))
+        t.add_row("None", str(r["all"]["none_photos"]), pct(r["all"]["none_commanded"]))
+        con.print(t)
+        con.print("commands (rows truth, columns commanded):", highlight=False)
+        con.print(format_confusion(m), highlight=False)
+        con.print(f"confusion matrix saved to {png}")
+    for e in errors:
+        typer.echo(f"error: {e}", err=True)
+    if errors:
+        raise typer.Exit(1)
+
+
 def classify_cmd(
     paths: list[Path] = typer.Argument(..., help="images or folders (recursive, sorted)"),
     weights: Optional[Path] = typer.Option(None, help="weights file (default: shipped)"),
-    json_out: bool = typer.Option(False, "--json", help='one JSON object per image: {"path", "gesture", "confidence"}'),
+    json_out: bool = typer.Option(False, "--json", help='one JSON object per image: {"path", "gesture", "confidence"}, '
+                                  'with landmarks also "raw", "reason", "hand", "handedness", "presence"'),
+    recognizer: Recognizer = typer.Option(Recognizer.silhouette, help=RECOGNIZER_HELP),
 ) -> None:
     """Name the gesture in each image. Unreadable files: one error line each, exit code 1 at the end."""
     from hsi.sources import iter_images, read_image
 
-    clf = _load_classifier(weights)
+    landmarks = recognizer is Recognizer.landmarks
+    clf = _load_recognizer(weights) if landmarks else _load_classifier(weights)
     files: list[Path] = []
     failures = 0
     for p in paths:
@@ -140,7 +265,13 @@ def classify_cmd(
             failures += 1
             continue
         if json_out:
-            typer.echo(json.dumps({"path": str(f), "gesture": pred.gesture, "confidence": round(pred.confidence, 4)}))
+            line = {"path": str(f), "gesture": pred.gesture, "confidence": round(pred.confidence, 4)}
+            if landmarks:
+                hand = clf.last_hand
+                line.update(raw=pred.raw, reason=pred.reason, hand=hand is not None,
+                            handedness=None if hand is None else ("right" if hand.handedness >= 0.5 else "left"),
+                            presence=None if hand is None else round(hand.presence, 4))
+            typer.echo(json.dumps(line))
         else:
             typer.echo(f"{f}\t{pred.gesture}\t{pred.confidence:.3f}")
     if failures:
@@ -187,6 +318,8 @@ def adapt_cmd(
                                         "blocks (default: $HSI_DATA or ../shared/datasets/silhouettes if present)"),
     threads: int = typer.Option(1, min=1, help="torch threads (one is fastest on a shared 2-core machine)"),
     seed: int = typer.Option(0, help="seed of the split, augmentation and fine-tuning"),
+    recognizer: Recognizer = typer.Option(Recognizer.silhouette, help=RECOGNIZER_HELP + "; landmarks: about 20 "
+                                          "frames per gesture are enough, --steps and --data do not apply"),
 ) -> None:
     """Teach the classifier your hand: a few seconds (about 40 frames) per gesture, any subset of
     the gestures; the others are not forgotten. Writes weights usable with --weights / HSI_WEIGHTS."""
@@ -222,6 +355,18 @@ def adapt_cmd(
                                       save_dir=save_dir)
         else:
             raise AdaptError(f"bad source {source!r}: use camera:N, video:FILE --labels FILE, folder:DIR or DIR")
+        if recognizer is Recognizer.landmarks:
+            from hsi.vision.training.landmark_adapt import LandmarkAdaptConfig, adapt as adapt_landmarks
+
+            manifest = adapt_landmarks(user.by_label, out=out, base_path=weights,
+                                       cfg=LandmarkAdaptConfig(seed=seed, threads=threads))
+            before, after = manifest["held_out_before"] or {}, manifest["held_out_after"] or {}
+            typer.echo(json.dumps({"weights": str(out), "manifest": str(out.with_suffix(".json")),
+                                   "seconds": manifest["seconds"], "held_out_before": before.get("right"),
+                                   "held_out_after": after.get("right"),
+                                   "held_out_none_commanded_before": before.get("none_commanded"),
+                                   "held_out_none_commanded_after": after.get("none_commanded")}))
+            return
         from rich.progress import Progress
 
         with Progress(disable=not sys.stderr.isatty(), transient=True) as bar:

@@ -35,10 +35,12 @@ import numpy as np
 from hsi.vision.landmarks.features import FINGERS, WRIST
 
 # Each letter's fingers (thumb, index, middle, ring, pinky): E extended, F folded, ? neither or
-# unsure (a curve, a ring, a thumb beside the fist). From the ASL alphabet the sets show.
+# unsure (a curve, a ring, a thumb beside the fist). From the ASL alphabet the sets show, and for
+# hands known only by their label (`hsi adapt`'s frames), from the label.
 FINGER_STATES = {
     "A": "?FFFF", "S": "FFFFF", "B": "FEEEE", "C": "?????", "F": "??EEE", "L": "EEFFF", "V": "FEEFF",
     "D": "?E???", "I": "FFFFE", "W": "?EEEF", "Y": "EFFFE",
+    "Fist": "?FFFF", "Palm": "FEEEE", "Ok": "??EEE", "Peace": "FEEFF",
 }
 # index-to-pinky patterns a gesture (or its neighbour) has: Fist, Palm, L, Peace, Ok (a loose ring)
 _GESTURE_FINGERS = {"FFFF", "EEEE", "EFFF", "EEFF", "FEEE"}

@@ -14,6 +14,7 @@ usual one, `LABEL/...` or `label_N.jpg`).
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -22,6 +23,8 @@ import numpy as np
 from hsi import GESTURES
 from hsi.sources import iter_images, label_from_path
 
+RGB_ENV = "HSI_RGB_HANDS"
+RGB_RELATIVE = Path("..") / "shared" / "datasets" / "rgb-hands"
 NEEDED = ("path", "set", "letter", "label", "found", "points", "presence", "handedness")
 
 
@@ -68,13 +71,25 @@ class LandmarkData:
             raise
         except Exception as e:  # zipfile and numpy raise many types for a corrupt file
             raise ValueError(f"{path}: not a readable landmark cache ({type(e).__name__})") from None
-        bad = sorted(set(a["label"].tolist()) - set(GESTURES))
+        bad = sorted(set(a["label"].astype(str).tolist()) - set(GESTURES))
         if bad:
             raise ValueError(f"{path}: labels {bad} are not in hsi.GESTURES")
-        return cls(a["path"].astype(str), a["set"].astype(str), a["letter"].astype(str),
-                   np.array([GESTURES.index(g) for g in a["label"].astype(str)], np.int64),
-                   a["found"].astype(bool), a["points"].astype(np.float32), a["presence"].astype(np.float32),
-                   a["handedness"].astype(np.float32))
+        return from_arrays(a)
+
+
+def find_rgb_hands(explicit: str | os.PathLike | None = None) -> Path:
+    """The colour photo folder: `explicit`, else $HSI_RGB_HANDS, else ../shared/datasets/rgb-hands
+    relative to the current directory or the repository root. A one-line `ValueError` if absent."""
+    if explicit is not None:
+        candidates = [Path(explicit)]
+    elif os.environ.get(RGB_ENV):
+        candidates = [Path(os.environ[RGB_ENV])]
+    else:
+        candidates = [Path.cwd() / RGB_RELATIVE, Path(__file__).resolve().parents[3] / RGB_RELATIVE]
+    for c in candidates:
+        if c.is_dir():
+            return c.resolve()
+    raise ValueError(f"colour hand photos not found at {candidates[0]}; pass a folder or set {RGB_ENV}=DIR")
 
 
 # ASL letters of the rgb-hands sets -> our labels (../shared/datasets/rgb-hands/README.md)
@@ -111,37 +126,71 @@ def list_photos(root: str | Path) -> list[Photo]:
     return out
 
 
-def build_cache(photos: list[Photo], landmarker, out: str | Path, progress=None) -> LandmarkData:
+def read_hands(photos: list[Photo], landmarker, progress=None) -> tuple[dict[str, np.ndarray], list[str]]:
     """Run `landmarker` (`hsi.vision.landmarks.HandLandmarker`) on every photo, each given whole
-    (the track reset before it), write the cache to `out` and return it. Unreadable photos are
-    left out; `progress(i, n)` after each photo."""
+    (the track reset before it) -> (the cache's arrays, one error line per unreadable photo, which
+    is left out). `progress(i, n)` after each photo."""
     from hsi.sources import read_image
 
-    rows = []
+    rows, errors = [], []
     for i, ph in enumerate(photos):
         try:
             frame = read_image(ph.path)
-        except ValueError:
+        except ValueError as e:
+            errors.append(str(e))
             continue
         landmarker.reset()
         rows.append((ph, landmarker.find(frame)))
         if progress:
             progress(i + 1, len(photos))
-    if not rows:
-        raise ValueError("no readable photos")
     nan = np.full((21, 3), np.nan, np.float32)
-    arrays = {
-        "path": np.array([str(ph.path) for ph, _ in rows]), "set": np.array([ph.set for ph, _ in rows]),
-        "letter": np.array([ph.letter for ph, _ in rows]), "label": np.array([ph.label for ph, _ in rows]),
-        "found": np.array([h is not None for _, h in rows]),
-        "points": np.stack([h.points if h is not None else nan for _, h in rows]).astype(np.float32),
+    return {
+        "path": np.array([str(ph.path) for ph, _ in rows], dtype=str), "set": np.array([ph.set for ph, _ in rows], dtype=str),
+        "letter": np.array([ph.letter for ph, _ in rows], dtype=str),
+        "label": np.array([ph.label for ph, _ in rows], dtype=str),
+        "found": np.array([h is not None for _, h in rows], bool),
+        "points": np.array([h.points if h is not None else nan for _, h in rows], np.float32).reshape(-1, 21, 3),
         "presence": np.array([h.presence if h else 0.0 for _, h in rows], np.float32),
         "handedness": np.array([h.handedness if h else np.nan for _, h in rows], np.float32),
         "palm_score": np.array([h.palm_score if h else 0.0 for _, h in rows], np.float32),
-        "box": np.stack([h.box if h is not None else np.full((4, 2), np.nan) for _, h in rows]).astype(np.float32),
-    }
+        "box": np.array([h.box if h is not None else np.full((4, 2), np.nan) for _, h in rows],
+                        np.float32).reshape(-1, 4, 2),
+    }, errors
+
+
+def from_arrays(a: dict[str, np.ndarray]) -> LandmarkData:
+    """LandmarkData from a cache's arrays."""
+    return LandmarkData(a["path"].astype(str), a["set"].astype(str), a["letter"].astype(str),
+                        np.array([GESTURES.index(g) for g in a["label"].astype(str)], np.int64),
+                        a["found"].astype(bool), a["points"].astype(np.float32), a["presence"].astype(np.float32),
+                        a["handedness"].astype(np.float32))
+
+
+def build_cache(photos: list[Photo], landmarker, out: str | Path, progress=None) -> LandmarkData:
+    """`read_hands` of every photo, written to the cache `out`; returns it."""
+    arrays, _ = read_hands(photos, landmarker, progress)
+    if not len(arrays["path"]):
+        raise ValueError("no readable photos")
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     with open(out, "wb") as f:
         np.savez_compressed(f, **arrays)
-    return LandmarkData.load(out)
+    return from_arrays(arrays)
+
+
+def default_cache(root: Path) -> Path:
+    """Where `load_or_build` keeps a folder's landmark cache: runs/landmarks/FOLDER-landmarks.npz."""
+    return Path("runs") / "landmarks" / f"{Path(root).name}-landmarks.npz"
+
+
+def load_or_build(root: str | Path, cache: str | Path | None = None, log=None) -> tuple[LandmarkData, Path]:
+    """The landmark cache of the photos under `root` (`cache`, default `default_cache(root)`),
+    made with the shipped landmarker (one thread, no tracking) when it is not there yet."""
+    cache = Path(cache) if cache is not None else default_cache(Path(root))
+    if cache.is_file():
+        return LandmarkData.load(cache), cache
+    from hsi.vision.landmarks import load_landmarker
+
+    if log:
+        log(f"reading the hands of {root} into {cache} (once)")
+    return build_cache(list_photos(root), load_landmarker(threads=1, tracking=False), cache), cache

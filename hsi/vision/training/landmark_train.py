@@ -239,3 +239,28 @@ def train_model(data: LandmarkData, cfg: LandmarkTrainConfig = LandmarkTrainConf
 def predict_data(model: GestureModel, data: LandmarkData) -> list[Prediction]:
     """Every photo of `data` through the model and its reject rule (unfound photos: no_hand)."""
     return predict_hands(model, data.points, data.handedness, data.presence, data.found)
+
+
+def report(preds: list[Prediction], data: LandmarkData) -> dict:
+    """`scores` of every photo, per set and per letter (each letter's share commanding its
+    label, or for a None letter commanding anything), the confusion matrices of the commands and
+    of the model's own labels (rows truth, columns in `hsi.GESTURES` order), the share of photos
+    with a hand found, and the count of each reject reason."""
+    from collections import Counter
+
+    from hsi.vision.training.metrics import confusion
+
+    labels = data.labels
+    cmds = np.array([p.gesture for p in preds])
+    raw = np.array([p.raw for p in preds])
+    per_letter = {}
+    for x in sorted(set(data.letter.tolist())):
+        m = data.letter == x
+        ok = cmds[m] != "None" if labels[m][0] == "None" else cmds[m] == labels[m]
+        per_letter[x] = {"label": str(labels[m][0]), "photos": int(m.sum()),
+                         ("commanded" if labels[m][0] == "None" else "right"): float(ok.mean())}
+    return {"all": scores(cmds, labels), "per_set": {s: scores(cmds[data.set == s], labels[data.set == s])
+                                                      for s in data.sets},
+            "per_letter": per_letter, "confusion": confusion(labels, cmds).tolist(),
+            "confusion_raw": confusion(labels, raw).tolist(), "hands_found": float(data.found.mean()),
+            "reasons": dict(Counter(str(p.reason) for p in preds))}
