@@ -41,8 +41,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from hsi import GESTURES  # noqa: E402
-from hsi.sources import frame_number, read_image  # noqa: E402
-from hsi.vision.training.landmark_adapt import LandmarkAdaptConfig, adapt_model  # noqa: E402
+from hsi.sources import read_image  # noqa: E402
+from hsi.vision.training.landmark_adapt import LandmarkAdaptConfig, adapt_model, first_half  # noqa: E402
 from hsi.vision.training.landmark_data import LandmarkData, find_rgb_hands, load_or_build  # noqa: E402
 from hsi.vision.training.landmark_train import LandmarkTrainConfig, predict_data, report, scores, train_model  # noqa: E402
 from hsi.vision.training.metrics import format_confusion  # noqa: E402
@@ -71,17 +71,6 @@ def leave_one_set_out(data: LandmarkData, cfg: LandmarkTrainConfig) -> tuple[dic
         for i, p in zip(np.flatnonzero(held), predict_data(models[s], data.where(held))):
             preds[i] = p
     return models, preds, folds
-
-
-def first_half(data: LandmarkData) -> np.ndarray:
-    """Mask of the first half of each letter's photos in capture order (file numbers)."""
-    number = np.array([frame_number(Path(p)) or 0 for p in data.path])
-    mask = np.zeros(len(data), bool)
-    for x in np.unique(data.letter):
-        idx = np.flatnonzero(data.letter == x)
-        idx = idx[np.argsort(number[idx], kind="stable")]
-        mask[idx[: len(idx) // 2]] = True
-    return mask
 
 
 def adapt_bench(data: LandmarkData, models: dict, cfg: LandmarkAdaptConfig) -> dict:

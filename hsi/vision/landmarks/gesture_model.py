@@ -13,7 +13,7 @@ only: a robot's process loads and runs it without torch (training lives in
 | `meta` | UTF-8 JSON: `format` (`hsi-landmark-gesture/1`), `labels` (must equal `hsi.GESTURES`), `feature_version` (must equal `features.FEATURE_VERSION`), `layers` (widths, input first), `reject` (`LandmarkRejectConfig`), `training` (provenance: data, sets, seed, config, figures) |
 | `mean`, `scale` | (D,) feature standardisation: the network reads (x - mean) / scale |
 | `W0`, `b0`, `W1`, `b1`, ... | the layers, (in, out) and (out,), ReLU between them, softmax after the last |
-| `replay_points`, `replay_handedness`, `replay_labels` | the training hands (canonical landmarks), replayed by `hsi adapt` so a new person does not make it forget the others |
+| `replay_points`, `_handedness`, `_labels`, `_sets`, `_letters`, `_names` | the training hands (canonical landmarks, float16) and where each came from (set, letter, `SET/LABEL/FILE`), replayed by `hsi adapt` so a new person does not make it forget the others |
 
 **The reject rule** (`reject_codes`, `predictions`) turns a frame into "None" (no command) with a reason:
 

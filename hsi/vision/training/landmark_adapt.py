@@ -65,7 +65,7 @@ def replay_data(model: GestureModel) -> LandmarkData:
         raise ValueError(f"{model.path}: this model carries no training hands to replay; adapt the shipped model "
                          "or one trained with `hsi train --recognizer landmarks`")
     n = len(r["replay_labels"])
-    return LandmarkData(np.array([""] * n), r["replay_sets"].astype(str), r["replay_letters"].astype(str),
+    return LandmarkData(r["replay_names"].astype(str), r["replay_sets"].astype(str), r["replay_letters"].astype(str),
                         r["replay_labels"].astype(np.int64), np.ones(n, bool), r["replay_points"].astype(np.float32),
                         np.ones(n, np.float32), r["replay_handedness"].astype(np.float32))
 
@@ -94,7 +94,9 @@ def adapt_model(base: GestureModel, user: LandmarkData, cfg: LandmarkAdaptConfig
            "replay_handedness": np.ones(len(replay) + len(found), np.float16),
            "replay_labels": np.concatenate([base.replay["replay_labels"], found.y.astype(np.int8)]),
            "replay_sets": np.concatenate([base.replay["replay_sets"], found.set.astype("U32")]),
-           "replay_letters": np.concatenate([base.replay["replay_letters"], found.letter.astype("U8")])}
+           "replay_letters": np.concatenate([base.replay["replay_letters"], found.letter.astype("U8")]),
+           "replay_names": np.concatenate([base.replay["replay_names"],
+                                           np.array([f"{USER}/{x}/{i}" for i, x in enumerate(found.letter)], "U64")])}
     meta = {**base.meta, "adapted": {"base": str(base.path) if base.path else None, "user_hands": n_user,
                                      "user_frames": int(len(user)), "config": cfg.model_dump()}}
     return GestureModel(tuned.mean, tuned.scale, tuned.layers, base.reject, meta, rep)
@@ -109,6 +111,20 @@ def split_user(user: LandmarkData, holdout: float) -> tuple[LandmarkData, Landma
         if n:
             held[idx[-n:]] = True
     return user.where(~held), user.where(held)
+
+
+def first_half(data: LandmarkData) -> np.ndarray:
+    """Mask of the first half of each letter's photos in capture order (the file's frame number),
+    the rest held out: how the benchmark adapts on one person and judges on their other photos."""
+    from hsi.sources import frame_number
+
+    number = np.array([frame_number(Path(p)) or 0 for p in data.path])
+    mask = np.zeros(len(data), bool)
+    for x in np.unique(data.letter):
+        idx = np.flatnonzero(data.letter == x)
+        idx = idx[np.argsort(number[idx], kind="stable")]
+        mask[idx[: len(idx) // 2]] = True
+    return mask
 
 
 def adapt(by_label: dict[str, list[np.ndarray]], *, out: str | Path, base_path: str | Path | None = None,

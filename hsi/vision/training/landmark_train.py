@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import time
 from itertools import product
+from pathlib import Path
 
 import numpy as np
 from pydantic import Field
@@ -228,7 +229,8 @@ def train_model(data: LandmarkData, cfg: LandmarkTrainConfig = LandmarkTrainConf
         rep = {"replay_points": canonical(found.points, found.handedness).astype(np.float16),
                "replay_handedness": np.ones(len(found), np.float16),
                "replay_labels": found.y.astype(np.int8), "replay_sets": found.set.astype("U32"),
-               "replay_letters": found.letter.astype("U8")}
+               "replay_letters": found.letter.astype("U8"),
+               "replay_names": np.array(["/".join(Path(p).parts[-3:]) for p in found.path], dtype="U64")}
     meta = {"training": {**(provenance or {}), "sets": list(data.sets), "photos": int(len(data)),
                          "hands_found": int(data.found.sum()), "config": cfg.model_dump(),
                          "reject_chosen_on": "leave-one-set-out predictions of the training sets" if oof else "default",
