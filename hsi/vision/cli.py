@@ -241,13 +241,14 @@ def classify_cmd(
                                   'with landmarks also "raw", "reason", "hand", "handedness", "presence"'),
     recognizer: Recognizer = typer.Option(Recognizer.silhouette, help=RECOGNIZER_HELP),
 ) -> None:
-    """Name the gesture in each image. Unreadable files: one error line each, exit code 1 at the end."""
+    """Name the gesture in each image. Unreadable files: one error line each, exit code 1 at the
+    end (2 when no image at all could be read)."""
     from hsi.sources import iter_images, read_image
 
     landmarks = recognizer is Recognizer.landmarks
     clf = _load_recognizer(weights) if landmarks else _load_classifier(weights)
     files: list[Path] = []
-    failures = 0
+    failures = done = 0
     for p in paths:
         if p.is_dir():
             found = iter_images(p)
@@ -274,8 +275,9 @@ def classify_cmd(
             typer.echo(json.dumps(line))
         else:
             typer.echo(f"{f}\t{pred.gesture}\t{pred.confidence:.3f}")
+        done += 1
     if failures:
-        raise typer.Exit(1)
+        raise typer.Exit(1 if done else 2)
 
 
 def _camera_display(save_dir: Optional[Path]):
