@@ -13,10 +13,14 @@ missing). A photo where no hand was found counts as missed (or, for a None photo
    chooses nothing), then every photo of the held-out set: gesture photos read right (%), None
    photos commanded (%), wrong commands (% of all photos), per set, per class, per letter, and
    the confusion matrix of the commands (rows truth).
-2. **Adapt** (`hsi adapt --recognizer landmarks`): the fold's model adapted on the first half of
+2. **Unseen shapes**: for each None letter and each set, a model trained on the other three
+   sets *without that letter* (with the fold's reject rule), then that letter's photos of the
+   held-out set: how often a hand shape no training photo showed commands something, with and
+   without the synthetic None hands (`transplant`, `between`).
+3. **Adapt** (`hsi adapt --recognizer landmarks`): the fold's model adapted on the first half of
    each letter's photos of the held-out set in capture order (20 per label), judged on the rest
    of that set and on the three others, before and after, and the seconds it took (one thread).
-3. **Time**, one thread, medians: the classifier alone (features, MLP, rule) on one hand, and the
+4. **Time**, one thread, medians: the classifier alone (features, MLP, rule) on one hand, and the
    whole pipeline (`LandmarkRecognizer.predict_batch` on one photo: detector, landmarks,
    classifier) on `--pipeline-photos` photos spread over the sets, with the shipped model; its
    answers are checked against the cache (the same landmarks within a small tolerance).
@@ -41,6 +45,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from hsi import GESTURES  # noqa: E402
+from hsi.vision.landmarks.gesture_model import NONE  # noqa: E402
 from hsi.sources import read_image  # noqa: E402
 from hsi.vision.training.landmark_adapt import LandmarkAdaptConfig, adapt_model, first_half  # noqa: E402
 from hsi.vision.training.landmark_data import LandmarkData, find_rgb_hands, load_or_build  # noqa: E402
@@ -71,6 +76,26 @@ def leave_one_set_out(data: LandmarkData, cfg: LandmarkTrainConfig) -> tuple[dic
         for i, p in zip(np.flatnonzero(held), predict_data(models[s], data.where(held))):
             preds[i] = p
     return models, preds, folds
+
+
+def unseen_shapes(data: LandmarkData, models: dict, cfg: LandmarkTrainConfig) -> dict:
+    """{variant: {letter: share commanded}} for None letters no training photo showed (see 2.)."""
+    from hsi.vision.landmarks.gesture_model import commands
+    from hsi.vision.training.landmark_train import fit, probabilities
+
+    variants = {"with synthetic None": cfg, "without": cfg.model_copy(update={"transplant": 0.0, "between": 0.0})}
+    out = {}
+    for name, vcfg in variants.items():
+        out[name] = {}
+        for x in sorted({x for x, y in zip(data.letter, data.y) if GESTURES[y] == "None"}):
+            n = cmd = 0
+            for s, fold in models.items():
+                test = data.where((data.set == s) & (data.letter == x))
+                model = fit(data.where((data.set != s) & (data.letter != x)), vcfg)
+                cmd += int((commands(probabilities(model, test), test.presence, test.found, fold.reject) != NONE).sum())
+                n += len(test)
+            out[name][x] = {"photos": n, "commanded": cmd / n}
+    return out
 
 
 def adapt_bench(data: LandmarkData, models: dict, cfg: LandmarkAdaptConfig) -> dict:
@@ -133,6 +158,7 @@ def main(argv=None) -> int:
     ap.add_argument("--json-out", type=Path, default=ROOT / "runs" / "bench_landmark_gestures.json")
     ap.add_argument("--pipeline-photos", type=int, default=56, help="photos timed through the whole pipeline")
     ap.add_argument("--no-adapt", action="store_true", help="skip the adapt figures")
+    ap.add_argument("--no-unseen", action="store_true", help="skip the unseen-shape figures (32 trainings)")
     a = ap.parse_args(argv)
     root = find_rgb_hands(a.data)
     data, cache = load_or_build(root, a.landmarks, log=print)
@@ -172,6 +198,13 @@ def main(argv=None) -> int:
     print("\nconfusion of the commands, leave one set out (rows truth, columns commanded):")
     print(format_confusion(np.array(r["confusion"])))
     print("\nreject reasons:", r["reasons"])
+
+    if not a.no_unseen:
+        un = unseen_shapes(data, models, cfg)
+        result["unseen_shapes"] = un
+        letters = list(next(iter(un.values())))
+        _table("Unseen shapes: a None letter left out of training (and its set held out), its photos commanded %",
+               ["training", *letters], [[v, *(_pct(un[v][x]["commanded"]) for x in letters)] for v in un])
 
     if not a.no_adapt:
         acfg = LandmarkAdaptConfig()

@@ -73,24 +73,30 @@ def palm_size(points: np.ndarray) -> np.ndarray:
 
 
 def canonical(points: np.ndarray, handedness: np.ndarray) -> np.ndarray:
-    """(N, 21, 3) landmarks and (N,) P(right) -> (N, 21, 3) float64 hands, mirrored to right,
-    centred on the palm, in palm sizes, wrist -> middle MCP pointing up (-y)."""
-    p = np.array(points, np.float64, copy=True)
+    """(N, 21, 3) landmarks and (N,) P(right) -> (N, 21, 3) hands (float32 stays float32, anything
+    else becomes float64), mirrored to right, centred on the palm, in palm sizes, wrist -> middle
+    MCP pointing up (-y)."""
+    points = np.asarray(points)
+    p = np.array(points, np.float32 if points.dtype == np.float32 else np.float64, copy=True)
     p[np.asarray(handedness) < 0.5, :, 0] *= -1.0
     p -= p[:, PALM].mean(axis=1, keepdims=True)
     p /= np.maximum(palm_size(p), _EPS)[:, None, None]
     axis = p[:, 9, :2] - p[:, WRIST, :2]
     # rotate by the angle that takes `axis` to (0, -1); a hand pointing at the camera (no axis in
     # the image) is left as it is
-    ang = np.where(np.linalg.norm(axis, axis=1) > 1e-6, np.arctan2(axis[:, 0], -axis[:, 1]), 0.0)
+    ang = np.where(np.linalg.norm(axis, axis=1) > 1e-6, np.arctan2(axis[:, 0], -axis[:, 1]), 0.0).astype(p.dtype)
     c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
     x, y = p[..., 0].copy(), p[..., 1].copy()
     p[..., 0], p[..., 1] = c * x - s * y, s * x + c * y
     return p
 
 
+def _norm(v: np.ndarray) -> np.ndarray:
+    return np.sqrt((v * v).sum(-1))
+
+
 def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), _EPS)
+    return v / np.maximum(_norm(v), _EPS)[..., None]
 
 
 def _signed_angle_2d(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -108,14 +114,14 @@ def features_from_canonical(c: np.ndarray) -> np.ndarray:
     bend3d = np.arccos(np.clip((_unit(u) * _unit(v)).sum(-1), -1.0, 1.0)) / np.pi
     bend2d = _signed_angle_2d(u, v)
     a, b = (np.array(ix) for ix in zip(*TIP_PAIRS))
-    tips = np.linalg.norm(c[:, a] - c[:, b], axis=-1)
-    reach = np.linalg.norm(c[:, TIPS], axis=-1)  # the palm centre is the origin
-    bones = np.stack([np.linalg.norm(c[:, list(f[1:])] - c[:, list(f[:-1])], axis=-1).sum(-1) for f in FINGERS], 1)
+    tips = _norm(c[:, a] - c[:, b])
+    reach = _norm(c[:, TIPS])  # the palm centre is the origin
+    bones = np.stack([_norm(c[:, list(f[1:])] - c[:, list(f[:-1])]).sum(-1) for f in FINGERS], 1)
     first = np.array([f[0] for f in FINGERS])
-    straight = np.linalg.norm(c[:, TIPS] - c[:, first], axis=-1) / np.maximum(bones, _EPS)
+    straight = _norm(c[:, TIPS] - c[:, first]) / np.maximum(bones, _EPS)
     dirs = c[:, TIPS] - c[:, first]
     spread = _signed_angle_2d(dirs[:, :-1], dirs[:, 1:])
-    thumb = np.linalg.norm(c[:, [4]] - c[:, THUMB_TO], axis=-1)
+    thumb = _norm(c[:, [4]] - c[:, THUMB_TO])
     out = np.concatenate([c.reshape(n, -1), bend3d, bend2d, tips, reach, straight, spread, thumb], axis=1)
     return out.astype(np.float32)
 

@@ -52,12 +52,9 @@ NONE_PATTERNS = tuple(t + f for f in map("".join, product("EF", repeat=4)) if f 
 
 def _rodrigues(v: np.ndarray, k: np.ndarray, theta: np.ndarray) -> np.ndarray:
     """Rotate vectors v (N, M, 3) about unit axes k (N, 3) by angles theta (N,) (radians)."""
-    c, s = np.cos(theta)[:, None, None], np.sin(theta)[:, None, None]
-    kx, ky, kz = k[:, 0], k[:, 1], k[:, 2]
-    zero = np.zeros_like(kx)
-    cross = np.stack([np.stack([zero, -kz, ky], -1), np.stack([kz, zero, -kx], -1), np.stack([-ky, kx, zero], -1)], 1)
-    rot = c * np.eye(3) + s * cross + (1 - c) * k[:, :, None] * k[:, None, :]  # (N, 3, 3)
-    return v @ rot.transpose(0, 2, 1)
+    theta = theta.astype(v.dtype)[:, None, None]
+    k = np.broadcast_to(k[:, None, :], v.shape)
+    return v * np.cos(theta) + _cross(k, v) * np.sin(theta) + k * (k * v).sum(-1, keepdims=True) * (1 - np.cos(theta))
 
 
 def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -67,15 +64,15 @@ def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-9)
+    return v / np.maximum(np.sqrt((v * v).sum(-1, keepdims=True)), 1e-9)
 
 
 def turn(c: np.ndarray, rng: np.random.Generator, max_deg: float) -> np.ndarray:
     """Turn each hand about the image's x axis and then its y axis, by up to `max_deg` each way."""
     n = len(c)
     ax, ay = (np.radians(rng.uniform(-max_deg, max_deg, n)) for _ in range(2))
-    out = _rodrigues(c, np.tile([1.0, 0.0, 0.0], (n, 1)), ax)
-    return _rodrigues(out, np.tile([0.0, 1.0, 0.0], (n, 1)), ay)
+    out = _rodrigues(c, np.tile(np.array([1, 0, 0], c.dtype), (n, 1)), ax)
+    return _rodrigues(out, np.tile(np.array([0, 1, 0], c.dtype), (n, 1)), ay)
 
 
 def bend(c: np.ndarray, rng: np.random.Generator, sigma_deg: float) -> np.ndarray:
@@ -102,7 +99,7 @@ def bones(c: np.ndarray, rng: np.random.Generator, spread: float) -> np.ndarray:
     """Scale each finger's bones by a factor in 1 +- `spread`, from its base joint outwards."""
     out = c.copy()
     for f in FINGERS:
-        s = rng.uniform(1 - spread, 1 + spread, len(c))[:, None]
+        s = rng.uniform(1 - spread, 1 + spread, len(c)).astype(c.dtype)[:, None]
         for j in range(1, 4):
             out[:, f[j]] = out[:, f[j - 1]] + s * (c[:, f[j]] - c[:, f[j - 1]])
     return out
@@ -111,13 +108,13 @@ def bones(c: np.ndarray, rng: np.random.Generator, spread: float) -> np.ndarray:
 def depth(c: np.ndarray, rng: np.random.Generator, lo: float, hi: float) -> np.ndarray:
     """Multiply each hand's z by a factor drawn in [lo, hi]."""
     out = c.copy()
-    out[..., 2] *= rng.uniform(lo, hi, len(c))[:, None]
+    out[..., 2] *= rng.uniform(lo, hi, len(c)).astype(c.dtype)[:, None]
     return out
 
 
 def jitter(c: np.ndarray, rng: np.random.Generator, sigma_xy: float, sigma_z: float) -> np.ndarray:
     """Add normal noise to every point (palm sizes)."""
-    return c + rng.normal(0.0, 1.0, c.shape) * np.array([sigma_xy, sigma_xy, sigma_z])
+    return c + (rng.normal(0.0, 1.0, c.shape) * np.array([sigma_xy, sigma_xy, sigma_z])).astype(c.dtype)
 
 
 def mirror(c: np.ndarray, rng: np.random.Generator, p: float) -> np.ndarray:
@@ -162,10 +159,14 @@ def between(c: np.ndarray, y: np.ndarray, groups: np.ndarray, rng: np.random.Gen
     """`n` hands part-way (t in `t_range`) from one gesture to another of the same group (person):
     the points interpolated, a hand changing shape. Hands labelled `none` are not used."""
     ok = np.flatnonzero(y != none)
-    out = []
-    for i in rng.choice(ok, n):
-        others = ok[(groups[ok] == groups[i]) & (y[ok] != y[i])]
-        if len(others):
-            t = rng.uniform(*t_range)
-            out.append((1 - t) * c[i] + t * c[rng.choice(others)])
-    return np.array(out).reshape(-1, 21, 3)
+    start = rng.choice(ok, n) if len(ok) else np.zeros(0, int)
+    end = np.full(n, -1)
+    for g in np.unique(groups[start]):
+        for lab in np.unique(y[start]):
+            sel = np.flatnonzero((groups[start] == g) & (y[start] == lab))
+            partners = ok[(groups[ok] == g) & (y[ok] != lab)]
+            if len(sel) and len(partners):
+                end[sel] = rng.choice(partners, len(sel))
+    start, end = start[end >= 0], end[end >= 0]
+    t = rng.uniform(*t_range, len(start)).astype(c.dtype)[:, None, None]
+    return (1 - t) * c[start] + t * c[end]

@@ -41,7 +41,7 @@ class LandmarkTrainConfig(_Frozen):
 
     hidden: tuple[int, ...] = Field((64, 32), description="hidden layer widths of the MLP")
     epochs: int = Field(30, ge=1)
-    batch_size: int = Field(128, ge=1)
+    batch_size: int = Field(256, ge=1)
     lr: float = Field(3e-3, gt=0, description="peak learning rate (one cycle)")
     weight_decay: float = Field(1e-3, ge=0)
     dropout: float = Field(0.1, ge=0, lt=1)
@@ -98,6 +98,7 @@ def augment(c: np.ndarray, rng: np.random.Generator, cfg: LandmarkTrainConfig) -
 
 
 def _features(c: np.ndarray) -> np.ndarray:
+    """Features of (augmented) canonical hands: normalised again, as turning moves the axis."""
     return features_from_canonical(canonical(c, np.ones(len(c))))
 
 
@@ -105,18 +106,12 @@ def epoch_set(c: np.ndarray, y: np.ndarray, letters: np.ndarray, groups: np.ndar
               cfg: LandmarkTrainConfig) -> tuple[np.ndarray, np.ndarray]:
     """One epoch's (features, labels): every hand as it is, `copies - 1` augmented draws of it, and
     the synthetic None hands (augmented too)."""
-    hands, ys = [c], [y]
-    for _ in range(cfg.copies - 1):
-        hands.append(augment(c, rng, cfg))
-        ys.append(y)
     n_real = len(c) * cfg.copies
-    synth = [A.transplant(c, letters, groups, rng, int(round(cfg.transplant * n_real))),
-             A.between(c, y, groups, rng, int(round(cfg.between * n_real)), cfg.between_t, NONE)]
-    for s in synth:
-        if len(s):
-            hands.append(augment(s, rng, cfg))
-            ys.append(np.full(len(s), NONE))
-    return _features(np.concatenate(hands)), np.concatenate(ys)
+    synth = np.concatenate([A.transplant(c, letters, groups, rng, int(round(cfg.transplant * n_real))),
+                            A.between(c, y, groups, rng, int(round(cfg.between * n_real)), cfg.between_t, NONE)])
+    drawn = augment(np.concatenate([np.tile(c, (cfg.copies - 1, 1, 1)), synth]), rng, cfg)
+    ys = np.concatenate([np.tile(y, cfg.copies), np.full(len(synth), NONE)])
+    return _features(np.concatenate([c, drawn])), ys
 
 
 # --- fitting ------------------------------------------------------------------------------------
@@ -138,7 +133,7 @@ def fit(data: LandmarkData, cfg: LandmarkTrainConfig = LandmarkTrainConfig(), *,
     d = data.where(keep)
     if len(d) == 0 or len(set(d.y.tolist())) < 2:
         raise ValueError("too few hands to train on (need found hands of at least two labels)")
-    c = canonical(d.points, d.handedness)
+    c = canonical(d.points.astype(np.float32), d.handedness)  # float32: twice as fast as float64, as exact as needed
     if init is None:
         x0 = features_from_canonical(c)
         mean, scale = x0.mean(0), x0.std(0) + 1e-3
