@@ -10,9 +10,11 @@ not run. Unlike MediaPipe, a frame whose tracked crop loses the hand runs the de
 on that same frame, instead of returning nothing and detecting on the next.
 
 Detection (the first frame, after a loss, every frame with `tracking=False`): the detector on
-the letterboxed frame; when it finds no palm, a second look at the frame inside a black border
-(`retry_border`: hands that fill the frame are larger than any palm the detector learnt); the
-best palms (`max_palms`) go to the landmark model, the first with presence >= 0.5 is the hand.
+the letterboxed frame, its best palms (`max_palms`) to the landmark model, the first with
+presence >= 0.5 is the hand; when there is none, the same again on the frame inside a black
+border (`retry_border`: hands that fill the frame are larger than any palm the detector learnt).
+With `refine`, the hand found from a palm is looked at once more, in the crop its own landmarks
+give (the crop a track's next frame would use), and that answer is kept when it has a hand.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import numpy as np
 from hsi.vision.landmarks.config import LandmarkerConfig
 from hsi.vision.landmarks.hand_model import HandModel
 from hsi.vision.landmarks.image import model_rgb
-from hsi.vision.landmarks.palm import Palm, PalmDetector
+from hsi.vision.landmarks.palm import PalmDetector
 from hsi.vision.landmarks.roi import landmarks_roi, palm_roi
 from hsi.vision.landmarks.square import RotatedSquare
 
@@ -96,19 +98,22 @@ class HandLandmarker:
             return None
         return HandLandmarks(points, presence, handedness, square.corners(), palm_score, tracked)
 
-    def _palms(self, rgb: np.ndarray) -> list[Palm]:
-        h, w = rgb.shape[:2]
-        self.stats.detector_runs += 1
-        palms = self.detector.detect(rgb, RotatedSquare.around_frame(w, h))
-        if not palms and self.cfg.retry_border > 0:
-            self.stats.detector_runs += 1
-            self.stats.retries += 1
-            palms = self.detector.detect(rgb, RotatedSquare.around_frame(w, h, self.cfg.retry_border))
-        return palms
-
     def _detect(self, rgb: np.ndarray) -> HandLandmarks | None:
-        for palm in self._palms(rgb)[:self.cfg.max_palms]:
+        h, w = rgb.shape[:2]
+        hand = self._detect_in(rgb, RotatedSquare.around_frame(w, h))
+        if hand is None and self.cfg.retry_border > 0:
+            self.stats.retries += 1
+            hand = self._detect_in(rgb, RotatedSquare.around_frame(w, h, self.cfg.retry_border))
+        return hand
+
+    def _detect_in(self, rgb: np.ndarray, square: RotatedSquare) -> HandLandmarks | None:
+        """The detector on `square`, then the landmark model on its best palms (and once more on
+        the crop the first hand's landmarks give, with `refine`)."""
+        self.stats.detector_runs += 1
+        for palm in self.detector.detect(rgb, square)[:self.cfg.max_palms]:
             hand = self._look(rgb, palm_roi(palm, self.cfg.palm_roi), palm.score, False)
             if hand is not None:
+                if self.cfg.refine:
+                    hand = self._look(rgb, landmarks_roi(hand.points, self.cfg.track_roi), palm.score, False) or hand
                 return hand
         return None
