@@ -116,7 +116,7 @@ def adapt_bench(data: LandmarkData, models: dict, cfg: LandmarkAdaptConfig) -> d
     return out
 
 
-def timing(model_path: Path | None, data: LandmarkData, n_photos: int, repeats: int = 300) -> dict:
+def timing(model_path: Path | None, data: LandmarkData, root: Path, n_photos: int, repeats: int = 300) -> dict:
     """ms per hand (classifier alone) and per photo (whole pipeline), one thread, medians; and
     how the pipeline's landmarks now compare with the cache's."""
     from hsi.vision.landmarks.gesture_model import predict_hands
@@ -134,7 +134,7 @@ def timing(model_path: Path | None, data: LandmarkData, n_photos: int, repeats: 
     pick = np.linspace(0, len(data) - 1, min(n_photos, len(data))).round().astype(int)
     pipe_ms, same_found, max_dev = [], 0, 0.0
     for i in pick:
-        img = read_image(data.path[i])
+        img = read_image(root / data.path[i] if not Path(data.path[i]).is_absolute() else data.path[i])
         t0 = time.perf_counter()
         rec.predict_batch([img])
         pipe_ms.append(1000 * (time.perf_counter() - t0))
@@ -222,7 +222,7 @@ def main(argv=None) -> int:
                  f"{_pct(v['others_before']['wrong'])} -> {_pct(v['others_after']['wrong'])}"] for s, v in ad.items()])
 
     try:
-        t = timing(a.model, data, a.pipeline_photos)
+        t = timing(a.model, data, root, a.pipeline_photos)
     except ValueError as e:  # no model file to time (train one first)
         print(f"\ntiming skipped: {e}")
     else:

@@ -76,9 +76,9 @@ def _train_landmarks(data: Optional[Path], landmarks: Optional[Path], out: Path,
     path.with_suffix(".json").write_text(json.dumps(manifest, indent=2))
     oof = t["out_of_fold_scores"] or {}
     typer.echo(json.dumps({"weights": str(path), "manifest": str(path.with_suffix(".json")), "seconds": t["seconds"],
-                           "sets": t["sets"], "leave_one_set_out_right": oof.get("right"),
-                           "leave_one_set_out_none_commanded": oof.get("none_commanded"),
-                           "leave_one_set_out_wrong": oof.get("wrong")}))
+                           "sets": t["sets"], "reject": model.reject.model_dump(), "oof_right": oof.get("right"),
+                           "oof_none_commanded": oof.get("none_commanded"),
+                           "oof_wrong": oof.get("wrong")}))
 
 
 def train_cmd(

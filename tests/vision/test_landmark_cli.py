@@ -45,6 +45,7 @@ def test_classify_json_lines(rgb_dir, tmp_path):
     assert r.stderr.count("\n") == 1 and r.stderr.startswith("error: ") and "broken.jpg" in r.stderr
 
 
+@pytest.mark.slow  # loads torch and the CNN
 def test_classify_default_is_still_the_silhouette_one(rgb_dir):
     r = runner.invoke(make_app(), ["classify", str(_some(rgb_dir, "habul/Palm", 1)[0]), "--json"])
     assert r.exit_code == 0 and set(json.loads(r.stdout)) == {"path", "gesture", "confidence"}

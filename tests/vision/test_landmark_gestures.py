@@ -103,17 +103,19 @@ def test_features_tell_the_gestures_apart(hands):
     assert min(gaps) > 0.1
 
 
-def test_a_wrong_handedness_leaves_angles_and_distances(hands):
-    """Mirroring depends on the handedness only through the coordinate block: every other block
-    (angles, distances) is the same whichever hand the landmarker says it is."""
+def test_a_wrong_handedness_only_flips_the_signed_angles(hands):
+    """The handedness decides the mirror, and the mirror only the sign of the signed image-plane
+    blocks (`bend2d`, `spread`): a landmarker that names the wrong hand changes nothing else."""
     pts, hd, _ = hands
     a, b = features_batch(pts, hd), features_batch(pts, 1 - hd)
-    n_coords = dict(FEATURES)["coords"]
-    assert not np.allclose(a[:, :n_coords], b[:, :n_coords])
-    bend2d = slice(n_coords + 15, n_coords + 30)  # signed angles flip sign with the mirror
-    np.testing.assert_allclose(np.abs(a[:, bend2d]), np.abs(b[:, bend2d]), atol=1e-5)
-    rest = np.r_[n_coords:n_coords + 15, n_coords + 30:N_FEATURES - 7, N_FEATURES - 3:N_FEATURES]
-    np.testing.assert_allclose(a[:, rest], b[:, rest], atol=1e-5)
+    start = np.cumsum([0] + [n for _, n in FEATURES])
+    signed = np.zeros(N_FEATURES, bool)
+    for k, (name, _) in enumerate(FEATURES):
+        if name in ("bend2d", "spread"):
+            signed[start[k]:start[k + 1]] = True
+    np.testing.assert_allclose(a[:, signed], -b[:, signed], atol=1e-5)
+    np.testing.assert_allclose(a[:, ~signed], b[:, ~signed], atol=1e-5)
+    assert np.abs(a[:, signed]).max() > 0.1
 
 
 # --- the shipped model, whole pipeline ------------------------------------------------------------

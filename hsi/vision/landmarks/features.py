@@ -15,22 +15,23 @@ ring 13-16, pinky 17-20 (MCP, PIP, DIP, tip).
    it from the whole hand's appearance, and a mirrored (selfie) camera flips the image and the
    handedness together, so either way the same hand comes out. The geometry (which side of the
    palm the thumb lies in the image) cannot tell a right palm from a left back, and it flips at
-   random when the hand is seen edge on (a C or a fist from the side); a gesture is the same
-   gesture on either hand, so a handedness that is wrong changes only the coordinate block below
-   (the angles and distances do not depend on the mirror), and training mirrors a share of the
-   hands without flipping their handedness so the model knows that case too.
+   random when the hand is seen edge on (a C or a fist from the side). A gesture is the same
+   gesture on either hand, so a handedness that is wrong only flips the sign of the two signed
+   blocks below (`bend2d`, `spread`; the rest do not depend on the mirror), and training mirrors
+   a share of the hands without flipping their handedness so the model knows that case too.
 2. *Position*: the palm's centre (mean of the wrist and the four finger MCPs) goes to the origin.
 3. *Scale*: divided by the palm's size, the mean 3-D distance from the wrist to the four MCPs.
 4. *In-plane rotation*: turned about the camera's axis until the wrist -> middle MCP direction
    points up the image (-y).
 
-**Features** (`FEATURES`, the version is `FEATURE_VERSION`): every block is invariant to
-position, scale, in-plane rotation and mirroring (with the handedness flipped, as a mirrored
-camera gives it):
+**Features** (`FEATURES`, the version is `FEATURE_VERSION`): angles and distances in palm sizes,
+every block invariant to position, scale, in-plane rotation and mirroring (with the handedness
+flipped, as a mirrored camera gives it). The canonical points themselves are not features:
+leaving one set out, a model over them read 90 % of another person's photos (75 % of one set's),
+against 98.3 % for these blocks alone (`handoff/gestures.md`); they learn the people, not the shapes.
 
 | block | size | what |
 |---|---|---|
-| `coords` | 63 | the canonical hand's points (x, y, z) |
 | `bend3d` | 15 | the angle (/ pi) at each finger joint between its two bones, in 3-D |
 | `bend2d` | 15 | the same in the image plane, signed (in the canonical, right-hand frame) |
 | `tips` | 10 | the distances between every two fingertips, / palm size |
@@ -44,7 +45,7 @@ from __future__ import annotations
 
 import numpy as np
 
-FEATURE_VERSION = "lm-1"
+FEATURE_VERSION = "lm-2"
 
 WRIST = 0
 FINGERS = ((1, 2, 3, 4), (5, 6, 7, 8), (9, 10, 11, 12), (13, 14, 15, 16), (17, 18, 19, 20))  # thumb .. pinky
@@ -58,7 +59,7 @@ TIP_PAIRS = tuple((a, b) for i, a in enumerate(TIPS) for b in TIPS[i + 1:])
 THUMB_TO = (5, 6, 10)
 
 FEATURES: tuple[tuple[str, int], ...] = (
-    ("coords", 63), ("bend3d", 15), ("bend2d", 15), ("tips", 10), ("reach", 5), ("straight", 5),
+    ("bend3d", 15), ("bend2d", 15), ("tips", 10), ("reach", 5), ("straight", 5),
     ("spread", 4), ("thumb", 3),
 )
 N_FEATURES = sum(n for _, n in FEATURES)
@@ -108,7 +109,6 @@ def _signed_angle_2d(u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def features_from_canonical(c: np.ndarray) -> np.ndarray:
     """(N, 21, 3) canonical hands -> (N, N_FEATURES) float32, blocks in `FEATURES` order."""
-    n = len(c)
     before, joint, after = (np.array(ix) for ix in zip(*JOINTS))
     u, v = c[:, joint] - c[:, before], c[:, after] - c[:, joint]  # (N, 15, 3)
     bend3d = np.arccos(np.clip((_unit(u) * _unit(v)).sum(-1), -1.0, 1.0)) / np.pi
@@ -122,7 +122,7 @@ def features_from_canonical(c: np.ndarray) -> np.ndarray:
     dirs = c[:, TIPS] - c[:, first]
     spread = _signed_angle_2d(dirs[:, :-1], dirs[:, 1:])
     thumb = _norm(c[:, [4]] - c[:, THUMB_TO])
-    out = np.concatenate([c.reshape(n, -1), bend3d, bend2d, tips, reach, straight, spread, thumb], axis=1)
+    out = np.concatenate([bend3d, bend2d, tips, reach, straight, spread, thumb], axis=1)
     return out.astype(np.float32)
 
 

@@ -55,8 +55,10 @@ class LandmarkData:
         return LandmarkData(**{f.name: getattr(self, f.name)[mask] for f in fields(self)})
 
     @classmethod
-    def load(cls, path: str | Path) -> LandmarkData:
-        """Read a landmark cache; a one-line `ValueError` for a missing or foreign file."""
+    def load(cls, path: str | Path, variants: tuple[str, ...] = ("colour",)) -> LandmarkData:
+        """Read a landmark cache; a one-line `ValueError` for a missing or foreign file. A cache
+        with a `variant` column (each photo as stored, "colour", and as a greyscale frame, "grey")
+        gives the rows of `variants`."""
         path = Path(path)
         if not path.is_file():
             raise ValueError(f"landmark cache not found: {path} (make one with `hsi train --recognizer landmarks "
@@ -67,6 +69,9 @@ class LandmarkData:
                 if missing:
                     raise ValueError(f"{path}: not a landmark cache (missing {', '.join(missing)})")
                 a = {k: z[k] for k in NEEDED}
+                if "variant" in z.files:
+                    keep = np.isin(z["variant"].astype(str), variants)
+                    a = {k: v[keep] for k, v in a.items()}
         except ValueError:
             raise
         except Exception as e:  # zipfile and numpy raise many types for a corrupt file

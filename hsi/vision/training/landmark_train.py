@@ -39,14 +39,14 @@ NONE = GESTURES.index("None")
 class LandmarkTrainConfig(_Frozen):
     """One training run of the landmark gesture model. Angles in degrees, lengths in palm sizes."""
 
-    hidden: tuple[int, ...] = Field((64, 32), description="hidden layer widths of the MLP")
-    epochs: int = Field(30, ge=1)
+    hidden: tuple[int, ...] = Field((32, 16), description="hidden layer widths of the MLP")
+    epochs: int = Field(12, ge=1)
     batch_size: int = Field(256, ge=1)
     lr: float = Field(3e-3, gt=0, description="peak learning rate (one cycle)")
     weight_decay: float = Field(1e-3, ge=0)
     dropout: float = Field(0.1, ge=0, lt=1)
     label_smoothing: float = Field(0.05, ge=0, lt=1)
-    copies: int = Field(8, ge=1, description="augmented draws of each training hand per epoch (one as it is)")
+    copies: int = Field(5, ge=1, description="augmented draws of each training hand per epoch (one as it is)")
     turn_deg: float = Field(20.0, ge=0, description="the hand turned towards or away from the camera, up to")
     bend_deg: float = Field(5.0, ge=0, description="standard deviation of each joint's extra bend")
     bone_spread: float = Field(0.08, ge=0, lt=1, description="each finger's bones scaled by 1 +- this")
