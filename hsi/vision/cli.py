@@ -67,7 +67,7 @@ def _train_landmarks(data: Optional[Path], landmarks: Optional[Path], out: Path,
         root = find_rgb_hands(data)
         hands, cache = load_or_build(root, landmarks, log=lambda m: typer.echo(m, err=True))
         cfg = LandmarkTrainConfig(**{k: v for k, v in {"seed": seed, "epochs": epochs}.items() if v is not None})
-        model = train_model(hands, cfg, provenance={"data": str(root), "landmark_cache": str(cache)})
+        model = train_model(hands, cfg, provenance={"data": root.name, "landmark_cache": cache.name})
         path = model.save(out / "gesture_landmarks.npz")
     except (ValueError, OSError) as e:
         _fail(str(e).splitlines()[0] if str(e) else type(e).__name__)
