@@ -22,8 +22,8 @@ from typing import Annotated, Callable, Optional
 import typer
 from pydantic import ValidationError
 
-from hsi.config import (ConfigError, Ros2Config, TransportConfig, WorldConfig, load_grammar, load_world, with_grammar, with_perception,
-                        with_safety, world_path)
+from hsi.config import (ConfigError, Recognizer, Ros2Config, TransportConfig, WorldConfig, load_grammar, load_world, with_grammar,
+                        with_perception, with_safety, world_path)
 from hsi.operator.plan import PlanError, parse_plan
 
 app = typer.Typer(
@@ -109,6 +109,11 @@ FRAMES = typer.Option(None, "--frames", help="real silhouettes for the scripted 
 WEIGHTS = typer.Option(None, "--weights", help="classifier weights: .pt (torch) or .onnx (onnxruntime, no torch; hsi export) "
                        "(default: $HSI_WEIGHTS, else weights/gesture_squeezenet.pt)")
 SILHOUETTE = typer.Option("threshold", "--silhouette", help="for a camera: threshold (the paper's black background) or background (subtraction of the empty scene, learnt from the first 30 frames)")
+RECOGNIZER = typer.Option(None, "--recognizer", case_sensitive=False, help="what reads a camera's or a recording's frames: "
+                          "silhouette (the paper's CNN on black-and-white silhouettes) or landmarks (hand landmarks, for colour frames "
+                          "of an ordinary room); default: landmarks for a camera or colour pictures, silhouette for greyscale ones")
+TRACKING = typer.Option(True, "--tracking/--no-tracking", help="landmarks: follow the hand from frame to frame (the palm detector "
+                        "runs only when the hand is lost), or detect it in every frame")
 TRIGGER = typer.Option(None, "--trigger", help="plan steps fire on the swarm's 'mean' progress or on the 'last' robot's")
 ROS2 = typer.Option(False, "--ros2", help="talk to ROS 2 TurtleBot3s through zenoh-bridge-ros2dds (tb3_N/cmd_vel, tb3_N/odom, CDR)")
 DISTRO = typer.Option("humble", "--ros2-distro", help="humble (Twist) or jazzy (TwistStamped)")
@@ -213,15 +218,30 @@ def _check_silhouette(silhouette: str) -> None:
 
 
 def _eyes(kind: str, *, frames: Optional[Path], weights: Optional[Path], fps: float, seed: int = 0,
-          silhouette: str = "threshold"):
-    """The operator's eyes (`hsi.vision.eyes.make_eyes`), or a one-line error."""
+          silhouette: str = "threshold", recognizer: Recognizer | None = None):
+    """The scripted operator's eyes (`hsi.vision.eyes.make_eyes`), or a one-line error."""
     from hsi.vision.eyes import make_eyes
 
+    if recognizer is Recognizer.LANDMARKS:
+        raise UserError("--recognizer landmarks reads a camera or a recording (--source/--operator camera:N, video:FILE, "
+                        "folder:DIR); the scripted hand is silhouettes")
     if frames is not None and not frames.is_dir():
         raise UserError(f"--frames: not a folder: {frames}")
     try:
         return make_eyes(kind, frames_dir=frames, weights=weights, seed=seed, fps=fps, silhouette=silhouette)
     except (ValueError, OSError) as e:
+        raise UserError(str(e).splitlines()[0]) from None
+
+
+def _live_eyes(frames, *, recognizer: Recognizer | None, weights: Optional[Path], silhouette: str, tracking: bool):
+    """The eyes for a camera or a recording (`hsi.nodes.operator.live_eyes`), or a one-line error."""
+    from hsi.nodes.operator import live_eyes
+
+    try:
+        return live_eyes(frames, recognizer=recognizer, weights=None if weights is None else str(weights), silhouette=silhouette,
+                         tracking=tracking)
+    except (ValueError, OSError) as e:
+        frames.close()
         raise UserError(str(e).splitlines()[0]) from None
 
 
@@ -301,6 +321,7 @@ def run(
     operator: str = typer.Option("scripted", help="scripted (the world's plan), camera:N or video:FILE (a real hand, in real time)"),
     eyes: str = typer.Option("render", help="how the scripted operator's hand is seen: render (frames through the CNN) or label (no vision)"),
     frames: Optional[Path] = FRAMES, weights: Optional[Path] = WEIGHTS, silhouette: str = SILHOUETTE,
+    recognizer: Optional[Recognizer] = RECOGNIZER, tracking: bool = TRACKING,
     trigger: Optional[str] = TRIGGER,
     out: Optional[Path] = typer.Option(None, help="output folder (default: runs/<world>-<timestamp>)"),
     no_out: bool = typer.Option(False, "--no-out", help="write no files"),
@@ -336,6 +357,9 @@ def run(
         if operator != "scripted" or agents != "coroutine":
             raise UserError("--perception onboard gives every simulated robot its own camera: it needs the scripted operator and "
                             "--agents coroutine (a real robot: hsi robot --perception onboard --eyes camera:0)")
+        if recognizer is Recognizer.LANDMARKS:
+            raise UserError("--perception onboard in hsi run simulates the robots' cameras (silhouettes): --recognizer landmarks "
+                            "is for a real camera (hsi robot --perception onboard --eyes camera:0)")
         if frames is not None and not frames.is_dir():
             raise UserError(f"--frames: not a folder: {frames}")
         from hsi.nodes.onboard import onboard_options
@@ -353,10 +377,10 @@ def run(
         raise UserError("--faulty injects faulty robots into the swarm's agreement: it needs --perception onboard")
     elif operator != "scripted":
         source = _open_source(operator)
-        live = LiveOperator(source, _eyes("live", frames=None, weights=weights, fps=source.fps, silhouette=silhouette))
+        live = LiveOperator(source, _live_eyes(source, recognizer=recognizer, weights=weights, silhouette=silhouette, tracking=tracking))
     if cfg.perception.mode != "onboard" and operator == "scripted":
         the_eyes = _eyes("frames" if frames else eyes, frames=frames, weights=weights, fps=cfg.operator.fps, seed=seed,
-                         silhouette=silhouette)
+                         silhouette=silhouette, recognizer=recognizer)
         seen_as = f"real frames from {frames}" if frames else "rendered frames" if eyes == "render" else "labels"
         label = f"scripted, {seen_as}"
     components = ()
@@ -483,12 +507,17 @@ def robot_cmd(
     perception: Optional[str] = PERCEPTION, radio_range: Optional[float] = RADIO,
     eyes: str = typer.Option("bus", "--eyes", help="onboard: the robot's camera, camera:N or video:FILE; bus: its simulated "
                              "camera's frames (hsi/robot/<id>/camera)"),
-    weights: Optional[Path] = typer.Option(None, "--weights", help="onboard: the classifier, an .onnx file (default: the shipped one)"),
+    weights: Optional[Path] = typer.Option(None, "--weights", help="onboard: the classifier, an .onnx file for silhouettes "
+                                           "(hsi export), the landmark classifier for landmarks (default: the shipped ones)"),
+    recognizer: Optional[Recognizer] = typer.Option(None, "--recognizer", case_sensitive=False, help="onboard: what reads its "
+                                                    "camera, silhouette or landmarks (default: landmarks for camera:N or a colour "
+                                                    "video, silhouette for the simulated camera on the bus)"),
+    tracking: bool = TRACKING,
     verbose: bool = VERBOSE,
     *, net: TransportConfig,
 ) -> None:
     """One robot agent: its own grammar and controller (the process for a Raspberry Pi); with
-    --perception onboard also its own eyes (the exported classifier on onnxruntime, no torch)."""
+    --perception onboard also its own eyes (silhouettes or hand landmarks, on onnxruntime, no torch)."""
     from hsi.config import load_agent_params
     from hsi.nodes.common import run_until_signalled
     from hsi.nodes.robot import robot_node
@@ -499,11 +528,11 @@ def robot_cmd(
     cfg = _perception(_grammar(_safety(load_world(world, robot=robot_profile), safety), grammar), perception, radio_range)  # (safety on: it needs its scan, tb3_N/scan with --ros2)
     agent_params = load_agent_params(cfg, robot_id, params)
     ros = _ros2(ros2, ros2_distro, ros2_namespace)
-    if weights is not None and (not weights.is_file() or weights.suffix != ".onnx"):
-        raise UserError(f"--weights: a robot reads an .onnx file (hsi export), not {weights}")
+    if weights is not None and not weights.is_file():
+        raise UserError(f"--weights: no such file: {weights}")
     run_until_signalled(robot_node(agent_params, net, ros2=ros, ros2_odom=ros2_odom, seed=robot_id,
                                    limits=Limits.from_world(cfg, max_speed=agent_params.controller.max_v), eyes=eyes,
-                                   weights=None if weights is None else str(weights)))
+                                   weights=None if weights is None else str(weights), recognizer=recognizer, tracking=tracking))
     print(f"robot {robot_id}: stopped")
 
 
@@ -515,6 +544,7 @@ def operator_cmd(
     source: str = typer.Option("scripted", help="scripted, camera:N, video:FILE or folder:DIR"),
     eyes: str = typer.Option("label", help="for the scripted operator: label (no vision), render (rendered frames through the CNN)"),
     frames: Optional[Path] = FRAMES, weights: Optional[Path] = WEIGHTS, silhouette: str = SILHOUETTE,
+    recognizer: Optional[Recognizer] = RECOGNIZER, tracking: bool = TRACKING,
     trigger: Optional[str] = TRIGGER, perception: Optional[str] = PERCEPTION, grammar: Optional[str] = GRAMMAR,
     console: bool = CONSOLE, console_listen: str = CONSOLE_AT, verbose: bool = VERBOSE,
     *, net: TransportConfig,
@@ -528,24 +558,26 @@ def operator_cmd(
     _logging(verbose)
     _check_silhouette(silhouette)
     cfg = _perception(_world(world, plan=plan, trigger=trigger, grammar=grammar), perception)
-    beside = None
-    if console:
-        from hsi.nodes.console import console_node
-
-        beside = console_node(net, _console_options(console_listen), announce=_announce, grammar=cfg.grammar)
+    where = _console_options(console_listen) if console else None  # every check before any coroutine is made
     if cfg.perception.mode == "onboard":
         if source != "scripted":
             raise UserError("with --perception onboard the robots see the hand: a camera belongs on each robot "
                             "(hsi robot --perception onboard --eyes camera:0)")
-        run_until_signalled(_beside(operator_node(cfg, net, _eyes("label", frames=None, weights=None, fps=cfg.operator.fps)), beside))
+        main = operator_node(cfg, net, _eyes("label", frames=None, weights=None, fps=cfg.operator.fps))
     elif source == "scripted":
         the_eyes = _eyes("frames" if frames else eyes, frames=frames, weights=weights, fps=cfg.operator.fps,
-                         silhouette=silhouette)
-        run_until_signalled(_beside(operator_node(cfg, net, the_eyes), beside))
+                         silhouette=silhouette, recognizer=recognizer)
+        main = operator_node(cfg, net, the_eyes)
     else:
         frame_source = _open_source(source)
-        the_eyes = _eyes("live", frames=None, weights=weights, fps=frame_source.fps, silhouette=silhouette)
-        run_until_signalled(_beside(live_operator_node(frame_source, the_eyes, net, grammar=grammar_of(cfg)), beside))
+        the_eyes = _live_eyes(frame_source, recognizer=recognizer, weights=weights, silhouette=silhouette, tracking=tracking)
+        main = live_operator_node(frame_source, the_eyes, net, grammar=grammar_of(cfg))
+    beside = None
+    if where is not None:
+        from hsi.nodes.console import console_node
+
+        beside = console_node(net, where, announce=_announce, grammar=cfg.grammar)
+    run_until_signalled(_beside(main, beside))
     print("operator: stopped")
 
 

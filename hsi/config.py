@@ -12,6 +12,7 @@ import json
 import math
 import os
 import tomllib
+from enum import Enum
 from pathlib import Path
 from typing import Literal
 
@@ -221,6 +222,15 @@ class Place(Frozen):
     facing_deg: float = Field(180.0, description="degrees, the direction the palm faces (180: towards -x, the start line)")
     hand_height_m: float = Field(1.2, gt=0, le=3.0, description="m, how high the hand is held (a robot hides it only where "
                                  "the sight line runs below the robot's top)")
+
+
+class Recognizer(str, Enum):
+    """What reads a camera's frames (``--recognizer``; `hsi.vision.recognizer`): the paper's CNN on
+    black-and-white silhouettes, or hand landmarks on colour frames of an ordinary room. Here, not
+    in the vision package, so that the command line can offer the choice without importing it."""
+
+    SILHOUETTE = "silhouette"
+    LANDMARKS = "landmarks"
 
 
 class PerceptionConfig(Frozen):

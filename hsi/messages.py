@@ -356,9 +356,35 @@ class WorldStatus(Message):
     final: bool = Field(False, description="the run has ended; these are its totals")
 
 
+Fraction = Annotated[float, Field(ge=-1.0, le=2.0)]
+"""A position as a fraction of a frame's width or height (0..1 inside it; a landmark may be
+extrapolated a little past the edge, the eyes clip it to -1..2)."""
+HAND_LANDMARKS = 21
+"""MediaPipe's hand landmarks: 0 the wrist; 1-4 the thumb, 5-8 the index, 9-12 the middle, 13-16
+the ring and 17-20 the little finger, each from its base to its tip."""
+
+
+class HandSeen(Message):
+    """The hand that landmark eyes found in a frame (`EyesView.hand`), in fractions of the frame."""
+
+    points: list[tuple[Fraction, Fraction]] = Field(min_length=HAND_LANDMARKS, max_length=HAND_LANDMARKS,
+                                                    description="the 21 landmarks (`HAND_LANDMARKS`' order), (x, y) "
+                                                    "fractions of the frame's width and height, y down")
+    box: list[tuple[Fraction, Fraction]] = Field(min_length=4, max_length=4, description="the corners, in order, of the "
+                                                 "rotated crop the landmark model read (fractions of the frame)")
+    right: float = Field(ge=0.0, le=1.0, description="probability that it is a right hand")
+    tracked: bool = Field(False, description="found from the previous frame's hand, without the palm detector")
+
+
 class EyesView(Message):
     """What the operator's eyes make of the latest frame, on ``hsi/operator/eyes`` at most 15 times
-    a second (of the run's clock), only while a console is up (``hsi/alive/console``)."""
+    a second (of the run's clock), only while a console is up (``hsi/alive/console``).
+
+    ``reason`` says why a frame gave no command (`hsi.vision.prediction`): ``no_hand`` (none in
+    view), ``uncertain`` / ``ambiguous`` (a hand, but the model is unsure: the frame votes for
+    nothing), ``two_blobs`` (silhouettes: two hands, or a hand and a face), ``unknown_shape``
+    (landmarks: a hand shape outside the vocabulary); empty when it named a gesture, or when the
+    silhouette CNN said None itself."""
 
     stamp: float = Field(description="s on the operator's clock, when the frame was taken")
     probs: dict[str, float] = Field(default_factory=dict, description="per-class probability, 0..1 (empty for label eyes)")
@@ -369,3 +395,9 @@ class EyesView(Message):
     window: int = Field(1, ge=1, description="frames in the filter's window")
     held: str = Field("None", description="the label the filter holds (its latest event, or None)")
     shown: str = Field("", description="what the scripted hand shows (empty for a live hand)")
+    reason: str = Field("", max_length=32, pattern=r"^[a-z_]*$", description="why this frame gave no command "
+                        "(see above); empty when it named one")
+    recognizer: Literal["", "silhouette", "landmarks"] = Field("", description="what read the frame "
+                                                                 "(`hsi.config.Recognizer`); empty for label eyes")
+    hand: HandSeen | None = Field(None, description="landmark eyes: the hand found in this frame; None: no hand, or "
+                                  "silhouette eyes")

@@ -62,6 +62,11 @@ class FrameSource(Protocol):
 
     def __iter__(self) -> Iterator[Frame]: ...
 
+    def peek(self) -> np.ndarray | None:
+        """The source's first picture, read without consuming it (None for a camera, whose next
+        frame is gone once read, and for a source with no readable picture)."""
+        ...
+
     def close(self) -> None: ...
 
 
@@ -110,6 +115,20 @@ def read_image(path: str | Path) -> np.ndarray:
     return img
 
 
+COLOUR_LEVELS = 4.0
+"""Mean difference (grey levels, 0..255) between a picture's colour channels above which it is in
+colour: a grey picture through JPEG or an mp4 codec stays well under 1, a room's photo is over 10."""
+
+
+def is_colour(img: np.ndarray) -> bool:
+    """Whether a (H, W) or (H, W, 3) uint8 picture is in colour (a greyscale one stored as BGR is not)."""
+    if img.ndim != 3 or img.shape[2] < 3:
+        return False
+    small = img[::4, ::4, :3].astype(np.int16)  # (a quarter of the rows and columns is plenty)
+    b, g, r = small[..., 0], small[..., 1], small[..., 2]
+    return float((np.abs(b - g) + np.abs(g - r)).mean()) / 2 > COLOUR_LEVELS
+
+
 # -- the sources -----------------------------------------------------------------------------
 class _Source:
     fps: float = 30.0
@@ -154,6 +173,18 @@ class CaptureSource(_Source):
         fps = float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
         self.fps = fps if 0 < fps < 1000 else 30.0
         self.max_failures = max_failures
+        self._target, self._timeouts = target, timeouts
+
+    def peek(self) -> np.ndarray | None:
+        """A video's first frame, through a capture of its own; None for a camera."""
+        if self.is_camera:
+            return None
+        cap = cv2.VideoCapture(self._target, cv2.CAP_ANY, self._timeouts)
+        try:
+            ok, img = cap.read()
+            return img if ok else None
+        finally:
+            cap.release()
 
     def __iter__(self) -> Iterator[Frame]:
         t0, n, failures = time.monotonic(), 0, 0
@@ -205,6 +236,15 @@ class FolderSource(_Source):
             if not self.loop:
                 return
 
+    def peek(self) -> np.ndarray | None:
+        """The first image that reads."""
+        for p in self.paths:
+            try:
+                return read_image(p)
+            except SourceError:
+                continue
+        return None
+
 
 class ImageSource(_Source):
     """One image file, read now (an unreadable file fails here): a single frame."""
@@ -217,6 +257,9 @@ class ImageSource(_Source):
 
     def __iter__(self) -> Iterator[Frame]:
         yield Frame(self.image, 0.0, label_from_path(self.path), str(self.path))
+
+    def peek(self) -> np.ndarray:
+        return self.image
 
 
 class RenderSource(_Source):
@@ -231,6 +274,7 @@ class RenderSource(_Source):
             if lab not in GESTURES:
                 raise SourceError(f"unknown gesture {lab!r} in render script; expected one of {GESTURES}")
         self.script, self.fps, self._hand = script, fps, hand(seed)
+        self._new_hand = lambda: hand(seed)
 
     def __iter__(self) -> Iterator[Frame]:
         n, t_end = 0, 0.0
@@ -240,6 +284,10 @@ class RenderSource(_Source):
                 t = n / self.fps
                 yield Frame(self._hand.frame(lab, t), t, lab)
                 n += 1
+
+    def peek(self) -> np.ndarray | None:
+        """The first frame, drawn by a renderer of its own (a renderer keeps state from frame to frame)."""
+        return self._new_hand().frame(self.script[0][0], 0.0) if self.script else None
 
 
 def render_script(arg: str) -> list[tuple[str, float]]:

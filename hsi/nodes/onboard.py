@@ -8,10 +8,11 @@
   draws the hand once (rendered, or real silhouettes) and each robot's view of it
   (`hsi.vision.view`: range, field of view, occlusion by other robots, foreshortening, its own
   seeded noise), a JPEG per robot, or an empty frame when the hand is not in sight.
-- `run_eyes`: one robot's eyes, in its own process on a Raspberry Pi (a camera) or beside its
-  agent in simulation (the frames above): the exported classifier on onnxruntime (no torch)
-  and the temporal filter; each gesture the filter emits is a sighting for the agent
-  (`hsi.swarm.agent.Eyesight`).
+- `run_eyes`: one robot's eyes (`robot_eyes`), in its own process on a Raspberry Pi (a camera)
+  or beside its agent in simulation (the frames above): the exported silhouette classifier, or
+  on a real camera the hand-landmark recognizer, on onnxruntime (no torch), and the temporal
+  filter scaled to the camera's frame rate; each gesture the filter emits is a sighting for the
+  agent (`hsi.swarm.agent.Eyesight`).
 - `run_stuck_eyes`: a broken camera (``--faulty``): it says Fist, again and again.
 """
 
@@ -27,13 +28,13 @@ import cv2
 import numpy as np
 
 from hsi.clock import Clock
-from hsi.config import Place, WorldConfig
+from hsi.config import Place, Recognizer, WorldConfig
 from hsi.messages import CameraFrame, HandShown, Odom
 from hsi.sources import FrameSource
 from hsi.swarm.agent import Eyesight
 from hsi.swarm.faults import STUCK_EVERY_S, STUCK_GESTURE
 from hsi.transport import Bus, Keys
-from hsi.vision.config import FilterConfig, ViewConfig
+from hsi.vision.config import ViewConfig
 from hsi.vision.eyes import VisionEyes
 from hsi.vision.view import ROBOT_CAMERA, seen_frame, sights
 
@@ -115,20 +116,11 @@ async def run_cameras(bus: Bus, keys: Keys, clock: Clock, cfg: WorldConfig, draw
 async def run_eyes(bus: Bus, keys: Keys, robot: int, eyes: VisionEyes, sight: Eyesight, *,
                    source: FrameSource | None = None, clock: Clock | None = None) -> None:
     """One robot's eyes, until cancelled: frames from its simulated camera (``hsi/robot/<id>/camera``)
-    or from ``source`` (a real camera), each through the classifier and the filter; every
-    gesture emitted goes to the agent (``sight``)."""
-    if source is not None:  # a real camera: frames on a worker thread, stamped on the robot's clock
-        it = iter(source)
-        while True:
-            frame = await asyncio.to_thread(next, it, None)
-            if frame is None:
-                log.warning("robot %d: the camera ended", robot)
-                return
-            if frame.image is None:
-                continue  # a camera hiccup
-            t = clock.now() if clock is not None else frame.t
-            for d in eyes.see_frame(frame.image, t):
-                sight.seen(d.gesture, d.t, d.confidence)
+    or from ``source`` (a real camera, or a recording played at its own speed), each through the
+    recognizer and the filter; every gesture emitted goes to the agent (``sight``)."""
+    if source is not None:
+        await _see_source(robot, eyes, sight, source, clock)
+        return
     inbox = bus.subscribe({keys.camera(robot): CameraFrame}, maxsize=32)
     try:
         async for key, frame in inbox:
@@ -141,6 +133,29 @@ async def run_eyes(bus: Bus, keys: Keys, robot: int, eyes: VisionEyes, sight: Ey
         inbox.close()
 
 
+async def _see_source(robot: int, eyes: VisionEyes, sight: Eyesight, source: FrameSource, clock: Clock | None) -> None:
+    """A real camera's frames, read and recognised on a worker thread (a blocking read and tens of
+    milliseconds of models must not stall the agent's loop), stamped on the robot's clock when
+    read; a recording's stamped at its own time from the start and paced to it."""
+    it = iter(source)
+    start = clock.now() if clock is not None else 0.0
+
+    def next_events():  # on the worker thread
+        frame = next(it, None)
+        if frame is None:
+            return None
+        t = clock.now() if clock is not None and source.is_camera else start + frame.t
+        return t, [] if frame.image is None else eyes.see_frame(frame.image, t)  # (no image: a camera hiccup)
+
+    while (item := await asyncio.to_thread(next_events)) is not None:
+        t, seen = item
+        if clock is not None and not source.is_camera:
+            await clock.sleep_until(t)
+        for d in seen:
+            sight.seen(d.gesture, d.t, d.confidence)
+    log.warning("robot %d: the camera ended", robot)
+
+
 async def run_stuck_eyes(clock: Clock, sight: Eyesight) -> None:
     """A broken camera: it says `STUCK_GESTURE` every `STUCK_EVERY_S`, whatever the hand shows."""
     while True:
@@ -148,29 +163,28 @@ async def run_stuck_eyes(clock: Clock, sight: Eyesight) -> None:
         await clock.sleep_until(clock.now() + STUCK_EVERY_S)
 
 
-def robot_filter(fps: float, base: FilterConfig = FilterConfig()) -> FilterConfig:
-    """The temporal filter for a camera of ``fps`` frames/s: ``base``'s windows (counted in
-    frames, chosen at 30 frames/s) scaled to the same durations, each window at least 2 frames
-    and its votes the same share of it."""
-    k = fps / 30.0
-
-    def frames(n: int) -> int:
-        return max(2, math.ceil(n * k - 1e-9))
-
-    def votes(v: int, n: int) -> int:
-        return max(1, min(frames(n), round(v * frames(n) / n + 0.25)))
-
-    return base.model_copy(update={
-        "window": frames(base.window), "min_votes": votes(base.min_votes, base.window),
-        "switch_window": frames(base.switch_window), "switch_votes": votes(base.switch_votes, base.switch_window),
-        "release_window": frames(base.release_window), "release_votes": votes(base.release_votes, base.release_window)})
-
-
 def onboard_weights():
-    """What a robot recognises with: the shipped classifier exported for onnxruntime (`hsi export`)."""
+    """What a robot recognises silhouettes with: the shipped classifier exported for onnxruntime (`hsi export`)."""
     from hsi.vision.weights_path import DEFAULT_ONNX
 
     return DEFAULT_ONNX
+
+
+def robot_eyes(fps: float, *, recognizer: Recognizer = Recognizer.SILHOUETTE, weights: str | None = None, seed: int = 0,
+               classifier: object | None = None, tracking: bool = True) -> VisionEyes:
+    """One robot's eyes, for a camera of ``fps`` frames/s (`hsi.vision.eyes.make_eyes`: its filter
+    scaled to that rate), in ``hsi robot`` and in a simulated onboard run alike: the silhouette
+    classifier on onnxruntime (``weights``, default the shipped ``.onnx``; or ``classifier``, one
+    already loaded and shared), or the landmark recognizer (``weights``: its classifier, default
+    the shipped one). No torch either way."""
+    from hsi.vision.eyes import make_eyes
+
+    if recognizer is Recognizer.SILHOUETTE and classifier is None:
+        weights = weights or onboard_weights()
+        if not str(weights).lower().endswith(".onnx"):
+            raise ValueError(f"--weights: a robot reads its silhouette classifier as an .onnx file (hsi export), not {weights}")
+    return make_eyes("live", recognizer=recognizer, weights=weights, classifier=classifier, fps=fps, seed=seed,
+                     threads=1, tracking=tracking)
 
 
 def onboard_options(cfg: WorldConfig, *, frames: str | None = None, weights: str | None = None, faulty: int = 0,
@@ -180,12 +194,11 @@ def onboard_options(cfg: WorldConfig, *, frames: str | None = None, weights: str
     one; each robot its own filter); ``faulty`` robots drawn by the seed (`hsi.swarm.faults`).
     `ValueError` (one line) on a bad folder, weights file or count."""
     from hsi.swarm.faults import faulty_robots
-    from hsi.vision.eyes import FrameBank
+    from hsi.vision.frame_bank import FrameBank
     from hsi.vision.loader import load_classifier
     from hsi.vision.render import Hand
 
-    path = weights or onboard_weights()
-    clf = load_classifier(path, threads=1)
+    clf = load_classifier(weights or onboard_weights(), threads=1)
     fps = cfg.perception.camera_fps
     if frames is not None:
         bank_of = lambda s: FrameBank.from_folder(frames, seed=s, pre=clf.preprocess_cfg).frame  # noqa: E731
@@ -193,5 +206,5 @@ def onboard_options(cfg: WorldConfig, *, frames: str | None = None, weights: str
         hand, label = bank_of, f"real frames from {frames}"
     else:
         hand, label = (lambda s: Hand(s).frame), "rendered frames"
-    return OnboardOptions(hand=hand, eyes=lambda i: VisionEyes(clf, fps=fps, seed=seed * 1000 + i, filter_cfg=robot_filter(fps)),
+    return OnboardOptions(hand=hand, eyes=lambda i: robot_eyes(fps, classifier=clf, seed=seed * 1000 + i),
                           faulty=faulty_robots(cfg.swarm.count, faulty, seed), label=f"onboard, {label}")

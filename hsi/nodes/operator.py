@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from hsi.clock import WallClock
-from hsi.config import TransportConfig, WorldConfig
+from hsi.config import Recognizer, TransportConfig, WorldConfig
 from hsi.nodes.common import node_bus, wait_for_robots
 from hsi.operator.live import run_live_operator
 from hsi.operator.plan import parse_plan
@@ -32,6 +32,21 @@ async def operator_node(cfg: WorldConfig, net: TransportConfig, eyes: Eyes, *, s
 def grammar_of(cfg: WorldConfig) -> dict:
     """What an operator serves on ``hsi/grammar``: its grammar's digest and name."""
     return {"digest": cfg.grammar.digest, "name": cfg.grammar.name}
+
+
+def live_eyes(frames: FrameSource, *, recognizer: Recognizer | None = None, weights: str | None = None,
+              silhouette: str = "threshold", tracking: bool = True) -> FrameEyes:
+    """The operator's eyes for a camera or a recording (`hsi.vision.eyes.make_eyes`, its filter at
+    the source's frame rate): ``recognizer``, or by default landmarks for a live camera or colour
+    pictures and silhouettes for greyscale ones (`hsi.vision.recognizer.default_recognizer`);
+    background subtraction (``silhouette="background"``) makes silhouettes, so it picks those.
+    One-line `ValueError` on a bad model file or combination."""
+    from hsi.vision.eyes import make_eyes
+    from hsi.vision.recognizer import default_recognizer
+
+    if recognizer is None:
+        recognizer = Recognizer.SILHOUETTE if silhouette == "background" else default_recognizer(frames)
+    return make_eyes("live", recognizer=recognizer, weights=weights, fps=frames.fps, silhouette=silhouette, tracking=tracking)
 
 
 async def live_operator_node(frames: FrameSource, eyes: FrameEyes, net: TransportConfig, *, grammar: dict | None = None) -> int:

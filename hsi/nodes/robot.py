@@ -1,10 +1,11 @@
 """``hsi robot``: one robot agent, the process for a Raspberry Pi (no torch; with onboard
-perception its own camera, read by the exported classifier on onnxruntime)."""
+perception its own camera, read on onnxruntime by the exported silhouette classifier or the
+hand-landmark recognizer)."""
 
 from __future__ import annotations
 
 from hsi.clock import WallClock
-from hsi.config import AgentParams, Ros2Config, TransportConfig
+from hsi.config import AgentParams, ConfigError, Recognizer, Ros2Config, TransportConfig
 from hsi.nodes.common import node_bus, ros2_wire
 from hsi.security.keys import robot_role
 from hsi.swarm.agent import run_agent
@@ -15,7 +16,7 @@ from hsi.transport.wire import NativeWire, SplitWire, Wire
 
 async def robot_node(params: AgentParams, net: TransportConfig, *, ros2: Ros2Config | None = None,
                      ros2_odom: bool = False, seed: int = 0, limits: Limits | None = None, eyes: str = "bus",
-                     weights: str | None = None) -> None:
+                     weights: str | None = None, recognizer: Recognizer | None = None, tracking: bool = True) -> None:
     """One robot agent, until cancelled. With ``ros2`` its commands go to a ROS 2 base
     (``tb3_N/cmd_vel``); it steers by the overhead tracker's odometry on our keys, or with
     ``ros2_odom`` by the robot's own ``tb3_N/odom`` (wheel odometry in its own frame).
@@ -23,17 +24,30 @@ async def robot_node(params: AgentParams, net: TransportConfig, *, ros2: Ros2Con
 
     With onboard perception (``params.perception``) it also runs its own eyes: ``eyes`` a frame
     source (``camera:0``, ``video:FILE``; `hsi.sources`) or ``bus`` (the frames of its simulated
-    camera on ``hsi/robot/<id>/camera``), through ``weights`` (default: the shipped ``.onnx``)."""
+    camera on ``hsi/robot/<id>/camera``), through ``recognizer`` (None: landmarks for a camera or a
+    colour video, silhouettes otherwise; `hsi.vision.recognizer.default_recognizer`) and its
+    ``weights`` (default: the shipped ones); ``tracking``: landmarks from frame to frame."""
     clock, keys = WallClock(), Keys(net.prefix)
     wire: Wire | None = None
     if ros2 is not None:
         ros = ros2_wire(ros2)
         wire = ros if ros2_odom else SplitWire(odom=NativeWire(keys), cmd_vel=ros)
-    source = None
-    if params.perception.mode == "onboard" and eyes != "bus":
-        from hsi.sources import open_source
+    source, own = None, None
+    if params.perception.mode == "onboard":  # a bad camera, video or model: one line, before any session opens
+        from hsi.nodes.onboard import robot_eyes
+        from hsi.vision.recognizer import default_recognizer
 
-        source = open_source(eyes)  # a SourceError (one line) before any session opens
+        if eyes != "bus":
+            from hsi.sources import open_source
+
+            source = open_source(eyes)
+        fps = source.fps if source is not None and not source.is_camera else params.perception.camera_fps  # (a video: its own)
+        try:
+            own = robot_eyes(fps, recognizer=recognizer or default_recognizer(source), weights=weights, seed=seed, tracking=tracking)
+        except ValueError as e:
+            if source is not None:
+                source.close()
+            raise ConfigError(str(e).splitlines()[0]) from None
     bus = await node_bus(net, hub=False, clock=clock, seed=seed, role=robot_role(params.robot))
     try:
         if params.perception.mode != "onboard":
@@ -42,13 +56,10 @@ async def robot_node(params: AgentParams, net: TransportConfig, *, ros2: Ros2Con
             return
         import asyncio
 
-        from hsi.nodes.onboard import onboard_weights, run_eyes
+        from hsi.nodes.onboard import run_eyes
         from hsi.swarm.agent import Eyesight
-        from hsi.vision.eyes import VisionEyes
-        from hsi.vision.loader import load_classifier
 
         sight = Eyesight()
-        own = VisionEyes(load_classifier(weights or onboard_weights(), threads=1), fps=params.perception.camera_fps)
         async with asyncio.TaskGroup() as tg:
             tg.create_task(run_agent(bus, keys, params, clock, wire=wire or NativeWire(keys), limits=limits, eyesight=sight,
                                      check_grammar=net.secure is not None),

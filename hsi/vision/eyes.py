@@ -9,19 +9,24 @@ they make of it (`see(shown, t)`); the live operator hands camera frames to `Fra
 | `label`                  | `LabelEyes`: perfect, no vision (an event per change of hand); no torch |
 | `render`                 | `VisionEyes`: rendered silhouettes through the classifier and the filter |
 | `frames`                 | `VisionEyes` on real silhouettes from a folder (`FrameBank`)            |
-| `live`                   | `VisionEyes` for `see_frame`: camera or recorded frames                 |
+| `live`                   | `VisionEyes` for `see_frame`: camera or recorded frames; with the landmark recognizer `LandmarkEyes` |
 
-The `VisionEyes` classifier runs on torch for `.pt` weights and on onnxruntime, with no torch in
-the process, for `.onnx` weights (`hsi export`; `hsi.vision.loader`).
+`make_eyes` is the one factory of eyes: the operator (scripted or live), ``hsi run``, ``hsi
+robot`` and the simulated onboard cameras all call it, so a camera's frame rate gives the same
+temporal filter wherever eyes are built (`hsi.vision.filter.filter_at`). It takes the recognizer
+(`hsi.config.Recognizer`: the silhouette CNN, or hand landmarks for colour frames;
+`hsi.vision.recognizer`). The silhouette classifier runs on torch for `.pt` weights and on
+onnxruntime, with no torch in the process, for `.onnx` weights (`hsi export`; `hsi.vision.loader`);
+the landmark recognizer always on onnxruntime.
 
 `VisionEyes`: for the label the scripted hand shows it makes frames at `fps`, either rendered (`hsi.vision.render.Hand`, with the hand entering, leaving and
-morphing between gestures) or real silhouettes from a folder (`FrameBank`: subfolders named by
-label or dataset-prefixed files; consecutive frames of a class are played in order, like video,
-with a short morph or slide as transition). Every frame goes through the classifier and the
+morphing between gestures) or real silhouettes from a folder (`hsi.vision.frame_bank.FrameBank`). Every frame goes through the classifier and the
 `GestureFilter`; `see` returns the events. Deterministic for a given seed.
 
 For live sources, `see_frame(frame, t)` takes one camera or video frame; with
 `silhouette="background"` the first `background_frames` frames are learnt as the empty scene.
+`LandmarkEyes` are the same eyes with the landmark recognizer: colour frames, the hand it found
+(21 landmarks and the box they were read in) in their `view` for the console.
 """
 
 from __future__ import annotations
@@ -33,20 +38,21 @@ from typing import TYPE_CHECKING, Callable, Literal, Protocol
 import numpy as np
 
 from hsi import GESTURES
-from hsi.messages import EyesView
-from hsi.sources import read_image
-from hsi.vision.shapes import affine
-from hsi.vision.config import FilterConfig, PreprocessConfig, RenderConfig
-from hsi.vision.dataset import DatasetError, Sample, list_samples, none_silhouette
-from hsi.vision.filter import ABSTAIN_REASONS, Detection, GestureFilter
+from hsi.config import Recognizer
+from hsi.messages import EyesView, HandSeen
+from hsi.vision.config import FilterConfig, RenderConfig
+from hsi.vision.filter import ABSTAIN_REASONS, Detection, GestureFilter, filter_at
+from hsi.vision.frame_bank import FrameBank
 from hsi.vision.preprocess import BackgroundSubtractor, silhouette
-from hsi.vision.render import Hand, morph
+from hsi.vision.render import Hand
 
 if TYPE_CHECKING:  # a classifier is loaded only when vision eyes are made (torch's needs torch)
     from hsi.vision.classifier import GestureClassifier
+    from hsi.vision.landmarks.recognizer import LandmarkRecognizer
     from hsi.vision.onnx_classifier import OnnxGestureClassifier
+    from hsi.vision.recognizer import Recognizes
 
-__all__ = ["Detection", "Eyes", "FrameBank", "FrameEyes", "LabelEyes", "VisionEyes", "make_eyes"]
+__all__ = ["Detection", "Eyes", "FrameBank", "FrameEyes", "LabelEyes", "LandmarkEyes", "VisionEyes", "make_eyes"]
 KINDS = ("label", "render", "frames", "live")
 
 
@@ -102,75 +108,6 @@ class LabelEyes:
         return None
 
 
-class FrameBank:
-    """Real silhouettes by label, played like video: each time a label is shown again the bank
-    starts at a random frame of that class and walks forward through consecutive frames."""
-
-    def __init__(self, samples: list[Sample], *, seed: int = 0, transition_frames: int = 4,
-                 pre: PreprocessConfig = PreprocessConfig(), name: str = "frames") -> None:
-        self.pre = pre
-        self.by_label: dict[str, list[Path]] = {}
-        for s in sorted(samples, key=lambda s: (s.label, s.frame)):
-            self.by_label.setdefault(s.label, []).append(s.path)
-        missing = [g for g in GESTURES[:-1] if g not in self.by_label]
-        if missing:
-            raise DatasetError(f"{name}: no frames for {', '.join(missing)}")
-        self.rng = np.random.default_rng(seed)
-        self.transition_frames = transition_frames
-        self._shown = "None"
-        self._pos = 0
-        self._last: np.ndarray | None = None
-        self._from: np.ndarray | None = None
-        self._k = transition_frames  # frames since the last change
-        self._cache: dict[Path, np.ndarray] = {}
-
-    @classmethod
-    def from_folder(cls, root: str | Path, **kw) -> FrameBank:
-        """Every labelled image under `root` (subfolders by label or dataset-prefixed files)."""
-        return cls(list_samples(root), name=str(root), **kw)
-
-    def _sil(self, p: Path) -> np.ndarray:
-        if p not in self._cache:
-            self._cache[p] = silhouette(read_image(p), self.pre)
-        return self._cache[p]
-
-    def _next_of(self, label: str) -> np.ndarray:
-        if label == "None" and "None" not in self.by_label:
-            return none_silhouette(self.rng, self.pre)
-        paths = self.by_label[label]
-        img = self._sil(paths[self._pos % len(paths)])
-        self._pos += 1
-        return img
-
-    def frame(self, shown: str, t: float) -> np.ndarray:
-        if shown not in GESTURES:
-            raise ValueError(f"unknown gesture {shown!r}; expected one of {GESTURES}")
-        if shown != self._shown:
-            self._from = self._last if self._last is not None else np.zeros_like(self._next_of("None"))
-            prev, self._shown, self._k = self._shown, shown, 0
-            self._prev = prev
-            if shown != "None" and shown in self.by_label:
-                self._pos = int(self.rng.integers(len(self.by_label[shown])))
-        target = self._next_of(shown)
-        n = self.transition_frames
-        if self._k < n:
-            u = (self._k + 1) / (n + 1)
-            size = target.shape[0]
-            if self._prev == "None" and shown != "None":  # slide in from below
-                img = affine(target, scale=1.0, angle_deg=0.0, shift=(0.0, (1 - u) * size * 0.6), anchor=(0, 0))
-            elif shown == "None" and self._from is not None and self._from.any():  # slide out downwards
-                img = affine(self._from, scale=1.0, angle_deg=0.0, shift=(0.0, u * size * 0.6), anchor=(0, 0))
-            elif self._from is not None and self._from.any():
-                img = morph(self._from, target, u)
-            else:
-                img = target
-        else:
-            img = target
-        self._k += 1
-        self._last = img if shown != "None" else None
-        return img
-
-
 Silhouetting = Literal["threshold", "background"]
 
 
@@ -185,9 +122,13 @@ class FrameLog:
 
 
 class VisionEyes:
-    """`Eyes` through the camera pipeline: frames -> classifier -> temporal filter -> events."""
+    """`Eyes` through the camera pipeline: frames -> classifier -> temporal filter -> events.
 
-    def __init__(self, classifier: GestureClassifier | OnnxGestureClassifier, *, fps: float = 30.0,
+    ``filter_cfg`` is the filter at 30 frames/s: its windows are scaled to ``fps`` (`filter_at`)."""
+
+    recognizer = Recognizer.SILHOUETTE
+
+    def __init__(self, classifier: GestureClassifier | OnnxGestureClassifier | Recognizes, *, fps: float = 30.0,
                  frames: FrameBank | None = None, seed: int = 0, filter_cfg: FilterConfig = FilterConfig(),
                  render_cfg: RenderConfig = RenderConfig(), silhouette: Silhouetting = "threshold",
                  background_frames: int = 30, keep_log: bool = False) -> None:
@@ -195,7 +136,7 @@ class VisionEyes:
             raise ValueError(f"fps must be positive, got {fps}")
         self.classifier = classifier
         self.fps = float(fps)
-        self.filter = GestureFilter(filter_cfg)
+        self.filter = GestureFilter(filter_at(self.fps, filter_cfg))
         self._source: Callable[[str, float], np.ndarray] = (frames.frame if frames is not None
                                                            else Hand(seed, render_cfg).frame)
         self._next_t: float | None = None
@@ -230,32 +171,34 @@ class VisionEyes:
         return self._classify(frame, t, None)
 
     def view(self, t: float, shown: str | None) -> EyesView | None:
-        """The latest frame's per-class probabilities, the filter's candidate, votes and held gesture."""
+        """The latest frame's per-class probabilities and why it gave no command, the filter's
+        candidate, votes and held gesture."""
         if self.last is None:
             return None
-        _frame, p, shown_then = self.last
+        frame, p, shown_then = self.last
         candidate, votes, needed, window = self.filter.tally()
         return EyesView(stamp=t, probs={g: round(float(v), 4) for g, v in p.probs.items()}, predicted=p.gesture,
                         candidate=candidate, votes=votes, needed=needed, window=window,
-                        held=self.filter.held, shown=shown_then or "")
+                        held=self.filter.held, shown=shown_then or "", reason=p.reason or "",
+                        recognizer=self.recognizer.value, hand=self._hand_seen(frame))
 
     def jpeg(self, height: int = 160) -> bytes | None:
-        """The latest frame | its silhouette, ``height`` px high, one JPEG."""
+        """The latest frame as the console shows it (`picture`), ``height`` px high, one JPEG."""
         if self.last is None:
             return None
         import cv2
 
-        frame = self.last[0]
-        sil = silhouette(frame, self.classifier.preprocess_cfg)
-
-        def fit(img: np.ndarray) -> np.ndarray:
-            img = img if img.ndim == 3 else cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
-            h, w = img.shape[:2]
-            return cv2.resize(img, (max(1, round(w * height / h)), height), interpolation=cv2.INTER_AREA)
-
-        side = np.hstack([fit(frame.astype(np.uint8)), np.full((height, 4, 3), 80, np.uint8), fit(sil)])
-        ok, buf = cv2.imencode(".jpg", side, [cv2.IMWRITE_JPEG_QUALITY, 80])
+        ok, buf = cv2.imencode(".jpg", self.picture(self.last[0], height), [cv2.IMWRITE_JPEG_QUALITY, 80])
         return buf.tobytes() if ok else None
+
+    def picture(self, frame: np.ndarray, height: int) -> np.ndarray:
+        """The frame | its silhouette, side by side, ``height`` px high (BGR)."""
+        sil = silhouette(frame, self.classifier.preprocess_cfg)
+        return np.hstack([fit(frame, height), np.full((height, 4, 3), 80, np.uint8), fit(sil, height)])
+
+    def _hand_seen(self, frame: np.ndarray):
+        """The hand found in ``frame``, for the console (`hsi.messages.HandSeen`): none from silhouettes."""
+        return None
 
     def _classify(self, frame: np.ndarray, t: float, shown: str | None) -> list[Detection]:
         p = self.classifier.predict(frame)
@@ -269,22 +212,92 @@ class VisionEyes:
         return [d] if d is not None else []
 
 
-def make_eyes(kind: str = "render", *, frames_dir: str | Path | None = None, weights: str | Path | None = None,
-              seed: int = 0, fps: float = 30.0, filter_cfg: FilterConfig = FilterConfig(),
-              silhouette: Silhouetting = "threshold", threads: int | None = 1) -> Eyes:
-    """Eyes by name (see the module docstring): "label", "render" (with `frames_dir`: real frames
-    instead), "frames" (real frames from `frames_dir`) or "live". A `.onnx` weights file runs on
-    onnxruntime and imports no torch (`hsi.vision.loader.load_classifier`). `threads` sets torch's
-    (process-wide) or onnxruntime's (per-session) thread count; one thread is the fastest for
-    batch-1 inference at 80 px here. `ValueError` with one line on a bad kind, folder or weights file."""
+def fit(img: np.ndarray, height: int) -> np.ndarray:
+    """A greyscale or BGR uint8 picture as BGR, ``height`` px high, its aspect kept."""
+    import cv2
+
+    img = img.astype(np.uint8)
+    img = img if img.ndim == 3 else cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
+    h, w = img.shape[:2]
+    return cv2.resize(img, (max(1, round(w * height / h)), height), interpolation=cv2.INTER_AREA)
+
+
+LO, HI = -1.0, 2.0  # the bounds of a `hsi.messages.Fraction`
+
+
+class LandmarkEyes(VisionEyes):
+    """`VisionEyes` on the hand-landmark recognizer (`hsi.vision.landmarks.recognizer`), for live
+    colour frames: the same filter and the same rule for frames that give no command
+    (``uncertain`` and ``ambiguous`` abstain; ``no_hand`` and ``unknown_shape`` vote None); the
+    picture is the colour frame itself and the view carries the hand found (21 landmarks, the
+    box they were read in, as fractions of the frame) for the console to draw over it."""
+
+    recognizer = Recognizer.LANDMARKS
+
+    def __init__(self, recognizer: LandmarkRecognizer, *, fps: float = 30.0, seed: int = 0,
+                 filter_cfg: FilterConfig = FilterConfig(), keep_log: bool = False) -> None:
+        super().__init__(recognizer, fps=fps, seed=seed, filter_cfg=filter_cfg, keep_log=keep_log)
+
+    def picture(self, frame: np.ndarray, height: int) -> np.ndarray:
+        """The colour frame, ``height`` px high: the console draws the hand over it."""
+        return fit(frame, height)
+
+    def jpeg(self, height: int = 240) -> bytes | None:
+        """The latest frame, 240 px high (a colour frame needs more pixels than a silhouette)."""
+        return super().jpeg(height)
+
+    def _hand_seen(self, frame: np.ndarray) -> HandSeen | None:
+        hand = self.classifier.last_hand  # (of the frame it read last: this one)
+        if hand is None:
+            return None
+        h, w = frame.shape[:2]
+
+        def fractions(xy: np.ndarray) -> list[tuple[float, float]]:
+            f = np.clip(np.asarray(xy, np.float64)[:, :2] / (w, h), LO, HI)
+            return [(round(float(x), 4), round(float(y), 4)) for x, y in f]
+
+        return HandSeen(points=fractions(hand.points), box=fractions(hand.box),
+                        right=float(np.clip(hand.handedness, 0.0, 1.0)), tracked=bool(hand.tracked))
+
+
+def make_eyes(kind: str = "render", *, recognizer: Recognizer = Recognizer.SILHOUETTE, frames_dir: str | Path | None = None,
+              weights: str | Path | None = None, seed: int = 0, fps: float = 30.0, filter_cfg: FilterConfig = FilterConfig(),
+              silhouette: Silhouetting = "threshold", threads: int | None = 1, tracking: bool = True,
+              classifier: object | None = None) -> Eyes:
+    """Eyes by name (see the module docstring), the one factory: "label", "render" (with
+    `frames_dir`: real frames instead), "frames" (real frames from `frames_dir`) or "live".
+
+    ``recognizer``: the silhouette CNN (`weights`: `.pt` on torch, `.onnx` on onnxruntime with no
+    torch imported) or hand landmarks (`weights`: the landmark classifier; live eyes only, no
+    background subtraction). ``fps``: the frames' rate; the filter (``filter_cfg``, at 30 frames/s)
+    is scaled to it. `threads` sets torch's (process-wide) or onnxruntime's (per-session) thread
+    count; one thread is the fastest for batch-1 inference here. ``tracking`` (landmarks): follow
+    the hand from frame to frame instead of detecting the palm in every frame. ``classifier``: a
+    silhouette classifier already loaded, shared by many eyes (each has its own filter; a
+    landmark recognizer tracks one camera's hand and is not shared). `ValueError` with one line on
+    a bad kind, folder, weights file or combination."""
     if kind not in KINDS:
         raise ValueError(f"unknown eyes {kind!r}: use {', '.join(KINDS)}")
+    recognizer = Recognizer(recognizer)
     if kind == "label":
         return LabelEyes(fps)
     if kind == "frames" and frames_dir is None:
         raise ValueError("frames eyes need a folder of silhouettes (frames_dir)")
-    from hsi.vision.loader import load_classifier
+    if recognizer is Recognizer.LANDMARKS:
+        if kind != "live":
+            raise ValueError(f"landmark eyes read camera or video frames (live eyes), not {kind} silhouettes: "
+                             "use the silhouette recognizer")
+        if silhouette != "threshold":
+            raise ValueError("background subtraction makes silhouettes: it goes with the silhouette recognizer")
+        if classifier is not None:
+            raise ValueError("a landmark recognizer follows one camera's hand: every eyes need their own")
+        from hsi.vision.recognizer import load_recognizer
 
-    clf = load_classifier(weights, threads=threads)
-    bank = FrameBank.from_folder(frames_dir, seed=seed, pre=clf.preprocess_cfg) if frames_dir is not None and kind != "live" else None
-    return VisionEyes(clf, fps=fps, frames=bank, seed=seed, filter_cfg=filter_cfg, silhouette=silhouette)
+        rec = load_recognizer(recognizer, weights, threads=threads or 1, tracking=tracking)
+        return LandmarkEyes(rec, fps=fps, seed=seed, filter_cfg=filter_cfg)
+    if classifier is None:
+        from hsi.vision.loader import load_classifier
+
+        classifier = load_classifier(weights, threads=threads)
+    bank = FrameBank.from_folder(frames_dir, seed=seed, pre=classifier.preprocess_cfg) if frames_dir is not None and kind != "live" else None
+    return VisionEyes(classifier, fps=fps, frames=bank, seed=seed, filter_cfg=filter_cfg, silhouette=silhouette)

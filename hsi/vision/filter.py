@@ -27,10 +27,15 @@ Latency from the first frame the classifier reads correctly: `min_votes - 1` fra
 the hand comes into view (67 ms at 30 frames/s), `switch_votes - 1` when it changes gesture
 (133 ms). Chosen on webcam videos of three people's held-out frames and the scripted bench of
 `hsi.vision.training.bench`, flicker cases included (`FilterConfig`).
+
+Those windows count frames at 30 frames/s; `filter_at(fps)` scales them to the same durations for
+another frame rate (a robot's Pi camera at 15 frames/s, a video at 25): every eyes factory call
+does (`hsi.vision.eyes.make_eyes`), so one camera rate gives one filter wherever eyes are built.
 """
 
 from __future__ import annotations
 
+import math
 from collections import Counter, deque
 from typing import NamedTuple
 
@@ -41,6 +46,31 @@ ABSTAIN = "?"  # a frame's vote when the classifier abstained: for nothing
 
 # the reject rule's reasons (`hsi.vision.classifier`) that mean "a hand, but unsure", not "no command"
 ABSTAIN_REASONS = frozenset({"uncertain", "ambiguous", "two_blobs"})
+
+
+BASE_FPS = 30.0
+"""Frames/s at which `FilterConfig`'s windows were chosen."""
+
+
+def filter_at(fps: float, base: FilterConfig = FilterConfig()) -> FilterConfig:
+    """The temporal filter for frames at ``fps``: ``base``'s windows (counted in frames at
+    `BASE_FPS`) scaled to the same durations, a window of 2 or more frames never below 2, and its
+    votes the same share of it (rounded a quarter up: 3 of 5 at 30 frames/s is 2 of 3 at 15).
+    ``base`` itself at 30 frames/s."""
+    if not fps > 0:
+        raise ValueError(f"fps must be positive, got {fps}")
+    k = fps / BASE_FPS
+
+    def frames(n: int) -> int:
+        return max(min(n, 2), math.ceil(n * k - 1e-9))
+
+    def votes(v: int, n: int) -> int:
+        return max(1, min(frames(n), round(v * frames(n) / n + 0.25)))
+
+    return base.model_copy(update={
+        "window": frames(base.window), "min_votes": votes(base.min_votes, base.window),
+        "switch_window": frames(base.switch_window), "switch_votes": votes(base.switch_votes, base.switch_window),
+        "release_window": frames(base.release_window), "release_votes": votes(base.release_votes, base.release_window)})
 
 
 class Detection(NamedTuple):
