@@ -156,7 +156,7 @@ function renderPresence(p) {
 function renderEyes(e) {
   const box = $("probs");
   box.innerHTML = "";
-  if (!e) { $("votes").textContent = "filter: no view from the operator yet"; return; }
+  if (!e) { $("votes").textContent = "filter: no view from the operator yet"; $("eyes-reason").hidden = true; drawHand(null); return; }
   const probs = e.probs || {};
   const top = Object.keys(probs).length ? Object.entries(probs).sort((a, b) => b[1] - a[1])[0][0] : null;
   for (const g of GESTURES) {
@@ -169,7 +169,64 @@ function renderEyes(e) {
   $("votes").textContent = `frame: ${e.predicted}` + (e.shown ? ` (hand shows ${e.shown})` : "") +
     ` · filter: ${e.candidate} has ${e.votes} of the last ${e.window} frames (an event needs ${e.needed})` +
     ` · held: ${e.held}`;
+  renderReason(e);
+  drawHand(e);
 }
+
+// -- what the eyes made of the frame: why it gave no command, the hand the landmarks found -----
+const WHY = {  // reason -> [kind, what the operator reads] (hsi.messages.EyesView.reason)
+  no_hand: ["none", "no command: no hand in view"],
+  low_presence: ["none", "no command: the hand is too unclear to read"],
+  unknown_shape: ["none", "no command: a hand shape that is none of our gestures"],
+  two_blobs: ["none", "no command: two shapes in view (two hands, or a hand and a face)"],
+  uncertain: ["abstain", "unsure: a hand, but no gesture stands out (this frame votes for nothing)"],
+  ambiguous: ["abstain", "unsure: a hand between two gestures (this frame votes for nothing)"],
+};
+// MediaPipe's hand: 0 the wrist, then four points per finger from its base to its tip
+const BONES = [[0, 1], [1, 2], [2, 3], [3, 4], [0, 5], [5, 6], [6, 7], [7, 8], [5, 9], [9, 10], [10, 11], [11, 12],
+  [9, 13], [13, 14], [14, 15], [15, 16], [13, 17], [17, 18], [18, 19], [19, 20], [0, 17]];
+const reasonsShown = [];  // each reason the page has said, in order of first showing (read by the tests)
+window.hsiReasons = reasonsShown;
+
+function renderReason(e) {
+  const el = $("eyes-reason");
+  if (!e.recognizer) { el.hidden = true; return; }  // label eyes see no frames
+  const key = e.reason || (e.predicted === "None" ? "model_none" : "command");
+  const [kind, text] = e.reason ? (WHY[e.reason] || ["none", `no command: ${e.reason}`])
+    : e.predicted === "None" ? ["none", "no command: the model sees no gesture"] : ["command", `this frame shows ${e.predicted}`];
+  el.className = `reason ${kind}`; el.textContent = text; el.dataset.reason = key; el.hidden = false;
+  if (!reasonsShown.includes(key)) reasonsShown.push(key);
+  $("frame-note").textContent = e.recognizer === "landmarks"
+    ? "the frame, the 21 landmarks found (green) and the box they were read in (yellow" + (e.hand && e.hand.tracked ? ", followed from the frame before)" : ")")
+    : "frame | silhouette";
+}
+
+function drawHand(e) {
+  const img = $("frame"), cv = $("frame-hand");
+  $("frame-box").classList.toggle("landmarks", !!(e && e.recognizer === "landmarks"));
+  const hand = e && e.hand;
+  if (!hand || img.hidden || !img.clientWidth) { cv.hidden = true; cv.dataset.points = "0"; return; }
+  const w = img.clientWidth, h = img.clientHeight;
+  if (cv.width !== w || cv.height !== h) { cv.width = w; cv.height = h; }
+  const ctx = cv.getContext("2d");
+  ctx.clearRect(0, 0, w, h);
+  const at = ([x, y]) => [x * w, y * h];
+  ctx.setLineDash([6, 4]); ctx.strokeStyle = "#ffd400"; ctx.lineWidth = 2;
+  ctx.beginPath();
+  hand.box.forEach((c, i) => { const [x, y] = at(c); if (i) ctx.lineTo(x, y); else ctx.moveTo(x, y); });
+  ctx.closePath(); ctx.stroke(); ctx.setLineDash([]);
+  ctx.strokeStyle = "#2ee86a"; ctx.lineWidth = 2.5;
+  for (const [a, b] of BONES) {
+    const [xa, ya] = at(hand.points[a]), [xb, yb] = at(hand.points[b]);
+    ctx.beginPath(); ctx.moveTo(xa, ya); ctx.lineTo(xb, yb); ctx.stroke();
+  }
+  ctx.fillStyle = "#ff3b30"; ctx.strokeStyle = "#fff"; ctx.lineWidth = 1;
+  for (const p of hand.points) { const [x, y] = at(p); ctx.beginPath(); ctx.arc(x, y, 3, 0, 2 * Math.PI); ctx.fill(); ctx.stroke(); }
+  cv.hidden = false;
+  cv.dataset.points = String(hand.points.length);
+  document.body.dataset.handsDrawn = String(Number(document.body.dataset.handsDrawn || 0) + 1);
+}
+$("frame").onload = () => drawHand(last && last.eyes);  // (a new frame, or a new size: the hand over it again)
 
 function drawMap(s) {
   const cv = $("map"), ctx = cv.getContext("2d");
