@@ -109,7 +109,15 @@ FRAMES = typer.Option(None, "--frames", help="real silhouettes for the scripted 
 WEIGHTS = typer.Option(None, "--weights", help="classifier weights: .pt (torch) or .onnx (onnxruntime, no torch; hsi export) "
                        "(default: $HSI_WEIGHTS, else weights/gesture_squeezenet.pt)")
 SILHOUETTE = typer.Option("threshold", "--silhouette", help="for a camera: threshold (the paper's black background) or background (subtraction of the empty scene, learnt from the first 30 frames)")
-RECOGNIZER = typer.Option(None, "--recognizer", case_sensitive=False, help="what reads a camera's or a recording's frames: "
+def _recognizer(value: str | Recognizer) -> Recognizer:
+    """``--recognizer``'s value, or a one-line error (not click's usage box)."""
+    try:
+        return Recognizer(value.strip().lower() if isinstance(value, str) else value)
+    except ValueError:
+        raise UserError(f"--recognizer: use {' or '.join(r.value for r in Recognizer)}, not {value!r}") from None
+
+
+RECOGNIZER = typer.Option(None, "--recognizer", parser=_recognizer, metavar="silhouette|landmarks", help="what reads a camera's or a recording's frames: "
                           "silhouette (the paper's CNN on black-and-white silhouettes) or landmarks (hand landmarks, for colour frames "
                           "of an ordinary room); default: landmarks for a camera or colour pictures, silhouette for greyscale ones")
 TRACKING = typer.Option(True, "--tracking/--no-tracking", help="landmarks: follow the hand from frame to frame (the palm detector "
@@ -509,7 +517,8 @@ def robot_cmd(
                              "camera's frames (hsi/robot/<id>/camera)"),
     weights: Optional[Path] = typer.Option(None, "--weights", help="onboard: the classifier, an .onnx file for silhouettes "
                                            "(hsi export), the landmark classifier for landmarks (default: the shipped ones)"),
-    recognizer: Optional[Recognizer] = typer.Option(None, "--recognizer", case_sensitive=False, help="onboard: what reads its "
+    recognizer: Optional[Recognizer] = typer.Option(None, "--recognizer", parser=_recognizer, metavar="silhouette|landmarks",
+                                                    help="onboard: what reads its "
                                                     "camera, silhouette or landmarks (default: landmarks for camera:N or a colour "
                                                     "video, silhouette for the simulated camera on the bus)"),
     tracking: bool = TRACKING,

@@ -22,6 +22,7 @@ blocks (disk, USB): iterate from a worker thread, not from the event loop.
 
 from __future__ import annotations
 
+import os
 import re
 import time
 from dataclasses import dataclass
@@ -115,18 +116,19 @@ def read_image(path: str | Path) -> np.ndarray:
     return img
 
 
-COLOUR_LEVELS = 4.0
-"""Mean difference (grey levels, 0..255) between a picture's colour channels above which it is in
-colour: a grey picture through JPEG or an mp4 codec stays well under 1, a room's photo is over 10."""
+COLOUR_LEVELS = 10
+"""Grey levels (0..255) by which a tenth of a picture's pixels must spread between their colour
+channels for it to be in colour: a greyscale picture through JPEG or an mp4 codec spreads by 3 at
+most there, the colour photos of rooms here (rgb-hands) by 20 or more."""
 
 
 def is_colour(img: np.ndarray) -> bool:
     """Whether a (H, W) or (H, W, 3) uint8 picture is in colour (a greyscale one stored as BGR is not)."""
     if img.ndim != 3 or img.shape[2] < 3:
         return False
-    small = img[::4, ::4, :3].astype(np.int16)  # (a quarter of the rows and columns is plenty)
-    b, g, r = small[..., 0], small[..., 1], small[..., 2]
-    return float((np.abs(b - g) + np.abs(g - r)).mean()) / 2 > COLOUR_LEVELS
+    small = img[::4, ::4, :3]  # (a quarter of the rows and columns is plenty)
+    spread = small.max(axis=2).astype(np.int16) - small.min(axis=2)
+    return float(np.percentile(spread, 90)) > COLOUR_LEVELS
 
 
 # -- the sources -----------------------------------------------------------------------------
@@ -158,6 +160,7 @@ class CaptureSource(_Source):
         # OpenCV's own warnings for a missing camera ("can't open camera by index") are noise next
         # to our one-line error; real errors still show.
         cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
+        os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # FFmpeg's own ("moov atom not found"): quiet, read at the first open
         timeouts = [cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, int(open_timeout_s * 1000),
                     cv2.CAP_PROP_READ_TIMEOUT_MSEC, int(read_timeout_s * 1000)]
         self._cap = cv2.VideoCapture(target, cv2.CAP_ANY, timeouts)

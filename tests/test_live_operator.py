@@ -31,15 +31,16 @@ def write_clip(path, script: str) -> None:
         writer.release()
 
 
-async def _events_of(clip, timeout_s: float = 90.0) -> list:
-    """Play `clip` through `hsi operator --source video:` (its own process, over zenoh) and return
-    the gesture events it published."""
+async def _events_of(clip, timeout_s: float = 90.0, args: tuple[str, ...] = ()) -> list:
+    """Play `clip` through `hsi operator --source video:` (its own process, over zenoh; ``args``:
+    more of its options) and return the gesture events it published."""
     endpoint, keys = f"tcp/127.0.0.1:{free_port()}", Keys()
     hub = ZenohBus(zenoh_config("router", listen=[endpoint]))
     operator = None
     try:
         events = hub.subscribe({keys.gesture: GestureEvent})
-        operator = subprocess.Popen([sys.executable, "-m", "hsi", "operator", "--source", f"video:{clip}", "--connect", endpoint],
+        operator = subprocess.Popen([sys.executable, "-m", "hsi", "operator", "--source", f"video:{clip}", "--connect", endpoint,
+                                     *args],
                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         got = []
         async with asyncio.timeout(timeout_s):
