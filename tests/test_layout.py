@@ -180,3 +180,26 @@ def test_an_onboard_robot_imports_no_torch():
     assert {"onnxruntime", "hsi.vision.onnx_classifier", "hsi.swarm.consensus"} <= loaded
     assert not {"torch", "pymunk"} & loaded
     assert not {m for m in loaded if m.startswith(("hsi.world", "hsi.tracker", "hsi.nodes.run", "hsi.vision.training"))}
+
+
+def test_a_robot_on_landmarks_imports_no_torch():
+    """What ``hsi robot --perception onboard --recognizer landmarks`` loads to see: the palm
+    detector and the landmark model on onnxruntime, the landmark classifier in numpy, the eyes;
+    one colour frame through them. No torch, no simulator, no training code."""
+    code = (
+        "import sys\n"
+        "import numpy as np\n"
+        "import hsi.cli, hsi.nodes.robot\n"
+        "from hsi.config import Recognizer\n"
+        "from hsi.nodes.onboard import robot_eyes, run_eyes\n"
+        "eyes = robot_eyes(15, recognizer=Recognizer.LANDMARKS)\n"
+        "eyes.see_frame(np.full((480, 640, 3), (30, 80, 150), np.uint8), 0.0)\n"
+        "assert eyes.view(0.0, None).recognizer == 'landmarks'\n"
+        "print(' '.join(sorted(sys.modules)))\n"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert p.returncode == 0, p.stderr
+    loaded = set(p.stdout.split())
+    assert {"onnxruntime", "hsi.vision.landmarks.landmarker", "hsi.vision.landmarks.recognizer"} <= loaded
+    assert not {"torch", "pymunk"} & loaded
+    assert not {m for m in loaded if m.startswith(("hsi.world", "hsi.tracker", "hsi.nodes.run", "hsi.vision.training"))}
