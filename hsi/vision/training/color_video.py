@@ -77,11 +77,12 @@ class SetPhotos:
 
 
 def color_script(rng: np.random.Generator, *, gestures: int = 20, unknown: float = 0.4,
-                 hold: tuple[float, float] = (0.8, 1.5)) -> Script:
+                 hold: tuple[float, float] = (0.8, 1.5), fps: float = FPS) -> Script:
     """``gestures`` holds of our gestures (no gesture twice in a row), each followed by an
     `UNKNOWN` hold with probability ``unknown`` (else a direct switch to the next); an unknown
-    hold first and last. Every hold lasts ``hold`` seconds (uniform)."""
-    secs = lambda: float(rng.uniform(*hold))  # noqa: E731
+    hold first and last. Every hold lasts ``hold`` seconds (uniform), a whole number of frames at
+    ``fps`` (so the script's times are the video's)."""
+    secs = lambda: round(float(rng.uniform(*hold)) * fps) / fps  # noqa: E731
     script: Script = [(UNKNOWN, secs())]
     last = None
     for k in range(gestures):
@@ -115,9 +116,12 @@ def drifted(photo: np.ndarray, pose: np.ndarray) -> np.ndarray:
 
 def frames_of(photos: SetPhotos, script: Script, rng: np.random.Generator, *, fps: float = FPS,
               drift: Drift = Drift()) -> Iterator[np.ndarray]:
-    """The script's frames, one at a time (see the module docstring)."""
+    """The script's frames, one at a time (see the module docstring). Each hold must last a whole
+    number of frames, or the video would drift from the script's times."""
     for label, secs in script:
-        n = max(1, round(secs * fps))
+        n = round(secs * fps)
+        if n < 1 or abs(n - secs * fps) > 1e-6:
+            raise ValueError(f"a hold of {secs} s is not a whole number of frames at {fps} frames/s")
         if label == "None":
             dark = np.clip(rng.normal(12, 3, (SIZE[1], SIZE[0], 3)), 0, 255).astype(np.uint8)
             for _ in range(n):
