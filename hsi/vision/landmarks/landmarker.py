@@ -13,6 +13,10 @@ Detection (the first frame, after a loss, every frame with `tracking=False`): th
 the letterboxed frame, its best palms (`max_palms`) to the landmark model, the first with
 presence >= 0.5 is the hand; when there is none, the same again on the frame inside a black
 border (`retry_border`: hands that fill the frame are larger than any palm the detector learnt).
+In photo mode (`tracking=False`) with `refine`, the hand found from a palm is looked at once
+more, in the crop its own landmarks give (the crop a track's next frame would use), and that
+answer is kept when it has a hand; a track does this on its next frame anyway, so a tracking
+landmarker skips it and a detection frame costs one landmark run less.
 """
 
 from __future__ import annotations
@@ -43,7 +47,7 @@ class HandLandmarks:
     here, 1 - handedness is the probability of the right hand. A horizontally flipped frame
     gives about 1 - handedness."""
 
-    points: np.ndarray  # (21, 3) float32: x, y frame px; z relative depth (to the wrist, nearer < 0) in the same px scale
+    points: np.ndarray  # (21, 3) float32: x, y frame px; z depth relative to the wrist (nearer < 0), same px scale
     presence: float  # 0..1, the landmark model's hand-presence score
     handedness: float  # 0..1, probability it is the person's right hand (see above)
     box: np.ndarray  # (4, 2) float32 corners (frame px) of the rotated crop: the crop's top-left, top-right,
@@ -105,10 +109,13 @@ class HandLandmarker:
         return hand
 
     def _detect_in(self, rgb: np.ndarray, square: RotatedSquare) -> HandLandmarks | None:
-        """The detector on `square`, then the landmark model on its best palms."""
+        """The detector on `square`, then the landmark model on its best palms (and once more on
+        the crop the first hand's landmarks give, with `refine` in photo mode)."""
         self.stats.detector_runs += 1
         for palm in self.detector.detect(rgb, square)[:self.cfg.max_palms]:
             hand = self._look(rgb, palm_roi(palm, self.cfg.palm_roi), palm.score, False)
             if hand is not None:
+                if self.cfg.refine and not self.tracking:  # a track's next frame does the same
+                    hand = self._look(rgb, landmarks_roi(hand.points, self.cfg.track_roi), palm.score, False) or hand
                 return hand
         return None
