@@ -15,22 +15,23 @@ ring 13-16, pinky 17-20 (MCP, PIP, DIP, tip).
    it from the whole hand's appearance, and a mirrored (selfie) camera flips the image and the
    handedness together, so either way the same hand comes out. The geometry (which side of the
    palm the thumb lies in the image) cannot tell a right palm from a left back, and it flips at
-   random when the hand is seen edge on (a C or a fist from the side); a gesture is the same
-   gesture on either hand, so a handedness that is wrong changes only the coordinate block below
-   (the angles and distances do not depend on the mirror), and training mirrors a share of the
-   hands without flipping their handedness so the model knows that case too.
+   random when the hand is seen edge on (a C or a fist from the side). A gesture is the same
+   gesture on either hand, so a handedness that is wrong only flips the sign of the two signed
+   blocks below (`bend2d`, `spread`; the rest do not depend on the mirror), and training mirrors
+   a share of the hands without flipping their handedness so the model knows that case too.
 2. *Position*: the palm's centre (mean of the wrist and the four finger MCPs) goes to the origin.
 3. *Scale*: divided by the palm's size, the mean 3-D distance from the wrist to the four MCPs.
 4. *In-plane rotation*: turned about the camera's axis until the wrist -> middle MCP direction
    points up the image (-y).
 
-**Features** (`FEATURES`, the version is `FEATURE_VERSION`): every block is invariant to
-position, scale, in-plane rotation and mirroring (with the handedness flipped, as a mirrored
-camera gives it):
+**Features** (`FEATURES`, the version is `FEATURE_VERSION`): angles and distances in palm sizes,
+every block invariant to position, scale, in-plane rotation and mirroring (with the handedness
+flipped, as a mirrored camera gives it). The canonical points themselves are not features:
+leaving one set out, a model over them read 90 % of another person's photos (75 % of one set's),
+against 98.3 % for these blocks alone (`handoff/gestures.md`); they learn the people, not the shapes.
 
 | block | size | what |
 |---|---|---|
-| `coords` | 63 | the canonical hand's points (x, y, z) |
 | `bend3d` | 15 | the angle (/ pi) at each finger joint between its two bones, in 3-D |
 | `bend2d` | 15 | the same in the image plane, signed (in the canonical, right-hand frame) |
 | `tips` | 10 | the distances between every two fingertips, / palm size |
@@ -44,7 +45,7 @@ from __future__ import annotations
 
 import numpy as np
 
-FEATURE_VERSION = "lm-1"
+FEATURE_VERSION = "lm-2"
 
 WRIST = 0
 FINGERS = ((1, 2, 3, 4), (5, 6, 7, 8), (9, 10, 11, 12), (13, 14, 15, 16), (17, 18, 19, 20))  # thumb .. pinky
@@ -58,7 +59,7 @@ TIP_PAIRS = tuple((a, b) for i, a in enumerate(TIPS) for b in TIPS[i + 1:])
 THUMB_TO = (5, 6, 10)
 
 FEATURES: tuple[tuple[str, int], ...] = (
-    ("coords", 63), ("bend3d", 15), ("bend2d", 15), ("tips", 10), ("reach", 5), ("straight", 5),
+    ("bend3d", 15), ("bend2d", 15), ("tips", 10), ("reach", 5), ("straight", 5),
     ("spread", 4), ("thumb", 3),
 )
 N_FEATURES = sum(n for _, n in FEATURES)
@@ -73,24 +74,30 @@ def palm_size(points: np.ndarray) -> np.ndarray:
 
 
 def canonical(points: np.ndarray, handedness: np.ndarray) -> np.ndarray:
-    """(N, 21, 3) landmarks and (N,) P(right) -> (N, 21, 3) float64 hands, mirrored to right,
-    centred on the palm, in palm sizes, wrist -> middle MCP pointing up (-y)."""
-    p = np.array(points, np.float64, copy=True)
+    """(N, 21, 3) landmarks and (N,) P(right) -> (N, 21, 3) hands (float32 stays float32, anything
+    else becomes float64), mirrored to right, centred on the palm, in palm sizes, wrist -> middle
+    MCP pointing up (-y)."""
+    points = np.asarray(points)
+    p = np.array(points, np.float32 if points.dtype == np.float32 else np.float64, copy=True)
     p[np.asarray(handedness) < 0.5, :, 0] *= -1.0
     p -= p[:, PALM].mean(axis=1, keepdims=True)
     p /= np.maximum(palm_size(p), _EPS)[:, None, None]
     axis = p[:, 9, :2] - p[:, WRIST, :2]
     # rotate by the angle that takes `axis` to (0, -1); a hand pointing at the camera (no axis in
     # the image) is left as it is
-    ang = np.where(np.linalg.norm(axis, axis=1) > 1e-6, np.arctan2(axis[:, 0], -axis[:, 1]), 0.0)
+    ang = np.where(np.linalg.norm(axis, axis=1) > 1e-6, np.arctan2(axis[:, 0], -axis[:, 1]), 0.0).astype(p.dtype)
     c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
     x, y = p[..., 0].copy(), p[..., 1].copy()
     p[..., 0], p[..., 1] = c * x - s * y, s * x + c * y
     return p
 
 
+def _norm(v: np.ndarray) -> np.ndarray:
+    return np.sqrt((v * v).sum(-1))
+
+
 def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), _EPS)
+    return v / np.maximum(_norm(v), _EPS)[..., None]
 
 
 def _signed_angle_2d(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -102,21 +109,20 @@ def _signed_angle_2d(u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def features_from_canonical(c: np.ndarray) -> np.ndarray:
     """(N, 21, 3) canonical hands -> (N, N_FEATURES) float32, blocks in `FEATURES` order."""
-    n = len(c)
     before, joint, after = (np.array(ix) for ix in zip(*JOINTS))
     u, v = c[:, joint] - c[:, before], c[:, after] - c[:, joint]  # (N, 15, 3)
     bend3d = np.arccos(np.clip((_unit(u) * _unit(v)).sum(-1), -1.0, 1.0)) / np.pi
     bend2d = _signed_angle_2d(u, v)
     a, b = (np.array(ix) for ix in zip(*TIP_PAIRS))
-    tips = np.linalg.norm(c[:, a] - c[:, b], axis=-1)
-    reach = np.linalg.norm(c[:, TIPS], axis=-1)  # the palm centre is the origin
-    bones = np.stack([np.linalg.norm(c[:, list(f[1:])] - c[:, list(f[:-1])], axis=-1).sum(-1) for f in FINGERS], 1)
+    tips = _norm(c[:, a] - c[:, b])
+    reach = _norm(c[:, TIPS])  # the palm centre is the origin
+    bones = np.stack([_norm(c[:, list(f[1:])] - c[:, list(f[:-1])]).sum(-1) for f in FINGERS], 1)
     first = np.array([f[0] for f in FINGERS])
-    straight = np.linalg.norm(c[:, TIPS] - c[:, first], axis=-1) / np.maximum(bones, _EPS)
+    straight = _norm(c[:, TIPS] - c[:, first]) / np.maximum(bones, _EPS)
     dirs = c[:, TIPS] - c[:, first]
     spread = _signed_angle_2d(dirs[:, :-1], dirs[:, 1:])
-    thumb = np.linalg.norm(c[:, [4]] - c[:, THUMB_TO], axis=-1)
-    out = np.concatenate([c.reshape(n, -1), bend3d, bend2d, tips, reach, straight, spread, thumb], axis=1)
+    thumb = _norm(c[:, [4]] - c[:, THUMB_TO])
+    out = np.concatenate([bend3d, bend2d, tips, reach, straight, spread, thumb], axis=1)
     return out.astype(np.float32)
 
 
