@@ -22,6 +22,7 @@ blocks (disk, USB): iterate from a worker thread, not from the event loop.
 
 from __future__ import annotations
 
+import os
 import re
 import time
 from dataclasses import dataclass
@@ -61,6 +62,11 @@ class FrameSource(Protocol):
     is_camera: bool  # a live camera (not paced by the reader, never ends by itself)
 
     def __iter__(self) -> Iterator[Frame]: ...
+
+    def peek(self) -> np.ndarray | None:
+        """The source's first picture, read without consuming it (None for a camera, whose next
+        frame is gone once read, and for a source with no readable picture)."""
+        ...
 
     def close(self) -> None: ...
 
@@ -110,6 +116,21 @@ def read_image(path: str | Path) -> np.ndarray:
     return img
 
 
+COLOUR_LEVELS = 10
+"""Grey levels (0..255) by which a tenth of a picture's pixels must spread between their colour
+channels for it to be in colour: a greyscale picture through JPEG or an mp4 codec spreads by 3 at
+most there, the colour photos of rooms here (rgb-hands) by 20 or more."""
+
+
+def is_colour(img: np.ndarray) -> bool:
+    """Whether a (H, W) or (H, W, 3) uint8 picture is in colour (a greyscale one stored as BGR is not)."""
+    if img.ndim != 3 or img.shape[2] < 3:
+        return False
+    small = img[::4, ::4, :3]  # (a quarter of the rows and columns is plenty)
+    spread = small.max(axis=2).astype(np.int16) - small.min(axis=2)
+    return float(np.percentile(spread, 90)) > COLOUR_LEVELS
+
+
 # -- the sources -----------------------------------------------------------------------------
 class _Source:
     fps: float = 30.0
@@ -139,6 +160,7 @@ class CaptureSource(_Source):
         # OpenCV's own warnings for a missing camera ("can't open camera by index") are noise next
         # to our one-line error; real errors still show.
         cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
+        os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # FFmpeg's own ("moov atom not found"): quiet, read at the first open
         timeouts = [cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, int(open_timeout_s * 1000),
                     cv2.CAP_PROP_READ_TIMEOUT_MSEC, int(read_timeout_s * 1000)]
         self._cap = cv2.VideoCapture(target, cv2.CAP_ANY, timeouts)
@@ -154,6 +176,18 @@ class CaptureSource(_Source):
         fps = float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
         self.fps = fps if 0 < fps < 1000 else 30.0
         self.max_failures = max_failures
+        self._target, self._timeouts = target, timeouts
+
+    def peek(self) -> np.ndarray | None:
+        """A video's first frame, through a capture of its own; None for a camera."""
+        if self.is_camera:
+            return None
+        cap = cv2.VideoCapture(self._target, cv2.CAP_ANY, self._timeouts)
+        try:
+            ok, img = cap.read()
+            return img if ok else None
+        finally:
+            cap.release()
 
     def __iter__(self) -> Iterator[Frame]:
         t0, n, failures = time.monotonic(), 0, 0
@@ -205,6 +239,15 @@ class FolderSource(_Source):
             if not self.loop:
                 return
 
+    def peek(self) -> np.ndarray | None:
+        """The first image that reads."""
+        for p in self.paths:
+            try:
+                return read_image(p)
+            except SourceError:
+                continue
+        return None
+
 
 class ImageSource(_Source):
     """One image file, read now (an unreadable file fails here): a single frame."""
@@ -217,6 +260,9 @@ class ImageSource(_Source):
 
     def __iter__(self) -> Iterator[Frame]:
         yield Frame(self.image, 0.0, label_from_path(self.path), str(self.path))
+
+    def peek(self) -> np.ndarray:
+        return self.image
 
 
 class RenderSource(_Source):
@@ -231,6 +277,7 @@ class RenderSource(_Source):
             if lab not in GESTURES:
                 raise SourceError(f"unknown gesture {lab!r} in render script; expected one of {GESTURES}")
         self.script, self.fps, self._hand = script, fps, hand(seed)
+        self._new_hand = lambda: hand(seed)
 
     def __iter__(self) -> Iterator[Frame]:
         n, t_end = 0, 0.0
@@ -240,6 +287,10 @@ class RenderSource(_Source):
                 t = n / self.fps
                 yield Frame(self._hand.frame(lab, t), t, lab)
                 n += 1
+
+    def peek(self) -> np.ndarray | None:
+        """The first frame, drawn by a renderer of its own (a renderer keeps state from frame to frame)."""
+        return self._new_hand().frame(self.script[0][0], 0.0) if self.script else None
 
 
 def render_script(arg: str) -> list[tuple[str, float]]:

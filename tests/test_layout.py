@@ -172,12 +172,10 @@ def test_an_onboard_robot_imports_no_torch():
         "import numpy as np\n"
         "import hsi.cli, hsi.nodes.robot\n"
         "from hsi.config import load_agent_params, load_world, with_perception\n"
-        "from hsi.nodes.onboard import onboard_weights, robot_filter, run_eyes\n"
+        "from hsi.nodes.onboard import robot_eyes, run_eyes\n"
         "from hsi.swarm.onboard import Agreement\n"
-        "from hsi.vision.eyes import VisionEyes\n"
-        "from hsi.vision.loader import load_classifier\n"
         "p = load_agent_params(with_perception(load_world('testbed3'), 'onboard'), 0)\n"
-        "eyes = VisionEyes(load_classifier(onboard_weights(), threads=1), fps=15, filter_cfg=robot_filter(15))\n"
+        "eyes = robot_eyes(15)\n"
         "eyes.see_frame(np.zeros((120, 160), np.uint8), 0.0)\n"
         "Agreement(0, p.count, p.perception).observe('Fist', 0.0, 1.0, 0.0)\n"
         "print(' '.join(sorted(sys.modules)))\n"
@@ -210,3 +208,26 @@ def test_hand_landmarks_import_neither_torch_nor_tensorflow():
     heavy = {"torch", "tensorflow", "tf2onnx", "ai_edge_litert", "mediapipe", "jax"}
     assert not {m.split(".")[0] for m in loaded} & heavy
     assert not {m for m in loaded if m.startswith(("hsi.vision.training", "hsi.vision.classifier", "hsi.world"))}
+
+
+def test_a_robot_on_landmarks_imports_no_torch():
+    """What ``hsi robot --perception onboard --recognizer landmarks`` loads to see: the palm
+    detector and the landmark model on onnxruntime, the landmark classifier in numpy, the eyes;
+    one colour frame through them. No torch, no simulator, no training code."""
+    code = (
+        "import sys\n"
+        "import numpy as np\n"
+        "import hsi.cli, hsi.nodes.robot\n"
+        "from hsi.config import Recognizer\n"
+        "from hsi.nodes.onboard import robot_eyes, run_eyes\n"
+        "eyes = robot_eyes(15, recognizer=Recognizer.LANDMARKS)\n"
+        "eyes.see_frame(np.full((480, 640, 3), (30, 80, 150), np.uint8), 0.0)\n"
+        "assert eyes.view(0.0, None).recognizer == 'landmarks'\n"
+        "print(' '.join(sorted(sys.modules)))\n"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert p.returncode == 0, p.stderr
+    loaded = set(p.stdout.split())
+    assert {"onnxruntime", "hsi.vision.landmarks.landmarker", "hsi.vision.landmarks.recognizer"} <= loaded
+    assert not {"torch", "pymunk"} & loaded
+    assert not {m for m in loaded if m.startswith(("hsi.world", "hsi.tracker", "hsi.nodes.run", "hsi.vision.training"))}
