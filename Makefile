@@ -21,13 +21,19 @@ $(STAMP): pyproject.toml
 run: $(STAMP)
 	$(BIN)/hsi run --world $(WORLD) $(ARGS)
 
-test: $(STAMP) browser
-	$(BIN)/python -m pytest $(ARGS)
+# On every core (pytest-xdist): tests are handed out one at a time, except those of one
+# xdist_group (a module's expensive fixture, a run that two modules judge, the onboard
+# deployments: one at a time), which one worker runs in a row. JOBS=0: all in one process.
+JOBS   ?= auto
+PYTEST := $(BIN)/python -m pytest -n $(JOBS) --dist loadgroup
 
-# The fast part alone (a developer's loop): everything but the end-to-end tests marked slow
-# (separate processes, whole runs, the recorded summaries). CI runs `make test`: everything.
+test: $(STAMP) browser
+	$(PYTEST) $(ARGS)
+
+# The fast part alone (a developer's loop): everything but the tests marked slow (a second or
+# more: separate processes, whole runs, the recorded summaries). CI runs `make test`: everything.
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -m "not slow" $(ARGS)
+	$(PYTEST) -m "not slow" $(ARGS)
 
 # The console's browser test drives Debian's chromium (Playwright cannot download its own here).
 # Installed when missing where we are root with apt (CI); elsewhere the test says why it skips.

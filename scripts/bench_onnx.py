@@ -1,6 +1,7 @@
 """The classifier on onnxruntime against torch: same answers on held-out frames, time per frame.
 
     python scripts/bench_onnx.py [--weights FILE] [--json-out runs/bench_onnx.json] [--repeats 300] [--quick]
+                                 [--cpus native,nehalem,cortex-a72,cortex-a76] [--arm-root DIR] [--cpu-step 4]
 
 Exports `--weights` (default: the shipped `.pt`) into a temporary folder with `hsi.vision.onnx_export`:
 fp32, int8 static (what `hsi export --int8` writes) and, for comparison only, int8 dynamic
@@ -13,6 +14,18 @@ classifier on the same frames through `predict_batch` (pipeline, network, reject
 whose command (`Prediction.gesture`, after the reject rule) does; |d conf| is |the variant's
 probability of torch's label - torch's confidence| (max and median), |d prob| the largest
 difference of any class's probability.
+
+int8 on other CPUs (`--cpus`): onnxruntime's int8 kernels differ by CPU (MLAS picks them at run
+time from CPUID: AVX2 without VNNI multiplies uint8 activations by int8 weights with a
+saturating 16-bit pair sum, VNNI and ARM's NEON/dot-product kernels sum exactly), so the int8
+copy's answers are measured on each kernel path the machine can reach: this CPU, and where
+`qemu-x86_64` / `qemu-aarch64` are installed, emulated CPUs (x86-64 without AVX: Nehalem; the
+Raspberry Pi 4's Cortex-A72 and the Pi 5's Cortex-A76, through `--arm-root`, a folder with an
+aarch64 Python 3 and, under `site/`, numpy and onnxruntime for it; handoff/suite.md says how to
+make one). Each path runs the same model inputs (every `--cpu-step`-th held-out frame, the
+pipeline run once here) through onnxruntime in a process of its own, with onnxruntime's default
+session and with `OnnxGestureClassifier`'s (`hsi.vision.onnx_classifier.SESSION_CONFIG`); its
+logits go through the same softmax and reject rule and are compared with torch's answers.
 
 Latency, one thread each (torch: `torch.set_num_threads(1)`, the frozen network `predict` uses;
 onnxruntime: intra- and inter-op threads 1), median over `--repeats` calls, the variants
@@ -27,6 +40,8 @@ import argparse
 import json
 import os
 import platform
+import shutil
+import subprocess
 import sys
 import tempfile
 import time
@@ -41,8 +56,9 @@ sys.path.insert(0, str(ROOT))
 
 from hsi.sources import read_image  # noqa: E402
 from hsi.vision.classifier import GestureClassifier  # noqa: E402
-from hsi.vision.onnx_classifier import OnnxGestureClassifier  # noqa: E402
+from hsi.vision.onnx_classifier import SESSION_CONFIG, OnnxGestureClassifier  # noqa: E402
 from hsi.vision.onnx_export import export_onnx  # noqa: E402
+from hsi.vision.prediction import predictions, softmax  # noqa: E402
 from hsi.vision.training.people import available_sets  # noqa: E402
 
 
@@ -88,6 +104,90 @@ def agreement(ref: list, got: list) -> dict:
             "differences": differ}  # [label, confidence, command] of each frame where either differs
 
 
+# Runs in a process of its own on the CPU under test (maybe emulated, maybe aarch64): numpy and
+# onnxruntime only. argv: model, inputs .npy, logits .npy out, session config entries (JSON).
+WORKER = """
+import json, sys
+import numpy as np
+import onnxruntime as ort
+model, inputs, out, entries = sys.argv[1:5]
+opts = ort.SessionOptions()
+opts.intra_op_num_threads = opts.inter_op_num_threads = 1
+opts.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+for k, v in json.loads(entries).items():
+    opts.add_session_config_entry(k, v)
+s = ort.InferenceSession(model, sess_options=opts, providers=["CPUExecutionProvider"])
+x = np.load(inputs)
+np.save(out, np.concatenate([s.run(None, {s.get_inputs()[0].name: x[i:i + 64]})[0] for i in range(0, len(x), 64)]))
+"""
+
+CPUS = {  # name: (what it stands for, emulator; None: this machine as it is)
+    "native": ("this machine's CPU", None),
+    "nehalem": ("x86-64 without AVX (SSE4.2 kernels; qemu -cpu Nehalem)", "qemu-x86_64"),
+    "cortex-a72": ("Raspberry Pi 4 (aarch64, NEON, no dot product; qemu -cpu cortex-a72)", "qemu-aarch64"),
+    "cortex-a76": ("Raspberry Pi 5 (aarch64, NEON with dot product; qemu -cpu cortex-a76)", "qemu-aarch64"),
+}
+
+
+def cpu_flags() -> str:
+    """This CPU's model and the SIMD flags that pick onnxruntime's int8 kernels (Linux)."""
+    try:
+        info = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return platform.processor() or platform.machine()
+    model = next((line.split(":", 1)[1].strip() for line in info.splitlines() if line.startswith("model name")), "?")
+    flags = next((line.split(":", 1)[1].split() for line in info.splitlines() if line.startswith("flags")), [])
+    simd = [f for f in flags if f in ("avx2", "avx512f", "avx512_vnni", "avx_vnni", "amx_int8")]
+    return f"{model} ({', '.join(simd) or 'no AVX2'})"
+
+
+def worker_command(cpu: str, arm_root: Path | None) -> tuple[list[str], dict] | None:
+    """How to start a Python with numpy and onnxruntime on `cpu` (argv prefix, environment), or
+    None when this machine cannot (no emulator, no aarch64 Python)."""
+    what, emulator = CPUS[cpu]
+    if emulator is None:
+        return [sys.executable], dict(os.environ)
+    if shutil.which(emulator) is None:
+        return None
+    if emulator == "qemu-x86_64":
+        return [emulator, "-cpu", "Nehalem", sys.executable], dict(os.environ)
+    python = next(iter(sorted((arm_root / "usr" / "bin").glob("python3.[0-9]*"))), None) if arm_root else None
+    if python is None:
+        return None
+    return [emulator, "-L", str(arm_root), "-cpu", cpu, str(python)], {"PYTHONPATH": str(arm_root / "site"), "PATH": os.environ["PATH"]}
+
+
+def kernel_paths(model: Path, x: np.ndarray, geoms: list, ref: list, reject, cpus: list[str], arm_root: Path | None,
+                 work: Path) -> dict:
+    """The int8 model's answers on `x` on each CPU of `cpus`, with onnxruntime's default session
+    and with OnnxGestureClassifier's config entries, against torch's predictions `ref`."""
+    np.save(work / "x.npy", np.ascontiguousarray(x, np.float32))
+    out: dict = {}
+    exact = None  # the first path's logits with our entries: the others are compared with it too
+    for cpu in cpus:
+        cmd = worker_command(cpu, arm_root)
+        if cmd is None:
+            out[cpu] = {"what": CPUS[cpu][0], "skipped": f"needs {CPUS[cpu][1]}" + (" and --arm-root" if "aarch64" in CPUS[cpu][1] else "")}
+            continue
+        argv, env = cmd
+        out[cpu] = {"what": CPUS[cpu][0] if cpu != "native" else cpu_flags(), "frames": len(x)}
+        for session, entries in (("default", {}), ("hsi", SESSION_CONFIG)):
+            t = time.perf_counter()
+            p = subprocess.run([*argv, "-c", WORKER, str(model), str(work / "x.npy"), str(work / "logits.npy"), json.dumps(entries)],
+                               capture_output=True, text=True, env=env, timeout=3600)
+            if p.returncode != 0:
+                out[cpu][session] = {"error": p.stderr.strip().splitlines()[-1] if p.stderr.strip() else f"exit {p.returncode}"}
+                continue
+            logits = np.load(work / "logits.npy")
+            exact = logits if exact is None and session == "hsi" else exact
+            r = agreement(ref, predictions(softmax(logits), geoms, reject))
+            r["max_abs_dlogit_vs_first_hsi"] = None if exact is None else float(np.abs(logits - exact).max())
+            r["seconds"] = time.perf_counter() - t
+            out[cpu][session] = r
+    return out
+
+
 def latency(fns: dict, args: list, repeats: int) -> dict:
     """Median ms per call of each fn, called in turn on the same argument (interleaved), after warm-up."""
     for fn in fns.values():
@@ -109,11 +209,18 @@ def main(argv=None) -> int:
     ap.add_argument("--json-out", type=Path, default=ROOT / "runs" / "bench_onnx.json")
     ap.add_argument("--repeats", type=int, default=300, help="latency: calls per variant")
     ap.add_argument("--quick", action="store_true", help="about 100 frames per person, 60 calls (a smoke run)")
+    ap.add_argument("--cpus", default="native,nehalem,cortex-a72,cortex-a76",
+                    help=f"int8 kernel paths to measure, of {', '.join(CPUS)} ('' for none)")
+    ap.add_argument("--arm-root", type=Path, default=None, help="aarch64 root: usr/bin/python3.X and site/ (numpy, onnxruntime)")
+    ap.add_argument("--cpu-step", type=int, default=4, help="kernel paths: every n-th held-out frame (emulation is slow)")
     a = ap.parse_args(argv)
     torch.set_num_threads(1)
     ref_clf = GestureClassifier.load(a.weights, threads=1)
     sets = available_sets()
-    result: dict = {"weights": str(ref_clf.path), "machine": platform.processor() or platform.machine(),
+    unknown = [c for c in filter(None, a.cpus.split(",")) if c not in CPUS]
+    if unknown:
+        ap.error(f"unknown --cpus {unknown}; known: {', '.join(CPUS)}")
+    result: dict = {"weights": str(ref_clf.path), "machine": cpu_flags(),
                     "cpus": os.cpu_count(), "load_average": os.getloadavg()[0], "threads": 1,
                     "torch": torch.__version__, "onnxruntime": onnxruntime.__version__}
     with tempfile.TemporaryDirectory(prefix="hsi-bench-onnx-") as d:
@@ -128,10 +235,12 @@ def main(argv=None) -> int:
 
         result["agreement"] = {}
         rows = []
+        held: list = []  # (frame, torch's prediction) of every held-out frame, for the kernel paths
         for ps in sets:
             samples = ps.split.test[:: max(1, len(ps.split.test) // 100)] if a.quick else ps.split.test
             frames = [read_image(s.path) for s in samples]
             ref = predict_all(ref_clf, frames)
+            held += list(zip(frames, ref))
             result["agreement"][ps.name] = {}
             for k, clf in clfs.items():
                 r = agreement(ref, predict_all(clf, frames))
@@ -145,6 +254,31 @@ def main(argv=None) -> int:
             for k, r in by.items():
                 for x in r["differences"]:
                     print(f"  {ps_name}, {k}: {x['torch']} vs {x['variant']}")
+
+        cpus = list(filter(None, a.cpus.split(",")))
+        if cpus:
+            frames, ref = zip(*held[:: a.cpu_step])
+            x, geoms = clfs["int8 static"].analyse(list(frames))
+            measured = kernel_paths(paths["int8 static"], x, geoms, list(ref), clfs["int8 static"].reject, cpus, a.arm_root,
+                                    Path(d))
+            result["int8_kernel_paths"] = {"frames_step": a.cpu_step, "hsi_session_config": SESSION_CONFIG} | measured
+            rows = []
+            for cpu, r in measured.items():
+                if "skipped" in r:
+                    rows.append([cpu, "-", "-", "-", "-", "-", "-", f"skipped: {r['skipped']}"])
+                    continue
+                for session in ("default", "hsi"):
+                    g = r[session]
+                    if "error" in g:
+                        rows.append([cpu, session, "-", "-", "-", "-", "-", f"error: {g['error']}"])
+                        continue
+                    d = g["max_abs_dlogit_vs_first_hsi"]
+                    rows.append([cpu, session, g["n"], f"{100 * g['label_equal']:.2f}", f"{100 * g['command_equal']:.2f}",
+                                 f"{g['max_abs_dprob']:.2g}", "-" if d is None else f"{d:.2g}", r["what"]])
+            _table(f"int8 static on each kernel path, against torch (every {a.cpu_step}th held-out frame; session "
+                   f"'default': onnxruntime's, 'hsi': with {SESSION_CONFIG})",
+                   ["cpu", "session", "frames", "label = %", "command = %", "max |d prob|", "max |d logit| vs first hsi",
+                    "what"], rows)
 
         repeats = 60 if a.quick else a.repeats
         kojak = next(ps for ps in sets if ps.name == "kojak")

@@ -1,11 +1,13 @@
 """Big swarms in a 2D formation: the field's block succeeds with its plan, and cohesion moved
-every row (memory transport, label eyes: fast)."""
+every row (memory transport, label eyes: fast). The gate's runs are made once for the module
+(`gate_runs`) and once for the session (`memory_run`, shared with tests/test_safety_runs.py)."""
 
+import asyncio
 import json
 
 import pytest
 
-from hsi.config import TransportConfig, load_world, with_safety
+from hsi.config import TransportConfig, load_world
 from hsi.nodes.run import RunOptions, run
 
 
@@ -23,17 +25,37 @@ async def test_a_hundred_robots_in_a_block_reach_the_goal_without_collisions():
     assert s["sim_time_s"] < 6.0 / world.robot.v0 + 2 * 4.5 * 0.3 / world.robot.v0 + 40
 
 
-async def test_the_gate_needs_the_contracted_block():
-    world = load_world("gate")
-    ok = await run(RunOptions(world=world, transport=TransportConfig(kind="memory")))
+def both_kernels(cfg, out) -> dict:
+    """The run of ``cfg`` with each kind of agents, (summary, each robot's states) by kind."""
+    runs = {}
+    for agents in ("coroutine", "vector"):
+        folder = out / agents
+        s = asyncio.run(run(RunOptions(world=cfg, transport=TransportConfig(kind="memory"), agents=agents, out=folder,
+                                       video=False, record=False)))
+        states = [json.loads(line) for line in (folder / "events.jsonl").read_text().splitlines()]
+        runs[agents] = (s, states_by_robot([e for e in states if e.get("kind") == "state"]))
+    return runs
+
+
+@pytest.fixture(scope="module")
+def gate_runs(tmp_path_factory):
+    """The gate's own plan, run once with each kind of agents (64 robots: seconds each)."""
+    return both_kernels(load_world("gate"), tmp_path_factory.mktemp("gate"))
+
+
+@pytest.mark.slow
+@pytest.mark.xdist_group("gate-runs")  # one worker makes the gate's runs for both tests
+def test_the_gate_needs_the_contracted_block(gate_runs):
+    ok, _ = gate_runs["coroutine"]
     assert ok["success"], {k: ok[k] for k in ("collisions", "collisions_by_kind", "min_clearance_m", "sim_time_s")}
     assert ok["gestures"][:4] == ["Peace", "Palm", "Fist", "C"]
 
 
 @pytest.mark.slow
-async def test_the_gate_without_cohesion_stops_the_outer_lanes_at_the_wall():
-    world = with_safety(load_world("gate", plan="0:Peace"), False)  # the negative control: no C (and no safety filter)
-    s = await run(RunOptions(world=world, transport=TransportConfig(kind="memory")))
+@pytest.mark.xdist_group("gate-peace")  # its run is tests/test_safety_runs.py's negative control's: one worker runs both
+def test_the_gate_without_cohesion_stops_the_outer_lanes_at_the_wall(memory_run):
+    # the negative control: no C (and no safety filter); the vector kernel runs the coroutines' run (below)
+    s = memory_run("gate", plan="0:Peace", safety=False, agents="vector")
     assert not s["success"]
     assert s["collisions_by_kind"]["robot_wall"] > 0
     # the four outer lanes (rank +-2.5 and +-3.5: 4 lanes x 8 rows) cannot pass; the four inner ones do
@@ -48,24 +70,27 @@ def states_by_robot(rows):
     return by
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("world, robots", [("testbed3", None), ("testbed1", None), ("field", 30), ("field", 200), ("gate", None)])
-async def test_the_vector_kernel_runs_the_same_run(world, robots, tmp_path):
+def assert_the_same_run(runs: dict, cfg) -> None:
     """The whole loop with every robot in the kernel: the same summary (but the message counts:
     one batch per tick instead of one message per robot), and every robot's states the same."""
-    cfg = load_world(world, robots=robots)
-    runs = {}
-    for agents in ("coroutine", "vector"):
-        out = tmp_path / agents
-        s = await run(RunOptions(world=cfg, transport=TransportConfig(kind="memory"), agents=agents, out=out,
-                                 video=False, record=False))
-        states = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
-        runs[agents] = (s, states_by_robot([e for e in states if e.get("kind") == "state"]))
     (a, sa), (b, sb) = runs["coroutine"], runs["vector"]
     differ = {k for k in a.keys() | b.keys() if a.get(k) != b.get(k)}
     assert differ == {"agents", "delivered_messages", "wall_time_s", "out"}, {k: (a.get(k), b.get(k)) for k in differ}
     assert sa == sb and len(sa) == cfg.swarm.count
     assert a["success"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("world, robots", [("testbed3", None), ("testbed1", None), ("field", 30), ("field", 200)])
+def test_the_vector_kernel_runs_the_same_run(world, robots, tmp_path):
+    cfg = load_world(world, robots=robots)
+    assert_the_same_run(both_kernels(cfg, tmp_path), cfg)
+
+
+@pytest.mark.slow
+@pytest.mark.xdist_group("gate-runs")
+def test_the_vector_kernel_runs_the_same_gate_run(gate_runs):
+    assert_the_same_run(gate_runs, load_world("gate"))
 
 
 async def test_the_vector_kernel_refuses_what_it_cannot_run():

@@ -5,6 +5,7 @@ import pytest
 from hsi.clock import SimClock
 from hsi.operator.plan import PlanError, PlanStep, format_plan, parse_plan
 from hsi.operator.scripted import Hand
+from tests.waiting import stopped
 
 
 def test_parse_a_plan():
@@ -51,9 +52,7 @@ async def test_sim_clock_lets_woken_tasks_finish_before_time_moves_on():
         assert max(t for _, t, _ in log) <= k * 0.1 + 1e-9
         assert [t for n, t, _ in log if n == "b"][-1] == pytest.approx(k * 0.1)
     assert [round(t, 2) for n, t, _ in log if n == "a"] == [0.25, 0.5]
-    for task in tasks:
-        task.cancel()
-    await asyncio.gather(*tasks, return_exceptions=True)
+    await stopped(*tasks)
 
 
 async def test_sim_clock_does_not_hang_on_a_task_blocked_elsewhere(caplog):
@@ -70,8 +69,7 @@ async def test_sim_clock_does_not_hang_on_a_task_blocked_elsewhere(caplog):
             await clock.advance_to(0.2)
     assert clock.now() == pytest.approx(0.2)
     assert "still busy" in caplog.text  # the run goes on, but not silently: it is no longer exactly repeatable
-    task.cancel()
-    await asyncio.gather(task, return_exceptions=True)
+    await stopped(task)
 
 
 def test_a_fuzzed_plan_is_random_gestures_at_random_times_the_same_for_a_seed():

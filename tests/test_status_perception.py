@@ -13,7 +13,7 @@ from hsi.nodes.status import status_lines, status_node, who_decided
 from hsi.transport import Keys
 from hsi.transport.zenoh_bus import ZenohBus, free_port, zenoh_config
 from tests.processes import hsi_processes, status_when
-from tests.waiting import wait_for
+from tests.waiting import stopped, wait_for
 
 K = Keys()
 
@@ -84,16 +84,18 @@ async def test_status_asks_every_robot_over_zenoh_and_flags_the_one_that_disagre
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("onboard-deployments")  # real time, every robot its own camera and eyes: one at a time
 def test_status_of_an_onboard_swarm_as_separate_processes():
     """World (the simulated cameras), three robots (their own ONNX eyes) and the operator (the
-    hand), onboard perception over zenoh: status shows every robot onboard, deciding, agreeing."""
+    hand), onboard perception over zenoh: status shows every robot onboard, deciding, agreeing
+    (the smoke world: the wiring)."""
     import zenoh
 
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     with hsi_processes(grace_s=5.0) as start:
-        start("world", "--world", "testbed3", "--listen", endpoint, "--perception", "onboard", "--json")
+        start("world", "--world", "smoke", "--listen", endpoint, "--perception", "onboard", "--json")
         for i in range(3):
-            start("robot", "--id", str(i), "--world", "testbed3", "--connect", endpoint, "--perception", "onboard")
+            start("robot", "--id", str(i), "--world", "smoke", "--connect", endpoint, "--perception", "onboard")
         # the operator once the world's cameras run (they hear the hand from then on): the hand's
         # opening Peace is shown for 1 s and said again once a second, so cameras that subscribe
         # after its first word never see it and the run never starts (both processes start on the
@@ -106,7 +108,7 @@ def test_status_of_an_onboard_swarm_as_separate_processes():
             wait_for(lambda: frames, 120, "the world's simulated cameras")
         finally:
             session.close()
-        start("operator", "--world", "testbed3", "--connect", endpoint, "--perception", "onboard")
+        start("operator", "--world", "smoke", "--connect", endpoint, "--perception", "onboard")
         report = status_when(lambda r: len(r["states"]) == 3 and all(st["decided"] >= 2 for st in r["states"].values()),
                              "--connect", endpoint, timeout_s=120)
     d = report["decided"]
@@ -163,8 +165,6 @@ async def test_status_flags_the_real_agent_that_runs_another_grammar_over_zenoh(
         assert report["decided"]["robots"][2]["another_grammar"] and not report["decided"]["robots"][0]["another_grammar"]
         assert f"    ANOTHER GRAMMAR: it runs {extended.digest}, the majority {paper.digest}" in status_lines(json.loads(json.dumps(report)))
     finally:
-        for t in tasks:
-            t.cancel()
-        await asyncio.gather(*tasks, return_exceptions=True)
+        await stopped(*tasks)
         for bus in (*buses, router):
             await bus.close()

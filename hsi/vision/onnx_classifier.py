@@ -40,6 +40,12 @@ from hsi.vision.weights_path import DEFAULT_ONNX
 
 FORMAT = "hsi-gesture-onnx/1"
 INPUT, OUTPUT = "x", "logits"
+# onnxruntime's session config entries for every hsi model. session.x64quantprecision = 1: on
+# x86-64, int8 convolutions run on the U8U8 kernels, which sum exactly on every x86 CPU; the
+# default U8S8 ones sum pairs of uint8 x int8 products in saturating 16 bits on CPUs with AVX2
+# but no VNNI, which moves this model's probabilities by up to 0.4 (`scripts/bench_onnx.py`,
+# `--cpus`). Other CPUs (ARM: a Raspberry Pi) and fp32 models ignore it.
+SESSION_CONFIG = {"session.x64quantprecision": "1"}
 
 
 def _config(cls, text: str):
@@ -66,7 +72,7 @@ def read_metadata(path: Path, meta: dict[str, str]) -> tuple[int, PreprocessConf
 
 def open_session(path: str | Path, threads: int = 1):
     """An onnxruntime CPU session on `threads` threads (intra- and inter-op), sequential, all
-    graph optimisations. A one-line `ValueError` for a missing or unreadable file."""
+    graph optimisations, `SESSION_CONFIG`. A one-line `ValueError` for a missing or unreadable file."""
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"ONNX weights file not found: {path} (make one with `hsi export`)")
@@ -76,6 +82,8 @@ def open_session(path: str | Path, threads: int = 1):
     opts.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
     opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
     opts.log_severity_level = 3  # errors only: a robot's log is not the place for optimiser notes
+    for key, value in SESSION_CONFIG.items():
+        opts.add_session_config_entry(key, value)
     try:
         return ort.InferenceSession(str(path), sess_options=opts, providers=["CPUExecutionProvider"])
     except Exception as e:  # onnxruntime raises its own pybind types (InvalidProtobuf, Fail, ...)

@@ -23,6 +23,7 @@ ODD = "[...document.querySelectorAll('#seen tr.odd')].map(r => Number(r.dataset.
 ROWS = "[...document.querySelectorAll('#seen tbody tr')].map(r => [...r.cells].map(c => c.textContent))"
 
 
+@pytest.mark.xdist_group("onboard-deployments")  # real time, every robot its own camera and eyes: one at a time
 def test_the_operator_sees_what_each_robot_saw_and_decided_and_which_one_fell_behind():
     browser_or_skip()
     from playwright.sync_api import sync_playwright

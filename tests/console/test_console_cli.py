@@ -14,6 +14,9 @@ from hsi.console.server import ConsoleOptions
 from hsi.nodes.console import replay_node
 from hsi.nodes.run import RunOptions, run
 from tests.processes import hsi
+from tests.waiting import stopped, until
+
+pytestmark = pytest.mark.xdist_group("console-cli")  # its recorded run, made once: one worker runs the module
 
 
 @pytest.mark.parametrize("args, says", [
@@ -58,9 +61,7 @@ async def test_a_replay_plays_into_the_console_and_seeks(recording):
     urls = []
     task = asyncio.create_task(replay_node(path, ConsoleOptions(port=0), speed=1.0, announce=urls.append))
     try:
-        async with asyncio.timeout(10):
-            while not urls:
-                await asyncio.sleep(0.02)
+        await until(lambda: urls, 10, "the replay's console URL", poll_s=0.02)
         async with aiohttp.ClientSession() as http:
             async with http.get(urls[0] + "api/state") as r:
                 first = await r.json()
@@ -83,5 +84,4 @@ async def test_a_replay_plays_into_the_console_and_seeks(recording):
         assert "done" in last.values()
         assert snap["status"]["reached"] == summary["reached"]
     finally:
-        task.cancel()
-        await asyncio.gather(task, return_exceptions=True)
+        await stopped(task)

@@ -17,12 +17,13 @@ from tests.waiting import wait_for
 pytestmark = pytest.mark.slow  # separate processes, a whole run
 
 
+@pytest.mark.xdist_group("onboard-deployments")  # real time, every robot its own camera and eyes: one at a time
 def test_the_console_shows_and_records_what_each_robot_saw_and_decided(tmp_path):
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     record = tmp_path / "live.mcap"
     onboard = ("--perception", "onboard")
     with hsi_processes(merged=True) as start:
-        world = start("world", "--world", "testbed3", "--listen", endpoint, "--json", *onboard)
+        world = start("world", "--world", "smoke", "--listen", endpoint, "--json", *onboard)
         console = start("console", "--connect", endpoint, "--listen", "127.0.0.1:0", "--record", str(record))
         url = wait_for(lambda: next((m.group(1) for line in console.lines
                                      if (m := re.match(r"console: (http://\S+)", line))), None), 30, "the console's URL")
@@ -31,12 +32,12 @@ def test_the_console_shows_and_records_what_each_robot_saw_and_decided(tmp_path)
             with urllib.request.urlopen(url + "api/state", timeout=5) as r:
                 return json.load(r)
         for i in range(3):
-            start("robot", "--id", str(i), "--world", "testbed3", "--connect", endpoint, *onboard)
+            start("robot", "--id", str(i), "--world", "smoke", "--connect", endpoint, *onboard)
         # the operator once the world's cameras run (the console shows their frames): the hand's
         # opening Peace is said once and again a second later, when it is over; cameras that came
         # after its first word would never see it (a race of the deployment's start)
         wait_for(lambda: state()["cameras"]["robots"], 120, "the world's simulated cameras on the console")
-        start("operator", "--world", "testbed3", "--connect", endpoint, *onboard)
+        start("operator", "--world", "smoke", "--connect", endpoint, *onboard)
 
         seen = wait_for(lambda: (s := state())["perception"] == "onboard" and len(s["robots"]) == 3
                         and all((r["perception"]["decided"] or 0) >= 2 for r in s["robots"]) and s, 90,

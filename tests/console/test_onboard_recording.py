@@ -18,7 +18,9 @@ from hsi.nodes.onboard import onboard_options
 from hsi.nodes.run import RunOptions, run
 from hsi.operator.plan import parse_plan
 from hsi.transport import Keys, local_network
-from tests.waiting import until
+from tests.waiting import stopped, until
+
+pytestmark = pytest.mark.xdist_group("onboard-recording")  # its onboard run, made once: one worker runs the module
 
 K = Keys()
 
@@ -87,8 +89,7 @@ async def test_the_recorder_keeps_only_the_first_robots_cameras(tmp_path):
             for robot in (0, CAMERAS):
                 bus.put(K.camera(robot), CameraFrame(robot=robot, stamp=k / 15, width=160, height=120, jpeg=b"\xff\xd8\xff"))
         await until(lambda: rec.counts[f"/hsi/robot/0/camera"] >= 10, 10, "robot 0's frames written")
-        task.cancel()
-        await asyncio.gather(task, return_exceptions=True)
+        await stopped(task)
     topics = {r.topic for r in read_recording(tmp_path / "r.mcap")}
     assert f"/hsi/robot/{CAMERAS}/camera" not in topics and f"/hsi/robot/{CAMERAS}/image" not in topics
     stamps = [round(r.t, 6) for r in read_recording(tmp_path / "r.mcap", topics={"/hsi/robot/0/camera"})]

@@ -10,6 +10,8 @@ from hsi.console.recording import read_recording, summarise_recording
 from hsi.messages import GestureEvent
 from hsi.nodes.run import RunOptions, run
 
+pytestmark = pytest.mark.xdist_group("recording")  # its recorded run, made once: one worker runs the module
+
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):

@@ -15,14 +15,9 @@ from hsi.messages import GestureEvent, Mode, Odom, RobotState
 from hsi.operator.feedback import EyesFeed
 from hsi.transport import Keys, local_network
 from hsi.vision.eyes import LabelEyes
+from tests.waiting import stopped, until
 
 KEYS = Keys()
-
-
-async def wait_until(predicate, timeout_s=5.0):
-    async with asyncio.timeout(timeout_s):
-        while not predicate():
-            await asyncio.sleep(0.02)
 
 
 @pytest.fixture
@@ -31,12 +26,11 @@ async def console_on_bus():
         console = Console(ConsoleOptions(port=0), KEYS)
         urls = []
         task = asyncio.create_task(run_console(open_bus(), KEYS, WallClock(), console, announce=urls.append))
-        await wait_until(lambda: urls)
+        await until(lambda: urls, 5, "the console's URL", poll_s=0.02)
         try:
             yield console, urls[0], open_bus
         finally:
-            task.cancel()
-            await asyncio.gather(task, return_exceptions=True)
+            await stopped(task)
 
 
 async def test_the_page_and_its_files_are_served_from_the_package(console_on_bus):
@@ -58,7 +52,7 @@ async def test_the_state_follows_the_bus_and_the_stop_is_a_palm_from_the_console
     bus.put(KEYS.odom(0), Odom(robot=0, stamp=3.0, x=1.0, y=2.0, theta=0.5))
     bus.put(KEYS.state(0), RobotState(robot=0, stamp=3.0, mode=Mode.MOVING, cohesion_step=0, spacing=0.6, waypoint=1, x=1, y=2))
     async with aiohttp.ClientSession() as http:
-        await wait_until(lambda: console.view.robots.get(0) and console.view.robots[0].state)
+        await until(lambda: console.view.robots.get(0) and console.view.robots[0].state, 5, "robot 0's state on the console", poll_s=0.02)
         async with http.get(url + "api/state") as r:
             snap = await r.json()
         assert snap["robots"][0]["pose"] == [1.0, 2.0, 0.5] and snap["robots"][0]["state"]["mode"] == "moving"
@@ -101,8 +95,7 @@ async def test_a_browser_that_does_not_read_loses_its_oldest_items_and_blocks_no
         await asyncio.sleep(0)
     assert len(c.items) <= 3 and list(c.items)[-1] == "state 9"
     assert c.dropped >= 6
-    pump.cancel()
-    await asyncio.gather(pump, return_exceptions=True)
+    await stopped(pump)
 
 
 async def test_the_operator_shows_its_eyes_only_while_a_console_is_up():
@@ -115,7 +108,7 @@ async def test_the_operator_shows_its_eyes_only_while_a_console_is_up():
             feed.tick(eyes, k * 0.1, "Fist")
         assert seen.pending() == 0 and feed.published == 0  # (the in-process bus delivers as it is put)
         console_bus.declare_presence(KEYS.alive("console"))
-        await wait_until(lambda: feed._watch.pending())  # the feed has heard of the console
+        await until(lambda: feed._watch.pending(), 5, "the feed hearing of the console", poll_s=0.02)  # the feed has heard of the console
         feed.tick(eyes, 1.0, "Fist")
         assert seen.pending() == 1
         feed.tick(eyes, 1.01, "Fist")  # within 1/15 s of the previous one: not published
@@ -176,10 +169,10 @@ async def test_a_browser_chooses_a_robot_to_watch_and_gets_its_camera_at_most_ca
     bus = open_bus()
     for i in range(THUMBNAILS + 2):
         bus.put(KEYS.camera(i), camera_frame(i))
-    await wait_until(lambda: len(console.cameras) == THUMBNAILS + 2)
+    await until(lambda: len(console.cameras) == THUMBNAILS + 2, 5, "every camera on the console", poll_s=0.02)
     async with aiohttp.ClientSession() as http, http.ws_connect(url + "ws") as ws:
         await ws.send_str(json.dumps({"type": "watch", "robot": 9}))
-        await wait_until(lambda: any(c.watch == 9 for c in console.clients))
+        await until(lambda: any(c.watch == 9 for c in console.clients), 5, "the browser watching robot 9", poll_s=0.02)
         started = asyncio.get_running_loop().time()
         cameras = []
         async with asyncio.timeout(5):
@@ -203,5 +196,5 @@ async def test_a_robot_that_said_nothing_since_the_console_came_is_asked_its_sta
     robot.serve(KEYS.state(5), lambda: RobotState(robot=5, stamp=2.0, mode=Mode.STOPPED, cohesion_step=0, spacing=0.6,
                                                   waypoint=0, x=0, y=0, perception="onboard", decided=1).encode())
     robot.declare_presence(KEYS.alive("robot", 5))
-    await wait_until(lambda: console.view.robots.get(5) and console.view.robots[5].state)
+    await until(lambda: console.view.robots.get(5) and console.view.robots[5].state, 5, "robot 5's state on the console", poll_s=0.02)
     assert console.view.robots[5].state["decided"] == 1 and console.view.robots[5].state["perception"] == "onboard"

@@ -13,6 +13,7 @@ from hsi.swarm import agent as agent_module
 from hsi.swarm.agent import RobotAgent, run_agent
 from hsi.swarm.plausible import Limits
 from hsi.transport import Keys, MemoryHub
+from tests.waiting import stopped, until
 
 WORLD = load_world("testbed3")
 K = Keys()
@@ -61,9 +62,7 @@ class Agent:
 
     async def ready(self) -> None:
         """Until the agent has subscribed and read the log: its first state is out."""
-        async with asyncio.timeout(5):
-            while not self.out.pending():
-                await asyncio.sleep(0.001)
+        await until(self.out.pending, 5, "the agent's first state", poll_s=0.001)
 
     async def drain(self, stamp: float, x: float = 0.5, y: float = 0.65) -> list:
         """Everything the agent said about what was put before: it takes its inbox in order, so
@@ -80,8 +79,7 @@ class Agent:
                 await asyncio.sleep(0.001)
 
     async def stop(self):
-        self.task.cancel()
-        await asyncio.gather(self.task, return_exceptions=True)
+        await stopped(self.task)
 
 
 async def test_implausible_odometry_gets_no_command_and_is_said_in_the_state(params):

@@ -12,26 +12,15 @@ from hsi.security.hub import DenialCounter, SecureHub, serve_denials
 from hsi.security.tls import client_config
 from hsi.transport.keys import Keys
 from hsi.transport.zenoh_bus import ZenohBus, free_port
-from tests.processes import hsi
 from tests.waiting import reached, until
 
 K = Keys()
 
 
-@pytest.fixture(scope="module")
-def folders(tmp_path_factory):
-    """A testbed's keys, and a second authority's (an outsider with valid-looking keys)."""
-    base = tmp_path_factory.mktemp("secure")
-    for name in ("testbed", "outsider"):
-        p = hsi("keys", "init", str(base / name), "--robots", "3", timeout=60)
-        assert p.returncode == 0, p.stderr
-    return base / "testbed", base / "outsider"
-
-
 @pytest.fixture
-async def hub(folders):
+async def hub(key_folders):
     endpoint = f"tls/127.0.0.1:{free_port()}"
-    async with SecureHub(folders[0], [endpoint]) as h:
+    async with SecureHub(key_folders[0], [endpoint]) as h:
         h.endpoint = endpoint
         yield h
 
@@ -61,10 +50,10 @@ class Heard:
         return self.items
 
 
-async def test_a_robot_cannot_speak_for_another_robot_or_the_operator(folders, hub):
+async def test_a_robot_cannot_speak_for_another_robot_or_the_operator(key_folders, hub):
     """Authenticated robot 1 publishes a gesture, robot 0's cmd_vel and robot 0's odometry:
     nobody receives them, the hub counts each one against robot-1; its own cmd_vel gets through."""
-    tb = folders[0]
+    tb = key_folders[0]
     world, robot0, console, robot1 = (session(tb, r, hub) for r in ("world", "robot-0", "console", "robot-1"))
     try:
         at_world = Heard(world.subscribe({K.cmd_vel("*"): CmdVel}))
@@ -96,11 +85,11 @@ async def test_a_robot_cannot_speak_for_another_robot_or_the_operator(folders, h
 
 
 
-async def test_onboard_a_robot_cannot_vote_or_decide_as_another_robot_nor_see_through_its_camera(folders, hub):
+async def test_onboard_a_robot_cannot_vote_or_decide_as_another_robot_nor_see_through_its_camera(key_folders, hub):
     """Issue 18 at the hub: robot 1's gossip on its own vote key reaches robots 0 and 2 (every
     robot hears every vote key); on robot 0's vote key or decision key it is denied and counted
     against robot-1; it cannot subscribe to robot 0's camera, which the world draws."""
-    tb = folders[0]
+    tb = key_folders[0]
     robot0, robot1, robot2, world = (session(tb, r, hub) for r in ("robot-0", "robot-1", "robot-2", "world"))
     try:
         at_robot0 = Heard(robot0.subscribe({K.vote("*"): Gossip, K.camera(0): CameraFrame}))
@@ -144,8 +133,8 @@ async def reported(status, done, within_s=3.0) -> dict:
         await asyncio.sleep(0.1)
 
 
-async def test_the_status_role_reads_the_denial_count_from_the_hub(folders, hub):
-    tb = folders[0]
+async def test_the_status_role_reads_the_denial_count_from_the_hub(key_folders, hub):
+    tb = key_folders[0]
     own, status, tracker = session(tb, "hub", hub), session(tb, "status", hub), session(tb, "tracker", hub)
     console = session(tb, "console", hub)
     try:
@@ -180,8 +169,8 @@ def plain_client(endpoint: str, tls: dict | None = None) -> zenoh.Config:
     return conf
 
 
-async def test_a_client_without_a_certificate_or_with_another_authority_cannot_connect(folders, hub):
-    tb, outsider = folders
+async def test_a_client_without_a_certificate_or_with_another_authority_cannot_connect(key_folders, hub):
+    tb, outsider = key_folders
     with pytest.raises(ConnectionError, match="cannot connect to .*: nothing there accepted the connection"):
         ZenohBus(plain_client(hub.endpoint, {"root_ca_certificate": str(tb / "ca.crt")}))  # trusts the hub, shows nothing
     with pytest.raises(ConnectionError, match="cannot connect to .*: nothing there accepted the connection"):
@@ -195,11 +184,11 @@ async def test_plain_tcp_to_the_secure_hub_is_refused(hub):
         ZenohBus(plain_client(hub.endpoint.replace("tls/", "tcp/")))
 
 
-async def test_a_rogue_peer_cannot_reach_the_robots_around_the_hub(folders, hub):
+async def test_a_rogue_peer_cannot_reach_the_robots_around_the_hub(key_folders, hub):
     """Trap 2: a peer links to other peers directly, around the hub. The robots are clients and
     listen nowhere, so a rogue peer (even one holding robot-1's key, listening on its own port)
     reaches them only through the hub, which denies it."""
-    tb = folders[0]
+    tb = key_folders[0]
     robot0 = session(tb, "robot-0", hub)
     conf = zenoh.Config()
     conf.insert_json5("mode", '"peer"')
@@ -277,9 +266,9 @@ def test_the_counter_stays_bounded_under_random_keys():
     assert c.total == 5001 and len(c.kinds) == DenialCounter.MAX_KINDS
 
 
-async def test_the_console_may_stop_the_robots_but_not_start_them(folders, hub):
+async def test_the_console_may_stop_the_robots_but_not_start_them(key_folders, hub):
     """The console's one right: ``hsi/estop``, which agents obey as Palm; its Peace is denied."""
-    tb = folders[0]
+    tb = key_folders[0]
     robot0, console = session(tb, "robot-0", hub), session(tb, "console", hub)
     try:
         at_robot = Heard(robot0.subscribe({K.gesture: GestureEvent, K.estop: GestureEvent}))

@@ -8,7 +8,9 @@ import time
 
 import pytest
 
+from hsi.config import load_world
 from hsi.messages import CmdVel, GestureEvent, Odom
+from hsi.operator.plan import parse_plan
 from hsi.security.tls import client_config
 from hsi.transport.keys import Keys
 from hsi.transport.zenoh_bus import ZenohBus, free_port
@@ -20,26 +22,19 @@ pytestmark = pytest.mark.slow  # separate processes, whole runs: `pytest -m "not
 K = Keys()
 
 
-@pytest.fixture(scope="module")
-def keys(tmp_path_factory):
-    base = tmp_path_factory.mktemp("deploy")
-    for name in ("testbed", "outsider"):
-        assert hsi("keys", "init", str(base / name), "--robots", "3").returncode == 0
-    return base / "testbed", base / "outsider"
-
-
 @pytest.fixture
 def processes():
     with hsi_processes() as start:
         yield start
 
 
-def test_testbed3_succeeds_as_five_secure_processes_and_nothing_is_denied(keys, processes):
-    tb = str(keys[0])
+def test_five_secure_processes_run_the_world_and_nothing_is_denied(key_folders, processes):
+    """The smoke world (configs/worlds/smoke.toml): the secure wiring, not the paper's result."""
+    tb = str(key_folders[0])
     endpoint = f"tls/127.0.0.1:{free_port()}"
-    world = processes("world", "--world", "testbed3", "--listen", endpoint, "--secure", tb, "--json")
-    robots = [processes("robot", "--id", str(i), "--world", "testbed3", "--connect", endpoint, "--secure", tb) for i in range(3)]
-    operator = processes("operator", "--world", "testbed3", "--connect", endpoint, "--secure", tb)
+    world = processes("world", "--world", "smoke", "--listen", endpoint, "--secure", tb, "--json")
+    robots = [processes("robot", "--id", str(i), "--world", "smoke", "--connect", endpoint, "--secure", tb) for i in range(3)]
+    operator = processes("operator", "--world", "smoke", "--connect", endpoint, "--secure", tb)
     everyone = {"hub", "world", "operator", "robot/0", "robot/1", "robot/2"}
     # (and the hub's count of denials in: on a loaded machine its answer can miss one status's second)
     report = status_when(lambda r: everyone <= set(r["alive"]) and r["denied"] is not None, "--connect", endpoint, "--secure", tb,
@@ -48,7 +43,7 @@ def test_testbed3_succeeds_as_five_secure_processes_and_nothing_is_denied(keys, 
     assert world.returncode == 0, err
     s = json.loads(out.strip().splitlines()[-1])
     assert s["success"], s
-    assert s["gestures"] == ["Peace", "Palm", "Fist", "C", "Peace", "Palm", "Fist", "L", "Peace"]
+    assert s["gestures"] == [g for step in parse_plan(load_world("smoke").plan) for g in step.gestures]
     assert s["denied"]["total"] == 0, s["denied"]  # the profile allows all the system needs
     assert report["denied"]["total"] == 0
     for p in (*robots, operator):
@@ -56,17 +51,17 @@ def test_testbed3_succeeds_as_five_secure_processes_and_nothing_is_denied(keys, 
         assert p.wait(timeout=10) == 0
 
 
-def test_hsi_run_secure_gives_each_component_its_own_role(keys, tmp_path):
+def test_hsi_run_secure_gives_each_component_its_own_role(key_folders, tmp_path):
     """Also its recorder of everything (run.mcap), which reads as the console."""
-    p = hsi("run", "--secure", str(keys[0]), "--eyes", "label", "--out", str(tmp_path / "r"), "--no-video", "--json", timeout=120)
+    p = hsi("run", "--world", "smoke", "--secure", str(key_folders[0]), "--eyes", "label", "--out", str(tmp_path / "r"), "--no-video", "--json", timeout=120)
     assert p.returncode == 0, p.stderr
     s = json.loads(p.stdout.strip().splitlines()[-1])
     assert s["success"] and s["secure"] and s["denied"]["total"] == 0, s
     assert (tmp_path / "r" / "run.mcap").stat().st_size > 1000
 
 
-async def test_status_shows_what_the_hub_denied_by_role(keys, processes):
-    tb = keys[0]
+async def test_status_shows_what_the_hub_denied_by_role(key_folders, processes):
+    tb = key_folders[0]
     endpoint = f"tls/127.0.0.1:{free_port()}"
     hub = processes("hub", "--listen", endpoint, "--secure", str(tb))
     assert hub.stdout.readline().startswith("hub: listening")
@@ -104,8 +99,8 @@ async def test_status_shows_what_the_hub_denied_by_role(keys, processes):
     assert "up: hub" in p.stdout
 
 
-def test_without_a_certificate_or_with_another_authority_a_process_stops_with_one_line(keys, processes, tmp_path):
-    tb, outsider = keys
+def test_without_a_certificate_or_with_another_authority_a_process_stops_with_one_line(key_folders, processes, tmp_path):
+    tb, outsider = key_folders
     endpoint = f"tls/127.0.0.1:{free_port()}"
     hub = processes("hub", "--listen", endpoint, "--secure", str(tb))
     assert hub.stdout.readline().startswith("hub: listening")
@@ -126,16 +121,16 @@ def test_without_a_certificate_or_with_another_authority_a_process_stops_with_on
         assert time.monotonic() - started < 20, args  # not the 30 s of waiting for a hub that is not up
 
 
-def test_a_plain_tcp_client_cannot_reach_a_secure_hub(keys, processes):
+def test_a_plain_tcp_client_cannot_reach_a_secure_hub(key_folders, processes):
     endpoint = f"tls/127.0.0.1:{free_port()}"
-    hub = processes("hub", "--listen", endpoint, "--secure", str(keys[0]))
+    hub = processes("hub", "--listen", endpoint, "--secure", str(key_folders[0]))
     assert hub.stdout.readline().startswith("hub: listening")
     p = hsi("status", "--connect", endpoint.replace("tls/", "tcp/"), "--duration", "0.5")
     assert p.returncode == 2 and "cannot connect to tcp/127.0.0.1:" in p.stderr and ".rs:" not in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
 
 
-def test_hsi_console_secure_joins_as_the_console_role(keys, processes):
-    tb = str(keys[0])
+def test_hsi_console_secure_joins_as_the_console_role(key_folders, processes):
+    tb = str(key_folders[0])
     endpoint = f"tls/127.0.0.1:{free_port()}"
     hub = processes("hub", "--listen", endpoint, "--secure", tb)
     assert hub.stdout.readline().startswith("hub: listening")

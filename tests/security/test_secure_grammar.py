@@ -1,6 +1,7 @@
 """The secure profile's grammar check (issue 19): the operator serves the digest of the grammar
 it commands with on ``hsi/grammar`` (only its certificate may), and a robot whose own grammar is
-another holds still and says why; the others go on."""
+another holds still and says why; the others go on. The smoke world (configs/worlds/smoke.toml):
+the run ends at its time limit (60 s), robot 2 short of the goal."""
 
 import json
 
@@ -16,11 +17,11 @@ def test_a_robot_with_another_grammar_holds_still(testbed):
     tb = str(testbed)
     endpoint = f"tls/127.0.0.1:{free_port()}"
     with hsi_processes() as start:
-        world = start("world", "--world", "testbed3", "--listen", endpoint, "--secure", tb, "--json", "--wait", "60")
+        world = start("world", "--world", "smoke", "--listen", endpoint, "--secure", tb, "--json", "--wait", "60")
         for i in range(3):  # robot 2 was given another grammar than the swarm's
             extra = ("--grammar", "extended") if i == 2 else ()
-            start("robot", "--id", str(i), "--world", "testbed3", "--connect", endpoint, "--secure", tb, *extra)
-        start("operator", "--world", "testbed3", "--connect", endpoint, "--secure", tb)
+            start("robot", "--id", str(i), "--world", "smoke", "--connect", endpoint, "--secure", tb, *extra)
+        start("operator", "--world", "smoke", "--connect", endpoint, "--secure", tb)
         report = status_when(lambda r: (r["states"].get("2") or {}).get("cause") == "grammar", "--connect", endpoint,
                              "--secure", tb, timeout_s=120)
         assert report["decided"]["robots"]["2"]["another_grammar"]  # hsi status flags it too

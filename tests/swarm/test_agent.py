@@ -7,6 +7,7 @@ from hsi.config import AgentParams, load_world, with_safety
 from hsi.messages import CmdVel, GestureEvent, Mode, Odom, RobotState
 from hsi.swarm.agent import RobotAgent, run_agent
 from hsi.transport import Keys, MemoryHub
+from tests.waiting import stopped, until
 
 
 @pytest.fixture
@@ -116,9 +117,7 @@ async def started_agent(hub, keys, params, log_events):
     operator.serve(keys.gesture_log, lambda: json.dumps([e.model_dump() for e in log_events]).encode())
     watch = hub.bus().subscribe({keys.state(0): RobotState})
     task = asyncio.create_task(run_agent(hub.bus(), keys, params, WallClock()), name="agent-0")
-    async with asyncio.timeout(5):  # ready: subscribed, the log read, its first state published
-        while not watch.pending():
-            await asyncio.sleep(0.001)
+    await until(watch.pending, 5, "the agent ready: subscribed, the log read, its first state published", poll_s=0.001)
     return operator, watch, task
 
 
@@ -129,9 +128,8 @@ async def last_state(hub, keys, watch):
     answers = world.subscribe({keys.cmd_vel(0): CmdVel})
     stamp = WallClock().now()
     world.put(keys.odom(0), odom(0.5, stamp=stamp))
-    async with asyncio.timeout(5):
-        while not any(a[1].stamp == stamp for a in iter(answers.get_nowait, None)):
-            await asyncio.sleep(0.001)
+    await until(lambda: any(a[1].stamp == stamp for a in iter(answers.get_nowait, None)), 5,
+                "the answer to the odometry put last", poll_s=0.001)
     answers.close()
     state = None
     while (item := watch.get_nowait()) is not None:
@@ -148,8 +146,7 @@ async def test_a_late_robot_replays_the_operators_log(params):
         assert state.mode is Mode.MOVING and state.cohesion_step == 2 and state.cause == "joined"
         assert state.spacing == pytest.approx(0.6)
     finally:
-        task.cancel()
-        await asyncio.gather(task, return_exceptions=True)
+        await stopped(task)
 
 
 async def test_a_gap_in_the_sequence_is_filled_from_the_log(params):
@@ -165,8 +162,7 @@ async def test_a_gap_in_the_sequence_is_filled_from_the_log(params):
         state = await last_state(hub, keys, watch)
         assert state.cohesion_step == 1 and state.mode is Mode.STOPPED  # Fist was applied before C
     finally:
-        task.cancel()
-        await asyncio.gather(task, return_exceptions=True)
+        await stopped(task)
 
 
 async def test_without_the_log_a_lost_fist_leaves_cohesion_alone(params):
@@ -179,5 +175,4 @@ async def test_without_the_log_a_lost_fist_leaves_cohesion_alone(params):
         state = await last_state(hub, keys, watch)
         assert state.cohesion_step == 0
     finally:
-        task.cancel()
-        await asyncio.gather(task, return_exceptions=True)
+        await stopped(task)

@@ -13,7 +13,7 @@ from hsi.swarm.agent import run_agent
 from hsi.transport import Keys, MemoryHub
 from hsi.transport.ros2 import Ros2Wire, encode_scan
 from hsi.transport.wire import NativeWire, SplitWire
-from tests.waiting import until
+from tests.waiting import stopped, until
 
 
 async def test_commands_go_to_the_bridge_keys_as_cdr_twists():
@@ -35,12 +35,9 @@ async def test_commands_go_to_the_bridge_keys_as_cdr_twists():
         world.put_bytes("tb3_2/scan", encode_scan(scan))
         # heading a bit left of the path; stamped now (the agent refuses odometry from long ago)
         world.put(keys.odom(2), Odom(robot=2, stamp=WallClock().now(), x=0.5, y=1.85, theta=0.3))
-        async with asyncio.timeout(2.0):
-            while not raw:
-                await asyncio.sleep(0.01)
+        await until(lambda: raw, 2.0, "the agent's Twist on tb3_2/cmd_vel", poll_s=0.01)
     finally:
-        task.cancel()
-        await asyncio.gather(task, return_exceptions=True)
+        await stopped(task)
     key, payload = raw[0]
     twist = get_typestore(Stores.ROS2_HUMBLE).deserialize_cdr(payload, "geometry_msgs/msg/Twist")
     assert key == "tb3_2/cmd_vel"

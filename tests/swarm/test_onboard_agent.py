@@ -4,8 +4,6 @@ on what their eyes saw, and a robot that starts late fetches the decisions it mi
 from __future__ import annotations
 
 import asyncio
-import sys
-from pathlib import Path
 
 from hsi.clock import WallClock
 from hsi.config import AgentParams, load_world, with_perception
@@ -13,20 +11,7 @@ from hsi.messages import RobotState
 from hsi.swarm.agent import Eyesight, run_agent
 from hsi.swarm.consensus import digest
 from hsi.transport import Keys
-
-sys.path.insert(0, str(Path(__file__).parents[1]))
-from waiting import until  # noqa: E402
-
-
-async def polled(condition, timeout_s: float, what: str):
-    """``await condition()`` until it holds, every 20 ms (the memory bus answers a query at once,
-    without yielding: the agents run in the pauses), bounded in wall time."""
-    loop = asyncio.get_running_loop()
-    deadline = loop.time() + timeout_s
-    while not (value := await condition()):
-        assert loop.time() < deadline, f"timed out after {timeout_s:g} s waiting for {what}"
-        await asyncio.sleep(0.02)
-    return value
+from tests.waiting import stopped, until
 
 
 async def states(bus, keys) -> dict[int, RobotState]:
@@ -56,7 +41,7 @@ async def test_robots_agree_and_a_late_robot_fetches_the_decisions(network):
                     got.update(await states(ask, keys))
                     return len(got) == 3 and all(st.decided == k for st in got.values())
 
-                await polled(decided, 20, f"three robots deciding {gesture}")
+                await until(decided, 20, f"three robots deciding {gesture}", poll_s=0.02)
             assert {st.sequence for st in got.values()} == {digest(["Peace", "Palm"])}
             assert got[2].vote is None and got[2].last_decision == "Palm"  # it followed
             # robot 3 starts now: it asks the others for their decisions and applies them in order
@@ -67,9 +52,7 @@ async def test_robots_agree_and_a_late_robot_fetches_the_decisions(network):
                 late = (await states(ask, keys)).get(3)
                 return late if late is not None and late.decided >= 2 else None
 
-            late = await polled(caught_up, 20, "robot 3 catching up")
+            late = await until(caught_up, 20, "robot 3 catching up", poll_s=0.02)
             assert late.sequence == digest(["Peace", "Palm"]) and late.mode.value == "stopped"
         finally:
-            for t in tasks:
-                t.cancel()
-            await asyncio.gather(*tasks, return_exceptions=True)
+            await stopped(*tasks)

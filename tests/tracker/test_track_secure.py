@@ -7,7 +7,6 @@ import subprocess
 import sys
 
 from hsi.messages import Odom
-from hsi.security import keys
 from hsi.security.hub import SecureHub
 from hsi.security.tls import client_config
 from hsi.transport import Keys
@@ -18,18 +17,17 @@ from tests.waiting import reached, until
 K = Keys()
 
 
-async def test_hsi_track_secure_publishes_as_the_tracker_role(tmp_path, world, camera, calib):
-    keys.init(tmp_path / "keys", robots=2)
+async def test_hsi_track_secure_publishes_as_the_tracker_role(tmp_path, testbed, world, camera, calib):
     write_folder(tmp_path / "frames", world, camera)
     calib.save(tmp_path / "cam.toml")
     endpoint = f"tls/127.0.0.1:{free_port()}"
-    async with SecureHub(tmp_path / "keys", [endpoint]) as hub:
-        console = ZenohBus(client_config(tmp_path / "keys", "console", [endpoint]))
+    async with SecureHub(testbed, [endpoint]) as hub:
+        console = ZenohBus(client_config(testbed, "console", [endpoint]))
         try:
             inbox = console.subscribe({K.odom("*"): Odom})
             # until the console's subscription is at the hub: a probe from another tracker-role
             # session (robot 99: no robot of this test) is heard
-            prober = ZenohBus(client_config(tmp_path / "keys", "tracker", [endpoint]))
+            prober = ZenohBus(client_config(testbed, "tracker", [endpoint]))
             try:
                 await reached(prober, console, key=K.odom(99), payload=Odom(robot=99, stamp=0, x=0, y=0, theta=0).encode())
             finally:
@@ -37,7 +35,7 @@ async def test_hsi_track_secure_publishes_as_the_tracker_role(tmp_path, world, c
             p = await asyncio.to_thread(
                 subprocess.run, [sys.executable, "-m", "hsi", "track", "--source", f"folder:{tmp_path / 'frames'}",
                                  "--calib", str(tmp_path / "cam.toml"), "--rate", "20", "--connect", endpoint,
-                                 "--secure", str(tmp_path / "keys"), "--json"],
+                                 "--secure", str(testbed), "--json"],
                 capture_output=True, text=True, timeout=60)
             assert p.returncode == 0, p.stderr
             assert json.loads(p.stdout.strip().splitlines()[-1])["published"] == 4

@@ -25,6 +25,8 @@ import pytest
 from hsi import GESTURES
 from hsi.sources import read_image
 
+pytestmark = pytest.mark.xdist_group("onnx")  # the exported models and torch's answers, made once: one worker runs the module
+
 ROOT = Path(__file__).resolve().parents[2]
 FP32_BOUND = 1e-4
 INT8_AGREE, INT8_BOUND = 0.98, 0.1

@@ -12,6 +12,7 @@ from hsi.messages import CmdVel, Odom
 from hsi.transport import Keys, MemoryHub
 from hsi.world.node import run_world
 from hsi.world.sim import World
+from tests.waiting import stopped
 
 K = Keys()
 
@@ -41,8 +42,7 @@ async def run_with(lockstep, *, late_s=0.05, answer=True, **kw):
     try:
         out = await run_world(World(cfg), hub.bus(), K, SimClock(), seed=0, lockstep=lockstep, **kw)
     finally:
-        task.cancel()
-        await asyncio.gather(task, return_exceptions=True)
+        await stopped(task)
     return out, answered
 
 

@@ -14,6 +14,8 @@ from hsi.world.metrics import (
     spread, ticks_from_odometry,
 )
 
+pytestmark = pytest.mark.xdist_group("metrics")  # its testbed3 run, made once: one worker runs the module
+
 
 def poses(*xy_theta):
     return np.array(xy_theta, dtype=float)
