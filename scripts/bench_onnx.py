@@ -1,7 +1,7 @@
 """The classifier on onnxruntime against torch: same answers on held-out frames, time per frame.
 
     python scripts/bench_onnx.py [--weights FILE] [--json-out runs/bench_onnx.json] [--repeats 300] [--quick]
-                                 [--cpus native,nehalem,cortex-a72,cortex-a76] [--arm-root DIR] [--cpu-step 4]
+                                 [--cpus native,haswell,nehalem,cortex-a72,cortex-a76] [--arm-root DIR] [--cpu-step 4]
 
 Exports `--weights` (default: the shipped `.pt`) into a temporary folder with `hsi.vision.onnx_export`:
 fp32, int8 static (what `hsi export --int8` writes) and, for comparison only, int8 dynamic
@@ -19,8 +19,9 @@ int8 on other CPUs (`--cpus`): onnxruntime's int8 kernels differ by CPU (MLAS pi
 time from CPUID: AVX2 without VNNI multiplies uint8 activations by int8 weights with a
 saturating 16-bit pair sum, VNNI and ARM's NEON/dot-product kernels sum exactly), so the int8
 copy's answers are measured on each kernel path the machine can reach: this CPU, and where
-`qemu-x86_64` / `qemu-aarch64` are installed, emulated CPUs (x86-64 without AVX: Nehalem; the
-Raspberry Pi 4's Cortex-A72 and the Pi 5's Cortex-A76, through `--arm-root`, a folder with an
+`qemu-x86_64` / `qemu-aarch64` are installed (qemu-user: CPUID and the instructions are the
+emulated CPU's), x86-64 with AVX2 and no VNNI (Haswell), x86-64 without AVX (Nehalem), the
+Raspberry Pi 4's Cortex-A72 and the Pi 5's Cortex-A76 (through `--arm-root`: a folder with an
 aarch64 Python 3 and, under `site/`, numpy and onnxruntime for it; handoff/suite.md says how to
 make one). Each path runs the same model inputs (every `--cpu-step`-th held-out frame, the
 pipeline run once here) through onnxruntime in a process of its own, with onnxruntime's default
@@ -120,13 +121,15 @@ for k, v in json.loads(entries).items():
 s = ort.InferenceSession(model, sess_options=opts, providers=["CPUExecutionProvider"])
 x = np.load(inputs)
 np.save(out, np.concatenate([s.run(None, {s.get_inputs()[0].name: x[i:i + 64]})[0] for i in range(0, len(x), 64)]))
+print(ort.__version__)
 """
 
-CPUS = {  # name: (what it stands for, emulator; None: this machine as it is)
-    "native": ("this machine's CPU", None),
-    "nehalem": ("x86-64 without AVX (SSE4.2 kernels; qemu -cpu Nehalem)", "qemu-x86_64"),
-    "cortex-a72": ("Raspberry Pi 4 (aarch64, NEON, no dot product; qemu -cpu cortex-a72)", "qemu-aarch64"),
-    "cortex-a76": ("Raspberry Pi 5 (aarch64, NEON with dot product; qemu -cpu cortex-a76)", "qemu-aarch64"),
+CPUS = {  # name: (what it stands for, emulator, its -cpu; no emulator: this machine as it is)
+    "native": ("this machine's CPU", None, None),
+    "haswell": ("x86-64 with AVX2, no VNNI (qemu -cpu Haswell)", "qemu-x86_64", "Haswell"),
+    "nehalem": ("x86-64 without AVX (SSE4.2; qemu -cpu Nehalem)", "qemu-x86_64", "Nehalem"),
+    "cortex-a72": ("Raspberry Pi 4 (aarch64 NEON, no dot product; qemu -cpu cortex-a72)", "qemu-aarch64", "cortex-a72"),
+    "cortex-a76": ("Raspberry Pi 5 (aarch64 NEON with dot product; qemu -cpu cortex-a76)", "qemu-aarch64", "cortex-a76"),
 }
 
 
@@ -142,20 +145,21 @@ def cpu_flags() -> str:
     return f"{model} ({', '.join(simd) or 'no AVX2'})"
 
 
-def worker_command(cpu: str, arm_root: Path | None) -> tuple[list[str], dict] | None:
+def worker_command(cpu: str, arm_root: Path | None) -> tuple[list[str], dict] | str:
     """How to start a Python with numpy and onnxruntime on `cpu` (argv prefix, environment), or
-    None when this machine cannot (no emulator, no aarch64 Python)."""
-    what, emulator = CPUS[cpu]
+    why this machine cannot (no emulator, no aarch64 Python)."""
+    _, emulator, model = CPUS[cpu]
     if emulator is None:
         return [sys.executable], dict(os.environ)
     if shutil.which(emulator) is None:
-        return None
+        return f"needs {emulator} (apt-get install qemu-user)"
     if emulator == "qemu-x86_64":
-        return [emulator, "-cpu", "Nehalem", sys.executable], dict(os.environ)
+        return [emulator, "-cpu", model, sys.executable], dict(os.environ)
     python = next(iter(sorted((arm_root / "usr" / "bin").glob("python3.[0-9]*"))), None) if arm_root else None
     if python is None:
-        return None
-    return [emulator, "-L", str(arm_root), "-cpu", cpu, str(python)], {"PYTHONPATH": str(arm_root / "site"), "PATH": os.environ["PATH"]}
+        return "needs --arm-root (an aarch64 Python, numpy and onnxruntime: handoff/suite.md)"
+    env = {"PATH": os.environ["PATH"], "PYTHONPATH": str(arm_root / "site")}
+    return [emulator, "-L", str(arm_root), "-cpu", model, str(python)], env
 
 
 def kernel_paths(model: Path, x: np.ndarray, geoms: list, ref: list, reject, cpus: list[str], arm_root: Path | None,
@@ -167,8 +171,8 @@ def kernel_paths(model: Path, x: np.ndarray, geoms: list, ref: list, reject, cpu
     exact = None  # the first path's logits with our entries: the others are compared with it too
     for cpu in cpus:
         cmd = worker_command(cpu, arm_root)
-        if cmd is None:
-            out[cpu] = {"what": CPUS[cpu][0], "skipped": f"needs {CPUS[cpu][1]}" + (" and --arm-root" if "aarch64" in CPUS[cpu][1] else "")}
+        if isinstance(cmd, str):
+            out[cpu] = {"what": CPUS[cpu][0], "skipped": cmd}
             continue
         argv, env = cmd
         out[cpu] = {"what": CPUS[cpu][0] if cpu != "native" else cpu_flags(), "frames": len(x)}
@@ -184,6 +188,7 @@ def kernel_paths(model: Path, x: np.ndarray, geoms: list, ref: list, reject, cpu
             r = agreement(ref, predictions(softmax(logits), geoms, reject))
             r["max_abs_dlogit_vs_first_hsi"] = None if exact is None else float(np.abs(logits - exact).max())
             r["seconds"] = time.perf_counter() - t
+            r["onnxruntime"] = p.stdout.strip()
             out[cpu][session] = r
     return out
 
@@ -209,7 +214,7 @@ def main(argv=None) -> int:
     ap.add_argument("--json-out", type=Path, default=ROOT / "runs" / "bench_onnx.json")
     ap.add_argument("--repeats", type=int, default=300, help="latency: calls per variant")
     ap.add_argument("--quick", action="store_true", help="about 100 frames per person, 60 calls (a smoke run)")
-    ap.add_argument("--cpus", default="native,nehalem,cortex-a72,cortex-a76",
+    ap.add_argument("--cpus", default=",".join(CPUS),
                     help=f"int8 kernel paths to measure, of {', '.join(CPUS)} ('' for none)")
     ap.add_argument("--arm-root", type=Path, default=None, help="aarch64 root: usr/bin/python3.X and site/ (numpy, onnxruntime)")
     ap.add_argument("--cpu-step", type=int, default=4, help="kernel paths: every n-th held-out frame (emulation is slow)")
@@ -274,7 +279,8 @@ def main(argv=None) -> int:
                         continue
                     d = g["max_abs_dlogit_vs_first_hsi"]
                     rows.append([cpu, session, g["n"], f"{100 * g['label_equal']:.2f}", f"{100 * g['command_equal']:.2f}",
-                                 f"{g['max_abs_dprob']:.2g}", "-" if d is None else f"{d:.2g}", r["what"]])
+                                 f"{g['max_abs_dprob']:.2g}", "-" if d is None else f"{d:.2g}",
+                                 f"{r['what']}, onnxruntime {g['onnxruntime']}"])
             _table(f"int8 static on each kernel path, against torch (every {a.cpu_step}th held-out frame; session "
                    f"'default': onnxruntime's, 'hsi': with {SESSION_CONFIG})",
                    ["cpu", "session", "frames", "label = %", "command = %", "max |d prob|", "max |d logit| vs first hsi",

@@ -18,6 +18,8 @@ from hsi.operator.plan import parse_plan
 from hsi.swarm.consensus import faults_tolerated
 from hsi.vision.dataset import find_data_dir
 
+pytestmark = pytest.mark.slow  # whole runs, every robot rendering its camera and running its eyes: seconds each
+
 
 def shown(plan: str) -> list[str]:
     """The gestures a plan shows, in order: what every robot must apply."""

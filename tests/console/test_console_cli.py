@@ -25,12 +25,14 @@ pytestmark = pytest.mark.xdist_group("console-cli")  # its recorded run, made on
     (["console", "--listen", "127.0.0.1:99999"], "HOST:PORT"),
     (["replay", "README.md"], "not a readable MCAP"),
 ])
+@pytest.mark.slow
 def test_user_errors_are_one_line_and_exit_2(args, says):
     p = hsi(*args)
     assert p.returncode == 2, (p.stdout, p.stderr)
     assert says in p.stderr and len(p.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_a_port_in_use_is_a_one_line_error():
     with socket.socket() as busy:
         busy.bind(("127.0.0.1", 0))
@@ -47,6 +49,7 @@ def recording(tmp_path_factory):
     return out / "run.mcap", summary
 
 
+@pytest.mark.slow
 def test_replay_prints_the_summary_of_the_recording(recording):
     path, summary = recording
     p = hsi("replay", str(path), "--json")
@@ -56,6 +59,7 @@ def test_replay_prints_the_summary_of_the_recording(recording):
     assert s == summarise_recording(path)
 
 
+@pytest.mark.slow
 async def test_a_replay_plays_into_the_console_and_seeks(recording):
     path, summary = recording
     urls = []

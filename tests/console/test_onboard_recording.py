@@ -36,6 +36,7 @@ def onboard(tmp_path_factory):
     return out / "run.mcap", summary, planned
 
 
+@pytest.mark.slow
 def test_the_recording_says_what_the_swarm_agreed(onboard):
     path, summary, planned = onboard
     s = summarise_recording(path)
@@ -49,6 +50,7 @@ def test_the_recording_says_what_the_swarm_agreed(onboard):
     assert s["success"] == summary["success"] is True
 
 
+@pytest.mark.slow
 def test_votes_and_decisions_are_recorded_as_they_were_sent(onboard):
     path, summary, planned = onboard
     decisions = [Decision.model_validate_json(r.data) for r in read_recording(path, topics={"/hsi/robot/2/decision"})]
@@ -61,6 +63,7 @@ def test_votes_and_decisions_are_recorded_as_they_were_sent(onboard):
     assert all(abs(r.t - json.loads(r.data)["stamp"]) < 1e-6 for r in read_recording(path, topics={"/hsi/robot/0/vote"}))  # (ns)
 
 
+@pytest.mark.slow
 def test_camera_frames_are_recorded_at_most_CAMERA_HZ_per_robot_and_shown_to_foxglove(onboard):
     path, summary, _ = onboard
     for i in range(3):
@@ -101,6 +104,7 @@ def test_groups_of_robots_with_the_same_sequence():
         {"robots": "0,2-3", "sequence": ["Peace"]}, {"robots": "1,5", "sequence": ["Peace", "L"]}]
 
 
+@pytest.mark.slow
 def test_a_replay_shows_each_robots_perception_and_its_camera(onboard):
     path, summary, planned = onboard
     console = Console(ConsoleOptions(port=0), K)

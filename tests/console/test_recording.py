@@ -31,6 +31,7 @@ def channels(path):
             for c in s.channels.values()}, s.statistics
 
 
+@pytest.mark.slow
 def test_every_kind_of_message_has_a_channel_with_a_schema(recorded):
     path, summary = recorded
     found, _ = channels(path)
@@ -46,6 +47,7 @@ def test_every_kind_of_message_has_a_channel_with_a_schema(recorded):
     assert found["/hsi/world/config"][0] == "hsi.WorldMap"
 
 
+@pytest.mark.slow
 def test_message_counts_match_the_run(recorded):
     path, summary = recorded
     counts = summarise_recording(path)["messages"]
@@ -55,6 +57,7 @@ def test_message_counts_match_the_run(recorded):
     assert counts["presence"] >= summary["robots"] + 2  # world, operator, each robot came up
 
 
+@pytest.mark.slow
 def test_gestures_decoded_from_the_file_equal_the_summary(recorded):
     path, summary = recorded
     seen, gestures = set(), []
@@ -67,6 +70,7 @@ def test_gestures_decoded_from_the_file_equal_the_summary(recorded):
     assert gestures == ["Peace", "Palm", "Fist", "C", "Peace"]  # the plan given above
 
 
+@pytest.mark.slow
 def test_the_summary_recomputed_from_the_recording(recorded):
     path, summary = recorded
     again = summarise_recording(path)
@@ -77,6 +81,7 @@ def test_the_summary_recomputed_from_the_recording(recorded):
     assert again["interventions"] == summary["safety"]["interventions"] == 0  # (no filter)
 
 
+@pytest.mark.slow
 def test_the_safety_filters_interventions_are_in_the_recording(tmp_path):
     import asyncio
 
@@ -88,6 +93,7 @@ def test_the_safety_filters_interventions_are_in_the_recording(tmp_path):
     assert again["messages"]["scan"] > 0  # every robot's laser scans, recorded
 
 
+@pytest.mark.slow
 def test_log_times_are_the_runs_simulated_clock(recorded):
     path, summary = recorded
     odom = read_recording(path, topics={"/hsi/robot/0/odom"})
@@ -96,6 +102,7 @@ def test_log_times_are_the_runs_simulated_clock(recorded):
     assert odom[0].t == 0.0 and abs(odom[-1].t - summary["sim_time_s"]) < 0.11
 
 
+@pytest.mark.slow
 def test_poses_are_foxglove_poses_of_the_odometry(recorded):
     path, _ = recorded
     odom = read_recording(path, topics={"/hsi/robot/1/odom"})
@@ -117,6 +124,7 @@ def test_a_file_that_is_no_recording_is_a_one_line_error(tmp_path):
     assert "\n" not in str(e.value)
 
 
+@pytest.mark.slow
 def test_commands_are_also_ros2_twists_that_a_cdr_reader_decodes(recorded):
     path, _ = recorded
     typesys = pytest.importorskip("rosbags.typesys", reason="the ros2 extra (rosbags) decodes CDR")

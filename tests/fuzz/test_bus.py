@@ -67,6 +67,7 @@ async def scenario(kind: str, hostile: list[tuple[str, bytes]]) -> None:
             assert attacker.stats.published == len(hostile) + len(TOPICS) + 1  # (and the one probe)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["memory", "zenoh"])
 def test_hostile_batches_on_every_key_are_dropped_and_counted(kind):
     budget = FUZZ.max_examples if kind == "memory" else max(5, FUZZ.max_examples // 10)

@@ -240,6 +240,7 @@ def test_a_plan_string_parses_or_is_one_line(text):
     ("calibration", lambda p: p.write_text('{"floor_from_pixel": [[1,0,0],[0,1,0],[0,0,1]], "heading_offset_deg": NaN}'),
      ["track", "--source", "x", "--calib", "{p}"], "heading_offset_deg"),
 ])
+@pytest.mark.slow
 def test_the_cli_says_one_line_and_exits_2(tmp_path, name, make, args, message):
     suffix = {"world": ".toml", "params": ".toml", "zenoh": ".json5", "calibration": ".json"}[name]
     path = tmp_path / f"bad{suffix}"

@@ -7,9 +7,16 @@ Bounds, measured on every held-out frame by `scripts/bench_onnx.py` (2911 frames
   terms, logits up to ~20) can reach a few 1e-5 on a logit, about half that on a probability; and
   it is 100 times smaller than the smallest real change we know of (int8 rounding moves
   probabilities by 0.01..0.04), and 3000 times smaller than the reject rule's margin (0.3).
-- int8 (static, QDQ): 100 % of labels on kojak's and emojinator's held-out frames, 99.55 % on
-  stes's (3 frames of 667, where torch itself is unsure), largest |probability difference| 0.039.
-  Asked here: at least 98 % of labels and of commands, and no probability moved by 0.1 or more.
+- int8 (static, QDQ), through `OnnxGestureClassifier`'s session (`SESSION_CONFIG`: on x86-64
+  the U8U8 kernels, whose sums are exact on every x86 CPU; ARM's are exact anyway): 100 % of
+  labels on kojak's and emojinator's held-out frames, 99.55 % on stes's (3 frames of 667, where
+  torch itself is unsure), largest |probability difference| 0.039, the same on every kernel path
+  measured (`bench_onnx.py --cpus`: AVX2 without VNNI, SSE4.2, the Raspberry Pi 4's and 5's
+  ARM cores; handoff/suite.md). onnxruntime's default session on an AVX2 CPU without VNNI sums
+  uint8 x int8 pairs in saturating 16 bits: 96.8 % of labels, 98.5 % of commands and 0.36 on
+  these frames, which is why the classifier never uses it.
+  Asked here, on whatever CPU runs the test: at least 98 % of labels and of commands, and no
+  probability moved by 0.1 or more.
 """
 
 from __future__ import annotations
@@ -25,7 +32,9 @@ import pytest
 from hsi import GESTURES
 from hsi.sources import read_image
 
-pytestmark = pytest.mark.xdist_group("onnx")  # the exported models and torch's answers, made once: one worker runs the module
+# the exported models and torch's answers (seconds: export, calibration, 600 frames), made once:
+# one worker runs the module
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("onnx")]
 
 ROOT = Path(__file__).resolve().parents[2]
 FP32_BOUND = 1e-4
@@ -85,6 +94,13 @@ def test_int8_agrees_on_nearly_every_held_out_frame(exported, heldout, torch_pre
     worst = max(abs(g.probs[k] - t.probs[k]) for g, t in zip(got, torch_predictions) for k in GESTURES)
     assert labels >= INT8_AGREE and cmds >= INT8_AGREE and worst < INT8_BOUND, (labels, cmds, worst)
     assert exported["int8"]["bytes"] < 0.5 * exported["fp32"]["bytes"]
+
+
+def test_every_session_takes_the_exact_int8_kernels(exported):
+    """The promise above holds on any x86-64 CPU only through this entry (ARM ignores it)."""
+    for kind in ("fp32", "int8"):
+        opts = _onnx(exported[kind]["path"]).session.get_session_options()
+        assert opts.get_session_config_entry("session.x64quantprecision") == "1"
 
 
 def test_the_file_carries_what_the_torch_weights_carry(exported, classifier):

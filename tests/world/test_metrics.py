@@ -244,6 +244,7 @@ def testbed3_run(tmp_path_factory):
     return summary, out
 
 
+@pytest.mark.slow
 def test_a_testbed3_run_has_sane_swarm_metrics(testbed3_run):
     summary, out = testbed3_run
     m = summary["swarm_metrics"]
@@ -264,6 +265,7 @@ def test_a_testbed3_run_has_sane_swarm_metrics(testbed3_run):
     assert (out / "metrics.png").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_the_formation_error_is_small_at_the_start(testbed3_run, tmp_path):
     """The jitter of the start (5 mm) and nothing more, before the first command that moves anyone
     sideways; the series is the plot's, so read it from a second accumulator fed the recording."""
@@ -282,6 +284,7 @@ def test_the_formation_error_is_small_at_the_start(testbed3_run, tmp_path):
     assert max(m.series["formation_error_m"]) < 0.02
 
 
+@pytest.mark.slow
 def test_the_recording_gives_the_same_swarm_metrics(testbed3_run):
     from hsi.console.recording import summarise_recording
 
