@@ -41,7 +41,6 @@ from hsi.vision.weights_path import DEFAULT_ONNX
 FORMAT = "hsi-gesture-onnx/1"
 INPUT, OUTPUT = "x", "logits"
 
-
 def _config(cls, text: str):
     """A config from its JSON metadata (lists back to tuples, as `hsi.vision.weights` does)."""
     return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in json.loads(text).items()})

@@ -14,6 +14,9 @@ from hsi.console.server import ConsoleOptions
 from hsi.nodes.console import replay_node
 from hsi.nodes.run import RunOptions, run
 from tests.processes import hsi
+from tests.waiting import stopped, until
+
+pytestmark = pytest.mark.xdist_group("console-cli")  # its recorded run, made once: one worker runs the module
 
 
 @pytest.mark.parametrize("args, says", [
@@ -22,12 +25,14 @@ from tests.processes import hsi
     (["console", "--listen", "127.0.0.1:99999"], "HOST:PORT"),
     (["replay", "README.md"], "not a readable MCAP"),
 ])
+@pytest.mark.slow
 def test_user_errors_are_one_line_and_exit_2(args, says):
     p = hsi(*args)
     assert p.returncode == 2, (p.stdout, p.stderr)
     assert says in p.stderr and len(p.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_a_port_in_use_is_a_one_line_error():
     with socket.socket() as busy:
         busy.bind(("127.0.0.1", 0))
@@ -44,6 +49,7 @@ def recording(tmp_path_factory):
     return out / "run.mcap", summary
 
 
+@pytest.mark.slow
 def test_replay_prints_the_summary_of_the_recording(recording):
     path, summary = recording
     p = hsi("replay", str(path), "--json")
@@ -53,14 +59,13 @@ def test_replay_prints_the_summary_of_the_recording(recording):
     assert s == summarise_recording(path)
 
 
+@pytest.mark.slow
 async def test_a_replay_plays_into_the_console_and_seeks(recording):
     path, summary = recording
     urls = []
     task = asyncio.create_task(replay_node(path, ConsoleOptions(port=0), speed=1.0, announce=urls.append))
     try:
-        async with asyncio.timeout(10):
-            while not urls:
-                await asyncio.sleep(0.02)
+        await until(lambda: urls, 10, "the replay's console URL", poll_s=0.02)
         async with aiohttp.ClientSession() as http:
             async with http.get(urls[0] + "api/state") as r:
                 first = await r.json()
@@ -83,5 +88,4 @@ async def test_a_replay_plays_into_the_console_and_seeks(recording):
         assert "done" in last.values()
         assert snap["status"]["reached"] == summary["reached"]
     finally:
-        task.cancel()
-        await asyncio.gather(task, return_exceptions=True)
+        await stopped(task)

@@ -18,7 +18,9 @@ from hsi.nodes.onboard import onboard_options
 from hsi.nodes.run import RunOptions, run
 from hsi.operator.plan import parse_plan
 from hsi.transport import Keys, local_network
-from tests.waiting import until
+from tests.waiting import stopped, until
+
+pytestmark = pytest.mark.xdist_group("onboard-recording")  # its onboard run, made once: one worker runs the module
 
 K = Keys()
 
@@ -34,6 +36,7 @@ def onboard(tmp_path_factory):
     return out / "run.mcap", summary, planned
 
 
+@pytest.mark.slow
 def test_the_recording_says_what_the_swarm_agreed(onboard):
     path, summary, planned = onboard
     s = summarise_recording(path)
@@ -47,6 +50,7 @@ def test_the_recording_says_what_the_swarm_agreed(onboard):
     assert s["success"] == summary["success"] is True
 
 
+@pytest.mark.slow
 def test_votes_and_decisions_are_recorded_as_they_were_sent(onboard):
     path, summary, planned = onboard
     decisions = [Decision.model_validate_json(r.data) for r in read_recording(path, topics={"/hsi/robot/2/decision"})]
@@ -59,6 +63,7 @@ def test_votes_and_decisions_are_recorded_as_they_were_sent(onboard):
     assert all(abs(r.t - json.loads(r.data)["stamp"]) < 1e-6 for r in read_recording(path, topics={"/hsi/robot/0/vote"}))  # (ns)
 
 
+@pytest.mark.slow
 def test_camera_frames_are_recorded_at_most_CAMERA_HZ_per_robot_and_shown_to_foxglove(onboard):
     path, summary, _ = onboard
     for i in range(3):
@@ -87,14 +92,14 @@ async def test_the_recorder_keeps_only_the_first_robots_cameras(tmp_path):
             for robot in (0, CAMERAS):
                 bus.put(K.camera(robot), CameraFrame(robot=robot, stamp=k / 15, width=160, height=120, jpeg=b"\xff\xd8\xff"))
         await until(lambda: rec.counts[f"/hsi/robot/0/camera"] >= 10, 10, "robot 0's frames written")
-        task.cancel()
-        await asyncio.gather(task, return_exceptions=True)
+        await stopped(task)
     topics = {r.topic for r in read_recording(tmp_path / "r.mcap")}
     assert f"/hsi/robot/{CAMERAS}/camera" not in topics and f"/hsi/robot/{CAMERAS}/image" not in topics
     stamps = [round(r.t, 6) for r in read_recording(tmp_path / "r.mcap", topics={"/hsi/robot/0/camera"})]
     assert stamps == [round(k / 5, 6) for k in range(10)]  # every third frame of 15 Hz: 5 Hz
 
 
+@pytest.mark.slow
 def test_a_replay_shows_each_robots_perception_and_its_camera(onboard):
     path, summary, planned = onboard
     console = Console(ConsoleOptions(port=0), K)

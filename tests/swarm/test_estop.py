@@ -8,8 +8,6 @@ zenoh), and with onboard perception, where the Resume used to reach no robot."""
 from __future__ import annotations
 
 import asyncio
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,9 +22,7 @@ from hsi.swarm.gesture_log import GestureLog
 from hsi.swarm.kernel import run_kernel
 from hsi.transport import Keys
 from tests.swarm.test_kernel import one_robot
-
-sys.path.insert(0, str(Path(__file__).parents[1]))
-from waiting import reached, until  # noqa: E402
+from tests.waiting import reached, stopped, until
 
 OK_STOPS = parse({"name": "ok-stops", "stop": "Ok", "resume": "L", "arm_timeout_s": 5.0, "rule": [
     {"sequence": ["Palm", "C"], "behaviour": "cohesion", "direction": "closer"},
@@ -149,9 +145,7 @@ class Drivers:
                 await reached(pub, b)
 
     async def stop(self) -> None:
-        for t in self.tasks:
-            t.cancel()
-        await asyncio.gather(*self.tasks, return_exceptions=True)
+        await stopped(*self.tasks)
 
 
 @pytest.mark.parametrize("kernel", [False, True], ids=["agents", "kernel"])
