@@ -2,7 +2,7 @@
 (``hsi replay``) and of the console's panels, folded from the run's messages one at a time.
 
     report = RunReport(Setup.of(cfg))        # or Setup.from_map(the world's map), or Setup() (nothing known)
-    report.feed(key, msg)                    # GestureEvent (and the e-stop), RobotState, Decision, HandShown,
+    report.feed(key, msg)                    # GestureEvent, Override (the e-stop, the Resume), RobotState, Decision, HandShown,
                                              # Gossip, Odom, OdomBatch, WorldStatus: anything else is ignored
     report.tick(t, poses)                    # the world's own poses at a tick, instead of its Odom messages
     report.figures()                         # the figures, JSON-ready (at the end of the run)
@@ -42,7 +42,7 @@ from typing import Protocol
 import numpy as np
 
 from hsi.config import WorldConfig
-from hsi.messages import Decision, GestureEvent, Gossip, HandShown, Message, Odom, OdomBatch, RobotState, WorldStatus
+from hsi.messages import Decision, GestureEvent, Gossip, HandShown, Message, Odom, OdomBatch, Override, RobotState, WorldStatus
 from hsi.outcome import outcome, ranges
 from hsi.swarm.consensus import digest
 from hsi.swarm.gesture_log import GestureLog
@@ -157,7 +157,7 @@ class Setup:
 class Goal(Protocol):
     """A judge of the run's goal that follows the swarm's commands (`hsi.swarm.goal.PlannedGoal`)."""
 
-    def follow(self, commands: list[tuple[float, str]], stops: list[float]) -> None: ...
+    def follow(self, commands: list[tuple[float, str]], overrides: list[tuple[float, str]]) -> None: ...
     def done(self, robot: int, applied: int) -> None: ...
     def reached(self, poses: np.ndarray) -> np.ndarray: ...
     def describe(self) -> dict: ...
@@ -182,7 +182,8 @@ class RunReport:
         self.setup, self.keys, self.goal, self._keep = setup, keys, goal, heights
         self.log = GestureLog()
         self.events: list[GestureEvent] = []  # each once, in the order heard
-        self.estops: list[float] = []  # the emergency stops' stamps
+        self.overrides: list[tuple[float, str]] = []  # the console's e-stops and Resumes: (stamp, "stop" | "resume")
+        self._override_ids: set[tuple[str, str, int]] = set()  # (kind, source, seq) heard: a repeat is the same override
         self.latest: dict[int, dict] = {}  # robot -> its latest state (`RobotState` as JSON, its stamp as "t", "kind": "state")
         self._answers: dict[int, dict] = {}  # robot -> what it answered it applied, at the end (`answered`)
         self.state_messages = 0
@@ -214,10 +215,11 @@ class RunReport:
             self._state(msg)
         elif isinstance(msg, (Odom, OdomBatch)):
             self._odometry(msg)
+        elif isinstance(msg, Override):
+            self._override(key, msg)
         elif isinstance(msg, GestureEvent):
-            if key == self.keys.estop:
-                self.estops.append(msg.stamp)
-                self._tell_goal()
+            if key == self.keys.estop:  # an e-stop in the shape older senders published
+                self._override(key, Override(stamp=msg.stamp, seq=msg.seq, source="gesture-event"))
             elif self.log.add(msg):
                 self.events.append(msg)
                 self._tell_goal()
@@ -351,11 +353,21 @@ class RunReport:
             k += 1
         return out
 
+    def _override(self, key: str, msg: Override) -> None:
+        """An e-stop or a Resume, once (a repeat, the same source and seq, is the same one, as the
+        robots take it), for the goal: the robots stop or go whatever their grammar says."""
+        kind = "stop" if key == self.keys.estop else "resume" if key == self.keys.resume else None
+        if kind is None or (kind, msg.source, msg.seq) in self._override_ids:
+            return
+        self._override_ids.add((kind, msg.source, msg.seq))
+        self.overrides.append((msg.stamp, kind))
+        self._tell_goal()
+
     def _tell_goal(self) -> None:
-        """Tell the goal the commands the swarm applied and the emergency stops, when they changed."""
+        """Tell the goal the commands the swarm applied and the overrides, when they changed."""
         if self.goal is None:
             return
-        told = (self.swarm_commands(), list(self.estops))
+        told = (self.swarm_commands(), list(self.overrides))
         if told != self._told:
             self.goal.follow(*told)
             self._told = told

@@ -14,7 +14,7 @@ from hsi.config import TransportConfig, load_grammar, load_world, with_grammar, 
 from hsi.console.recording import read_recording, summarise_recording
 from hsi.console.replay import feed
 from hsi.console.state import SwarmView
-from hsi.messages import Decision, GestureEvent, HandShown, Mode, RobotState, WorldStatus
+from hsi.messages import Decision, GestureEvent, HandShown, Mode, Override, RobotState, WorldStatus
 from hsi.nodes.run import RunOptions, run
 from hsi.nodes.status import who_decided
 from hsi.report import Held, RunReport, Setup, applied_sequences, sequence_majority
@@ -39,10 +39,10 @@ class Told:
     """A goal that notes what the report tells it."""
 
     def __init__(self):
-        self.commands, self.stops, self.done_robots = [], [], {}
+        self.commands, self.overrides, self.done_robots = [], [], {}
 
-    def follow(self, commands, stops):
-        self.commands, self.stops = list(commands), list(stops)
+    def follow(self, commands, overrides):
+        self.commands, self.overrides = list(commands), list(overrides)
 
     def done(self, robot, applied):
         self.done_robots[robot] = applied
@@ -59,9 +59,26 @@ def test_gestures_once_each_and_the_estop_is_no_gesture():
     r = RunReport()
     for e in (event("Peace", 0.0, 0), event("Palm", 1.0, 1), event("Palm", 1.0, 1), event("Peace", 2.0, 0, "console-1")):
         r.feed("hsi/gesture", e)
-    r.feed("hsi/estop", event("Palm", 3.0, 1, "console-1"))
-    assert r.gestures == ["Peace", "Palm", "Peace"] and r.estops == [3.0]
+    r.feed("hsi/estop", Override(stamp=3.0, seq=0, source="console-1"))
+    for repeat in range(3):  # the console sends each Resume three times: one Resume
+        r.feed("hsi/resume", Override(stamp=4.0, seq=0, source="console-1"))
+    r.feed("hsi/estop", event("Palm", 5.0, 1, "script"))  # an e-stop in the old shape still stops
+    assert r.gestures == ["Peace", "Palm", "Peace"] and r.overrides == [(3.0, "stop"), (4.0, "resume"), (5.0, "stop")]
     assert r.figures()["gesture_events"] == 3
+
+
+def test_the_goal_follows_a_resume_as_the_robots_do(tmp_path):
+    """Stopped at 1 s by the console, resumed by it at 2 s (no gesture), turned left at 3 s:
+    the goal a run is judged by is the turned one. Without the Resume the swarm stands still
+    and the turn moves nothing."""
+    plaza = with_grammar(load_world("plaza"), load_grammar("extended"))
+    told = [(0.0, "Peace"), (3.0, "Ok"), (3.5, "L")]
+    resumed, held = PlannedGoal(plaza), PlannedGoal(plaza)
+    resumed.follow(told, [(1.0, "stop"), (2.0, "resume")])
+    held.follow(told, [(1.0, "stop")])
+    start = PlannedGoal(plaza).describe()
+    assert resumed.describe()["heading_deg"] != pytest.approx(start["heading_deg"])
+    assert held.describe()["through"] != pytest.approx(resumed.describe()["through"])
 
 
 def test_each_robots_sequence_from_its_latest_state_and_the_events():
@@ -121,7 +138,7 @@ def test_the_goal_is_told_the_commands_at_the_times_the_robots_applied_them():
     assert told.commands == [(0.1, "Peace"), (1.0, "Ok"), (2.1, "L")]
     r.feed("hsi/estop", event("Palm", 3.0, 0, "console-1"))
     r.feed("hsi/robot/0/state", state(0, 9.0, 3, plan, mode=Mode.DONE, cause="goal"))
-    assert told.stops == [3.0] and told.done_robots == {0: 3}
+    assert told.overrides == [(3.0, "stop")] and told.done_robots == {0: 3}
     assert told.commands[-1] == (2.1, "L")  # (a state for another reason says nothing of when)
 
 

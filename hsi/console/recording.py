@@ -349,5 +349,5 @@ def summarise_recording(path: Path, prefix: str = "hsi") -> dict:
     }
 
 
-FED = {"gesture", "estop", "state", "decision", "hand", "vote", "odom", "odom_batch", "world_status"}
+FED = {"gesture", "estop", "resume", "state", "decision", "hand", "vote", "odom", "odom_batch", "world_status"}
 """The kinds of message the run's report folds (`hsi.report.RunReport.feed`)."""

@@ -20,7 +20,7 @@ from datetime import datetime
 from pathlib import Path
 
 from hsi.config import WorldConfig
-from hsi.messages import Decision, GestureEvent, Gossip, HandShown, RobotState
+from hsi.messages import Decision, GestureEvent, Gossip, HandShown, Override, RobotState
 from hsi.report import WORLD_LAG, RunReport, Setup
 from hsi.swarm.goal import PlannedGoal
 from hsi.transport import Bus, Keys
@@ -37,14 +37,14 @@ def run_report(cfg: WorldConfig, keys: Keys) -> RunReport:
 
 @dataclass
 class Recorder:
-    """Feeds what the run's gesture, e-stop, state, decision, hand and agreement messages say into
+    """Feeds what the run's gesture, e-stop, Resume, state, decision, hand and agreement messages say into
     its report, and keeps every state for the logs and the picture."""
 
     report: RunReport = field(default_factory=RunReport)
     states: list[dict] = field(default_factory=list)  # every state heard (the report's dicts), in order
 
     async def run(self, bus: Bus, keys: Keys) -> None:
-        inbox = bus.subscribe({keys.gesture: GestureEvent, keys.estop: GestureEvent, keys.state("*"): RobotState,
+        inbox = bus.subscribe({keys.gesture: GestureEvent, keys.estop: Override, keys.resume: Override, keys.state("*"): RobotState,
                                keys.decision("*"): Decision, keys.hand: HandShown, keys.vote("*"): Gossip}, maxsize=1 << 16)
         try:
             async for key, msg in inbox:

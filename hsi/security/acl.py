@@ -29,7 +29,7 @@ The roles (certificate common names, `hsi.security.keys`):
 |-------------|--------------------------------------------------------------------------------------|
 | `operator`  | publish gestures and the Resume (`Keys.resume`: the only role that may; the operator process itself resumes with its grammar's resume gesture), serve the gesture log; watch robots' presence and odometry (its progress trigger); publish what its eyes see while a console is up; publish what the simulated hand shows (`Keys.hand`, onboard perception); serve its grammar's digest (`Keys.grammar`), the only role that may |
 | `robot-<N>` | publish its own cmd_vel (native and ROS 2), state and decisions, serve its state; subscribe to gestures, the emergency stop and the Resume, its own odometry and its own laser scan; read the gesture log. Onboard perception: publish only its own vote key, subscribe to every robot's vote key and to its own camera, serve its own commit certificates (`Keys.decisions`) and ask everyone's; ask the operator's grammar (`Keys.grammar`): with another grammar it holds still |
-| `world`     | publish odometry and laser scans (native and ROS 2) and its status, serve its map; subscribe to every cmd_vel; record gestures, states, decisions, votes and the hand; in simulation play every robot's camera (publish every `camera` key, hearing the odometry and the hand) |
+| `world`     | publish odometry and laser scans (native and ROS 2) and its status, serve its map; subscribe to every cmd_vel; record gestures, the e-stop and the Resume, states, decisions, votes and the hand; in simulation play every robot's camera (publish every `camera` key, hearing the odometry and the hand) |
 | `tracker`   | publish odometry                                                                     |
 | `console`   | read everything, hold its token; publish only on the emergency-stop key (`Keys.estop`), on which every robot stops whatever the payload says: the key, not the payload, carries the authority (an ACL cannot read payloads); its Resume (`Keys.resume`) is denied: a console can stop the swarm, never start it |
 | `status`    | read only: presence, robot states, the gesture log, the hub's denial count, the operator's grammar |
@@ -101,6 +101,7 @@ def needs(role: str, keys: Keys, ros2: Ros2Profile | None = Ros2Profile()) -> tu
             g("token", keys.alive("world")), g("watch", keys.alive("robot", "*")),
             g("sub", keys.cmd_vel("*")), g("put", keys.odom("*")), g("put", keys.scan("*")),
             g("sub", keys.gesture), g("sub", keys.state("*")),  # its recorder, for the run's summary
+            g("sub", keys.estop), g("sub", keys.resume),  # (... whose goal follows the overrides as the robots do)
             g("sub", keys.decision("*")), g("sub", keys.vote("*")), g("sub", keys.hand),  # (... and for onboard perception's)
             g("put", keys.world_status), g("serve", keys.world_config),  # counters and the map, for a console
             # the simulated robots' cameras (onboard perception): where each robot is, and the hand above

@@ -23,8 +23,8 @@ the paper): it is judged by the plan it had then (`done`). A world with a goal r
 region: the world's author put it where the swarm is to go, turns and all (the corridor).
 
     goal = PlannedGoal(cfg)
-    goal.follow(commands, stops) # the commands the swarm applied, in order, with the times it applied them,
-                                 # and the emergency stops' times (each stops the robots as the grammar's stop does)
+    goal.follow(commands, overrides)  # the commands the swarm applied, in order, with the times it applied them,
+                                      # and the console's overrides, (t, "stop" | "resume"), as the robots take them
     goal.done(robot, applied)    # robot reached its goal, having applied that many commands
     goal.reached(poses)          # which robots have reached the goal now
     goal.describe()              # the goal now, for the run's summary
@@ -35,6 +35,7 @@ Pure: no bus, no clock, no I/O.
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 import numpy as np
 
@@ -42,6 +43,9 @@ from hsi import formation as lattice
 from hsi.config import AgentParams, WorldConfig
 from hsi.swarm.core import SwarmCore
 from hsi.swarm.rows import ONE
+
+OverrideKind = Literal["stop", "resume"]
+"""An e-stop (`SwarmCore.on_estop`) or a Resume (`SwarmCore.on_resume`)."""
 
 DONE_NEVER = np.iinfo(np.int64).max
 
@@ -60,7 +64,7 @@ class PlannedGoal:
         self._moves = [False]  # whether that plan has moved off the start's (direction, goal line, centre line)
         self._t = -math.inf
         self._commands: list[tuple[float, str]] = []  # what it was told
-        self._stops: list[float] = []
+        self._overrides: list[tuple[float, OverrideKind]] = []
 
     def _plan(self) -> tuple[float, float, float, float]:
         c = self.core
@@ -78,27 +82,28 @@ class PlannedGoal:
         self.core.on_tick(self._t)  # a sequence begun may have expired since
         return self._t
 
-    def follow(self, commands: list[tuple[float, str]], stops: list[float]) -> None:
+    def follow(self, commands: list[tuple[float, str]], overrides: list[tuple[float, OverrideKind]]) -> None:
         """The commands the swarm applied, ``(t, gesture)`` in the order applied (t: s on the run's
-        clock), and the emergency stops' times: the plans after each, in time order (at one
-        instant a command before a stop). Computed again from the start when what was told before
-        changes (a robot's state says when the swarm applied a command) or something new comes
-        before it; else only the new ones."""
-        def new() -> list[tuple[float, int, str | None]]:
-            return sorted([(t, 0, g) for t, g in commands[len(self._commands):]] + [(t, 1, None) for t in stops[len(self._stops):]],
+        clock), and the overrides, ``(t, "stop" | "resume")``: the console's e-stops and Resumes,
+        in the order given: the plans after each, in time order (at one instant a command before
+        an override). Computed again from the start when what was told before changes (a robot's
+        state says when the swarm applied a command) or something new comes before it; else only
+        the new ones."""
+        def new() -> list[tuple[float, int, str]]:
+            return sorted([(t, 0, g) for t, g in commands[len(self._commands):]] + [(t, 1, o) for t, o in overrides[len(self._overrides):]],
                           key=lambda e: e[:2])  # (a stable sort: commands in the order applied)
-        if commands[:len(self._commands)] != self._commands or stops[:len(self._stops)] != self._stops or \
+        if commands[:len(self._commands)] != self._commands or overrides[:len(self._overrides)] != self._overrides or \
                 any(t < self._t for t, _, _ in new()):
             self._start()
-        for t, _, gesture in new():
-            if gesture is None:  # an emergency stop: as the agents take it
-                self.core.on_gesture(self.cfg.grammar.stop, self._at(t), command=False)
+        for t, kind, what in new():
+            if kind == 1:  # an override: as the robots take it (no command of the sequence)
+                (self.core.on_estop if what == "stop" else self.core.on_resume)(self._at(t))
                 continue
-            self.core.on_gesture(gesture, self._at(t))
+            self.core.on_gesture(what, self._at(t))
             plan = self._plan()
             self._plans.append(plan)
             self._moves.append(plan[:3] != self._plans[0][:3])
-        self._commands, self._stops = list(commands), list(stops)
+        self._commands, self._overrides = list(commands), list(overrides)
 
     def done(self, robot: int, applied: int) -> None:
         """``robot`` reached its goal having applied ``applied`` commands: later ones do not move its goal."""

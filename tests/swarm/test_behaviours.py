@@ -303,40 +303,50 @@ def test_a_drive_with_turns_gives_the_same_commands_all_the_way_and_ends_turned(
 
 # -- whole runs (the pymunk world, every robot's scanner and safety filter) -----------------
 def run_plaza(plan: str | None = None, agents: str = "coroutine"):
+    """A whole plaza run with the extended grammar: its config, its summary, each robot's last
+    state and where the world last measured it (``(N, 2)``: a robot's state is published when
+    its plan changes, not as it drives, and the run ends when the world judges the goal reached)."""
     import asyncio
 
     from hsi.config import TransportConfig
-    from hsi.messages import RobotState
+    from hsi.messages import Odom, OdomBatch, RobotState
     from hsi.nodes.run import RunOptions, run
 
     cfg = with_grammar(load_world("plaza", plan=plan), EXTENDED)
     last: dict[int, RobotState] = {}
+    where = np.full((cfg.swarm.count, 2), np.nan)
 
     async def listen(bus, keys, clock):
-        inbox = bus.subscribe({keys.state("*"): RobotState}, maxsize=1 << 16)
+        inbox = bus.subscribe({keys.state("*"): RobotState, keys.odom("*"): Odom, keys.odom_batch: OdomBatch}, maxsize=1 << 16)
         while True:
-            _, st = await inbox.get()
-            last[st.robot] = st
+            _, msg = await inbox.get()
+            if isinstance(msg, RobotState):
+                last[msg.robot] = msg
+            elif isinstance(msg, Odom):
+                where[msg.robot] = msg.x, msg.y
+            else:
+                where[msg.robot] = np.column_stack([msg.x, msg.y])
 
     summary = asyncio.run(run(RunOptions(world=cfg, transport=TransportConfig(kind="memory"), agents=agents, components=(listen,))))
-    return cfg, summary, [last[i] for i in range(cfg.swarm.count)]
+    return cfg, summary, [last[i] for i in range(cfg.swarm.count)], where
 
 
 @pytest.mark.parametrize("agents", ["coroutine", "vector"])
 def test_the_plaza_block_turns_left_and_back_on_the_spot_and_arrives_as_it_started(agents):
     """The plaza's own plan: left at 1 m, right again at 20 s, on the move. Each turn of a full
     block keeps every robot where it stands (`assign`), so the block arrives as it started, the
-    same robot in every place, only moved: one vector for all of them; no collision."""
-    cfg, summary, states = run_plaza(agents=agents)
-    assert summary["collisions"] == 0 and all(st.mode is Mode.DONE for st in states)
+    same robot in every place, only moved: one vector for all of them; no collision; the goal it
+    is judged by (turned with it) reached by all."""
+    cfg, summary, states, where = run_plaza(agents=agents)
+    assert summary["collisions"] == 0 and summary["success"] and all(summary["reached"])
     assert all(st.heading == pytest.approx(0.0, abs=1e-9) and st.formation == "grid" for st in states)
-    moved = np.array([[st.x, st.y] for st in states]) - starts(cfg)
+    moved = where - starts(cfg)
     assert np.abs(moved - moved.mean(axis=0)).max() < 2 * cfg.robot.accept_radius  # in formation
     assert moved.mean(axis=0)[1] > 1.0  # it went left (+y) between the turns
 
 
 def test_the_plaza_block_becomes_a_wedge_and_every_robot_crosses_the_goal_line():
-    cfg, summary, states = run_plaza("0:Peace;1:Palm,Ok,Fist,Ok,Peace")
+    cfg, summary, states, where = run_plaza("0:Peace;1:Palm,Ok,Fist,Ok,Peace")
     assert summary["success"] and summary["collisions"] == 0 and all(st.formation == "wedge" for st in states)
-    tip = max(states, key=lambda st: st.x)
-    assert all(tip.x - st.x == pytest.approx(0.0, abs=0.1) or st.x < tip.x - 0.4 for st in states)  # a V: one robot ahead
+    x = where[:, 0]
+    assert all(x.max() - xi == pytest.approx(0.0, abs=0.1) or xi < x.max() - 0.4 for xi in x)  # a V: one robot ahead

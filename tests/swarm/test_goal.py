@@ -57,7 +57,7 @@ def test_an_emergency_stop_holds_the_plan_back(plaza):
     """Stopped at 1 s, turned at 4 s: the plan's back row stood at 3.15 m from 1 s: the centre
     (3.75, 6), the leg's 4.85 m left: the end y = 10.25 m, the lanes x = 3.75 -+ 0.9 m."""
     goal = PlannedGoal(plaza)
-    goal.follow([(0.0, "Peace"), (3.0, "Ok"), (4.0, "L")], [1.0])
+    goal.follow([(0.0, "Peace"), (3.0, "Ok"), (4.0, "L")], [(1.0, "stop")])
     assert goal.describe()["through"] == pytest.approx([0.0, 10.25])
     assert judged(goal, (3.75, 10.18), (3.75, 10.16), (2.8, 10.3), (2.9, 10.3)) == [True, False, False, True]
 
