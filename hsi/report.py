@@ -14,7 +14,7 @@ summarise_recording`) feeds it every message of ``run.mcap``; the console (`hsi.
 SwarmView`) every message it hears or replays. The same messages give the same figures, bit for
 bit (``tests/test_report.py``).
 
-The figures (handoff/report.md has the long form):
+The figures (docs/architecture.md, "The report of a run", has them too):
 
 | figure | from | how |
 |---|---|---|

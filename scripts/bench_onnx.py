@@ -22,11 +22,11 @@ copy's answers are measured on each kernel path the machine can reach: this CPU,
 `qemu-x86_64` / `qemu-aarch64` are installed (qemu-user: CPUID and the instructions are the
 emulated CPU's), x86-64 with AVX2 and no VNNI (Haswell), x86-64 without AVX (Nehalem), the
 Raspberry Pi 4's Cortex-A72 and the Pi 5's Cortex-A76 (through `--arm-root`: a folder with an
-aarch64 Python 3 and, under `site/`, numpy and onnxruntime for it; handoff/suite.md says how to
-make one). Each path runs the same model inputs (every `--cpu-step`-th held-out frame, the
-pipeline run once here) through onnxruntime in a process of its own, with onnxruntime's default
-session and with `OnnxGestureClassifier`'s (`hsi.vision.onnx_session.SESSION_CONFIG`); its
-logits go through the same softmax and reject rule and are compared with torch's answers.
+aarch64 Python 3 and, under `site/`, numpy and onnxruntime for it; docs/recognition.md, "Measuring
+the int8 kernel paths yourself", says how to make one). Each path runs the same model inputs
+(every `--cpu-step`-th held-out frame, the pipeline run once here) through onnxruntime in a
+process of its own, with onnxruntime's default session and with `OnnxGestureClassifier`'s
+(`hsi.vision.onnx_session.SESSION_CONFIG`); its logits go through the same softmax and reject rule and are compared with torch's answers.
 
 Latency, one thread each (torch: `torch.set_num_threads(1)`, the frozen network `predict` uses;
 onnxruntime: intra- and inter-op threads 1), median over `--repeats` calls, the variants
@@ -158,7 +158,7 @@ def worker_command(cpu: str, arm_root: Path | None) -> tuple[list[str], dict] | 
         return [emulator, "-cpu", model, sys.executable], dict(os.environ)
     python = next(iter(sorted((arm_root / "usr" / "bin").glob("python3.[0-9]*"))), None) if arm_root else None
     if python is None:
-        return "needs --arm-root (an aarch64 Python, numpy and onnxruntime: handoff/suite.md)"
+        return "needs --arm-root (an aarch64 Python, numpy and onnxruntime: docs/recognition.md)"
     env = {"PATH": os.environ["PATH"], "PYTHONPATH": str(arm_root / "site")}
     return [emulator, "-L", str(arm_root), "-cpu", model, str(python)], env
 

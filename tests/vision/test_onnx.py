@@ -12,7 +12,7 @@ Bounds, measured on every held-out frame by `scripts/bench_onnx.py` (2911 frames
   labels on kojak's and emojinator's held-out frames, 99.55 % on stes's (3 frames of 667, where
   torch itself is unsure), largest |probability difference| 0.039, the same on every kernel path
   measured (`bench_onnx.py --cpus`: AVX2 without VNNI, SSE4.2, the Raspberry Pi 4's and 5's
-  ARM cores; handoff/suite.md). onnxruntime's default session on an AVX2 CPU without VNNI sums
+  ARM cores; docs/recognition.md). onnxruntime's default session on an AVX2 CPU without VNNI sums
   uint8 x int8 pairs in saturating 16 bits: 96.8 % of labels, 98.5 % of commands and 0.36 on
   these frames, which is why the classifier never uses it.
   Asked here, on whatever CPU runs the test: at least 98 % of labels and of commands, and no

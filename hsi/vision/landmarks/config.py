@@ -56,7 +56,7 @@ class PalmConfig(_Frozen):
     min_score: float = Field(0.3, ge=0, le=1, description="a palm's sigmoid score must exceed this. MediaPipe's "
                              "is 0.5 (min_detection_confidence); ours is lower because the landmark model's "
                              "presence score rejects what is not a hand: on greyscale photos it finds more hands, "
-                             "and no more false ones (handoff/landmarks.md)")
+                             "and no more false ones (docs/results.md)")
     nms_iou: float = Field(0.3, ge=0, le=1, description="weighted NMS merges boxes overlapping more (IoU)")
 
 
@@ -87,7 +87,7 @@ class LandmarkerConfig(_Frozen):
     refine: bool = Field(True, description="ours, photo mode only (tracking=False): after a detection, the landmark "
                          "model runs once more on the crop its own landmarks give (what a track's next frame sees); "
                          "on greyscale photos the points then agree with the colour photo's more often "
-                         "(handoff/landmarks.md)")
+                         "(docs/results.md)")
     retry_border: float = Field(0.25, ge=0, description="ours: when a detection finds no hand it looks again at "
                                 "the frame inside a black border this wide (fraction of the longer side, each "
                                 "side): hands that fill the frame are too large for its anchors; 0 turns it off")

@@ -28,7 +28,7 @@ ring 13-16, pinky 17-20 (MCP, PIP, DIP, tip).
 every block invariant to position, scale, in-plane rotation and mirroring (with the handedness
 flipped, as a mirrored camera gives it). The canonical points themselves are not features:
 leaving one set out, a model over them read 90 % of another person's photos (75 % of one set's),
-against 98.3 % for these blocks alone (`handoff/gestures.md`); they learn the people, not the shapes.
+against 98.3 % for these blocks alone (commit d59fd90); they learn the people, not the shapes.
 
 | block | size | what |
 |---|---|---|

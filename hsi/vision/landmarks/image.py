@@ -3,7 +3,7 @@
 OpenCV's frames are BGR; MediaPipe's models were trained on RGB. A greyscale frame ((H, W) or
 (H, W, 1)) becomes three equal channels, optionally after a contrast normalisation
 (`grey_contrast`; off by default: on our greyscale photos both global equalisation and CLAHE
-find fewer hands than the plain grey frame; the figures are in handoff/landmarks.md, from
+find fewer hands than the plain grey frame; the figures are in docs/results.md, from
 scripts/bench_landmarks.py).
 """
 

@@ -21,7 +21,7 @@ from hsi.vision.onnx_session import open_session
 from hsi.vision.weights_path import WEIGHTS_DIR
 
 HANDS_DIR = WEIGHTS_DIR / "hands"
-DEFAULT_PALM = HANDS_DIR / "palm_detection_lite.onnx"  # lite models: why, in handoff/landmarks.md
+DEFAULT_PALM = HANDS_DIR / "palm_detection_lite.onnx"  # lite models: why, in docs/recognition.md
 DEFAULT_HAND = HANDS_DIR / "hand_landmark_lite.onnx"
 HINT = "run scripts/convert_hand_models.py, or restore weights/hands/ from git"
 
