@@ -292,7 +292,8 @@ def test_a_world_whose_robots_run_another_grammar_judges_them_by_the_turn_they_d
 
     text = (load_world.__globals__["world_path"]("plaza")).read_text()
     for old, new in (('count = 9', 'count = 3'), ('formation = "grid"', 'formation = "line"'),
-                     ('plan = "0:Peace;1:Ok,L;@20:Ok,C"', 'plan = "0:Peace;1:Ok,L"'), ("time_limit_s = 240.0", "time_limit_s = 45.0")):
+                     ('plan = "0:Peace;1:Ok,L;@20:Ok,C"', 'plan = "0:Peace;1:Ok,L"'), ("time_limit_s = 240.0", "time_limit_s = 25.0"),
+                     ("goal_x = 8.0", "goal_x = 5.5")):  # (the old goal line 2.5 m ahead: a short run)
         assert old in text
         text = text.replace(old, new)
     world_file = tmp_path / "plaza3.toml"
@@ -308,6 +309,6 @@ def test_a_world_whose_robots_run_another_grammar_judges_them_by_the_turn_they_d
     assert world.returncode == 0, err
     s = json.loads(out.strip().splitlines()[-1])
     assert s["gestures"] == ["Peace", "Ok", "L"] and s["goal"]["moved"] and s["goal"]["heading_deg"] == 90.0
-    assert not s["success"] and not any(s["reached"]) and s["sim_time_s"] == pytest.approx(45.0, abs=0.2)
+    assert not s["success"] and not any(s["reached"]) and s["sim_time_s"] == pytest.approx(25.0, abs=0.2)
     assert s["applied_sequences"] == [{"robots": "0-2", "sequence": ["Peace", "Ok", "L"]}]  # (Ok and L: no rule of theirs)
-    assert s["path_length_m"] == pytest.approx(8.0 - 3.0, abs=0.1)  # they drove on, 5 m along x, to the old goal line
+    assert s["path_length_m"] == pytest.approx(5.5 - 3.0, abs=0.1)  # they drove on, 2.5 m along x, to the old goal line
