@@ -14,17 +14,21 @@ import importlib.util
 import inspect
 import json
 import logging
+import re
 import sys
 import typing
 from pathlib import Path
 from typing import Annotated, Callable, Optional
 
 import typer
+from typer import Abort, BadParameter
+from typer._click.exceptions import ClickException, MissingParameter  # (typer exports no name for these)
 from pydantic import ValidationError
 
-from hsi.config import (ConfigError, Recognizer, Ros2Config, TransportConfig, WorldConfig, load_grammar, load_world, with_grammar,
-                        with_perception, with_safety, world_path)
-from hsi.operator.plan import PlanError, parse_plan
+from hsi.config import (Agents, ConfigError, OnOff, Perception, Recognizer, Ros2Config, ScriptedEyes, Silhouette, TransportConfig,
+                        Transport, Trigger, load_grammar)
+from hsi.nodes.scenario import EyesChoice, WorldOverrides, announce, console_options, world_config
+from hsi.operator.plan import PlanError
 
 app = typer.Typer(
     help="Steer a swarm of robots with a sequence of hand gestures.",
@@ -108,16 +112,8 @@ def network_options(*names: str) -> Callable:
 FRAMES = typer.Option(None, "--frames", help="real silhouettes for the scripted hand: subfolders by label, or dataset file names")
 WEIGHTS = typer.Option(None, "--weights", help="classifier weights: .pt (torch) or .onnx (onnxruntime, no torch; hsi export) "
                        "(default: $HSI_WEIGHTS, else weights/gesture_squeezenet.pt)")
-SILHOUETTE = typer.Option("threshold", "--silhouette", help="for a camera: threshold (the paper's black background) or background (subtraction of the empty scene, learnt from the first 30 frames)")
-def _recognizer(value: str | Recognizer) -> Recognizer:
-    """``--recognizer``'s value, or a one-line error (not click's usage box)."""
-    try:
-        return Recognizer(value.strip().lower() if isinstance(value, str) else value)
-    except ValueError:
-        raise UserError(f"--recognizer: use {' or '.join(r.value for r in Recognizer)}, not {value!r}") from None
-
-
-RECOGNIZER = typer.Option(None, "--recognizer", parser=_recognizer, metavar="silhouette|landmarks", help="what reads a camera's or a recording's frames: "
+SILHOUETTE = typer.Option(Silhouette.THRESHOLD, "--silhouette", help="for a camera: threshold (the paper's black background) or background (subtraction of the empty scene, learnt from the first 30 frames)")
+RECOGNIZER = typer.Option(None, "--recognizer", case_sensitive=False, help="what reads a camera's or a recording's frames: "
                           "silhouette (the paper's CNN on black-and-white silhouettes) or landmarks (hand landmarks, for colour frames "
                           "of an ordinary room); default: landmarks for a camera or colour pictures, silhouette for greyscale ones")
 TRACKING = typer.Option(True, "--tracking/--no-tracking", help="landmarks: follow the hand from frame to frame (the palm detector "
@@ -136,79 +132,12 @@ FAULTY = typer.Option(0, "--faulty", help="onboard: K robots faulty (alternately
 RADIO = typer.Option(None, "--radio-range", help="onboard, m: a robot hears only robots this near; votes are relayed robot to robot")
 
 
-def _perception(cfg: WorldConfig, perception: str | None, radio_range: float | None = None) -> WorldConfig:
-    """``--perception central|onboard`` (None: the world's own) and ``--radio-range``."""
-    if perception is None and radio_range is None:
-        return cfg
-    if perception not in (None, "central", "onboard"):
-        raise UserError(f"--perception: use central or onboard, not {perception!r}")
-    if radio_range is not None and radio_range <= 0:
-        raise UserError("--radio-range must be positive (metres)")
-    extra = {} if radio_range is None else {"radio_range_m": radio_range}
-    return with_perception(cfg, perception or cfg.perception.mode, **extra)
-
-
 SAFETY = typer.Option(None, "--safety", help="on (the default of every robot profile): each robot's safety filter keeps it off walls "
                       "and other robots from its own laser scan; off: the commands go to the wheels as the controller made them")
 
 
-def _safety(cfg: WorldConfig, safety: str | None) -> WorldConfig:
-    """``--safety on|off`` applied to a world's robots (None: the profile's own setting)."""
-    if safety is None:
-        return cfg
-    if safety not in ("on", "off"):
-        raise UserError(f"--safety: use on or off, not {safety!r}")
-    return with_safety(cfg, safety == "on")
-
-
 GRAMMAR = typer.Option(None, "--grammar", help="the gesture grammar every robot runs: a name from configs/grammars or a .toml "
                        "(default: paper, the paper's: Palm stops, Peace resumes, Fist C closer, Fist L farther)")
-
-
-def _grammar(cfg: WorldConfig, grammar: str | None) -> WorldConfig:
-    """``--grammar`` (None: the world's own, `WorldConfig.grammar`: the paper's unless its file names one)."""
-    return cfg if grammar is None else with_grammar(cfg, load_grammar(grammar))
-
-
-def _console_options(listen: str):
-    """``HOST:PORT`` -> `ConsoleOptions`, or a one-line error."""
-    from hsi.console.server import ConsoleOptions
-
-    import socket
-
-    host, sep, port = listen.rpartition(":")
-    if not sep or not host or not port.isdigit() or not 0 <= int(port) <= 65535:
-        raise UserError(f"console address {listen!r}: use HOST:PORT, e.g. 127.0.0.1:8765")
-    host = host.strip("[]")
-    try:  # a port in use is a one-line error now, not a traceback from inside the run
-        with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as s:
-            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-            s.bind((host, int(port)))
-    except OSError as e:
-        raise UserError(f"console: cannot listen on {listen}: {e.strerror or e}") from None
-    return ConsoleOptions(host=host, port=int(port))
-
-
-def _announce(url: str) -> None:
-    print(f"console: {url}", flush=True)
-
-
-def _world(name: str, *, robots: int | None = None, plan: str | None = None, robot: str | None = None,
-           trigger: str | None = None, safety: str | None = None, grammar: str | None = None) -> WorldConfig:
-    """A world config with the command line's overrides; the plan parsed now, so a bad one is
-    a one-line error before anything starts."""
-    cfg = _grammar(_safety(load_world(name, robots=robots, plan=plan, robot=robot), safety), grammar)
-    if trigger is not None:
-        if trigger not in ("mean", "last"):
-            raise UserError(f"unknown trigger {trigger!r}; use mean or last")
-        cfg = cfg.model_copy(update={"operator": cfg.operator.model_copy(update={"trigger": trigger})})
-    try:
-        parse_plan(cfg.plan)
-    except PlanError as e:
-        if plan is not None:
-            raise
-        raise ConfigError(f"{world_path(name)}: plan: {e}") from None  # the world file's own plan
-    return cfg
 
 
 def _ros2(enabled: bool, distro: str, namespace: str) -> Ros2Config | None:
@@ -220,99 +149,8 @@ def _ros2(enabled: bool, distro: str, namespace: str) -> Ros2Config | None:
         raise UserError(f"--ros2-distro: {e.errors()[0]['msg']}") from None
 
 
-def _check_silhouette(silhouette: str) -> None:
-    if silhouette not in ("threshold", "background"):
-        raise UserError(f"unknown silhouette method {silhouette!r}; use threshold or background")
-
-
-def _eyes(kind: str, *, frames: Optional[Path], weights: Optional[Path], fps: float, seed: int = 0,
-          silhouette: str = "threshold", recognizer: Recognizer | None = None):
-    """The scripted operator's eyes (`hsi.vision.eyes.make_eyes`), or a one-line error."""
-    from hsi.vision.eyes import make_eyes
-
-    if recognizer is Recognizer.LANDMARKS:
-        raise UserError("--recognizer landmarks reads a camera or a recording (--source/--operator camera:N, video:FILE, "
-                        "folder:DIR); the scripted hand is silhouettes")
-    if frames is not None and not frames.is_dir():
-        raise UserError(f"--frames: not a folder: {frames}")
-    try:
-        return make_eyes(kind, frames_dir=frames, weights=weights, seed=seed, fps=fps, silhouette=silhouette)
-    except (ValueError, OSError) as e:
-        raise UserError(str(e).splitlines()[0]) from None
-
-
-def _live_eyes(frames, *, recognizer: Recognizer | None, weights: Optional[Path], silhouette: str, tracking: bool):
-    """The eyes for a camera or a recording (`hsi.nodes.operator.live_eyes`), or a one-line error."""
-    from hsi.nodes.operator import live_eyes
-
-    try:
-        return live_eyes(frames, recognizer=recognizer, weights=None if weights is None else str(weights), silhouette=silhouette,
-                         tracking=tracking)
-    except (ValueError, OSError) as e:
-        frames.close()
-        raise UserError(str(e).splitlines()[0]) from None
-
-
-def _hand(seed: int):
-    from hsi.vision.render import Hand  # the renderer is the vision side's (only for render:...)
-
-    return Hand(seed)
-
-
-def _open_source(spec: str):
-    from hsi.sources import open_source
-
-    return open_source(spec, hand=_hand)  # a SourceError (one line) before any session opens
-
-
-def _print_summary(s: dict, as_json: bool) -> None:
-    """The summary for a person, then (with ``as_json``) as one JSON line, the last."""
-    from hsi.outcome import describe
-
-    print(f"{s['world']}: {describe(s)}")
-    print(f"  simulated {s['sim_time_s']:.1f} s in {s['wall_time_s']:.2f} s wall ({s['transport']} transport, seed {s['seed']})")
-    if s.get("perception") == "onboard":
-        a = s["agreement"]
-        groups = s["applied_sequences"]
-        print(f"  onboard perception: every robot its own eyes; the swarm agreed on "
-              f"{' '.join(groups[0]['sequence']) or '(nothing)'}" + ("" if s["sequences_agree"] else
-              f" (robots {groups[0]['robots']}; {len(groups) - 1} other sequence(s): see applied_sequences)"))
-        lat = s.get("decision_latency_s")
-        print(f"  {a['messages_per_robot_per_s']:g} agreement messages per robot per s" +
-              (f", decisions {lat['median'] * 1000:.0f} ms after the gesture's first frame (median; last robot)" if lat else "") +
-              (f", faulty robots {', '.join(f'{r} ({k})' for r, k in a['faulty'].items())}" if a["faulty"] else ""))
-    else:
-        print(f"  gestures: {' '.join(s['gestures']) or '(none)'}")
-    refused = {k: v for k, v in s.get("refused_odometry", {}).items() if v}
-    commands = {k: v for k, v in s.get("refused_commands", {}).items() if v}
-    if refused or commands:
-        print("  refused as implausible: " + ", ".join(
-            [*(f"robot {r}'s odometry {n}x" for r, n in sorted(refused.items())), *(f"{n} {k} commands" for k, n in commands.items())]))
-    if (safe := s.get("safety")) is not None:
-        print(f"  safety filter: {'on' if safe['on'] else 'off'}" + (
-            f", changed {safe['interventions']} commands ({safe['interventions_per_robot_per_min']:g} per robot per minute)" if safe["on"] else ""))
-    if s.get("denied") is not None:
-        roles = ", ".join(f"{role} {n}" for role, n in sorted(s["denied"]["by_role"].items()))
-        print(f"  secure: the hub denied {s['denied']['total']} attempts" + (f" ({roles})" if roles else ""))
-    if s.get("out"):
-        files = ["trajectory.png", *[f for f in ("run.mp4", "run.mcap") if (Path(s["out"]) / f).exists()], "events.jsonl", "summary.json"]
-        print(f"  wrote {s['out']}/{', '.join(files)}")
-    if as_json:
-        print(json.dumps(s))
-
-
 AGENTS = typer.Option("coroutine", "--agents", help="coroutine: one agent per robot, as deployed (default); "
                      "vector: every robot in one vectorised kernel, the same decisions, for big swarms")
-
-
-def _check_agents(agents: str, net: TransportConfig, *, live: bool = False) -> None:
-    """`hsi.nodes.run.check_agents` (the one check of --agents), before anything is opened."""
-    from hsi.nodes.run import check_agents
-
-    try:
-        check_agents(agents, net, live=live)
-    except ValueError as e:
-        raise UserError(str(e)) from None
 
 
 # -- hsi run: everything in one process ------------------------------------------------------
@@ -321,21 +159,21 @@ def _check_agents(agents: str, net: TransportConfig, *, live: bool = False) -> N
 def run(
     world: str = typer.Option("testbed3", "--world", "-w", help="a world name from configs/worlds, or a .toml path"),
     plan: Optional[str] = typer.Option(None, help='override the world\'s plan, e.g. "0:Peace;0.3:Palm,Fist,C,Peace"'),
-    transport: str = typer.Option("zenoh", help="memory (in-process, deterministic) or zenoh (loopback sessions)"),
+    transport: Transport = typer.Option(Transport.ZENOH, help="memory (in-process, deterministic) or zenoh (loopback sessions)"),
     realtime: Optional[bool] = typer.Option(None, "--realtime/--fast", help="run on the wall clock instead of the fast simulated clock (default: fast, but real time with --console)"),
     seed: int = typer.Option(0, help="seed of the world's start-pose noise"),
     robots: Optional[int] = typer.Option(None, help="swarm size (the field world scales to any N)"),
     robot: Optional[str] = typer.Option(None, help="robot profile from configs/robots (e.g. burger-slow-network) or a .toml"),
     operator: str = typer.Option("scripted", help="scripted (the world's plan), camera:N or video:FILE (a real hand, in real time)"),
-    eyes: str = typer.Option("render", help="how the scripted operator's hand is seen: render (frames through the CNN) or label (no vision)"),
-    frames: Optional[Path] = FRAMES, weights: Optional[Path] = WEIGHTS, silhouette: str = SILHOUETTE,
+    eyes: ScriptedEyes = typer.Option(ScriptedEyes.RENDER, help="how the scripted operator's hand is seen: render (frames through the CNN) or label (no vision)"),
+    frames: Optional[Path] = FRAMES, weights: Optional[Path] = WEIGHTS, silhouette: Silhouette = SILHOUETTE,
     recognizer: Optional[Recognizer] = RECOGNIZER, tracking: bool = TRACKING,
-    trigger: Optional[str] = TRIGGER,
+    trigger: Optional[Trigger] = TRIGGER,
     out: Optional[Path] = typer.Option(None, help="output folder (default: runs/<world>-<timestamp>)"),
     no_out: bool = typer.Option(False, "--no-out", help="write no files"),
     video: bool = typer.Option(True, "--video/--no-video", help="also write run.mp4, the run seen from above (up to 60 robots)"),
-    agents: str = AGENTS, safety: Optional[str] = SAFETY, grammar: Optional[str] = GRAMMAR,
-    perception: Optional[str] = PERCEPTION, faulty: int = FAULTY, radio_range: Optional[float] = RADIO,
+    agents: Agents = AGENTS, safety: Optional[OnOff] = SAFETY, grammar: Optional[str] = GRAMMAR,
+    perception: Optional[Perception] = PERCEPTION, faulty: int = FAULTY, radio_range: Optional[float] = RADIO,
     console: bool = CONSOLE, console_listen: str = CONSOLE_AT,
     as_json: bool = AS_JSON, verbose: bool = VERBOSE,
     *, net: TransportConfig,
@@ -346,63 +184,20 @@ def run(
     `hsi replay`). With --console the run goes in real time (unless --fast) so that a person can
     watch it; the process still ends with the run."""
     from hsi.nodes.report import default_out
-    from hsi.nodes.run import LiveOperator, RunOptions
     from hsi.nodes.run import run as run_in_process
+    from hsi.nodes.scenario import run_options
+    from hsi.nodes.summary import print_summary
 
     _logging(verbose)
-    if transport not in ("memory", "zenoh"):
-        raise UserError(f"unknown transport {transport!r}; use memory or zenoh")
-    if robots is not None and robots < 1:
-        raise UserError("--robots must be at least 1")
-    if eyes not in ("render", "label"):
-        raise UserError(f"unknown eyes {eyes!r}; use render or label")
-    _check_agents(agents, net.model_copy(update={"kind": transport}), live=operator != "scripted")
-    _check_silhouette(silhouette)
-    cfg = _perception(_world(world, robots=robots, plan=plan, robot=robot, trigger=trigger, safety=safety, grammar=grammar),
-                      perception, radio_range)
-    live, label, the_eyes, onboard = None, operator, None, None
-    if cfg.perception.mode == "onboard":
-        if operator != "scripted" or agents != "coroutine":
-            raise UserError("--perception onboard gives every simulated robot its own camera: it needs the scripted operator and "
-                            "--agents coroutine (a real robot: hsi robot --perception onboard --eyes camera:0)")
-        if recognizer is Recognizer.LANDMARKS:
-            raise UserError("--perception onboard in hsi run simulates the robots' cameras (silhouettes): --recognizer landmarks "
-                            "is for a real camera (hsi robot --perception onboard --eyes camera:0)")
-        if frames is not None and not frames.is_dir():
-            raise UserError(f"--frames: not a folder: {frames}")
-        from hsi.nodes.onboard import onboard_options
-
-        try:
-            onboard = onboard_options(cfg, frames=None if frames is None else str(frames), weights=None if weights is None else str(weights),
-                                      faulty=faulty, seed=seed)
-        except (ValueError, OSError) as e:
-            raise UserError(str(e).splitlines()[0]) from None
-        label = onboard.label
-        if faulty and 3 * faulty >= cfg.swarm.count:
-            print(f"warning: {faulty} faulty robots of {cfg.swarm.count}: the agreement guarantees nothing from N/3 on "
-                  f"(at most {(cfg.swarm.count - 1) // 3} here)", file=sys.stderr)
-    elif faulty:
-        raise UserError("--faulty injects faulty robots into the swarm's agreement: it needs --perception onboard")
-    elif operator != "scripted":
-        source = _open_source(operator)
-        live = LiveOperator(source, _live_eyes(source, recognizer=recognizer, weights=weights, silhouette=silhouette, tracking=tracking))
-    if cfg.perception.mode != "onboard" and operator == "scripted":
-        the_eyes = _eyes("frames" if frames else eyes, frames=frames, weights=weights, fps=cfg.operator.fps, seed=seed,
-                         silhouette=silhouette, recognizer=recognizer)
-        seen_as = f"real frames from {frames}" if frames else "rendered frames" if eyes == "render" else "labels"
-        label = f"scripted, {seen_as}"
-    components = ()
-    if console:
-        from hsi.console.server import console_component
-
-        components = (console_component(_console_options(console_listen), announce=_announce, grammar=cfg.grammar),)
-    opts = RunOptions(
-        world=cfg, transport=net.model_copy(update={"kind": transport}),
-        realtime=console if realtime is None else realtime, seed=seed,
-        eyes=lambda: the_eyes, operator_label=label, live=live, video=video,
-        out=None if no_out else (out or default_out(cfg.name)), components=components, agents=agents, onboard=onboard,
-    )
-    _print_summary(asyncio.run(run_in_process(opts)), as_json)
+    overrides = WorldOverrides(robots=robots, plan=plan, robot=robot, trigger=trigger, safety=safety, grammar=grammar,
+                               perception=perception, radio_range=radio_range)
+    cfg = world_config(world, overrides, check_plan=True)
+    opts = run_options(cfg, net, transport=transport, source=operator, agents=agents, faulty=faulty, seed=seed,
+                       choice=EyesChoice(eyes=eyes, frames=frames, weights=weights, silhouette=silhouette, recognizer=recognizer,
+                                         tracking=tracking),
+                       realtime=realtime, video=video, out=None if no_out else (out or default_out(cfg.name)),
+                       console=console_listen if console else None)
+    print_summary(asyncio.run(run_in_process(opts)), as_json)
 
 
 async def _beside(main, other):
@@ -424,7 +219,7 @@ def sweep(
     robots: Optional[int] = typer.Option(None, help="swarm size (the field world scales to any N)"),
     plan: Optional[str] = typer.Option(None, help="override the world's plan"),
     jobs: int = typer.Option(2, "--jobs", "-j", help="runs at a time, each in its own process"),
-    agents: str = AGENTS, safety: Optional[str] = SAFETY, grammar: Optional[str] = GRAMMAR,
+    agents: Agents = AGENTS, safety: Optional[OnOff] = SAFETY, grammar: Optional[str] = GRAMMAR,
     out: Optional[Path] = typer.Option(None, help="output folder (default: runs/sweep-<world>-<timestamp>)"),
     as_json: bool = AS_JSON,
 ) -> None:
@@ -432,16 +227,15 @@ def sweep(
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from hsi.nodes.report import default_out
+    from hsi.nodes.scenario import check_agents
     from hsi.nodes.sweep import SweepOptions, aggregate, parse_seeds, write_table
     from hsi.nodes.sweep import sweep as run_sweep
 
-    if robots is not None and robots < 1:
-        raise UserError("--robots must be at least 1")
     if jobs < 1:
         raise UserError("--jobs must be at least 1")
-    _check_agents(agents, TransportConfig(kind="memory"))  # (every run of a sweep is on the in-process bus)
-    cfg = _world(world, robots=robots, plan=plan, safety=safety, grammar=grammar)
-    opts = SweepOptions(world=cfg, seeds=tuple(parse_seeds(seeds)), jobs=jobs, agents=agents)
+    check_agents(agents, TransportConfig(kind="memory"))  # (every run of a sweep is on the in-process bus)
+    cfg = world_config(world, WorldOverrides(robots=robots, plan=plan, safety=safety, grammar=grammar), check_plan=True)
+    opts = SweepOptions(world=cfg, seeds=tuple(parse_seeds(seeds)), jobs=jobs, agents=agents.value)
     folder = out or default_out(f"sweep-{cfg.name}")
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     with Progress(*columns, transient=True) as progress:
@@ -468,8 +262,8 @@ def world_cmd(
     seed: int = typer.Option(0, help="seed of the start-pose noise"),
     robots_wait: float = typer.Option(60.0, "--wait", help="s to wait for every robot agent before starting"),
     ros2: bool = ROS2, ros2_distro: str = DISTRO, ros2_namespace: str = NAMESPACE,
-    safety: Optional[str] = SAFETY, grammar: Optional[str] = GRAMMAR,
-    perception: Optional[str] = PERCEPTION, frames: Optional[Path] = FRAMES,
+    safety: Optional[OnOff] = SAFETY, grammar: Optional[str] = GRAMMAR,
+    perception: Optional[Perception] = PERCEPTION, frames: Optional[Path] = FRAMES,
     out: Optional[Path] = typer.Option(None, help="output folder (default: none)"),
     as_json: bool = AS_JSON, verbose: bool = VERBOSE,
     *, net: TransportConfig,
@@ -486,23 +280,19 @@ def world_cmd(
     overhead tracker (odom on hsi/robot/N/odom) at once.
     """
     from hsi.nodes.common import run_until_signalled
+    from hsi.nodes.scenario import world_onboard
+    from hsi.nodes.summary import print_summary
     from hsi.nodes.world import world_node
 
     _logging(verbose)
-    cfg = _perception(_grammar(_safety(load_world(world), safety), grammar), perception)  # (safety on: the world simulates every robot's laser scanner)
+    cfg = world_config(world, WorldOverrides(safety=safety, grammar=grammar, perception=perception))  # (safety on: the world simulates every robot's laser scanner)
     ros = _ros2(ros2, ros2_distro, ros2_namespace)
-    onboard = None
-    if cfg.perception.mode == "onboard":
-        if frames is not None and not frames.is_dir():
-            raise UserError(f"--frames: not a folder: {frames}")
-        from hsi.nodes.onboard import onboard_options
-
-        onboard = onboard_options(cfg, frames=None if frames is None else str(frames), seed=seed)
+    onboard = world_onboard(cfg, frames, seed)
     summary = run_until_signalled(world_node(cfg, net, seed=seed, ros2=ros, wait_for_robots_s=robots_wait, out=out, onboard=onboard))
     if summary is None:
         print("world: stopped")
         return
-    _print_summary(summary, as_json)
+    print_summary(summary, as_json)
 
 
 @app.command("robot")
@@ -514,14 +304,13 @@ def robot_cmd(
     robot_profile: Optional[str] = typer.Option(None, "--robot", help="robot profile from configs/robots or a .toml"),
     ros2: bool = ROS2, ros2_distro: str = DISTRO, ros2_namespace: str = NAMESPACE,
     ros2_odom: bool = typer.Option(False, "--ros2-odom", help="with --ros2, steer by the robot's own tb3_N/odom instead of the tracker's"),
-    safety: Optional[str] = SAFETY, grammar: Optional[str] = GRAMMAR,
-    perception: Optional[str] = PERCEPTION, radio_range: Optional[float] = RADIO,
+    safety: Optional[OnOff] = SAFETY, grammar: Optional[str] = GRAMMAR,
+    perception: Optional[Perception] = PERCEPTION, radio_range: Optional[float] = RADIO,
     eyes: str = typer.Option("bus", "--eyes", help="onboard: the robot's camera, camera:N or video:FILE; bus: its simulated "
                              "camera's frames (hsi/robot/<id>/camera)"),
     weights: Optional[Path] = typer.Option(None, "--weights", help="onboard: the classifier, an .onnx file for silhouettes "
                                            "(hsi export), the landmark classifier for landmarks (default: the shipped ones)"),
-    recognizer: Optional[Recognizer] = typer.Option(None, "--recognizer", parser=_recognizer, metavar="silhouette|landmarks",
-                                                    help="onboard: what reads its "
+    recognizer: Optional[Recognizer] = typer.Option(None, "--recognizer", case_sensitive=False, help="onboard: what reads its "
                                                     "camera, silhouette or landmarks (default: landmarks for camera:N or a colour "
                                                     "video, silhouette for the simulated camera on the bus)"),
     tracking: bool = TRACKING,
@@ -537,7 +326,8 @@ def robot_cmd(
     _logging(verbose)
     from hsi.swarm.plausible import Limits
 
-    cfg = _perception(_grammar(_safety(load_world(world, robot=robot_profile), safety), grammar), perception, radio_range)  # (safety on: it needs its scan, tb3_N/scan with --ros2)
+    overrides = WorldOverrides(robot=robot_profile, safety=safety, grammar=grammar, perception=perception, radio_range=radio_range)
+    cfg = world_config(world, overrides)  # (safety on: it needs its scan, tb3_N/scan with --ros2)
     agent_params = load_agent_params(cfg, robot_id, params)
     ros = _ros2(ros2, ros2_distro, ros2_namespace)
     if weights is not None and not weights.is_file():
@@ -554,10 +344,10 @@ def operator_cmd(
     world: str = typer.Option("testbed3", "--world", "-w", help="the world whose plan the scripted operator follows"),
     plan: Optional[str] = typer.Option(None, help="override the world's plan"),
     source: str = typer.Option("scripted", help="scripted, camera:N, video:FILE or folder:DIR"),
-    eyes: str = typer.Option("label", help="for the scripted operator: label (no vision), render (rendered frames through the CNN)"),
-    frames: Optional[Path] = FRAMES, weights: Optional[Path] = WEIGHTS, silhouette: str = SILHOUETTE,
+    eyes: ScriptedEyes = typer.Option(ScriptedEyes.LABEL, help="for the scripted operator: label (no vision), render (rendered frames through the CNN)"),
+    frames: Optional[Path] = FRAMES, weights: Optional[Path] = WEIGHTS, silhouette: Silhouette = SILHOUETTE,
     recognizer: Optional[Recognizer] = RECOGNIZER, tracking: bool = TRACKING,
-    trigger: Optional[str] = TRIGGER, perception: Optional[str] = PERCEPTION, grammar: Optional[str] = GRAMMAR,
+    trigger: Optional[Trigger] = TRIGGER, perception: Optional[Perception] = PERCEPTION, grammar: Optional[str] = GRAMMAR,
     console: bool = CONSOLE, console_listen: str = CONSOLE_AT, verbose: bool = VERBOSE,
     *, net: TransportConfig,
 ) -> None:
@@ -565,30 +355,19 @@ def operator_cmd(
     With --perception onboard the scripted operator only shows its hand (the robots see it). Its
     --grammar is the one the robots are to run: a fuzz:SEED plan draws from its rules."""
     from hsi.nodes.common import run_until_signalled
-    from hsi.nodes.operator import grammar_of, live_operator_node, operator_node
+    from hsi.nodes.scenario import operator_main
 
     _logging(verbose)
-    _check_silhouette(silhouette)
-    cfg = _perception(_world(world, plan=plan, trigger=trigger, grammar=grammar), perception)
-    where = _console_options(console_listen) if console else None  # every check before any coroutine is made
-    if cfg.perception.mode == "onboard":
-        if source != "scripted":
-            raise UserError("with --perception onboard the robots see the hand: a camera belongs on each robot "
-                            "(hsi robot --perception onboard --eyes camera:0)")
-        main = operator_node(cfg, net, _eyes("label", frames=None, weights=None, fps=cfg.operator.fps))
-    elif source == "scripted":
-        the_eyes = _eyes("frames" if frames else eyes, frames=frames, weights=weights, fps=cfg.operator.fps,
-                         silhouette=silhouette, recognizer=recognizer)
-        main = operator_node(cfg, net, the_eyes)
-    else:
-        frame_source = _open_source(source)
-        the_eyes = _live_eyes(frame_source, recognizer=recognizer, weights=weights, silhouette=silhouette, tracking=tracking)
-        main = live_operator_node(frame_source, the_eyes, net, grammar=grammar_of(cfg))
+    cfg = world_config(world, WorldOverrides(plan=plan, trigger=trigger, grammar=grammar, perception=perception), check_plan=True)
+    where = console_options(console_listen) if console else None  # every check before any coroutine is made
+    main = operator_main(cfg, net, source=source,
+                         choice=EyesChoice(eyes=eyes, frames=frames, weights=weights, silhouette=silhouette, recognizer=recognizer,
+                                           tracking=tracking))
     beside = None
     if where is not None:
         from hsi.nodes.console import console_node
 
-        beside = console_node(net, where, announce=_announce, grammar=cfg.grammar)
+        beside = console_node(net, where, announce=announce, grammar=cfg.grammar)
     run_until_signalled(_beside(main, beside))
     print("operator: stopped")
 
@@ -614,7 +393,9 @@ def track_cmd(
     if rate < 0:
         raise UserError("--rate must be >= 0")
     calibration = Calibration.load(calib)  # bad input is a one-line error before any session opens
-    frames = _open_source(source)
+    from hsi.nodes.scenario import open_frames
+
+    frames = open_frames(source)
     stats = run_until_signalled(tracker_node(frames, calibration, net, rate_hz=rate or None, max_frames=max_frames,
                                              duration_s=duration))
     counts = stats.as_dict() if stats is not None else {}
@@ -689,11 +470,11 @@ def console_cmd(
     from hsi.nodes.console import console_node
 
     _logging(verbose)
-    opts = _console_options(listen)
+    opts = console_options(listen)
     if record is not None and record.is_dir():
         raise UserError(f"--record: {record} is a folder; give a file name such as run.mcap")
     rules = None if grammar is None else load_grammar(grammar)
-    run_until_signalled(console_node(net, opts, record=record, announce=_announce, grammar=rules))
+    run_until_signalled(console_node(net, opts, record=record, announce=announce, grammar=rules))
     print("console: stopped" + (f", wrote {record}" if record else ""))
 
 
@@ -713,7 +494,7 @@ def replay_cmd(
         raise UserError(f"no such recording: {file}")
     if not 0 < speed <= 1000:
         raise UserError("--speed must be in (0, 1000]")
-    opts = _console_options(listen) if console else None
+    opts = console_options(listen) if console else None
     try:
         s = summarise_recording(file, prefix)
     except ValueError as e:
@@ -732,7 +513,7 @@ def replay_cmd(
         from hsi.nodes.common import run_until_signalled
         from hsi.nodes.console import replay_node
 
-        run_until_signalled(replay_node(file, opts, speed=speed, prefix=prefix, announce=_announce))
+        run_until_signalled(replay_node(file, opts, speed=speed, prefix=prefix, announce=announce))
 
 
 def _register_optional() -> None:
@@ -747,9 +528,44 @@ _register_optional()
 app.add_typer(importlib.import_module("hsi.security.cli").app, name="keys")
 
 
+def bad_value(e: BadParameter) -> str:
+    """A value typer refused (a choice not among an enum's, a number that is none), in one line:
+    ``--safety: use on or off, not 'maybe'``."""
+    name = max(e.param.opts, key=len) if e.param is not None and getattr(e.param, "opts", None) else "value"
+    message = e.message.removeprefix("Value error, ")
+    if m := re.fullmatch(r"(.+) is not one of (.+)\.", message):
+        choices = [c.strip("'") for c in m.group(2).split(", ")]
+        return f"{name}: use {', '.join(choices[:-1])} or {choices[-1]}, not {m.group(1)}"
+    return f"{name}: {message}"
+
+
+def _run_app() -> None:
+    """The app as typer would run it, but a refused value is one line (`bad_value`), not a usage box."""
+    try:
+        code = app(standalone_mode=False)
+    except BadParameter as e:
+        if isinstance(e, MissingParameter):
+            _show(e)
+        raise UserError(bad_value(e)) from None
+    except ClickException as e:
+        _show(e)
+    except Abort:
+        print("Aborted!", file=sys.stderr)
+        sys.exit(1)
+    sys.exit(code if isinstance(code, int) else 0)
+
+
+def _show(e: ClickException) -> None:
+    """What typer shows for every other usage error (a missing or unknown option): its usage box."""
+    from typer import rich_utils
+
+    rich_utils.rich_format_error(e)
+    sys.exit(e.exit_code)
+
+
 def main() -> None:
     try:
-        app()
+        _run_app()
     except (UserError, ConfigError, PlanError, ConnectionError) as e:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(2)

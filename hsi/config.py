@@ -233,6 +233,60 @@ class Recognizer(str, Enum):
     LANDMARKS = "landmarks"
 
 
+# The command line's other choices (typer validates them; the models keep their Literal fields,
+# which these enums' values equal: ``Perception.ONBOARD == "onboard"``).
+class Transport(str, Enum):
+    """``hsi run --transport``: in-process and deterministic, or zenoh sessions on loopback."""
+
+    MEMORY = "memory"
+    ZENOH = "zenoh"
+
+
+class ScriptedEyes(str, Enum):
+    """``--eyes``: how the scripted operator's hand is seen: rendered frames through the
+    classifier, or its labels as they are (no vision)."""
+
+    RENDER = "render"
+    LABEL = "label"
+
+
+class Silhouette(str, Enum):
+    """``--silhouette``: for a camera, the paper's threshold (black background) or the subtraction
+    of the empty scene (learnt from the first 30 frames)."""
+
+    THRESHOLD = "threshold"
+    BACKGROUND = "background"
+
+
+class Perception(str, Enum):
+    """``--perception``: the operator's one camera decides (``central``, the paper's) or every robot
+    sees the hand and the swarm agrees (``onboard``); `PerceptionConfig.mode`."""
+
+    CENTRAL = "central"
+    ONBOARD = "onboard"
+
+
+class OnOff(str, Enum):
+    """``--safety on|off``."""
+
+    ON = "on"
+    OFF = "off"
+
+
+class Trigger(str, Enum):
+    """``--trigger``: plan steps fire on the swarm's mean progress or the last robot's; `Operator.trigger`."""
+
+    MEAN = "mean"
+    LAST = "last"
+
+
+class Agents(str, Enum):
+    """``--agents``: one coroutine per robot (as deployed) or every robot in one vectorised kernel."""
+
+    COROUTINE = "coroutine"
+    VECTOR = "vector"
+
+
 class PerceptionConfig(Frozen):
     """Who recognises the gestures (``--perception``): the operator's one camera and classifier
     (``central``, the paper's), or every robot its own, agreeing by consensus (``onboard``,

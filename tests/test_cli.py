@@ -42,9 +42,9 @@ TB3 = (Path(__file__).parents[1] / "configs" / "worlds" / "testbed3.toml").read_
         (["--plan", "0:Peace;0.3:Palm,Fits"], "unknown gesture 'Fits'"),
         (["--plan", "soon:Peace"], "is not a distance"),
         (["--plan", "1:Peace;0.5:Palm"], "must not decrease"),
-        (["--transport", "carrier-pigeon"], "unknown transport"),
+        (["--transport", "carrier-pigeon"], "--transport: use memory or zenoh, not 'carrier-pigeon'"),
         (["--robots", "0", "--world", "field"], "--robots must be at least 1"),
-        (["--agents", "threads"], "unknown --agents 'threads'"),
+        (["--agents", "threads"], "--agents: use coroutine or vector, not 'threads'"),
         (["--agents", "vector"], "needs --transport memory"),  # (the default transport is zenoh)
         (["--agents", "vector", "--transport", "memory", "--loss", "0.1"], "use --agents coroutine"),
         (["--plan", "fuzz:soon"], "fuzz needs an integer seed"),
@@ -78,6 +78,27 @@ def test_invalid_config_values_are_one_line_errors(tmp_path, edit, message):
     p = hsi("run", "--no-out", "--world", bad_world(tmp_path, edit(TB3)))
     assert p.returncode == 2, p.stdout
     assert message in p.stderr and "Traceback" not in p.stderr
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["run", "--trigger", "first"], "--trigger: use mean or last, not 'first'"),
+        (["operator", "--recognizer", "LANDMARKS"], "--recognizer landmarks reads a camera"),  # (as before: in any case)
+        (["sweep", "--agents", "threads"], "--agents: use coroutine or vector, not 'threads'"),
+        (["world", "--safety", "maybe"], "--safety: use on or off, not 'maybe'"),
+        (["robot", "--id", "0", "--perception", "telepathy"], "--perception: use central or onboard, not 'telepathy'"),
+        (["operator", "--eyes", "x-ray"], "--eyes: use render or label, not 'x-ray'"),
+        (["train", "--recognizer", "skin"], "--recognizer: use silhouette or landmarks, not 'skin'"),
+        (["run", "--robots", "three"], "--robots: Input should be a valid integer"),
+    ],
+)
+def test_a_choice_typer_refuses_is_one_line(args, message):
+    """The choices are enums that typer checks (`hsi.config`'s), each refusal one line in our words."""
+    p = hsi(*args)
+    assert p.returncode == 2, (p.stdout, p.stderr)
+    assert p.stderr == f"error: {message}\n" or message in p.stderr and p.stderr.count("\n") == 1, p.stderr
+    assert "Traceback" not in p.stderr and "╭" not in p.stderr
 
 
 def test_keys_init_into_a_folder_it_cannot_make_is_one_line(tmp_path):
@@ -131,8 +152,8 @@ def test_help_on_every_command():
     [
         (["run", "--no-out", "--operator", "camera:7"], "cannot open camera 7"),
         (["operator", "--source", "camera:7"], "cannot open camera 7"),
-        (["operator", "--source", "camera:0", "--silhouette", "chroma"], "unknown silhouette method"),
-        (["run", "--no-out", "--eyes", "telepathy"], "unknown eyes"),
+        (["operator", "--source", "camera:0", "--silhouette", "chroma"], "--silhouette: use threshold or background"),
+        (["run", "--no-out", "--eyes", "telepathy"], "--eyes: use render or label, not 'telepathy'"),
         (["track", "--source", "camera:7", "--calib", "missing.toml"], "calibration file not found"),
     ],
 )

@@ -11,6 +11,8 @@
 | `hub`       | ``hsi hub``: a zenoh router alone (a real testbed)                           |
 | `status`    | ``hsi status``: who is up and what each robot says                           |
 | `console`   | ``hsi console`` (the page on the bus, optionally recording) and ``hsi replay --console`` |
+| `scenario`  | what a command line asks for, assembled and checked before anything starts: the world with its overrides, the eyes, the console's address, the whole of ``hsi run`` |
+| `summary`   | a run's summary as ``hsi run`` and ``hsi world`` print it |
 | `report`    | the run's summary (outcome from `hsi.outcome`), event log and pictures (``hsi run``, ``hsi world``) |
 | `common`    | the buses of a process, plain or secure (`network`, `node_bus`); clean shutdown on a signal; waiting for the robots |
 

@@ -14,18 +14,13 @@ from __future__ import annotations
 
 import json
 import sys
-from enum import Enum
 from pathlib import Path
 from typing import Optional
 
 import typer
 
 from hsi import GESTURES
-
-
-class Recognizer(str, Enum):
-    silhouette = "silhouette"
-    landmarks = "landmarks"
+from hsi.config import Recognizer  # (the one enum of the choice, for these commands and the operator's alike)
 
 
 RECOGNIZER_HELP = "silhouette (black-and-white silhouettes, the paper's) or landmarks (hand landmarks of a colour frame)"
@@ -92,14 +87,14 @@ def train_cmd(
     epochs: Optional[int] = typer.Option(None, min=1, help="override the preset's epoch count"),
     seed: Optional[int] = typer.Option(None, help="override the preset's seed"),
     threads: Optional[int] = typer.Option(None, min=1, help="torch threads (preset default: 1)"),
-    recognizer: Recognizer = typer.Option(Recognizer.silhouette, help=RECOGNIZER_HELP),
+    recognizer: Recognizer = typer.Option(Recognizer.SILHOUETTE, help=RECOGNIZER_HELP),
     landmarks: Optional[Path] = typer.Option(None, help="landmarks: the landmark cache of --data's photos (default "
                                              "runs/landmarks/FOLDER-landmarks.npz, made once when missing)"),
 ) -> None:
     """Train the gesture classifier (seeded, reproducible) and write weights + manifest. With
     --recognizer landmarks: the landmark gesture model on colour photos (--data, default
     ../shared/datasets/rgb-hands), its reject rule chosen leaving one set out, in seconds."""
-    if recognizer is Recognizer.landmarks:
+    if recognizer is Recognizer.LANDMARKS:
         _train_landmarks(data, landmarks, out, seed, epochs)
         return
     from hsi.vision.config import TrainConfig
@@ -126,14 +121,14 @@ def eval_cmd(
     weights: Optional[Path] = typer.Option(None, help="weights file (default: shipped)"),
     png: Path = typer.Option(Path("runs/vision/confusion.png"), help="where to save the confusion matrix PNG"),
     json_out: bool = typer.Option(False, "--json", help="print the metrics as JSON instead of tables"),
-    recognizer: Recognizer = typer.Option(Recognizer.silhouette, help=RECOGNIZER_HELP),
+    recognizer: Recognizer = typer.Option(Recognizer.SILHOUETTE, help=RECOGNIZER_HELP),
     data: Optional[Path] = typer.Option(None, help="landmarks: the labelled colour photos (same as DIRECTORY; "
                                         "default ../shared/datasets/rgb-hands)"),
 ) -> None:
     """Per-class precision/recall and the confusion matrix of the classifier on labelled images
     (the model's own labels), and what the reject rule makes of them. With --recognizer
     landmarks: every colour photo through the whole pipeline, the commands per set and per class."""
-    if recognizer is Recognizer.landmarks:
+    if recognizer is Recognizer.LANDMARKS:
         _eval_landmarks(directory or data, weights, png, json_out)
         return
     from hsi.vision.dataset import DatasetError
@@ -239,13 +234,13 @@ def classify_cmd(
     weights: Optional[Path] = typer.Option(None, help="weights file (default: shipped)"),
     json_out: bool = typer.Option(False, "--json", help='one JSON object per image: {"path", "gesture", "confidence"}, '
                                   'with landmarks also "raw", "reason", "hand", "handedness", "presence"'),
-    recognizer: Recognizer = typer.Option(Recognizer.silhouette, help=RECOGNIZER_HELP),
+    recognizer: Recognizer = typer.Option(Recognizer.SILHOUETTE, help=RECOGNIZER_HELP),
 ) -> None:
     """Name the gesture in each image. Unreadable files: one error line each, exit code 1 at the
     end (2 when no image at all could be read)."""
     from hsi.sources import iter_images, read_image
 
-    landmarks = recognizer is Recognizer.landmarks
+    landmarks = recognizer is Recognizer.LANDMARKS
     clf = _load_recognizer(weights) if landmarks else _load_classifier(weights)
     files: list[Path] = []
     failures = done = 0
@@ -320,7 +315,7 @@ def adapt_cmd(
                                         "blocks (default: $HSI_DATA or ../shared/datasets/silhouettes if present)"),
     threads: int = typer.Option(1, min=1, help="torch threads (one is fastest on a shared 2-core machine)"),
     seed: int = typer.Option(0, help="seed of the split, augmentation and fine-tuning"),
-    recognizer: Recognizer = typer.Option(Recognizer.silhouette, help=RECOGNIZER_HELP + "; landmarks: about 20 "
+    recognizer: Recognizer = typer.Option(Recognizer.SILHOUETTE, help=RECOGNIZER_HELP + "; landmarks: about 20 "
                                           "frames per gesture are enough, --steps and --data do not apply"),
 ) -> None:
     """Teach the classifier your hand: a few seconds (about 40 frames) per gesture, any subset of
@@ -357,7 +352,7 @@ def adapt_cmd(
                                       save_dir=save_dir)
         else:
             raise AdaptError(f"bad source {source!r}: use camera:N, video:FILE --labels FILE, folder:DIR or DIR")
-        if recognizer is Recognizer.landmarks:
+        if recognizer is Recognizer.LANDMARKS:
             from hsi.vision.training.landmark_adapt import LandmarkAdaptConfig, adapt as adapt_landmarks
 
             manifest = adapt_landmarks(user.by_label, out=out, base_path=weights,
