@@ -51,6 +51,23 @@ def _logging(verbose: bool) -> None:
     logging.basicConfig(level=logging.INFO if verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
 
 
+# -- options renamed so that each name means one thing on every command (docs/running.md) ------
+def old_spelling(flag: str):
+    """An option's former name, still accepted (hidden from --help); `renamed` reads it."""
+    return typer.Option(None, flag, hidden=True)
+
+
+def renamed(command: str, old: str, new: str, old_value, new_value, new_default):
+    """The option's value, given in its new spelling or in its ``old`` one (which then prints a
+    one-line note on stderr: ``note: --frames N on hsi track is now --count N``); both is an error."""
+    if old_value is None:
+        return new_value
+    print(f"note: {old} on hsi {command} is now {new}", file=sys.stderr)
+    if new_value != new_default:
+        raise UserError(f"{old.split()[0]} is the old name of {new.split()[0]}: give {new.split()[0]} alone")
+    return old_value
+
+
 # -- the network options, declared once ------------------------------------------------------
 @dataclasses.dataclass(frozen=True)
 class NetworkOptions:
@@ -164,7 +181,8 @@ def run(
     seed: int = typer.Option(0, help="seed of the world's start-pose noise"),
     robots: Optional[int] = typer.Option(None, help="swarm size (the field world scales to any N)"),
     robot: Optional[str] = typer.Option(None, help="robot profile from configs/robots (e.g. burger-slow-network) or a .toml"),
-    operator: str = typer.Option("scripted", help="scripted (the world's plan), camera:N or video:FILE (a real hand, in real time)"),
+    source: str = typer.Option("scripted", "--source", help="scripted (the world's plan), camera:N or video:FILE (a real hand, in real time)"),
+    operator: Optional[str] = old_spelling("--operator"),
     eyes: ScriptedEyes = typer.Option(ScriptedEyes.RENDER, help="how the scripted operator's hand is seen: render (frames through the CNN) or label (no vision)"),
     frames: Optional[Path] = FRAMES, weights: Optional[Path] = WEIGHTS, silhouette: Silhouette = SILHOUETTE,
     recognizer: Optional[Recognizer] = RECOGNIZER, tracking: bool = TRACKING,
@@ -189,10 +207,11 @@ def run(
     from hsi.nodes.summary import print_summary
 
     _logging(verbose)
+    source = renamed("run", "--operator SPEC", "--source SPEC", operator, source, "scripted")
     overrides = WorldOverrides(robots=robots, plan=plan, robot=robot, trigger=trigger, safety=safety, grammar=grammar,
                                perception=perception, radio_range=radio_range)
     cfg = world_config(world, overrides, check_plan=True)
-    opts = run_options(cfg, net, transport=transport, source=operator, agents=agents, faulty=faulty, seed=seed,
+    opts = run_options(cfg, net, transport=transport, source=source, agents=agents, faulty=faulty, seed=seed,
                        choice=EyesChoice(eyes=eyes, frames=frames, weights=weights, silhouette=silhouette, recognizer=recognizer,
                                          tracking=tracking),
                        realtime=realtime, video=video, out=None if no_out else (out or default_out(cfg.name)),
@@ -306,8 +325,9 @@ def robot_cmd(
     ros2_odom: bool = typer.Option(False, "--ros2-odom", help="with --ros2, steer by the robot's own tb3_N/odom instead of the tracker's"),
     safety: Optional[OnOff] = SAFETY, grammar: Optional[str] = GRAMMAR,
     perception: Optional[Perception] = PERCEPTION, radio_range: Optional[float] = RADIO,
-    eyes: str = typer.Option("bus", "--eyes", help="onboard: the robot's camera, camera:N or video:FILE; bus: its simulated "
-                             "camera's frames (hsi/robot/<id>/camera)"),
+    source: str = typer.Option("bus", "--source", help="onboard: the robot's camera, camera:N or video:FILE; bus: its simulated "
+                               "camera's frames (hsi/robot/<id>/camera)"),
+    eyes: Optional[str] = old_spelling("--eyes"),
     weights: Optional[Path] = typer.Option(None, "--weights", help="onboard: the classifier, an .onnx file for silhouettes "
                                            "(hsi export), the landmark classifier for landmarks (default: the shipped ones)"),
     recognizer: Optional[Recognizer] = typer.Option(None, "--recognizer", case_sensitive=False, help="onboard: what reads its "
@@ -326,6 +346,7 @@ def robot_cmd(
     _logging(verbose)
     from hsi.swarm.plausible import Limits
 
+    source = renamed("robot", "--eyes SPEC", "--source SPEC", eyes, source, "bus")
     overrides = WorldOverrides(robot=robot_profile, safety=safety, grammar=grammar, perception=perception, radio_range=radio_range)
     cfg = world_config(world, overrides)  # (safety on: it needs its scan, tb3_N/scan with --ros2)
     agent_params = load_agent_params(cfg, robot_id, params)
@@ -333,7 +354,7 @@ def robot_cmd(
     if weights is not None and not weights.is_file():
         raise UserError(f"--weights: no such file: {weights}")
     run_until_signalled(robot_node(agent_params, net, ros2=ros, ros2_odom=ros2_odom, seed=robot_id,
-                                   limits=Limits.from_world(cfg, max_speed=agent_params.controller.max_v), eyes=eyes,
+                                   limits=Limits.from_world(cfg, max_speed=agent_params.controller.max_v), eyes=source,
                                    weights=None if weights is None else str(weights), recognizer=recognizer, tracking=tracking))
     print(f"robot {robot_id}: stopped")
 
@@ -378,7 +399,8 @@ def track_cmd(
     source: str = typer.Option(..., "--source", help="overhead camera (camera:N), video:FILE, image:FILE or folder:DIR"),
     calib: Path = typer.Option(..., "--calib", help="calibration file (hsi calibrate; see docs/tracking.md)"),
     rate: float = typer.Option(10.0, "--rate", help="Hz of odometry published (0: as fast as frames come)"),
-    max_frames: Optional[int] = typer.Option(None, "--frames", help="stop after this many frames"),
+    count: Optional[int] = typer.Option(None, "--count", help="stop after this many frames"),
+    frames_old: Optional[int] = old_spelling("--frames"),
     duration: Optional[float] = typer.Option(None, "--duration", help="stop after this many seconds"),
     as_json: bool = typer.Option(False, "--json", help="print the counts as one JSON object"),
     verbose: bool = VERBOSE,
@@ -390,13 +412,14 @@ def track_cmd(
     from hsi.tracker.calibration import Calibration
 
     _logging(verbose)
+    count = renamed("track", "--frames N", "--count N", frames_old, count, None)
     if rate < 0:
         raise UserError("--rate must be >= 0")
     calibration = Calibration.load(calib)  # bad input is a one-line error before any session opens
     from hsi.nodes.scenario import open_frames
 
     frames = open_frames(source)
-    stats = run_until_signalled(tracker_node(frames, calibration, net, rate_hz=rate or None, max_frames=max_frames,
+    stats = run_until_signalled(tracker_node(frames, calibration, net, rate_hz=rate or None, max_frames=count,
                                              duration_s=duration))
     counts = stats.as_dict() if stats is not None else {}
     print("tracker: " + ", ".join(f"{k} {v}" for k, v in counts.items()) if counts else "tracker: stopped")
@@ -458,7 +481,7 @@ def status_cmd(
 @app.command("console")
 @network_options("connect", "zenoh_config", "mode", "prefix", "secure")
 def console_cmd(
-    listen: str = typer.Option("127.0.0.1:8765", "--listen", help="HOST:PORT of the page (port 0: any free port)"),
+    console_listen: str = CONSOLE_AT, listen: Optional[str] = old_spelling("--listen"),
     record: Optional[Path] = typer.Option(None, "--record", help="also write everything heard to this MCAP file"),
     grammar: Optional[str] = typer.Option(None, "--grammar", help="the grammar the swarm runs (a name from configs/grammars/ or a file): "
                                           "the page shows its rules and flags robots that run another (default: the robots' majority)"),
@@ -470,7 +493,8 @@ def console_cmd(
     from hsi.nodes.console import console_node
 
     _logging(verbose)
-    opts = console_options(listen)
+    opts = console_options(renamed("console", "--listen HOST:PORT", "--console-listen HOST:PORT", listen, console_listen,
+                                   CONSOLE_AT.default))
     if record is not None and record.is_dir():
         raise UserError(f"--record: {record} is a folder; give a file name such as run.mcap")
     rules = None if grammar is None else load_grammar(grammar)
@@ -482,7 +506,7 @@ def console_cmd(
 def replay_cmd(
     file: Path = typer.Argument(..., help="an MCAP recording (run.mcap of `hsi run`, or `hsi console --record`)"),
     console: bool = typer.Option(False, "--console", help="play it back into the console, until Ctrl-C"),
-    listen: str = typer.Option("127.0.0.1:8765", "--listen", help="HOST:PORT of the console's page"),
+    console_listen: str = CONSOLE_AT, listen: Optional[str] = old_spelling("--listen"),
     speed: float = typer.Option(1.0, "--speed", help="playback speed, > 0 (the page can change it)"),
     prefix: str = typer.Option("hsi", "--prefix", help="key prefix of the recording"),
     as_json: bool = typer.Option(False, "--json", help="print the summary as one JSON object"),
@@ -490,6 +514,7 @@ def replay_cmd(
     """Print a recording's summary; with --console, play it back into the console (pause, speed, seek)."""
     from hsi.console.recording import summarise_recording
 
+    listen = renamed("replay", "--listen HOST:PORT", "--console-listen HOST:PORT", listen, console_listen, CONSOLE_AT.default)
     if not file.is_file():
         raise UserError(f"no such recording: {file}")
     if not 0 < speed <= 1000:

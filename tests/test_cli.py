@@ -1,5 +1,6 @@
 """The command line as a user meets it: a subprocess, its stdout, stderr and exit code."""
 
+import asyncio
 import json
 from pathlib import Path
 
@@ -150,7 +151,7 @@ def test_help_on_every_command():
 @pytest.mark.parametrize(
     "args, message",
     [
-        (["run", "--no-out", "--operator", "camera:7"], "cannot open camera 7"),
+        (["run", "--no-out", "--source", "camera:7"], "cannot open camera 7"),
         (["operator", "--source", "camera:7"], "cannot open camera 7"),
         (["operator", "--source", "camera:0", "--silhouette", "chroma"], "--silhouette: use threshold or background"),
         (["run", "--no-out", "--eyes", "telepathy"], "--eyes: use render or label, not 'telepathy'"),
@@ -172,3 +173,61 @@ def test_run_with_onboard_perception_and_a_faulty_robot():
     s = json.loads(p.stdout.strip().splitlines()[-1])
     assert s["success"] and s["perception"] == "onboard" and s["sequences_agree"]
     assert len(s["agreement"]["faulty"]) == 1
+
+
+# the options renamed so that each name means one thing (docs/running.md#renamed-options): the
+# old spelling still works, with a one-line note on stderr, and the value goes where the new goes
+@pytest.mark.parametrize(
+    "args, note, then",
+    [
+        (["run", "--no-out", "--operator", "camera:7"], "note: --operator SPEC on hsi run is now --source SPEC",
+         "error: cannot open camera 7"),
+        (["robot", "--id", "0", "--perception", "onboard", "--eyes", "camera:7"],
+         "note: --eyes SPEC on hsi robot is now --source SPEC", "error: cannot open camera 7"),
+        (["console", "--listen", "127.0.0.1:99999"], "note: --listen HOST:PORT on hsi console is now --console-listen HOST:PORT",
+         "error: console address '127.0.0.1:99999'"),
+        (["replay", "README.md", "--console", "--listen", "127.0.0.1:99999"],
+         "note: --listen HOST:PORT on hsi replay is now --console-listen HOST:PORT", "error: console address '127.0.0.1:99999'"),
+        (["track", "--frames", "3", "--source", "camera:7", "--calib", "missing.toml"],
+         "note: --frames N on hsi track is now --count N", "error: calibration file not found"),
+        (["track", "--frames", "3", "--count", "4", "--source", "camera:7", "--calib", "missing.toml"],
+         "note: --frames N on hsi track is now --count N", "error: --frames is the old name of --count: give --count alone"),
+    ],
+)
+def test_an_old_spelling_still_works_with_a_note(args, note, then):
+    p = hsi(*args)
+    assert p.returncode == 2, (p.stdout, p.stderr)
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 2 and lines[0] == note and lines[1].startswith(then), p.stderr
+
+
+def test_the_new_spellings_print_no_note():
+    p = hsi("robot", "--id", "0", "--perception", "onboard", "--source", "camera:7")
+    assert p.returncode == 2 and p.stderr == "error: cannot open camera 7\n", p.stderr
+
+
+def test_track_frames_reaches_the_tracker_as_its_count(monkeypatch):
+    """What ``hsi track --frames N`` (the old spelling) and ``--count N`` hand the tracker node: the same count."""
+    from typer.testing import CliRunner
+
+    import hsi.nodes.common
+    import hsi.nodes.scenario
+    import hsi.nodes.tracker
+    import hsi.tracker.calibration
+    from hsi.cli import app
+
+    asked = []
+
+    async def tracker_node(frames, calibration, net, **limits):
+        asked.append(limits["max_frames"])
+
+    monkeypatch.setattr(hsi.tracker.calibration.Calibration, "load", staticmethod(lambda path: object()))
+    monkeypatch.setattr(hsi.nodes.scenario, "open_frames", lambda spec: object())
+    monkeypatch.setattr(hsi.nodes.tracker, "tracker_node", tracker_node)
+    monkeypatch.setattr(hsi.nodes.common, "run_until_signalled", lambda main: asyncio.run(main))
+    runner = CliRunner()
+    old = runner.invoke(app, ["track", "--source", "camera:0", "--calib", "c.toml", "--frames", "5"])
+    new = runner.invoke(app, ["track", "--source", "camera:0", "--calib", "c.toml", "--count", "6"])
+    assert (old.exit_code, new.exit_code) == (0, 0), (old.output, new.output)
+    assert asked == [5, 6]
+    assert "note: --frames N on hsi track is now --count N" in old.output and "note:" not in new.output

@@ -42,12 +42,12 @@ def files(tmp_path_factory):
     (["run", "--no-out", "--eyes", "render", "--recognizer", "landmarks"], "--recognizer landmarks reads a camera"),
     (["run", "--no-out", "--perception", "onboard", "--recognizer", "landmarks"], "is for a real camera"),
     (["operator", "--source", "camera:7", "--recognizer", "landmarks"], "cannot open camera 7"),
-    (["robot", "--id", "0", "--perception", "onboard", "--eyes", "camera:7"], "cannot open camera 7"),
+    (["robot", "--id", "0", "--perception", "onboard", "--source", "camera:7"], "cannot open camera 7"),
     (["robot", "--id", "0", "--perception", "onboard", "--recognizer", "skin"], "--recognizer: use silhouette or landmarks"),
     (["operator", "--source", "video:{d}/missing.mp4"], "video file not found"),
     (["operator", "--source", "video:{d}/garbage.mp4", "--recognizer", "landmarks"], "cannot open video"),
     (["operator", "--source", "image:{d}/text.jpg", "--recognizer", "landmarks"], "not a readable image"),
-    (["robot", "--id", "0", "--perception", "onboard", "--eyes", "video:{d}/garbage.mp4"], "cannot open video"),
+    (["robot", "--id", "0", "--perception", "onboard", "--source", "video:{d}/garbage.mp4"], "cannot open video"),
 ])
 def test_bad_sources_and_choices_are_one_line(files, args, message):
     one_line(hsi(*[a.format(d=files) for a in args]), message)
@@ -57,10 +57,10 @@ def test_bad_sources_and_choices_are_one_line(files, args, message):
     (["operator", "--source", "video:{d}/ok.mp4", "--recognizer", "landmarks", "--weights", "{d}/corrupt.npz"], "corrupt.npz"),
     (["operator", "--source", "video:{d}/ok.mp4", "--recognizer", "landmarks", "--weights", "{d}/missing.npz"], "missing.npz"),
     (["operator", "--source", "video:{d}/ok.mp4", "--recognizer", "silhouette", "--weights", "{d}/corrupt.onnx"], "corrupt.onnx"),
-    (["run", "--no-out", "--operator", "video:{d}/ok.mp4", "--weights", "{d}/corrupt.npz"], "corrupt.npz"),
-    (["robot", "--id", "0", "--perception", "onboard", "--eyes", "video:{d}/ok.mp4", "--weights", "{d}/corrupt.npz"],
+    (["run", "--no-out", "--source", "video:{d}/ok.mp4", "--weights", "{d}/corrupt.npz"], "corrupt.npz"),
+    (["robot", "--id", "0", "--perception", "onboard", "--source", "video:{d}/ok.mp4", "--weights", "{d}/corrupt.npz"],
      "corrupt.npz"),
-    (["robot", "--id", "0", "--perception", "onboard", "--eyes", "video:{d}/ok.mp4", "--weights", "{d}/missing.npz"],
+    (["robot", "--id", "0", "--perception", "onboard", "--source", "video:{d}/ok.mp4", "--weights", "{d}/missing.npz"],
      "--weights: no such file"),
     (["robot", "--id", "0", "--perception", "onboard", "--recognizer", "silhouette", "--weights", "{d}/model.pt"],
      "a robot reads its silhouette classifier as an .onnx file"),

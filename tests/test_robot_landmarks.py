@@ -1,4 +1,4 @@
-"""A robot's own eyes on landmarks, as a process: ``hsi robot --perception onboard --eyes
+"""A robot's own eyes on landmarks, as a process: ``hsi robot --perception onboard --source
 video:FILE --recognizer landmarks`` (the Pi's camera, played from a colour video of real photos),
 alone in its swarm, decides exactly the gestures the video shows, over zenoh (issue 23, part 5).
 The video plays at its own speed, its frames stamped at their own time."""
@@ -33,7 +33,7 @@ async def test_a_robot_decides_what_its_camera_shows(tmp_path):
     try:
         decisions = hub.subscribe({keys.decision(0): Decision})
         with hsi_processes(merged=True) as start:
-            robot = start("robot", "--id", "0", "--world", str(world), "--perception", "onboard", "--eyes", f"video:{clip}",
+            robot = start("robot", "--id", "0", "--world", str(world), "--perception", "onboard", "--source", f"video:{clip}",
                           "--recognizer", "landmarks", "--connect", endpoint, "-v")
             want = [g for g, _ in SCRIPT if g != UNKNOWN]
             got: list[str] = []

@@ -61,7 +61,7 @@ def check_agents(agents: str, net: TransportConfig, *, live: bool = False) -> No
         raise ValueError(f"unknown --agents {agents!r}; use coroutine or vector")
     if agents == "vector" and (net.kind != "memory" or net.secure is not None or net.delay_s > 0 or net.loss > 0 or live):
         raise ValueError("--agents vector runs every robot in one kernel on the in-process bus: it needs --transport memory "
-                         "and takes no --operator camera/video, --secure, --delay or --loss (use --agents coroutine)")
+                         "and takes no --source camera/video, --secure, --delay or --loss (use --agents coroutine)")
 
 
 @dataclass(frozen=True)
@@ -90,7 +90,7 @@ class RunOptions:
         if self.world.perception.mode == "onboard":
             if self.agents == "vector" or self.live is not None:
                 raise ValueError("--perception onboard gives every robot its own eyes: it needs --agents coroutine and the "
-                                 "scripted operator (a webcam is one camera: use hsi robot --perception onboard --eyes camera:0)")
+                                 "scripted operator (a webcam is one camera: use hsi robot --perception onboard --source camera:0)")
             if self.onboard is None:
                 raise ValueError("--perception onboard needs the robots' eyes (RunOptions.onboard)")
 

@@ -116,7 +116,7 @@ def scripted_eyes(choice: EyesChoice, fps: float, seed: int = 0):
     from hsi.vision.eyes import make_eyes
 
     if choice.recognizer is Recognizer.LANDMARKS:
-        raise ConfigError("--recognizer landmarks reads a camera or a recording (--source/--operator camera:N, video:FILE, "
+        raise ConfigError("--recognizer landmarks reads a camera or a recording (--source camera:N, video:FILE, "
                           "folder:DIR); the scripted hand is silhouettes")
     check_folder(choice.frames)
     kind = "frames" if choice.frames else ScriptedEyes(choice.eyes).value
@@ -183,10 +183,10 @@ def run_options(cfg: WorldConfig, net: TransportConfig, *, transport: Transport,
     if cfg.perception.mode == "onboard":
         if not scripted or agents is not Agents.COROUTINE:
             raise ConfigError("--perception onboard gives every simulated robot its own camera: it needs the scripted operator and "
-                              "--agents coroutine (a real robot: hsi robot --perception onboard --eyes camera:0)")
+                              "--agents coroutine (a real robot: hsi robot --perception onboard --source camera:0)")
         if choice.recognizer is Recognizer.LANDMARKS:
             raise ConfigError("--perception onboard in hsi run simulates the robots' cameras (silhouettes): --recognizer landmarks "
-                              "is for a real camera (hsi robot --perception onboard --eyes camera:0)")
+                              "is for a real camera (hsi robot --perception onboard --source camera:0)")
         check_folder(choice.frames)
         from hsi.nodes.onboard import onboard_options
 
@@ -227,7 +227,7 @@ def operator_main(cfg: WorldConfig, net: TransportConfig, *, source: str, choice
     if cfg.perception.mode == "onboard":
         if source != "scripted":
             raise ConfigError("with --perception onboard the robots see the hand: a camera belongs on each robot "
-                              "(hsi robot --perception onboard --eyes camera:0)")
+                              "(hsi robot --perception onboard --source camera:0)")
         return operator_node(cfg, net, label_eyes(cfg.operator.fps))
     if source == "scripted":
         return operator_node(cfg, net, scripted_eyes(choice, cfg.operator.fps))

@@ -22,7 +22,7 @@ pytestmark = pytest.mark.xdist_group("console-cli")  # its recorded run, made on
 @pytest.mark.parametrize("args, says", [
     (["replay", "no/such.mcap"], "no such recording"),
     (["run", "--console", "--console-listen", "localhost", "--no-out"], "HOST:PORT"),
-    (["console", "--listen", "127.0.0.1:99999"], "HOST:PORT"),
+    (["console", "--console-listen", "127.0.0.1:99999"], "HOST:PORT"),
     (["replay", "README.md"], "not a readable MCAP"),
 ])
 @pytest.mark.slow

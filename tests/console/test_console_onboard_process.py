@@ -24,7 +24,7 @@ def test_the_console_shows_and_records_what_each_robot_saw_and_decided(tmp_path)
     onboard = ("--perception", "onboard")
     with hsi_processes(merged=True) as start:
         world = start("world", "--world", "smoke", "--listen", endpoint, "--json", *onboard)
-        console = start("console", "--connect", endpoint, "--listen", "127.0.0.1:0", "--record", str(record))
+        console = start("console", "--connect", endpoint, "--console-listen", "127.0.0.1:0", "--record", str(record))
         url = wait_for(lambda: next((m.group(1) for line in console.lines
                                      if (m := re.match(r"console: (http://\S+)", line))), None), 30, "the console's URL")
 

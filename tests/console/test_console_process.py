@@ -22,7 +22,7 @@ def test_the_console_beside_the_deployment_sees_and_records_the_run(tmp_path):
     record = tmp_path / "live.mcap"
     with hsi_processes(merged=True) as start:
         world = start("world", "--world", "smoke", "--listen", endpoint, "--json")
-        console = start("console", "--connect", endpoint, "--listen", "127.0.0.1:0", "--record", str(record))
+        console = start("console", "--connect", endpoint, "--console-listen", "127.0.0.1:0", "--record", str(record))
         url = wait_for(lambda: next((m.group(1) for line in console.lines
                                      if (m := re.match(r"console: (http://\S+)", line))), None), 30, "the console's URL")
         for i in range(3):

@@ -134,7 +134,7 @@ def test_hsi_console_secure_joins_as_the_console_role(key_folders, processes):
     endpoint = f"tls/127.0.0.1:{free_port()}"
     hub = processes("hub", "--listen", endpoint, "--secure", tb)
     assert hub.stdout.readline().startswith("hub: listening")
-    console = processes("console", "--connect", endpoint, "--secure", tb, "--listen", "127.0.0.1:0")
+    console = processes("console", "--connect", endpoint, "--secure", tb, "--console-listen", "127.0.0.1:0")
     assert console.stdout.readline().startswith("console: http://127.0.0.1:")
     report = status_when(lambda r: "console" in r["alive"], "--connect", endpoint, "--secure", tb, timeout_s=30)
     assert report["denied"]["total"] == 0, report
