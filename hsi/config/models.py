@@ -1,35 +1,24 @@
-"""Typed configuration: one pydantic model per component, loaded from TOML with clear errors.
+"""Typed configuration: one pydantic model per component, every field with its unit.
 
-Worlds live in ``configs/worlds/<name>.toml`` and robot profiles in ``configs/robots/<name>.toml``
-(the paper's "parameter files"). Every field carries its unit. `load_world` is the one entry
-point; it raises `ConfigError` with a one-line message for anything wrong.
+The files they are read from and the loaders are `hsi.config.loaders`; the geometry the models
+share is `hsi.config.geometry`.
 """
 
 from __future__ import annotations
 
-import functools
-import json
 import math
-import os
-import tomllib
-from enum import Enum
 from pathlib import Path
 from typing import Literal
 
 import numpy as np
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from hsi import formation as lattice
-from hsi import grammar_file
+from hsi.config.files import ConfigError
+from hsi.config.geometry import ahead_of_back, interval, max_spacing
+from hsi.config.grammars import load_grammar
 from hsi.grammar_file import Grammar
-
-REPO_ROOT = Path(__file__).resolve().parents[1]
-CONFIG_DIR = Path(os.environ.get("HSI_CONFIGS", REPO_ROOT / "configs"))
-
-
-class ConfigError(ValueError):
-    """Bad user input: a missing file, a malformed TOML or an invalid value (one-line message)."""
 
 
 class Frozen(BaseModel):
@@ -95,22 +84,6 @@ class RobotConfig(Frozen):
         return self
 
 
-def with_perception(cfg: "WorldConfig", mode: str, **fields: object) -> "WorldConfig":
-    """``cfg`` with ``--perception`` ``mode`` (and any `PerceptionConfig` field overridden)."""
-    return cfg.model_copy(update={"perception": cfg.perception.model_copy(update={"mode": mode, **fields})})
-
-
-def with_grammar(cfg: "WorldConfig", grammar: Grammar) -> "WorldConfig":
-    """``cfg`` with every robot running ``grammar`` (``--grammar``)."""
-    return cfg.model_copy(update={"grammar": grammar})
-
-
-def with_safety(cfg: "WorldConfig", on: bool) -> "WorldConfig":
-    """``cfg`` with its robots' safety filter on or off (``--safety``)."""
-    robot = cfg.robot.model_copy(update={"safety": cfg.robot.safety.model_copy(update={"enabled": on})})
-    return cfg.model_copy(update={"robot": robot})
-
-
 class Arena(Frozen):
     length: float = Field(gt=0, description="m, along x, the direction of travel, for a single row (a formation of several rows adds its depth)")
     width: float | Literal["auto"] = Field(description="m, along y; 'auto' fits the swarm (field world)")
@@ -132,12 +105,6 @@ class Wall(Frozen):
         return sorted(v)
 
 
-def _interval(v: tuple[float, float], axis: str) -> tuple[float, float]:
-    if not v[0] < v[1]:
-        raise ValueError(f"{axis} = [{v[0]}, {v[1]}] must have {axis}_low < {axis}_high")
-    return v
-
-
 class Box(Frozen):
     """An axis-aligned box, ``x = [x0, x1]`` by ``y = [y0, y1]`` (m), each low end below its high end."""
 
@@ -147,7 +114,7 @@ class Box(Frozen):
     @field_validator("x", "y")
     @classmethod
     def _ordered(cls, v: tuple[float, float], info) -> tuple[float, float]:
-        return _interval(v, info.field_name)
+        return interval(v, info.field_name)
 
     @property
     def box(self) -> tuple[float, float, float, float]:
@@ -222,69 +189,6 @@ class Place(Frozen):
     facing_deg: float = Field(180.0, description="degrees, the direction the palm faces (180: towards -x, the start line)")
     hand_height_m: float = Field(1.2, gt=0, le=3.0, description="m, how high the hand is held (a robot hides it only where "
                                  "the sight line runs below the robot's top)")
-
-
-class Recognizer(str, Enum):
-    """What reads a camera's frames (``--recognizer``; `hsi.vision.recognizer`): the paper's CNN on
-    black-and-white silhouettes, or hand landmarks on colour frames of an ordinary room. Here, not
-    in the vision package, so that the command line can offer the choice without importing it."""
-
-    SILHOUETTE = "silhouette"
-    LANDMARKS = "landmarks"
-
-
-# The command line's other choices (typer validates them; the models keep their Literal fields,
-# which these enums' values equal: ``Perception.ONBOARD == "onboard"``).
-class Transport(str, Enum):
-    """``hsi run --transport``: in-process and deterministic, or zenoh sessions on loopback."""
-
-    MEMORY = "memory"
-    ZENOH = "zenoh"
-
-
-class ScriptedEyes(str, Enum):
-    """``--eyes``: how the scripted operator's hand is seen: rendered frames through the
-    classifier, or its labels as they are (no vision)."""
-
-    RENDER = "render"
-    LABEL = "label"
-
-
-class Silhouette(str, Enum):
-    """``--silhouette``: for a camera, the paper's threshold (black background) or the subtraction
-    of the empty scene (learnt from the first 30 frames)."""
-
-    THRESHOLD = "threshold"
-    BACKGROUND = "background"
-
-
-class Perception(str, Enum):
-    """``--perception``: the operator's one camera decides (``central``, the paper's) or every robot
-    sees the hand and the swarm agrees (``onboard``); `PerceptionConfig.mode`."""
-
-    CENTRAL = "central"
-    ONBOARD = "onboard"
-
-
-class OnOff(str, Enum):
-    """``--safety on|off``."""
-
-    ON = "on"
-    OFF = "off"
-
-
-class Trigger(str, Enum):
-    """``--trigger``: plan steps fire on the swarm's mean progress or the last robot's; `Operator.trigger`."""
-
-    MEAN = "mean"
-    LAST = "last"
-
-
-class Agents(str, Enum):
-    """``--agents``: one coroutine per robot (as deployed) or every robot in one vectorised kernel."""
-
-    COROUTINE = "coroutine"
-    VECTOR = "vector"
 
 
 class PerceptionConfig(Frozen):
@@ -385,7 +289,7 @@ class WorldConfig(Frozen):
 
     def start_x(self, robot: int) -> float:
         """The robot's row on the start line: the back row on ``start_x``, the others ahead of it."""
-        return _ahead(self.swarm.start_x, self.swarm.place(robot), self.swarm.row_pitch)
+        return ahead_of_back(self.swarm.start_x, self.swarm.place(robot), self.swarm.row_pitch)
 
     def rank(self, robot: int) -> float:
         """Signed lateral place in the formation: -1, 0, 1 for three robots in a line (0 is the middle)."""
@@ -447,149 +351,6 @@ class WorldConfig(Frozen):
         return self
 
 
-def _read_toml(path: Path) -> dict:
-    try:
-        with path.open("rb") as f:
-            return tomllib.load(f)
-    except FileNotFoundError:
-        raise ConfigError(f"config file not found: {path}") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"{path}: invalid TOML: {e}") from None
-    except UnicodeDecodeError as e:
-        raise ConfigError(f"{path}: invalid TOML: not UTF-8 (byte {e.start})") from None
-    except OSError as e:  # a folder, no permission...
-        raise ConfigError(f"{path}: cannot read: {e.strerror or e}") from None
-
-
-def _one_line(e: ValidationError, where: str, prefix: str = "") -> ConfigError:
-    err = e.errors()[0]
-    loc = prefix + ".".join(str(p) for p in err["loc"]) or "(top level)"
-    more = f" (and {e.error_count() - 1} more)" if e.error_count() > 1 else ""
-    return ConfigError(f"{where}: {loc}: {err['msg']}{more}")
-
-
-def bad_number(data: object, loc: tuple = (), *, limit: float | None = 1e9) -> tuple[str, float] | None:
-    """The dotted field and value of the first number in ``data`` (a model's dump) that is not
-    finite or, with ``limit``, is non-zero and outside ``[1/limit, limit]`` in magnitude (a
-    metre, second or gain of 1e-300 or 1e300 is a typo, and breaks the physics); else None."""
-    if isinstance(data, dict):
-        items = data.items()
-    elif isinstance(data, (list, tuple)):
-        items = enumerate(data)
-    else:
-        if isinstance(data, float) and (not math.isfinite(data) or limit is not None and data != 0 and not 1 / limit <= abs(data) <= limit):
-            return ".".join(map(str, loc)), data
-        return None
-    for k, v in items:
-        if (found := bad_number(v, (*loc, k), limit=limit)) is not None:
-            return found
-    return None
-
-
-def _check_numbers(cfg: BaseModel, where: str, prefix: str = "") -> None:
-    if (found := bad_number(cfg.model_dump())) is not None:
-        field, value = found
-        raise ConfigError(f"{where}: {prefix}{field}: {value!r} is not a usable number (finite, and 0 or between 1e-9 and 1e9 in magnitude)")
-
-
-def grammar_path(name_or_path: str | Path | None = None) -> Path:
-    """The file of a grammar given by name (``configs/grammars/<name>.toml``) or by path; None: the paper's."""
-    path = Path("paper" if name_or_path is None else name_or_path)
-    if path.suffix != ".toml":
-        path = CONFIG_DIR / "grammars" / f"{path}.toml"
-        if not path.exists():
-            known = ", ".join(sorted(p.stem for p in (CONFIG_DIR / "grammars").glob("*.toml")))
-            raise ConfigError(f"unknown grammar {str(name_or_path)!r}; known: {known}")
-    return path
-
-
-@functools.lru_cache(maxsize=16)
-def _grammar_of(where: str, content: str) -> Grammar:
-    try:
-        return grammar_file.parse(json.loads(content), where)
-    except grammar_file.GrammarError as e:
-        raise ConfigError(str(e)) from None
-
-
-def load_grammar(name_or_path: str | Path | None = None) -> Grammar:
-    """The gesture grammar of a file (`hsi.grammar_file`), by name or path; None: the paper's,
-    ``configs/grammars/paper.toml``, every robot's default. `ConfigError`, one line, for a bad one."""
-    path = grammar_path(name_or_path)
-    return _grammar_of(str(path), json.dumps(_read_toml(path), sort_keys=True, default=str))  # (parsed once per content)
-
-
-def world_names() -> list[str]:
-    return sorted(p.stem for p in (CONFIG_DIR / "worlds").glob("*.toml"))
-
-
-def load_robot(name_or_path: str | Path, **overrides: object) -> RobotConfig:
-    """A robot profile by name (``configs/robots/<name>.toml``) or path, with field overrides."""
-    path = Path(name_or_path)
-    if path.suffix != ".toml":
-        path = CONFIG_DIR / "robots" / f"{name_or_path}.toml"
-        if not path.exists():
-            known = ", ".join(sorted(p.stem for p in (CONFIG_DIR / "robots").glob("*.toml")))
-            raise ConfigError(f"unknown robot profile {str(name_or_path)!r}; known: {known}")
-    data = _read_toml(path) | overrides
-    try:
-        cfg = RobotConfig.model_validate(data)
-    except ValidationError as e:
-        raise _one_line(e, str(path)) from None
-    _check_numbers(cfg, str(path))
-    return cfg
-
-
-def world_path(name_or_path: str | Path) -> Path:
-    """The file of a world given by name (``configs/worlds/<name>.toml``) or by path."""
-    path = Path(name_or_path)
-    if path.suffix != ".toml":
-        path = CONFIG_DIR / "worlds" / f"{name_or_path}.toml"
-        if not path.exists():
-            raise ConfigError(f"unknown world {str(name_or_path)!r}; known: {', '.join(world_names())}")
-    return path
-
-
-def load_world(
-    name_or_path: str | Path, *, robots: int | None = None, plan: str | None = None, robot: str | Path | None = None
-) -> WorldConfig:
-    """Load a world by name (``configs/worlds/<name>.toml``) or by path.
-
-    ``robots`` overrides the swarm size, ``plan`` the scripted operator's plan, ``robot`` the
-    robot profile (a name in ``configs/robots`` or a path; the world's own overrides still apply).
-    """
-    path = world_path(name_or_path)
-    data = _read_toml(path)
-    robot_table = data.pop("robot", {})
-    if not isinstance(robot_table, dict):
-        raise ConfigError(f"{path}: robot: expected a table")
-    robot_table = dict(robot_table)
-    profile = robot_table.pop("profile", "burger")
-    if not isinstance(profile, str):
-        raise ConfigError(f"{path}: robot.profile: expected a profile name or a .toml path, got {profile!r}")
-    try:
-        base = load_robot(robot if robot is not None else profile)
-    except ConfigError as e:
-        if robot is not None or str(e).startswith(str(Path(profile))):
-            raise  # a --robot of the command line, or the profile file's own error: as it is
-        raise ConfigError(f"{path}: robot.profile: {e}") from None
-    try:  # the world's own overrides: their errors are this file's
-        data["robot"] = RobotConfig.model_validate(base.model_dump() | robot_table)
-    except ValidationError as e:
-        raise _one_line(e, str(path), "robot.") from None
-    if robots is not None:
-        if not isinstance(data.setdefault("swarm", {}), dict):
-            raise ConfigError(f"{path}: swarm: expected a table")
-        data["swarm"]["count"] = robots
-    if plan is not None:
-        data["plan"] = plan
-    try:
-        cfg = WorldConfig.model_validate(data)
-    except ValidationError as e:
-        raise _one_line(e, str(path)) from None
-    _check_numbers(cfg, str(path))
-    return cfg
-
-
 class TransportConfig(Frozen):
     """How components reach each other. ``memory``: in-process, deterministic. ``zenoh``: real
     sessions on loopback (in one process, a router hub and one client session per component)."""
@@ -636,22 +397,6 @@ class TransportConfig(Frozen):
         if v is not None and not v.is_file():
             raise ValueError(f"zenoh config file not found: {v}")
         return v
-
-
-def _ahead(x: float, place: lattice.Place, row_spacing: float) -> float:
-    """``x`` moved ahead by the place's distance from the back row (exactly ``x`` for one row)."""
-    ahead = place.rows_ahead_of_back
-    return x + ahead * row_spacing if ahead else x
-
-
-def max_spacing(count: int, centre_y: float, width: float, inset: float) -> float:
-    """The widest spacing of a line of ``count`` robots centred at ``centre_y`` that keeps every
-    robot at least ``inset`` (m) inside an arena ``width`` (m) wide. (A formation of several rows
-    passes the count of lattice places across it, ``2 * reach + 1``.)"""
-    if count < 2:
-        return float("inf")
-    room = min(centre_y - inset, width - inset - centre_y)
-    return max(0.0, 2.0 * room / (count - 1))
 
 
 class Ros2Config(Frozen):
@@ -701,12 +446,12 @@ class AgentParams(Frozen):
     @property
     def own_start_x(self) -> float:
         """m, this robot's row on the start line."""
-        return _ahead(self.start_x, self.place, self.row_spacing)
+        return ahead_of_back(self.start_x, self.place, self.row_spacing)
 
     @property
     def own_goal_x(self) -> float:
         """m, this robot's goal: the goal line, plus its row's distance ahead of the back row."""
-        return _ahead(self.goal_x, self.place, self.row_spacing)
+        return ahead_of_back(self.goal_x, self.place, self.row_spacing)
 
     @classmethod
     def from_world(cls, world: WorldConfig, robot: int) -> "AgentParams":
@@ -731,25 +476,3 @@ class AgentParams(Frozen):
             perception=world.perception,
             grammar=world.grammar,
         )
-
-
-def load_agent_params(world: WorldConfig, robot: int, params_file: str | Path | None = None) -> AgentParams:
-    """A robot's parameters from its world, overridden by a per-robot TOML file (any
-    `AgentParams` field at the top level; a ``[controller]`` table overrides the robot profile)."""
-    params = AgentParams.from_world(world, robot)
-    if params_file is None:
-        return params
-    path = Path(params_file)
-    data = _read_toml(path)
-    controller = data.pop("controller", {})
-    if not isinstance(controller, dict):
-        raise ConfigError(f"{path}: controller: expected a table")
-    merged = params.model_dump() | data
-    merged["controller"] = params.controller.model_dump() | controller
-    merged["robot"] = robot
-    try:
-        agent = AgentParams.model_validate(merged)
-    except ValidationError as e:
-        raise _one_line(e, str(path)) from None
-    _check_numbers(agent, str(path))
-    return agent
