@@ -44,7 +44,7 @@ from typing import Annotated, Literal, Union
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, field_validator
 
 from hsi import GESTURES, Gesture
-from hsi.formation import Shape
+from hsi.lattice import Shape
 
 SHOWN = tuple(g for g in GESTURES if g != "None")
 """The gestures a sequence can hold: every label but None (no hand)."""
@@ -107,7 +107,7 @@ class Speed(_Rule):
 
 
 class Formation(_Rule):
-    """Every robot takes its place in another shape (`hsi.formation`), at the same spacing."""
+    """Every robot takes its place in another shape (`hsi.lattice`), at the same spacing."""
 
     behaviour: Literal["formation"]
     shape: Shape

@@ -23,7 +23,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from hsi import Gesture
-from hsi.formation import Shape
+from hsi.lattice import Shape
 
 MAX_ROBOT_ID = 999_999
 """Robot ids are 0..MAX_ROBOT_ID (a swarm config allows at most 10 000 robots)."""
@@ -232,7 +232,7 @@ class RobotState(Message):
     speed: float = Field(0.0, ge=0, allow_inf_nan=False, description="m/s, its forward speed (v0, or as speed rules changed it)")
     formation: Shape = Field("line", description="the formation's shape it holds its place in")
     slot: int | None = Field(None, ge=0, le=MAX_ROBOT_ID, description="the place of the formation it holds, "
-                             "`hsi.formation.place(slot, N, formation)`, turned by ``heading`` (None: its id, as at the start)")
+                             "`hsi.lattice.place(slot, N, formation)`, turned by ``heading`` (None: its id, as at the start)")
     perception: Perception = Field("central", description="who decides its commands: the operator's recogniser, or the swarm's agreement on what every robot saw")
     decided: int = Field(0, ge=0, le=MAX_SEQ, description="commands applied so far (gestures of the grammar, in order)")
     last_decision: Gesture | None = Field(None, description="the latest command applied")

@@ -47,7 +47,7 @@ from hsi.outcome import outcome, ranges
 from hsi.swarm.consensus import digest
 from hsi.swarm.gesture_log import GestureLog
 from hsi.transport import Keys
-from hsi.world.metrics import Acts, Command, Formation, SwarmMetrics, Ticks, command_events
+from hsi.world.metrics import Acts, Command, SlotLayout, SwarmMetrics, Ticks, command_events
 
 
 # -- who holds the majority -------------------------------------------------------------------
@@ -130,7 +130,7 @@ class Setup:
     majority for the perception)."""
 
     robots: int | None = None
-    formation: Formation | None = None
+    formation: SlotLayout | None = None
     cruise_speed: float | None = None
     perception: str | None = None
     safety: bool | None = None
@@ -138,19 +138,19 @@ class Setup:
     @classmethod
     def of(cls, cfg: WorldConfig) -> "Setup":
         s = cfg.swarm
-        return cls(robots=s.count, formation=Formation.of(s.count, s.formation, s.columns, spacing=s.spacing,
+        return cls(robots=s.count, formation=SlotLayout.of(s.count, s.formation, s.columns, spacing=s.spacing,
                                                            row_pitch=s.row_pitch),
                    cruise_speed=cfg.robot.v0, perception=cfg.perception.mode, safety=cfg.robot.safety.enabled)
 
     @classmethod
     def from_map(cls, world_map: dict) -> "Setup":
-        """From the world's map (`hsi.world.node.map_config`; older recordings' maps hold no formation)."""
+        """From the world's map (`hsi.world.loop.map_config`; older recordings' maps hold no formation)."""
         n, f = world_map.get("robots"), world_map.get("formation")
         n = n if isinstance(n, int) and n > 0 else None
         known = {"perception": world_map.get("perception"), "safety": world_map.get("safety")}
         if n is None or not f:
             return cls(robots=n, **known)
-        return cls(robots=n, formation=Formation.of(n, f["shape"], f["columns"], spacing=f["spacing"], row_pitch=f["row_pitch"]),
+        return cls(robots=n, formation=SlotLayout.of(n, f["shape"], f["columns"], spacing=f["spacing"], row_pitch=f["row_pitch"]),
                    cruise_speed=f["v0"], **known)
 
 

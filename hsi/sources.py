@@ -269,7 +269,7 @@ class RenderSource(_Source):
     """Rendered silhouettes of a scripted hand: each (label, seconds) of `script` in turn.
 
     ``hand(seed)`` makes the renderer (anything with ``frame(label, t) -> image``: the vision
-    side's `hsi.vision.render.Hand`, which the caller passes: sources import no vision)."""
+    side's `hsi.vision.render.HandRenderer`, which the caller passes: sources import no vision)."""
 
     def __init__(self, script: list[tuple[str, float]], *, hand: Callable[[int], object], fps: float = 30.0,
                  seed: int = 0) -> None:
@@ -330,7 +330,7 @@ def open_source(spec: str, *, fps: float = 30.0, seed: int = 0, hand: Callable[[
     if kind == "render":
         script = render_script(arg)
         if hand is None:
-            raise SourceError(f"{spec!r}: a rendered hand needs a renderer (hand=hsi.vision.render.Hand)")
+            raise SourceError(f"{spec!r}: a rendered hand needs a renderer (hand=hsi.vision.render.HandRenderer)")
         return RenderSource(script, hand=hand, fps=fps, seed=seed)
     if not arg:
         example = {"video": "hand.mp4", "folder": "frames/", "image": "frame.png"}[kind]

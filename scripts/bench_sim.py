@@ -42,9 +42,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 GROUPS = [  # (label, substrings of a profiled function's file or name): first match wins
     ("physics (pymunk step, batch reads and writes, contacts)", ("hsi/world/sim.py", "pymunk", "_chipmunk", "_cffi")),
-    ("robot agents (grammar, waypoints, controller, coroutine; or the kernel)", ("hsi/swarm/", "hsi/formation.py")),
+    ("robot agents (grammar, waypoints, controller, coroutine; or the kernel)", ("hsi/swarm/", "hsi/lattice.py")),
     ("bus (routing, inboxes, message validation)", ("hsi/transport/", "hsi/messages.py", "pydantic")),
-    ("world node (odometry, lockstep)", ("hsi/world/node.py",)),
+    ("world loop (odometry, lockstep)", ("hsi/world/loop.py",)),
     ("operator", ("hsi/operator/", "hsi/vision/")),
     ("asyncio scheduling", ("asyncio",)),
 ]

@@ -39,7 +39,7 @@ from hsi.sources import read_image  # noqa: E402
 from hsi.vision.dataset import DatasetError  # noqa: E402
 from hsi.vision.eyes import FrameBank, VisionEyes  # noqa: E402
 from hsi.vision.preprocess import silhouette  # noqa: E402
-from hsi.vision.render import Hand, render, render_frame  # noqa: E402
+from hsi.vision.render import HandRenderer, render, render_frame  # noqa: E402
 from hsi.vision.training.bench import (FlickerSource, SuiteVideo, flicker_cases, play, run_bench,  # noqa: E402
                                       run_flicker_bench, score, transition_scripts)
 from hsi.vision.training.evaluate import heldout_split  # noqa: E402
@@ -152,7 +152,7 @@ def filter_bench(clf: GestureClassifier, split) -> dict:
         r["transitions_rendered"] = s.summary() | {"details": s.details[:10]}
         s = run_bench(lambda i: VisionEyes(clf, frames=FrameBank(split.test, seed=i, name="test blocks"), filter_cfg=cfg))
         r["transitions_real"] = s.summary() | {"details": s.details[:10]}
-        s = run_flicker_bench(lambda i, fl: VisionEyes(clf, frames=FlickerSource(Hand(300 + i), fl, rendered_sub),
+        s = run_flicker_bench(lambda i, fl: VisionEyes(clf, frames=FlickerSource(HandRenderer(300 + i), fl, rendered_sub),
                                                        filter_cfg=cfg))
         r["flicker_rendered"] = s.summary() | {"details": s.details[:10]}
         s = run_flicker_bench(lambda i, fl: VisionEyes(clf, frames=FlickerSource(

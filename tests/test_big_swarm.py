@@ -172,7 +172,7 @@ async def test_the_world_takes_a_command_batch_entry_by_entry():
     from hsi.clock import SimClock
     from hsi.messages import CmdVelBatch, OdomBatch
     from hsi.transport import Keys, MemoryHub
-    from hsi.world.node import run_world
+    from hsi.world.loop import run_world
     from hsi.world.sim import World
 
     cfg = load_world("testbed3").model_copy(update={"time_limit_s": 0.1})

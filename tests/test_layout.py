@@ -100,7 +100,7 @@ FORBIDDEN = {
 }
 # exceptions, by name: the gesture log is pure (messages in, messages out) and is the one place
 # that de-duplicates gesture events, for the agents, the operator, the console and its recordings;
-# the swarm metrics are pure (poses and states in, numbers out; numpy and hsi.formation only), one
+# the swarm metrics are pure (poses and states in, numbers out; numpy and hsi.lattice only), one
 # definition for the run's summary and the recording's (``hsi replay``); the run's report folds
 # them, with the robots' sequence digest (one definition: `hsi.swarm.consensus.digest`); the judge
 # of the goal, which runs the swarm's own plan (`hsi.swarm.goal`), is handed to it by the nodes

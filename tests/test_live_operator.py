@@ -14,13 +14,13 @@ from hsi.messages import GestureEvent
 from hsi.transport import Keys
 from hsi.transport.zenoh_bus import ZenohBus, free_port, zenoh_config
 from hsi.sources import open_source
-from hsi.vision.render import Hand
+from hsi.vision.render import HandRenderer
 
 pytestmark = pytest.mark.slow  # separate processes, whole runs: `pytest -m "not slow"` leaves them out
 
 
 def write_clip(path, script: str) -> None:
-    with open_source(f"render:{script}", fps=30.0, seed=3, hand=Hand) as src:
+    with open_source(f"render:{script}", fps=30.0, seed=3, hand=HandRenderer) as src:
         writer = None
         for frame in src:
             img = frame.image if frame.image.ndim == 3 else cv2.cvtColor(frame.image, cv2.COLOR_GRAY2BGR)

@@ -4,7 +4,7 @@ import pytest
 
 from hsi.clock import SimClock
 from hsi.operator.plan import PlanError, PlanStep, format_plan, parse_plan
-from hsi.operator.scripted import Hand
+from hsi.operator.scripted import GestureSchedule
 from tests.waiting import stopped
 
 
@@ -25,7 +25,7 @@ def test_bad_plans_are_refused(text):
 
 
 def test_the_hand_holds_each_gesture_then_drops():
-    hand = Hand(hold_s=1.0, gap_s=0.5)
+    hand = GestureSchedule(hold_s=1.0, gap_s=0.5)
     hand.show(("Palm", "Fist"))
     seen = [hand.at(t / 10) for t in range(0, 40)]
     assert seen[:10] == ["Palm"] * 10

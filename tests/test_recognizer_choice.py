@@ -10,7 +10,7 @@ import pytest
 from hsi.config import Recognizer
 from hsi.sources import is_colour, open_source
 from hsi.vision.recognizer import default_recognizer
-from hsi.vision.render import Hand
+from hsi.vision.render import HandRenderer
 
 RGB = Path(__file__).parents[1] / ".." / "shared" / "datasets" / "rgb-hands"
 SILHOUETTES = Path(__file__).parents[1] / ".." / "shared" / "datasets" / "silhouettes"
@@ -34,7 +34,7 @@ def test_a_colour_video_gets_landmarks_and_a_silhouette_video_the_cnn(tmp_path):
     with open_source(video(tmp_path / "room.mp4", [photo()] * 5)) as src:
         assert default_recognizer(src) is Recognizer.LANDMARKS
         assert len(list(src)) == 5  # (peeking took no frame away)
-    sil = Hand(3).frame("Fist", 0.0)
+    sil = HandRenderer(3).frame("Fist", 0.0)
     with open_source(video(tmp_path / "sil.mp4", [sil] * 5)) as src:  # greyscale stored as BGR, through the codec
         assert default_recognizer(src) is Recognizer.SILHOUETTE
 
@@ -50,7 +50,7 @@ def test_folders_and_images_by_their_first_picture(tmp_path):
 
 
 def test_a_rendered_hand_and_no_source_get_the_cnn():
-    assert default_recognizer(open_source("render:Fist:0.2", hand=Hand)) is Recognizer.SILHOUETTE
+    assert default_recognizer(open_source("render:Fist:0.2", hand=HandRenderer)) is Recognizer.SILHOUETTE
     assert default_recognizer(None) is Recognizer.SILHOUETTE
 
 

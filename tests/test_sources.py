@@ -6,7 +6,7 @@ import pytest
 
 from hsi import GESTURES
 from hsi.sources import FolderSource, ImageSource, SourceError, open_source, read_image
-from hsi.vision.render import Hand
+from hsi.vision.render import HandRenderer
 
 
 @pytest.mark.parametrize("spec, match", [
@@ -41,12 +41,12 @@ def test_folder_source_labels_from_subfolders_and_prefixes(tmp_path):
 
 
 def test_render_source_follows_its_script():
-    with open_source("render:Fist:0.5,None:0.2", fps=30, hand=Hand) as src:
+    with open_source("render:Fist:0.5,None:0.2", fps=30, hand=HandRenderer) as src:
         frames = list(src)
     assert len(frames) == 21
     assert [f.label for f in frames] == ["Fist"] * 15 + ["None"] * 6
     assert frames[10].image.shape == (240, 240) and frames[10].image.any()
-    assert open_source("render", hand=Hand).fps == 30
+    assert open_source("render", hand=HandRenderer).fps == 30
 
 
 def test_a_rendered_hand_needs_the_renderer_from_its_caller():
@@ -69,7 +69,7 @@ def test_video_file_source(tmp_path):
 
 
 def test_render_script_default_covers_every_gesture():
-    src = open_source("render", hand=Hand)
+    src = open_source("render", hand=HandRenderer)
     assert {lab for lab, _ in src.script} == set(GESTURES)
 
 

@@ -21,12 +21,12 @@ from hsi.config.geometry import max_spacing
 from hsi.config.grammars import grammar_path, load_grammar
 from hsi.config.loaders import (load_agent_params, load_robot, load_world, with_grammar, with_perception, with_safety, world_names,
                                 world_path)
-from hsi.config.models import (AgentParams, Arena, Block, Box, Frozen, GoalRegion, LidarConfig, Operator, PerceptionConfig, Place,
-                               RobotConfig, Ros2Config, SafetyConfig, Swarm, TransportConfig, Wall, WorldConfig)
+from hsi.config.models import (AgentParams, Arena, Block, Box, Frozen, GoalRegion, LidarConfig, Operator, OperatorPlace,
+                               PerceptionConfig, RobotConfig, Ros2Config, SafetyConfig, Swarm, TransportConfig, Wall, WorldConfig)
 
 __all__ = [
     "AgentParams", "Agents", "Arena", "Block", "Box", "CONFIG_DIR", "ConfigError", "Frozen", "GoalRegion", "LidarConfig", "OnOff",
-    "Operator", "Perception", "PerceptionConfig", "Place", "REPO_ROOT", "Recognizer", "RobotConfig", "Ros2Config", "SafetyConfig",
+    "Operator", "OperatorPlace", "Perception", "PerceptionConfig", "REPO_ROOT", "Recognizer", "RobotConfig", "Ros2Config", "SafetyConfig",
     "ScriptedEyes", "Silhouette", "Swarm", "Transport", "TransportConfig", "Trigger", "Wall", "WorldConfig", "bad_number",
     "config_file", "config_names", "grammar_path", "load_agent_params", "load_grammar", "load_robot", "load_world", "max_spacing",
     "read_toml", "validated", "with_grammar", "with_perception", "with_safety", "world_names", "world_path",

@@ -3,7 +3,7 @@ an arena leaves a line of robots."""
 
 from __future__ import annotations
 
-from hsi import formation as lattice
+from hsi import lattice
 
 
 def interval(v: tuple[float, float], axis: str) -> tuple[float, float]:

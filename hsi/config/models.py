@@ -14,7 +14,7 @@ import numpy as np
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from hsi import formation as lattice
+from hsi import lattice
 from hsi.config.files import ConfigError
 from hsi.config.geometry import ahead_of_back, interval, max_spacing
 from hsi.config.grammars import load_grammar
@@ -180,7 +180,7 @@ class Operator(Frozen):
         "mean", description="a plan step fires on the swarm's mean progress, or on the progress of the robot furthest behind")
 
 
-class Place(Frozen):
+class OperatorPlace(Frozen):
     """Where the operator stands, and where the palm faces (onboard perception: the robots'
     cameras see the hand from there)."""
 
@@ -238,7 +238,7 @@ class WorldConfig(Frozen):
     swarm: Swarm
     robot: RobotConfig = RobotConfig()
     operator: Operator = Operator()
-    operator_at: Place | None = Field(None, description="where the operator stands (onboard perception); "
+    operator_at: OperatorPlace | None = Field(None, description="where the operator stands (onboard perception); "
                                       "None: 1 m beyond the goal line, on the centre line, the palm towards the swarm")
     perception: PerceptionConfig = PerceptionConfig()
     grammar: Grammar = Field(default_factory=lambda: load_grammar(), description="the gesture grammar every robot runs "
@@ -278,11 +278,11 @@ class WorldConfig(Frozen):
         return max(1, round(1.0 / (self.odom_rate * self.dt)))
 
     @property
-    def operator_place(self) -> Place:
+    def operator_place(self) -> OperatorPlace:
         """`operator_at`, or its default: 1 m beyond the goal line of the front row, on the centre line."""
         if self.operator_at is not None:
             return self.operator_at
-        return Place(x=self.swarm.goal_x + self.swarm.depth + 1.0, y=self.centre_y)
+        return OperatorPlace(x=self.swarm.goal_x + self.swarm.depth + 1.0, y=self.centre_y)
 
     def start_y(self, robot: int) -> float:
         return self.centre_y + self.rank(robot) * self.swarm.spacing
@@ -413,7 +413,7 @@ class AgentParams(Frozen):
 
     robot: int = Field(ge=0)
     count: int = Field(ge=1, description="robots in the swarm: with the shape, gives this robot's place")
-    formation: lattice.Shape = Field("line", description="the formation's shape (hsi.formation)")
+    formation: lattice.Shape = Field("line", description="the formation's shape (hsi.lattice)")
     columns: int | None = Field(None, ge=1, description="robots per row of a grid or hex; default ceil(sqrt(count))")
     row_spacing: float = Field(0.0, ge=0, description="m between two rows (unused for a line)")
     start_x: float = Field(description="m, the start line of the back row")

@@ -28,7 +28,7 @@ import cv2
 import numpy as np
 
 from hsi.clock import Clock
-from hsi.config import Place, Recognizer, WorldConfig
+from hsi.config import OperatorPlace, Recognizer, WorldConfig
 from hsi.messages import CameraFrame, HandShown, Odom
 from hsi.sources import FrameSource
 from hsi.swarm.agent import Eyesight
@@ -49,7 +49,7 @@ class OnboardOptions:
     """What a simulated run with ``--perception onboard`` needs beyond the world's config."""
 
     hand: Callable[[int], Drawing]
-    """The hand's drawing for a seed: rendered (`hsi.vision.render.Hand`) or real silhouettes (`FrameBank`)."""
+    """The hand's drawing for a seed: rendered (`hsi.vision.render.HandRenderer`) or real silhouettes (`FrameBank`)."""
     eyes: Callable[[int], VisionEyes]
     """A robot's eyes, by robot id (the classifier may be shared: each has its own filter)."""
     faulty: dict[int, str] = field(default_factory=dict)
@@ -87,7 +87,7 @@ async def run_cameras(bus: Bus, keys: Keys, clock: Clock, cfg: WorldConfig, draw
     inbox = bus.subscribe({keys.odom("*"): Odom, keys.hand: HandShown}, maxsize=8 * n + 64)
     poses = np.full((n, 3), np.nan)
     rngs = [np.random.default_rng((seed, 7, i)) for i in range(n)]
-    place: Place = cfg.operator_place
+    place: OperatorPlace = cfg.operator_place
     shown, hand_xy, facing = "None", (place.x, place.y), math.radians(place.facing_deg)
     period, k, t0 = 1.0 / cfg.perception.camera_fps, 0, clock.now()
     try:
@@ -196,7 +196,7 @@ def onboard_options(cfg: WorldConfig, *, frames: str | None = None, weights: str
     from hsi.swarm.faults import faulty_robots
     from hsi.vision.frame_bank import FrameBank
     from hsi.vision.loader import load_classifier
-    from hsi.vision.render import Hand
+    from hsi.vision.render import HandRenderer
 
     clf = load_classifier(weights or onboard_weights(), threads=1)
     fps = cfg.perception.camera_fps
@@ -205,6 +205,6 @@ def onboard_options(cfg: WorldConfig, *, frames: str | None = None, weights: str
         bank_of(seed)  # a bad folder fails here, before anything runs
         hand, label = bank_of, f"real frames from {frames}"
     else:
-        hand, label = (lambda s: Hand(s).frame), "rendered frames"
+        hand, label = (lambda s: HandRenderer(s).frame), "rendered frames"
     return OnboardOptions(hand=hand, eyes=lambda i: robot_eyes(fps, classifier=clf, seed=seed * 1000 + i),
                           faulty=faulty_robots(cfg.swarm.count, faulty, seed), label=f"onboard, {label}")

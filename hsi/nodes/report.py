@@ -24,13 +24,13 @@ from hsi.messages import Decision, GestureEvent, Gossip, HandShown, RobotState
 from hsi.report import WORLD_LAG, RunReport, Setup
 from hsi.swarm.goal import PlannedGoal
 from hsi.transport import Bus, Keys
-from hsi.world.node import Outcome
+from hsi.world.loop import WorldResult
 from hsi.world.sim import World
 
 
 def run_report(cfg: WorldConfig, keys: Keys) -> RunReport:
     """The report of a run in world ``cfg``: the world node feeds it every tick and status
-    (`hsi.world.node.run_world`'s ``report``), the recorder every message it hears; its judge of
+    (`hsi.world.loop.run_world`'s ``report``), the recorder every message it hears; its judge of
     the goal follows the commands the swarm applied (`hsi.swarm.goal`)."""
     return RunReport(Setup.of(cfg), keys=keys, goal=PlannedGoal(cfg), lag=WORLD_LAG)
 
@@ -70,7 +70,7 @@ async def final_states(bus, keys, timeout_s: float = 2.0) -> dict[int, RobotStat
 OUTCOME = ("success", "reached", "collisions", "collisions_by_kind", "min_clearance_m", "sim_time_s", "ended")
 
 
-def summarise(cfg: WorldConfig, world: World, outcome: Outcome, recorder: Recorder, buses: list[Bus], *, started: float,
+def summarise(cfg: WorldConfig, world: World, outcome: WorldResult, recorder: Recorder, buses: list[Bus], *, started: float,
               final: dict[int, RobotState] | None = None) -> dict:
     """The run's summary: what the JSON line of ``hsi run`` and ``hsi world`` holds: the world's
     own figures and the report's (``final``: what every robot answers it applied, at the end)."""
@@ -93,7 +93,7 @@ def summarise(cfg: WorldConfig, world: World, outcome: Outcome, recorder: Record
     } | {k: v for k, v in figures.items() if k not in OUTCOME}
 
 
-def write_outputs(out: Path, cfg: WorldConfig, outcome: Outcome, recorder: Recorder, world: World, summary: dict,
+def write_outputs(out: Path, cfg: WorldConfig, outcome: WorldResult, recorder: Recorder, world: World, summary: dict,
                   *, video: bool = False) -> None:
     """``trajectory.png``, ``metrics.png`` (with the recorder's swarm metrics), ``events.jsonl``,
     ``summary.json``, and with ``video`` (and at most 60 robots) ``run.mp4``."""

@@ -33,7 +33,7 @@ from hsi.security.keys import robot_role
 from hsi.transport import Bus, Keys
 from hsi.transport.base import Faults
 from hsi.vision.eyes import Eyes, FrameEyes, LabelEyes
-from hsi.world.node import run_world
+from hsi.world.loop import run_world
 from hsi.world.sim import World
 
 if TYPE_CHECKING:

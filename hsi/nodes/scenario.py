@@ -135,9 +135,9 @@ def label_eyes(fps: float):
 def open_frames(spec: str):
     """A camera or a recording (`hsi.sources.open_source`); a `SourceError` (one line) before any session opens."""
     from hsi.sources import open_source
-    from hsi.vision.render import Hand  # (only for render:...)
+    from hsi.vision.render import HandRenderer  # (only for render:...)
 
-    return open_source(spec, hand=Hand)
+    return open_source(spec, hand=HandRenderer)
 
 
 def camera_eyes(frames, choice: EyesChoice):

@@ -13,7 +13,7 @@ from hsi.nodes.common import node_bus, ros2_wire, wait_for_robots
 from hsi.nodes.report import Recorder, final_states, run_report, summarise, write_outputs
 from hsi.transport import Keys
 from hsi.transport.wire import NativeWire
-from hsi.world.node import run_world
+from hsi.world.loop import run_world
 from hsi.world.sim import World
 
 if TYPE_CHECKING:

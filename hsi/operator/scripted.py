@@ -12,7 +12,7 @@ from collections import deque
 import numpy as np
 
 from hsi.clock import Clock
-from hsi.config import Operator, Place
+from hsi.config import Operator, OperatorPlace
 from hsi.messages import GestureEvent, HandShown, OdomBatch
 from hsi.operator.feedback import EyesFeed
 from hsi.operator.plan import PlanStep
@@ -28,7 +28,7 @@ HAND_REPEAT_S = 0.2
 message, see the hand within a few of their frames."""
 
 
-class Hand:
+class GestureSchedule:
     """What the hand shows over time: each queued gesture for ``hold_s``, then ``gap_s`` of nothing."""
 
     def __init__(self, hold_s: float, gap_s: float) -> None:
@@ -57,7 +57,7 @@ class Hand:
 async def run_scripted_operator(
     bus: Bus, keys: Keys, clock: Clock, plan: list[PlanStep], eyes: Eyes, cfg: Operator,
     *, robots: int, wire: Wire | None = None, source: str | None = None, limits: Limits | None = None,
-    refusals: dict[int, int] | None = None, batch: bool = False, hand_at: Place | None = None, recognise: bool = True,
+    refusals: dict[int, int] | None = None, batch: bool = False, hand_at: OperatorPlace | None = None, recognise: bool = True,
     grammar: dict | None = None,
 ) -> None:
     """Runs the plan to its end (then keeps the hand down until cancelled).
@@ -96,7 +96,7 @@ async def run_scripted_operator(
     feed = EyesFeed(bus, keys)  # what the eyes see, while a console is up
     latest: dict[int, float] = {}
     first: dict[int, float] = {}  # where each robot was first seen: progress counts from there
-    hand, steps, seq = Hand(cfg.hold_s, cfg.gap_s), deque(plan), 0
+    hand, steps, seq = GestureSchedule(cfg.hold_s, cfg.gap_s), deque(plan), 0
     period, k, t0 = 1.0 / eyes.fps, 0, clock.now()
 
     def believe_batch(b: OdomBatch) -> None:

@@ -6,7 +6,7 @@ any other robot, as the paper's cohesion is (`hsi.swarm.cohesion`).
 it defines, ``(u, w) = (x cos psi + y sin psi, y cos psi - x sin psi)`` (``u`` along the
 direction of travel, ``w`` across it, to the left); the centre line ``w = W_c``; the back row's
 end of the leg ``u = U_e``; the formation (shape, spacing ``s``, row pitch ``p``, depth ``D``)
-and its own place in it (`hsi.formation`): its lateral rank ``r_i`` and its distance ahead of the
+and its own place in it (`hsi.lattice`): its lateral rank ``r_i`` and its distance ahead of the
 back row ``a_i``. Its lane is ``w_i = W_c + r_i s``, its goal ``u = U_e + a_i``, and its
 waypoints are the paper's along its lane, ``u_k = u_0 + k (U_e + a_i - u_0) / M``
 (`hsi.swarm.waypoints`), turned into the world by the frame. At the start ``psi = 0`` (the frame
@@ -24,7 +24,7 @@ spot, waiting for the safety filter), which moves their new places on by the sam
 | cohesion      | ``s -/+ y_offset``, clamped (`hsi.swarm.cohesion`)                                | the paper's: across to its lane, beside it (``u_0 = u_i``) |
 | turn(a)       | ``psi + a``; the formation's places turned about ``C``: ``C + R(a) (q - C)``; ``W_c, U_e`` such that ``C`` stays and the leg keeps its remaining length ``U_e - B`` | to its new place, then along its lane |
 | speed(f)      | forward speed ``v = min(max(v f, v_min), max_v)`` (`MIN_SPEED`)                   | (unchanged)     |
-| formation(k)  | the places of shape ``k`` about ``C`` at the same ``s`` (pitch `hsi.formation.pitch`; ``s`` no more than the arena allows the new width); ``U_e`` stays: the back row still ends on the goal line | to its new place, then along its lane |
+| formation(k)  | the places of shape ``k`` about ``C`` at the same ``s`` (pitch `hsi.lattice.pitch`; ``s`` no more than the arena allows the new width); ``U_e`` stays: the back row still ends on the goal line | to its new place, then along its lane |
 | return        | ``psi`` from ``C`` towards the formation's centre on the start line, the places turned as for a turn; the leg ends with ``C`` there | to its new place, then along its lane |
 | hold          | stopped, until the resume gesture                                                  | (stays)         |
 

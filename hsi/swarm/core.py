@@ -40,7 +40,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from hsi import formation as lattice
+from hsi import lattice
 from hsi.config import AgentParams
 from hsi.messages import Mode, RobotState
 from hsi.grammar_file import Formation, Speed, Turn
@@ -106,7 +106,7 @@ class SwarmCore:
         self.shape = xp.of([lattice.SHAPES.index(q.formation) for q in params], np.int8)
         self.columns = xp.of([q.columns or 0 for q in params], np.int64)  # (0: the default)
         self.pitch = xp.of([q.row_spacing for q in params])  # m between rows
-        self.slot = xp.of([q.robot for q in params], np.int64)  # which place of the formation it holds (`hsi.formation.place`)
+        self.slot = xp.of([q.robot for q in params], np.int64)  # which place of the formation it holds (`hsi.lattice.place`)
         self._place_cache: dict = {}
         self.home = (p.start_x, p.centre_y)  # the back row's centre on the start line (world)
         # where the plan has the back row's centre (`hsi.swarm.behaviours`: the same in every robot), and since when
@@ -308,7 +308,7 @@ class SwarmCore:
         self.revision = self.revision + rows
 
     def _places(self, shape: str, columns: int | None):
-        """Every place of the formation of ``shape`` for this swarm's N (`hsi.formation`), by
+        """Every place of the formation of ``shape`` for this swarm's N (`hsi.lattice`), by
         place: ``(rank, rows ahead of the back row, row gaps, row)`` (arrays of N, the gaps a number)."""
         key = (shape, columns)
         if key not in self._place_cache:

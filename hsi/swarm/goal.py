@@ -14,7 +14,7 @@ within its lanes: in the plan's frame ``(u, w) = (x cos psi + y sin psi, y cos p
 
     u >= U_e - goal_tolerance    and    |w - W_c| <= R s + s / 2
 
-(``R``: the formation's widest lateral rank, `hsi.formation.reach`; ``s``: the spacing the plan
+(``R``: the formation's widest lateral rank, `hsi.lattice.reach`; ``s``: the spacing the plan
 holds): the leg's end across the formation, half a lane of slack outside its outer lanes. A
 robot that drove on along the old direction is not there. While the plan has not moved (no
 turn or return; cohesion, speed and formation changes keep the goal line and the centre line)
@@ -38,7 +38,7 @@ import math
 
 import numpy as np
 
-from hsi import formation as lattice
+from hsi import lattice
 from hsi.config import AgentParams, WorldConfig
 from hsi.swarm.core import SwarmCore
 from hsi.swarm.rows import ONE

@@ -8,7 +8,7 @@ Run-time modules, building blocks first: `config` (typed settings), `preprocess`
 pipeline), `shapes` (silhouette geometry), `dataset` (labelled folders, reading images), `render`
 (synthetic silhouettes), `model` (SqueezeNet 1.1), `weights`, `classifier`, `filter`, `eyes`,
 `cli`. Frame sources are `hsi.sources` (which imports no vision: a rendered hand's renderer,
-`render.Hand`, is passed to it). Training-only code lives in `hsi.vision.training`, which none of them imports.
+`render.HandRenderer`, is passed to it). Training-only code lives in `hsi.vision.training`, which none of them imports.
 Heavy imports (torch) happen on first use of a name below.
 """
 

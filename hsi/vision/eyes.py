@@ -19,7 +19,7 @@ temporal filter wherever eyes are built (`hsi.vision.filter.filter_at`). It take
 onnxruntime, with no torch in the process, for `.onnx` weights (`hsi export`; `hsi.vision.loader`);
 the landmark recognizer always on onnxruntime.
 
-`VisionEyes`: for the label the scripted hand shows it makes frames at `fps`, either rendered (`hsi.vision.render.Hand`, with the hand entering, leaving and
+`VisionEyes`: for the label the scripted hand shows it makes frames at `fps`, either rendered (`hsi.vision.render.HandRenderer`, with the hand entering, leaving and
 morphing between gestures) or real silhouettes from a folder (`hsi.vision.frame_bank.FrameBank`). Every frame goes through the classifier and the
 `GestureFilter`; `see` returns the events. Deterministic for a given seed.
 
@@ -44,7 +44,7 @@ from hsi.vision.config import FilterConfig, RenderConfig
 from hsi.vision.filter import ABSTAIN_REASONS, Detection, GestureFilter, filter_at
 from hsi.vision.frame_bank import FrameBank
 from hsi.vision.preprocess import BackgroundSubtractor, silhouette
-from hsi.vision.render import Hand
+from hsi.vision.render import HandRenderer
 
 if TYPE_CHECKING:  # a classifier is loaded only when vision eyes are made (torch's needs torch)
     from hsi.vision.classifier import GestureClassifier
@@ -138,7 +138,7 @@ class VisionEyes:
         self.fps = float(fps)
         self.filter = GestureFilter(filter_at(self.fps, filter_cfg))
         self._source: Callable[[str, float], np.ndarray] = (frames.frame if frames is not None
-                                                           else Hand(seed, render_cfg).frame)
+                                                           else HandRenderer(seed, render_cfg).frame)
         self._next_t: float | None = None
         self._silhouetting = silhouette
         self._bg = BackgroundSubtractor(self.classifier.preprocess_cfg) if silhouette == "background" else None

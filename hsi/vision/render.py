@@ -6,7 +6,7 @@ curl towards the camera, a thumb, the Ok ring, and a separate side view for C. A
 in the 240 px frame (wrist position, size, tilt, arm bend). The forearm always runs out of the
 frame, as in the dataset.
 
-Transitions (`Hand`): the hand enters from and leaves through the frame's edge; between two
+Transitions (`HandRenderer`): the hand enters from and leaves through the frame's edge; between two
 gestures the two shapes are morphed through their signed distance fields while the pose drifts.
 Every rendered frame comes with a soft target (class probabilities): mid-morph frames are a blend
 of the two gestures, a hand half out of the frame is a blend with None. Training on those targets
@@ -312,7 +312,7 @@ def random_training_sample(rng: np.random.Generator, cfg: RenderConfig = _DEFAUL
     return _finish(img, rng, cfg), _visibility_target(g, vis)
 
 
-class Hand:
+class HandRenderer:
     """A scripted hand in front of the camera: `frame(shown, t)` renders what it shows at `t` (s).
 
     When `shown` changes the hand moves: from "None" it enters through the frame's edge, to

@@ -29,7 +29,7 @@ the sight line, and whose disc crosses that line, blocks it; one behind the hand
 camera blocks nothing.
 
 Image (`project`). The canonical frame (the operator's hand as a silhouette: white hand on black,
-the forearm running out of the bottom edge, as `hsi.vision.render.Hand.frame` and the dataset
+the forearm running out of the bottom edge, as `hsi.vision.render.HandRenderer.frame` and the dataset
 make it; any size, its height showing ``hand_size_m``) is placed in the robot's frame by a
 pinhole camera of focal length ``f = (width / 2) / tan(fov / 2)`` px:
 
@@ -226,7 +226,7 @@ ROBOT_CAMERA = ViewConfig(sensor_width=1920, range_m=15.0, blur_px_per_m=0.1, ca
 video mode (62.2 degrees), cropped to 160 x 120 px around the hand (a hand detector's region of
 interest); the frame showing the hand is 66 px high on the sensor at 6 m, 44 px at 9 m, and
 nothing is seen beyond 15 m. The camera sits 0.17 m up, another Burger's top is 0.192 m high
-and the hand is held 1.2 m up (the world's `Place.hand_height_m`): a robot hides the hand only
+and the hand is held 1.2 m up (the world's `OperatorPlace.hand_height_m`): a robot hides the hand only
 where the sight line runs below its top, in the first 2 % of the way."""
 
 

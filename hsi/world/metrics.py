@@ -13,12 +13,12 @@ for polarization). For poses ``p_i = (x_i, y_i)``, headings ``theta_i``, ``i = 1
 | polarization      | ``|mean_i (cos theta_i, sin theta_i)|``: 1 all aligned, ~1/sqrt(N) random | -    |
 | formation error   | ``mean_i |(p_i - c) - (q_i - q_bar)|``                           | m    |
 
-``q_i = R(psi_i) (-row_i * pitch_i, rank_i * s_i)`` is robot ``i``'s slot (`hsi.formation`: its
+``q_i = R(psi_i) (-row_i * pitch_i, rank_i * s_i)`` is robot ``i``'s slot (`hsi.lattice`: its
 lateral rank across, its row from the front along, of the place ``slot`` of the shape
 ``formation``), ``q_bar`` their mean, all from robot ``i``'s latest `RobotState` stamped before the
 tick (the start's before its first): ``s_i`` its ``spacing``, ``psi_i`` its ``heading`` (the
 swarm's direction of travel), ``slot`` its place (None: its id) in ``formation``. ``pitch_i`` is the
-world's distance between rows until the robot changes formation, then ``hsi.formation.pitch`` of
+world's distance between rows until the robot changes formation, then ``hsi.lattice.pitch`` of
 the new shape at the spacing it then holds, as the agents take it; the new shape's columns are the
 start's if it is the start's shape, else the default (states do not say the columns). The error is
 translation-free (the swarm may be anywhere) but not rotation-free: the formation is held turned
@@ -61,7 +61,7 @@ from typing import Iterable
 
 import numpy as np
 
-from hsi import formation as lattice
+from hsi import lattice
 
 FRACTION = 0.9
 """The share of the asked-for change at which a command has responded."""
@@ -76,7 +76,7 @@ COMMANDS = {"Palm": "stop", "Peace": "resume", "C": "closer", "L": "farther"}
 # -- one tick: pure functions of the poses ----------------------------------------------------
 def measure(poses: np.ndarray, slots: np.ndarray | None = None) -> tuple[float, float, float, float, np.ndarray]:
     """One tick's ``(spread, lateral spread, polarization, formation error, centroid)`` of
-    ``poses`` ``(N, 3)`` (x, y, theta), the error against ``slots`` (`Formation.slots`; nan
+    ``poses`` ``(N, 3)`` (x, y, theta), the error against ``slots`` (`SlotLayout.slots`; nan
     without). One pass of a few numpy expressions over contiguous columns."""
     x, y, th = (np.ascontiguousarray(poses[:, k]) for k in range(3))
     cx, cy = x.mean(), y.mean()
@@ -107,19 +107,19 @@ def polarization(poses: np.ndarray) -> float:
 
 
 @dataclass(frozen=True)
-class Formation:
+class SlotLayout:
     """Every robot's slot in the formation, in units of the lateral spacing (across) and rows (along)."""
 
     ranks: np.ndarray  # (N,) lateral rank: y = centre + rank * spacing
     rows: np.ndarray  # (N,) row, 0 = the front row
     row_pitch: float  # m between rows
     spacing: float  # m, the initial lateral spacing
-    shape: str = "line"  # the start's shape (`hsi.formation.Shape`)
+    shape: str = "line"  # the start's shape (`hsi.lattice.Shape`)
     columns: int | None = None  # the start's columns asked for
 
     @classmethod
     def of(cls, n: int, shape: lattice.Shape = "line", columns: int | None = None, *, spacing: float,
-           row_pitch: float) -> "Formation":
+           row_pitch: float) -> "SlotLayout":
         places = [lattice.place(i, n, shape, columns) for i in range(n)]
         return cls(ranks=np.array([p.rank for p in places]), rows=np.array([p.row for p in places], dtype=float),
                    row_pitch=float(row_pitch), spacing=float(spacing), shape=shape, columns=columns)
@@ -175,7 +175,7 @@ class Formation:
 
 
 def formation_error(poses: np.ndarray, slots: np.ndarray) -> float:
-    """``mean_i |(p_i - c) - (q_i - q_bar)|`` (m) for slots about their mean (`Formation.slots`)."""
+    """``mean_i |(p_i - c) - (q_i - q_bar)|`` (m) for slots about their mean (`SlotLayout.slots`)."""
     return measure(poses, slots)[3]
 
 
@@ -271,7 +271,7 @@ class SwarmMetrics:
     ``every``: compute every k-th tick fed; ``lag``: ticks held back until the states stamped
     before them are in (see the module's docstring)."""
 
-    def __init__(self, formation: Formation, *, every: int = 1, lag: int = 10) -> None:
+    def __init__(self, formation: SlotLayout, *, every: int = 1, lag: int = 10) -> None:
         self.formation = formation
         self.every, self.lag = max(1, every), max(0, lag)
         self.spacing = np.full(formation.n, formation.spacing)
@@ -279,7 +279,7 @@ class SwarmMetrics:
         self.shapes = [formation.shape] * formation.n  # the shape it holds it in
         self.heading = np.zeros(formation.n)  # rad, the direction of travel it holds the formation turned by
         self.pitch = np.full(formation.n, formation.row_pitch)  # m between its formation's rows
-        self._start = True  # no turn or formation change yet: the slots are `Formation.slots`
+        self._start = True  # no turn or formation change yet: the slots are `SlotLayout.slots`
         self._states: list[tuple] = []  # (t, order, robot, spacing, slot, shape, heading), sorted, not yet applied
         self._order = 0
         self._pending: deque[tuple[float, np.ndarray]] = deque()

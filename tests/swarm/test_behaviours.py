@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hsi import formation as lattice
+from hsi import lattice
 from hsi.config import AgentParams, load_grammar, load_world, with_grammar, with_safety
 from hsi.messages import Mode
 from hsi.swarm.behaviours import MIN_SPEED, to_frame, to_world
@@ -174,7 +174,7 @@ def test_speed_changes_within_the_robots_limits_and_the_commands_follow():
 
 # -- formation -------------------------------------------------------------------------------
 def places(shape, n, spacing, pitch):
-    """(a - D/2, r s) of every robot: its place about the formation's centre, from `hsi.formation`."""
+    """(a - D/2, r s) of every robot: its place about the formation's centre, from `hsi.lattice`."""
     depth = lattice.depth_rows(n, shape) * pitch
     return np.array([[lattice.place(i, n, shape).rows_ahead_of_back * pitch - depth / 2, lattice.place(i, n, shape).rank * spacing]
                      for i in range(n)])

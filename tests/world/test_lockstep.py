@@ -10,7 +10,7 @@ from hsi.clock import SimClock
 from hsi.config import load_world
 from hsi.messages import CmdVel, Odom
 from hsi.transport import Keys, MemoryHub
-from hsi.world.node import run_world
+from hsi.world.loop import run_world
 from hsi.world.sim import World
 from tests.waiting import stopped
 

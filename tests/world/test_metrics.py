@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from hsi.world.metrics import (
-    Command, Formation, SwarmMetrics, Ticks, command_events, commands, formation_error, lateral_spread, polarization,
+    Command, SlotLayout, SwarmMetrics, Ticks, command_events, commands, formation_error, lateral_spread, polarization,
     response_time, spread,
 )
 
@@ -53,7 +53,7 @@ def test_polarization_of_random_headings_is_about_one_over_root_n():
 
 
 def test_a_line_in_its_slots_anywhere_has_no_formation_error():
-    f = Formation.of(3, "line", spacing=0.6, row_pitch=0.6)
+    f = SlotLayout.of(3, "line", spacing=0.6, row_pitch=0.6)
     slots = f.slots(np.full(3, 0.6))
     np.testing.assert_allclose(slots, [[0, -0.6], [0, 0], [0, 0.6]], atol=1e-12)
     p = poses((7, 2.0, 1), (7, 2.6, 1), (7, 3.2, 1))  # translated anywhere: no error
@@ -61,7 +61,7 @@ def test_a_line_in_its_slots_anywhere_has_no_formation_error():
 
 
 def test_formation_error_by_hand():
-    f = Formation.of(3, "line", spacing=0.6, row_pitch=0.6)
+    f = SlotLayout.of(3, "line", spacing=0.6, row_pitch=0.6)
     # robot 1 is 0.3 m ahead: centroid x moves 0.1 ahead; offsets from the slots (-0.1, 0), (0.2, 0), (-0.1, 0)
     p = poses((0, 0, 0), (0.3, 0.6, 0), (0, 1.2, 0))
     assert formation_error(p, f.slots(np.full(3, 0.6))) == pytest.approx((0.1 + 0.2 + 0.1) / 3)
@@ -72,7 +72,7 @@ def test_formation_error_by_hand():
 
 def test_a_grid_slot_has_rows_along_x_front_row_ahead():
     # 4 robots, 2 columns: robots 0, 1 in the front row (ahead, +x), 2, 3 behind
-    f = Formation.of(4, "grid", spacing=0.5, row_pitch=0.8)
+    f = SlotLayout.of(4, "grid", spacing=0.5, row_pitch=0.8)
     np.testing.assert_allclose(f.slots(np.full(4, 0.5)), [[0.4, -0.25], [0.4, 0.25], [-0.4, -0.25], [-0.4, 0.25]], atol=1e-12)
     p = poses((1.8, 0.5, 0), (1.8, 1.0, 0), (1.0, 0.5, 0), (1.0, 1.0, 0))
     assert formation_error(p, f.slots(np.full(4, 0.5))) == pytest.approx(0.0, abs=1e-12)
@@ -81,7 +81,7 @@ def test_a_grid_slot_has_rows_along_x_front_row_ahead():
 
 
 def test_a_short_last_row_is_on_the_lattice():
-    f = Formation.of(5, "grid", spacing=1.0, row_pitch=1.0)  # 3 columns, the last row of 2 shifted by 0
+    f = SlotLayout.of(5, "grid", spacing=1.0, row_pitch=1.0)  # 3 columns, the last row of 2 shifted by 0
     assert f.ranks.tolist() == [-1, 0, 1, -1, 0] and f.rows.tolist() == [0, 0, 0, 1, 1]
 
 
@@ -91,7 +91,7 @@ def line_at(x, spacing, n=3, theta=0.0):
 
 
 def test_the_accumulator_takes_each_robots_spacing_from_its_states_before_the_tick():
-    f = Formation.of(3, "line", spacing=0.6, row_pitch=0.6)
+    f = SlotLayout.of(3, "line", spacing=0.6, row_pitch=0.6)
     m = SwarmMetrics(f, lag=2)
     m.tick(0.0, line_at(0, 0.6))
     m.state(0.05, 0, 0.3)  # robots 0 and 2 hold 0.3 from 0.05 (robot 1 in the middle says nothing: its slot is 0)
@@ -105,7 +105,7 @@ def test_the_accumulator_takes_each_robots_spacing_from_its_states_before_the_ti
 
 
 def test_a_state_that_arrives_late_still_counts_within_the_lag():
-    f = Formation.of(3, "line", spacing=0.6, row_pitch=0.6)
+    f = SlotLayout.of(3, "line", spacing=0.6, row_pitch=0.6)
     m = SwarmMetrics(f, lag=3)
     for k in range(3):
         m.tick(k * 0.1, line_at(0, 0.3))
@@ -116,7 +116,7 @@ def test_a_state_that_arrives_late_still_counts_within_the_lag():
 
 
 def test_centroid_speed_and_every_kth_tick():
-    f = Formation.of(3, "line", spacing=0.6, row_pitch=0.6)
+    f = SlotLayout.of(3, "line", spacing=0.6, row_pitch=0.6)
     m = SwarmMetrics(f, every=2, lag=0)
     for k in range(7):  # 0.15 m/s along x, ticks 0.1 s apart; computed at 0, 0.2, 0.4, 0.6
         m.tick(k * 0.1, line_at(0.015 * k, 0.6))
@@ -125,7 +125,7 @@ def test_centroid_speed_and_every_kth_tick():
 
 
 def test_the_summary_holds_median_min_max():
-    f = Formation.of(3, "line", spacing=0.6, row_pitch=0.6)
+    f = SlotLayout.of(3, "line", spacing=0.6, row_pitch=0.6)
     m = SwarmMetrics(f, lag=0)
     for k, s in enumerate([0.6, 0.3, 0.3, 0.9]):
         m.tick(k * 0.1, line_at(0, s))
@@ -175,7 +175,7 @@ def synthetic_run(n=3, v0=0.15, dt=0.1):
     commanded at 5 s), all headings +x. Its answers are known: resume 0.5 s (90 % of v0 at
     1.45 s: the first tick past it is 1.5 s), stop 0.3 s, cohesion 3.1 s (90 % of the way,
     spacing 0.6 -> 0.33, at 8.025 s: the first tick past it is 8.1 s)."""
-    f = Formation.of(n, "line", spacing=0.6, row_pitch=0.6)
+    f = SlotLayout.of(n, "line", spacing=0.6, row_pitch=0.6)
     m = SwarmMetrics(f, lag=5)
     x, spacing = 0.0, 0.6
     states = [state(0.0, r, "stopped", "start") for r in range(n)]
@@ -280,7 +280,7 @@ def test_the_formation_error_is_small_at_the_start(testbed3_run, tmp_path):
     from hsi.messages import Odom
 
     _, out = testbed3_run
-    f = Formation.of(3, "line", spacing=0.6, row_pitch=0.6)
+    f = SlotLayout.of(3, "line", spacing=0.6, row_pitch=0.6)
     m = SwarmMetrics(f, lag=0)
     samples = [(o.stamp, o.robot, o.x, o.y, o.theta) for o in
                (Odom.model_validate_json(r.data) for r in read_recording(out / "run.mcap") if r.topic.endswith("/odom"))]
@@ -302,7 +302,7 @@ def test_the_recording_gives_the_same_swarm_metrics(testbed3_run):
 # -- turns and formation changes: the slots the robots' states say ---------------------------
 def block_turned(psi, spacing=1.0, pitch=1.0, centre=(4.0, -2.0)):
     """A 3 x 3 grid in its slots (robot i in place i), turned by ``psi``, about ``centre``."""
-    f = Formation.of(9, "grid", spacing=spacing, row_pitch=pitch)
+    f = SlotLayout.of(9, "grid", spacing=spacing, row_pitch=pitch)
     u, v = -f.rows * pitch, f.ranks * spacing
     c, s = math.cos(psi), math.sin(psi)
     return f, np.stack([centre[0] + c * u - s * v, centre[1] + s * u + c * v, np.full(9, psi)], 1)
@@ -324,7 +324,7 @@ def test_a_block_turned_by_90_degrees_in_its_turned_slots_has_no_formation_error
 
 
 def test_a_formation_change_takes_the_new_shapes_place_and_pitch():
-    f = Formation.of(3, "line", spacing=0.6, row_pitch=0.6)
+    f = SlotLayout.of(3, "line", spacing=0.6, row_pitch=0.6)
     m = SwarmMetrics(f, lag=0)
     # line -> wedge, robot 0 moved to place 2, robot 2 to place 0 (the tip); wedge pitch 0.6 * sqrt(3)/2
     slots = {0: 2, 1: 1, 2: 0}
@@ -338,7 +338,7 @@ def test_a_formation_change_takes_the_new_shapes_place_and_pitch():
 
 
 def test_the_start_state_repeated_keeps_the_start_slots_exactly():
-    f = Formation.of(5, "grid", spacing=1.0, row_pitch=0.9)
+    f = SlotLayout.of(5, "grid", spacing=1.0, row_pitch=0.9)
     p = np.random.default_rng(1).normal(size=(5, 3))
     a, b = SwarmMetrics(f, lag=0), SwarmMetrics(f, lag=0)
     for robot in range(5):

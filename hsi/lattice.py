@@ -1,4 +1,4 @@
-"""The formation: each robot's place in it from its id, the swarm's size and the shape alone.
+"""The lattice of a formation: each robot's place in it from its id, the swarm's size and the shape alone.
 
 Robots fill the formation row by row, front row first: robot ``i`` of ``N`` with ``c`` columns
 sits in row ``i // c`` and column ``i % c``. Its *lateral rank* is its signed place across the

@@ -58,7 +58,7 @@ class PresenceEvent(TypedDict):
 
 
 @dataclass
-class Outcome:
+class WorldResult:
     """What a run of the world produced."""
 
     reached: list[bool]
@@ -101,7 +101,7 @@ async def run_world(
     world: World, bus: Bus, keys: Keys, clock: Clock, *, seed: int | None, lockstep: bool | Literal["exact"] | None = None,
     wire: Wire | None = None, also_odom: Wire | None = None, answer_wait_s: float = 2.0, watchdog_s: float = 0.5,
     batch: bool = False, keep_trajectory: bool = True, hang_s: float = 120.0, report: "RunReport | None" = None,
-) -> Outcome:
+) -> WorldResult:
     """Run the world until every robot has reached the goal or the time limit: the goal as
     ``report``'s judge says it (`hsi.swarm.goal`: the world's goal, moved by the commands the
     swarm applied), else the world's (`WorldConfig.reached`).
@@ -292,7 +292,7 @@ async def run_world(
         inbox.close()
         robots_alive.close()
     final = poses  # (``report`` holds its last ticks back for the last states: its figures compute them)
-    return Outcome(
+    return WorldResult(
         reached=[bool(x) for x in reached],  # (the final status's)
         sim_time_s=round(world.time, 6),
         trajectory=np.array(traj) if traj else final[None],

@@ -6,7 +6,7 @@ import math
 import pytest
 
 from hsi.config import AgentParams, load_world
-from hsi.formation import columns, depth_rows, place, reach
+from hsi.lattice import columns, depth_rows, place, reach
 from hsi.swarm import cohesion
 from hsi.swarm.grammar import Action
 
@@ -151,7 +151,7 @@ def test_a_wedge_by_hand():
 
 @pytest.mark.parametrize("n", [1, 2, 7, 10, 100])
 def test_a_wedge_is_on_the_hex_lattice_one_spacing_between_neighbours(n):
-    from hsi.formation import pitch
+    from hsi.lattice import pitch
 
     s = 0.6
     pts = [(place(i, n, "wedge").rank * s, -place(i, n, "wedge").row * pitch("wedge", s)) for i in range(n)]
