@@ -145,6 +145,14 @@ def test_run_time_vision_never_reaches_training_code():
         assert not reached & training, (m, sorted(reached & training))
 
 
+def modules_loaded(code: str, timeout_s: float = 120) -> set[str]:
+    """The modules a fresh interpreter has loaded after running ``code``, which ends by printing
+    ``sys.modules``' names (what a process of ours would load, without this test's imports)."""
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout_s, cwd=ROOT)
+    assert p.returncode == 0, p.stderr
+    return set(p.stdout.split())
+
+
 def test_a_robot_agent_imports_neither_torch_nor_vision():
     """What ``hsi robot`` imports, in a fresh interpreter: the CLI, the robot's node, its config."""
     code = (
@@ -154,9 +162,7 @@ def test_a_robot_agent_imports_neither_torch_nor_vision():
         "load_agent_params(load_world('testbed3'), 0)\n"
         "print(' '.join(sorted(sys.modules)))\n"
     )
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=ROOT)
-    assert p.returncode == 0, p.stderr
-    loaded = set(p.stdout.split())
+    loaded = modules_loaded(code)
     assert "hsi.nodes.robot" in loaded and "hsi.swarm.agent" in loaded
     assert not {"torch", "cv2", "pymunk"} & loaded
     # the vision package is only where its CLI commands are registered
@@ -180,9 +186,7 @@ def test_an_onboard_robot_imports_no_torch():
         "Agreement(0, p.count, p.perception).observe('Fist', 0.0, 1.0, 0.0)\n"
         "print(' '.join(sorted(sys.modules)))\n"
     )
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
-    assert p.returncode == 0, p.stderr
-    loaded = set(p.stdout.split())
+    loaded = modules_loaded(code)
     assert {"onnxruntime", "hsi.vision.onnx_classifier", "hsi.swarm.consensus"} <= loaded
     assert not {"torch", "pymunk"} & loaded
     assert not {m for m in loaded if m.startswith(("hsi.world", "hsi.tracker", "hsi.nodes.run", "hsi.vision.training"))}
@@ -201,9 +205,7 @@ def test_hand_landmarks_import_neither_torch_nor_tensorflow():
         "assert lm.stats.detector_runs >= 1\n"
         "print(' '.join(sorted(sys.modules)))\n"
     )
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
-    assert p.returncode == 0, p.stderr
-    loaded = set(p.stdout.split())
+    loaded = modules_loaded(code)
     assert {"onnxruntime", "hsi.vision.landmarks.landmarker", "hsi.vision.landmarks.palm"} <= loaded
     heavy = {"torch", "tensorflow", "tf2onnx", "ai_edge_litert", "mediapipe", "jax"}
     assert not {m.split(".")[0] for m in loaded} & heavy
@@ -225,9 +227,7 @@ def test_a_robot_on_landmarks_imports_no_torch():
         "assert eyes.view(0.0, None).recognizer == 'landmarks'\n"
         "print(' '.join(sorted(sys.modules)))\n"
     )
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
-    assert p.returncode == 0, p.stderr
-    loaded = set(p.stdout.split())
+    loaded = modules_loaded(code)
     assert {"onnxruntime", "hsi.vision.landmarks.landmarker", "hsi.vision.landmarks.recognizer"} <= loaded
     assert not {"torch", "pymunk"} & loaded
     assert not {m for m in loaded if m.startswith(("hsi.world", "hsi.tracker", "hsi.nodes.run", "hsi.vision.training"))}
