@@ -47,15 +47,9 @@ from hsi.vision.training.bench import score  # noqa: E402
 from hsi.vision.training.color_video import FPS, SetPhotos, color_script, play_video, write_color_video  # noqa: E402
 from hsi.vision.training.landmark_data import find_rgb_hands  # noqa: E402
 from hsi.vision.training.webcam import UNKNOWN, expected  # noqa: E402
+from tables import table as _table  # noqa: E402  (scripts/tables.py)
 
 TARGETS = {"wrong": 0, "missed_per_20": 1, "latency_ms": 300}
-
-
-def _table(title: str, head: list[str], rows: list[list]) -> None:
-    print(f"\n{title}")
-    widths = [max(len(str(r[i])) for r in [head] + rows) for i in range(len(head))]
-    for r in [head, ["-" * w for w in widths]] + rows:
-        print("  ".join(str(c).ljust(w) for c, w in zip(r, widths)))
 
 
 def judge(name: str, script, events, ms: list[float]) -> dict:

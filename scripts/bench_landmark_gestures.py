@@ -51,13 +51,7 @@ from hsi.vision.training.landmark_adapt import LandmarkAdaptConfig, adapt_model,
 from hsi.vision.training.landmark_data import LandmarkData, find_rgb_hands, load_or_build  # noqa: E402
 from hsi.vision.training.landmark_train import LandmarkTrainConfig, predict_data, report, scores, train_model  # noqa: E402
 from hsi.vision.training.metrics import format_confusion  # noqa: E402
-
-
-def _table(title: str, head: list[str], rows: list[list]) -> None:
-    print(f"\n{title}")
-    widths = [max(len(str(r[i])) for r in [head] + rows) for i in range(len(head))]
-    for r in [head, ["-" * w for w in widths]] + rows:
-        print("  ".join(str(c).ljust(w) for c, w in zip(r, widths)))
+from tables import table as _table  # noqa: E402  (scripts/tables.py)
 
 
 def _pct(v) -> str:

@@ -67,15 +67,9 @@ from hsi.vision.landmarks.models import HANDS_DIR  # noqa: E402
 from hsi.vision.landmarks.palm import PalmDetector  # noqa: E402
 from hsi.vision.landmarks.roi import landmarks_roi  # noqa: E402
 from tests.vision.landmarks.hands import fill_frame, hand_free  # noqa: E402  (the tests' frames)
+from tables import table as _table  # noqa: E402  (scripts/tables.py)
 
 SETS = ("thanakrit", "hands4all", "hawkcodesz", "habul")
-
-
-def _table(title: str, head: list[str], rows: list[list]) -> None:
-    print(f"\n{title}")
-    widths = [max(len(str(r[i])) for r in [head] + rows) for i in range(len(head))]
-    for r in [head, ["-" * w for w in widths]] + rows:
-        print("  ".join(str(c).ljust(w) for c, w in zip(r, widths)))
 
 
 class LiteSession:

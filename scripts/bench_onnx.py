@@ -62,13 +62,7 @@ from hsi.vision.onnx_session import SESSION_CONFIG  # noqa: E402
 from hsi.vision.onnx_export import export_onnx  # noqa: E402
 from hsi.vision.prediction import predictions, softmax  # noqa: E402
 from hsi.vision.training.people import available_sets  # noqa: E402
-
-
-def _table(title: str, head: list[str], rows: list[list]) -> None:
-    print(f"\n{title}")
-    widths = [max(len(str(r[i])) for r in [head] + rows) for i in range(len(head))]
-    for r in [head, ["-" * w for w in widths]] + rows:
-        print("  ".join(str(c).ljust(w) for c, w in zip(r, widths)))
+from tables import table as _table  # noqa: E402  (scripts/tables.py)
 
 
 def dynamic_int8(fp32: Path, out: Path) -> Path:

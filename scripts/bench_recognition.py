@@ -46,19 +46,13 @@ from hsi.vision.training.framing import Placement, binary, place, random_placeme
 from hsi.vision.training.people import PersonSet, available_sets  # noqa: E402
 from hsi.vision.config import FilterConfig  # noqa: E402
 from hsi.vision.training.webcam import judge_videos, person_videos  # noqa: E402
+from tables import table as _table  # noqa: E402  (scripts/tables.py)
 
 KOJAK_ONLY = ROOT / "weights" / "comparison" / "kojak_only.pt"
 
 
 def _pct(x) -> str:
     return "-" if x is None else f"{100 * x:.1f}"
-
-
-def _table(title: str, head: list[str], rows: list[list]) -> None:
-    print(f"\n{title}")
-    widths = [max(len(str(r[i])) for r in [head] + rows) for i in range(len(head))]
-    for r in [head, ["-" * w for w in widths]] + rows:
-        print("  ".join(str(c).ljust(w) for c, w in zip(r, widths)))
 
 
 def _sample(samples, n: int, rng: np.random.Generator):
