@@ -54,6 +54,7 @@ own: it is the grammar's stop (`hsi.swarm.grammar.stop`) for every row, whatever
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -66,38 +67,64 @@ SLACK = 0.1
 """m: the filter keeps a scan's points this much farther than they could matter now."""
 
 
-def points(ranges: np.ndarray, x, y, theta, bearings: np.ndarray, range_min: float, reach, near_x, near_y, radius,
-           xp: Rows = MANY) -> tuple[np.ndarray, np.ndarray]:
-    """The obstacle points of a scan taken at pose ``(x, y, theta)`` (row values), in the world
-    frame, that lie within ``reach`` of that pose and nearer than ``radius`` to ``(near_x,
-    near_y)``: one robot's as two 1-D arrays, N robots' as ``(N, K)`` arrays (each row's first,
-    for the most any row has, NaN-padded). Beams with no return or in the blind zone have none."""
-    if xp is not MANY:
-        (beams,) = np.nonzero(ranges)  # (most beams of a scan read 0.0: nothing near)
-        rho = ranges[beams].astype(np.float64)
-        ok = (rho >= range_min) & (rho <= reach) & (rho < radius + np.hypot(near_x - x, near_y - y))  # (no nearer than that)
-        rho, angle = rho[ok], theta + bearings[beams[ok]]
-        px, py = x + rho * np.cos(angle), y + rho * np.sin(angle)
-        keep = np.hypot(px - near_x, py - near_y) < radius
-        return px[keep], py[keep]
-    rows, beams = np.nonzero(ranges)
-    rho = ranges[rows, beams].astype(np.float64)
+class Hits(NamedTuple):
+    """N robots' scans, only the beams with a return (a scan reads 0.0 on most beams: nothing
+    near), in ``row`` order and, within a row, beam order: ``np.nonzero`` of the ``(N, beams)``
+    ranges, and the ranges there (float32, as the scans say)."""
+
+    row: np.ndarray  # (H,) intp, ascending
+    beam: np.ndarray  # (H,) intp
+    rho: np.ndarray  # (H,) float32, m
+
+    @classmethod
+    def of(cls, ranges: np.ndarray) -> "Hits":
+        """The returns of ``(N, beams)`` ranges."""
+        row, beam = np.nonzero(ranges)
+        return cls(row, beam, ranges[row, beam])
+
+    @classmethod
+    def none(cls) -> "Hits":
+        return cls(np.zeros(0, np.intp), np.zeros(0, np.intp), np.zeros(0, np.float32))
+
+    def rows(self, mask: np.ndarray) -> "Hits":
+        """The hits of the rows where ``mask`` (a row mask) holds."""
+        keep = np.flatnonzero(mask[self.row])
+        return Hits(self.row[keep], self.beam[keep], self.rho[keep])
+
+    def dense(self, n: int, beams: int) -> np.ndarray:
+        """The ``(n, beams)`` float32 ranges (0.0: no return)."""
+        out = np.zeros((n, beams), dtype=np.float32)
+        out[self.row, self.beam] = self.rho
+        return out
+
+
+def points(ranges: np.ndarray, x: float, y: float, theta: float, bearings: np.ndarray, range_min: float, reach: float,
+           near_x: float, near_y: float, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """The obstacle points of one robot's scan (``ranges``, 1-D) taken at pose ``(x, y, theta)``,
+    in the world frame, that lie within ``reach`` of that pose and nearer than ``radius`` to
+    ``(near_x, near_y)``: two 1-D arrays, in beam order. Beams with no return or in the blind
+    zone have none. N robots: `points_of_rows`, the same arithmetic on their hits."""
+    (beams,) = np.nonzero(ranges)  # (most beams of a scan read 0.0: nothing near)
+    rho = ranges[beams].astype(np.float64)
+    ok = (rho >= range_min) & (rho <= reach) & (rho < radius + np.hypot(near_x - x, near_y - y))  # (no nearer than that)
+    rho, angle = rho[ok], theta + bearings[beams[ok]]
+    px, py = x + rho * np.cos(angle), y + rho * np.sin(angle)
+    keep = np.hypot(px - near_x, py - near_y) < radius
+    return px[keep], py[keep]
+
+
+def points_of_rows(hits: Hits, x, y, theta, bearings: np.ndarray, range_min: float, reach, near_x, near_y, radius
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`points` for N robots (row values ``x`` ... ``radius``, arrays of N) from their scans'
+    ``hits``: ``(row, px, py)``, each point with its row, rows ascending, beam order within a
+    row. Only the hits are looked at: a robot whose scan saw nothing costs nothing."""
+    rows, beams, rho = hits.row, hits.beam, hits.rho.astype(np.float64)
     ok = (rho >= range_min) & (rho <= reach[rows]) & (rho < (radius + np.hypot(near_x - x, near_y - y))[rows])
     rows, beams, rho = rows[ok], beams[ok], rho[ok]
     angle = theta[rows] + bearings[beams]
     px, py = x[rows] + rho * np.cos(angle), y[rows] + rho * np.sin(angle)
     keep = np.hypot(px - near_x[rows], py - near_y[rows]) < radius[rows]
-    rows, px, py = rows[keep], px[keep], py[keep]
-    counts = np.bincount(rows, minlength=len(ranges))
-    slot = np.arange(len(rows)) - np.repeat(np.cumsum(counts) - counts, counts)  # (rows ascending: np.nonzero's order)
-    out_x, out_y = np.full((len(ranges), int(counts.max(initial=0))), np.nan), np.full((len(ranges), int(counts.max(initial=0))), np.nan)
-    out_x[rows, slot], out_y[rows, slot] = px, py
-    return out_x, out_y
-
-
-def pad(a: np.ndarray, width: int) -> np.ndarray:
-    """``(N, K)`` points NaN-padded to ``(N, width)``."""
-    return a if a.shape[1] == width else np.pad(a, ((0, 0), (0, width - a.shape[1])), constant_values=np.nan)
+    return rows[keep], px[keep], py[keep]
 
 
 def rate(tau, gamma_max: float, xp: Rows = MANY):
@@ -105,26 +132,44 @@ def rate(tau, gamma_max: float, xp: Rows = MANY):
     return xp.minimum(gamma_max, INV_E / xp.maximum(tau, 1e-9))
 
 
-def speed_bounds(px: np.ndarray, py: np.ndarray, x, y, theta, margin: float, gamma, turn=0.0, xp: Rows = MANY):
-    """``(v_lo, v_hi)``: the forward speeds that meet the barrier's condition for every point
-    (``margin`` = r + d, the robot's radius plus the safe distance), at pose ``(x, y, theta)``,
-    for every heading the robot takes while it turns by ``turn`` rad (its command's omega for
-    the period it is held): each point's ``cos(phi)`` is the largest over that arc for the
-    speed ahead, the smallest for the speed back."""
-    dx, dy = px - xp.beam(x), py - xp.beam(y)
+def _each_point(dx, dy, c, s, ct, st, half_gamma, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """Each point's own ``(v_hi, v_lo)`` (``inf``, ``-inf``: it limits none), from its offset
+    ``(dx, dy)`` from the robot, the heading's ``(c, s)`` = (cos, sin), the turn's ``(ct, st)``
+    and ``gamma / 2``: the arithmetic of `speed_bounds`, point by point (arrays of the points, or
+    numbers broadcast against them)."""
     rho = np.hypot(dx, dy)
-    c, s = xp.beam(xp.cos(theta)), xp.beam(xp.sin(theta))
     with np.errstate(invalid="ignore", divide="ignore"):
-        along, across = (dx * c + dy * s) / rho, (dy * c - dx * s) / rho  # cos(phi), sin(phi); NaN for no point
-        t = xp.beam(turn)
-        ct, st = np.cos(t), np.sin(t)
+        along, across = (dx * c + dy * s) / rho, (dy * c - dx * s) / rho  # cos(phi), sin(phi)
         along2, across2 = along * ct + across * st, across * ct - along * st  # cos, sin of phi - turn: the arc's other end
         passes = (np.sign(across) != np.sign(across2)) | (across == 0.0)  # the heading sweeps over the point's bearing, or its opposite
         ahead = np.where(passes & (along + along2 > 0.0), 1.0, np.maximum(along, along2))  # (|turn| < pi/2: the nearer crossing)
         behind = np.where(passes & (along + along2 < 0.0), -1.0, np.minimum(along, along2))
-        room = (xp.beam(gamma) * 0.5) * np.maximum(rho - margin, 0.0)
-        v_hi = xp.row_min(np.where(ahead > 0.0, room / ahead, np.inf))
-        v_lo = xp.row_max(np.where(behind < 0.0, room / behind, -np.inf))
+        room = half_gamma * np.maximum(rho - margin, 0.0)
+        return np.where(ahead > 0.0, room / ahead, np.inf), np.where(behind < 0.0, room / behind, -np.inf)
+
+
+def speed_bounds(px: np.ndarray, py: np.ndarray, x: float, y: float, theta: float, margin: float, gamma: float,
+                 turn: float = 0.0) -> tuple[float, float]:
+    """``(v_lo, v_hi)``: the forward speeds that meet the barrier's condition for every point
+    (``margin`` = r + d, the robot's radius plus the safe distance), at pose ``(x, y, theta)``,
+    for every heading the robot takes while it turns by ``turn`` rad (its command's omega for
+    the period it is held): each point's ``cos(phi)`` is the largest over that arc for the
+    speed ahead, the smallest for the speed back. One robot (numbers, 1-D points); N robots:
+    `speed_bounds_of_rows`."""
+    hi, lo = _each_point(px - x, py - y, np.cos(theta), np.sin(theta), np.cos(turn), np.sin(turn), gamma * 0.5, margin)
+    return float(np.max(lo, initial=-np.inf)), float(np.min(hi, initial=np.inf))
+
+
+def speed_bounds_of_rows(row: np.ndarray, px: np.ndarray, py: np.ndarray, x, y, theta, margin: float, gamma, turn,
+                         n: int) -> tuple[np.ndarray, np.ndarray]:
+    """`speed_bounds` for N robots (row values, arrays of ``n``) from points each given with
+    its ``row`` (any order): ``(v_lo, v_hi)`` of ``n`` rows, ``-inf`` and ``inf`` for a row
+    with no point. The same arithmetic, point by point; only the points cost anything."""
+    th, t = theta[row], np.broadcast_to(turn, np.shape(x))[row]  # (numpy computes an entry as it computes a number: as one robot's)
+    hi, lo = _each_point(px - x[row], py - y[row], np.cos(th), np.sin(th), np.cos(t), np.sin(t), gamma[row] * 0.5, margin)
+    v_hi, v_lo = np.full(n, np.inf), np.full(n, -np.inf)
+    np.minimum.at(v_hi, row, hi)
+    np.maximum.at(v_lo, row, lo)
     return v_lo, v_hi
 
 
@@ -152,8 +197,10 @@ class SafetyRows:
         self.margin, self.reach = c.radius + sf.distance, sf.reach
         self.scan_range_max = xp.full(n, lid.range_max)  # m, as far as the latest scan was cast
         self.kept_x, self.kept_y, self.kept_radius = xp.full(n, 0.0), xp.full(n, 0.0), xp.full(n, 0.0)  # where, and how far, points were kept
-        shape = (lid.beams,) if xp is not MANY else (n, lid.beams)
-        self.scan_ranges = np.zeros(shape, dtype=np.float32)  # (as the scans say: float32)
+        self.beams = lid.beams
+        # the latest scans: one robot's ranges as they came (float32), N robots' returns only
+        self.scan_ranges = np.zeros(lid.beams, dtype=np.float32) if xp is not MANY else None
+        self.scan_hits = Hits.none() if xp is MANY else None
         self.scan_angles = (lid.angle_min, lid.angle_increment)
         self.scan_bearings = lid.angle_min + lid.angle_increment * np.arange(lid.beams)
         self.scan_range_min = lid.range_min
@@ -161,7 +208,8 @@ class SafetyRows:
         self.scan_gap = xp.full(n, float("inf"))  # s between the scan's stamp and the odometry its pose is from
         self.scan_x, self.scan_y, self.scan_theta = xp.full(n, 0.0), xp.full(n, 0.0), xp.full(n, 0.0)
         self.scan_dirty = xp.full(n, False, bool)  # the points are to be computed again (new scan or better pose)
-        self.px, self.py = np.full(shape[:-1] + (0,), np.nan), np.full(shape[:-1] + (0,), np.nan)  # (kept points only)
+        # the kept points (world frame, m): one robot's as 1-D arrays, N robots' each with its row
+        self.pt_row, self.px, self.py = np.zeros(0, np.intp), np.zeros(0), np.zeros(0)
         self.interventions = xp.full(n, 0, np.int64)  # commands the filter changed
         self.intervention_dv = xp.full(n, 0.0)  # m/s, how much it changed them, summed
 
@@ -198,20 +246,27 @@ class SafetyRows:
 
     def on_scan(self, fresh, ranges: np.ndarray, stamp, angle_min: float, angle_increment: float, range_min: float,
                 range_max: float, x, y, theta, odom_stamp, has_pose) -> bool:
-        """A new scan for the rows of ``fresh`` (``ranges`` as `Scan.array`, one robot, or
-        ``(N, beams)``; rows outside ``fresh`` are ignored), with the rows' latest poses and their
-        stamps; False (and ignored) when it has not the beams of the robots' scanner
-        (`hsi.config.LidarConfig`)."""
+        """A new scan for the rows of ``fresh`` (``ranges`` as `Scan.array`, one robot; N robots:
+        ``(N, beams)``, or their `Hits`; rows outside ``fresh`` are ignored), with the rows' latest
+        poses and their stamps; False (and ignored) when it has not the beams of the robots'
+        scanner (`hsi.config.LidarConfig`): `Hits` say nothing of that, their sender checks it."""
         xp = self.xp
-        if np.shape(ranges)[-1] != len(self.scan_bearings):
+        if not isinstance(ranges, Hits) and np.shape(ranges)[-1] != len(self.scan_bearings):
             return False
         if angle_min != self.scan_angles[0] or angle_increment != self.scan_angles[1]:
             self.scan_angles = (angle_min, angle_increment)
             self.scan_bearings = angle_min + angle_increment * np.arange(len(self.scan_bearings))
         self.scan_range_min = range_min
         self.scan_range_max = xp.where(fresh, range_max, self.scan_range_max)
-        every = xp is not MANY or bool(np.all(fresh))  # (one robot: a scan is always its own)
-        self.scan_ranges = ranges if every else np.where(xp.beam(fresh), ranges, self.scan_ranges)
+        if xp is not MANY:  # (one robot: a scan is always its own)
+            self.scan_ranges = ranges
+        else:
+            hits = ranges if isinstance(ranges, Hits) else Hits.of(np.asarray(ranges))
+            if not np.all(fresh):  # the other rows keep theirs
+                hits, old = hits.rows(fresh), self.scan_hits.rows(~fresh)
+                order = np.argsort(np.concatenate([old.row, hits.row]), kind="stable")  # (rows ascending again)
+                hits = Hits(*(np.concatenate([a, b])[order] for a, b in zip(old, hits)))
+            self.scan_hits = hits
         self.scan_stamp = xp.where(fresh, stamp, self.scan_stamp)
         self.scan_gap = xp.where(fresh, float("inf"), self.scan_gap)
         self._scan_pose(fresh & has_pose, x, y, theta, abs(odom_stamp - stamp))
@@ -243,22 +298,31 @@ class SafetyRows:
         self.scan_dirty = self.scan_dirty | (go & (need + moved > self.kept_radius) & (self.kept_radius < reach))
         if xp.any(self.scan_dirty):  # obstacle points in the world frame, from the scan's pose
             radius = xp.minimum(reach, need + SLACK)
-            px, py = points(self.scan_ranges, self.scan_x, self.scan_y, self.scan_theta, self.scan_bearings,
-                            self.scan_range_min, reach, x, y, radius, xp)
             dirty = self.scan_dirty
-            if xp is MANY:  # rows of another scan keep theirs: one width for all, NaN-padded
-                width = max(px.shape[1], self.px.shape[1])
-                px, py, old_x, old_y = (pad(a, width) for a in (px, py, self.px, self.py))
-                px, py = np.where(xp.beam(dirty), px, old_x), np.where(xp.beam(dirty), py, old_y)
+            if xp is MANY:  # only the dirty rows' hits are looked at; the other rows keep their points
+                row, px, py = points_of_rows(self.scan_hits.rows(dirty), self.scan_x, self.scan_y, self.scan_theta,
+                                             self.scan_bearings, self.scan_range_min, reach, x, y, radius)
+                if len(self.pt_row) and not np.all(dirty):
+                    keep = np.flatnonzero(~dirty[self.pt_row])
+                    row, px, py = (np.concatenate([a[keep], b]) for a, b in ((self.pt_row, row), (self.px, px), (self.py, py)))
+                self.pt_row = row
+            else:
+                px, py = points(self.scan_ranges, self.scan_x, self.scan_y, self.scan_theta, self.scan_bearings,
+                                self.scan_range_min, reach, x, y, radius)
             self.px, self.py = px, py
             self.kept_x, self.kept_y = xp.where(dirty, x, self.kept_x), xp.where(dirty, y, self.kept_y)
             self.kept_radius = xp.where(dirty, radius, self.kept_radius)
             self.scan_dirty = self.scan_dirty & False
         usable = go & (self.scan_gap < float("inf")) & (tau <= (reach - self.margin) / (2.0 * c.max_v))
-        if self.px.shape[-1]:
-            v_lo, v_hi = speed_bounds(self.px, self.py, x, y, theta, self.margin, gamma, omega * self.period, xp)
-        else:  # nothing near enough to count, for any row (the open field's usual tick)
-            v_lo, v_hi = xp.full(self.n, -np.inf), xp.full(self.n, np.inf)
+        turn = omega * self.period
+        if xp is MANY:  # only the rows that drive and have a point near are judged, all in one batch
+            judged = np.flatnonzero(go[self.pt_row]) if len(self.pt_row) else self.pt_row
+            v_lo, v_hi = speed_bounds_of_rows(self.pt_row[judged], self.px[judged], self.py[judged], x, y, theta,
+                                              self.margin, gamma, turn, self.n)
+        elif len(self.px):
+            v_lo, v_hi = speed_bounds(self.px, self.py, x, y, theta, self.margin, gamma, turn)
+        else:  # nothing near enough to count (the open field's usual tick)
+            v_lo, v_hi = -math.inf, math.inf
         limited = xp.where(usable, limit(v, v_lo, v_hi, xp), 0.0)
         omega = xp.where(usable, omega, 0.0)
         changed = go & (limited != v)

@@ -29,8 +29,8 @@ def scan_of(distance_at: dict[int, float]) -> np.ndarray:
 
 
 def bounds(ranges, gamma=2.0, theta=0.3):
-    px, py = safety.points(ranges, 1.0, 2.0, theta, BEARINGS, 0.12, 1.0, 1.0, 2.0, 2.0, ONE)
-    return safety.speed_bounds(px, py, 1.0, 2.0, theta, MARGIN, gamma, xp=ONE)
+    px, py = safety.points(ranges, 1.0, 2.0, theta, BEARINGS, 0.12, 1.0, 1.0, 2.0, 2.0)
+    return safety.speed_bounds(px, py, 1.0, 2.0, theta, MARGIN, gamma)
 
 
 def test_an_obstacle_ahead_caps_the_speed_at_the_barrier_rate():
@@ -52,11 +52,11 @@ def test_an_obstacle_beside_does_not_slow_the_robot_and_one_at_an_angle_slows_it
 def test_a_turn_during_the_hold_is_judged_at_its_worst_heading():
     """A point 20 degrees to the left: a robot that turns 0.4 rad left while the command is held
     faces it head on at some moment; one that turns right faces it less and less."""
-    px, py = safety.points(scan_of({20: 0.5}), 1.0, 2.0, 0.3, BEARINGS, 0.12, 1.0, 1.0, 2.0, 2.0, ONE)
+    px, py = safety.points(scan_of({20: 0.5}), 1.0, 2.0, 0.3, BEARINGS, 0.12, 1.0, 1.0, 2.0, 2.0)
     g = 0.5 - MARGIN
-    straight = safety.speed_bounds(px, py, 1.0, 2.0, 0.3, MARGIN, 2.0, 0.0, ONE)[1]
-    left = safety.speed_bounds(px, py, 1.0, 2.0, 0.3, MARGIN, 2.0, 0.4, ONE)[1]
-    right = safety.speed_bounds(px, py, 1.0, 2.0, 0.3, MARGIN, 2.0, -0.4, ONE)[1]
+    straight = safety.speed_bounds(px, py, 1.0, 2.0, 0.3, MARGIN, 2.0, 0.0)[1]
+    left = safety.speed_bounds(px, py, 1.0, 2.0, 0.3, MARGIN, 2.0, 0.4)[1]
+    right = safety.speed_bounds(px, py, 1.0, 2.0, 0.3, MARGIN, 2.0, -0.4)[1]
     assert straight == pytest.approx(g / math.cos(math.radians(20)))
     assert left == pytest.approx(g)  # cos = 1 on the way
     assert right == pytest.approx(straight)  # its start is its worst
@@ -96,8 +96,8 @@ scans = st.integers(0, 2**32 - 1).map(drawn_scan)  # (360 floats drawn by hypoth
 @given(scans, st.floats(-math.pi, math.pi), st.floats(0.2, 2.0))
 def test_the_bounds_meet_every_constraint_and_are_tight(ranges, theta, gamma):
     r = ranges
-    px, py = safety.points(r, 0.0, 0.0, theta, BEARINGS, 0.12, 1.0, 0.0, 0.0, 2.0, ONE)
-    v_lo, v_hi = safety.speed_bounds(px, py, 0.0, 0.0, theta, MARGIN, gamma, xp=ONE)
+    px, py = safety.points(r, 0.0, 0.0, theta, BEARINGS, 0.12, 1.0, 0.0, 0.0, 2.0)
+    v_lo, v_hi = safety.speed_bounds(px, py, 0.0, 0.0, theta, MARGIN, gamma)
     assert v_lo <= 0.0 <= v_hi
     ok = (r >= 0.12) & (r <= 1.0)
     rho, phi = r[ok], BEARINGS[ok]  # the condition written out, beam by beam: v cos(phi) <= gamma/2 * max(rho - margin, 0)
@@ -113,16 +113,114 @@ def test_the_bounds_meet_every_constraint_and_are_tight(ranges, theta, gamma):
 @given(st.lists(st.tuples(scans, st.floats(-3, 3), st.floats(-3, 3), st.floats(-math.pi, math.pi)), min_size=1, max_size=5),
        st.floats(-math.pi, math.pi))
 def test_one_robot_and_n_robots_compute_the_same_bounds_bit_for_bit(rows, heading):
-    r = np.array([row[0] for row in rows])
+    r = np.array([row[0] for row in rows], dtype=np.float32)
     x, y, th = (np.array([row[k] for row in rows]) for k in (1, 2, 3))
     n = len(rows)
-    px, py = safety.points(r, x, y, th, BEARINGS, 0.12, np.full(n, 1.0), x + 0.01, y, np.full(n, 0.9), MANY)
-    lo, hi = safety.speed_bounds(px, py, x + 0.01, y, th + heading, MARGIN, np.full(n, 1.5), np.full(n, 0.2), MANY)
+    row, px, py = safety.points_of_rows(safety.Hits.of(r), x, y, th, BEARINGS, 0.12, np.full(n, 1.0), x + 0.01, y, np.full(n, 0.9))
+    lo, hi = safety.speed_bounds_of_rows(row, px, py, x + 0.01, y, th + heading, MARGIN, np.full(n, 1.5), np.full(n, 0.2), n)
     for i in range(len(rows)):
-        qx, qy = safety.points(r[i], float(x[i]), float(y[i]), float(th[i]), BEARINGS, 0.12, 1.0, float(x[i]) + 0.01, float(y[i]), 0.9, ONE)
-        kept = px[i][px[i] == px[i]]
-        assert (qx.tobytes(), qy.tobytes()) == (kept.tobytes(), py[i][: len(kept)].tobytes())
-        assert safety.speed_bounds(qx, qy, float(x[i]) + 0.01, float(y[i]), float(th[i]) + heading, MARGIN, 1.5, 0.2, ONE) == (lo[i], hi[i])
+        qx, qy = safety.points(r[i], float(x[i]), float(y[i]), float(th[i]), BEARINGS, 0.12, 1.0, float(x[i]) + 0.01, float(y[i]), 0.9)
+        assert (qx.tobytes(), qy.tobytes()) == (px[row == i].tobytes(), py[row == i].tobytes())
+        assert safety.speed_bounds(qx, qy, float(x[i]) + 0.01, float(y[i]), float(th[i]) + heading, MARGIN, 1.5, 0.2) == (lo[i], hi[i])
+
+
+# -- the filter before it followed what is near (commit bb0da22), kept as the reference ----------
+
+
+def reference_points_bb0da22(ranges, x, y, theta, bearings, range_min, reach, near_x, near_y, radius, xp=MANY):
+    """`hsi.swarm.safety.points` as it was at bb0da22 (dense scans in, NaN-padded points out), verbatim."""
+    if xp is not MANY:
+        (beams,) = np.nonzero(ranges)
+        rho = ranges[beams].astype(np.float64)
+        ok = (rho >= range_min) & (rho <= reach) & (rho < radius + np.hypot(near_x - x, near_y - y))
+        rho, angle = rho[ok], theta + bearings[beams[ok]]
+        px, py = x + rho * np.cos(angle), y + rho * np.sin(angle)
+        keep = np.hypot(px - near_x, py - near_y) < radius
+        return px[keep], py[keep]
+    rows, beams = np.nonzero(ranges)
+    rho = ranges[rows, beams].astype(np.float64)
+    ok = (rho >= range_min) & (rho <= reach[rows]) & (rho < (radius + np.hypot(near_x - x, near_y - y))[rows])
+    rows, beams, rho = rows[ok], beams[ok], rho[ok]
+    angle = theta[rows] + bearings[beams]
+    px, py = x[rows] + rho * np.cos(angle), y[rows] + rho * np.sin(angle)
+    keep = np.hypot(px - near_x[rows], py - near_y[rows]) < radius[rows]
+    rows, px, py = rows[keep], px[keep], py[keep]
+    counts = np.bincount(rows, minlength=len(ranges))
+    slot = np.arange(len(rows)) - np.repeat(np.cumsum(counts) - counts, counts)
+    out_x, out_y = np.full((len(ranges), int(counts.max(initial=0))), np.nan), np.full((len(ranges), int(counts.max(initial=0))), np.nan)
+    out_x[rows, slot], out_y[rows, slot] = px, py
+    return out_x, out_y
+
+
+def reference_speed_bounds_bb0da22(px, py, x, y, theta, margin, gamma, turn=0.0, xp=MANY):
+    """`hsi.swarm.safety.speed_bounds` as it was at bb0da22 (every row, NaN-padded points), verbatim."""
+    dx, dy = px - xp.beam(x), py - xp.beam(y)
+    rho = np.hypot(dx, dy)
+    c, s = xp.beam(xp.cos(theta)), xp.beam(xp.sin(theta))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        along, across = (dx * c + dy * s) / rho, (dy * c - dx * s) / rho
+        t = xp.beam(turn)
+        ct, st_ = np.cos(t), np.sin(t)
+        along2, across2 = along * ct + across * st_, across * ct - along * st_
+        passes = (np.sign(across) != np.sign(across2)) | (across == 0.0)
+        ahead = np.where(passes & (along + along2 > 0.0), 1.0, np.maximum(along, along2))
+        behind = np.where(passes & (along + along2 < 0.0), -1.0, np.minimum(along, along2))
+        room = (xp.beam(gamma) * 0.5) * np.maximum(rho - margin, 0.0)
+        v_hi = xp.row_min(np.where(ahead > 0.0, room / ahead, np.inf))
+        v_lo = xp.row_max(np.where(behind < 0.0, room / behind, -np.inf))
+    return v_lo, v_hi
+
+
+coords = st.floats(-20, 20, allow_nan=False)
+some_rows = st.lists(st.tuples(scans, coords, coords, st.floats(-math.pi, math.pi), st.floats(-0.5, 0.5), st.floats(-0.5, 0.5),
+                               st.floats(0.05, 3.5), st.floats(0.05, 1.5), st.floats(0.05, 2.0), st.floats(-1.5, 1.5),
+                               st.booleans()), min_size=1, max_size=6)
+
+
+@settings(max_examples=80, deadline=None)
+@given(some_rows, st.floats(0.0, 0.2))
+def test_the_filter_gives_the_same_interval_as_the_code_before_it_for_the_same_scans(rows, range_min):
+    """N robots' scans (some rows with no return at all: a robot with nothing near), their poses,
+    where they are now, their reach, radius, rate and turn: the same points and the same
+    ``[v_lo, v_hi]``, bit for bit, as the reference (dense and padded, every row judged)."""
+    n = len(rows)
+    r = np.array([row[0] if not row[10] else np.zeros(360) for row in rows], dtype=np.float32)
+    x, y, th, ox, oy, reach, radius, gamma, turn = (np.array([row[k] for row in rows]) for k in range(1, 10))
+    nx, ny = x + ox, y + oy
+    ref_x, ref_y = reference_points_bb0da22(r, x, y, th, BEARINGS, range_min, reach, nx, ny, radius)
+    row, px, py = safety.points_of_rows(safety.Hits.of(r), x, y, th, BEARINGS, range_min, reach, nx, ny, radius)
+    for i in range(n):
+        kept = ref_x[i] == ref_x[i]
+        assert (px[row == i].tobytes(), py[row == i].tobytes()) == (ref_x[i][kept].tobytes(), ref_y[i][kept].tobytes())
+    ref = reference_speed_bounds_bb0da22(ref_x, ref_y, nx, ny, th, MARGIN, gamma, turn)
+    new = safety.speed_bounds_of_rows(row, px, py, nx, ny, th, MARGIN, gamma, turn, n)
+    assert (new[0].tobytes(), new[1].tobytes()) == (ref[0].tobytes(), ref[1].tobytes())
+    for i in range(n):  # and one robot's, as its own process computes it
+        qx, qy = safety.points(r[i], float(x[i]), float(y[i]), float(th[i]), BEARINGS, range_min, float(reach[i]), float(nx[i]),
+                               float(ny[i]), float(radius[i]))
+        one = safety.speed_bounds(qx, qy, float(nx[i]), float(ny[i]), float(th[i]), MARGIN, float(gamma[i]), float(turn[i]))
+        assert one == reference_speed_bounds_bb0da22(qx, qy, float(nx[i]), float(ny[i]), float(th[i]), MARGIN, float(gamma[i]),
+                                                     float(turn[i]), ONE) == (new[0][i], new[1][i])
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 7), coords, coords), min_size=0, max_size=40), st.lists(st.tuples(coords, coords,
+       st.floats(-math.pi, math.pi), st.floats(0.05, 2.0), st.floats(-1.5, 1.5)), min_size=8, max_size=8))
+def test_the_bounds_of_points_given_row_by_row_are_those_of_the_padded_rows(points, poses):
+    """Points in any order, each with its row (rows with none among them), against the
+    reference on the same points NaN-padded."""
+    n = 8
+    x, y, th, gamma, turn = (np.array([p[k] for p in poses]) for k in range(5))
+    row = np.array([p[0] for p in points], dtype=np.intp)
+    px, py = np.array([p[1] for p in points], dtype=float), np.array([p[2] for p in points], dtype=float)
+    width = int(np.bincount(row, minlength=n).max(initial=0))
+    pad_x, pad_y = np.full((n, width), np.nan), np.full((n, width), np.nan)
+    for i in range(n):
+        k = np.flatnonzero(row == i)
+        pad_x[i, : len(k)], pad_y[i, : len(k)] = px[k], py[k]
+    ref = reference_speed_bounds_bb0da22(pad_x, pad_y, x, y, th, MARGIN, gamma, turn)
+    new = safety.speed_bounds_of_rows(row, px, py, x, y, th, MARGIN, gamma, turn, n)
+    assert (new[0].tobytes(), new[1].tobytes()) == (ref[0].tobytes(), ref[1].tobytes())
 
 
 def _closed_loop(gap0: float, lag_steps: int, dt: float = 0.01, seconds: float = 20.0, speed: float = 0.22) -> float:
