@@ -65,6 +65,9 @@ from hsi.swarm.rows import MANY, Rows
 INV_E = 1.0 / math.e
 SLACK = 0.1
 """m: the filter keeps a scan's points this much farther than they could matter now."""
+SURE = 1.0 - 1e-9
+"""A command within this fraction of the bound every point surely allows is not judged further
+(the bound's rounding is some 1e-16 of it)."""
 
 
 class Hits(NamedTuple):
@@ -197,6 +200,7 @@ class SafetyRows:
         self.margin, self.reach = c.radius + sf.distance, sf.reach
         self.scan_range_max = xp.full(n, lid.range_max)  # m, as far as the latest scan was cast
         self.kept_x, self.kept_y, self.kept_radius = xp.full(n, 0.0), xp.full(n, 0.0), xp.full(n, 0.0)  # where, and how far, points were kept
+        self.kept_near = xp.full(n, math.inf)  # m, the nearest kept point's distance from where it was kept (inf: none)
         self.beams = lid.beams
         # the latest scans: one robot's ranges as they came (float32), N robots' returns only
         self.scan_ranges = np.zeros(lid.beams, dtype=np.float32) if xp is not MANY else None
@@ -210,6 +214,7 @@ class SafetyRows:
         self.scan_dirty = xp.full(n, False, bool)  # the points are to be computed again (new scan or better pose)
         # the kept points (world frame, m): one robot's as 1-D arrays, N robots' each with its row
         self.pt_row, self.px, self.py = np.zeros(0, np.intp), np.zeros(0), np.zeros(0)
+        self.pt_d = np.zeros(0)  # m, N robots' kept points: each one's distance from where it was kept
         self.interventions = xp.full(n, 0, np.int64)  # commands the filter changed
         self.intervention_dv = xp.full(n, 0.0)  # m/s, how much it changed them, summed
 
@@ -302,26 +307,40 @@ class SafetyRows:
             if xp is MANY:  # only the dirty rows' hits are looked at; the other rows keep their points
                 row, px, py = points_of_rows(self.scan_hits.rows(dirty), self.scan_x, self.scan_y, self.scan_theta,
                                              self.scan_bearings, self.scan_range_min, reach, x, y, radius)
+                d = np.hypot(px - x[row], py - y[row])  # each point's distance from where it is kept
+                near = np.full(self.n, math.inf)
+                np.minimum.at(near, row, d)
+                self.kept_near = np.where(dirty, near, self.kept_near)
                 if len(self.pt_row) and not np.all(dirty):
                     keep = np.flatnonzero(~dirty[self.pt_row])
-                    row, px, py = (np.concatenate([a[keep], b]) for a, b in ((self.pt_row, row), (self.px, px), (self.py, py)))
-                self.pt_row = row
+                    row, px, py, d = (np.concatenate([a[keep], b]) for a, b in
+                                      ((self.pt_row, row), (self.px, px), (self.py, py), (self.pt_d, d)))
+                self.pt_row, self.pt_d = row, d
             else:
                 px, py = points(self.scan_ranges, self.scan_x, self.scan_y, self.scan_theta, self.scan_bearings,
                                 self.scan_range_min, reach, x, y, radius)
+                self.kept_near = float(np.min(np.hypot(px - x, py - y), initial=math.inf))
             self.px, self.py = px, py
             self.kept_x, self.kept_y = xp.where(dirty, x, self.kept_x), xp.where(dirty, y, self.kept_y)
             self.kept_radius = xp.where(dirty, radius, self.kept_radius)
             self.scan_dirty = self.scan_dirty & False
         usable = go & (self.scan_gap < float("inf")) & (tau <= (reach - self.margin) / (2.0 * c.max_v))
         turn = omega * self.period
-        if xp is MANY:  # only the rows that drive and have a point near are judged, all in one batch
-            judged = np.flatnonzero(go[self.pt_row]) if len(self.pt_row) else self.pt_row
+        # A row whose command is surely inside its interval need not be judged: every kept point
+        # is at least kept_near - moved from the robot now, and a point's bound is its room over
+        # a cosine of at most 1, so |v| <= gamma / 2 * (kept_near - moved - margin) is within
+        # [v_lo, v_hi] (less a hair for rounding: `SURE`). Its command is the same either way.
+        clear = (gamma * 0.5) * xp.maximum(self.kept_near - moved - self.margin, 0.0)
+        judge = go & xp.not_(abs(v) <= clear * SURE)  # (nan, no scan: judged, and stopped below)
+        if xp is MANY:  # only the rows that drive and have a point near enough to matter are judged, all in one batch
+            # and of their points only those that might bound the command (the same argument, point by point)
+            far = (self.margin + abs(v) / (gamma * 0.5) + moved) / SURE + 1e-9
+            judged = np.flatnonzero(judge[self.pt_row] & (self.pt_d <= far[self.pt_row])) if len(self.pt_row) else self.pt_row
             v_lo, v_hi = speed_bounds_of_rows(self.pt_row[judged], self.px[judged], self.py[judged], x, y, theta,
                                               self.margin, gamma, turn, self.n)
-        elif len(self.px):
+        elif judge and len(self.px):
             v_lo, v_hi = speed_bounds(self.px, self.py, x, y, theta, self.margin, gamma, turn)
-        else:  # nothing near enough to count (the open field's usual tick)
+        else:  # nothing near enough to matter (the open field's usual tick)
             v_lo, v_hi = -math.inf, math.inf
         limited = xp.where(usable, limit(v, v_lo, v_hi, xp), 0.0)
         omega = xp.where(usable, omega, 0.0)
