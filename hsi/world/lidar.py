@@ -124,16 +124,37 @@ class Lidar:
         it reads 0.0, as if out of range (noise is added after the cut, so a hit just inside the
         horizon may read a little beyond it). For callers that use only near returns (a safety
         filter): in a crowd the cost grows about as fast as the horizon. ``noise=False``: the
-        exact ranges, and no draw from the generator."""
+        exact ranges, and no draw from the generator. The same readings as `returns`, laid out."""
+        flat, r = self.returns(poses, robots, horizon=horizon, noise=noise)
+        out = np.zeros(len(self._check(poses, robots, horizon)[1]) * self.cfg.beams, dtype=np.float32)
+        out[flat] = r
+        return out.reshape(-1, self.cfg.beams)
+
+    def returns(self, poses: np.ndarray, robots: np.ndarray | None = None, *, horizon: float | None = None,
+                noise: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """`ranges`' beams that read a return, and only those: ``(flat, reading)``, ``flat`` the
+        index ``row * beams + beam`` (ascending) into `ranges`' array, ``reading`` its float32
+        value (> 0). The cost follows what is near the scanners: a robot with nothing within the
+        horizon costs a few array entries, not a revolution of beams."""
         poses, robots, reach = self._check(poses, robots, horizon)
-        # first hit (m) per (robot, beam), row-major; float32 like the readings, which it becomes
-        best = np.full(len(robots) * self.cfg.beams, np.inf, dtype=np.float32)
+        B = self.cfg.beams
+        flats, ts = [np.zeros(0, np.intp)], [np.zeros(0, np.float32)]  # every beam's candidate hits, of every target
         if len(robots):
             for (bearing, half), hits in (self._circles(poses, robots, reach), self._boxes_hit(poses, robots, reach)):
                 for pair, k in self._window(bearing, half):
                     flat, t = hits(pair, k)
-                    np.minimum.at(best, flat, t.astype(np.float32))  # (same dtypes: numpy's fast path)
-        return self._read(best, noise).reshape(len(robots), self.cfg.beams)
+                    flats.append(flat)
+                    ts.append(t.astype(np.float32))
+        flat, t = np.concatenate(flats), np.concatenate(ts)
+        # first hit per beam: the least candidate, on a scratch row per scanner that has any (in row order)
+        seen = np.zeros(len(robots), dtype=bool)
+        seen[flat // B] = True
+        ids = np.flatnonzero(seen)
+        compact = np.cumsum(seen) - 1
+        best = np.full(len(ids) * B, np.inf, dtype=np.float32)
+        np.minimum.at(best, compact[flat // B] * B + flat % B, t)  # (same dtypes: numpy's fast path)
+        (at,) = np.nonzero(best < np.inf)
+        return self._read(ids[at // B] * B + at % B, best[at], noise)
 
     def _circles(self, poses: np.ndarray, robots: np.ndarray, reach: float) -> _Targets:
         """Other robots' bodies within ``reach``: ``((bearing, half), hits)``."""
@@ -219,21 +240,18 @@ class Lidar:
             run, k = _runs(lo[first:last], length[first:last])
             yield (run + first) // len(shift), k
 
-    def _read(self, best: np.ndarray, noise: bool) -> np.ndarray:
-        """First hits (m, float32, inf = none) -> readings, in place: noise on the hits, then the
-        blind zone and range_max."""
+    def _read(self, flat: np.ndarray, r: np.ndarray, noise: bool) -> tuple[np.ndarray, np.ndarray]:
+        """First hits (m, float32) at flat indices ``flat`` (ascending) -> the beams that read a
+        return and their readings: noise on the hits, then the blind zone and range_max, which
+        read 0.0 (no return) and are left out."""
         cfg = self.cfg
-        hit = np.isfinite(best)
-        r = best[hit]
         if noise:  # beam k of this call takes draw (offset + k) of the table: what a beam gets depends on no other beam's hit (nor on a horizon)
             offset = int(self.rng.integers(NOISE_TABLE))
-            z = self._normals[(offset + np.flatnonzero(hit)) % NOISE_TABLE]
+            z = self._normals[(offset + flat) % NOISE_TABLE]
             std = np.where(r <= cfg.noise_knee_m, np.float32(cfg.noise_m), np.float32(cfg.noise_fraction) * r)
-            r += std * z
-        r[(r < cfg.range_min) | (r > cfg.range_max)] = 0.0
-        best.fill(0.0)
-        best[hit] = r
-        return best
+            r = r + std * z
+        keep = np.flatnonzero((r >= cfg.range_min) & (r <= cfg.range_max))
+        return flat[keep], r[keep]
 
     # -- the reference: pymunk, beam by beam -----------------------------------------------------
     def ranges_pymunk(self, poses: np.ndarray, robots: np.ndarray | None = None, *, horizon: float | None = None,
@@ -256,7 +274,12 @@ class Lidar:
                 info = self._mirror.space.segment_query_first((x, y), (x + reach * math.cos(a), y + reach * math.sin(a)), 0, only_others)
                 if info is not None:
                     best[row, k] = info.alpha * reach
-        return self._read(best.astype(np.float32).reshape(-1), noise).reshape(len(robots), B)
+        best = best.astype(np.float32).reshape(-1)
+        (hit,) = np.nonzero(np.isfinite(best))
+        flat, r = self._read(hit, best[hit], noise)
+        out = np.zeros(len(robots) * B, dtype=np.float32)
+        out[flat] = r
+        return out.reshape(len(robots), B)
 
     # -- messages --------------------------------------------------------------------------------
     def to_scan(self, robot: int, stamp: float, ranges_row: np.ndarray) -> Scan:

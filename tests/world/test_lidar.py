@@ -303,3 +303,52 @@ def test_a_scan_and_a_batch_round_trip_through_json():
 def test_scans_come_every_other_odometry_tick():
     lidar = Lidar(world_of("testbed3"), LidarConfig())  # 5 Hz
     assert [lidar.period_ticks(rate) for rate in (10.0, 12.0, 5.0, 1.0)] == [2, 2, 1, 1]
+
+
+# -- the scanner before it kept only the returns (commit bb0da22), kept as the reference -----------
+
+
+def reference_ranges_bb0da22(lidar: Lidar, poses, robots=None, *, horizon=None, noise=True) -> np.ndarray:
+    """`Lidar.ranges` as it was at bb0da22: a dense ``(robots, beams)`` array of first hits, then
+    the noise, the blind zone and range_max on every beam (its ``_read``, verbatim)."""
+    from hsi.world.lidar import NOISE_TABLE
+
+    poses, robots, reach = lidar._check(poses, robots, horizon)
+    best = np.full(len(robots) * lidar.cfg.beams, np.inf, dtype=np.float32)
+    if len(robots):
+        for (bearing, half), hits in (lidar._circles(poses, robots, reach), lidar._boxes_hit(poses, robots, reach)):
+            for pair, k in lidar._window(bearing, half):
+                flat, t = hits(pair, k)
+                np.minimum.at(best, flat, t.astype(np.float32))
+    cfg = lidar.cfg
+    hit = np.isfinite(best)
+    r = best[hit]
+    if noise:
+        offset = int(lidar.rng.integers(NOISE_TABLE))
+        z = lidar._normals[(offset + np.flatnonzero(hit)) % NOISE_TABLE]
+        std = np.where(r <= cfg.noise_knee_m, np.float32(cfg.noise_m), np.float32(cfg.noise_fraction) * r)
+        r += std * z
+    r[(r < cfg.range_min) | (r > cfg.range_max)] = 0.0
+    best.fill(0.0)
+    best[hit] = r
+    return best.reshape(len(robots), cfg.beams)
+
+
+@pytest.mark.parametrize("horizon", [None, 0.6])
+@pytest.mark.parametrize("name", WORLDS)
+def test_the_returns_are_the_readings_of_the_code_before_them_noise_and_all(name, horizon):
+    """The same seed and calls: bit for bit the dense readings of the reference, and `returns`
+    names exactly the beams that read a return, in order. Some robots see nothing (a subset of
+    scanners far from the rest, and a short horizon)."""
+    world = world_of(name)
+    poses = scatter(world, 3)
+    ours, ref = Lidar(world, world.cfg.robot.lidar, seed=5), Lidar(world, world.cfg.robot.lidar, seed=5)
+    robots = np.array([0, 3, 4, 17, 29])
+    for subset in (None, robots):
+        for _ in range(2):
+            expected = reference_ranges_bb0da22(ref, poses, subset, horizon=horizon)
+            assert ours.ranges(poses, subset, horizon=horizon).tobytes() == expected.tobytes()
+        expected = reference_ranges_bb0da22(ref, poses, subset, horizon=horizon)
+        flat, r = ours.returns(poses, subset, horizon=horizon)
+        assert np.array_equal(flat, np.flatnonzero(expected)) and r.tobytes() == expected.reshape(-1)[flat].tobytes()
+    assert ours.returns(poses, np.zeros(0, dtype=int))[0].shape == (0,)
