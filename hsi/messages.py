@@ -171,8 +171,11 @@ class Scan(Message):
 
 
 class ScanBatch(Message):
-    """`Scan` of many robots taken at one tick, every one with the same beams: ``ranges`` holds
-    ``len(robot) * beams`` float32 values, robot by robot (the vectorised kernel's wire)."""
+    """`Scan` of many robots taken at one tick, every one with the same beams (the vectorised
+    kernel's wire): ``ranges`` holds ``len(robot) * beams`` float32 values, robot by robot; or,
+    with ``index``, only the beams that read a return (most read 0.0: nothing near), ``index``
+    saying which (little-endian uint32 ``entry * beams + beam``, ascending) and ``ranges`` their
+    readings, in that order: a robot with nothing near costs its id."""
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, ser_json_bytes="base64", val_json_bytes="base64")
 
@@ -184,17 +187,42 @@ class ScanBatch(Message):
     range_min: float = Field(0.12, ge=0, le=1000.0)
     range_max: float = Field(3.5, gt=0, le=1000.0)
     ranges: bytes = Field(max_length=4 * SCAN_BEAMS_MAX * MAX_BATCH)
+    index: bytes | None = Field(None, max_length=4 * SCAN_BEAMS_MAX * MAX_BATCH,
+                                description="uint32 entry * beams + beam of each value of ranges (None: ranges holds every beam)")
 
     @model_validator(mode="after")
     def _check(self):
-        if len(_ranges_ok(self.ranges, self.beams)) != len(self.robot) * self.beams:
-            raise ValueError(f"ranges must hold {self.beams} values for each of the {len(self.robot)} robots")
+        if self.index is None:
+            if len(_ranges_ok(self.ranges, self.beams)) != len(self.robot) * self.beams:
+                raise ValueError(f"ranges must hold {self.beams} values for each of the {len(self.robot)} robots")
+            return self
+        r = _ranges_ok(self.ranges)
+        if len(self.index) != 4 * len(r):
+            raise ValueError("index must hold one uint32 for each value of ranges")
+        at = np.frombuffer(self.index, dtype="<u4")
+        if len(at) and (at[-1] >= len(self.robot) * self.beams or (np.diff(at.astype(np.int64)) <= 0).any()):
+            raise ValueError(f"index must ascend, below {len(self.robot)} robots x {self.beams} beams")
         return self
 
     @property
+    def returns(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(entry, beam, range)`` of every beam that reads a return, in order (entry: the
+        position in ``robot``; range: float32 m)."""
+        r = np.frombuffer(self.ranges, dtype="<f4")
+        if self.index is None:
+            entry, beam = np.nonzero(r.reshape(len(self.robot), self.beams))
+            return entry, beam, r.reshape(len(self.robot), self.beams)[entry, beam]
+        at = np.frombuffer(self.index, dtype="<u4").astype(np.intp)
+        return at // self.beams, at % self.beams, r
+
+    @property
     def array(self) -> np.ndarray:
-        """``(robots, beams)`` float32, read-only."""
-        return np.frombuffer(self.ranges, dtype="<f4").reshape(len(self.robot), self.beams)
+        """``(robots, beams)`` float32 (read-only when the batch holds every beam)."""
+        if self.index is None:
+            return np.frombuffer(self.ranges, dtype="<f4").reshape(len(self.robot), self.beams)
+        out = np.zeros(len(self.robot) * self.beams, dtype=np.float32)
+        out[np.frombuffer(self.index, dtype="<u4")] = np.frombuffer(self.ranges, dtype="<f4")
+        return out.reshape(len(self.robot), self.beams)
 
 
 Perception = Literal["central", "onboard"]

@@ -32,6 +32,7 @@ from hsi.messages import CmdVelBatch, GestureEvent, OdomBatch, Override, ScanBat
 from hsi.swarm.agent import GestureIntake, fetch_log, replay
 from hsi.swarm.core import SwarmCore
 from hsi.swarm.plausible import Limits
+from hsi.swarm.safety import Hits
 from hsi.transport import Bus, Keys
 
 log = logging.getLogger("hsi.kernel")
@@ -72,11 +73,14 @@ class RowOf:
 def take_scans(core: SwarmCore, row_of: RowOf, scans: ScanBatch) -> bool:
     """A batch of laser scans for the rows it names (an entry for a robot the core does not
     run is ignored; a later entry for the same robot wins); False for scans of another number
-    of beams than the core's scanner (`SwarmCore.on_scan`)."""
+    of beams than the core's scanner (`SwarmCore.on_scan`). Only the returns are handed on."""
+    if scans.beams != core.safety.beams:
+        return False
     rows = row_of(np.asarray(scans.robot, dtype=np.int64))
+    entry, beam, rho = scans.returns
     if len(rows) == core.n and (rows == np.arange(core.n)).all():  # every robot, in row order (the world's batches)
-        return core.on_scan(np.ones(core.n, dtype=bool), scans.array, scans.stamp, scans.angle_min, scans.angle_increment,
-                            scans.range_min, scans.range_max)
+        return core.on_scan(np.ones(core.n, dtype=bool), Hits(entry, beam, rho), scans.stamp, scans.angle_min,
+                            scans.angle_increment, scans.range_min, scans.range_max)
     known = rows >= 0
     _, from_end = np.unique(rows[::-1], return_index=True)  # a later entry for the same robot wins
     last = np.zeros(len(rows), dtype=bool)
@@ -84,9 +88,11 @@ def take_scans(core: SwarmCore, row_of: RowOf, scans: ScanBatch) -> bool:
     pick = known & last
     fresh = np.zeros(core.n, dtype=bool)
     fresh[rows[pick]] = True
-    ranges = np.zeros((core.n, scans.beams), dtype=np.float32)
-    ranges[rows[pick]] = scans.array[pick]
-    return core.on_scan(fresh, ranges, scans.stamp, scans.angle_min, scans.angle_increment, scans.range_min, scans.range_max)
+    keep = np.flatnonzero(pick[entry])
+    row = rows[entry[keep]]
+    order = np.argsort(row, kind="stable")  # (rows ascending, each row's beams in order)
+    hits = Hits(row[order], beam[keep][order], rho[keep][order])
+    return core.on_scan(fresh, hits, scans.stamp, scans.angle_min, scans.angle_increment, scans.range_min, scans.range_max)
 
 
 async def run_kernel(bus: Bus, keys: Keys, params: Sequence[AgentParams], clock: Clock, *,

@@ -141,7 +141,7 @@ def _each_point(dx, dy, c, s, ct, st, half_gamma, margin: float) -> tuple[np.nda
     and ``gamma / 2``: the arithmetic of `speed_bounds`, point by point (arrays of the points, or
     numbers broadcast against them)."""
     rho = np.hypot(dx, dy)
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         along, across = (dx * c + dy * s) / rho, (dy * c - dx * s) / rho  # cos(phi), sin(phi)
         along2, across2 = along * ct + across * st, across * ct - along * st  # cos, sin of phi - turn: the arc's other end
         passes = (np.sign(across) != np.sign(across2)) | (across == 0.0)  # the heading sweeps over the point's bearing, or its opposite

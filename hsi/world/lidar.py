@@ -289,6 +289,15 @@ class Lidar:
             raise ValueError(f"a scan has {self.cfg.beams} beams, got {len(row)}")
         return Scan(robot=int(robot), stamp=stamp, ranges=row.tobytes(), **self._fields())
 
+    def to_sparse_batch(self, robots: np.ndarray, stamp: float, flat: np.ndarray, ranges: np.ndarray, *,
+                        range_max: float | None = None) -> ScanBatch:
+        """The `ScanBatch` of ``robots`` (ids, in the rows' order) from `returns`' ``(flat, ranges)``:
+        only the beams that read a return (``range_max``: how far they were cast)."""
+        ids = np.asarray(robots).reshape(-1).tolist()
+        fields = self._fields() | ({} if range_max is None else {"range_max": range_max})
+        return ScanBatch(robot=ids, stamp=stamp, beams=self.cfg.beams, ranges=np.asarray(ranges, dtype="<f4").tobytes(),
+                         index=np.asarray(flat, dtype="<u4").tobytes(), **fields)
+
     def to_batch(self, robots: np.ndarray, stamp: float, ranges: np.ndarray, *, range_max: float | None = None) -> ScanBatch:
         """The `ScanBatch` of ``robots`` (ids, in the rows' order) from ``(len(robots), beams)`` ranges
         (``range_max``: how far they were cast, when less than the scanner's range)."""

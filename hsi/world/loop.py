@@ -233,10 +233,11 @@ async def run_world(
 
     def publish_scans(stamp: float, poses: np.ndarray) -> None:
         """Every robot's laser scan at this tick (`hsi.world.lidar`), before its odometry."""
-        ranges = lidar.ranges(poses, horizon=horizon)
-        if batch:
-            bus.put(keys.scan_batch, lidar.to_batch(np.arange(n), stamp, ranges, range_max=cast))
+        if batch:  # the returns only: a robot with nothing within the horizon costs its id
+            flat, r = lidar.returns(poses, horizon=horizon)
+            bus.put(keys.scan_batch, lidar.to_sparse_batch(np.arange(n), stamp, flat, r, range_max=cast))
             return
+        ranges = lidar.ranges(poses, horizon=horizon)
         for i in range(n):
             bus.put(wire.scan_key(i), lidar.to_scan(i, stamp, ranges[i]), wire.scan_encoder)
     traj, times = [], []

@@ -157,7 +157,7 @@ def reference_speed_bounds_bb0da22(px, py, x, y, theta, margin, gamma, turn=0.0,
     dx, dy = px - xp.beam(x), py - xp.beam(y)
     rho = np.hypot(dx, dy)
     c, s = xp.beam(xp.cos(theta)), xp.beam(xp.sin(theta))
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         along, across = (dx * c + dy * s) / rho, (dy * c - dx * s) / rho
         t = xp.beam(turn)
         ct, st_ = np.cos(t), np.sin(t)
