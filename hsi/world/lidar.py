@@ -282,12 +282,13 @@ class Lidar:
         return out.reshape(len(robots), B)
 
     # -- messages --------------------------------------------------------------------------------
-    def to_scan(self, robot: int, stamp: float, ranges_row: np.ndarray) -> Scan:
-        """One robot's `Scan` (``ranges_row``: its ``beams`` ranges, m) stamped ``stamp`` (s)."""
+    def to_scan(self, robot: int, stamp: float, ranges_row: np.ndarray, *, range_max: float | None = None) -> Scan:
+        """One robot's `Scan` (``ranges_row``: its ``beams`` ranges, m) stamped ``stamp`` (s)
+        (``range_max``: how far it was cast, when less than the scanner's range)."""
         row = np.asarray(ranges_row, dtype="<f4").reshape(-1)
         if len(row) != self.cfg.beams:
             raise ValueError(f"a scan has {self.cfg.beams} beams, got {len(row)}")
-        return Scan(robot=int(robot), stamp=stamp, ranges=row.tobytes(), **self._fields())
+        return Scan(robot=int(robot), stamp=stamp, ranges=row.tobytes(), **(self._fields() | ({} if range_max is None else {"range_max": range_max})))
 
     def to_sparse_batch(self, robots: np.ndarray, stamp: float, flat: np.ndarray, ranges: np.ndarray, *,
                         range_max: float | None = None) -> ScanBatch:

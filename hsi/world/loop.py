@@ -225,11 +225,12 @@ async def run_world(
     poses = world.reset(seed=seed)
     lidar = Lidar(world, cfg.robot.lidar, seed=None if seed is None else [seed, 1]) if cfg.robot.safety.enabled else None
     scan_every = lidar.period_ticks(cfg.odom_rate) if lidar is not None else 0
-    # the kernel's filter looks no farther than its reach: its scans are cast that far, and six
-    # standard deviations of the range noise beyond (the same readings within reach; tested)
+    # A scan is cast only as far as its one reader looks: the robot's safety filter, no farther
+    # than its reach (the kernel's: `BATCH_REACH`); that far, and six standard deviations of the
+    # range noise beyond (the same readings within reach; tested). Its range_max says so.
     lid = cfg.robot.lidar
-    cast = min(BATCH_REACH, cfg.robot.safety.reach, lid.range_max)
-    horizon = min(cast + 6 * max(lid.noise_m, lid.noise_fraction * cast * 1.2), lid.range_max) if batch else None
+    cast = min(BATCH_REACH if batch else math.inf, cfg.robot.safety.reach, lid.range_max)
+    horizon = min(cast + 6 * max(lid.noise_m, lid.noise_fraction * cast * 1.2), lid.range_max)
 
     def publish_scans(stamp: float, poses: np.ndarray) -> None:
         """Every robot's laser scan at this tick (`hsi.world.lidar`), before its odometry."""
@@ -239,7 +240,7 @@ async def run_world(
             return
         ranges = lidar.ranges(poses, horizon=horizon)
         for i in range(n):
-            bus.put(wire.scan_key(i), lidar.to_scan(i, stamp, ranges[i]), wire.scan_encoder)
+            bus.put(wire.scan_key(i), lidar.to_scan(i, stamp, ranges[i], range_max=cast), wire.scan_encoder)
     traj, times = [], []
     late = 0
     travelled = np.zeros(n)
