@@ -65,9 +65,9 @@ from hsi.swarm.rows import MANY, Rows
 INV_E = 1.0 / math.e
 SLACK = 0.1
 """m: the filter keeps a scan's points this much farther than they could matter now."""
-SURE = 1.0 - 1e-9
-"""A command within this fraction of the bound every point surely allows is not judged further
-(the bound's rounding is some 1e-16 of it)."""
+SURE, TINY = 1.0 - 1e-9, 1e-9
+"""A command within this fraction of the bound every point surely allows, and ``TINY`` (m/s, m)
+less, is not judged further (the bound's rounding is some 1e-16 of it, and of the coordinates)."""
 
 
 class Hits(NamedTuple):
@@ -205,6 +205,7 @@ class SafetyRows:
         # the latest scans: one robot's ranges as they came (float32), N robots' returns only
         self.scan_ranges = np.zeros(lid.beams, dtype=np.float32) if xp is not MANY else None
         self.scan_hits = Hits.none() if xp is MANY else None
+        self.scan_near = math.inf  # m, one robot's: its latest scan's nearest return (inf: none)
         self.scan_angles = (lid.angle_min, lid.angle_increment)
         self.scan_bearings = lid.angle_min + lid.angle_increment * np.arange(lid.beams)
         self.scan_range_min = lid.range_min
@@ -265,6 +266,7 @@ class SafetyRows:
         self.scan_range_max = xp.where(fresh, range_max, self.scan_range_max)
         if xp is not MANY:  # (one robot: a scan is always its own)
             self.scan_ranges = ranges
+            self.scan_near = float(np.min(ranges, where=ranges >= range_min, initial=np.inf))
         else:
             hits = ranges if isinstance(ranges, Hits) else Hits.of(np.asarray(ranges))
             if not np.all(fresh):  # the other rows keep theirs
@@ -299,6 +301,11 @@ class SafetyRows:
         tau = (now - self.scan_stamp) + 2.0 * xp.maximum(now - stamp, 0.0) + self.period  # s, the loop's latency (nan: no scan)
         gamma = rate(tau, c.safety.gamma_max, xp)
         need = self.margin + 2.0 * c.max_v / gamma  # m: a point farther than this cannot limit the speed
+        usable = go & (self.scan_gap < float("inf")) & (tau <= (reach - self.margin) / (2.0 * c.max_v))
+        if xp is not MANY and usable:  # one robot whose scan holds nothing near enough to matter: its command stands
+            far = self.scan_near - math.hypot(x - self.scan_x, y - self.scan_y) - self.margin  # (its points are no nearer)
+            if abs(v) <= gamma * 0.5 * max(far, 0.0) * SURE - TINY:
+                return v, omega
         moved = xp.hypot(x - self.kept_x, y - self.kept_y, self.kept_radius)
         self.scan_dirty = self.scan_dirty | (go & (need + moved > self.kept_radius) & (self.kept_radius < reach))
         if xp.any(self.scan_dirty):  # obstacle points in the world frame, from the scan's pose
@@ -324,17 +331,16 @@ class SafetyRows:
             self.kept_x, self.kept_y = xp.where(dirty, x, self.kept_x), xp.where(dirty, y, self.kept_y)
             self.kept_radius = xp.where(dirty, radius, self.kept_radius)
             self.scan_dirty = self.scan_dirty & False
-        usable = go & (self.scan_gap < float("inf")) & (tau <= (reach - self.margin) / (2.0 * c.max_v))
         turn = omega * self.period
         # A row whose command is surely inside its interval need not be judged: every kept point
         # is at least kept_near - moved from the robot now, and a point's bound is its room over
         # a cosine of at most 1, so |v| <= gamma / 2 * (kept_near - moved - margin) is within
         # [v_lo, v_hi] (less a hair for rounding: `SURE`). Its command is the same either way.
         clear = (gamma * 0.5) * xp.maximum(self.kept_near - moved - self.margin, 0.0)
-        judge = go & xp.not_(abs(v) <= clear * SURE)  # (nan, no scan: judged, and stopped below)
+        judge = go & xp.not_(abs(v) <= clear * SURE - TINY)  # (nan, no scan: judged, and stopped below)
         if xp is MANY:  # only the rows that drive and have a point near enough to matter are judged, all in one batch
             # and of their points only those that might bound the command (the same argument, point by point)
-            far = (self.margin + abs(v) / (gamma * 0.5) + moved) / SURE + 1e-9
+            far = (self.margin + (abs(v) + TINY) / (gamma * 0.5) + moved) / SURE + TINY
             judged = np.flatnonzero(judge[self.pt_row] & (self.pt_d <= far[self.pt_row])) if len(self.pt_row) else self.pt_row
             v_lo, v_hi = speed_bounds_of_rows(self.pt_row[judged], self.px[judged], self.py[judged], x, y, theta,
                                               self.margin, gamma, turn, self.n)
