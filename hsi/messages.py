@@ -26,7 +26,7 @@ from hsi import Gesture
 from hsi.lattice import Shape
 
 MAX_ROBOT_ID = 999_999
-"""Robot ids are 0..MAX_ROBOT_ID (a swarm config allows at most 10 000 robots)."""
+"""Robot ids are 0..MAX_ROBOT_ID (a swarm config allows at most 100 000 robots)."""
 MAX_SEQ = 2**53 - 1  # exact as a JSON number anywhere
 
 
@@ -85,8 +85,8 @@ class CmdVel(Message):
     omega: float = Field(description="rad/s")
 
 
-MAX_BATCH = 10_000
-"""Robots in one batch message: a swarm config allows at most 10 000 robots."""
+MAX_BATCH = 100_000
+"""Robots in one batch message: a swarm config allows at most 100 000 robots."""
 
 RobotId = Annotated[int, Field(ge=0, le=MAX_ROBOT_ID)]
 

@@ -2,6 +2,12 @@
 
     python scripts/bench_sim.py [--sizes 10 100 1000 10000] [--sim-seconds 20] [--repeats 3]
                                 [--baseline DIR] [--json runs/bench_sim.json]
+    python scripts/bench_sim.py --safety-cost [--repeats 3] [--only 100 1000]
+
+``--safety-cost``: the safety filter's cost, each of `SAFETY_SPECS` (N = 100 agent coroutines,
+the kernel at 1000, 10 000 and 100 000 (``field-100k``), the default path at N = 100) with the
+filter on and off, interleaved, and the ratio on / off of the medians; peak RSS per robot;
+writes ``runs/bench_safety_cost.json``. The scale table of docs/results.md comes from it.
 
 Every measurement is one run in a fresh subprocess (so its peak RSS is its own):
 - ``testbed3`` to its end, and the ``field`` block for ``--sim-seconds`` of simulated time at
@@ -50,13 +56,15 @@ GROUPS = [  # (label, substrings of a profiled function's file or name): first m
 ]
 
 
-def options(world: str, robots: int | None, sim_seconds: float | None, path: str):
-    from hsi.config import TransportConfig, load_world
+def options(world: str, robots: int | None, sim_seconds: float | None, path: str, safety: bool | None = None):
+    from hsi.config import TransportConfig, load_world, with_safety
     from hsi.nodes.run import RunOptions
 
     cfg = load_world(world, robots=robots)
     if sim_seconds is not None:
         cfg = cfg.model_copy(update={"time_limit_s": sim_seconds})
+    if safety is not None:
+        cfg = with_safety(cfg, safety)
     if path == "fast":  # (no agents= here: a baseline that predates the kernel runs it too)
         return RunOptions(world=cfg, transport=TransportConfig(kind="memory"))
     if path == "vector":
@@ -67,24 +75,23 @@ def options(world: str, robots: int | None, sim_seconds: float | None, path: str
     return RunOptions(world=cfg, transport=TransportConfig(kind="zenoh"), eyes=lambda: eyes, operator_label="rendered frames")
 
 
-def one(world: str, robots: int | None, sim_seconds: float | None, path: str) -> dict:
+def one(world: str, robots: int | None, sim_seconds: float | None, path: str, safety: bool | None = None) -> dict:
     """One run in this process (the subprocess side)."""
     from hsi.nodes.run import run
 
-    opts = options(world, robots, sim_seconds, path)
+    opts = options(world, robots, sim_seconds, path, safety)
     started = time.perf_counter()
     s = asyncio.run(run(opts))
     wall = time.perf_counter() - started
     n, sim = opts.world.swarm.count, s["sim_time_s"]
     return {"world": world, "robots": n, "path": path, "sim_time_s": sim, "wall_time_s": round(wall, 3),
             "realtime_factor": round(sim / wall, 3), "robot_steps_per_s": round(n * sim / opts.world.dt / wall),
-            "success": s["success"], "collisions": s["collisions"],
+            "success": s["success"], "collisions": s["collisions"], "safety": opts.world.robot.safety.enabled,
             "peak_rss_mib": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)}
 
 
 def measure(spec: tuple, repeats: int, code: Path) -> dict:
     """Median of ``repeats`` runs, each in a fresh interpreter importing hsi from ``code``."""
-    world, robots, sim_seconds, path = spec
     env = os.environ | {"PYTHONPATH": str(code)}
     runs = []
     for _ in range(repeats):
@@ -124,6 +131,44 @@ def profile(robots: int, sim_seconds: float, path: str = "fast") -> dict:
             "top": [{"function": f, "tottime_s": round(t, 3), "calls": c} for t, f, c in top[:12]]}
 
 
+SAFETY_SPECS = [  # (world, robots, simulated s, path): the issue's sizes for the filter's cost
+    ("field", 100, 20.0, "fast"),  # one agent coroutine per robot, each with its own filter
+    ("field", 1000, 20.0, "vector"),
+    ("field", 10000, 10.0, "vector"),
+    ("field-100k", 100000, 6.0, "vector"),
+    ("field", 100, 20.0, "zenoh"),  # the default path of hsi run
+]
+
+
+def safety_cost(specs: list[tuple], repeats: int, json_path: Path) -> None:
+    """The filter's cost: each size with the filter on and off, interleaved (on, off, on, off,
+    ...: the machine's other load falls on both alike), and the ratio of the medians."""
+    rows = []
+    for world, robots, sim_seconds, path in specs:
+        runs = {True: [], False: []}
+        for _ in range(repeats if robots <= 1000 else 1):
+            for on in (True, False):
+                runs[on].append(measure((world, robots, sim_seconds, path, on), 1, ROOT))
+        on, off = (statistics.median(r["realtime_factor"] for r in runs[k]) for k in (True, False))
+        worst = max(runs[True], key=lambda r: r["peak_rss_mib"])
+        row = {"world": world, "robots": robots, "sim_time_s": runs[True][0]["sim_time_s"], "path": path, "on_x": round(on, 3),
+               "off_x": round(off, 3), "ratio": round(on / off, 3), "runs": len(runs[True]),
+               "collisions_on": max(r["collisions"] for r in runs[True]), "collisions_off": max(r["collisions"] for r in runs[False]),
+               "peak_rss_on_mib": worst["peak_rss_mib"], "rss_per_robot_kib": round(worst["peak_rss_mib"] * 1024 / robots, 1)}
+        rows.append(row)
+        print(f"  measured {world} N={robots} {path}: on {on:.2f}x, off {off:.2f}x, ratio {on / off:.2f}", flush=True)
+    print(f"\n{'world':<11}{'path':<7}{'robots':>7}{'sim s':>7}{'on x':>8}{'off x':>8}{'on/off':>8}{'coll.':>6}{'RSS MiB':>9}{'KiB/robot':>10}")
+    for r in rows:
+        print(f"{r['world']:<11}{r['path']:<7}{r['robots']:>7}{r['sim_time_s']:>7.1f}{r['on_x']:>8.2f}{r['off_x']:>8.2f}"
+              f"{r['ratio']:>8.2f}{r['collisions_on']:>6}{r['peak_rss_on_mib']:>9.0f}{r['rss_per_robot_kib']:>10.1f}")
+    result = {"machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(), "python": platform.python_version(),
+              "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "load_average": os.getloadavg(),
+              "note": "shared 2-core machine: other jobs ran beside these measurements; on and off interleaved", "rows": rows}
+    json_path.parent.mkdir(parents=True, exist_ok=True)
+    json_path.write_text(json.dumps(result, indent=2) + "\n")
+    print(f"\nload average {os.getloadavg()[0]:.2f}; wrote {json_path}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[10, 100, 1000, 10000])
@@ -134,10 +179,16 @@ def main() -> None:
     ap.add_argument("--baseline", type=Path, help="a checkout of older code, measured beside ours")
     ap.add_argument("--profile-seconds", type=float, default=3.0)
     ap.add_argument("--json", type=Path, default=Path("runs/bench_sim.json"))
+    ap.add_argument("--safety-cost", action="store_true", help="only the filter's cost: on and off interleaved (SAFETY_SPECS)")
+    ap.add_argument("--only", type=int, nargs="+", help="with --safety-cost: only these sizes (robots)")
     ap.add_argument("--one", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.one:
         print(json.dumps(one(*json.loads(args.one))))
+        return
+    if args.safety_cost:
+        specs = [s for s in SAFETY_SPECS if args.only is None or s[1] in args.only]
+        safety_cost(specs, args.repeats, args.json.with_name("bench_safety_cost.json"))
         return
 
     specs = [("testbed3", None, None, "fast"), ("testbed3", None, None, "vector")]

@@ -135,7 +135,7 @@ class GoalRegion(Box):
 class Swarm(Frozen):
     """Where the robots start and where they go; the cohesion behaviour's geometry."""
 
-    count: int = Field(3, ge=1, le=10000)
+    count: int = Field(3, ge=1, le=100_000)
     start_x: float = Field(description="m, the start line (robots are placed on it)")
     centre_y: float | Literal["auto"] = Field("auto", description="m, lateral centre of the formation")
     spacing: float = Field(gt=0, description="m, initial lateral spacing between neighbours")
