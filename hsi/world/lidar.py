@@ -126,7 +126,7 @@ class Lidar:
         filter): in a crowd the cost grows about as fast as the horizon. ``noise=False``: the
         exact ranges, and no draw from the generator. The same readings as `returns`, laid out."""
         flat, r = self.returns(poses, robots, horizon=horizon, noise=noise)
-        out = np.zeros(len(self._check(poses, robots, horizon)[1]) * self.cfg.beams, dtype=np.float32)
+        out = np.zeros((len(poses) if robots is None else np.size(robots)) * self.cfg.beams, dtype=np.float32)
         out[flat] = r
         return out.reshape(-1, self.cfg.beams)
 
@@ -288,7 +288,9 @@ class Lidar:
         row = np.asarray(ranges_row, dtype="<f4").reshape(-1)
         if len(row) != self.cfg.beams:
             raise ValueError(f"a scan has {self.cfg.beams} beams, got {len(row)}")
-        return Scan(robot=int(robot), stamp=stamp, ranges=row.tobytes(), **(self._fields() | ({} if range_max is None else {"range_max": range_max})))
+        fields = self._fields() | ({} if range_max is None else {"range_max": range_max})
+        # (the scanner's own readings, finite and >= 0 by construction: built as validated, not checked again)
+        return Scan.model_construct(robot=int(robot), stamp=float(stamp), ranges=row.tobytes(), **fields)
 
     def to_sparse_batch(self, robots: np.ndarray, stamp: float, flat: np.ndarray, ranges: np.ndarray, *,
                         range_max: float | None = None) -> ScanBatch:

@@ -294,6 +294,23 @@ def test_a_scan_and_a_batch_round_trip_through_json():
     batch = lidar.to_batch(robots, 12.5, ranges[robots])
     again = ScanBatch.model_validate_json(batch.encode(), strict=True)
     assert again == batch and again.robot == list(range(3, 9)) and np.array_equal(again.array, ranges[robots])
+    assert scan == Scan.model_validate(scan.model_dump())  # (built without a second check: what a check gives)
+    assert lidar.to_scan(4, 12.5, ranges[4], range_max=1.0).range_max == 1.0
+    flat, r = lidar.returns(world.poses())
+    sparse = lidar.to_sparse_batch(np.arange(world.n), 12.5, flat, r, range_max=0.6)
+    again = ScanBatch.model_validate_json(sparse.encode(), strict=True)
+    assert again == sparse and again.range_max == 0.6 and len(again.ranges) == 4 * len(flat)
+    entry, beam, rho = again.returns
+    assert np.array_equal(entry * cfg.beams + beam, flat) and rho.tobytes() == r.tobytes()
+    assert again.array.shape == (world.n, cfg.beams) and (again.array > 0).sum() == len(flat)
+    dense_entry, dense_beam, dense_rho = batch.returns  # a dense batch names its returns the same way
+    assert np.array_equal(dense_entry * cfg.beams + dense_beam, np.flatnonzero(ranges[robots]))
+    with pytest.raises(ValueError, match="ascend"):
+        ScanBatch(robot=[0, 1], stamp=0.0, beams=360, ranges=np.ones(2, "<f4").tobytes(), index=np.array([5, 5], "<u4").tobytes())
+    with pytest.raises(ValueError, match="ascend"):
+        ScanBatch(robot=[0, 1], stamp=0.0, beams=360, ranges=np.ones(1, "<f4").tobytes(), index=np.array([720], "<u4").tobytes())
+    with pytest.raises(ValueError, match="one uint32"):
+        ScanBatch(robot=[0, 1], stamp=0.0, beams=360, ranges=np.ones(2, "<f4").tobytes(), index=np.array([5], "<u4").tobytes())
     with pytest.raises(ValueError, match="360 beams"):
         lidar.to_scan(0, 0.0, ranges[0][:359])
     with pytest.raises(ValueError, match="shape"):
