@@ -205,7 +205,7 @@ class SafetyRows:
         # the latest scans: one robot's ranges as they came (float32), N robots' returns only
         self.scan_ranges = np.zeros(lid.beams, dtype=np.float32) if xp is not MANY else None
         self.scan_hits = Hits.none() if xp is MANY else None
-        self.scan_near = math.inf  # m, one robot's: its latest scan's nearest return (inf: none)
+        self.scan_near = xp.full(n, math.inf)  # m, its latest scan's nearest return (inf: none)
         self.scan_angles = (lid.angle_min, lid.angle_increment)
         self.scan_bearings = lid.angle_min + lid.angle_increment * np.arange(lid.beams)
         self.scan_range_min = lid.range_min
@@ -274,6 +274,10 @@ class SafetyRows:
                 order = np.argsort(np.concatenate([old.row, hits.row]), kind="stable")  # (rows ascending again)
                 hits = Hits(*(np.concatenate([a, b])[order] for a, b in zip(old, hits)))
             self.scan_hits = hits
+            near = np.full(self.n, np.inf)  # each row's nearest return
+            valid = np.flatnonzero(hits.rho >= range_min)
+            np.minimum.at(near, hits.row[valid], hits.rho[valid].astype(np.float64))
+            self.scan_near = np.where(fresh, near, self.scan_near)
         self.scan_stamp = xp.where(fresh, stamp, self.scan_stamp)
         self.scan_gap = xp.where(fresh, float("inf"), self.scan_gap)
         self._scan_pose(fresh & has_pose, x, y, theta, abs(odom_stamp - stamp))
@@ -302,15 +306,19 @@ class SafetyRows:
         gamma = rate(tau, c.safety.gamma_max, xp)
         need = self.margin + 2.0 * c.max_v / gamma  # m: a point farther than this cannot limit the speed
         usable = go & (self.scan_gap < float("inf")) & (tau <= (reach - self.margin) / (2.0 * c.max_v))
-        if xp is not MANY and usable:  # one robot whose scan holds nothing near enough to matter: its command stands
-            far = self.scan_near - math.hypot(x - self.scan_x, y - self.scan_y) - self.margin  # (its points are no nearer)
-            if abs(v) <= gamma * 0.5 * max(far, 0.0) * SURE - TINY:
-                return v, omega
+        # A row whose command is surely inside its interval need not be judged: a point's bound is
+        # its room over a cosine of at most 1, gamma / 2 * (rho - margin), and no point of its
+        # scan is nearer to it now than the scan's nearest return less how far it is from where
+        # the scan was taken (less a hair for rounding: `SURE`, `TINY`). Its command is the same.
+        far = self.scan_near - xp.hypot(x - self.scan_x, y - self.scan_y, 0.0) - self.margin
+        looked = usable & xp.not_(abs(v) <= (gamma * 0.5) * xp.maximum(far, 0.0) * SURE - TINY)  # (nan: looked at)
+        if xp is not MANY and usable and not looked:  # (one robot: its command stands, nothing else to do)
+            return v, omega
         moved = xp.hypot(x - self.kept_x, y - self.kept_y, self.kept_radius)
         self.scan_dirty = self.scan_dirty | (go & (need + moved > self.kept_radius) & (self.kept_radius < reach))
-        if xp.any(self.scan_dirty):  # obstacle points in the world frame, from the scan's pose
+        if xp.any(self.scan_dirty & looked):  # obstacle points in the world frame, from the scan's pose (rows looked at only)
             radius = xp.minimum(reach, need + SLACK)
-            dirty = self.scan_dirty
+            dirty = self.scan_dirty & looked
             if xp is MANY:  # only the dirty rows' hits are looked at; the other rows keep their points
                 row, px, py = points_of_rows(self.scan_hits.rows(dirty), self.scan_x, self.scan_y, self.scan_theta,
                                              self.scan_bearings, self.scan_range_min, reach, x, y, radius)
@@ -330,14 +338,11 @@ class SafetyRows:
             self.px, self.py = px, py
             self.kept_x, self.kept_y = xp.where(dirty, x, self.kept_x), xp.where(dirty, y, self.kept_y)
             self.kept_radius = xp.where(dirty, radius, self.kept_radius)
-            self.scan_dirty = self.scan_dirty & False
+            self.scan_dirty = self.scan_dirty & xp.not_(dirty)
         turn = omega * self.period
-        # A row whose command is surely inside its interval need not be judged: every kept point
-        # is at least kept_near - moved from the robot now, and a point's bound is its room over
-        # a cosine of at most 1, so |v| <= gamma / 2 * (kept_near - moved - margin) is within
-        # [v_lo, v_hi] (less a hair for rounding: `SURE`). Its command is the same either way.
+        # the same argument on the kept points: every one is at least kept_near - moved away now
         clear = (gamma * 0.5) * xp.maximum(self.kept_near - moved - self.margin, 0.0)
-        judge = go & xp.not_(abs(v) <= clear * SURE - TINY)  # (nan, no scan: judged, and stopped below)
+        judge = looked & xp.not_(abs(v) <= clear * SURE - TINY)
         if xp is MANY:  # only the rows that drive and have a point near enough to matter are judged, all in one batch
             # and of their points only those that might bound the command (the same argument, point by point)
             far = (self.margin + (abs(v) + TINY) / (gamma * 0.5) + moved) / SURE + TINY

@@ -57,7 +57,7 @@ _CHUNK = 8192  # beams cast at once: temporaries of 64 kB stay in cache and off 
 _Targets = tuple[tuple[np.ndarray, np.ndarray], Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]]
 
 
-NOISE_TABLE = 1 << 20
+NOISE_TABLE = 1 << 20  # (a power of two)
 """Standard normal draws a scanner makes once, from its seed; each call reads them from a fresh
 random offset, beam by beam (1000 robots x 360 beams fresh at every scan cost more than the rays)."""
 
@@ -146,15 +146,23 @@ class Lidar:
                     flats.append(flat)
                     ts.append(t.astype(np.float32))
         flat, t = np.concatenate(flats), np.concatenate(ts)
-        # first hit per beam: the least candidate, on a scratch row per scanner that has any (in row order)
+        # first hit per beam: the least candidate, on a scratch row per scanner that has any (in row
+        # order; every scanner's row when most have one): a row's index moves by whole rows
+        row = flat // B
         seen = np.zeros(len(robots), dtype=bool)
-        seen[flat // B] = True
+        seen[row] = True
         ids = np.flatnonzero(seen)
-        compact = np.cumsum(seen) - 1
+        if 2 * len(ids) > len(robots):
+            ids = np.arange(len(robots))
+            best = np.full(len(robots) * B, np.inf, dtype=np.float32)
+            np.minimum.at(best, flat, t)  # (same dtypes: numpy's fast path)
+            (at,) = np.nonzero(best < np.inf)
+            return self._read(at, best[at], noise)
+        shift = (np.cumsum(seen) - 1 - np.arange(len(robots))) * B  # scratch index - flat index, per scanner
         best = np.full(len(ids) * B, np.inf, dtype=np.float32)
-        np.minimum.at(best, compact[flat // B] * B + flat % B, t)  # (same dtypes: numpy's fast path)
+        np.minimum.at(best, flat + shift[row], t)
         (at,) = np.nonzero(best < np.inf)
-        return self._read(ids[at // B] * B + at % B, best[at], noise)
+        return self._read(at + (ids[at // B] - at // B) * B, best[at], noise)
 
     def _circles(self, poses: np.ndarray, robots: np.ndarray, reach: float) -> _Targets:
         """Other robots' bodies within ``reach``: ``((bearing, half), hits)``."""
@@ -247,7 +255,7 @@ class Lidar:
         cfg = self.cfg
         if noise:  # beam k of this call takes draw (offset + k) of the table: what a beam gets depends on no other beam's hit (nor on a horizon)
             offset = int(self.rng.integers(NOISE_TABLE))
-            z = self._normals[(offset + flat) % NOISE_TABLE]
+            z = self._normals[(offset + flat) & (NOISE_TABLE - 1)]  # (% NOISE_TABLE: a power of two)
             std = np.where(r <= cfg.noise_knee_m, np.float32(cfg.noise_m), np.float32(cfg.noise_fraction) * r)
             r = r + std * z
         keep = np.flatnonzero((r >= cfg.range_min) & (r <= cfg.range_max))

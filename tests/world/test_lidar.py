@@ -369,3 +369,17 @@ def test_the_returns_are_the_readings_of_the_code_before_them_noise_and_all(name
         flat, r = ours.returns(poses, subset, horizon=horizon)
         assert np.array_equal(flat, np.flatnonzero(expected)) and r.tobytes() == expected.reshape(-1)[flat].tobytes()
     assert ours.returns(poses, np.zeros(0, dtype=int))[0].shape == (0,)
+
+
+def test_the_returns_when_few_robots_see_anything_are_the_readings_of_the_code_before_them():
+    """The field's block, 0.6 m apart, with a 0.3 m horizon: only the robots beside the one moved
+    close to another see anything (the returns' scratch rows for the few scanners that have a hit)."""
+    world = world_of("field")
+    poses = world.poses()
+    poses[0, :2] = poses[1, :2] + [0.0, 0.3]
+    ours, ref = Lidar(world, world.cfg.robot.lidar, seed=9), Lidar(world, world.cfg.robot.lidar, seed=9)
+    for subset in (None, np.array([1, 0, 7]), np.array([5, 6])):
+        expected = reference_ranges_bb0da22(ref, poses, subset, horizon=0.3)
+        flat, r = ours.returns(poses, subset, horizon=0.3)
+        assert np.array_equal(flat, np.flatnonzero(expected)) and r.tobytes() == expected.reshape(-1)[flat].tobytes()
+    assert 0 < len(np.unique(ours.returns(poses, horizon=0.3)[0] // 360)) < world.n / 2
