@@ -176,6 +176,24 @@ def speed_bounds_of_rows(row: np.ndarray, px: np.ndarray, py: np.ndarray, x, y, 
     return v_lo, v_hi
 
 
+def surely_allows(px: np.ndarray, py: np.ndarray, x: float, y: float, theta: float, margin: float, gamma: float,
+                  turn: float, v: float) -> bool:
+    """True when `speed_bounds`' interval surely holds the speed ``v`` (one robot): a point's
+    bound is its room over the largest cosine of its bearing along the turn (the smallest, for
+    a speed back), and that cosine is at most the one at the start plus ``|turn| + turn^2``
+    (``|d cos| <= |d phi|``, and the ends' cosines as computed; `SURE` and `TINY` for rounding).
+    A third of the arithmetic; False says nothing (judge then)."""
+    if v == 0.0:  # (the interval always holds 0)
+        return True
+    dx, dy = px - x, py - y
+    rho = np.hypot(dx, dy)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        along = (dx * np.cos(theta) + dy * np.sin(theta)) / rho  # (nan at rho = 0: not sure)
+    room = (gamma * 0.5) * np.maximum(rho - margin, 0.0)
+    cosine = (along if v > 0.0 else -along) + (abs(turn) + turn * turn)
+    return bool(np.all(room * SURE - TINY >= abs(v) * cosine))
+
+
 def limit(v, v_lo, v_hi, xp: Rows = MANY):
     """The command's speed moved as little as possible into ``[v_lo, v_hi]`` (which holds 0)."""
     return xp.minimum(xp.maximum(v, v_lo), v_hi)
@@ -349,7 +367,7 @@ class SafetyRows:
             judged = np.flatnonzero(judge[self.pt_row] & (self.pt_d <= far[self.pt_row])) if len(self.pt_row) else self.pt_row
             v_lo, v_hi = speed_bounds_of_rows(self.pt_row[judged], self.px[judged], self.py[judged], x, y, theta,
                                               self.margin, gamma, turn, self.n)
-        elif judge and len(self.px):
+        elif judge and len(self.px) and not surely_allows(self.px, self.py, x, y, theta, self.margin, gamma, turn, v):
             v_lo, v_hi = speed_bounds(self.px, self.py, x, y, theta, self.margin, gamma, turn)
         else:  # nothing near enough to matter (the open field's usual tick)
             v_lo, v_hi = -math.inf, math.inf

@@ -318,3 +318,24 @@ def test_safety_off_is_the_controller_alone():
     a = one_robot(AgentParams.from_world(with_safety(load_world("testbed3"), False), 1))
     a.on_gesture("Peace", 0.0)
     assert drive(a, Odom(robot=1, stamp=0.0, x=0.5, y=1.25, theta=0.0), 0.0)[0] == pytest.approx(0.15)
+
+
+@settings(max_examples=150, deadline=None)
+@given(scans, coords, coords, st.floats(-math.pi, math.pi), st.floats(-0.3, 0.3), st.floats(-0.3, 0.3), st.floats(0.05, 2.0),
+       st.floats(-1.0, 1.0), st.floats(-0.3, 0.3))
+def test_a_speed_surely_allowed_is_inside_the_interval(ranges, x, y, theta, ox, oy, gamma, turn, v):
+    """`surely_allows` never says yes to a speed outside ``[v_lo, v_hi]`` (the reference's, on the
+    same points): the filter may skip judging such a command and leave it as it is."""
+    px, py = safety.points(ranges.astype(np.float32), x, y, theta, BEARINGS, 0.12, 1.0, x + ox, y + oy, 1.2)
+    if safety.surely_allows(px, py, x + ox, y + oy, theta, MARGIN, gamma, turn, v):
+        v_lo, v_hi = reference_speed_bounds_bb0da22(px, py, x + ox, y + oy, theta, MARGIN, gamma, turn, ONE)
+        assert v_lo <= v <= v_hi
+
+
+def test_a_speed_surely_allowed_is_said_so_beside_a_neighbour_and_not_towards_it():
+    """A point 0.25 m to the left: driving on is surely allowed; a point as near ahead is not."""
+    side = safety.points(scan_of({90: 0.25}), 1.0, 2.0, 0.0, BEARINGS, 0.12, 1.0, 1.0, 2.0, 1.0)
+    ahead = safety.points(scan_of({0: 0.25}), 1.0, 2.0, 0.0, BEARINGS, 0.12, 1.0, 1.0, 2.0, 1.0)
+    assert safety.surely_allows(*side, 1.0, 2.0, 0.0, MARGIN, 1.8, 0.01, 0.15)
+    assert not safety.surely_allows(*ahead, 1.0, 2.0, 0.0, MARGIN, 1.8, 0.01, 0.15)
+    assert safety.speed_bounds(*ahead, 1.0, 2.0, 0.0, MARGIN, 1.8, 0.01)[1] < 0.15  # (and it does limit it)
