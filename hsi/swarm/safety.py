@@ -41,8 +41,20 @@ Where the guarantee ends: obstacles the scanner cannot see (nearer than ``range_
 LDS-01's blind zone, which the safe distance keeps the robot out of as long as nothing pushes
 it; thinner than the gap between two beams), range noise beyond the safe distance, a robot that
 does not run the filter (or is pushed), odometry that lies, and latency measured wrong (clocks
-out of step). The filter is the same function for one robot (plain numbers, a scan as a 1-D
-array) and for N (arrays, scans as ``(N, beams)``): see `hsi.swarm.rows`.
+out of step). The filter is the same arithmetic for one robot (plain numbers, a scan as a 1-D
+array: `points`, `speed_bounds`) and for N (arrays; their scans as their returns only, `Hits`,
+and their points each with its row: `points_of_rows`, `speed_bounds_of_rows`): see
+`hsi.swarm.rows`.
+
+Cost follows what is near, not N. A point's bound is its room over a cosine of at most 1,
+``gamma / 2 * (rho - r - d)``, so a command whose ``|v|`` is below that for the nearest point
+is inside ``[v_lo, v_hi]`` and stands: a row whose scan's nearest return (less how far the robot
+is from where it was taken) allows its command is not looked at, no point of it computed; of
+the rows looked at, a row whose kept points surely allow it is not judged, nor, point by point,
+a point that cannot bound the command; one robot's process also tries `surely_allows` (a third
+of the arithmetic) first. Each test has a margin for rounding (`SURE`, `TINY`) and can only
+leave a command as it is: the commands are the full computation's (`tests/swarm/test_safety.py`
+checks the interval against the code before, bit for bit).
 
 `SafetyRows` is the decision core's safety state (`hsi.swarm.core.SwarmCore` holds one), one row
 per robot: the plausibility gate on its odometry (`hsi.swarm.plausible`), the watchdog that
@@ -317,7 +329,9 @@ class SafetyRows:
         (``margin + 2 max_v / gamma``, and `SLACK` m more), measured from where the robot is
         when they are kept; they are kept again (from the scan) when the robot has moved, or its
         latency grown, so far that one left out might count: the commands are what all the
-        points give, at a fraction of the cost."""
+        points give, at a fraction of the cost. Only the rows whose command something near
+        might change are looked at, and only their points that might change it are judged
+        (the module's docstring says why that gives the same commands)."""
         xp, c = self.xp, self.c
         reach = xp.minimum(self.reach, self.scan_range_max)  # (a scan cast less far than the reach: as far as it was cast)
         tau = (now - self.scan_stamp) + 2.0 * xp.maximum(now - stamp, 0.0) + self.period  # s, the loop's latency (nan: no scan)
