@@ -146,9 +146,13 @@ def safety_cost(specs: list[tuple], repeats: int, json_path: Path) -> None:
     rows = []
     for world, robots, sim_seconds, path in specs:
         runs = {True: [], False: []}
-        for _ in range(repeats if robots <= 1000 else 1):
-            for on in (True, False):
-                runs[on].append(measure((world, robots, sim_seconds, path, on), 1, ROOT))
+        try:
+            for _ in range(repeats if robots <= 1000 else 1):
+                for on in (True, False):
+                    runs[on].append(measure((world, robots, sim_seconds, path, on), 1, ROOT))
+        except (RuntimeError, subprocess.TimeoutExpired) as e:  # (one size that cannot run does not lose the others)
+            print(f"  {world} N={robots} {path}: {e}", flush=True)
+            continue
         on, off = (statistics.median(r["realtime_factor"] for r in runs[k]) for k in (True, False))
         worst = max(runs[True], key=lambda r: r["peak_rss_mib"])
         row = {"world": world, "robots": robots, "sim_time_s": runs[True][0]["sim_time_s"], "path": path, "on_x": round(on, 3),
