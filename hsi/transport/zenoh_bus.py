@@ -22,6 +22,14 @@ from hsi.transport.base import Bus, count
 
 log = logging.getLogger("hsi.transport")
 
+BULK = ("/scan",)
+"""Keys ending so carry bulk sensor data, laser scans (``hsi/robot/<id>/scan``, a ROS 2 robot's
+``tb3_<id>/scan``, the kernel's ``hsi/swarm/scan``: some 2 kB each, a swarm's all at one tick):
+they are published at zenoh's ``DATA_LOW`` priority, in a queue of their own, so that a burst
+of a hundred scans never crowds out the odometry and the commands behind it (at the default
+priority, zenoh drops what does not fit its queue: with the safety filter on, 100 robots over
+zenoh lost a tick's odometry every few seconds and the lockstep waited for it)."""
+
 HANDOFF = 4096
 """Samples of one subscription waiting for the event loop; beyond, the oldest is dropped (and
 counted as overflow): what a flood can make a process hold is bounded."""
@@ -117,7 +125,9 @@ class ZenohBus(Bus):
     def put_bytes(self, key: str, payload: bytes) -> None:
         pub = self._publishers.get(key)
         if pub is None:
-            pub = self._publishers[key] = self.session.declare_publisher(key)
+            low = key.endswith(BULK)
+            pub = self._publishers[key] = (self.session.declare_publisher(key, priority=zenoh.Priority.DATA_LOW) if low
+                                           else self.session.declare_publisher(key))
         self.stats.published += 1
         pub.put(payload)
 
