@@ -4,8 +4,8 @@
                                 [--baseline DIR] [--json runs/bench_sim.json]
     python scripts/bench_sim.py --safety-cost [--repeats 3] [--only 100 1000]
 
-``--safety-cost``: the safety filter's cost, each of `SAFETY_SPECS` (N = 100 agent coroutines,
-the kernel at 1000, 10 000 and 100 000 (``field-100k``), the default path at N = 100) with the
+``--safety-cost``: the safety filter's cost, each of `SAFETY_SPECS` (N = 100 and 1000 agent
+coroutines, the kernel at 1000, 10 000 and 100 000 (``field-100k``), the default path at N = 100) with the
 filter on and off, interleaved, and the ratio on / off of the medians; peak RSS per robot;
 writes ``runs/bench_safety_cost.json``. The scale table of docs/results.md comes from it.
 
@@ -133,6 +133,7 @@ def profile(robots: int, sim_seconds: float, path: str = "fast") -> dict:
 
 SAFETY_SPECS = [  # (world, robots, simulated s, path): the sizes for the filter's cost
     ("field", 100, 20.0, "fast"),  # one agent coroutine per robot, each with its own filter
+    ("field", 1000, 20.0, "fast"),
     ("field", 1000, 20.0, "vector"),
     ("field", 10000, 10.0, "vector"),
     ("field-100k", 100000, 6.0, "vector"),
@@ -192,7 +193,8 @@ def main() -> None:
         return
     if args.safety_cost:
         specs = [s for s in SAFETY_SPECS if args.only is None or s[1] in args.only]
-        safety_cost(specs, args.repeats, args.json.with_name("bench_safety_cost.json"))
+        default = ap.get_default("json")
+        safety_cost(specs, args.repeats, args.json.with_name("bench_safety_cost.json") if args.json == default else args.json)
         return
 
     specs = [("testbed3", None, None, "fast"), ("testbed3", None, None, "vector")]
