@@ -106,12 +106,6 @@ class Hits(NamedTuple):
         keep = np.flatnonzero(mask[self.row])
         return Hits(self.row[keep], self.beam[keep], self.rho[keep])
 
-    def dense(self, n: int, beams: int) -> np.ndarray:
-        """The ``(n, beams)`` float32 ranges (0.0: no return)."""
-        out = np.zeros((n, beams), dtype=np.float32)
-        out[self.row, self.beam] = self.rho
-        return out
-
 
 def points(ranges: np.ndarray, x: float, y: float, theta: float, bearings: np.ndarray, range_min: float, reach: float,
            near_x: float, near_y: float, radius: float) -> tuple[np.ndarray, np.ndarray]:
