@@ -212,8 +212,8 @@ class ScanBatch(Message):
         if self.index is None:
             entry, beam = np.nonzero(r.reshape(len(self.robot), self.beams))
             return entry, beam, r.reshape(len(self.robot), self.beams)[entry, beam]
-        at = np.frombuffer(self.index, dtype="<u4").astype(np.intp)
-        return at // self.beams, at % self.beams, r
+        entry, beam = np.divmod(np.frombuffer(self.index, dtype="<u4").astype(np.intp), self.beams)
+        return entry, beam, r
 
     @property
     def array(self) -> np.ndarray:

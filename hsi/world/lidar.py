@@ -147,22 +147,23 @@ class Lidar:
                     ts.append(t.astype(np.float32))
         flat, t = np.concatenate(flats), np.concatenate(ts)
         # first hit per beam: the least candidate, on a scratch row per scanner that has any (in row
-        # order; every scanner's row when most have one): a row's index moves by whole rows
-        row = flat // B
-        seen = np.zeros(len(robots), dtype=bool)
-        seen[row] = True
-        ids = np.flatnonzero(seen)
-        if 2 * len(ids) > len(robots):
-            ids = np.arange(len(robots))
-            best = np.full(len(robots) * B, np.inf, dtype=np.float32)
-            np.minimum.at(best, flat, t)  # (same dtypes: numpy's fast path)
-            (at,) = np.nonzero(best < np.inf)
-            return self._read(at, best[at], noise)
-        shift = (np.cumsum(seen) - 1 - np.arange(len(robots))) * B  # scratch index - flat index, per scanner
-        best = np.full(len(ids) * B, np.inf, dtype=np.float32)
-        np.minimum.at(best, flat + shift[row], t)
+        # order), when few have one; else on every scanner's row. A row's index moves by whole rows.
+        if 8 * len(flat) < len(robots) * B:
+            row = flat // B
+            seen = np.zeros(len(robots), dtype=bool)
+            seen[row] = True
+            ids = np.flatnonzero(seen)
+            if 2 * len(ids) < len(robots):
+                shift = (np.cumsum(seen) - 1 - np.arange(len(robots))) * B  # scratch index - flat index, per scanner
+                best = np.full(len(ids) * B, np.inf, dtype=np.float32)
+                np.minimum.at(best, flat + shift[row], t)  # (same dtypes: numpy's fast path)
+                (at,) = np.nonzero(best < np.inf)
+                scratch_row = at // B
+                return self._read(at + (ids[scratch_row] - scratch_row) * B, best[at], noise)
+        best = np.full(len(robots) * B, np.inf, dtype=np.float32)
+        np.minimum.at(best, flat, t)
         (at,) = np.nonzero(best < np.inf)
-        return self._read(at + (ids[at // B] - at // B) * B, best[at], noise)
+        return self._read(at, best[at], noise)
 
     def _circles(self, poses: np.ndarray, robots: np.ndarray, reach: float) -> _Targets:
         """Other robots' bodies within ``reach``: ``((bearing, half), hits)``."""
