@@ -41,8 +41,20 @@ Where the guarantee ends: obstacles the scanner cannot see (nearer than ``range_
 LDS-01's blind zone, which the safe distance keeps the robot out of as long as nothing pushes
 it; thinner than the gap between two beams), range noise beyond the safe distance, a robot that
 does not run the filter (or is pushed), odometry that lies, and latency measured wrong (clocks
-out of step). The filter is the same function for one robot (plain numbers, a scan as a 1-D
-array) and for N (arrays, scans as ``(N, beams)``): see `hsi.swarm.rows`.
+out of step). The filter is the same arithmetic for one robot (plain numbers, a scan as a 1-D
+array: `points`, `speed_bounds`) and for N (arrays; their scans as their returns only, `Hits`,
+and their points each with its row: `points_of_rows`, `speed_bounds_of_rows`): see
+`hsi.swarm.rows`.
+
+Cost follows what is near, not N. A point's bound is its room over a cosine of at most 1,
+``gamma / 2 * (rho - r - d)``, so a command whose ``|v|`` is below that for the nearest point
+is inside ``[v_lo, v_hi]`` and stands: a row whose scan's nearest return (less how far the robot
+is from where it was taken) allows its command is not looked at, no point of it computed; of
+the rows looked at, a row whose kept points surely allow it is not judged, nor, point by point,
+a point that cannot bound the command; one robot's process also tries `surely_allows` (a third
+of the arithmetic) first. Each test has a margin for rounding (`SURE`, `TINY`) and can only
+leave a command as it is: the commands are the full computation's (`tests/swarm/test_safety.py`
+checks the interval against the code before, bit for bit).
 
 `SafetyRows` is the decision core's safety state (`hsi.swarm.core.SwarmCore` holds one), one row
 per robot: the plausibility gate on its odometry (`hsi.swarm.plausible`), the watchdog that
@@ -54,6 +66,7 @@ own: it is the grammar's stop (`hsi.swarm.grammar.stop`) for every row, whatever
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -64,40 +77,63 @@ from hsi.swarm.rows import MANY, Rows
 INV_E = 1.0 / math.e
 SLACK = 0.1
 """m: the filter keeps a scan's points this much farther than they could matter now."""
+SURE, TINY = 1.0 - 1e-9, 1e-9
+"""A command within this fraction of the bound every point surely allows, and ``TINY`` (m/s, m)
+less, is not judged further (the bound's rounding is some 1e-16 of it, and of the coordinates)."""
 
 
-def points(ranges: np.ndarray, x, y, theta, bearings: np.ndarray, range_min: float, reach, near_x, near_y, radius,
-           xp: Rows = MANY) -> tuple[np.ndarray, np.ndarray]:
-    """The obstacle points of a scan taken at pose ``(x, y, theta)`` (row values), in the world
-    frame, that lie within ``reach`` of that pose and nearer than ``radius`` to ``(near_x,
-    near_y)``: one robot's as two 1-D arrays, N robots' as ``(N, K)`` arrays (each row's first,
-    for the most any row has, NaN-padded). Beams with no return or in the blind zone have none."""
-    if xp is not MANY:
-        (beams,) = np.nonzero(ranges)  # (most beams of a scan read 0.0: nothing near)
-        rho = ranges[beams].astype(np.float64)
-        ok = (rho >= range_min) & (rho <= reach) & (rho < radius + np.hypot(near_x - x, near_y - y))  # (no nearer than that)
-        rho, angle = rho[ok], theta + bearings[beams[ok]]
-        px, py = x + rho * np.cos(angle), y + rho * np.sin(angle)
-        keep = np.hypot(px - near_x, py - near_y) < radius
-        return px[keep], py[keep]
-    rows, beams = np.nonzero(ranges)
-    rho = ranges[rows, beams].astype(np.float64)
+class Hits(NamedTuple):
+    """N robots' scans, only the beams with a return (a scan reads 0.0 on most beams: nothing
+    near), in ``row`` order and, within a row, beam order: ``np.nonzero`` of the ``(N, beams)``
+    ranges, and the ranges there (float32, as the scans say)."""
+
+    row: np.ndarray  # (H,) intp, ascending
+    beam: np.ndarray  # (H,) intp
+    rho: np.ndarray  # (H,) float32, m
+
+    @classmethod
+    def of(cls, ranges: np.ndarray) -> "Hits":
+        """The returns of ``(N, beams)`` ranges."""
+        row, beam = np.nonzero(ranges)
+        return cls(row, beam, ranges[row, beam])
+
+    @classmethod
+    def none(cls) -> "Hits":
+        return cls(np.zeros(0, np.intp), np.zeros(0, np.intp), np.zeros(0, np.float32))
+
+    def rows(self, mask: np.ndarray) -> "Hits":
+        """The hits of the rows where ``mask`` (a row mask) holds."""
+        keep = np.flatnonzero(mask[self.row])
+        return Hits(self.row[keep], self.beam[keep], self.rho[keep])
+
+
+def points(ranges: np.ndarray, x: float, y: float, theta: float, bearings: np.ndarray, range_min: float, reach: float,
+           near_x: float, near_y: float, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """The obstacle points of one robot's scan (``ranges``, 1-D) taken at pose ``(x, y, theta)``,
+    in the world frame, that lie within ``reach`` of that pose and nearer than ``radius`` to
+    ``(near_x, near_y)``: two 1-D arrays, in beam order. Beams with no return or in the blind
+    zone have none. N robots: `points_of_rows`, the same arithmetic on their hits."""
+    (beams,) = np.nonzero(ranges)  # (most beams of a scan read 0.0: nothing near)
+    rho = ranges[beams].astype(np.float64)
+    ok = (rho >= range_min) & (rho <= reach) & (rho < radius + np.hypot(near_x - x, near_y - y))  # (no nearer than that)
+    rho, angle = rho[ok], theta + bearings[beams[ok]]
+    px, py = x + rho * np.cos(angle), y + rho * np.sin(angle)
+    keep = np.hypot(px - near_x, py - near_y) < radius
+    return px[keep], py[keep]
+
+
+def points_of_rows(hits: Hits, x, y, theta, bearings: np.ndarray, range_min: float, reach, near_x, near_y, radius
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`points` for N robots (row values ``x`` ... ``radius``, arrays of N) from their scans'
+    ``hits``: ``(row, px, py)``, each point with its row, rows ascending, beam order within a
+    row. Only the hits are looked at: a robot whose scan saw nothing costs nothing."""
+    rows, beams, rho = hits.row, hits.beam, hits.rho.astype(np.float64)
     ok = (rho >= range_min) & (rho <= reach[rows]) & (rho < (radius + np.hypot(near_x - x, near_y - y))[rows])
     rows, beams, rho = rows[ok], beams[ok], rho[ok]
     angle = theta[rows] + bearings[beams]
     px, py = x[rows] + rho * np.cos(angle), y[rows] + rho * np.sin(angle)
     keep = np.hypot(px - near_x[rows], py - near_y[rows]) < radius[rows]
-    rows, px, py = rows[keep], px[keep], py[keep]
-    counts = np.bincount(rows, minlength=len(ranges))
-    slot = np.arange(len(rows)) - np.repeat(np.cumsum(counts) - counts, counts)  # (rows ascending: np.nonzero's order)
-    out_x, out_y = np.full((len(ranges), int(counts.max(initial=0))), np.nan), np.full((len(ranges), int(counts.max(initial=0))), np.nan)
-    out_x[rows, slot], out_y[rows, slot] = px, py
-    return out_x, out_y
-
-
-def pad(a: np.ndarray, width: int) -> np.ndarray:
-    """``(N, K)`` points NaN-padded to ``(N, width)``."""
-    return a if a.shape[1] == width else np.pad(a, ((0, 0), (0, width - a.shape[1])), constant_values=np.nan)
+    return rows[keep], px[keep], py[keep]
 
 
 def rate(tau, gamma_max: float, xp: Rows = MANY):
@@ -105,27 +141,63 @@ def rate(tau, gamma_max: float, xp: Rows = MANY):
     return xp.minimum(gamma_max, INV_E / xp.maximum(tau, 1e-9))
 
 
-def speed_bounds(px: np.ndarray, py: np.ndarray, x, y, theta, margin: float, gamma, turn=0.0, xp: Rows = MANY):
-    """``(v_lo, v_hi)``: the forward speeds that meet the barrier's condition for every point
-    (``margin`` = r + d, the robot's radius plus the safe distance), at pose ``(x, y, theta)``,
-    for every heading the robot takes while it turns by ``turn`` rad (its command's omega for
-    the period it is held): each point's ``cos(phi)`` is the largest over that arc for the
-    speed ahead, the smallest for the speed back."""
-    dx, dy = px - xp.beam(x), py - xp.beam(y)
+def _each_point(dx, dy, c, s, ct, st, half_gamma, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """Each point's own ``(v_hi, v_lo)`` (``inf``, ``-inf``: it limits none), from its offset
+    ``(dx, dy)`` from the robot, the heading's ``(c, s)`` = (cos, sin), the turn's ``(ct, st)``
+    and ``gamma / 2``: the arithmetic of `speed_bounds`, point by point (arrays of the points, or
+    numbers broadcast against them)."""
     rho = np.hypot(dx, dy)
-    c, s = xp.beam(xp.cos(theta)), xp.beam(xp.sin(theta))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        along, across = (dx * c + dy * s) / rho, (dy * c - dx * s) / rho  # cos(phi), sin(phi); NaN for no point
-        t = xp.beam(turn)
-        ct, st = np.cos(t), np.sin(t)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        along, across = (dx * c + dy * s) / rho, (dy * c - dx * s) / rho  # cos(phi), sin(phi)
         along2, across2 = along * ct + across * st, across * ct - along * st  # cos, sin of phi - turn: the arc's other end
         passes = (np.sign(across) != np.sign(across2)) | (across == 0.0)  # the heading sweeps over the point's bearing, or its opposite
         ahead = np.where(passes & (along + along2 > 0.0), 1.0, np.maximum(along, along2))  # (|turn| < pi/2: the nearer crossing)
         behind = np.where(passes & (along + along2 < 0.0), -1.0, np.minimum(along, along2))
-        room = (xp.beam(gamma) * 0.5) * np.maximum(rho - margin, 0.0)
-        v_hi = xp.row_min(np.where(ahead > 0.0, room / ahead, np.inf))
-        v_lo = xp.row_max(np.where(behind < 0.0, room / behind, -np.inf))
+        room = half_gamma * np.maximum(rho - margin, 0.0)
+        return np.where(ahead > 0.0, room / ahead, np.inf), np.where(behind < 0.0, room / behind, -np.inf)
+
+
+def speed_bounds(px: np.ndarray, py: np.ndarray, x: float, y: float, theta: float, margin: float, gamma: float,
+                 turn: float = 0.0) -> tuple[float, float]:
+    """``(v_lo, v_hi)``: the forward speeds that meet the barrier's condition for every point
+    (``margin`` = r + d, the robot's radius plus the safe distance), at pose ``(x, y, theta)``,
+    for every heading the robot takes while it turns by ``turn`` rad (its command's omega for
+    the period it is held): each point's ``cos(phi)`` is the largest over that arc for the
+    speed ahead, the smallest for the speed back. One robot (numbers, 1-D points); N robots:
+    `speed_bounds_of_rows`."""
+    hi, lo = _each_point(px - x, py - y, np.cos(theta), np.sin(theta), np.cos(turn), np.sin(turn), gamma * 0.5, margin)
+    return float(np.max(lo, initial=-np.inf)), float(np.min(hi, initial=np.inf))
+
+
+def speed_bounds_of_rows(row: np.ndarray, px: np.ndarray, py: np.ndarray, x, y, theta, margin: float, gamma, turn,
+                         n: int) -> tuple[np.ndarray, np.ndarray]:
+    """`speed_bounds` for N robots (row values, arrays of ``n``) from points each given with
+    its ``row`` (any order): ``(v_lo, v_hi)`` of ``n`` rows, ``-inf`` and ``inf`` for a row
+    with no point. The same arithmetic, point by point; only the points cost anything."""
+    th, t = theta[row], np.broadcast_to(turn, np.shape(x))[row]  # (numpy computes an entry as it computes a number: as one robot's)
+    hi, lo = _each_point(px - x[row], py - y[row], np.cos(th), np.sin(th), np.cos(t), np.sin(t), gamma[row] * 0.5, margin)
+    v_hi, v_lo = np.full(n, np.inf), np.full(n, -np.inf)
+    np.minimum.at(v_hi, row, hi)
+    np.maximum.at(v_lo, row, lo)
     return v_lo, v_hi
+
+
+def surely_allows(px: np.ndarray, py: np.ndarray, x: float, y: float, theta: float, margin: float, gamma: float,
+                  turn: float, v: float) -> bool:
+    """True when `speed_bounds`' interval surely holds the speed ``v`` (one robot): a point's
+    bound is its room over the largest cosine of its bearing along the turn (the smallest, for
+    a speed back), and that cosine is at most the one at the start plus ``|turn| + turn^2``
+    (``|d cos| <= |d phi|``, and the ends' cosines as computed; `SURE` and `TINY` for rounding).
+    A third of the arithmetic; False says nothing (judge then)."""
+    if v == 0.0:  # (the interval always holds 0)
+        return True
+    dx, dy = px - x, py - y
+    rho = np.hypot(dx, dy)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        along = (dx * np.cos(theta) + dy * np.sin(theta)) / rho  # (nan at rho = 0: not sure)
+    room = (gamma * 0.5) * np.maximum(rho - margin, 0.0)
+    cosine = (along if v > 0.0 else -along) + (abs(turn) + turn * turn)
+    return bool(np.all(room * SURE - TINY >= abs(v) * cosine))
 
 
 def limit(v, v_lo, v_hi, xp: Rows = MANY):
@@ -152,8 +224,12 @@ class SafetyRows:
         self.margin, self.reach = c.radius + sf.distance, sf.reach
         self.scan_range_max = xp.full(n, lid.range_max)  # m, as far as the latest scan was cast
         self.kept_x, self.kept_y, self.kept_radius = xp.full(n, 0.0), xp.full(n, 0.0), xp.full(n, 0.0)  # where, and how far, points were kept
-        shape = (lid.beams,) if xp is not MANY else (n, lid.beams)
-        self.scan_ranges = np.zeros(shape, dtype=np.float32)  # (as the scans say: float32)
+        self.kept_near = xp.full(n, math.inf)  # m, the nearest kept point's distance from where it was kept (inf: none)
+        self.beams = lid.beams
+        # the latest scans: one robot's ranges as they came (float32), N robots' returns only
+        self.scan_ranges = np.zeros(lid.beams, dtype=np.float32) if xp is not MANY else None
+        self.scan_hits = Hits.none() if xp is MANY else None
+        self.scan_near = xp.full(n, math.inf)  # m, its latest scan's nearest return (inf: none)
         self.scan_angles = (lid.angle_min, lid.angle_increment)
         self.scan_bearings = lid.angle_min + lid.angle_increment * np.arange(lid.beams)
         self.scan_range_min = lid.range_min
@@ -161,7 +237,9 @@ class SafetyRows:
         self.scan_gap = xp.full(n, float("inf"))  # s between the scan's stamp and the odometry its pose is from
         self.scan_x, self.scan_y, self.scan_theta = xp.full(n, 0.0), xp.full(n, 0.0), xp.full(n, 0.0)
         self.scan_dirty = xp.full(n, False, bool)  # the points are to be computed again (new scan or better pose)
-        self.px, self.py = np.full(shape[:-1] + (0,), np.nan), np.full(shape[:-1] + (0,), np.nan)  # (kept points only)
+        # the kept points (world frame, m): one robot's as 1-D arrays, N robots' each with its row
+        self.pt_row, self.px, self.py = np.zeros(0, np.intp), np.zeros(0), np.zeros(0)
+        self.pt_d = np.zeros(0)  # m, N robots' kept points: each one's distance from where it was kept
         self.interventions = xp.full(n, 0, np.int64)  # commands the filter changed
         self.intervention_dv = xp.full(n, 0.0)  # m/s, how much it changed them, summed
 
@@ -198,20 +276,32 @@ class SafetyRows:
 
     def on_scan(self, fresh, ranges: np.ndarray, stamp, angle_min: float, angle_increment: float, range_min: float,
                 range_max: float, x, y, theta, odom_stamp, has_pose) -> bool:
-        """A new scan for the rows of ``fresh`` (``ranges`` as `Scan.array`, one robot, or
-        ``(N, beams)``; rows outside ``fresh`` are ignored), with the rows' latest poses and their
-        stamps; False (and ignored) when it has not the beams of the robots' scanner
-        (`hsi.config.LidarConfig`)."""
+        """A new scan for the rows of ``fresh`` (``ranges`` as `Scan.array`, one robot; N robots:
+        ``(N, beams)``, or their `Hits`; rows outside ``fresh`` are ignored), with the rows' latest
+        poses and their stamps; False (and ignored) when it has not the beams of the robots'
+        scanner (`hsi.config.LidarConfig`): `Hits` say nothing of that, their sender checks it."""
         xp = self.xp
-        if np.shape(ranges)[-1] != len(self.scan_bearings):
+        if not isinstance(ranges, Hits) and np.shape(ranges)[-1] != len(self.scan_bearings):
             return False
         if angle_min != self.scan_angles[0] or angle_increment != self.scan_angles[1]:
             self.scan_angles = (angle_min, angle_increment)
             self.scan_bearings = angle_min + angle_increment * np.arange(len(self.scan_bearings))
         self.scan_range_min = range_min
         self.scan_range_max = xp.where(fresh, range_max, self.scan_range_max)
-        every = xp is not MANY or bool(np.all(fresh))  # (one robot: a scan is always its own)
-        self.scan_ranges = ranges if every else np.where(xp.beam(fresh), ranges, self.scan_ranges)
+        if xp is not MANY:  # (one robot: a scan is always its own)
+            self.scan_ranges = ranges
+            self.scan_near = float(np.min(ranges, where=ranges >= range_min, initial=np.inf))
+        else:
+            hits = ranges if isinstance(ranges, Hits) else Hits.of(np.asarray(ranges))
+            if not np.all(fresh):  # the other rows keep theirs
+                hits, old = hits.rows(fresh), self.scan_hits.rows(~fresh)
+                order = np.argsort(np.concatenate([old.row, hits.row]), kind="stable")  # (rows ascending again)
+                hits = Hits(*(np.concatenate([a, b])[order] for a, b in zip(old, hits)))
+            self.scan_hits = hits
+            near = np.full(self.n, np.inf)  # each row's nearest return
+            valid = np.flatnonzero(hits.rho >= range_min)
+            np.minimum.at(near, hits.row[valid], hits.rho[valid].astype(np.float64))
+            self.scan_near = np.where(fresh, near, self.scan_near)
         self.scan_stamp = xp.where(fresh, stamp, self.scan_stamp)
         self.scan_gap = xp.where(fresh, float("inf"), self.scan_gap)
         self._scan_pose(fresh & has_pose, x, y, theta, abs(odom_stamp - stamp))
@@ -233,32 +323,62 @@ class SafetyRows:
         (``margin + 2 max_v / gamma``, and `SLACK` m more), measured from where the robot is
         when they are kept; they are kept again (from the scan) when the robot has moved, or its
         latency grown, so far that one left out might count: the commands are what all the
-        points give, at a fraction of the cost."""
+        points give, at a fraction of the cost. Only the rows whose command something near
+        might change are looked at, and only their points that might change it are judged
+        (the module's docstring says why that gives the same commands)."""
         xp, c = self.xp, self.c
         reach = xp.minimum(self.reach, self.scan_range_max)  # (a scan cast less far than the reach: as far as it was cast)
         tau = (now - self.scan_stamp) + 2.0 * xp.maximum(now - stamp, 0.0) + self.period  # s, the loop's latency (nan: no scan)
         gamma = rate(tau, c.safety.gamma_max, xp)
         need = self.margin + 2.0 * c.max_v / gamma  # m: a point farther than this cannot limit the speed
+        usable = go & (self.scan_gap < float("inf")) & (tau <= (reach - self.margin) / (2.0 * c.max_v))
+        # A row whose command is surely inside its interval need not be judged: a point's bound is
+        # its room over a cosine of at most 1, gamma / 2 * (rho - margin), and no point of its
+        # scan is nearer to it now than the scan's nearest return less how far it is from where
+        # the scan was taken (less a hair for rounding: `SURE`, `TINY`). Its command is the same.
+        far = self.scan_near - xp.hypot(x - self.scan_x, y - self.scan_y, 0.0) - self.margin
+        looked = usable & xp.not_(abs(v) <= (gamma * 0.5) * xp.maximum(far, 0.0) * SURE - TINY)  # (nan: looked at)
+        if xp is not MANY and usable and not looked:  # (one robot: its command stands, nothing else to do)
+            return v, omega
         moved = xp.hypot(x - self.kept_x, y - self.kept_y, self.kept_radius)
         self.scan_dirty = self.scan_dirty | (go & (need + moved > self.kept_radius) & (self.kept_radius < reach))
-        if xp.any(self.scan_dirty):  # obstacle points in the world frame, from the scan's pose
+        if xp.any(self.scan_dirty & looked):  # obstacle points in the world frame, from the scan's pose (rows looked at only)
             radius = xp.minimum(reach, need + SLACK)
-            px, py = points(self.scan_ranges, self.scan_x, self.scan_y, self.scan_theta, self.scan_bearings,
-                            self.scan_range_min, reach, x, y, radius, xp)
-            dirty = self.scan_dirty
-            if xp is MANY:  # rows of another scan keep theirs: one width for all, NaN-padded
-                width = max(px.shape[1], self.px.shape[1])
-                px, py, old_x, old_y = (pad(a, width) for a in (px, py, self.px, self.py))
-                px, py = np.where(xp.beam(dirty), px, old_x), np.where(xp.beam(dirty), py, old_y)
+            dirty = self.scan_dirty & looked
+            if xp is MANY:  # only the dirty rows' hits are looked at; the other rows keep their points
+                row, px, py = points_of_rows(self.scan_hits.rows(dirty), self.scan_x, self.scan_y, self.scan_theta,
+                                             self.scan_bearings, self.scan_range_min, reach, x, y, radius)
+                d = np.hypot(px - x[row], py - y[row])  # each point's distance from where it is kept
+                near = np.full(self.n, math.inf)
+                np.minimum.at(near, row, d)
+                self.kept_near = np.where(dirty, near, self.kept_near)
+                if len(self.pt_row) and not np.all(dirty):
+                    keep = np.flatnonzero(~dirty[self.pt_row])
+                    row, px, py, d = (np.concatenate([a[keep], b]) for a, b in
+                                      ((self.pt_row, row), (self.px, px), (self.py, py), (self.pt_d, d)))
+                self.pt_row, self.pt_d = row, d
+            else:
+                px, py = points(self.scan_ranges, self.scan_x, self.scan_y, self.scan_theta, self.scan_bearings,
+                                self.scan_range_min, reach, x, y, radius)
+                self.kept_near = float(np.min(np.hypot(px - x, py - y), initial=math.inf))
             self.px, self.py = px, py
             self.kept_x, self.kept_y = xp.where(dirty, x, self.kept_x), xp.where(dirty, y, self.kept_y)
             self.kept_radius = xp.where(dirty, radius, self.kept_radius)
-            self.scan_dirty = self.scan_dirty & False
-        usable = go & (self.scan_gap < float("inf")) & (tau <= (reach - self.margin) / (2.0 * c.max_v))
-        if self.px.shape[-1]:
-            v_lo, v_hi = speed_bounds(self.px, self.py, x, y, theta, self.margin, gamma, omega * self.period, xp)
-        else:  # nothing near enough to count, for any row (the open field's usual tick)
-            v_lo, v_hi = xp.full(self.n, -np.inf), xp.full(self.n, np.inf)
+            self.scan_dirty = self.scan_dirty & xp.not_(dirty)
+        turn = omega * self.period
+        # the same argument on the kept points: every one is at least kept_near - moved away now
+        clear = (gamma * 0.5) * xp.maximum(self.kept_near - moved - self.margin, 0.0)
+        judge = looked & xp.not_(abs(v) <= clear * SURE - TINY)
+        if xp is MANY:  # only the rows that drive and have a point near enough to matter are judged, all in one batch
+            # and of their points only those that might bound the command (the same argument, point by point)
+            far = (self.margin + (abs(v) + TINY) / (gamma * 0.5) + moved) / SURE + TINY
+            judged = np.flatnonzero(judge[self.pt_row] & (self.pt_d <= far[self.pt_row])) if len(self.pt_row) else self.pt_row
+            v_lo, v_hi = speed_bounds_of_rows(self.pt_row[judged], self.px[judged], self.py[judged], x, y, theta,
+                                              self.margin, gamma, turn, self.n)
+        elif judge and len(self.px) and not surely_allows(self.px, self.py, x, y, theta, self.margin, gamma, turn, v):
+            v_lo, v_hi = speed_bounds(self.px, self.py, x, y, theta, self.margin, gamma, turn)
+        else:  # nothing near enough to matter (the open field's usual tick)
+            v_lo, v_hi = -math.inf, math.inf
         limited = xp.where(usable, limit(v, v_lo, v_hi, xp), 0.0)
         omega = xp.where(usable, omega, 0.0)
         changed = go & (limited != v)

@@ -294,6 +294,23 @@ def test_a_scan_and_a_batch_round_trip_through_json():
     batch = lidar.to_batch(robots, 12.5, ranges[robots])
     again = ScanBatch.model_validate_json(batch.encode(), strict=True)
     assert again == batch and again.robot == list(range(3, 9)) and np.array_equal(again.array, ranges[robots])
+    assert scan == Scan.model_validate(scan.model_dump())  # (built without a second check: what a check gives)
+    assert lidar.to_scan(4, 12.5, ranges[4], range_max=1.0).range_max == 1.0
+    flat, r = lidar.returns(world.poses())
+    sparse = lidar.to_sparse_batch(np.arange(world.n), 12.5, flat, r, range_max=0.6)
+    again = ScanBatch.model_validate_json(sparse.encode(), strict=True)
+    assert again == sparse and again.range_max == 0.6 and len(again.ranges) == 4 * len(flat)
+    entry, beam, rho = again.returns
+    assert np.array_equal(entry * cfg.beams + beam, flat) and rho.tobytes() == r.tobytes()
+    assert again.array.shape == (world.n, cfg.beams) and (again.array > 0).sum() == len(flat)
+    dense_entry, dense_beam, dense_rho = batch.returns  # a dense batch names its returns the same way
+    assert np.array_equal(dense_entry * cfg.beams + dense_beam, np.flatnonzero(ranges[robots]))
+    with pytest.raises(ValueError, match="ascend"):
+        ScanBatch(robot=[0, 1], stamp=0.0, beams=360, ranges=np.ones(2, "<f4").tobytes(), index=np.array([5, 5], "<u4").tobytes())
+    with pytest.raises(ValueError, match="ascend"):
+        ScanBatch(robot=[0, 1], stamp=0.0, beams=360, ranges=np.ones(1, "<f4").tobytes(), index=np.array([720], "<u4").tobytes())
+    with pytest.raises(ValueError, match="one uint32"):
+        ScanBatch(robot=[0, 1], stamp=0.0, beams=360, ranges=np.ones(2, "<f4").tobytes(), index=np.array([5], "<u4").tobytes())
     with pytest.raises(ValueError, match="360 beams"):
         lidar.to_scan(0, 0.0, ranges[0][:359])
     with pytest.raises(ValueError, match="shape"):
@@ -303,3 +320,66 @@ def test_a_scan_and_a_batch_round_trip_through_json():
 def test_scans_come_every_other_odometry_tick():
     lidar = Lidar(world_of("testbed3"), LidarConfig())  # 5 Hz
     assert [lidar.period_ticks(rate) for rate in (10.0, 12.0, 5.0, 1.0)] == [2, 2, 1, 1]
+
+
+# -- the scanner before it kept only the returns (commit bb0da22), kept as the reference -----------
+
+
+def reference_ranges_bb0da22(lidar: Lidar, poses, robots=None, *, horizon=None, noise=True) -> np.ndarray:
+    """`Lidar.ranges` as it was at bb0da22: a dense ``(robots, beams)`` array of first hits, then
+    the noise, the blind zone and range_max on every beam (its ``_read``, verbatim)."""
+    from hsi.world.lidar import NOISE_TABLE
+
+    poses, robots, reach = lidar._check(poses, robots, horizon)
+    best = np.full(len(robots) * lidar.cfg.beams, np.inf, dtype=np.float32)
+    if len(robots):
+        for (bearing, half), hits in (lidar._circles(poses, robots, reach), lidar._boxes_hit(poses, robots, reach)):
+            for pair, k in lidar._window(bearing, half):
+                flat, t = hits(pair, k)
+                np.minimum.at(best, flat, t.astype(np.float32))
+    cfg = lidar.cfg
+    hit = np.isfinite(best)
+    r = best[hit]
+    if noise:
+        offset = int(lidar.rng.integers(NOISE_TABLE))
+        z = lidar._normals[(offset + np.flatnonzero(hit)) % NOISE_TABLE]
+        std = np.where(r <= cfg.noise_knee_m, np.float32(cfg.noise_m), np.float32(cfg.noise_fraction) * r)
+        r += std * z
+    r[(r < cfg.range_min) | (r > cfg.range_max)] = 0.0
+    best.fill(0.0)
+    best[hit] = r
+    return best.reshape(len(robots), cfg.beams)
+
+
+@pytest.mark.parametrize("horizon", [None, 0.6])
+@pytest.mark.parametrize("name", WORLDS)
+def test_the_returns_are_the_readings_of_the_code_before_them_noise_and_all(name, horizon):
+    """The same seed and calls: bit for bit the dense readings of the reference, and `returns`
+    names exactly the beams that read a return, in order. Some robots see nothing (a subset of
+    scanners far from the rest, and a short horizon)."""
+    world = world_of(name)
+    poses = scatter(world, 3)
+    ours, ref = Lidar(world, world.cfg.robot.lidar, seed=5), Lidar(world, world.cfg.robot.lidar, seed=5)
+    robots = np.array([0, 3, 4, 17, 29])
+    for subset in (None, robots):
+        for _ in range(2):
+            expected = reference_ranges_bb0da22(ref, poses, subset, horizon=horizon)
+            assert ours.ranges(poses, subset, horizon=horizon).tobytes() == expected.tobytes()
+        expected = reference_ranges_bb0da22(ref, poses, subset, horizon=horizon)
+        flat, r = ours.returns(poses, subset, horizon=horizon)
+        assert np.array_equal(flat, np.flatnonzero(expected)) and r.tobytes() == expected.reshape(-1)[flat].tobytes()
+    assert ours.returns(poses, np.zeros(0, dtype=int))[0].shape == (0,)
+
+
+def test_the_returns_when_few_robots_see_anything_are_the_readings_of_the_code_before_them():
+    """The field's block, 0.6 m apart, with a 0.3 m horizon: only the robots beside the one moved
+    close to another see anything (the returns' scratch rows for the few scanners that have a hit)."""
+    world = world_of("field")
+    poses = world.poses()
+    poses[0, :2] = poses[1, :2] + [0.0, 0.3]
+    ours, ref = Lidar(world, world.cfg.robot.lidar, seed=9), Lidar(world, world.cfg.robot.lidar, seed=9)
+    for subset in (None, np.array([1, 0, 7]), np.array([5, 6])):
+        expected = reference_ranges_bb0da22(ref, poses, subset, horizon=0.3)
+        flat, r = ours.returns(poses, subset, horizon=0.3)
+        assert np.array_equal(flat, np.flatnonzero(expected)) and r.tobytes() == expected.reshape(-1)[flat].tobytes()
+    assert 0 < len(np.unique(ours.returns(poses, horizon=0.3)[0] // 360)) < world.n / 2
