@@ -235,42 +235,77 @@ async def _beside(main, other):
 def sweep(
     world: str = typer.Option("testbed3", "--world", "-w", help="a world name from configs/worlds, or a .toml path"),
     seeds: str = typer.Option("0..9", "--seeds", help="seeds to run: 0..99 (inclusive), 7, 1,2,5 or a mix"),
+    vary: Optional[list[str]] = typer.Option(None, "--vary", help="NAME=V1,V2,... a parameter's values, repeatable: the grid "
+                                             "x --seeds; NAME: world, robots, safety, grammar, delay, loss, perception, faulty, "
+                                             "trigger, radio_range"),
+    cluster: str = typer.Option("local", "--cluster", help="local (a Dask cluster on 127.0.0.1 of --jobs workers), tcp://HOST:PORT "
+                                "(a running Dask scheduler) or processes (local processes, no Dask)"),
     robots: Optional[int] = typer.Option(None, help="swarm size (the field world scales to any N)"),
     plan: Optional[str] = typer.Option(None, help="override the world's plan"),
-    jobs: int = typer.Option(2, "--jobs", "-j", help="runs at a time, each in its own process"),
+    jobs: int = typer.Option(2, "--jobs", "-j", help="workers of the local cluster (or processes), one run each at a time"),
     agents: Agents = AGENTS, safety: Optional[OnOff] = SAFETY, grammar: Optional[str] = GRAMMAR,
-    out: Optional[Path] = typer.Option(None, help="output folder (default: runs/sweep-<world>-<timestamp>)"),
+    delay: float = typer.Option(0.0, "--delay", help="s of delay added to every message received (fault injection)"),
+    loss: float = typer.Option(0.0, "--loss", help="fraction of received messages dropped, 0..1 (fault injection)"),
+    perception: Optional[Perception] = PERCEPTION, faulty: int = FAULTY,
+    out: Optional[Path] = typer.Option(None, help="output folder (default: runs/sweep-<world>-<timestamp>); "
+                                       "a sweep started again with the same --out runs only what is missing"),
     as_json: bool = AS_JSON,
 ) -> None:
-    """Many seeded runs (memory transport, label eyes, simulated clock) in parallel: runs.csv and summary.json."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
+    """A grid of runs (memory transport, label eyes, simulated clock) on a Dask cluster: runs.csv, summary.json, plots/."""
     from hsi.nodes.report import default_out
-    from hsi.nodes.scenario import check_agents
-    from hsi.nodes.sweep import SweepOptions, aggregate, parse_seeds, write_table
+    from hsi.nodes.sweep import SweepOptions
     from hsi.nodes.sweep import sweep as run_sweep
+    from hsi.sweep.cluster import check_cluster
+    from hsi.sweep.grid import Base, parse_seeds, parse_vary
 
     if jobs < 1:
         raise UserError("--jobs must be at least 1")
-    check_agents(agents, TransportConfig(kind="memory"))  # (every run of a sweep is on the in-process bus)
-    cfg = world_config(world, WorldOverrides(robots=robots, plan=plan, safety=safety, grammar=grammar), check_plan=True)
-    opts = SweepOptions(world=cfg, seeds=tuple(parse_seeds(seeds)), jobs=jobs, agents=agents.value)
-    folder = out or default_out(f"sweep-{cfg.name}")
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with Progress(*columns, transient=True) as progress:
-        task = progress.add_task(f"{cfg.name}, {cfg.swarm.count} robots", total=len(opts.seeds))
-        rows = run_sweep(opts, on_done=lambda row: progress.advance(task))
-    summary = aggregate(cfg, rows)
-    write_table(folder, rows, summary)
+    text = lambda v: None if v is None else str(getattr(v, "value", v))  # noqa: E731
+    base = Base(world=world, robots=text(robots), plan=plan, safety=text(safety), grammar=grammar, delay=repr(delay),
+                loss=repr(loss), perception=text(perception), faulty=str(faulty), agents=Agents(agents).value)
+    opts = SweepOptions(base=base, seeds=tuple(parse_seeds(seeds)), vary=parse_vary(vary or []), jobs=jobs,
+                        cluster=check_cluster(cluster))
+    from hsi.nodes.sweep import plan as plan_runs
+
+    total = len(plan_runs(opts))  # every option of every grid point checked before a worker starts
+    folder = out or default_out(f"sweep-{Path(world).stem}")
+    summary = _with_progress(lambda on_progress: run_sweep(opts, folder, on_progress), total,
+                             f"{Path(world).stem}: {len(opts.seeds)} seeds x {total // len(opts.seeds)} grid points")
     clear, done = summary["min_clearance_m"], summary["completion_time_s"]
-    print(f"{cfg.name}, {cfg.swarm.count} robots, {len(rows)} seeds: success {summary['success_rate']:.0%}, "
-          f"{summary['runs_with_collisions']} runs with collisions ({summary['collisions']['total']} in all)")
+    lo, hi = summary["success_ci95"]
+    print(f"{summary['world']}, {summary['runs']} runs ({len(summary['points'])} grid points): success {summary['success_rate']:.0%} "
+          f"(95 % CI {lo:.0%}..{hi:.0%}), {summary['runs_with_collisions']} runs with collisions ({summary['collisions']['total']} in all)")
     print(f"  min clearance: p05 {clear['p05']:.3f} m, median {clear['p50']:.3f} m, worst {clear['min']:.3f} m")
     if done:
         print(f"  completion (successful runs): median {done['p50']:.1f} s, worst {done['max']:.1f} s simulated")
-    print(f"  wrote {folder}/runs.csv, summary.json")
+    plots = f", plots/ ({len(summary['plots'])} PNG)" if summary["plots"] else ""
+    print(f"  wrote {folder}/runs.csv, summary.json{plots}")
     if as_json:
-        print(json.dumps(summary))
+        print(json.dumps({k: v for k, v in summary.items() if k != "plots"}))
+
+
+def _with_progress(work, total: int, title: str):
+    """``work(on_progress)`` under a progress bar: runs done / left, the rate, the time so far."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    rate = TextColumn("{task.fields[left]} left, {task.fields[rate]}")
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), rate, TimeElapsedColumn(),
+                  transient=True) as progress:
+        task = progress.add_task(title, total=total, left=total, rate="")
+        first: list = []  # (time, runs done) when the workers started: the rate is of this sweep's runs
+
+        def on_progress(p) -> None:
+            import time
+
+            now = time.monotonic()
+            if not first or (p.where and not first[0][2]):
+                first[:] = [(now, p.done, p.where)]
+            t0, d0, _ = first[0]
+            per_s = (p.done - d0) / (now - t0) if now > t0 and p.done > d0 else 0.0
+            progress.update(task, completed=p.done, left=p.total - p.done, rate=f"{per_s:.2f} runs/s" if per_s else p.where,
+                            description=title)
+
+        return work(on_progress)
 
 
 # -- the deployment: one process per part, over zenoh ----------------------------------------

@@ -1,120 +1,78 @@
-"""``hsi sweep``: many seeded runs of one world in parallel processes, one table.
+"""``hsi sweep``: a grid of parameters x seeds, each run on a worker (a Dask cluster by default),
+one table.
 
-Every run is ``hsi run --transport memory --eyes label --no-out`` with its own seed (the start
-poses' noise), in a worker process of its own (``jobs`` at a time). The table has one row per
-seed (``runs.csv``); ``summary.json`` says what they add up to: success rate, collisions,
-the distribution of each run's minimum clearance, and the completion time of the runs that
-succeeded (`aggregate`). A run's own outcome and its success rule are `hsi.outcome`'s.
+    grid (hsi.sweep.grid) ─> runs not yet in runs.csv ─> executor (hsi.sweep.cluster) ─> rows
+    rows ─> runs.csv (as each ends) ─> summary.json, plots/ (hsi.sweep.summary, hsi.sweep.plots)
+
+Every run is ``hsi run --transport memory --eyes label --no-out`` with its own seed and grid point
+(`hsi.sweep.worker`). The rows are appended to ``runs.csv`` as the runs end, so a sweep
+interrupted (Ctrl-C, a crash, a machine lost) and started again with the same ``--out`` runs
+only what is missing; on Dask a worker that dies loses no run. ``summary.json`` and the plots are
+made from the whole table at the end.
 """
 
 from __future__ import annotations
 
-import asyncio
-import csv
 import json
-import math
-import re
-import statistics
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
-from multiprocessing import get_context
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Literal
+from typing import Callable
 
-from hsi.config import ConfigError, TransportConfig, WorldConfig
+from hsi.sweep.cluster import executor
+from hsi.sweep.grid import Base, RunSpec, grid, parse_seeds, point_runs
+from hsi.sweep.plots import plot_sweep
+from hsi.sweep.summary import aggregate, percentile, summarise
+from hsi.sweep.table import SweepFolder
+from hsi.sweep.worker import COLUMNS, run_spec
 
-COLUMNS = ["seed", "success", "reached", "robots", "collisions", "robot_wall", "robot_robot", "boundary",
-           "min_clearance_m", "sim_time_s", "wall_time_s", "late_ticks", "interventions", "gestures"]
-
-
-def parse_seeds(text: str) -> list[int]:
-    """``0..99`` (inclusive), ``7``, ``1,2,5`` or a mix (``0..9,20``); raises ConfigError (one line)."""
-    seeds: list[int] = []
-    for part in text.split(","):
-        part = part.strip()
-        m = re.fullmatch(r"(\d+)\s*\.\.\s*(\d+)|(\d+)", part)
-        if m is None:
-            raise ConfigError(f"--seeds: cannot read {part!r}; use e.g. 0..99, 7 or 1,2,5")
-        lo, hi = (int(m[1]), int(m[2])) if m[3] is None else (int(m[3]), int(m[3]))
-        if hi < lo:
-            raise ConfigError(f"--seeds: {part!r} is an empty range")
-        seeds.extend(range(lo, hi + 1))
-    if len(set(seeds)) != len(seeds):
-        raise ConfigError("--seeds: a seed is listed twice")
-    return seeds
+__all__ = ["COLUMNS", "SweepOptions", "aggregate", "parse_seeds", "percentile", "plan", "run_spec", "sweep"]
 
 
 @dataclass(frozen=True)
 class SweepOptions:
-    world: WorldConfig
+    base: Base
     seeds: tuple[int, ...]
-    jobs: int = 1  # worker processes; 1 runs in this process
-    agents: Literal["coroutine", "vector"] = "coroutine"  # `hsi.nodes.run.RunOptions.agents`
+    vary: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    jobs: int = 2  # workers of a local cluster, or processes
+    cluster: str = "local"  # `hsi.sweep.cluster.executor`
 
 
-def run_one(world: WorldConfig, seed: int, agents: str = "coroutine") -> dict:
-    """One run with ``seed``: its row of the table. (Top level, so worker processes can run it.)"""
-    from hsi.nodes.run import RunOptions, run
+@dataclass(frozen=True)
+class Progress:
+    """Handed to ``on_progress`` at the start (``done`` = runs found in the folder) and as each run ends."""
 
-    s = asyncio.run(run(RunOptions(world=world, transport=TransportConfig(kind="memory"), seed=seed, agents=agents)))
-    kinds = s["collisions_by_kind"]
-    return {
-        "seed": seed, "success": s["success"], "reached": sum(s["reached"]), "robots": s["robots"],
-        "collisions": s["collisions"], "robot_wall": kinds["robot_wall"], "robot_robot": kinds["robot_robot"],
-        "boundary": kinds["boundary"], "min_clearance_m": s["min_clearance_m"], "sim_time_s": s["sim_time_s"],
-        "wall_time_s": s["wall_time_s"], "late_ticks": s["late_ticks"], "gestures": " ".join(s["gestures"]),
-        "interventions": s["safety"]["interventions"],  # commands the robots' safety filters changed (0 with --safety off)
-    }
+    done: int
+    total: int
+    where: str = ""
 
 
-def sweep(opts: SweepOptions, on_done: Callable[[dict], None] = lambda row: None) -> list[dict]:
-    """Every seed's row, in seed order; ``on_done`` is called as each run finishes."""
-    rows = []
-    if opts.jobs <= 1:
-        for seed in opts.seeds:
-            rows.append(run_one(opts.world, seed, opts.agents))
-            on_done(rows[-1])
-    else:
-        # spawn: a fresh interpreter per worker, nothing inherited from this process's event loop or threads
-        with ProcessPoolExecutor(max_workers=opts.jobs, mp_context=get_context("spawn")) as pool:
-            for future in as_completed([pool.submit(run_one, opts.world, seed, opts.agents) for seed in opts.seeds]):
-                rows.append(future.result())
-                on_done(rows[-1])
-    return sorted(rows, key=lambda r: r["seed"])
+def plan(opts: SweepOptions) -> list[RunSpec]:
+    """Every run of the sweep, grid point by grid point, seed by seed (every option checked)."""
+    return [spec for point in grid(opts.vary) for spec in point_runs(opts.base, point, list(opts.seeds))]
 
 
-def percentile(values: list[float], q: float) -> float:
-    """The ``q`` quantile (0..1) with linear interpolation between closest ranks."""
-    v = sorted(values)
-    k = (len(v) - 1) * q
-    lo, hi = math.floor(k), math.ceil(k)
-    return v[lo] + (v[hi] - v[lo]) * (k - lo)
-
-
-def aggregate(world: WorldConfig, rows: list[dict]) -> dict:
-    """What the runs add up to (``summary.json`` of a sweep): success rate, collisions, the
-    distribution of clearance and of completion time. Each run's success is its own summary's
-    (`hsi.outcome.succeeded`), never judged again here."""
-    clear = [r["min_clearance_m"] for r in rows]
-    done = [r["sim_time_s"] for r in rows if r["success"]]
-    return {
-        "world": world.name, "robots": world.swarm.count, "plan": world.plan, "runs": len(rows),
-        "seeds": [r["seed"] for r in rows],
-        "success_rate": sum(r["success"] for r in rows) / len(rows),
-        "runs_with_collisions": sum(r["collisions"] > 0 for r in rows),
-        "collisions": {"total": sum(r["collisions"] for r in rows), "mean": statistics.fmean(r["collisions"] for r in rows)},
-        "min_clearance_m": {"min": min(clear), "p05": percentile(clear, 0.05), "p50": percentile(clear, 0.5),
-                            "p95": percentile(clear, 0.95), "max": max(clear)},
-        "completion_time_s": ({"min": min(done), "p50": percentile(done, 0.5), "p95": percentile(done, 0.95), "max": max(done)}
-                              if done else None),
-        "wall_time_s": {"sum": round(sum(r["wall_time_s"] for r in rows), 3), "p50": percentile([r["wall_time_s"] for r in rows], 0.5)},
-    }
-
-
-def write_table(out: Path, rows: list[dict], summary: dict) -> None:
-    out.mkdir(parents=True, exist_ok=True)
-    with (out / "runs.csv").open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=COLUMNS)
-        writer.writeheader()
-        writer.writerows(rows)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+def sweep(opts: SweepOptions, out: Path, on_progress: Callable[[Progress], None] = lambda p: None) -> dict:
+    """Run what ``out`` does not hold yet; write runs.csv, summary.json and the plots; the summary."""
+    specs = plan(opts)
+    names = list(opts.vary)
+    folder = SweepFolder(out, names)
+    manifest = {"base": opts.base.as_dict(), "vary": {n: list(v) for n, v in opts.vary.items()}, "seeds": list(opts.seeds)}
+    done = folder.open(manifest)
+    try:
+        todo = [s for s in specs if s.key not in done]
+        rows = {s.key: done[s.key] for s in specs if s.key in done}
+        on_progress(Progress(len(rows), len(specs)))
+        if todo:
+            with executor(opts.cluster, opts.jobs) as (runner, where):
+                on_progress(Progress(len(rows), len(specs), where))
+                for spec, row in runner.map(run_spec, todo):
+                    rows[spec.key] = row
+                    folder.append(row)
+                    on_progress(Progress(len(rows), len(specs), where))
+    finally:
+        folder.close()
+    ordered = [rows[s.key] for s in specs]
+    summary = summarise(ordered, grid(opts.vary), base=manifest["base"], seeds=list(opts.seeds))
+    (Path(out) / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    summary["plots"] = [str(p) for p in plot_sweep(Path(out), ordered, summary["vary"])]
+    return summary
