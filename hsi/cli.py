@@ -143,6 +143,10 @@ VERBOSE = typer.Option(False, "--verbose", "-v")
 AS_JSON = typer.Option(False, "--json", help="print the summary as one JSON object on the last line")
 CONSOLE = typer.Option(False, "--console", help="also serve the operator's console (a web page) in this process, and print its URL")
 CONSOLE_AT = typer.Option("127.0.0.1:8765", "--console-listen", help="HOST:PORT of the console's page (port 0: any free port)")
+FOXGLOVE = typer.Option(None, "--foxglove", help="HOST:PORT or PORT (host 127.0.0.1): serve the swarm live to Foxglove or "
+                        "Lichtblick (ws://HOST:PORT, docs/foxglove.md); port 0: any free port")
+FOXGLOVE_INSECURE = typer.Option(False, "--foxglove-insecure", help="with --secure, serve --foxglove anyway (its WebSocket "
+                                 "has no authentication)")
 PERCEPTION = typer.Option(None, "--perception", help="central: the operator's camera and classifier decide for every robot "
                           "(the paper's, the default); onboard: every robot sees the hand with its own camera and the swarm agrees")
 FAULTY = typer.Option(0, "--faulty", help="onboard: K robots faulty (alternately a camera stuck on Fist and a liar), drawn by the seed")
@@ -193,14 +197,15 @@ def run(
     agents: Agents = AGENTS, safety: Optional[OnOff] = SAFETY, grammar: Optional[str] = GRAMMAR,
     perception: Optional[Perception] = PERCEPTION, faulty: int = FAULTY, radio_range: Optional[float] = RADIO,
     console: bool = CONSOLE, console_listen: str = CONSOLE_AT,
+    foxglove: Optional[str] = FOXGLOVE, foxglove_insecure: bool = FOXGLOVE_INSECURE,
     as_json: bool = AS_JSON, verbose: bool = VERBOSE,
     *, net: TransportConfig,
 ) -> None:
     """Run a world with its robots and the scripted operator to the end, and summarise it.
 
     Every run with an output folder also writes run.mcap (every message, for Foxglove and
-    `hsi replay`). With --console the run goes in real time (unless --fast) so that a person can
-    watch it; the process still ends with the run."""
+    `hsi replay`). With --console or --foxglove the run goes in real time (unless --fast) so that a
+    person can watch it; the process still ends with the run."""
     from hsi.nodes.report import default_out
     from hsi.nodes.run import run as run_in_process
     from hsi.nodes.scenario import run_options
@@ -215,7 +220,7 @@ def run(
                        choice=EyesChoice(eyes=eyes, frames=frames, weights=weights, silhouette=silhouette, recognizer=recognizer,
                                          tracking=tracking),
                        realtime=realtime, video=video, out=None if no_out else (out or default_out(cfg.name)),
-                       console=console_listen if console else None)
+                       console=console_listen if console else None, foxglove=foxglove, foxglove_insecure=foxglove_insecure)
     print_summary(asyncio.run(run_in_process(opts)), as_json)
 
 
@@ -319,6 +324,7 @@ def world_cmd(
     safety: Optional[OnOff] = SAFETY, grammar: Optional[str] = GRAMMAR,
     perception: Optional[Perception] = PERCEPTION, frames: Optional[Path] = FRAMES,
     out: Optional[Path] = typer.Option(None, help="output folder (default: none)"),
+    foxglove: Optional[str] = FOXGLOVE, foxglove_insecure: bool = FOXGLOVE_INSECURE,
     as_json: bool = AS_JSON, verbose: bool = VERBOSE,
     *, net: TransportConfig,
 ) -> None:
@@ -342,7 +348,11 @@ def world_cmd(
     cfg = world_config(world, WorldOverrides(safety=safety, grammar=grammar, perception=perception))  # (safety on: the world simulates every robot's laser scanner)
     ros = _ros2(ros2, ros2_distro, ros2_namespace)
     onboard = world_onboard(cfg, frames, seed)
-    summary = run_until_signalled(world_node(cfg, net, seed=seed, ros2=ros, wait_for_robots_s=robots_wait, out=out, onboard=onboard))
+    from hsi.nodes.scenario import foxglove_component
+
+    live = () if foxglove is None else (foxglove_component(foxglove, net, insecure=foxglove_insecure),)
+    summary = run_until_signalled(world_node(cfg, net, seed=seed, ros2=ros, wait_for_robots_s=robots_wait, out=out, onboard=onboard,
+                                             components=live))
     if summary is None:
         print("world: stopped")
         return

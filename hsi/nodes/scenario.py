@@ -168,11 +168,13 @@ def warn(message: str) -> None:
 
 def run_options(cfg: WorldConfig, net: TransportConfig, *, transport: Transport, source: str, choice: EyesChoice,
                 agents: Agents, faulty: int, seed: int, realtime: bool | None, video: bool, out: Path | None,
-                console: str | None, on_warning: Callable[[str], None] = warn):
+                console: str | None, foxglove: str | None = None, foxglove_insecure: bool = False,
+                on_warning: Callable[[str], None] = warn):
     """The whole of an ``hsi run`` (`hsi.nodes.run.RunOptions`): ``source`` ``scripted`` (the world's
     plan, seen as ``choice`` says, or by every robot with onboard perception) or a camera or a
-    recording; ``console``: the console's ``HOST:PORT``, or None for none; ``realtime`` None: real
-    time exactly with a console. Everything checked before anything opens."""
+    recording; ``console``: the console's ``HOST:PORT``, or None for none; ``foxglove``: the live
+    Foxglove server's (`foxglove_address`), or None; ``realtime`` None: real time exactly with a
+    console or Foxglove. Everything checked before anything opens."""
     from hsi.nodes.run import LiveOperator, RunOptions
 
     net = net.model_copy(update={"kind": Transport(transport).value})
@@ -208,15 +210,31 @@ def run_options(cfg: WorldConfig, net: TransportConfig, *, transport: Transport,
         the_eyes = scripted_eyes(choice, cfg.operator.fps, seed)
         label = f"scripted, {choice.seen_as}"
     components = ()
+    live_foxglove = foxglove_component(foxglove, net, insecure=foxglove_insecure) if foxglove is not None else None
     if console is not None:
         from hsi.console.server import console_component
 
         components = (console_component(console_options(console), announce=announce, grammar=cfg.grammar),)
+    if live_foxglove is not None:
+        components += (live_foxglove,)
+    watched = console is not None or foxglove is not None
     return RunOptions(
-        world=cfg, transport=net, realtime=console is not None if realtime is None else realtime, seed=seed,
+        world=cfg, transport=net, realtime=watched if realtime is None else realtime, seed=seed,
         eyes=lambda: the_eyes, operator_label=label, live=live, video=video, out=out, components=components,
         agents=agents.value, onboard=onboard,
     )
+
+
+def foxglove_component(address: str, net: TransportConfig, *, insecure: bool = False):
+    """The live Foxglove server's component (`hsi.foxglove.live`) on ``address`` (``HOST:PORT`` or
+    ``PORT``: 127.0.0.1). Its WebSocket has no authentication: with ``--secure`` it is refused
+    unless ``insecure`` (``--foxglove-insecure``) says to serve it anyway."""
+    if net.secure is not None and not insecure:
+        raise ConfigError("--foxglove serves the whole swarm to anyone who reaches its port, without authentication: with "
+                          "--secure it starts only with --foxglove-insecure")
+    from hsi.foxglove.live import foxglove_component as component, foxglove_options
+
+    return component(foxglove_options(address), announce=lambda line: print(line, flush=True))
 
 
 def operator_main(cfg: WorldConfig, net: TransportConfig, *, source: str, choice: EyesChoice):

@@ -1,0 +1,185 @@
+"""What Foxglove shows of a run, kept up to date from the bus and given out at a fixed rate:
+`FoxgloveView.feed` takes every message as it arrives (its key and JSON payload, or the
+operator's JPEG), `FoxgloveView.take` the messages due at the run's time ``t``, as
+``(topic, foxglove message)`` (`hsi.foxglove.scene` says the topics).
+
+The scene, the transforms and the image go out at most `RATE_HZ` times a second of the run's
+clock (the world's entities once a second: they change only when the goal moves), every new scan
+of the chosen robots (all for N <= `SCANS`, else robots 0..`SCANS`-1) at its own rate, the log as
+it comes. Both the live server (`hsi.foxglove.live`) and the recording (`hsi.console.recording`)
+use one view: the same channels in both.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import math
+
+import numpy as np
+from foxglove.messages import LogLevel
+
+from hsi.foxglove import scene as fx
+from hsi.transport import Keys
+
+RATE_HZ = 10.0
+"""Scenes, transforms and images per second of the run's clock."""
+WORLD_HZ = 1.0
+"""The world's own entities (arena, walls, goal) per second: a late viewer sees them within a second."""
+SCANS = 12
+"""Robots whose laser scans are shown: all up to this many, else the first this many."""
+
+
+class FoxgloveView:
+    def __init__(self, keys: Keys, *, rate_hz: float = RATE_HZ, scans: int = SCANS) -> None:
+        self.keys = keys
+        self.period = 1.0 / rate_hz
+        self.scans = scans
+        p = "/" + keys.prefix
+        self.topics = {"scene": f"{p}/scene", "tf": f"{p}/tf", "image": f"{p}/operator/image", "log": f"{p}/log"}
+        self.world_map: dict | None = None
+        self.poses: dict[int, tuple[float, float, float]] = {}
+        self.batch: tuple | None = None  # the latest OdomBatch's (robot, x, y, theta)
+        self.reached: list[bool] | None = None
+        self.places: dict[int, tuple[float, float]] = {}
+        self.laser: dict[int, tuple] = {}  # robot -> (stamp, angle_min, increment, ranges) not yet given out
+        self.jpeg: bytes | None = None
+        self.logs: list[tuple[float, str, LogLevel]] = []
+        self.interventions: dict[int, int] = {}
+        self.new_interventions: dict[int, int] = {}
+        self.decided: set[int] = set()  # heights whose command was logged (its first robot)
+        self._next = -math.inf
+        self._next_world = -math.inf
+
+    def laser_topic(self, robot: int) -> str:
+        return f"/{self.keys.prefix}/robot/{robot}/laser"
+
+    # -- in -----------------------------------------------------------------------------------
+    def feed(self, kind: str, key: str, o: dict | bytes) -> None:
+        """One message off the bus: its kind (`hsi.transport.keys`), key and decoded JSON (the
+        operator's frame: its JPEG bytes; the map: its dict). Malformed entries raise
+        ValueError, KeyError or TypeError, and change nothing the caller relies on."""
+        if kind == "map":
+            self.world_map = o
+            self._next_world = -math.inf
+        elif kind == "odom":
+            self.poses[int(o["robot"])] = (float(o["x"]), float(o["y"]), float(o["theta"]))
+        elif kind == "odom_batch":
+            self.batch = (o["robot"], o["x"], o["y"], o["theta"])
+        elif kind == "scan":
+            r = int(o["robot"])
+            if r < self.scans:
+                self.laser[r] = (float(o["stamp"]), float(o["angle_min"]), float(o["angle_increment"]),
+                                 np.frombuffer(base64.urlsafe_b64decode(o["ranges"]), "<f4"))
+        elif kind == "scan_batch":
+            beams = int(o["beams"])
+            ids = o["robot"]
+            rows = [(j, int(r)) for j, r in enumerate(ids) if int(r) < self.scans]
+            if rows:
+                ranges = np.frombuffer(base64.urlsafe_b64decode(o["ranges"]), "<f4").reshape(len(ids), beams)
+                for j, r in rows:
+                    self.laser[r] = (float(o["stamp"]), float(o["angle_min"]), float(o["angle_increment"]), ranges[j])
+        elif kind == "world_status":
+            self.reached = list(o["reached"])
+            for x, y in o.get("new_collisions", []):
+                self.logs.append((float(o["stamp"]), f"collision at ({x:.2f}, {y:.2f}) m", LogLevel.Warning))
+            if o.get("final"):
+                self.logs.append((float(o["stamp"]), f"run ended: {sum(self.reached)} of {len(self.reached)} robots at the goal, "
+                                                     f"{o['collisions']} collisions", LogLevel.Info))
+        elif kind == "state":
+            r = int(o["robot"])
+            if o.get("target") is not None:
+                self.places[r] = (float(o["target"][0]), float(o["target"][1]))
+            n = int(o.get("interventions", 0))
+            if n > self.interventions.get(r, 0):
+                self.new_interventions[r] = self.new_interventions.get(r, 0) + n - self.interventions.get(r, 0)
+            self.interventions[r] = n
+        elif kind == "gesture":
+            self.logs.append((float(o["stamp"]), f"gesture {o['gesture']} (event {o['seq']}, confidence {float(o['confidence']):.2f})",
+                              LogLevel.Info))
+        elif kind == "decision":
+            h = int(o["height"])
+            if h not in self.decided:
+                self.decided.add(h)
+                self.logs.append((float(o["stamp"]), f"command {h}: {o['gesture']} applied (robot {o['robot']} first)", LogLevel.Info))
+        elif kind in ("estop", "resume"):
+            level = LogLevel.Warning if kind == "estop" else LogLevel.Info
+            self.logs.append((float(o["stamp"]), f"{'emergency stop' if kind == 'estop' else 'resume'} from {o.get('source') or '?'}",
+                              level))
+        elif kind == "frame":
+            self.jpeg = bytes(o)
+
+    # -- out ----------------------------------------------------------------------------------
+    def current_poses(self) -> dict[int, tuple[float, float, float]]:
+        if self.batch is None:
+            return self.poses
+        robots, xs, ys, ths = self.batch
+        return self.poses | {int(r): (float(x), float(y), float(th)) for r, x, y, th in zip(robots, xs, ys, ths)}
+
+    @property
+    def next_at(self) -> float:
+        """When (s on the run's clock) the next scene is due."""
+        return self._next
+
+    def due(self, t: float) -> bool:
+        return t >= self._next or bool(self.logs)
+
+    def take_logs(self) -> list[tuple[str, object]]:
+        """The log entries so far (they go out as they come)."""
+        out = [(self.topics["log"], fx.log(ts, text, level=level)) for ts, text, level in self.logs]
+        self.logs = []
+        return out
+
+    def skip(self, t: float) -> list[tuple[str, object]]:
+        """What `take` would clear, cleared, and nothing built (nobody watches)."""
+        self.laser, self.jpeg, self.new_interventions = {}, None, {}
+        self._next = t + self.period - 1e-6
+        return []
+
+    def take(self, t: float) -> list[tuple[str, object]]:
+        """Every message due at ``t`` (s on the run's clock): the log so far, and when a period
+        has passed, the scene, the transforms, the new scans and the newest image."""
+        out = self.take_logs()
+        if t < self._next:
+            return out
+        self._next = t + self.period - 1e-6  # (ticks exactly one period apart pass despite rounding)
+        poses = self.current_poses()
+        radius = float((self.world_map or {}).get("radius", 0.1))
+        entities = []
+        if self.world_map is not None and t >= self._next_world:
+            entities += fx.world_entities(self.world_map, t)
+            self._next_world = t + 1.0 / WORLD_HZ - 1e-6
+        if poses:
+            entities += fx.robot_entities(t, poses, radius, reached=self.reached, places=self.places)
+        if entities:
+            out.append((self.topics["scene"], fx.scene(entities)))
+        if self.new_interventions:
+            robots = sorted(self.new_interventions)
+            shown = ", ".join(map(str, robots[:8])) + (f" and {len(robots) - 8} more" if len(robots) > 8 else "")
+            out.append((self.topics["log"], fx.log(t, f"safety: {sum(self.new_interventions.values())} commands changed "
+                                                      f"(robots {shown})", level=LogLevel.Warning)))
+            self.new_interventions = {}
+        scanned = {r: poses[r] for r in sorted(poses) if r < self.scans}
+        if scanned:
+            out.append((self.topics["tf"], fx.transforms(t, scanned)))
+        for r, (ts, a0, inc, ranges) in sorted(self.laser.items()):
+            out.append((self.laser_topic(r), fx.laser(ts, r, a0, inc, ranges)))
+        self.laser = {}
+        if self.jpeg is not None:
+            out.append((self.topics["image"], fx.image(t, self.jpeg)))
+            self.jpeg = None
+        return out
+
+
+def decode(keys: Keys, key: str, payload: bytes) -> tuple[str, object] | None:
+    """A bus message as `FoxgloveView.feed` takes it: (kind, decoded), or None for kinds it does not show."""
+    kind = keys.kind(key)
+    if kind is None or kind.name not in SHOWN:
+        return None
+    if kind.name == "frame":
+        return "frame", payload
+    return kind.name, json.loads(payload)
+
+
+SHOWN = {"map", "odom", "odom_batch", "scan", "scan_batch", "world_status", "state", "gesture", "decision", "estop", "resume", "frame"}
+"""The kinds of message the view shows."""
