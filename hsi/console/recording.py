@@ -21,6 +21,12 @@ robot) are bounded: only robots 0..`CAMERAS`-1, and at most `CAMERA_HZ` frames a
 robot (on the run's clock), each also as ``/hsi/robot/<id>/image`` (``foxglove.CompressedImage``,
 frames with the hand in sight) for Foxglove's Image panel: at most 12 x 5 frames a second
 however big the swarm.
+
+Foxglove's own schemas, protobuf-encoded, beside those: the live view's channels
+(`hsi.foxglove.view`: ``/hsi/scene``, ``/hsi/tf``, ``/hsi/robot/<id>/laser``,
+``/hsi/operator/image``, ``/hsi/log``), made from the same messages at the same rate on the
+run's clock, so that the recording opens in Foxglove's 3D panel with nothing to set up
+(`hsi.foxglove.view.FoxgloveView`; ``foxglove=False`` leaves them out).
 """
 
 from __future__ import annotations
@@ -98,9 +104,10 @@ def _stamp(t: float) -> dict:
 class McapRecorder:
     """Writes what it hears on the bus to ``path`` until cancelled (then drains and closes the file)."""
 
-    def __init__(self, path: Path, *, frames: bool = True) -> None:
+    def __init__(self, path: Path, *, frames: bool = True, foxglove: bool = True) -> None:
         self.path = Path(path)
         self.frames = frames
+        self.foxglove = foxglove
         self.counts: Counter[str] = Counter()  # topic -> messages written
 
     async def run(self, bus: Bus, keys: Keys, clock: Clock) -> None:
@@ -137,6 +144,37 @@ class McapRecorder:
             w.add_message(channel_id=channel(topic, schema_name, schema), log_time=ns, publish_time=ns, data=data,
                           sequence=self.counts[topic])
             self.counts[topic] += 1
+
+        view = None
+        if self.foxglove:
+            from hsi.foxglove.view import FoxgloveView, SHOWN
+
+            view = FoxgloveView(keys)
+
+        def foxglove_feed(kind: str, key: str, o: object) -> None:
+            """The Foxglove view's share of a message (a malformed one shows nothing)."""
+            if view is not None and kind in SHOWN:
+                try:
+                    view.feed(kind, key, o)
+                except (ValueError, KeyError, TypeError):
+                    return
+
+        def foxglove_out(now: float, *, logs_only: bool = False) -> None:
+            """What the view has due at ``now``: on each world status (once per odometry tick, after
+            the tick's odometry: the scene at 10 Hz of the run's clock), and the log as it comes."""
+            if view is None or not view.due(now):
+                return
+            for topic, message in (view.take_logs() if logs_only else view.take(now)):
+                schema = type(message).get_schema()
+                name = schema.name
+                if name not in schemas:
+                    schemas[name] = w.register_schema(name=name, encoding=schema.encoding, data=schema.data)
+                if topic not in channels:
+                    channels[topic] = w.register_channel(topic=topic, message_encoding="protobuf", schema_id=schemas[name])
+                ns = _ns(now)
+                w.add_message(channel_id=channels[topic], log_time=ns, publish_time=ns, data=message.encode(),
+                              sequence=self.counts[topic])
+                self.counts[topic] += 1
 
         def pose(robot: int, t: float, x: float, y: float, theta: float) -> None:
             half = 0.5 * theta
@@ -195,6 +233,7 @@ class McapRecorder:
                 image = {"timestamp": _stamp(now), "frame_id": "operator", "format": "jpeg",
                          "data": base64.b64encode(payload).decode()}
                 write("/" + key, "foxglove.CompressedImage", COMPRESSED_IMAGE, now, json.dumps(image).encode())
+                foxglove_feed("frame", key, payload)
                 return
             try:  # the message's own stamp is its time on the run's clock (a command batch's: its newest entry's)
                 o = json.loads(payload)
@@ -205,6 +244,9 @@ class McapRecorder:
                 o, t = None, now  # recorded as received (malformed), at the time it arrived
             write("/" + key, kind.message.__name__, kind.message, t, payload)
             if isinstance(o, dict):
+                foxglove_feed(kind.name, key, o)
+                if kind.name == "world_status":
+                    foxglove_out(t)
                 try:
                     derived(kind.name, key, o, t)
                 except (ValueError, KeyError, TypeError):
@@ -222,6 +264,7 @@ class McapRecorder:
                 item = inbox.get_nowait()
                 if item is not None:
                     one(item[0], item[1], now)
+            foxglove_out(now, logs_only=True)
 
         async def fetch_map() -> None:  # the world's map, so a replay can draw it
             while True:
@@ -231,6 +274,7 @@ class McapRecorder:
                     except ValueError:
                         continue
                     write("/" + keys.world_config, "hsi.WorldMap", {"type": "object"}, clock.now(), payload)
+                    foxglove_feed("map", keys.world_config, json.loads(payload))
                     return
                 # asked again when the world comes up (it serves its map as it declares its
                 # presence), and every 0.5 s while it is up and the answer is not in yet

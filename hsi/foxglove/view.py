@@ -48,6 +48,7 @@ class FoxgloveView:
         self.interventions: dict[int, int] = {}
         self.new_interventions: dict[int, int] = {}
         self.decided: set[int] = set()  # heights whose command was logged (its first robot)
+        self.events: set[tuple[str, int]] = set()  # gesture events logged, by (source, seq)
         self._next = -math.inf
         self._next_world = -math.inf
 
@@ -95,6 +96,10 @@ class FoxgloveView:
                 self.new_interventions[r] = self.new_interventions.get(r, 0) + n - self.interventions.get(r, 0)
             self.interventions[r] = n
         elif kind == "gesture":
+            event = (o.get("source", ""), int(o["seq"]))
+            if event in self.events:
+                return  # the operator repeats its latest event (for robots that lost it): logged once
+            self.events.add(event)
             self.logs.append((float(o["stamp"]), f"gesture {o['gesture']} (event {o['seq']}, confidence {float(o['confidence']):.2f})",
                               LogLevel.Info))
         elif kind == "decision":
