@@ -95,6 +95,9 @@ class FoxgloveView:
             if n > self.interventions.get(r, 0):
                 self.new_interventions[r] = self.new_interventions.get(r, 0) + n - self.interventions.get(r, 0)
             self.interventions[r] = n
+            applied = int(o.get("decided", 0))  # commands applied so far: the latest is number applied - 1
+            if applied > 0 and o.get("last_decision"):
+                self._command(float(o["stamp"]), applied - 1, o["last_decision"], r)
         elif kind == "gesture":
             event = (o.get("source", ""), int(o["seq"]))
             if event in self.events:
@@ -103,16 +106,19 @@ class FoxgloveView:
             self.logs.append((float(o["stamp"]), f"gesture {o['gesture']} (event {o['seq']}, confidence {float(o['confidence']):.2f})",
                               LogLevel.Info))
         elif kind == "decision":
-            h = int(o["height"])
-            if h not in self.decided:
-                self.decided.add(h)
-                self.logs.append((float(o["stamp"]), f"command {h}: {o['gesture']} applied (robot {o['robot']} first)", LogLevel.Info))
+            self._command(float(o["stamp"]), int(o["height"]), o["gesture"], int(o["robot"]))
         elif kind in ("estop", "resume"):
             level = LogLevel.Warning if kind == "estop" else LogLevel.Info
             self.logs.append((float(o["stamp"]), f"{'emergency stop' if kind == 'estop' else 'resume'} from {o.get('source') or '?'}",
                               level))
         elif kind == "frame":
             self.jpeg = bytes(o)
+
+    def _command(self, t: float, height: int, gesture: str, robot: int) -> None:
+        """A command applied, logged once: when its first robot applies it (a decision or a state says so)."""
+        if height not in self.decided:
+            self.decided.add(height)
+            self.logs.append((t, f"command {height}: {gesture} applied (robot {robot} first)", LogLevel.Info))
 
     # -- out ----------------------------------------------------------------------------------
     def current_poses(self) -> dict[int, tuple[float, float, float]]:
