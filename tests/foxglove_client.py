@@ -22,8 +22,9 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
 
 class FoxgloveClient:
-    def __init__(self, url: str) -> None:
+    def __init__(self, url: str, *, decode: bool = True) -> None:
         self.url = url
+        self.decode = decode  # False: count and time the messages only (a bench's client)
         self.server_info: dict | None = None
         self.channels: dict[int, dict] = {}  # channel id -> its advertisement
         self.subscriptions: dict[int, int] = {}  # subscription id -> channel id
@@ -93,7 +94,7 @@ class FoxgloveClient:
                 sub, log_time = struct.unpack_from("<IQ", msg.data, 1)
                 channel = self.subscriptions[sub]
                 topic = self.channels[channel]["topic"]
-                decoded = self._classes[channel].FromString(msg.data[13:])
+                decoded = self._classes[channel].FromString(msg.data[13:]) if self.decode else None
                 self.messages.setdefault(topic, []).append((log_time, decoded))
                 self.arrived.setdefault(topic, []).append(time.monotonic())
                 self.bytes[topic] = self.bytes.get(topic, 0) + len(msg.data)
