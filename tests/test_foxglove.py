@@ -35,7 +35,7 @@ _POOL, _FILES = descriptor_pool.DescriptorPool(), set()
 
 def decoded(message):
     """An SDK message (which shows no fields) as its protobuf, through the schema it carries."""
-    schema = type(message).get_schema()
+    schema = message.get_schema()
     for file in descriptor_pb2.FileDescriptorSet.FromString(schema.data).file:
         if file.name not in _FILES:
             _POOL.Add(file)
@@ -154,6 +154,22 @@ def test_the_view_shows_chosen_scans_and_logs_each_event_once():
     assert view.take(0.05) == [] and [t for t, _ in view.take(0.1)].count("/hsi/scene") == 1  # 10 Hz of the run's clock
     scene = decoded(dict(view.take(0.2))["/hsi/scene"])
     assert {e.id for e in scene.entities} == {"robot/0", "robot/1", "robot/5", "places"}
+
+
+@pytest.mark.parametrize("robots", [3, 60, 1234])
+def test_the_numpy_scene_is_the_message_the_sdk_makes(robots):
+    from hsi.foxglove import scene as fx, wire
+
+    rng = np.random.default_rng(robots)
+    poses = {int(i): (float(rng.uniform(0, 50)), float(rng.uniform(0, 50)), float(rng.uniform(-3, 3)))
+             for i in rng.permutation(robots)}
+    places = {i: (float(rng.uniform(0, 5)), 1.5) for i in range(0, robots, 2)}
+    reached = [bool(rng.integers(2)) for _ in range(robots)]
+    world = fx.world_entities({"length": 50, "width": 50, "walls": [[1, 2, 3, 4]], "goal_x": 40.0}, 12.3)
+    ours = decoded(wire.scene_update(12.3, poses, 0.105, reached=reached, places_xy=places, world=world))
+    sdk = decoded(fx.scene([*world, *fx.robot_entities(12.3, poses, 0.105, reached=reached, places=places)]))
+    by_id = lambda m: sorted(m.entities, key=lambda e: e.id)  # noqa: E731 (the SDK's in dict order; ours labelled first)
+    assert by_id(ours) == by_id(sdk)
 
 
 def test_the_layouts_are_what_the_script_makes():

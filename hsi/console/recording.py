@@ -165,7 +165,7 @@ class McapRecorder:
             if view is None or not view.due(now):
                 return
             for topic, message in (view.take_logs() if logs_only else view.take(now)):
-                schema = type(message).get_schema()
+                schema = message.get_schema()
                 name = schema.name
                 if name not in schemas:
                     schemas[name] = w.register_schema(name=name, encoding=schema.encoding, data=schema.data)

@@ -12,7 +12,8 @@ as often). Nothing is built while no client subscribes. It holds the console's l
 (``hsi/alive/console``): the operator then sends what its camera sees, as it does for the console.
 
 The server binds 127.0.0.1 unless told another host. The SDK has no asyncio API: it runs its
-own threads; this component only calls ``log`` (thread-safe) from the event loop.
+own threads; this component only calls ``log`` (thread-safe) from the event loop. Every channel
+has the SDK's schema (`foxglove.messages`); the scene's bytes come from `hsi.foxglove.wire`.
 """
 
 from __future__ import annotations
@@ -79,11 +80,15 @@ class LiveFoxglove:
     def url(self) -> str:
         return f"ws://{self.opts.host}:{self.server.port}"
 
-    def _channel(self, topic: str, kind: type) -> object:
+    def _channel(self, topic: str, kind) -> object:
+        """The topic's channel, with the schema of ``kind`` (a message class of the SDK's, or a
+        message: its ``get_schema()``); messages are logged as their protobuf bytes (the scene is
+        encoded by `hsi.foxglove.wire`, the rest by the SDK)."""
         if topic not in self.channels:
-            from foxglove import channels
+            import foxglove
 
-            self.channels[topic] = getattr(channels, kind.__name__ + "Channel")(topic, context=self.context)
+            self.channels[topic] = foxglove.Channel(topic, schema=kind.get_schema(), message_encoding="protobuf",
+                                                    context=self.context)
         return self.channels[topic]
 
     async def run(self, bus: Bus, keys: Keys, clock: Clock) -> None:
@@ -115,7 +120,7 @@ class LiveFoxglove:
                     out += view.take(t) if watched else view.skip(t)
                     self._built = self._built or watched
                 for topic, message in out:
-                    self._channel(topic, type(message)).log(message, log_time=max(0, int(t * 1e9)))
+                    self._channel(topic, message).log(message.encode(), log_time=max(0, int(t * 1e9)))
         finally:
             mapper.cancel()
             inbox.close()

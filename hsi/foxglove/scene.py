@@ -26,14 +26,11 @@ WORLD = "world"
 LABELS = 50
 """Robots drawn with their id as text (more would hide the swarm; every robot's entity id is ``robot/<id>``)."""
 
-WALL = Color(r=0.45, g=0.45, b=0.5, a=1.0)
-FLOOR = Color(r=0.2, g=0.2, b=0.25, a=1.0)
-GOAL = Color(r=0.1, g=0.8, b=0.3, a=0.35)
-BODY = Color(r=0.15, g=0.45, b=0.95, a=1.0)
-DONE = Color(r=0.1, g=0.75, b=0.35, a=1.0)
-HEADING = Color(r=1.0, g=0.85, b=0.2, a=1.0)
-PLACE = Color(r=1.0, g=0.4, b=0.8, a=0.8)
-TEXT = Color(r=1.0, g=1.0, b=1.0, a=1.0)
+RGBA = {"wall": (0.45, 0.45, 0.5, 1.0), "floor": (0.2, 0.2, 0.25, 1.0), "goal": (0.1, 0.8, 0.3, 0.35),
+        "body": (0.15, 0.45, 0.95, 1.0), "done": (0.1, 0.75, 0.35, 1.0), "heading": (1.0, 0.85, 0.2, 1.0),
+        "place": (1.0, 0.4, 0.8, 0.8), "text": (1.0, 1.0, 1.0, 1.0)}
+"""Colours, red-green-blue-alpha 0..1 (`hsi.foxglove.wire` encodes the same)."""
+WALL, FLOOR, GOAL, BODY, DONE, HEADING, PLACE, TEXT = (Color(r=r, g=g, b=b, a=a) for r, g, b, a in RGBA.values())
 IDENTITY = Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
 
 

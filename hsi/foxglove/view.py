@@ -6,7 +6,8 @@ operator's JPEG), `FoxgloveView.take` the messages due at the run's time ``t``, 
 The scene, the transforms and the image go out at most `RATE_HZ` times a second of the run's
 clock (the world's entities once a second: they change only when the goal moves), every new scan
 of the chosen robots (all for N <= `SCANS`, else robots 0..`SCANS`-1) at its own rate, the log as
-it comes. Both the live server (`hsi.foxglove.live`) and the recording (`hsi.console.recording`)
+it comes. The robots' part of the scene is encoded with numpy (`hsi.foxglove.wire`): the same
+message as the SDK's objects make, five times faster at 10 000 robots. Both the live server (`hsi.foxglove.live`) and the recording (`hsi.console.recording`)
 use one view: the same channels in both.
 """
 
@@ -20,6 +21,7 @@ import numpy as np
 from foxglove.messages import LogLevel
 
 from hsi.foxglove import scene as fx
+from hsi.foxglove import wire
 from hsi.transport import Keys
 
 RATE_HZ = 10.0
@@ -156,14 +158,13 @@ class FoxgloveView:
         self._next = t + self.period - 1e-6  # (ticks exactly one period apart pass despite rounding)
         poses = self.current_poses()
         radius = float((self.world_map or {}).get("radius", 0.1))
-        entities = []
+        world = None
         if self.world_map is not None and t >= self._next_world:
-            entities += fx.world_entities(self.world_map, t)
+            world = fx.world_entities(self.world_map, t)
             self._next_world = t + 1.0 / WORLD_HZ - 1e-6
-        if poses:
-            entities += fx.robot_entities(t, poses, radius, reached=self.reached, places=self.places)
-        if entities:
-            out.append((self.topics["scene"], fx.scene(entities)))
+        if poses or world or self.places:
+            out.append((self.topics["scene"], wire.scene_update(t, poses, radius, reached=self.reached, places_xy=self.places,
+                                                                world=world)))
         if self.new_interventions:
             robots = sorted(self.new_interventions)
             shown = ", ".join(map(str, robots[:8])) + (f" and {len(robots) - 8} more" if len(robots) > 8 else "")
