@@ -291,6 +291,8 @@ def sweep(
 
 def _with_progress(work, total: int, title: str):
     """``work(on_progress)`` under a progress bar: runs done / left, the rate, the time so far."""
+    import time
+
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     rate = TextColumn("{task.fields[left]} left, {task.fields[rate]}")
@@ -300,8 +302,6 @@ def _with_progress(work, total: int, title: str):
         first: list = []  # (time, runs done) when the workers started: the rate is of this sweep's runs
 
         def on_progress(p) -> None:
-            import time
-
             now = time.monotonic()
             if not first or (p.where and not first[0][2]):
                 first[:] = [(now, p.done, p.where)]

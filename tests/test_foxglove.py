@@ -166,7 +166,8 @@ def test_the_numpy_scene_is_the_message_the_sdk_makes(robots):
     places = {i: (float(rng.uniform(0, 5)), 1.5) for i in range(0, robots, 2)}
     reached = [bool(rng.integers(2)) for _ in range(robots)]
     world = fx.world_entities({"length": 50, "width": 50, "walls": [[1, 2, 3, 4]], "goal_x": 40.0}, 12.3)
-    ours = decoded(wire.scene_update(12.3, poses, 0.105, reached=reached, places_xy=places, world=world))
+    ids, rows = np.array(list(poses)), np.array(list(poses.values()))
+    ours = decoded(wire.scene_update(12.3, ids, rows, 0.105, reached=reached, places_xy=places, world=world))
     sdk = decoded(fx.scene([*world, *fx.robot_entities(12.3, poses, 0.105, reached=reached, places=places)]))
     by_id = lambda m: sorted(m.entities, key=lambda e: e.id)  # noqa: E731 (the SDK's in dict order; ours labelled first)
     assert by_id(ours) == by_id(sdk)

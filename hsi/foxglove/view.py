@@ -123,11 +123,18 @@ class FoxgloveView:
             self.logs.append((t, f"command {height}: {gesture} applied (robot {robot} first)", LogLevel.Info))
 
     # -- out ----------------------------------------------------------------------------------
-    def current_poses(self) -> dict[int, tuple[float, float, float]]:
-        if self.batch is None:
-            return self.poses
-        robots, xs, ys, ths = self.batch
-        return self.poses | {int(r): (float(x), float(y), float(th)) for r, x, y, th in zip(robots, xs, ys, ths)}
+    def current_poses(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every robot's latest pose: ids (N,) and (x, y, theta) rows (N, 3); a batch's entries
+        over its robots' single messages."""
+        ids = np.fromiter(self.poses, dtype=np.int64, count=len(self.poses))
+        rows = np.array(list(self.poses.values()), dtype=float).reshape(-1, 3)
+        if self.batch is not None:
+            robots, xs, ys, ths = self.batch
+            b_ids = np.asarray(robots, dtype=np.int64)
+            keep = ~np.isin(ids, b_ids)
+            ids = np.concatenate([ids[keep], b_ids])
+            rows = np.concatenate([rows[keep], np.column_stack([xs, ys, ths]).astype(float).reshape(-1, 3)])
+        return ids, rows
 
     @property
     def next_at(self) -> float:
@@ -162,8 +169,9 @@ class FoxgloveView:
         if self.world_map is not None and t >= self._next_world:
             world = fx.world_entities(self.world_map, t)
             self._next_world = t + 1.0 / WORLD_HZ - 1e-6
-        if poses or world or self.places:
-            out.append((self.topics["scene"], wire.scene_update(t, poses, radius, reached=self.reached, places_xy=self.places,
+        ids, rows = poses
+        if len(ids) or world or self.places:
+            out.append((self.topics["scene"], wire.scene_update(t, ids, rows, radius, reached=self.reached, places_xy=self.places,
                                                                 world=world)))
         if self.new_interventions:
             robots = sorted(self.new_interventions)
@@ -171,7 +179,7 @@ class FoxgloveView:
             out.append((self.topics["log"], fx.log(t, f"safety: {sum(self.new_interventions.values())} commands changed "
                                                       f"(robots {shown})", level=LogLevel.Warning)))
             self.new_interventions = {}
-        scanned = {r: poses[r] for r in sorted(poses) if r < self.scans}
+        scanned = {int(r): tuple(map(float, p)) for r, p in sorted(zip(ids.tolist(), rows)) if r < self.scans}
         if scanned:
             out.append((self.topics["tf"], fx.transforms(t, scanned)))
         for r, (ts, a0, inc, ranges) in sorted(self.laser.items()):

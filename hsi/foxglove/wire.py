@@ -160,23 +160,22 @@ class Encoded:
         return self.kind.get_schema()
 
 
-def scene_update(t: float, poses: dict[int, tuple[float, float, float]], radius: float, *, reached: list[bool] | None,
+def scene_update(t: float, ids: np.ndarray, arr: np.ndarray, radius: float, *, reached: list[bool] | None,
                  places_xy: dict[int, tuple[float, float]], world: list | None = None, labels: int = fx.LABELS) -> Encoded:
-    """The whole scene: ``world`` (SDK entities, the arena's), the first ``labels`` robots with
-    their ids as text (SDK objects), the rest encoded here, and the planned places."""
+    """The whole scene: ``world`` (SDK entities, the arena's), robots ``ids`` at ``arr`` (rows of
+    x, y, theta): the first ``labels`` with their ids as text (SDK objects), the rest encoded here;
+    and the planned places."""
     from foxglove.messages import SceneUpdate
 
     parts = [entity(e) for e in world or []]
-    ids = np.fromiter(poses, dtype=np.int64, count=len(poses))
     if len(ids):
-        arr = np.array(list(poses.values()), dtype=float).reshape(-1, 3)
         done = np.zeros(len(ids), bool)
         if reached:
             known = ids < len(reached)
             done[known] = np.asarray(reached, bool)[ids[known]]
         small = ids < labels
         if small.any():
-            labelled = {int(i): poses[int(i)] for i in ids[small]}
+            labelled = {int(i): tuple(map(float, p)) for i, p in zip(ids[small], arr[small])}
             parts += [entity(e) for e in fx.robot_entities(t, labelled, radius, reached=reached, labels=labels)]
         if (~small).any():
             parts.append(robots(t, ids[~small], arr[~small, :2], arr[~small, 2], radius, done[~small]))
