@@ -199,3 +199,25 @@ def test_the_cli_refuses_a_bad_address_in_one_line():
     bad = subprocess.run([sys.executable, "-m", "hsi", "run", "--no-out", "--foxglove", "nowhere"], capture_output=True, text=True,
                          timeout=60, cwd=REPO)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "--foxglove" in bad.stderr, bad.stderr
+
+
+@pytest.mark.slow
+async def test_hsi_world_serves_the_swarm_live():
+    """The deployment's simulator with --foxglove: its robots (none connected: they stand) and its
+    map, to a client in this process."""
+    import asyncio
+    import re
+
+    from hsi.transport.zenoh_bus import free_port
+    from tests.processes import hsi_processes
+
+    with hsi_processes() as start:
+        world = start("world", "--world", "testbed3", "--wait", "1", "--listen", f"tcp/127.0.0.1:{free_port()}", "--foxglove", "0")
+        line = await asyncio.wait_for(asyncio.to_thread(world.stdout.readline), 60)
+        url = re.search(r"ws://127\.0\.0\.1:\d+", line)
+        assert url is not None, line
+        async with FoxgloveClient(url.group(0)) as client:
+            await client.wait_for(lambda c: c.count("/hsi/scene") >= 12 and c.count("/hsi/robot/2/laser") >= 1, 60,
+                                  "a second of scenes and the scans")
+    seen = entities(m for _, m in client.messages["/hsi/scene"])
+    assert {"arena", "walls", "goal", "robot/0", "robot/1", "robot/2"} <= set(seen)
