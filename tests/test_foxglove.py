@@ -221,3 +221,19 @@ async def test_hsi_world_serves_the_swarm_live():
                                   "a second of scenes and the scans")
     seen = entities(m for _, m in client.messages["/hsi/scene"])
     assert {"arena", "walls", "goal", "robot/0", "robot/1", "robot/2"} <= set(seen)
+
+
+def test_the_operators_picture_carries_the_landmarks_the_eyes_found():
+    import cv2
+
+    keys = Keys()
+    view = FoxgloveView(keys)
+    ok, jpeg = cv2.imencode(".jpg", np.zeros((240, 320, 3), np.uint8))
+    hand = {"points": [(0.3 + 0.02 * (k % 5), 0.3 + 0.02 * (k // 5)) for k in range(21)],
+            "box": [(0.2, 0.2), (0.6, 0.2), (0.6, 0.7), (0.2, 0.7)], "right": 0.9, "tracked": False}
+    view.feed("eyes", keys.operator_eyes, {"hand": hand})
+    view.feed("frame", keys.operator_frame, jpeg.tobytes())
+    image = decoded(dict(view.take(0.0))["/hsi/operator/image"])
+    seen = cv2.imdecode(np.frombuffer(image.data, np.uint8), cv2.IMREAD_COLOR)
+    assert image.format == "jpeg" and seen.shape == (240, 320, 3)
+    assert (seen[..., 1] > 150).sum() > 50  # the green finger lines drawn over a black frame

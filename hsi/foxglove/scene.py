@@ -113,8 +113,36 @@ def transforms(t: float, poses: dict[int, tuple[float, float, float]]) -> FrameT
                        rotation=yaw(th)) for i, (x, y, th) in poses.items()])
 
 
-def image(t: float, jpeg: bytes) -> CompressedImage:
-    return CompressedImage(timestamp=stamp(t), frame_id="operator", data=jpeg, format="jpeg")
+FINGERS = [(0, 1, 2, 3, 4), (0, 5, 6, 7, 8), (0, 9, 10, 11, 12), (0, 13, 14, 15, 16), (0, 17, 18, 19, 20)]
+"""The hand's landmarks as five chains from the wrist (`hsi.messages.HAND_LANDMARKS`' order)."""
+
+
+def with_hand(jpeg: bytes, hand: dict) -> bytes:
+    """The operator's picture with the hand the landmark eyes found drawn over it (its 21
+    landmarks, as fractions of the frame, joined finger by finger, and the crop they were read in)."""
+    import cv2
+
+    img = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)
+    if img is None:
+        return jpeg
+    h, w = img.shape[:2]
+    px = lambda p: (int(round(p[0] * w)), int(round(p[1] * h)))  # noqa: E731
+    box = np.array([px(p) for p in hand["box"]], np.int32)
+    cv2.polylines(img, [box], True, (255, 200, 0), 1, cv2.LINE_AA)
+    points = [px(p) for p in hand["points"]]
+    for chain in FINGERS:
+        cv2.polylines(img, [np.array([points[k] for k in chain], np.int32)], False, (0, 255, 0), 2, cv2.LINE_AA)
+    for p in points:
+        cv2.circle(img, p, 3, (0, 0, 255), -1, cv2.LINE_AA)
+    ok, out = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, 80])
+    return out.tobytes() if ok else jpeg
+
+
+def image(t: float, jpeg: bytes, hand: dict | None = None) -> CompressedImage:
+    """What the operator's camera saw: the eyes' picture (the frame and its silhouette; a colour
+    frame with ``hand``, the landmarks found in it, drawn over it)."""
+    data = with_hand(jpeg, hand) if hand else jpeg
+    return CompressedImage(timestamp=stamp(t), frame_id="operator", data=data, format="jpeg")
 
 
 def log(t: float, text: str, *, name: str = "hsi", level: LogLevel = LogLevel.Info) -> Log:

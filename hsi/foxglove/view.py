@@ -46,6 +46,7 @@ class FoxgloveView:
         self.places: dict[int, tuple[float, float]] = {}
         self.laser: dict[int, tuple] = {}  # robot -> (stamp, angle_min, increment, ranges) not yet given out
         self.jpeg: bytes | None = None
+        self.hand: dict | None = None  # the landmarks of the latest picture (landmark eyes), fractions of the frame
         self.logs: list[tuple[float, str, LogLevel]] = []
         self.interventions: dict[int, int] = {}
         self.new_interventions: dict[int, int] = {}
@@ -115,6 +116,8 @@ class FoxgloveView:
                               level))
         elif kind == "frame":
             self.jpeg = bytes(o)
+        elif kind == "eyes":
+            self.hand = o.get("hand")  # (the eyes' view goes out just before its picture)
 
     def _command(self, t: float, height: int, gesture: str, robot: int) -> None:
         """A command applied, logged once: when its first robot applies it (a decision or a state says so)."""
@@ -186,7 +189,7 @@ class FoxgloveView:
             out.append((self.laser_topic(r), fx.laser(ts, r, a0, inc, ranges)))
         self.laser = {}
         if self.jpeg is not None:
-            out.append((self.topics["image"], fx.image(t, self.jpeg)))
+            out.append((self.topics["image"], fx.image(t, self.jpeg, self.hand)))
             self.jpeg = None
         return out
 
@@ -201,5 +204,6 @@ def decode(keys: Keys, key: str, payload: bytes) -> tuple[str, object] | None:
     return kind.name, json.loads(payload)
 
 
-SHOWN = {"map", "odom", "odom_batch", "scan", "scan_batch", "world_status", "state", "gesture", "decision", "estop", "resume", "frame"}
+SHOWN = {"map", "odom", "odom_batch", "scan", "scan_batch", "world_status", "state", "gesture", "decision", "estop", "resume", "frame",
+         "eyes"}
 """The kinds of message the view shows."""
