@@ -26,7 +26,7 @@ import re
 from dataclasses import dataclass
 from typing import Callable
 
-from hsi.config import (Agents, ConfigError, OnOff, Perception, TransportConfig, Trigger, WorldConfig)
+from hsi.config import Agents, ConfigError, OnOff, Perception, TransportConfig, Trigger, WorldConfig
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -156,7 +156,6 @@ class RunSpec:
 def point_runs(base: Base, point: dict[str, str], seeds: list[int]) -> list[RunSpec]:
     """The runs of one grid point, every seed; the world loaded and every option checked once
     (`ConfigError`, one line, naming the point when something is varied)."""
-    from hsi.config import Perception as P
     from hsi.nodes.scenario import WorldOverrides, check_agents, world_config
 
     v = base.at(point)
@@ -169,7 +168,7 @@ def point_runs(base: Base, point: dict[str, str], seeds: list[int]) -> list[RunS
             robots=None if v["robots"] is None else int(v["robots"]), plan=base.plan,
             safety=None if v["safety"] is None else OnOff(v["safety"]), grammar=v["grammar"],
             trigger=None if v["trigger"] is None else Trigger(v["trigger"]),
-            perception=None if v["perception"] is None else P(v["perception"]),
+            perception=None if v["perception"] is None else Perception(v["perception"]),
             radio_range=None if v["radio_range"] is None else float(v["radio_range"]))
         cfg = world_config(v["world"], overrides, check_plan=True)
         delay, loss, faulty = float(v["delay"]), float(v["loss"]), int(v["faulty"])
