@@ -274,11 +274,12 @@ def sweep(
 
     total = len(plan_runs(opts))  # every option of every grid point checked before a worker starts
     folder = out or default_out(f"sweep-{Path(world).stem}")
+    points = total // len(opts.seeds)
     summary = _with_progress(lambda on_progress: run_sweep(opts, folder, on_progress), total,
-                             f"{Path(world).stem}: {len(opts.seeds)} seeds x {total // len(opts.seeds)} grid points")
+                             f"{Path(world).stem}: {len(opts.seeds)} seeds x {points} grid point{'s' * (points != 1)}")
     clear, done = summary["min_clearance_m"], summary["completion_time_s"]
     lo, hi = summary["success_ci95"]
-    print(f"{summary['world']}, {summary['runs']} runs ({len(summary['points'])} grid points): success {summary['success_rate']:.0%} "
+    print(f"{summary['world']}, {summary['runs']} runs ({points} grid point{'s' * (points != 1)}): success {summary['success_rate']:.0%} "
           f"(95 % CI {lo:.0%}..{hi:.0%}), {summary['runs_with_collisions']} runs with collisions ({summary['collisions']['total']} in all)")
     print(f"  min clearance: p05 {clear['p05']:.3f} m, median {clear['p50']:.3f} m, worst {clear['min']:.3f} m")
     if done:
