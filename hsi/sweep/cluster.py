@@ -73,8 +73,11 @@ def executor(cluster: str, jobs: int, *, connect_timeout_s: float = 10.0) -> Ite
     with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
                           "distributed.worker.daemon": False}):  # (a run may open its own processes)
         if cluster == "local":
+            # dashboard_address: the scheduler's HTTP routes (health, metrics; no dashboard without
+            # bokeh) listen even when it is None, on 8787: any free loopback port instead, so that
+            # two sweeps at once do not collide
             with LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, host="127.0.0.1",
-                              dashboard_address=None, silence_logs=40) as local, Client(local) as client:
+                              dashboard_address="127.0.0.1:0", silence_logs=40) as local, Client(local) as client:
                 yield Runner(client.get_executor(retries=RETRIES, pure=False)), f"a local Dask cluster of {jobs} workers"
             return
         try:
