@@ -42,7 +42,8 @@ def timed_sweep(args: list[str], out: Path) -> float:
 def kill_one(grid: list[str], out: Path) -> dict:
     procs = []
     try:
-        sched = subprocess.Popen([DASK, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard"],
+        sched = subprocess.Popen([DASK, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                                  "--dashboard-address", "127.0.0.1:0"],
                                  stderr=subprocess.PIPE, text=True, env=ENV)
         procs.append(sched)
         address = next(m.group(1) for line in sched.stderr if (m := re.search(r"Scheduler at:\s+(tcp://\S+)", line)))

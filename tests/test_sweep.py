@@ -182,7 +182,8 @@ def test_killing_one_of_two_workers_mid_sweep_loses_no_row(tmp_path):
     worker killed once rows are coming in; the sweep ends with every row, on the other one."""
     procs = []
     try:
-        sched = subprocess.Popen([DASK, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard"],
+        sched = subprocess.Popen([DASK, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                                  "--dashboard-address", "127.0.0.1:0"],
                                  stderr=subprocess.PIPE, text=True, env=ENV)
         procs.append(sched)
         address = None
@@ -192,7 +193,8 @@ def test_killing_one_of_two_workers_mid_sweep_loses_no_row(tmp_path):
                 break
         assert address is not None
         workers = [subprocess.Popen([DASK, "worker", address, "--nworkers", "1", "--nthreads", "1", "--no-nanny",
-                                     "--host", "127.0.0.1", "--no-dashboard"], stderr=subprocess.DEVNULL, env=ENV)
+                                     "--host", "127.0.0.1", "--no-dashboard",
+                                     "--dashboard-address", "127.0.0.1:0"], stderr=subprocess.DEVNULL, env=ENV)
                    for _ in range(2)]
         procs += workers
         out = tmp_path / "sweep"
