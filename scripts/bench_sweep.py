@@ -48,7 +48,7 @@ def kill_one(grid: list[str], out: Path) -> dict:
         procs.append(sched)
         address = next(m.group(1) for line in sched.stderr if (m := re.search(r"Scheduler at:\s+(tcp://\S+)", line)))
         workers = [subprocess.Popen([DASK, "worker", address, "--nthreads", "1", "--no-nanny", "--host", "127.0.0.1",
-                                     "--no-dashboard"], stderr=subprocess.DEVNULL, env=ENV) for _ in range(2)]
+                                     "--no-dashboard", "--dashboard-address", "127.0.0.1:0"], stderr=subprocess.DEVNULL, env=ENV) for _ in range(2)]
         procs += workers
         t = time.perf_counter()
         run = subprocess.Popen([*HSI, "sweep", *grid, "--cluster", address, "--out", str(out), "--json"],
