@@ -225,3 +225,24 @@ def test_no_scheduler_at_the_address_is_a_one_line_error(tmp_path):
     bad = subprocess.run([*HSI, "sweep", "--seeds", "0", "--cluster", "tcp://127.0.0.1:9", "--out", str(tmp_path)],
                          capture_output=True, text=True, timeout=60, env=ENV)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "no Dask scheduler" in bad.stderr, bad.stderr
+
+
+@pytest.mark.slow
+def test_a_sweep_killed_and_started_again_ends_with_every_row_once(tmp_path):
+    args = [*HSI, "sweep", "--world", "testbed3", "--seeds", "0..5", "--cluster", "processes", "--jobs", "1", "--out", str(tmp_path)]
+    first = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV)
+    try:
+        rows = lambda: len(list(csv.DictReader((tmp_path / "runs.csv").open()))) if (tmp_path / "runs.csv").exists() else 0  # noqa: E731
+        wait_for(lambda: rows() >= 2 or first.poll() is not None, 120, "two rows")
+        first.send_signal(signal.SIGKILL)  # a crash, mid-sweep
+        first.wait(timeout=30)
+    finally:
+        if first.poll() is None:
+            first.kill()
+    done_before = rows()
+    assert 2 <= done_before < 6
+    again = subprocess.run([*args, "--json"], capture_output=True, text=True, timeout=120, env=ENV)
+    assert again.returncode == 0, again.stderr
+    seeds = [int(r["seed"]) for r in csv.DictReader((tmp_path / "runs.csv").open())]
+    assert sorted(seeds) == list(range(6))
+    assert json.loads(again.stdout.strip().splitlines()[-1])["runs"] == 6
