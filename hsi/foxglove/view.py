@@ -182,7 +182,8 @@ class FoxgloveView:
             out.append((self.topics["log"], fx.log(t, f"safety: {sum(self.new_interventions.values())} commands changed "
                                                       f"(robots {shown})", level=LogLevel.Warning)))
             self.new_interventions = {}
-        scanned = {int(r): tuple(map(float, p)) for r, p in sorted(zip(ids.tolist(), rows)) if r < self.scans}
+        near = np.flatnonzero(ids < self.scans)
+        scanned = {int(ids[k]): tuple(map(float, rows[k])) for k in near[np.argsort(ids[near])]}
         if scanned:
             out.append((self.topics["tf"], fx.transforms(t, scanned)))
         for r, (ts, a0, inc, ranges) in sorted(self.laser.items()):
