@@ -24,7 +24,8 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-ENV = os.environ | {"PYTHONPATH": str(REPO)}
+ENV = os.environ | {"PYTHONPATH": str(REPO),  # the workers of `dask worker` as docs/deployment.md starts them
+                    "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False", "DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL": "1s"}
 HSI = [sys.executable, "-m", "hsi"]
 DASK = str(Path(sys.executable).with_name("dask"))
 

@@ -21,7 +21,8 @@ from hsi.sweep.worker import run_spec
 from tests.waiting import wait_for
 
 REPO = Path(__file__).resolve().parents[1]
-ENV = os.environ | {"PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+ENV = os.environ | {"PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""),
+                    "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False", "DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL": "1s"}
 HSI = [sys.executable, "-m", "hsi"]
 DASK = str(Path(sys.executable).with_name("dask"))
 

@@ -21,6 +21,17 @@ from typing import Callable, Iterator
 
 from hsi.config import ConfigError
 
+QUIET = {
+    "distributed.worker.profile.enabled": False,  # the workers' sampling profiler: every 10 ms, all threads' stacks
+    "distributed.admin.tick.interval": "1s",  # the event loop's blocked-loop check (20 ms)
+    "distributed.admin.system-monitor.interval": "5s",  # CPU and memory sampling (500 ms)
+    "distributed.worker.memory.monitor-interval": "5s",  # the nanny's memory check (100 ms)
+}
+"""Dask's housekeeping, slowed: it runs on each worker's event loop thread beside the run's
+thread and takes the GIL from it. With the defaults a run took 18 % longer on a worker than in a
+process of its own on this machine; with these, as long (scripts/bench_sweep.py, docs/results.md).
+`dask worker` on other machines takes them as environment variables (docs/deployment.md)."""
+
 RETRIES = 2
 """Times a run that raised is tried again (on Dask)."""
 ALLOWED_FAILURES = 3
@@ -71,7 +82,8 @@ def executor(cluster: str, jobs: int, *, connect_timeout_s: float = 10.0) -> Ite
     from distributed import Client, LocalCluster
 
     with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
-                          "distributed.worker.daemon": False}):  # (a run may open its own processes)
+                          "distributed.worker.daemon": False,  # (a run may open its own processes)
+                          **QUIET}):
         if cluster == "local":
             # dashboard_address: the scheduler's HTTP routes (health, metrics; no dashboard without
             # bokeh) listen even when it is None, on 8787: any free loopback port instead, so that
