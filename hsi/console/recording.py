@@ -112,8 +112,10 @@ class McapRecorder:
 
     async def run(self, bus: Bus, keys: Keys, clock: Clock) -> None:
         raw = lambda _key, payload: payload  # noqa: E731 (kept as bytes: written as received)
-        # every kind published on the bus (the map is queried, presence watched, frames optional)
-        topics = {k.expr: raw for k in keys.kinds().values()
+        # every kind published on the bus (the map is queried, presence watched, frames optional);
+        # the vectorised kernel's batches as messages: a bus hands them over as they are, where
+        # raw bytes above 64 KiB (1000 robots' odometry) would be dropped as too big for a message
+        topics = {k.expr: k.message if k.name in BATCHES else raw for k in keys.kinds().values()
                   if k.name not in ("map", "presence", "camera") and (self.frames or k.name != "frame")}
         if self.frames:  # the first robots' cameras only, each on its own key (the others are never heard)
             topics |= {keys.camera(i): raw for i in range(CAMERAS)}
@@ -263,7 +265,7 @@ class McapRecorder:
             while inbox.pending():
                 item = inbox.get_nowait()
                 if item is not None:
-                    one(item[0], item[1], now)
+                    one(item[0], item[1] if isinstance(item[1], bytes) else item[1].encode(), now)
             foxglove_out(now, logs_only=True)
 
         async def fetch_map() -> None:  # the world's map, so a replay can draw it
@@ -392,6 +394,9 @@ def summarise_recording(path: Path, prefix: str = "hsi") -> dict:
         "malformed_messages": malformed,
     }
 
+
+BATCHES = {"odom_batch", "cmd_vel_batch", "scan_batch"}
+"""The kinds the recorder takes as messages, not bytes (see `McapRecorder.run`)."""
 
 FED = {"gesture", "estop", "resume", "state", "decision", "hand", "vote", "odom", "odom_batch", "world_status"}
 """The kinds of message the run's report folds (`hsi.report.RunReport.feed`)."""

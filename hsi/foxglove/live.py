@@ -28,7 +28,7 @@ from typing import Awaitable, Callable
 
 from hsi.clock import Clock
 from hsi.config import ConfigError
-from hsi.foxglove.view import RATE_HZ, SHOWN, FoxgloveView, decode
+from hsi.foxglove.view import RATE_HZ, SHOWN, FoxgloveView
 from hsi.transport import Bus, Keys
 
 log = logging.getLogger("hsi.foxglove")
@@ -93,8 +93,11 @@ class LiveFoxglove:
 
     async def run(self, bus: Bus, keys: Keys, clock: Clock) -> None:
         view, period = self.view, 1.0 / self.opts.rate_hz
-        raw = lambda _key, payload: payload  # noqa: E731
-        inbox = bus.subscribe({k.expr: raw for k in keys.kinds().values() if k.name in SHOWN and k.name != "map"}, maxsize=1 << 16)
+        raw = lambda _key, payload: payload  # noqa: E731 (the operator's JPEG)
+        # as messages (the in-process bus hands them over as they are: no size limit for a batch)
+        inbox = bus.subscribe({k.expr: k.message or raw for k in keys.kinds().values() if k.name in SHOWN and k.name != "map"},
+                              maxsize=1 << 16)
+        latest: dict[str, tuple[str, object]] = {}  # a batch kind -> its latest (key, message): only that one is shown
         bus.declare_presence(keys.alive("console"))
         mapper = asyncio.create_task(_fetch_map(bus, keys, view), name="foxglove-map")
         last_wall = -1e18
@@ -103,18 +106,20 @@ class LiveFoxglove:
                 await asyncio.sleep(min(0.02, period / 2))
                 while inbox.pending():
                     item = inbox.get_nowait()
-                    if item is None:
+                    if item is None or (kind := keys.kind(item[0])) is None:
                         continue
-                    try:
-                        if (d := decode(keys, item[0], item[1])) is not None:
-                            view.feed(d[0], item[0], d[1])
-                    except (ValueError, KeyError, TypeError):
-                        continue  # a malformed message shows nothing
+                    if kind.name in ("odom_batch", "scan_batch"):
+                        latest[kind.name] = item
+                    else:
+                        _feed(view, kind.name, *item)
                 t, wall = clock.now(), time.monotonic()
                 if not view.due(t):
                     continue
                 out = view.take_logs()
                 if t >= view.next_at and wall - last_wall >= period * 0.95:  # due on both clocks
+                    for name, (key, msg) in latest.items():
+                        _feed(view, name, key, msg)
+                    latest.clear()
                     last_wall = wall
                     watched = not self._built or any(ch.has_sinks() for ch in self.channels.values())
                     out += view.take(t) if watched else view.skip(t)
@@ -140,6 +145,15 @@ def foxglove_component(opts: FoxgloveOptions, *, announce: Callable[[str], None]
         await live.run(bus, keys, clock)
 
     return component
+
+
+def _feed(view: FoxgloveView, kind: str, key: str, msg) -> None:
+    """A message (or the operator's JPEG) into the view, as the JSON it is on the wire (a
+    malformed one shows nothing)."""
+    try:
+        view.feed(kind, key, msg if isinstance(msg, bytes) else msg.model_dump(mode="json"))
+    except (ValueError, KeyError, TypeError):
+        return
 
 
 async def _fetch_map(bus: Bus, keys: Keys, view: FoxgloveView) -> None:

@@ -14,7 +14,6 @@ use one view: the same channels in both.
 from __future__ import annotations
 
 import base64
-import json
 import math
 
 import numpy as np
@@ -193,16 +192,6 @@ class FoxgloveView:
             out.append((self.topics["image"], fx.image(t, self.jpeg, self.hand)))
             self.jpeg = None
         return out
-
-
-def decode(keys: Keys, key: str, payload: bytes) -> tuple[str, object] | None:
-    """A bus message as `FoxgloveView.feed` takes it: (kind, decoded), or None for kinds it does not show."""
-    kind = keys.kind(key)
-    if kind is None or kind.name not in SHOWN:
-        return None
-    if kind.name == "frame":
-        return "frame", payload
-    return kind.name, json.loads(payload)
 
 
 SHOWN = {"map", "odom", "odom_batch", "scan", "scan_batch", "world_status", "state", "gesture", "decision", "estop", "resume", "frame",
