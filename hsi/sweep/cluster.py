@@ -20,6 +20,7 @@ from multiprocessing import get_context
 from typing import Callable, Iterator
 
 from hsi.config import ConfigError
+from hsi.sweep.worker import run_on_worker
 
 QUIET = {
     "distributed.worker.profile.enabled": False,  # the workers' sampling profiler: every 10 ms, all threads' stacks
@@ -40,12 +41,15 @@ ALLOWED_FAILURES = 3
 
 class Runner:
     """Runs ``fn`` over items on an executor (or in this process, one after the other, when there
-    is none) and yields ``(item, result)`` as each ends; what is not done is cancelled on exit."""
+    is none) and yields ``(item, result)`` as each ends; what is not done is cancelled on exit.
+    ``wrap`` replaces ``fn`` on the executor (`hsi.sweep.worker.run_on_worker` on Dask)."""
 
-    def __init__(self, pool: Executor | None) -> None:
+    def __init__(self, pool: Executor | None, wrap: Callable | None = None) -> None:
         self.pool = pool
+        self.wrap = wrap
 
     def map(self, fn: Callable, items: list) -> Iterator[tuple[object, object]]:
+        fn = self.wrap or fn
         if self.pool is None:
             for item in items:
                 yield item, fn(item)
@@ -90,7 +94,7 @@ def executor(cluster: str, jobs: int, *, connect_timeout_s: float = 10.0) -> Ite
             # two sweeps at once do not collide
             with LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, host="127.0.0.1",
                               dashboard_address="127.0.0.1:0", silence_logs=40) as local, Client(local) as client:
-                yield Runner(client.get_executor(retries=RETRIES, pure=False)), f"a local Dask cluster of {jobs} workers"
+                yield Runner(client.get_executor(retries=RETRIES, pure=False), run_on_worker), f"a local Dask cluster of {jobs} workers"
             return
         try:
             client = Client(cluster, timeout=connect_timeout_s)
@@ -98,4 +102,4 @@ def executor(cluster: str, jobs: int, *, connect_timeout_s: float = 10.0) -> Ite
             raise ConfigError(f"--cluster {cluster}: no Dask scheduler answers ({str(e).splitlines()[0] if str(e) else type(e).__name__})") from None
         with client:
             workers = len(client.scheduler_info(n_workers=-1).get("workers", {}))
-            yield Runner(client.get_executor(retries=RETRIES, pure=False)), f"the Dask scheduler at {cluster} ({workers} workers now)"
+            yield Runner(client.get_executor(retries=RETRIES, pure=False), run_on_worker), f"the Dask scheduler at {cluster} ({workers} workers now)"

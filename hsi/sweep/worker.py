@@ -9,6 +9,7 @@ robots), so the same spec gives the same row on any worker, except ``wall_time_s
 from __future__ import annotations
 
 import asyncio
+import gc
 import statistics
 
 from hsi.sweep.grid import RunSpec
@@ -64,3 +65,14 @@ def run_spec(spec: RunSpec) -> dict:
     net = TransportConfig(kind="memory", delay_s=spec.delay_s, loss=spec.loss)
     summary = asyncio.run(run(RunOptions(world=spec.world, transport=net, seed=spec.seed, agents=spec.agents, onboard=onboard)))
     return row_of(spec, summary)
+
+
+def run_on_worker(spec: RunSpec) -> dict:
+    """`run_spec` on a Dask worker: the worker's own objects (its task states, logs, the event
+    loop's) frozen out of the garbage collector first. A run allocates enough to trigger full
+    collections, and each would walk the worker's whole heap: runs took 15-20 % longer on a worker
+    than in a bare process on this machine, and as long once frozen (docs/results.md). What the
+    previous run left is collected first, so nothing of it is frozen."""
+    gc.collect()
+    gc.freeze()
+    return run_spec(spec)
