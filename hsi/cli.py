@@ -143,6 +143,10 @@ VERBOSE = typer.Option(False, "--verbose", "-v")
 AS_JSON = typer.Option(False, "--json", help="print the summary as one JSON object on the last line")
 CONSOLE = typer.Option(False, "--console", help="also serve the operator's console (a web page) in this process, and print its URL")
 CONSOLE_AT = typer.Option("127.0.0.1:8765", "--console-listen", help="HOST:PORT of the console's page (port 0: any free port)")
+FOXGLOVE = typer.Option(None, "--foxglove", help="HOST:PORT or PORT (host 127.0.0.1): serve the swarm live to Foxglove or "
+                        "Lichtblick (ws://HOST:PORT, docs/foxglove.md); port 0: any free port")
+FOXGLOVE_INSECURE = typer.Option(False, "--foxglove-insecure", help="with --secure, serve --foxglove anyway (its WebSocket "
+                                 "has no authentication)")
 PERCEPTION = typer.Option(None, "--perception", help="central: the operator's camera and classifier decide for every robot "
                           "(the paper's, the default); onboard: every robot sees the hand with its own camera and the swarm agrees")
 FAULTY = typer.Option(0, "--faulty", help="onboard: K robots faulty (alternately a camera stuck on Fist and a liar), drawn by the seed")
@@ -193,14 +197,15 @@ def run(
     agents: Agents = AGENTS, safety: Optional[OnOff] = SAFETY, grammar: Optional[str] = GRAMMAR,
     perception: Optional[Perception] = PERCEPTION, faulty: int = FAULTY, radio_range: Optional[float] = RADIO,
     console: bool = CONSOLE, console_listen: str = CONSOLE_AT,
+    foxglove: Optional[str] = FOXGLOVE, foxglove_insecure: bool = FOXGLOVE_INSECURE,
     as_json: bool = AS_JSON, verbose: bool = VERBOSE,
     *, net: TransportConfig,
 ) -> None:
     """Run a world with its robots and the scripted operator to the end, and summarise it.
 
     Every run with an output folder also writes run.mcap (every message, for Foxglove and
-    `hsi replay`). With --console the run goes in real time (unless --fast) so that a person can
-    watch it; the process still ends with the run."""
+    `hsi replay`). With --console or --foxglove the run goes in real time (unless --fast) so that a
+    person can watch it; the process still ends with the run."""
     from hsi.nodes.report import default_out
     from hsi.nodes.run import run as run_in_process
     from hsi.nodes.scenario import run_options
@@ -215,7 +220,7 @@ def run(
                        choice=EyesChoice(eyes=eyes, frames=frames, weights=weights, silhouette=silhouette, recognizer=recognizer,
                                          tracking=tracking),
                        realtime=realtime, video=video, out=None if no_out else (out or default_out(cfg.name)),
-                       console=console_listen if console else None)
+                       console=console_listen if console else None, foxglove=foxglove, foxglove_insecure=foxglove_insecure)
     print_summary(asyncio.run(run_in_process(opts)), as_json)
 
 
@@ -235,42 +240,78 @@ async def _beside(main, other):
 def sweep(
     world: str = typer.Option("testbed3", "--world", "-w", help="a world name from configs/worlds, or a .toml path"),
     seeds: str = typer.Option("0..9", "--seeds", help="seeds to run: 0..99 (inclusive), 7, 1,2,5 or a mix"),
+    vary: Optional[list[str]] = typer.Option(None, "--vary", help="NAME=V1,V2,... a parameter's values, repeatable: the grid "
+                                             "x --seeds; NAME: world, robots, safety, grammar, delay, loss, perception, faulty, "
+                                             "trigger, radio_range"),
+    cluster: str = typer.Option("local", "--cluster", help="local (a Dask cluster on 127.0.0.1 of --jobs workers), tcp://HOST:PORT "
+                                "(a running Dask scheduler) or processes (local processes, no Dask)"),
     robots: Optional[int] = typer.Option(None, help="swarm size (the field world scales to any N)"),
     plan: Optional[str] = typer.Option(None, help="override the world's plan"),
-    jobs: int = typer.Option(2, "--jobs", "-j", help="runs at a time, each in its own process"),
+    jobs: int = typer.Option(2, "--jobs", "-j", help="workers of the local cluster (or processes), one run each at a time"),
     agents: Agents = AGENTS, safety: Optional[OnOff] = SAFETY, grammar: Optional[str] = GRAMMAR,
-    out: Optional[Path] = typer.Option(None, help="output folder (default: runs/sweep-<world>-<timestamp>)"),
+    delay: float = typer.Option(0.0, "--delay", help="s of delay added to every message received (fault injection)"),
+    loss: float = typer.Option(0.0, "--loss", help="fraction of received messages dropped, 0..1 (fault injection)"),
+    perception: Optional[Perception] = PERCEPTION, faulty: int = FAULTY,
+    out: Optional[Path] = typer.Option(None, help="output folder (default: runs/sweep-<world>-<timestamp>); "
+                                       "a sweep started again with the same --out runs only what is missing"),
     as_json: bool = AS_JSON,
 ) -> None:
-    """Many seeded runs (memory transport, label eyes, simulated clock) in parallel: runs.csv and summary.json."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
+    """A grid of runs (memory transport, label eyes, simulated clock) on a Dask cluster: runs.csv, summary.json, plots/."""
     from hsi.nodes.report import default_out
-    from hsi.nodes.scenario import check_agents
-    from hsi.nodes.sweep import SweepOptions, aggregate, parse_seeds, write_table
+    from hsi.nodes.sweep import SweepOptions
     from hsi.nodes.sweep import sweep as run_sweep
+    from hsi.sweep.cluster import check_cluster
+    from hsi.sweep.grid import Base, parse_seeds, parse_vary
 
     if jobs < 1:
         raise UserError("--jobs must be at least 1")
-    check_agents(agents, TransportConfig(kind="memory"))  # (every run of a sweep is on the in-process bus)
-    cfg = world_config(world, WorldOverrides(robots=robots, plan=plan, safety=safety, grammar=grammar), check_plan=True)
-    opts = SweepOptions(world=cfg, seeds=tuple(parse_seeds(seeds)), jobs=jobs, agents=agents.value)
-    folder = out or default_out(f"sweep-{cfg.name}")
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with Progress(*columns, transient=True) as progress:
-        task = progress.add_task(f"{cfg.name}, {cfg.swarm.count} robots", total=len(opts.seeds))
-        rows = run_sweep(opts, on_done=lambda row: progress.advance(task))
-    summary = aggregate(cfg, rows)
-    write_table(folder, rows, summary)
+    text = lambda v: None if v is None else str(getattr(v, "value", v))  # noqa: E731
+    base = Base(world=world, robots=text(robots), plan=plan, safety=text(safety), grammar=grammar, delay=repr(delay),
+                loss=repr(loss), perception=text(perception), faulty=str(faulty), agents=Agents(agents).value)
+    opts = SweepOptions(base=base, seeds=tuple(parse_seeds(seeds)), vary=parse_vary(vary or []), jobs=jobs,
+                        cluster=check_cluster(cluster))
+    from hsi.nodes.sweep import plan as plan_runs
+
+    total = len(plan_runs(opts))  # every option of every grid point checked before a worker starts
+    folder = out or default_out(f"sweep-{Path(world).stem}")
+    points = total // len(opts.seeds)
+    summary = _with_progress(lambda on_progress: run_sweep(opts, folder, on_progress), total,
+                             f"{Path(world).stem}: {len(opts.seeds)} seeds x {points} grid point{'s' * (points != 1)}")
     clear, done = summary["min_clearance_m"], summary["completion_time_s"]
-    print(f"{cfg.name}, {cfg.swarm.count} robots, {len(rows)} seeds: success {summary['success_rate']:.0%}, "
-          f"{summary['runs_with_collisions']} runs with collisions ({summary['collisions']['total']} in all)")
+    lo, hi = summary["success_ci95"]
+    print(f"{summary['world']}, {summary['runs']} runs ({points} grid point{'s' * (points != 1)}): success {summary['success_rate']:.0%} "
+          f"(95 % CI {lo:.0%}..{hi:.0%}), {summary['runs_with_collisions']} runs with collisions ({summary['collisions']['total']} in all)")
     print(f"  min clearance: p05 {clear['p05']:.3f} m, median {clear['p50']:.3f} m, worst {clear['min']:.3f} m")
     if done:
         print(f"  completion (successful runs): median {done['p50']:.1f} s, worst {done['max']:.1f} s simulated")
-    print(f"  wrote {folder}/runs.csv, summary.json")
+    plots = f", plots/ ({len(summary['plots'])} PNG)" if summary["plots"] else ""
+    print(f"  wrote {folder}/runs.csv, summary.json{plots}")
     if as_json:
-        print(json.dumps(summary))
+        print(json.dumps({k: v for k, v in summary.items() if k != "plots"}))
+
+
+def _with_progress(work, total: int, title: str):
+    """``work(on_progress)`` under a progress bar: runs done / left, the rate, the time so far."""
+    import time
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    rate = TextColumn("{task.fields[left]} left, {task.fields[rate]}")
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), rate, TimeElapsedColumn(),
+                  transient=True) as progress:
+        task = progress.add_task(title, total=total, left=total, rate="")
+        first: list = []  # (time, runs done) when the workers started: the rate is of this sweep's runs
+
+        def on_progress(p) -> None:
+            now = time.monotonic()
+            if not first or (p.where and not first[0][2]):
+                first[:] = [(now, p.done, p.where)]
+            t0, d0, _ = first[0]
+            per_s = (p.done - d0) / (now - t0) if now > t0 and p.done > d0 else 0.0
+            progress.update(task, completed=p.done, left=p.total - p.done, rate=f"{per_s:.2f} runs/s" if per_s else p.where,
+                            description=title)
+
+        return work(on_progress)
 
 
 # -- the deployment: one process per part, over zenoh ----------------------------------------
@@ -284,6 +325,7 @@ def world_cmd(
     safety: Optional[OnOff] = SAFETY, grammar: Optional[str] = GRAMMAR,
     perception: Optional[Perception] = PERCEPTION, frames: Optional[Path] = FRAMES,
     out: Optional[Path] = typer.Option(None, help="output folder (default: none)"),
+    foxglove: Optional[str] = FOXGLOVE, foxglove_insecure: bool = FOXGLOVE_INSECURE,
     as_json: bool = AS_JSON, verbose: bool = VERBOSE,
     *, net: TransportConfig,
 ) -> None:
@@ -307,7 +349,11 @@ def world_cmd(
     cfg = world_config(world, WorldOverrides(safety=safety, grammar=grammar, perception=perception))  # (safety on: the world simulates every robot's laser scanner)
     ros = _ros2(ros2, ros2_distro, ros2_namespace)
     onboard = world_onboard(cfg, frames, seed)
-    summary = run_until_signalled(world_node(cfg, net, seed=seed, ros2=ros, wait_for_robots_s=robots_wait, out=out, onboard=onboard))
+    from hsi.nodes.scenario import foxglove_component
+
+    live = () if foxglove is None else (foxglove_component(foxglove, net, insecure=foxglove_insecure),)
+    summary = run_until_signalled(world_node(cfg, net, seed=seed, ros2=ros, wait_for_robots_s=robots_wait, out=out, onboard=onboard,
+                                             components=live))
     if summary is None:
         print("world: stopped")
         return
