@@ -8,6 +8,7 @@ import re
 import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import pytest
@@ -187,12 +188,12 @@ def test_killing_one_of_two_workers_mid_sweep_loses_no_row(tmp_path):
                                   "--dashboard-address", "127.0.0.1:0"],
                                  stderr=subprocess.PIPE, text=True, env=ENV)
         procs.append(sched)
-        address = None
-        for line in sched.stderr:  # "Scheduler at:   tcp://127.0.0.1:PORT"
-            if m := re.search(r"Scheduler at:\s+(tcp://127\.0\.0\.1:\d+)", line):
-                address = m.group(1)
-                break
-        assert address is not None
+        said: list[str] = []  # the scheduler's log, read to its end by a thread (a full pipe would stall it)
+        threading.Thread(target=lambda: said.extend(sched.stderr), daemon=True).start()
+        found = lambda: next((m.group(1) for line in list(said)  # noqa: E731  ("Scheduler at:   tcp://127.0.0.1:PORT")
+                              if (m := re.search(r"Scheduler at:\s+(tcp://127\.0\.0\.1:\d+)", line))), None)
+        address = wait_for(lambda: found() or sched.poll() is not None, 60, "the scheduler's address")
+        assert isinstance(address, str), said
         workers = [subprocess.Popen([DASK, "worker", address, "--nworkers", "1", "--nthreads", "1", "--no-nanny",
                                      "--host", "127.0.0.1", "--no-dashboard",
                                      "--dashboard-address", "127.0.0.1:0"], stderr=subprocess.DEVNULL, env=ENV)

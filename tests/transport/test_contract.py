@@ -189,8 +189,10 @@ async def test_injected_delay_and_loss(network):
                 await asyncio.sleep(0.01)
         loop = asyncio.get_running_loop()
         sent = loop.time()
-        for i in range(200):
-            a.put(K.odom(0), odom(0, x=float(i)))
+        for i in range(200):  # in bursts of 20: zenoh drops what overflows its queue at once (its
+            a.put(K.odom(0), odom(0, x=float(i)))  # congestion control), which no count here would see
+            if i % 20 == 19:
+                await asyncio.sleep(0.005)
         await receive(late, 1, timeout=2.0)
         assert loop.time() - sent >= 0.29
         await until(lambda: lossy.stats.lost + probe.pending() + some.pending() >= 200 + probes, 10,
