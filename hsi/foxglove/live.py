@@ -21,13 +21,13 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
-import socket
 import time
 from dataclasses import dataclass
 from typing import Awaitable, Callable
 
 from hsi.clock import Clock
 from hsi.config import ConfigError
+from hsi.config.listening import check_can_listen
 from hsi.foxglove.view import RATE_HZ, SHOWN, FoxgloveView
 from hsi.transport import Bus, Keys
 
@@ -49,12 +49,7 @@ def foxglove_options(address: str) -> FoxgloveOptions:
     if not port.isdigit() or not 0 <= int(port) <= 65535:
         raise ConfigError(f"--foxglove {address!r}: use HOST:PORT or PORT, e.g. 127.0.0.1:8766")
     host = host or "127.0.0.1"
-    try:
-        with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as s:
-            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-            s.bind((host, int(port)))
-    except OSError as e:
-        raise ConfigError(f"--foxglove: cannot listen on {host}:{port}: {e.strerror or e}") from None
+    check_can_listen(host, int(port), "--foxglove")
     return FoxgloveOptions(host=host, port=int(port))
 
 

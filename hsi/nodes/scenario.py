@@ -8,7 +8,6 @@ exits 2); nothing here parses arguments or prints but the one warning it is hand
 
 from __future__ import annotations
 
-import socket
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,6 +15,7 @@ from typing import Callable
 
 from hsi.config import (Agents, ConfigError, OnOff, Perception, Recognizer, ScriptedEyes, Silhouette, TransportConfig, Transport,
                         Trigger, WorldConfig, load_grammar, load_world, with_grammar, with_perception, with_safety, world_path)
+from hsi.config.listening import check_can_listen
 from hsi.operator.plan import PlanError, parse_plan
 
 
@@ -70,12 +70,7 @@ def console_options(address: str):
     if not sep or not host or not port.isdigit() or not 0 <= int(port) <= 65535:
         raise ConfigError(f"console address {address!r}: use HOST:PORT, e.g. 127.0.0.1:8765")
     host = host.strip("[]")
-    try:
-        with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as s:
-            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-            s.bind((host, int(port)))
-    except OSError as e:
-        raise ConfigError(f"console: cannot listen on {address}: {e.strerror or e}") from None
+    check_can_listen(host, int(port), "console", shown=address)
     return ConsoleOptions(host=host, port=int(port))
 
 
