@@ -47,7 +47,7 @@ from hsi.vision.training.bench import score  # noqa: E402
 from hsi.vision.training.color_video import FPS, SetPhotos, color_script, play_video, write_color_video  # noqa: E402
 from hsi.vision.training.landmark_data import find_rgb_hands  # noqa: E402
 from hsi.vision.training.webcam import UNKNOWN, expected  # noqa: E402
-from tables import table as _table  # noqa: E402  (scripts/tables.py)
+from tables import table as _table, write_json  # noqa: E402  (scripts/tables.py)
 
 TARGETS = {"wrong": 0, "missed_per_20": 1, "latency_ms": 300}
 
@@ -139,9 +139,7 @@ def main(argv=None) -> int:
         for r in rs:
             for d in r["details"]:
                 print(f"  {title}, {r['set']}: {d}")
-    a.json_out.parent.mkdir(parents=True, exist_ok=True)
-    a.json_out.write_text(json.dumps(result, indent=1))
-    print(f"\nwritten {a.json_out}")
+    write_json(a.json_out, result)
     return 0
 
 

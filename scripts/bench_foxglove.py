@@ -33,6 +33,7 @@ CLIENT = """
 import asyncio, json, sys, time
 sys.path.insert(0, {repo!r})
 from tests.foxglove_client import FoxgloveClient
+from tables import write_json  # noqa: E402  (scripts/tables.py)
 async def main():
     async with FoxgloveClient({url!r}, decode=False) as c:
         await asyncio.get_running_loop().run_in_executor(None, sys.stdin.read)  # until the bench closes stdin
@@ -132,10 +133,7 @@ def main() -> None:
         report["recording"] = rec
         print(f"recording: run.mcap x{rec['growth']:.2f} with the Foxglove channels, the run {100 * rec['slowdown']:+.0f} % slower")
     report["load_after"] = os.getloadavg()
-    path = REPO / "runs" / "bench_foxglove.json"
-    path.parent.mkdir(exist_ok=True)
-    path.write_text(json.dumps(report, indent=2) + "\n")
-    print(f"wrote {path}")
+    write_json(REPO / "runs" / "bench_foxglove.json", report, indent=2)
 
 
 if __name__ == "__main__":

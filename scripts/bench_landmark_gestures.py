@@ -32,7 +32,6 @@ machine are noisy: medians, and the load average is recorded.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -51,7 +50,7 @@ from hsi.vision.training.landmark_adapt import LandmarkAdaptConfig, adapt_model,
 from hsi.vision.training.landmark_data import LandmarkData, find_rgb_hands, load_or_build  # noqa: E402
 from hsi.vision.training.landmark_train import LandmarkTrainConfig, predict_data, report, scores, train_model  # noqa: E402
 from hsi.vision.training.metrics import format_confusion  # noqa: E402
-from tables import table as _table  # noqa: E402  (scripts/tables.py)
+from tables import table as _table, write_json  # noqa: E402  (scripts/tables.py)
 
 
 def _pct(v) -> str:
@@ -227,9 +226,7 @@ def main(argv=None) -> int:
                  t["pipeline_ms_median"]]])
         print(f"pipeline vs cache: {t['pipeline_agrees_with_cache']}; model {t['model']}: {t['parameters']} "
               f"parameters, {t['model_file_kb']} kB")
-    a.json_out.parent.mkdir(parents=True, exist_ok=True)
-    a.json_out.write_text(json.dumps(result, indent=1))
-    print(f"\nwritten {a.json_out}")
+    write_json(a.json_out, result)
     return 0
 
 

@@ -22,6 +22,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from tables import write_json  # noqa: E402  (scripts/tables.py)
 
 REPO = Path(__file__).resolve().parents[1]
 ENV = os.environ | {"PYTHONPATH": str(REPO),  # the workers of `dask worker` as docs/deployment.md starts them
@@ -101,10 +102,7 @@ def main() -> None:
             print(f"kill one of two workers after {k['rows_at_kill']} rows: {k['rows']} rows of {k['runs']} "
                   f"({k['distinct_rows']} distinct), exit {k['exit']}, {k['wall_s']} s")
     report["load_after"] = os.getloadavg()
-    out = REPO / "runs" / "bench_sweep.json"
-    out.parent.mkdir(exist_ok=True)
-    out.write_text(json.dumps(report, indent=2) + "\n")
-    print(f"wrote {out}")
+    write_json(REPO / "runs" / "bench_sweep.json", report, indent=2)
 
 
 if __name__ == "__main__":
