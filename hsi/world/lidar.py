@@ -19,14 +19,17 @@ robot by robot and beam by beam in order (same seed and same calls: same ranges)
 centre lies inside an obstacle (bodies overlapping: never in a world that steps) reads 0.0 on
 every beam, as pymunk's query meets the obstacle at distance 0.
 
-Two implementations of that one geometry:
-- `Lidar.ranges`, numpy: ray against circle in closed form, ray against axis-aligned box by the
-  slab test, for every robot and beam at once. Only what is near is cast: robots within
-  ``horizon + radius`` (found on a grid) and boxes within ``horizon`` of the scanning robot,
-  each against the beams of the angular window it covers. Cost grows with what is near, not
-  with ``robots x beams x obstacles``: on the 2-core development machine, the field's 1000
-  robots at their start take ~4.5 ms a scan of the swarm with a 0.6 m horizon, ~8 ms with 1 m,
-  ~40 ms at the full 3.5 m; 100 robots ~4 ms at the full range (``scripts/bench_lidar.py``).
+Three implementations of that one geometry:
+- `Lidar.returns` (and `Lidar.ranges`, laid out from it) compiled, from `COMPILED_FROM` scanners
+  in a call (`hsi.world.cast`, numba): robot by robot, only what is near is cast, the other
+  robots within ``horizon + radius`` (from a grid) and boxes within ``horizon``, each against the
+  beams of the angular window it covers. On the 2-core development machine, the field's block
+  (every robot 0.6 m from four others) takes 0.8 ms a scan of 1000 robots with a 0.66 m horizon,
+  11 ms for 10 000 (`scripts/bench_lidar.py`).
+- `Lidar.returns_numpy`, the same arithmetic for every robot and beam at once: ray against circle
+  in closed form, ray against axis-aligned box by the slab test. Smaller scans take it (it needs
+  no compiler: numba's first call in a process costs some 0.1 s), and the compiled path is tested
+  against it bit for bit. 2.3 ms for the block of 1000, 26 ms for 10 000.
 - `Lidar.ranges_pymunk`, the reference: pymunk's ``segment_query_first`` beam by beam (2-4 us a
   beam: 30 to 170 times slower), on a copy of the world's static shapes with a circle per robot
   at the given poses, each robot's own circle skipped by a `pymunk.ShapeFilter` group. The
@@ -46,9 +49,10 @@ import pymunk
 
 from hsi.config import LidarConfig
 from hsi.messages import Scan, ScanBatch
+from hsi.world.grid import neighbours as _neighbours, runs as _runs
 from hsi.world.sim import World
 
-_MARGIN = 1e-6  # beams: a window is widened by this much so that rounding never drops a grazing beam
+MARGIN = 1e-6  # beams: a window is widened by this much so that rounding never drops a grazing beam
 _CHUNK = 8192  # beams cast at once: temporaries of 64 kB stay in cache and off fresh pages (10-25 % faster than all at once)
 
 # One kind of obstacle near the scanners: each pair's (scanner, obstacle) angular window in the
@@ -56,6 +60,9 @@ _CHUNK = 8192  # beams cast at once: temporaries of 64 kB stay in cache and off 
 # pairs' beams at them: ``(pair, beam) -> (flat index robot * beams + beam, distance m)`` of the hits.
 _Targets = tuple[tuple[np.ndarray, np.ndarray], Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]]
 
+
+COMPILED_FROM = 256
+"""Scanners in one call from which `Lidar.returns` runs compiled (`hsi.world.cast`)."""
 
 NOISE_TABLE = 1 << 20  # (a power of two)
 """Standard normal draws a scanner makes once, from its seed; each call reads them from a fresh
@@ -77,6 +84,7 @@ class Lidar:
         self._space: pymunk.Space | None = None  # the world's space the boxes were read from
         self._boxes = np.zeros((0, 4))
         self._mirror: _Mirror | None = None
+        self.compiled_from = COMPILED_FROM
 
     # -- the world's geometry, read lazily -----------------------------------------------------
     @property
@@ -135,7 +143,34 @@ class Lidar:
         """`ranges`' beams that read a return, and only those: ``(flat, reading)``, ``flat`` the
         index ``row * beams + beam`` (ascending) into `ranges`' array, ``reading`` its float32
         value (> 0). The cost follows what is near the scanners: a robot with nothing within the
-        horizon costs a few array entries, not a revolution of beams."""
+        horizon costs its grid lookup, not a revolution of beams. From `compiled_from` scanners
+        on, compiled (`hsi.world.cast`: 2.5-3 times faster; numba's first call costs some 0.1 s a
+        process, which a small swarm would not win back); the same readings as `returns_numpy`,
+        bit for bit."""
+        if (len(poses) if robots is None else np.size(robots)) < self.compiled_from:
+            return self.returns_numpy(poses, robots, horizon=horizon, noise=noise)
+        from hsi.world.cast import cast  # (numba: loaded by the first big scan only)
+
+        poses, robots, reach = self._check(poses, robots, horizon)
+        cfg = self.cfg
+        offset = int(self.rng.integers(NOISE_TABLE)) if noise else 0  # (one draw a call, as `_read`)
+        x, y, theta = (np.ascontiguousarray(poses[:, k]) for k in range(3))
+        near = reach + self.radius  # the grid `_neighbours` builds, sorted here and searched there
+        x_min, y_min = float(x.min()), float(y.min())
+        cx, cy = np.floor((x - x_min) / near).astype(np.intp), np.floor((y - y_min) / near).astype(np.intp)
+        height = int(cy.max()) + 3
+        key = cx * height + cy + 1
+        order = np.argsort(key, kind="stable")
+        f32 = np.float32
+        return cast(x, y, theta, robots, reach, self.radius, self._cos, self._sin, cfg.angle_min, cfg.angle_increment,
+                    self._period, self._wraps, np.ascontiguousarray(self.boxes), key.take(order), order, height, x_min, y_min,
+                    self._normals, offset, noise, f32(cfg.noise_knee_m), f32(cfg.noise_m), f32(cfg.noise_fraction),
+                    f32(cfg.range_min), f32(cfg.range_max))
+
+    def returns_numpy(self, poses: np.ndarray, robots: np.ndarray | None = None, *, horizon: float | None = None,
+                      noise: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """`returns` in numpy, every scanner at once (the reference the compiled path is tested
+        against; a little slower than it only where few robots are near anything)."""
         poses, robots, reach = self._check(poses, robots, horizon)
         B = self.cfg.beams
         flats, ts = [np.zeros(0, np.intp)], [np.zeros(0, np.float32)]  # every beam's candidate hits, of every target
@@ -236,7 +271,7 @@ class Lidar:
         revolution, and a scanner whose beams span more than one revolution sees it in each."""
         B, P = self.cfg.beams, self._period
         centre = np.mod((bearing - self.cfg.angle_min) / self.cfg.angle_increment, P)  # (W,) in beams
-        w = half / self.cfg.angle_increment + _MARGIN
+        w = half / self.cfg.angle_increment + MARGIN
         shift = self._wraps * P  # (M,)
         lo = np.maximum(np.ceil(centre[:, None] - w[:, None] + shift), 0)  # (W, M)
         hi = np.minimum(np.floor(centre[:, None] + w[:, None] + shift), B - 1)
@@ -327,42 +362,6 @@ class Lidar:
     def period_ticks(self, odom_rate: float) -> int:
         """Odometry ticks between two scans: ``round(odom_rate / rate_hz)``, at least 1 (10 Hz, 5 Hz: 2)."""
         return max(1, round(odom_rate / self.cfg.rate_hz))
-
-
-def _neighbours(x: np.ndarray, y: np.ndarray, robots: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(row in robots, other robot)`` for every robot within ``reach`` of a scanning one (not
-    itself), from a grid of ``reach`` cells: a neighbour lies in the scanner's cell or one of the
-    eight around it. Cells are numbered column by column, so each column's three cells are one
-    run of the robots sorted by cell."""
-    cx, cy = np.floor((x - x.min()) / reach).astype(np.intp), np.floor((y - y.min()) / reach).astype(np.intp)
-    height = int(cy.max()) + 3  # a column of cells, with room for the neighbours at -1 and +1
-    key = cx * height + cy + 1
-    order = np.argsort(key, kind="stable")
-    by_cell = key.take(order)
-    mine = key.take(robots)
-    column = (mine[:, None] + np.array([-height, 0, height])).ravel()  # (S * 3,): the columns left, here, right
-    first = np.searchsorted(by_cell, column - 1, "left")
-    owner, at = _runs(first, np.searchsorted(by_cell, column + 1, "right") - first)
-    a, j = owner // 3, order.take(at)
-    i = robots.take(a)
-    dx, dy = x.take(j) - x.take(i), y.take(j) - y.take(i)
-    near = np.flatnonzero((dx * dx + dy * dy <= reach * reach) & (j != i))
-    return a.take(near), j.take(near)
-
-
-def _runs(start: np.ndarray, length: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(owner, value)`` of the runs ``start[w], start[w] + 1, ..., start[w] + length[w] - 1``
-    laid end to end (``owner = w``; a length of 0 or less is an empty run): one cumulative sum of
-    steps of 1 that jump at each run's first value."""
-    keep = np.flatnonzero(length > 0)
-    start, length = start.take(keep), length.take(keep)
-    if not len(keep):
-        return keep, keep.copy()
-    ends = np.cumsum(length)
-    step = np.ones(int(ends[-1]), dtype=np.intp)
-    step[0] = start[0]
-    step[ends[:-1]] = start[1:] - start[:-1] - length[:-1] + 1
-    return np.repeat(keep, length), np.cumsum(step)
 
 
 class _Mirror:

@@ -24,6 +24,7 @@ import pymunk
 from pymunk import batch
 
 from hsi.config import WorldConfig
+from hsi.world.grid import neighbours
 
 ROBOT, WALL, BOUNDARY = 1, 2, 3
 set_velocity = pymunk.Body.velocity.fset
@@ -32,6 +33,7 @@ F = batch.BodyFields
 POSE = F.BODY_ID | F.POSITION | F.ANGLE
 MOTION = F.BODY_ID | F.ANGLE | F.VELOCITY | F.ANGULAR_VELOCITY
 SPEEDS = F.VELOCITY | F.ANGULAR_VELOCITY
+HEADING = F.BODY_ID | F.ANGLE
 
 
 class _Batch:
@@ -44,7 +46,7 @@ class _Batch:
         self.space, self._buf = space, batch.Buffer()
         self._robot_of = {b.id: i for i, b in enumerate(bodies)}
         self._ids: np.ndarray | None = None
-        self._layouts = {f: batch.get_body_layout(f) for f in (POSE, MOTION, SPEEDS)}
+        self._layouts = {f: batch.get_body_layout(f) for f in (POSE, MOTION, SPEEDS, HEADING)}
 
     def read(self, fields: batch.BodyFields) -> tuple[np.ndarray, np.ndarray]:
         """``(records in pymunk's order, rows of the robots 0..N-1 in it)``."""
@@ -179,6 +181,7 @@ class World:
         self.time, self.metrics, self._steps = 0.0, Metrics(), 0
         self._commands[:] = 0.0
         self._build(self.start_poses(self.rng))
+        self._pairs = _PairList()
         return self.poses()
 
     def step(self, commands: np.ndarray, steps: int = 1) -> None:
@@ -209,27 +212,29 @@ class World:
         self.time += self.dt
         self._steps += 1
         if self._steps % self.cfg.clearance_every == 0:
-            self.measure_clearance()
+            self.measure_clearance(pairs=self._pairs)
         for i in self._changed:  # contacts began or ended during the step
             self.bodies[i].velocity_func = self._impose[i] if self._contacts[i] > 0 else self._default_velocity
         self._changed.clear()
 
     def _set_free_velocities(self) -> None:
-        rec, rows = self._batch.read(MOTION)
+        free = self._contacts == 0  # a free robot takes its command; a robot in contact keeps its speeds
+        every = bool(free.all())
+        fields = HEADING if every else MOTION  # (all free, the usual tick: the speeds need not be read)
+        rec, rows = self._batch.read(fields)
         col, layout = self._batch.column, self._batch._layouts[SPEEDS]
-        a = rec[rows, col(MOTION, F.ANGLE)]
+        a = rec[rows, col(fields, F.ANGLE)]
         # the body's rotation vector is (cos, sin) of its angle, from the C library's cos and sin;
         # numpy's are the same functions here (tests/world/test_sim.py checks it, bit for bit)
         c, s = np.cos(a), np.sin(a)
         v, w = self._commands[:, 0], self._commands[:, 1]
         vel, ang = layout[F.VELOCITY][0], layout[F.ANGULAR_VELOCITY][0]
-        out = np.empty((len(rec), layout.float_stride))  # every body keeps its speeds...
-        out[:, vel:vel + 2] = rec[:, col(MOTION, F.VELOCITY):col(MOTION, F.VELOCITY) + 2]
-        out[:, ang] = rec[:, col(MOTION, F.ANGULAR_VELOCITY)]
-        free = self._contacts == 0  # ...but a free robot takes its command
-        if free.all():
+        out = np.zeros((len(rec), layout.float_stride))  # (a body that is not a robot: the static body, which does not move)
+        if every:
             out[rows, vel], out[rows, vel + 1], out[rows, ang] = v * c, v * s, w
         else:
+            out[:, vel:vel + 2] = rec[:, col(MOTION, F.VELOCITY):col(MOTION, F.VELOCITY) + 2]
+            out[:, ang] = rec[:, col(MOTION, F.ANGULAR_VELOCITY)]
             f = rows[free]
             out[f, vel], out[f, vel + 1], out[f, ang] = (v * c)[free], (v * s)[free], w[free]
         self._batch.write(SPEEDS, out)
@@ -253,9 +258,10 @@ class World:
         forward = vx * np.cos(a) + vy * np.sin(a)
         return np.stack([forward, rec[rows, col(MOTION, F.ANGULAR_VELOCITY)]], axis=1)
 
-    def measure_clearance(self, poses: np.ndarray | None = None) -> float:
+    def measure_clearance(self, poses: np.ndarray | None = None, *, pairs: "_PairList | None" = None) -> float:
         """Minimum gap (m) between a robot's body and any wall, boundary or other robot; also
-        folded into ``metrics.min_clearance``."""
+        folded into ``metrics.min_clearance``. ``pairs``: the world's own stepping keeps a list
+        of the pairs that can be the nearest (the same value, far fewer pairs looked at)."""
         p = self.poses() if poses is None else poses
         r, xy = self.cfg.robot.radius, p[:, :2]
         gaps = [np.minimum.reduce([xy[:, 0], xy[:, 1], self._length - xy[:, 0], self._width - xy[:, 1]])]
@@ -266,12 +272,53 @@ class World:
             gaps.append(np.hypot(dx, dy).min(axis=1))
         clearance = float(np.min(gaps)) - r
         if self.n > 1:
-            clearance = min(clearance, _nearest_pair(xy) - 2 * r)
+            clearance = min(clearance, (pairs.nearest(xy) if pairs is not None else _nearest_pair(xy)) - 2 * r)
         self.metrics.min_clearance = min(self.metrics.min_clearance, clearance)
         return clearance
 
     def close(self) -> None:
         self.space, self.bodies = None, []
+
+
+class _PairList:
+    """The nearest pair of a swarm that moves a little between looks, from a list of candidate
+    pairs (a Verlet list): built with every pair within ``h + SKIN`` of each other (``h`` the
+    nearest pair's distance then), it still holds the nearest pair as long as the nearest of
+    its pairs is within ``h + SKIN - 2 delta``, ``delta`` the most any robot has moved since,
+    relative to the swarm's median motion (a pair's distance changes by at most twice that).
+    Otherwise it is built again. The value is `_nearest_pair`'s, bit for bit (the same
+    arithmetic on the same pair); the cost per look is the list's, some 4 pairs a robot."""
+
+    SKIN = 0.1  # m
+
+    def __init__(self) -> None:
+        self.i = self.j = np.zeros(0, np.intp)
+        self.at: np.ndarray | None = None  # (N, 2) where the robots were when it was built
+        self.reach = 0.0  # m: every pair this close then is listed
+
+    def nearest(self, xy: np.ndarray) -> float:
+        if self.at is not None and len(self.at) == len(xy):
+            moved = xy - self.at
+            moved -= np.median(moved, axis=0)
+            delta = float(np.sqrt((moved * moved).sum(axis=1)).max())
+            best = self._listed(xy)
+            if best <= self.reach - 2 * delta - 1e-9:  # (a hair for rounding)
+                return best
+        best = _nearest_pair(xy)
+        if not math.isfinite(best) or best <= 0:
+            self.at = None
+            return best
+        self.reach = best + self.SKIN
+        rows, self.j = neighbours(xy[:, 0], xy[:, 1], np.arange(len(xy)), self.reach)
+        keep = np.flatnonzero(rows < self.j)  # (each pair once)
+        self.i, self.j, self.at = rows[keep], self.j[keep], xy.copy()
+        return best
+
+    def _listed(self, xy: np.ndarray) -> float:
+        if not len(self.i):
+            return math.inf
+        d = xy[self.j] - xy[self.i]
+        return float(np.sqrt((d * d).sum(axis=1)).min())
 
 
 def _nearest_pair(xy: np.ndarray) -> float:

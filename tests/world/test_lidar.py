@@ -126,6 +126,44 @@ def test_any_fan_of_beams_shows_the_same_geometry(cfg):
     assert_same(ours, lidar.ranges_pymunk(poses, noise=False))
 
 
+@pytest.mark.parametrize("cfg", [
+    LidarConfig(),
+    LidarConfig(beams=1000, angle_min=0.3, angle_increment=2 * math.pi / 999.5),  # a little over a revolution
+    LidarConfig(beams=720, angle_min=-3.0, angle_increment=math.pi / 180),  # two revolutions
+    LidarConfig(beams=37, angle_min=1.0, angle_increment=0.3),  # beams 17 degrees apart
+    LidarConfig(range_min=0.01, noise_m=0.05, noise_knee_m=0.2),  # near bodies read, much noise on both sides of the knee
+], ids=["lds-01", "over-one", "two-turns", "sparse", "noisy"])
+@pytest.mark.parametrize("name", WORLDS)
+def test_the_compiled_scan_is_the_numpy_scan_bit_for_bit(name, cfg):
+    """Seeded random poses (bodies pressed against walls and each other), every horizon, subsets,
+    noise on and off: the compiled path's returns are numpy's, bit for bit, draw for draw."""
+    world = world_of(name)
+    compiled, numpy_path = Lidar(world, cfg, seed=2), Lidar(world, cfg, seed=2)
+    compiled.compiled_from, numpy_path.compiled_from = 0, 10**9
+    looked = 0
+    for seed in range(3):
+        poses = scatter(world, 10 + seed)
+        for horizon in (None, 0.6, 0.2):
+            for subset in (None, np.array([29, 0, 7, 7]), np.zeros(0, dtype=int)):
+                for noise in (True, False):
+                    a = compiled.returns(poses, subset, horizon=horizon, noise=noise)
+                    b = numpy_path.returns(poses, subset, horizon=horizon, noise=noise)
+                    assert np.array_equal(a[0], b[0]) and a[0].dtype == b[0].dtype and a[1].tobytes() == b[1].tobytes()
+                    looked += len(a[0])
+    assert looked > 1000
+
+
+def test_big_scans_take_the_compiled_path_and_small_ones_numpy(monkeypatch):
+    world = world_of("field", 300)
+    lidar = Lidar(world, world.cfg.robot.lidar, seed=1)
+    called = []
+    monkeypatch.setattr(Lidar, "returns_numpy", lambda self, *a, **k: called.append(1) or (np.zeros(0, np.intp), np.zeros(0, np.float32)))
+    lidar.returns(world.poses(), np.arange(10))
+    assert called == [1]
+    flat, r = lidar.returns(world.poses())
+    assert called == [1] and len(flat) > 300  # (every robot of the block sees a neighbour)
+
+
 def test_the_reference_casts_in_a_copy_of_the_worlds_own_space():
     """The reference's shapes are the world's: its ranges equal queries in the world's own space
     (at the world's poses, the robot's own body skipped by hand), and the world is left as it was."""
@@ -351,15 +389,18 @@ def reference_ranges_bb0da22(lidar: Lidar, poses, robots=None, *, horizon=None, 
     return best.reshape(len(robots), cfg.beams)
 
 
+@pytest.mark.parametrize("compiled", [False, True], ids=["numpy", "compiled"])
 @pytest.mark.parametrize("horizon", [None, 0.6])
 @pytest.mark.parametrize("name", WORLDS)
-def test_the_returns_are_the_readings_of_the_code_before_them_noise_and_all(name, horizon):
+def test_the_returns_are_the_readings_of_the_code_before_them_noise_and_all(name, horizon, compiled):
     """The same seed and calls: bit for bit the dense readings of the reference, and `returns`
-    names exactly the beams that read a return, in order. Some robots see nothing (a subset of
-    scanners far from the rest, and a short horizon)."""
+    names exactly the beams that read a return, in order, on either path (numpy, and compiled
+    as a big swarm's scans run). Some robots see nothing (a subset of scanners far from the
+    rest, and a short horizon)."""
     world = world_of(name)
     poses = scatter(world, 3)
     ours, ref = Lidar(world, world.cfg.robot.lidar, seed=5), Lidar(world, world.cfg.robot.lidar, seed=5)
+    ours.compiled_from = 0 if compiled else 10**9
     robots = np.array([0, 3, 4, 17, 29])
     for subset in (None, robots):
         for _ in range(2):

@@ -110,6 +110,28 @@ def test_the_grid_nearest_pair_is_the_sweeps_bit_for_bit(n, spread):
         assert _nearest_pair(xy) == _nearest_pair_sweep(xy)  # exact, not approximately
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_the_worlds_pair_list_gives_the_nearest_pair_bit_for_bit(seed):
+    """A swarm that drifts, crowds and scatters, looked at again and again: the world's list of
+    candidate pairs gives `_nearest_pair`'s value every time (built again when it must be)."""
+    from hsi.world.sim import _nearest_pair, _PairList
+
+    rng = np.random.default_rng(seed)
+    xy = np.stack(np.meshgrid(np.arange(30) * 0.6, np.arange(20) * 0.6), -1).reshape(-1, 2)
+    pairs, built = _PairList(), 0
+    for tick in range(300):
+        step = rng.normal(0, 0.004, xy.shape) + [0.015, 0.0]  # the formation moves on together, each robot a little apart
+        if tick % 50 == 0:
+            step[rng.integers(len(xy))] += rng.normal(0, 0.3, 2)  # now and then one robot jumps
+        if 100 <= tick < 150:
+            step -= 0.004 * (xy - xy.mean(axis=0))  # the swarm closes up
+        xy = xy + step
+        at = pairs.at
+        assert pairs.nearest(xy) == _nearest_pair(xy)
+        built += pairs.at is not at
+    assert 1 < built < 150  # it was kept for most looks, and built again when it had to be
+
+
 def test_numpy_cos_and_sin_are_the_bodies_rotation_vectors():
     """The world sets a free robot's velocity from numpy's cos/sin of its angle: they must be,
     bit for bit, what chipmunk's own rotation vector holds, or a run would differ by machine."""
