@@ -298,9 +298,13 @@ class SafetyRows:
                 order = np.argsort(np.concatenate([old.row, hits.row]), kind="stable")  # (rows ascending again)
                 hits = Hits(*(np.concatenate([a, b])[order] for a, b in zip(old, hits)))
             self.scan_hits = hits
-            near = np.full(self.n, np.inf)  # each row's nearest return
-            valid = np.flatnonzero(hits.rho >= range_min)
-            np.minimum.at(near, hits.row[valid], hits.rho[valid].astype(np.float64))
+            near = np.full(self.n, np.inf)  # each row's nearest return (rows ascend: one reduction per run of a row)
+            row, rho = hits.row, hits.rho
+            if len(rho) and not (valid := rho >= range_min).all():
+                row, rho = row[valid], rho[valid]
+            if len(row):
+                first = np.flatnonzero(np.concatenate(([True], row[1:] != row[:-1])))
+                near[row[first]] = np.minimum.reduceat(rho, first)
             self.scan_near = np.where(fresh, near, self.scan_near)
         self.scan_stamp = xp.where(fresh, stamp, self.scan_stamp)
         self.scan_gap = xp.where(fresh, float("inf"), self.scan_gap)

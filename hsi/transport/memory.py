@@ -20,8 +20,27 @@ from hsi.messages import Message
 from hsi.transport.base import Bus, Encoder
 
 
-@lru_cache(maxsize=65536)
 def _matches(key_expr: str, key: str) -> bool:
+    """zenoh's ``KeyExpr.intersects``, asked only when ``key`` (no wildcards) begins with the
+    chunks of ``key_expr`` before its first wildcard, as every key it matches does: most pairs
+    differ there (a hundred thousand robots' keys against a few subscriptions)."""
+    literal = _literal_prefix(key_expr)
+    if literal and not _is_wild(key) and not (key == literal[:-1] or key.startswith(literal)):
+        return False
+    return _intersects(key_expr, key)
+
+
+@lru_cache(maxsize=4096)
+def _literal_prefix(key_expr: str) -> str:
+    """The chunks of ``key_expr`` before its first chunk with a wildcard, each with its ``/``
+    ('' when the first has one)."""
+    chunks = key_expr.split("/")
+    n = next((i for i, c in enumerate(chunks) if _is_wild(c)), len(chunks))
+    return "".join(c + "/" for c in chunks[:n])
+
+
+@lru_cache(maxsize=65536)
+def _intersects(key_expr: str, key: str) -> bool:
     return zenoh.KeyExpr(key_expr).intersects(zenoh.KeyExpr(key))
 
 

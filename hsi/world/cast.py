@@ -50,19 +50,20 @@ def cast(x: np.ndarray, y: np.ndarray, theta: np.ndarray, robots: np.ndarray, re
          cos_b: np.ndarray, sin_b: np.ndarray, angle_min: float, inc: float, period: float, wraps: np.ndarray,
          boxes: np.ndarray, by_cell: np.ndarray, order: np.ndarray, height: int, x_min: float, y_min: float,
          normals: np.ndarray, offset: int, noise: bool, knee: np.float32, noise_m: np.float32, fraction: np.float32,
-         range_min: np.float32, range_max: np.float32) -> tuple[np.ndarray, np.ndarray]:
+         range_min: np.float32, range_max: np.float32, capacity: int) -> tuple[np.ndarray, np.ndarray]:
     """``(flat, reading)`` of the beams of ``robots`` that read a return (`Lidar.returns`).
 
     ``by_cell`` and ``order``: every robot's grid key (cells of ``reach + radius``, numbered
     column by column from ``(x_min, y_min)``, ``height`` cells a column) sorted, and the robots
-    in that order."""
+    in that order. ``capacity``: how many returns to make room for at first (more is found as
+    needed)."""
     beams = len(cos_b)
     near = reach + radius
     mask = len(normals) - 1
     best = np.full(beams, np.inf, dtype=np.float32)
     lo_run, hi_run = np.empty(len(wraps) + 1, np.int64), np.empty(len(wraps) + 1, np.int64)
     seen_lo, seen_hi = np.empty(RUNS, np.int64), np.empty(RUNS, np.int64)  # the runs of beams a row's targets cover
-    size = 64 * len(robots) + 1024
+    size = capacity if capacity > 0 else 64 * len(robots) + beams  # (the caller's guess: the last scan's returns, and some more)
     flat_out, r_out = np.empty(size, np.int64), np.empty(size, np.float32)
     count = 0
     for row in range(len(robots)):
@@ -160,7 +161,7 @@ def cast(x: np.ndarray, y: np.ndarray, theta: np.ndarray, robots: np.ndarray, re
                     flat_out[count], r_out[count] = flat, r
                     count += 1
             done = max(done, seen_hi[m])
-    return flat_out[:count].copy(), r_out[:count].copy()
+    return flat_out[:count], r_out[:count]
 
 
 @njit(cache=True)

@@ -20,8 +20,8 @@ centre lies inside an obstacle (bodies overlapping: never in a world that steps)
 every beam, as pymunk's query meets the obstacle at distance 0.
 
 Three implementations of that one geometry:
-- `Lidar.returns` (and `Lidar.ranges`, laid out from it) compiled, from `COMPILED_FROM` scanners
-  in a call (`hsi.world.cast`, numba): robot by robot, only what is near is cast, the other
+- `Lidar.returns` (and `Lidar.ranges`, laid out from it) compiled for big swarms or long runs
+  (`COMPILED_AT_ONCE`, `COMPILE_AFTER_S`; `hsi.world.cast`, numba): robot by robot, only what is near is cast, the other
   robots within ``horizon + radius`` (from a grid) and boxes within ``horizon``, each against the
   beams of the angular window it covers. On the 2-core development machine, the field's block
   (every robot 0.6 m from four others) takes 0.8 ms a scan of 1000 robots with a 0.66 m horizon,
@@ -42,6 +42,7 @@ The scanner reads the world's current space when it scans, so it stays valid acr
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
@@ -61,8 +62,11 @@ _CHUNK = 8192  # beams cast at once: temporaries of 64 kB stay in cache and off 
 _Targets = tuple[tuple[np.ndarray, np.ndarray], Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]]
 
 
-COMPILED_FROM = 256
-"""Scanners in one call from which `Lidar.returns` runs compiled (`hsi.world.cast`)."""
+COMPILED_FROM, COMPILED_AT_ONCE, COMPILE_AFTER_S = 256, 5000, 1.0
+"""`Lidar.returns` runs compiled (`hsi.world.cast`) from the first scan of ``COMPILED_AT_ONCE``
+robots or more (one numpy scan of them costs 10-40 ms: loading numba, some 0.3 s, is won back
+within seconds), or once its scans of ``COMPILED_FROM`` or more have cost ``COMPILE_AFTER_S``
+seconds in numpy (a long run of a middling swarm); never for fewer."""
 
 NOISE_TABLE = 1 << 20  # (a power of two)
 """Standard normal draws a scanner makes once, from its seed; each call reads them from a fresh
@@ -84,7 +88,10 @@ class Lidar:
         self._space: pymunk.Space | None = None  # the world's space the boxes were read from
         self._boxes = np.zeros((0, 4))
         self._mirror: _Mirror | None = None
-        self.compiled_from = COMPILED_FROM
+        self.compiled_from, self.compiled_at_once, self.compile_after_s = COMPILED_FROM, COMPILED_AT_ONCE, COMPILE_AFTER_S  # (tests set them)
+        self.compiled = False  # scans run compiled from now on
+        self.numpy_s = 0.0  # s spent on the numpy path's scans of compiled_from robots or more
+        self._room = 0  # returns the compiled path makes room for at first (the last scan's, and more)
 
     # -- the world's geometry, read lazily -----------------------------------------------------
     @property
@@ -143,12 +150,21 @@ class Lidar:
         """`ranges`' beams that read a return, and only those: ``(flat, reading)``, ``flat`` the
         index ``row * beams + beam`` (ascending) into `ranges`' array, ``reading`` its float32
         value (> 0). The cost follows what is near the scanners: a robot with nothing within the
-        horizon costs its grid lookup, not a revolution of beams. From `compiled_from` scanners
-        on, compiled (`hsi.world.cast`: 2.5-3 times faster; numba's first call costs some 0.1 s a
-        process, which a small swarm would not win back); the same readings as `returns_numpy`,
-        bit for bit."""
-        if (len(poses) if robots is None else np.size(robots)) < self.compiled_from:
-            return self.returns_numpy(poses, robots, horizon=horizon, noise=noise)
+        horizon costs its grid lookup, not a revolution of beams. The same readings as
+        `returns_numpy`, bit for bit, and numpy until the scans are big or many enough for the
+        compiled path (`hsi.world.cast`: 2.5-3 times faster) to win back what loading numba
+        costs, some 0.3 s and 100 MiB a process (`COMPILED_AT_ONCE`, `COMPILE_AFTER_S`)."""
+        if not self.compiled:
+            scanners = len(poses) if robots is None else np.size(robots)
+            self.compiled = scanners >= self.compiled_at_once
+        if not self.compiled:
+            if scanners < self.compiled_from:
+                return self.returns_numpy(poses, robots, horizon=horizon, noise=noise)
+            started = time.perf_counter()
+            out = self.returns_numpy(poses, robots, horizon=horizon, noise=noise)
+            self.numpy_s += time.perf_counter() - started
+            self.compiled = self.numpy_s >= self.compile_after_s
+            return out
         from hsi.world.cast import cast  # (numba: loaded by the first big scan only)
 
         poses, robots, reach = self._check(poses, robots, horizon)
@@ -162,10 +178,12 @@ class Lidar:
         key = cx * height + cy + 1
         order = np.argsort(key, kind="stable")
         f32 = np.float32
-        return cast(x, y, theta, robots, reach, self.radius, self._cos, self._sin, cfg.angle_min, cfg.angle_increment,
+        flat, r = cast(x, y, theta, robots, reach, self.radius, self._cos, self._sin, cfg.angle_min, cfg.angle_increment,
                     self._period, self._wraps, np.ascontiguousarray(self.boxes), key.take(order), order, height, x_min, y_min,
                     self._normals, offset, noise, f32(cfg.noise_knee_m), f32(cfg.noise_m), f32(cfg.noise_fraction),
-                    f32(cfg.range_min), f32(cfg.range_max))
+                    f32(cfg.range_min), f32(cfg.range_max), self._room)
+        self._room = len(flat) + len(flat) // 4 + 1024  # (the next scan is much like this one)
+        return flat, r
 
     def returns_numpy(self, poses: np.ndarray, robots: np.ndarray | None = None, *, horizon: float | None = None,
                       noise: bool = True) -> tuple[np.ndarray, np.ndarray]:
@@ -342,8 +360,11 @@ class Lidar:
         only the beams that read a return (``range_max``: how far they were cast)."""
         ids = np.asarray(robots).reshape(-1).tolist()
         fields = self._fields() | ({} if range_max is None else {"range_max": range_max})
-        return ScanBatch(robot=ids, stamp=stamp, beams=self.cfg.beams, ranges=np.asarray(ranges, dtype="<f4").tobytes(),
-                         index=np.asarray(flat, dtype="<u4").tobytes(), **fields)
+        # (`returns`' own readings: finite, > 0, ascending below len(robots) x beams by construction;
+        # built as validated, not checked again, as `to_scan`. A receiver over the wire checks it)
+        return ScanBatch.model_construct(robot=ids, stamp=float(stamp), beams=self.cfg.beams,
+                                         ranges=np.asarray(ranges, dtype="<f4").tobytes(),
+                                         index=np.asarray(flat, dtype="<u4").tobytes(), **fields)
 
     def to_batch(self, robots: np.ndarray, stamp: float, ranges: np.ndarray, *, range_max: float | None = None) -> ScanBatch:
         """The `ScanBatch` of ``robots`` (ids, in the rows' order) from ``(len(robots), beams)`` ranges

@@ -139,7 +139,7 @@ def test_the_compiled_scan_is_the_numpy_scan_bit_for_bit(name, cfg):
     noise on and off: the compiled path's returns are numpy's, bit for bit, draw for draw."""
     world = world_of(name)
     compiled, numpy_path = Lidar(world, cfg, seed=2), Lidar(world, cfg, seed=2)
-    compiled.compiled_from, numpy_path.compiled_from = 0, 10**9
+    compiled.compiled, numpy_path.compiled_from = True, 10**9
     looked = 0
     for seed in range(3):
         poses = scatter(world, 10 + seed)
@@ -153,15 +153,30 @@ def test_the_compiled_scan_is_the_numpy_scan_bit_for_bit(name, cfg):
     assert looked > 1000
 
 
-def test_big_scans_take_the_compiled_path_and_small_ones_numpy(monkeypatch):
+def test_scans_turn_compiled_once_big_ones_have_cost_what_compiling_does(monkeypatch):
+    """Small scans stay on numpy however many; big ones switch once they have cost
+    `compile_after_s` (here: at once), and then every scan is compiled, small ones too; a scan
+    of `compiled_at_once` robots is compiled from the first."""
     world = world_of("field", 300)
     lidar = Lidar(world, world.cfg.robot.lidar, seed=1)
-    called = []
-    monkeypatch.setattr(Lidar, "returns_numpy", lambda self, *a, **k: called.append(1) or (np.zeros(0, np.intp), np.zeros(0, np.float32)))
-    lidar.returns(world.poses(), np.arange(10))
-    assert called == [1]
+    lidar.compile_after_s = 0.0
+    numpy_calls = []
+    numpy_returns = Lidar.returns_numpy
+    monkeypatch.setattr(Lidar, "returns_numpy", lambda self, *a, **k: numpy_calls.append(1) or numpy_returns(self, *a, **k))
+    for _ in range(3):
+        lidar.returns(world.poses(), np.arange(10))
+    assert len(numpy_calls) == 3 and not lidar.compiled
+    lidar.returns(world.poses())  # 300 scanners: over compiled_from
+    assert len(numpy_calls) == 4 and lidar.compiled and lidar.numpy_s > 0
     flat, r = lidar.returns(world.poses())
-    assert called == [1] and len(flat) > 300  # (every robot of the block sees a neighbour)
+    lidar.returns(world.poses(), np.arange(10))
+    assert len(numpy_calls) == 4 and len(flat) > 300  # (every robot of the block sees a neighbour)
+    at_once = Lidar(world, world.cfg.robot.lidar, seed=1)
+    at_once.compiled_at_once = 300
+    at_once.returns(world.poses(), np.arange(200))
+    assert not at_once.compiled
+    at_once.returns(world.poses())
+    assert at_once.compiled and len(numpy_calls) == 5 and at_once.numpy_s == 0.0
 
 
 def test_the_reference_casts_in_a_copy_of_the_worlds_own_space():
@@ -400,7 +415,7 @@ def test_the_returns_are_the_readings_of_the_code_before_them_noise_and_all(name
     world = world_of(name)
     poses = scatter(world, 3)
     ours, ref = Lidar(world, world.cfg.robot.lidar, seed=5), Lidar(world, world.cfg.robot.lidar, seed=5)
-    ours.compiled_from = 0 if compiled else 10**9
+    ours.compiled, ours.compiled_from = compiled, 10**9
     robots = np.array([0, 3, 4, 17, 29])
     for subset in (None, robots):
         for _ in range(2):
