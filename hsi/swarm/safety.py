@@ -290,7 +290,8 @@ class SafetyRows:
         self.scan_range_max = xp.where(fresh, range_max, self.scan_range_max)
         if xp is not MANY:  # (one robot: a scan is always its own)
             self.scan_ranges = ranges
-            self.scan_near = float(np.min(ranges, where=ranges >= range_min, initial=np.inf))
+            seen = ranges[ranges >= range_min]
+            self.scan_near = float(seen.min()) if len(seen) else math.inf
         else:
             hits = ranges if isinstance(ranges, Hits) else Hits.of(np.asarray(ranges))
             if not np.all(fresh):  # the other rows keep theirs

@@ -21,7 +21,7 @@ every beam, as pymunk's query meets the obstacle at distance 0.
 
 Three implementations of that one geometry:
 - `Lidar.returns` (and `Lidar.ranges`, laid out from it) compiled for big swarms or long runs
-  (`COMPILED_AT_ONCE`, `COMPILE_AFTER_S`; `hsi.world.cast`, numba): robot by robot, only what is near is cast, the other
+  (`Lidar.compile_when`; `hsi.world.cast`, numba): robot by robot, only what is near is cast, the other
   robots within ``horizon + radius`` (from a grid) and boxes within ``horizon``, each against the
   beams of the angular window it covers. On the 2-core development machine, the field's block
   (every robot 0.6 m from four others) takes 0.8 ms a scan of 1000 robots with a 0.66 m horizon,
@@ -62,11 +62,10 @@ _CHUNK = 8192  # beams cast at once: temporaries of 64 kB stay in cache and off 
 _Targets = tuple[tuple[np.ndarray, np.ndarray], Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]]
 
 
-COMPILED_FROM, COMPILED_AT_ONCE, COMPILE_AFTER_S = 256, 5000, 1.0
-"""`Lidar.returns` runs compiled (`hsi.world.cast`) from the first scan of ``COMPILED_AT_ONCE``
-robots or more (one numpy scan of them costs 10-40 ms: loading numba, some 0.3 s, is won back
-within seconds), or once its scans of ``COMPILED_FROM`` or more have cost ``COMPILE_AFTER_S``
-seconds in numpy (a long run of a middling swarm); never for fewer."""
+COMPILED_FROM, LOAD_S, SPEEDUP = 256, 0.3, 2.5
+"""The compiled scan (`hsi.world.cast`): never for fewer than ``COMPILED_FROM`` scanners; loading
+numba and its first call cost about ``LOAD_S`` seconds a process; then a scan takes about
+1 / ``SPEEDUP`` of the numpy path's time (2.5-3 measured, `scripts/bench_lidar.py`)."""
 
 NOISE_TABLE = 1 << 20  # (a power of two)
 """Standard normal draws a scanner makes once, from its seed; each call reads them from a fresh
@@ -88,9 +87,10 @@ class Lidar:
         self._space: pymunk.Space | None = None  # the world's space the boxes were read from
         self._boxes = np.zeros((0, 4))
         self._mirror: _Mirror | None = None
-        self.compiled_from, self.compiled_at_once, self.compile_after_s = COMPILED_FROM, COMPILED_AT_ONCE, COMPILE_AFTER_S  # (tests set them)
+        self.compiled_from = COMPILED_FROM  # (tests set it)
         self.compiled = False  # scans run compiled from now on
         self.numpy_s = 0.0  # s spent on the numpy path's scans of compiled_from robots or more
+        self.scans_left: int | None = None  # at most this many scans remain in the run (None: not known)
         self._room = 0  # returns the compiled path makes room for at first (the last scan's, and more)
 
     # -- the world's geometry, read lazily -----------------------------------------------------
@@ -151,19 +151,16 @@ class Lidar:
         index ``row * beams + beam`` (ascending) into `ranges`' array, ``reading`` its float32
         value (> 0). The cost follows what is near the scanners: a robot with nothing within the
         horizon costs its grid lookup, not a revolution of beams. The same readings as
-        `returns_numpy`, bit for bit, and numpy until the scans are big or many enough for the
-        compiled path (`hsi.world.cast`: 2.5-3 times faster) to win back what loading numba
-        costs, some 0.3 s and 100 MiB a process (`COMPILED_AT_ONCE`, `COMPILE_AFTER_S`)."""
+        `returns_numpy`, bit for bit: numpy until `compile_when` says the compiled path
+        (`hsi.world.cast`) will win back what loading it costs."""
         if not self.compiled:
-            scanners = len(poses) if robots is None else np.size(robots)
-            self.compiled = scanners >= self.compiled_at_once
-        if not self.compiled:
-            if scanners < self.compiled_from:
+            if (len(poses) if robots is None else np.size(robots)) < self.compiled_from:
                 return self.returns_numpy(poses, robots, horizon=horizon, noise=noise)
             started = time.perf_counter()
             out = self.returns_numpy(poses, robots, horizon=horizon, noise=noise)
-            self.numpy_s += time.perf_counter() - started
-            self.compiled = self.numpy_s >= self.compile_after_s
+            took = time.perf_counter() - started
+            self.numpy_s += took
+            self.compiled = self.compile_when(took)
             return out
         from hsi.world.cast import cast  # (numba: loaded by the first big scan only)
 
@@ -184,6 +181,16 @@ class Lidar:
                     f32(cfg.range_min), f32(cfg.range_max), self._room)
         self._room = len(flat) + len(flat) // 4 + 1024  # (the next scan is much like this one)
         return flat, r
+
+    def compile_when(self, took: float) -> bool:
+        """Whether to scan compiled from now on, a numpy scan of this size having taken ``took``
+        s: when the scans left in the run (`scans_left`, at most until its time limit: the
+        world's loop says) would save more than loading numba costs (`LOAD_S`); with no such
+        bound, once the numpy scans have cost that much (which costs at most twice the better
+        choice, whatever the run's length)."""
+        if self.scans_left is None:
+            return self.numpy_s >= LOAD_S
+        return self.scans_left * took * (1 - 1 / SPEEDUP) > LOAD_S
 
     def returns_numpy(self, poses: np.ndarray, robots: np.ndarray | None = None, *, horizon: float | None = None,
                       noise: bool = True) -> tuple[np.ndarray, np.ndarray]:
@@ -353,6 +360,16 @@ class Lidar:
         fields = self._fields() | ({} if range_max is None else {"range_max": range_max})
         # (the scanner's own readings, finite and >= 0 by construction: built as validated, not checked again)
         return Scan.model_construct(robot=int(robot), stamp=float(stamp), ranges=row.tobytes(), **fields)
+
+    def to_scans(self, stamp: float, ranges: np.ndarray, *, range_max: float | None = None) -> list[Scan]:
+        """`to_scan` of every row of ``(N, beams)`` ranges, robot ``i`` from row ``i``, at once."""
+        block = np.ascontiguousarray(ranges, dtype="<f4")
+        if block.ndim != 2 or block.shape[1] != self.cfg.beams:
+            raise ValueError(f"ranges must have shape (N, {self.cfg.beams}), got {block.shape}")
+        fields = self._fields() | ({} if range_max is None else {"range_max": range_max})
+        data, size, stamp = block.tobytes(), 4 * self.cfg.beams, float(stamp)
+        construct = Scan.model_construct  # (built as validated, as `to_scan`)
+        return [construct(robot=i, stamp=stamp, ranges=data[i * size:(i + 1) * size], **fields) for i in range(len(block))]
 
     def to_sparse_batch(self, robots: np.ndarray, stamp: float, flat: np.ndarray, ranges: np.ndarray, *,
                         range_max: float | None = None) -> ScanBatch:

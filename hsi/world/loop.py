@@ -238,9 +238,8 @@ async def run_world(
             flat, r = lidar.returns(poses, horizon=horizon)
             bus.put(keys.scan_batch, lidar.to_sparse_batch(np.arange(n), stamp, flat, r, range_max=cast))
             return
-        ranges = lidar.ranges(poses, horizon=horizon)
-        for i in range(n):
-            bus.put(wire.scan_key(i), lidar.to_scan(i, stamp, ranges[i], range_max=cast), wire.scan_encoder)
+        for i, scan in enumerate(lidar.to_scans(stamp, lidar.ranges(poses, horizon=horizon), range_max=cast)):
+            bus.put(wire.scan_key(i), scan, wire.scan_encoder)
     traj, times = [], []
     late = 0
     travelled = np.zeros(n)
@@ -257,6 +256,7 @@ async def run_world(
             answered[:] = False
             all_answered.clear()
             if lidar is not None and tick % scan_every == 0:
+                lidar.scans_left = math.ceil((cfg.time_limit_s - world.time) / (scan_every * period) + 1e-9) + 1  # (at most)
                 publish_scans(stamp, poses)
             publish_odometry(stamp, poses, range(n))
             if report is not None:

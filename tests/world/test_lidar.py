@@ -153,30 +153,33 @@ def test_the_compiled_scan_is_the_numpy_scan_bit_for_bit(name, cfg):
     assert looked > 1000
 
 
-def test_scans_turn_compiled_once_big_ones_have_cost_what_compiling_does(monkeypatch):
-    """Small scans stay on numpy however many; big ones switch once they have cost
-    `compile_after_s` (here: at once), and then every scan is compiled, small ones too; a scan
-    of `compiled_at_once` robots is compiled from the first."""
+def test_scans_turn_compiled_when_what_is_left_of_the_run_wins_back_loading_numba(monkeypatch):
+    """Small scans stay on numpy however many. A big one turns the scanner compiled when the
+    scans left would save more than loading numba costs (`LOAD_S`), else not; with no bound on
+    the scans left, once the numpy scans have cost that much. Then every scan is compiled."""
+    from hsi.world.lidar import LOAD_S, SPEEDUP
+
     world = world_of("field", 300)
-    lidar = Lidar(world, world.cfg.robot.lidar, seed=1)
-    lidar.compile_after_s = 0.0
     numpy_calls = []
     numpy_returns = Lidar.returns_numpy
     monkeypatch.setattr(Lidar, "returns_numpy", lambda self, *a, **k: numpy_calls.append(1) or numpy_returns(self, *a, **k))
+    lidar = Lidar(world, world.cfg.robot.lidar, seed=1)
+    lidar.scans_left = 10**9
     for _ in range(3):
         lidar.returns(world.poses(), np.arange(10))
     assert len(numpy_calls) == 3 and not lidar.compiled
-    lidar.returns(world.poses())  # 300 scanners: over compiled_from
+    lidar.returns(world.poses())  # 300 scanners, and a long run left: compiled from the next scan on
     assert len(numpy_calls) == 4 and lidar.compiled and lidar.numpy_s > 0
-    flat, r = lidar.returns(world.poses())
+    flat, _ = lidar.returns(world.poses())
     lidar.returns(world.poses(), np.arange(10))
     assert len(numpy_calls) == 4 and len(flat) > 300  # (every robot of the block sees a neighbour)
-    at_once = Lidar(world, world.cfg.robot.lidar, seed=1)
-    at_once.compiled_at_once = 300
-    at_once.returns(world.poses(), np.arange(200))
-    assert not at_once.compiled
-    at_once.returns(world.poses())
-    assert at_once.compiled and len(numpy_calls) == 5 and at_once.numpy_s == 0.0
+    assert lidar.compile_when(LOAD_S) and lidar.compile_when(1e-8 * LOAD_S)
+    lidar.scans_left = 10  # ten scans left: only if each would save a tenth of the load
+    assert lidar.compile_when(LOAD_S / 10 / (1 - 1 / SPEEDUP) * 1.01) and not lidar.compile_when(LOAD_S / 10 / (1 - 1 / SPEEDUP) * 0.99)
+    lidar.scans_left, lidar.numpy_s = None, 0.0  # no bound: once numpy has cost the load
+    assert not lidar.compile_when(0.1)
+    lidar.numpy_s = LOAD_S
+    assert lidar.compile_when(0.1)
 
 
 def test_the_reference_casts_in_a_copy_of_the_worlds_own_space():
@@ -343,6 +346,9 @@ def test_a_scan_and_a_batch_round_trip_through_json():
         4, 12.5, cfg.angle_min, cfg.angle_increment, cfg.range_min, cfg.range_max)
     again = Scan.model_validate_json(scan.encode(), strict=True)
     assert again == scan and np.array_equal(again.array, ranges[4])
+    every = lidar.to_scans(12.5, ranges, range_max=1.0)  # every robot's at once: the same messages
+    assert every == [lidar.to_scan(i, 12.5, ranges[i], range_max=1.0) for i in range(world.n)]
+    assert all(Scan.model_validate_json(s.encode(), strict=True) == s for s in every)
     robots = np.arange(3, 9)
     batch = lidar.to_batch(robots, 12.5, ranges[robots])
     again = ScanBatch.model_validate_json(batch.encode(), strict=True)
