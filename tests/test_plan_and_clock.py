@@ -1,5 +1,6 @@
 import asyncio
 
+import numpy as np
 import pytest
 
 from hsi.clock import SimClock
@@ -113,3 +114,30 @@ async def test_a_timed_step_fires_at_its_time_whatever_the_robots_did():
     s = await run(RunOptions(world=cfg, transport=TransportConfig(kind="memory"), components=(listen,)))
     palm = min(t for g, t in heard if g == "Palm")
     assert 3.0 <= palm < 3.5 and s["gestures"] == ["Peace", "Palm"] and not s["success"]
+
+
+def test_the_operators_sightings_keep_a_dicts_order_and_last_value():
+    """The scripted operator's bookkeeping of where robots were first and last seen, in arrays,
+    against the dict it replaced: the same travelled distances, in the same order, for batches
+    with repeats and out of order, and single sightings between them."""
+    import random
+
+    from hsi.operator.scripted import Sightings
+
+    rng = random.Random(4)
+    n = 40
+    seen, latest, first = Sightings(n), {}, {}
+    for _ in range(200):
+        if rng.random() < 0.5:
+            ids = [rng.randrange(n) for _ in range(rng.randrange(1, 12))]
+            xs = [rng.uniform(-5, 5) for _ in ids]
+            seen.add(np.array(ids), np.array(xs))
+        else:
+            ids, xs = [rng.randrange(n)], [rng.uniform(-5, 5)]
+            seen.add_one(ids[0], xs[0])
+        for r, x in zip(ids, xs):
+            latest[r] = x
+            first.setdefault(r, x)
+        assert seen.count == len(latest)
+        assert seen.travelled() == [latest[i] - first[i] for i in latest]
+    assert seen.count == n

@@ -54,6 +54,49 @@ class GestureSchedule:
         return self._current
 
 
+class Sightings:
+    """Where each of robots ``0..n-1`` was first seen and last seen along +x (m), and in what
+    order they were first seen: a dict's bookkeeping in arrays (ten thousand robots' odometry
+    a tick)."""
+
+    def __init__(self, n: int) -> None:
+        self.first, self.latest = np.full(n, np.nan), np.full(n, np.nan)
+        self._order: list[np.ndarray] = []
+        self.count = 0  # robots seen
+
+    def add(self, ids: np.ndarray, xs: np.ndarray) -> None:
+        """Robot ``ids[k]`` seen at ``xs[k]``, in order (a later sighting of the same robot wins)."""
+        ids, xs = np.asarray(ids, dtype=np.intp), np.asarray(xs, dtype=float)
+        if not len(ids):
+            return
+        if len(ids) > 1 and not (ids[1:] > ids[:-1]).all():  # (repeats: each robot's first, then its last)
+            _, at = np.unique(ids, return_index=True)
+            firsts = np.sort(at)
+            _, back = np.unique(ids[::-1], return_index=True)
+            lasts = len(ids) - 1 - back
+        else:
+            firsts = lasts = np.arange(len(ids))
+        new = firsts[np.isnan(self.first[ids[firsts]])]
+        if len(new):  # first sightings, in the order they came
+            self.first[ids[new]] = xs[new]
+            self._order.append(ids[new])
+            self.count += len(new)
+        self.latest[ids[lasts]] = xs[lasts]
+
+    def add_one(self, robot: int, x: float) -> None:
+        if self.first[robot] != self.first[robot]:  # (nan: not seen before)
+            self.first[robot] = x
+            self._order.append(np.array([robot]))
+            self.count += 1
+        self.latest[robot] = x
+
+    def travelled(self) -> list[float]:
+        """Each robot's latest minus first x (m), in the order they were first seen."""
+        order = np.concatenate(self._order) if self._order else np.zeros(0, np.intp)
+        self._order = [order]
+        return (self.latest[order] - self.first[order]).tolist()
+
+
 async def run_scripted_operator(
     bus: Bus, keys: Keys, clock: Clock, plan: list[PlanStep], eyes: Eyes, cfg: Operator,
     *, robots: int, wire: Wire | None = None, source: str | None = None, limits: Limits | None = None,
@@ -94,8 +137,7 @@ async def run_scripted_operator(
     else:
         odom = bus.subscribe({wire.odom_key("*"): wire.odom_decoder}, maxsize=4 * robots + 16)
     feed = EyesFeed(bus, keys)  # what the eyes see, while a console is up
-    latest: dict[int, float] = {}
-    first: dict[int, float] = {}  # where each robot was first seen: progress counts from there
+    seen = Sightings(robots)  # where each robot was first and last seen: progress counts from the first
     hand, steps, seq = GestureSchedule(cfg.hold_s, cfg.gap_s), deque(plan), 0
     period, k, t0 = 1.0 / eyes.fps, 0, clock.now()
 
@@ -112,9 +154,7 @@ async def run_scripted_operator(
             if before == 0 and not ok.all():
                 log.warning("refused implausible odometry of %d robots; counting the rest", int((~ok).sum()))
             e = e[ok]
-        for r, x in zip(ids[e].tolist(), xs[e].tolist()):
-            latest[r] = x
-            first.setdefault(r, x)
+        seen.add(ids[e], xs[e])
     repeat_every = max(1, round(cfg.repeat_s / period))  # frames between repeats of the latest event
     last_shown, shown_at = None, -float("inf")  # (onboard: what the hand showed, and when it was last said)
     try:
@@ -137,15 +177,14 @@ async def run_scripted_operator(
                             log.warning("robot %d: refused implausible odometry (%s); counting the rest", o.robot,
                                         next(iter(gate.refused)).value)
                         continue
-                latest[o.robot] = o.x
-                first.setdefault(o.robot, o.x)
+                seen.add_one(o.robot, o.x)
             if steps and not hand.busy and steps[0].timed:
                 if t - t0 >= steps[0].at:
                     step = steps.popleft()
                     log.info("t=%.2f s: showing %s", t, ",".join(step.gestures))
                     hand.show(step.gestures)
-            elif steps and not hand.busy and len(latest) == robots:
-                travelled = [latest[i] - first[i] for i in latest]
+            elif steps and not hand.busy and seen.count == robots:
+                travelled = seen.travelled()
                 progress = min(travelled) if cfg.trigger == "last" else sum(travelled) / robots
                 if progress >= steps[0].at:
                     step = steps.popleft()

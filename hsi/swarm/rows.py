@@ -196,7 +196,7 @@ class One:
 def by_occurrence(rows: np.ndarray) -> list[np.ndarray]:
     """Entry indices of ``rows`` in groups with no row twice: first occurrences, then second
     ones...: a batch that holds a robot twice is decided as that robot would hear it, in order."""
-    if len(np.unique(rows)) == len(rows):
+    if len(rows) < 2 or (rows[1:] > rows[:-1]).all() or len(np.unique(rows)) == len(rows):  # (ascending: the world's batches)
         return [np.arange(len(rows))]
     seen: dict[int, int] = {}
     nth = np.empty(len(rows), dtype=np.int64)

@@ -292,7 +292,7 @@ class Bus:
         """An inbox of `Presence` messages: the tokens present now, then every join and leave."""
         inbox = Inbox(self.stats, maxsize)
         inbox._closers.append(self._watch_tokens(
-            key_expr, lambda key, alive: inbox.offer(key, Presence(key=key, alive=alive).encode(), decoder_for(Presence))
+            key_expr, lambda key, alive: inbox.offer(key, Presence(key=key, alive=alive), READY)  # (built validated: no JSON between)
         ))
         self._inboxes.append(inbox)
         return inbox

@@ -58,7 +58,7 @@ class MemoryHub:
 
     def __init__(self) -> None:
         self._exact: dict[str, list] = defaultdict(list)
-        self._wild: list[tuple[str, object]] = []
+        self._wild: list[tuple[str, object, str]] = []
         self._routes: dict[str, tuple[list, list]] = {}  # key -> its receivers (see _receivers)
         self._tokens: Counter[str] = Counter()
         self._watchers: list[tuple[str, object]] = []
@@ -74,7 +74,9 @@ class MemoryHub:
         receivers and as message receivers. Cached per key until a subscription changes."""
         found = self._routes.get(key)
         if found is None:
-            delivers = [*self._exact.get(key, ()), *(d for key_expr, d in self._wild if _matches(key_expr, key))]
+            wild = _is_wild(key)
+            delivers = [*self._exact.get(key, ()), *(d for key_expr, d, pre in self._wild
+                                                    if (wild or key.startswith(pre) or key == pre[:-1]) and _intersects(key_expr, key))]
             found = self._routes[key] = (delivers, [getattr(d, "message", None) or _as_json(d) for d in delivers])
         return found
 
@@ -92,8 +94,9 @@ class MemoryHub:
         entry = (key_expr, deliver)
         self._routes.clear()
         if _is_wild(key_expr):
-            self._wild.append(entry)
-            return lambda: (self._wild.remove(entry), self._routes.clear())
+            wild = (key_expr, deliver, _literal_prefix(key_expr))  # (the prefix: `_matches`' first test, inline)
+            self._wild.append(wild)
+            return lambda: (self._wild.remove(wild), self._routes.clear())
         self._exact[key_expr].append(deliver)
         return lambda: (self._exact[key_expr].remove(deliver), self._routes.clear())
 

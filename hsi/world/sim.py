@@ -109,28 +109,18 @@ class World:
         L, W, t = cfg.length, cfg.width, 0.2
         for box in ((-t, -t, L + t, 0), (-t, W, L + t, W + t), (-t, 0, 0, W), (L, 0, L + t, W)):
             self._box(space, *box, BOUNDARY)
-        commands = self._commands
 
-        self.bodies, self._impose = [], []
-        for i, (x, y, theta) in enumerate(starts):
-            body = pymunk.Body(1.0, pymunk.moment_for_circle(1.0, 0, cfg.robot.radius))
-            body.position, body.angle = (float(x), float(y)), float(theta)
-
-            # For a robot in contact, impose the unicycle's (v, omega) inside the velocity update:
-            # setting body.velocity before space.step() fights the contact solver (tens of mm of
-            # penetration). A free robot does not need it (see step()).
-            def impose(b: pymunk.Body, _gravity, _damping, _dt, i=i) -> None:
-                v, w = commands[i]
-                c, s = b.rotation_vector
-                set_velocity(b, (v * c, v * s))
-                set_angular_velocity(b, w)
-
-            shape = pymunk.Circle(body, cfg.robot.radius)
-            shape.collision_type, shape.friction, shape.elasticity = ROBOT, 0.0, 0.0
+        self.bodies, self._impose = [], {}
+        moment, radius, added = pymunk.moment_for_circle(1.0, 0, cfg.robot.radius), cfg.robot.radius, []
+        for i, (x, y, theta) in enumerate(starts.tolist()):
+            body = pymunk.Body(1.0, moment)
+            body.position, body.angle = (x, y), theta
+            shape = pymunk.Circle(body, radius)  # (friction and elasticity 0, pymunk's defaults)
+            shape.collision_type = ROBOT
             shape.robot = i
-            space.add(body, shape)
+            added += (body, shape)
             self.bodies.append(body)
-            self._impose.append(impose)
+        space.add(*added)  # (in the same order as one by one: body, its shape, the next body...)
         self._batch = _Batch(space, self.bodies)
         self._contacts = np.zeros(self.n, dtype=int)  # touching shapes per robot
         self._default_velocity = self.bodies[0].velocity_func if self.bodies else None
@@ -214,8 +204,24 @@ class World:
         if self._steps % self.cfg.clearance_every == 0:
             self.measure_clearance(pairs=self._pairs)
         for i in self._changed:  # contacts began or ended during the step
-            self.bodies[i].velocity_func = self._impose[i] if self._contacts[i] > 0 else self._default_velocity
+            self.bodies[i].velocity_func = self._imposing(i) if self._contacts[i] > 0 else self._default_velocity
         self._changed.clear()
+
+    def _imposing(self, i: int):
+        """Robot ``i``'s velocity function while in contact: it imposes the unicycle's ``(v, omega)``
+        inside the velocity update (setting body.velocity before space.step() fights the contact
+        solver: tens of mm of penetration). A free robot does not need it (see `_step`)."""
+        if (impose := self._impose.get(i)) is None:
+            commands = self._commands
+
+            def impose(b: pymunk.Body, _gravity, _damping, _dt) -> None:
+                v, w = commands[i]
+                c, s = b.rotation_vector
+                set_velocity(b, (v * c, v * s))
+                set_angular_velocity(b, w)
+
+            self._impose[i] = impose
+        return impose
 
     def _set_free_velocities(self) -> None:
         free = self._contacts == 0  # a free robot takes its command; a robot in contact keeps its speeds
