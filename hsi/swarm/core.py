@@ -434,6 +434,41 @@ class SwarmCore:
             self.pub_at = where(due, now, self.pub_at)
         return due
 
+    def states(self, rows, stamp: float) -> list[RobotState]:
+        """`state` of each of ``rows``, its columns read at once (N rows: what a tick's changes
+        publish; the same messages as one `state` call a row)."""
+        if self.xp is not MANY:
+            return [self.state(int(r), stamp) for r in rows]
+        rows = np.asarray(rows, dtype=np.intp)
+        safe, m = self.safety, self.m
+        index = self.index[rows]
+        codes = np.where(index > m, DONE, np.where(safe.stale[rows], STALE, self.mode[rows])).tolist()
+        has_pose = self.has_pose[rows]
+        xs, ys = np.where(has_pose, self.x[rows], self.start_x[rows]).tolist(), np.where(has_pose, self.y[rows], self.path_y[rows]).tolist()
+        columns = [a[rows].tolist() for a in (self.robots, self.cohesion_step, self.spacing, self.cause, self.armed_at, self.via,
+                                              self.via_x, self.via_y, self.path_x, self.path_dx, self.path_y, self.path_dy,
+                                              self.node, self.psi, self.shape, self.slot, safe.gate.total_refused,
+                                              safe.interventions, safe.intervention_dv)]
+        speeds = self.speed[rows].tolist() if self.speed is not None else [self._v0] * len(rows)
+        decided, last, sequence = len(self.applied), (self.applied[-1] if self.applied else None), digest(self.applied)
+        timeout, shown, shapes = self.machine.arm_timeout_s, self.machine.shown, lattice.SHAPES
+        out = []
+        for (robot, step_, spacing, cause, armed_at, via, via_x, via_y, path_x, path_dx, path_y, path_dy, node, psi, shape,
+             slot, refused, interventions, dv), k, code, x, y, speed in zip(zip(*columns), index.tolist(), codes, xs, ys, speeds):
+            mode = MODES[code]
+            k = min(k, m)
+            begun = armed_at == armed_at and mode in (Mode.ARMED, Mode.MOVING)
+            out.append(RobotState(
+                robot=int(robot), stamp=stamp, mode=mode, cohesion_step=int(step_), spacing=float(spacing), waypoint=k,
+                x=float(x), y=float(y), cause=cause,
+                target=(float(via_x), float(via_y)) if via else (float(point(path_x, path_dx, k)), float(point(path_y, path_dy, k))),
+                expires=armed_at + timeout if begun else None, armed=list(shown[int(node)]) if begun else [], grammar=self.digest,
+                heading=float(psi), formation=shapes[int(shape)], speed=float(speed), slot=int(slot), rejected_odom=int(refused),
+                interventions=int(interventions), intervention_dv=round(float(dv), 6),
+                decided=decided, last_decision=last, sequence=sequence,
+            ))
+        return out
+
     def state(self, row: int, stamp: float) -> RobotState:
         """What row ``row`` says of itself (`RobotState`)."""
         get, safe = self.xp.get, self.safety

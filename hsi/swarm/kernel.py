@@ -120,8 +120,8 @@ async def run_kernel(bus: Bus, keys: Keys, params: Sequence[AgentParams], clock:
 
     def publish_states() -> None:
         now = clock.now()
-        for row in np.flatnonzero(k.due(now)).tolist():
-            bus.put(keys.state(int(k.robots[row])), k.state(row, now))
+        for state in k.states(np.flatnonzero(k.due(now)), now):
+            bus.put(keys.state(state.robot), state)
 
     def tick(commands: _Commands) -> None:
         now = clock.now()

@@ -121,6 +121,8 @@ class Pair:
             assert self.kernel.state(i, now) == a.state(0, now), f"robot {i}"
             assert self.kernel.safety.gate.refused_of(i) == a.safety.gate.refused_of(0)
             assert self.kernel.safety.interventions[i] == a.safety.interventions
+        rows = np.arange(len(self.agents))  # every row's state read at once: the same messages
+        assert self.kernel.states(rows[::-1], now) == [a.state(0, now) for a in self.agents[::-1]]
         self.compared += 1
 
 
