@@ -5,7 +5,8 @@
     python scripts/bench_sim.py --safety-cost [--repeats 3] [--only 100 1000]
 
 ``--safety-cost``: the safety filter's cost, each of `SAFETY_SPECS` (N = 100 and 1000 agent
-coroutines, the kernel at 1000, 10 000 and 100 000 (``field-100k``), the default path at N = 100) with the
+coroutines, the kernel at 1000 and 10 000 for a set simulated time, 10 000 and 100 000
+(``field-100k``) for the whole run, the default path at N = 100) with the
 filter on and off, interleaved, and the ratio on / off of the medians; peak RSS per robot;
 writes ``runs/bench_safety_cost.json``. The scale table of docs/results.md comes from it.
 
@@ -131,12 +132,13 @@ def profile(robots: int, sim_seconds: float, path: str = "fast") -> dict:
             "top": [{"function": f, "tottime_s": round(t, 3), "calls": c} for t, f, c in top[:12]]}
 
 
-SAFETY_SPECS = [  # (world, robots, simulated s, path): the issue's sizes for the filter's cost
+SAFETY_SPECS = [  # (world, robots, simulated s or None: to the end, path): the issue's sizes for the filter's cost
     ("field", 100, 20.0, "fast"),  # one agent coroutine per robot, each with its own filter
     ("field", 1000, 20.0, "fast"),
     ("field", 1000, 20.0, "vector"),
     ("field", 10000, 10.0, "vector"),
-    ("field-100k", 100000, 6.0, "vector"),
+    ("field", 10000, None, "vector"),  # the whole run: every robot across the goal line (some 176 s simulated)
+    ("field-100k", 100000, None, "vector"),  # the whole run (13.1 s simulated)
     ("field", 100, 20.0, "zenoh"),  # the default path of hsi run
 ]
 
@@ -159,12 +161,13 @@ def safety_cost(specs: list[tuple], repeats: int, json_path: Path) -> None:
         row = {"world": world, "robots": robots, "sim_time_s": runs[True][0]["sim_time_s"], "path": path, "on_x": round(on, 3),
                "off_x": round(off, 3), "ratio": round(on / off, 3), "runs": len(runs[True]),
                "collisions_on": max(r["collisions"] for r in runs[True]), "collisions_off": max(r["collisions"] for r in runs[False]),
+               "success_on": all(r["success"] for r in runs[True]), "whole_run": sim_seconds is None,
                "peak_rss_on_mib": worst["peak_rss_mib"], "rss_per_robot_kib": round(worst["peak_rss_mib"] * 1024 / robots, 1)}
         rows.append(row)
         print(f"  measured {world} N={robots} {path}: on {on:.2f}x, off {off:.2f}x, ratio {on / off:.2f}", flush=True)
-    print(f"\n{'world':<11}{'path':<7}{'robots':>7}{'sim s':>7}{'on x':>8}{'off x':>8}{'on/off':>8}{'coll.':>6}{'RSS MiB':>9}{'KiB/robot':>10}")
+    print(f"\n{'world':<11}{'path':<7}{'robots':>7}{'sim s':>7}{'whole':>6}{'on x':>8}{'off x':>8}{'on/off':>8}{'coll.':>6}{'RSS MiB':>9}{'KiB/robot':>10}")
     for r in rows:
-        print(f"{r['world']:<11}{r['path']:<7}{r['robots']:>7}{r['sim_time_s']:>7.1f}{r['on_x']:>8.2f}{r['off_x']:>8.2f}"
+        print(f"{r['world']:<11}{r['path']:<7}{r['robots']:>7}{r['sim_time_s']:>7.1f}{'yes' if r['whole_run'] else '':>6}{r['on_x']:>8.2f}{r['off_x']:>8.2f}"
               f"{r['ratio']:>8.2f}{r['collisions_on']:>6}{r['peak_rss_on_mib']:>9.0f}{r['rss_per_robot_kib']:>10.1f}")
     result = {"machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(), "python": platform.python_version(),
               "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "load_average": os.getloadavg(),

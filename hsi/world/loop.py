@@ -16,6 +16,7 @@ odometry rate and uses the latest command of each robot.
 from __future__ import annotations
 
 import asyncio
+import gc
 import json
 import logging
 import math
@@ -248,6 +249,10 @@ async def run_world(
     t0 = clock.now()
     listener = asyncio.create_task(listen(), name="world-cmd-listener")
     watcher = asyncio.create_task(watch(), name="world-presence")
+    # What is built by now (the world's bodies, the agents' state, their parameters) lives to the
+    # end: frozen out of the garbage collector's full passes, which would walk it every time
+    # (with 10 000 robots a tenth of the run). Back in the collector's hands after the run.
+    gc.freeze()
     try:
         tick = 0
         while True:
@@ -288,6 +293,7 @@ async def run_world(
             tick += 1
             await clock.advance_to(t0 + tick * period)
     finally:
+        gc.unfreeze()
         listener.cancel()
         watcher.cancel()
         await asyncio.gather(listener, watcher, return_exceptions=True)  # re-raises if *we* are cancelled
