@@ -46,13 +46,15 @@ def _window(bearing: float, half: float, angle_min: float, inc: float, period: f
 
 
 @njit(cache=True, error_model="numpy")
-def cast(x: np.ndarray, y: np.ndarray, theta: np.ndarray, robots: np.ndarray, reach: float, radius: float,
+def cast(x: np.ndarray, y: np.ndarray, theta: np.ndarray, cos_t: np.ndarray, sin_t: np.ndarray, robots: np.ndarray, reach: float, radius: float,
          cos_b: np.ndarray, sin_b: np.ndarray, angle_min: float, inc: float, period: float, wraps: np.ndarray,
          boxes: np.ndarray, by_cell: np.ndarray, order: np.ndarray, height: int, x_min: float, y_min: float,
          normals: np.ndarray, offset: int, noise: bool, knee: np.float32, noise_m: np.float32, fraction: np.float32,
          range_min: np.float32, range_max: np.float32, capacity: int) -> tuple[np.ndarray, np.ndarray]:
     """``(flat, reading)`` of the beams of ``robots`` that read a return (`Lidar.returns`).
 
+    ``cos_t``, ``sin_t``: numpy's cosine and sine of ``theta`` (the only trigonometry a reading
+    depends on; the windows' only choose which beams are tried, with `MARGIN` to spare).
     ``by_cell`` and ``order``: every robot's grid key (cells of ``reach + radius``, numbered
     column by column from ``(x_min, y_min)``, ``height`` cells a column) sorted, and the robots
     in that order. ``capacity``: how many returns to make room for at first (more is found as
@@ -69,7 +71,7 @@ def cast(x: np.ndarray, y: np.ndarray, theta: np.ndarray, robots: np.ndarray, re
     for row in range(len(robots)):
         i = robots[row]
         xi, yi, ti = x[i], y[i], theta[i]
-        c, s = np.cos(ti), np.sin(ti)
+        c, s = cos_t[i], sin_t[i]  # (numpy's, as the numpy path's: the same bits on any machine)
         seen = 0  # runs of beams this row's targets cover (more than RUNS: every beam is looked at)
         # other robots' bodies within reach: the scanner's cell and the eight around it
         cx = int(np.floor((xi - x_min) / near))

@@ -143,9 +143,14 @@ async def run_world(
     def publish_odometry(stamp: float, poses: np.ndarray, robots: np.ndarray | range) -> None:
         vel = world.velocities()
         if batch:
-            ids = [int(i) for i in robots]
-            bus.put(keys.odom_batch, OdomBatch(robot=ids, stamp=stamp, x=poses[ids, 0].tolist(), y=poses[ids, 1].tolist(),
-                                               theta=poses[ids, 2].tolist(), v=vel[ids, 0].tolist(), omega=vel[ids, 1].tolist()))
+            rows = np.asarray(robots, dtype=np.intp) if not isinstance(robots, range) else slice(robots.start, robots.stop)
+            ids = list(robots) if isinstance(robots, range) else rows.tolist()
+            if not np.isfinite(poses[rows]).all() or not np.isfinite(vel[rows]).all():
+                raise RuntimeError(f"t={stamp:.2f} s: the world's poses are not finite")  # (never: commands are)
+            # (the world's own columns, finite and one per robot: built as validated)
+            bus.put(keys.odom_batch, OdomBatch.model_construct(
+                robot=ids, stamp=float(stamp), x=poses[rows, 0].tolist(), y=poses[rows, 1].tolist(), theta=poses[rows, 2].tolist(),
+                v=vel[rows, 0].tolist(), omega=vel[rows, 1].tolist()))
             return
         for i in robots:
             x, y, th = poses[i]
