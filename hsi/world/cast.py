@@ -5,8 +5,8 @@ numpy path (`Lidar.returns_numpy`, kept as the reference) does for all robots at
 same arithmetic in the same order, so the readings are the same bit for bit
 (`tests/world/test_lidar.py`): the robots within ``reach + radius`` from the grid the caller
 sorted, each one's circle against the beams of its angular window (``half`` rad either side of
-its bearing, widened by `MARGIN`), each wall box within ``reach`` against the beams of its
-clipped window by the slab test, the least hit per beam in float32, then the noise from the
+its bearing, widened by ``margin`` beams: `hsi.world.lidar.MARGIN`), each wall box within
+``reach`` against the beams of its clipped window by the slab test, the least hit per beam in float32, then the noise from the
 table, the blind zone and ``range_max``. A robot with nothing near costs its grid lookup.
 
 Compiled once per machine (``cache=True``: numba keeps the machine code beside this file, in
@@ -20,18 +20,16 @@ import math
 import numpy as np
 from numba import njit
 
-from hsi.world.lidar import MARGIN
-
 RUNS = 64  # runs of beams a row keeps track of; a row with more has every beam looked at
 
 
 @njit(cache=True, error_model="numpy")
 def _window(bearing: float, half: float, angle_min: float, inc: float, period: float, beams: int,
-            wraps: np.ndarray, lo_out: np.ndarray, hi_out: np.ndarray) -> int:
+            wraps: np.ndarray, margin: float, lo_out: np.ndarray, hi_out: np.ndarray) -> int:
     """The beams within ``half`` rad of ``bearing`` (the scanner's frame) as runs ``lo..hi``
     (inclusive) in ``lo_out``/``hi_out``, one per revolution the window falls in; their number."""
     centre = np.mod((bearing - angle_min) / inc, period)
-    w = half / inc + MARGIN
+    w = half / inc + margin
     if 2 * w >= period:  # the whole revolution: every beam once
         lo_out[0], hi_out[0] = 0, beams - 1
         return 1
@@ -46,15 +44,16 @@ def _window(bearing: float, half: float, angle_min: float, inc: float, period: f
 
 
 @njit(cache=True, error_model="numpy")
-def cast(x: np.ndarray, y: np.ndarray, theta: np.ndarray, cos_t: np.ndarray, sin_t: np.ndarray, robots: np.ndarray, reach: float, radius: float,
-         cos_b: np.ndarray, sin_b: np.ndarray, angle_min: float, inc: float, period: float, wraps: np.ndarray,
+def cast(x: np.ndarray, y: np.ndarray, theta: np.ndarray, cos_t: np.ndarray, sin_t: np.ndarray, robots: np.ndarray,
+         reach: float, radius: float, cos_b: np.ndarray, sin_b: np.ndarray, angle_min: float, inc: float, period: float,
+         wraps: np.ndarray, margin: float,
          boxes: np.ndarray, by_cell: np.ndarray, order: np.ndarray, height: int, x_min: float, y_min: float,
          normals: np.ndarray, offset: int, noise: bool, knee: np.float32, noise_m: np.float32, fraction: np.float32,
          range_min: np.float32, range_max: np.float32, capacity: int) -> tuple[np.ndarray, np.ndarray]:
     """``(flat, reading)`` of the beams of ``robots`` that read a return (`Lidar.returns`).
 
     ``cos_t``, ``sin_t``: numpy's cosine and sine of ``theta`` (the only trigonometry a reading
-    depends on; the windows' only choose which beams are tried, with `MARGIN` to spare).
+    depends on; the windows' only choose which beams are tried, with ``margin`` to spare).
     ``by_cell`` and ``order``: every robot's grid key (cells of ``reach + radius``, numbered
     column by column from ``(x_min, y_min)``, ``height`` cells a column) sorted, and the robots
     in that order. ``capacity``: how many returns to make room for at first (more is found as
@@ -88,7 +87,7 @@ def cast(x: np.ndarray, y: np.ndarray, theta: np.ndarray, cos_t: np.ndarray, sin
                 fx, fy = c * dx + s * dy, c * dy - s * dx  # the other centre in the scanner's frame
                 q = fx * fx + fy * fy - radius * radius  # <= 0: the scanner's centre is inside that body
                 half = math.pi if q <= 0 else np.arcsin(min(radius / np.sqrt(q + radius * radius), 1.0))
-                runs = _window(np.arctan2(fy, fx), half, angle_min, inc, period, beams, wraps, lo_run, hi_run)
+                runs = _window(np.arctan2(fy, fx), half, angle_min, inc, period, beams, wraps, margin, lo_run, hi_run)
                 seen = _note(lo_run, hi_run, runs, seen_lo, seen_hi, seen)
                 for m in range(runs):
                     for k in range(lo_run[m], hi_run[m] + 1):
@@ -122,7 +121,7 @@ def cast(x: np.ndarray, y: np.ndarray, theta: np.ndarray, cos_t: np.ndarray, sin
                 bearing, half = 0.0, math.pi
             else:
                 bearing, half = mid + (lo_a + hi_a) / 2 - ti, (hi_a - lo_a) / 2
-            runs = _window(bearing, half, angle_min, inc, period, beams, wraps, lo_run, hi_run)
+            runs = _window(bearing, half, angle_min, inc, period, beams, wraps, margin, lo_run, hi_run)
             seen = _note(lo_run, hi_run, runs, seen_lo, seen_hi, seen)
             for m in range(runs):
                 for k in range(lo_run[m], hi_run[m] + 1):

@@ -176,7 +176,7 @@ class Lidar:
         order = np.argsort(key, kind="stable")
         f32 = np.float32
         flat, r = cast(x, y, theta, np.cos(theta), np.sin(theta), robots, reach, self.radius, self._cos, self._sin, cfg.angle_min, cfg.angle_increment,
-                    self._period, self._wraps, np.ascontiguousarray(self.boxes), key.take(order), order, height, x_min, y_min,
+                    self._period, self._wraps, MARGIN, np.ascontiguousarray(self.boxes), key.take(order), order, height, x_min, y_min,
                     self._normals, offset, noise, f32(cfg.noise_knee_m), f32(cfg.noise_m), f32(cfg.noise_fraction),
                     f32(cfg.range_min), f32(cfg.range_max), self._room)
         self._room = len(flat) + len(flat) // 4 + 1024  # (the next scan is much like this one)
