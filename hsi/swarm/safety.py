@@ -66,6 +66,7 @@ own: it is the grammar's stop (`hsi.swarm.grammar.stop`) for every row, whatever
 from __future__ import annotations
 
 import math
+import time
 from typing import NamedTuple
 
 import numpy as np
@@ -75,6 +76,10 @@ from hsi.swarm.plausible import GateRows, Limits
 from hsi.swarm.rows import MANY, Rows
 
 INV_E = 1.0 / math.e
+COMPILED_POINTS, COMPILE_AFTER_S = 20_000, 0.3
+"""A crowd's points (N robots: `SafetyRows`) are judged compiled (`hsi.swarm.judge`, numba: the
+same bits) once numpy has spent ``COMPILE_AFTER_S`` seconds on batches of ``COMPILED_POINTS`` or
+more: about what loading numba costs (a small swarm never loads it)."""
 SLACK = 0.1
 """m: the filter keeps a scan's points this much farther than they could matter now."""
 SURE, TINY = 1.0 - 1e-9, 1e-9
@@ -240,6 +245,7 @@ class SafetyRows:
         # the kept points (world frame, m): one robot's as 1-D arrays, N robots' each with its row
         self.pt_row, self.px, self.py = np.zeros(0, np.intp), np.zeros(0), np.zeros(0)
         self.pt_d = np.zeros(0)  # m, N robots' kept points: each one's distance from where it was kept
+        self.compiled, self.numpy_s = False, 0.0  # N robots' points judged compiled (`hsi.swarm.judge`); numpy's time on them
         self.interventions = xp.full(n, 0, np.int64)  # commands the filter changed
         self.intervention_dv = xp.full(n, 0.0)  # m/s, how much it changed them, summed
 
@@ -312,6 +318,44 @@ class SafetyRows:
         self._scan_pose(fresh & has_pose, x, y, theta, abs(odom_stamp - stamp))
         return True
 
+    # -- N robots' points: numpy, or compiled for a crowd (`hsi.swarm.judge`) -------------------
+    def _keep_points(self, dirty, reach, x, y, radius) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """`points_of_rows` of the ``dirty`` rows' hits, and each point's distance from the row's
+        pose now."""
+        hits = self.scan_hits
+        if self.compiled:
+            from hsi.swarm.judge import keep_points
+
+            limit = radius + np.hypot(x - self.scan_x, y - self.scan_y)  # (as points_of_rows computes it)
+            return keep_points(hits.row, hits.beam, hits.rho, dirty, self.scan_x, self.scan_y, self.scan_theta, self.scan_bearings,
+                               float(self.scan_range_min), reach, limit, x, y, radius)
+        started = time.perf_counter()
+        row, px, py = points_of_rows(hits.rows(dirty), self.scan_x, self.scan_y, self.scan_theta, self.scan_bearings,
+                                     self.scan_range_min, reach, x, y, radius)
+        out = row, px, py, np.hypot(px - x[row], py - y[row])
+        self._count(len(hits.row), time.perf_counter() - started)
+        return out
+
+    def _bounds(self, judged: np.ndarray, x, y, theta, gamma, turn) -> tuple[np.ndarray, np.ndarray]:
+        """`speed_bounds_of_rows` of the kept points ``judged``."""
+        row, px, py = self.pt_row[judged], self.px[judged], self.py[judged]
+        turn = np.broadcast_to(turn, np.shape(x)).astype(float)
+        if self.compiled:
+            from hsi.swarm.judge import bounds
+
+            return bounds(row, px, py, x, y, theta, self.margin, gamma, turn, self.n)
+        started = time.perf_counter()
+        out = speed_bounds_of_rows(row, px, py, x, y, theta, self.margin, gamma, turn, self.n)
+        self._count(len(self.pt_row), time.perf_counter() - started)
+        return out
+
+    def _count(self, points: int, took: float) -> None:
+        """The numpy path took ``took`` s on ``points`` points: a crowd's turn to run compiled once
+        its points have cost what loading numba does (`COMPILE_AFTER_S`)."""
+        if points >= COMPILED_POINTS:
+            self.numpy_s += took
+            self.compiled = self.numpy_s >= COMPILE_AFTER_S
+
     def _scan_pose(self, rows, x, y, theta, gap) -> None:
         """The poses ``(x, y, theta)`` are where the scans of ``rows`` were taken from (``gap`` s apart)."""
         where = self.xp.where
@@ -351,9 +395,7 @@ class SafetyRows:
             radius = xp.minimum(reach, need + SLACK)
             dirty = self.scan_dirty & looked
             if xp is MANY:  # only the dirty rows' hits are looked at; the other rows keep their points
-                row, px, py = points_of_rows(self.scan_hits.rows(dirty), self.scan_x, self.scan_y, self.scan_theta,
-                                             self.scan_bearings, self.scan_range_min, reach, x, y, radius)
-                d = np.hypot(px - x[row], py - y[row])  # each point's distance from where it is kept
+                row, px, py, d = self._keep_points(dirty, reach, x, y, radius)  # d: each point's distance from where it is kept
                 near = np.full(self.n, math.inf)
                 np.minimum.at(near, row, d)
                 self.kept_near = np.where(dirty, near, self.kept_near)
@@ -378,8 +420,7 @@ class SafetyRows:
             # and of their points only those that might bound the command (the same argument, point by point)
             far = (self.margin + (abs(v) + TINY) / (gamma * 0.5) + moved) / SURE + TINY
             judged = np.flatnonzero(judge[self.pt_row] & (self.pt_d <= far[self.pt_row])) if len(self.pt_row) else self.pt_row
-            v_lo, v_hi = speed_bounds_of_rows(self.pt_row[judged], self.px[judged], self.py[judged], x, y, theta,
-                                              self.margin, gamma, turn, self.n)
+            v_lo, v_hi = self._bounds(judged, x, y, theta, gamma, turn)
         elif judge and len(self.px) and not surely_allows(self.px, self.py, x, y, theta, self.margin, gamma, turn, v):
             v_lo, v_hi = speed_bounds(self.px, self.py, x, y, theta, self.margin, gamma, turn)
         else:  # nothing near enough to matter (the open field's usual tick)

@@ -61,12 +61,13 @@ def sense(core: SwarmCore, s: Scan) -> bool:
 class Pair:
     """N cores of one robot each (the agents') and one `SwarmCore` of the same robots, fed the same inputs."""
 
-    def __init__(self, cfg, predict: bool = False) -> None:
+    def __init__(self, cfg, predict: bool = False, compiled: bool = False) -> None:
         params = [AgentParams.from_world(cfg, i) for i in range(cfg.swarm.count)]
         params = [predicting(p) for p in params] if predict else params
         limits = Limits.from_world(cfg)
         self.agents = [one_robot(p, limits) for p in params]
         self.kernel = SwarmCore(params, limits)
+        self.kernel.safety.compiled = compiled  # (a crowd's points judged compiled, `hsi.swarm.judge`)
         self.row_of = RowOf(self.kernel.robots)
         self.compared = 0
 
@@ -215,9 +216,9 @@ def play(pair: Pair, steps: list) -> None:
 
 
 @settings(deadline=None)
-@given(st.lists(step, max_size=40), st.booleans())
-def test_any_inputs_give_the_same_decisions(steps, predict):
-    play(Pair(load_world("field", robots=4), predict), steps)
+@given(st.lists(step, max_size=40), st.booleans(), st.booleans())
+def test_any_inputs_give_the_same_decisions(steps, predict, compiled):
+    play(Pair(load_world("field", robots=4), predict, compiled), steps)
 
 
 def neighbours(poses: np.ndarray) -> np.ndarray:
@@ -232,13 +233,14 @@ def neighbours(poses: np.ndarray) -> np.ndarray:
     return ranges
 
 
-@pytest.mark.parametrize("predict", [False, True])
-def test_a_drive_to_the_goal_gives_the_same_commands_all_the_way(predict):
+@pytest.mark.parametrize("predict, compiled", [(False, False), (True, False), (False, True)])
+def test_a_drive_to_the_goal_gives_the_same_commands_all_the_way(predict, compiled):
     """Robots that follow their own commands (unicycle steps) through two cohesion steps to the
     goal; with ``predict``, their odometry arrives 0.3 s late and each steers from the pose it
-    predicts from the commands it sent."""
+    predicts from the commands it sent; with ``compiled``, the kernel judges its points as a
+    crowd's are (`hsi.swarm.judge`)."""
     cfg = load_world("field", robots=9)
-    pair = Pair(cfg, predict)
+    pair = Pair(cfg, predict, compiled)
     poses = np.array([[a.start_x, a.path_y, 0.0] for a in pair.agents])  # (on the start line: waypoint 0)
     pair.gesture("Peace", 0.0)
     plan = {30: ("Palm", "Fist", "C", "Peace"), 120: ("Palm", "Fist", "L", "Peace")}

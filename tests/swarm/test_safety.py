@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from hsi.config import AgentParams, load_world, with_safety
 from hsi.messages import Mode, Odom, Scan
-from hsi.swarm import safety
+from hsi.swarm import judge, safety
 from hsi.swarm.core import MODES, SwarmCore
 from hsi.swarm.rows import MANY, ONE
 from tests.swarm.test_kernel import BY_HAND, drive, one_robot, sense
@@ -195,6 +195,15 @@ def test_the_filter_gives_the_same_interval_as_the_code_before_it_for_the_same_s
     ref = reference_speed_bounds_bb0da22(ref_x, ref_y, nx, ny, th, MARGIN, gamma, turn)
     new = safety.speed_bounds_of_rows(row, px, py, nx, ny, th, MARGIN, gamma, turn, n)
     assert (new[0].tobytes(), new[1].tobytes()) == (ref[0].tobytes(), ref[1].tobytes())
+    hits = safety.Hits.of(r)  # compiled, as a crowd's: the same points (also of some rows only), the same interval
+    for dirty in (np.ones(n, dtype=bool), np.arange(n) % 2 == 0):
+        got = judge.keep_points(hits.row, hits.beam, hits.rho, dirty, x, y, th, BEARINGS, range_min, reach,
+                                radius + np.hypot(nx - x, ny - y), nx, ny, radius)
+        want = safety.points_of_rows(hits.rows(dirty), x, y, th, BEARINGS, range_min, reach, nx, ny, radius)
+        assert [a.tobytes() for a in got[:3]] == [a.tobytes() for a in want]
+        assert got[3].tobytes() == np.hypot(want[1] - nx[want[0]], want[2] - ny[want[0]]).tobytes()
+    fast = judge.bounds(row, px, py, nx, ny, th, MARGIN, gamma, turn, n)
+    assert (fast[0].tobytes(), fast[1].tobytes()) == (ref[0].tobytes(), ref[1].tobytes())
     for i in range(n):  # and one robot's, as its own process computes it
         qx, qy = safety.points(r[i], float(x[i]), float(y[i]), float(th[i]), BEARINGS, range_min, float(reach[i]), float(nx[i]),
                                float(ny[i]), float(radius[i]))
@@ -221,6 +230,20 @@ def test_the_bounds_of_points_given_row_by_row_are_those_of_the_padded_rows(poin
     ref = reference_speed_bounds_bb0da22(pad_x, pad_y, x, y, th, MARGIN, gamma, turn)
     new = safety.speed_bounds_of_rows(row, px, py, x, y, th, MARGIN, gamma, turn, n)
     assert (new[0].tobytes(), new[1].tobytes()) == (ref[0].tobytes(), ref[1].tobytes())
+    fast = judge.bounds(row, px, py, x, y, th, MARGIN, gamma, turn, n)  # compiled, as a crowd's
+    assert (fast[0].tobytes(), fast[1].tobytes()) == (ref[0].tobytes(), ref[1].tobytes())
+
+
+def test_the_compiled_bounds_of_a_point_at_the_robots_centre_are_numpys():
+    """A point at the robot's centre (rho = 0: every cosine NaN) and one exactly ahead or beside,
+    with a turn of 0: numpy's NaN rules, bit for bit."""
+    x, y, th = np.array([0.0, 1.0]), np.array([0.0, 0.0]), np.array([0.0, math.pi / 2])
+    row = np.array([0, 0, 1, 1, 1], dtype=np.intp)
+    px, py = np.array([0.0, 0.3, 1.0, 1.0, 1.2]), np.array([0.0, 0.0, 0.0, 0.4, 0.0])
+    for turn in (np.zeros(2), np.array([0.3, -0.2])):
+        want = safety.speed_bounds_of_rows(row, px, py, x, y, th, MARGIN, np.array([2.0, 1.0]), turn, 2)
+        got = judge.bounds(row, px, py, x, y, th, MARGIN, np.array([2.0, 1.0]), turn, 2)
+        assert (got[0].tobytes(), got[1].tobytes()) == (want[0].tobytes(), want[1].tobytes())
 
 
 def _closed_loop(gap0: float, lag_steps: int, dt: float = 0.01, seconds: float = 20.0, speed: float = 0.22) -> float:
