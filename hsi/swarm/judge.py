@@ -22,15 +22,17 @@ from numba import njit
 @njit(cache=True, error_model="numpy")
 def keep_points(hit_row: np.ndarray, hit_beam: np.ndarray, hit_rho: np.ndarray, dirty: np.ndarray, x: np.ndarray,
                 y: np.ndarray, theta: np.ndarray, bearings: np.ndarray, range_min: float, reach: np.ndarray, limit: np.ndarray,
-                near_x: np.ndarray, near_y: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """`points_of_rows` of the hits of the ``dirty`` rows (``hit_row`` ascending), and each
-    point's distance from its row's ``(near_x, near_y)``: ``(row, px, py, d)``. ``limit``: each
-    row's ``radius + hypot(near_x - x, near_y - y)``, from numpy."""
+                near_x: np.ndarray, near_y: np.ndarray, radius: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """`points_of_rows` of the hits of the ``dirty`` rows (``hit_row`` ascending), each point's
+    distance from its row's ``(near_x, near_y)`` and each row's nearest (inf: none): ``(row, px,
+    py, d, near)``. ``limit``: each row's ``radius + hypot(near_x - x, near_y - y)``, from numpy."""
     count = 0
     for h in range(len(hit_row)):
         count += dirty[hit_row[h]]
     row_out, px_out = np.empty(count, np.int64), np.empty(count, np.float64)
     py_out, d_out = np.empty(count, np.float64), np.empty(count, np.float64)
+    near = np.full(len(dirty), np.inf)
     k = 0
     for h in range(len(hit_row)):
         r = hit_row[h]
@@ -44,8 +46,9 @@ def keep_points(hit_row: np.ndarray, hit_beam: np.ndarray, hit_rho: np.ndarray, 
         d = np.hypot(px - near_x[r], py - near_y[r])
         if d < radius[r]:
             row_out[k], px_out[k], py_out[k], d_out[k] = r, px, py, d
+            near[r] = min(near[r], d)
             k += 1
-    return row_out[:k], px_out[:k], py_out[:k], d_out[:k]
+    return row_out[:k], px_out[:k], py_out[:k], d_out[:k], near
 
 
 @njit(cache=True, error_model="numpy")
@@ -53,9 +56,21 @@ def bounds(row: np.ndarray, px: np.ndarray, py: np.ndarray, x: np.ndarray, y: np
            gamma: np.ndarray, turn: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     """`speed_bounds_of_rows`: ``(v_lo, v_hi)`` of ``n`` rows from the points, each with its row
     (``turn``: each row's)."""
+    every = np.ones(n, dtype=np.bool_)
+    return bounds_within(row, px, py, np.zeros(len(row)), every, np.full(n, np.inf), x, y, theta, margin, gamma, turn, n)
+
+
+@njit(cache=True, error_model="numpy")
+def bounds_within(row: np.ndarray, px: np.ndarray, py: np.ndarray, d: np.ndarray, judge: np.ndarray, far: np.ndarray,
+                  x: np.ndarray, y: np.ndarray, theta: np.ndarray, margin: float, gamma: np.ndarray, turn: np.ndarray,
+                  n: int) -> tuple[np.ndarray, np.ndarray]:
+    """`bounds` of the points of the rows of ``judge`` whose distance ``d`` is within their row's
+    ``far`` (the guard's selection, without making it)."""
     v_lo, v_hi = np.full(n, -np.inf), np.full(n, np.inf)
     for p in range(len(row)):
         r = row[p]
+        if not (judge[r] and d[p] <= far[r]):
+            continue
         th, t = theta[r], turn[r]
         c, s, ct, st = np.cos(th), np.sin(th), np.cos(t), np.sin(t)
         dx, dy = px[p] - x[r], py[p] - y[r]

@@ -319,9 +319,9 @@ class SafetyRows:
         return True
 
     # -- N robots' points: numpy, or compiled for a crowd (`hsi.swarm.judge`) -------------------
-    def _keep_points(self, dirty, reach, x, y, radius) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """`points_of_rows` of the ``dirty`` rows' hits, and each point's distance from the row's
-        pose now."""
+    def _keep_points(self, dirty, reach, x, y, radius) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """`points_of_rows` of the ``dirty`` rows' hits, each point's distance from the row's pose
+        now, and each row's nearest (inf: none)."""
         hits = self.scan_hits
         if self.compiled:
             from hsi.swarm.judge import keep_points
@@ -332,20 +332,23 @@ class SafetyRows:
         started = time.perf_counter()
         row, px, py = points_of_rows(hits.rows(dirty), self.scan_x, self.scan_y, self.scan_theta, self.scan_bearings,
                                      self.scan_range_min, reach, x, y, radius)
-        out = row, px, py, np.hypot(px - x[row], py - y[row])
+        d = np.hypot(px - x[row], py - y[row])
+        near = np.full(self.n, math.inf)
+        np.minimum.at(near, row, d)
         self._count(len(hits.row), time.perf_counter() - started)
-        return out
+        return row, px, py, d, near
 
-    def _bounds(self, judged: np.ndarray, x, y, theta, gamma, turn) -> tuple[np.ndarray, np.ndarray]:
-        """`speed_bounds_of_rows` of the kept points ``judged``."""
-        row, px, py = self.pt_row[judged], self.px[judged], self.py[judged]
+    def _bounds(self, judge, far, x, y, theta, gamma, turn) -> tuple[np.ndarray, np.ndarray]:
+        """`speed_bounds_of_rows` of the kept points of the rows of ``judge`` that lie within
+        their row's ``far`` of it (m): those that might bound the command."""
         turn = np.broadcast_to(turn, np.shape(x)).astype(float)
         if self.compiled:
-            from hsi.swarm.judge import bounds
+            from hsi.swarm.judge import bounds_within
 
-            return bounds(row, px, py, x, y, theta, self.margin, gamma, turn, self.n)
+            return bounds_within(self.pt_row, self.px, self.py, self.pt_d, judge, far, x, y, theta, self.margin, gamma, turn, self.n)
         started = time.perf_counter()
-        out = speed_bounds_of_rows(row, px, py, x, y, theta, self.margin, gamma, turn, self.n)
+        judged = np.flatnonzero(judge[self.pt_row] & (self.pt_d <= far[self.pt_row])) if len(self.pt_row) else self.pt_row
+        out = speed_bounds_of_rows(self.pt_row[judged], self.px[judged], self.py[judged], x, y, theta, self.margin, gamma, turn, self.n)
         self._count(len(self.pt_row), time.perf_counter() - started)
         return out
 
@@ -395,9 +398,7 @@ class SafetyRows:
             radius = xp.minimum(reach, need + SLACK)
             dirty = self.scan_dirty & looked
             if xp is MANY:  # only the dirty rows' hits are looked at; the other rows keep their points
-                row, px, py, d = self._keep_points(dirty, reach, x, y, radius)  # d: each point's distance from where it is kept
-                near = np.full(self.n, math.inf)
-                np.minimum.at(near, row, d)
+                row, px, py, d, near = self._keep_points(dirty, reach, x, y, radius)  # d: each point's distance from where it is kept
                 self.kept_near = np.where(dirty, near, self.kept_near)
                 if len(self.pt_row) and not np.all(dirty):
                     keep = np.flatnonzero(~dirty[self.pt_row])
@@ -419,8 +420,7 @@ class SafetyRows:
         if xp is MANY:  # only the rows that drive and have a point near enough to matter are judged, all in one batch
             # and of their points only those that might bound the command (the same argument, point by point)
             far = (self.margin + (abs(v) + TINY) / (gamma * 0.5) + moved) / SURE + TINY
-            judged = np.flatnonzero(judge[self.pt_row] & (self.pt_d <= far[self.pt_row])) if len(self.pt_row) else self.pt_row
-            v_lo, v_hi = self._bounds(judged, x, y, theta, gamma, turn)
+            v_lo, v_hi = self._bounds(judge, far, x, y, theta, gamma, turn)
         elif judge and len(self.px) and not surely_allows(self.px, self.py, x, y, theta, self.margin, gamma, turn, v):
             v_lo, v_hi = speed_bounds(self.px, self.py, x, y, theta, self.margin, gamma, turn)
         else:  # nothing near enough to matter (the open field's usual tick)

@@ -201,7 +201,10 @@ def test_the_filter_gives_the_same_interval_as_the_code_before_it_for_the_same_s
                                 radius + np.hypot(nx - x, ny - y), nx, ny, radius)
         want = safety.points_of_rows(hits.rows(dirty), x, y, th, BEARINGS, range_min, reach, nx, ny, radius)
         assert [a.tobytes() for a in got[:3]] == [a.tobytes() for a in want]
-        assert got[3].tobytes() == np.hypot(want[1] - nx[want[0]], want[2] - ny[want[0]]).tobytes()
+        d = np.hypot(want[1] - nx[want[0]], want[2] - ny[want[0]])
+        near = np.full(n, np.inf)
+        np.minimum.at(near, want[0], d)
+        assert got[3].tobytes() == d.tobytes() and got[4].tobytes() == near.tobytes()
     fast = judge.bounds(row, px, py, nx, ny, th, MARGIN, gamma, turn, n)
     assert (fast[0].tobytes(), fast[1].tobytes()) == (ref[0].tobytes(), ref[1].tobytes())
     for i in range(n):  # and one robot's, as its own process computes it
