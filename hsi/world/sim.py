@@ -46,6 +46,8 @@ class _Batch:
         self.space, self._buf = space, batch.Buffer()
         self._robot_of = {b.id: i for i, b in enumerate(bodies)}
         self._ids: np.ndarray | None = None
+        self.first = False  # the robots' rows are 0..N-1 (see read)
+        self._out: np.ndarray | None = None  # the speeds written, kept between steps
         self._layouts = {f: batch.get_body_layout(f) for f in (POSE, MOTION, SPEEDS, HEADING)}
 
     def read(self, fields: batch.BodyFields) -> tuple[np.ndarray, np.ndarray]:
@@ -57,6 +59,9 @@ class _Batch:
             self._ids = ids.copy()
             rows = [(self._robot_of[int(b)], k) for k, b in enumerate(ids) if int(b) in self._robot_of]
             self._rows = np.array([k for _, k in sorted(rows)], dtype=np.intp)
+            # the robots first, in order (pymunk's order as the bodies were added): rows are a slice
+            self.first = np.array_equal(self._rows, np.arange(len(self._rows)))
+            self._out = None
         records = np.frombuffer(self._buf.float_buf(), dtype=np.float64).reshape(len(ids), -1).copy()
         return records, self._rows
 
@@ -229,16 +234,26 @@ class World:
         fields = HEADING if every else MOTION  # (all free, the usual tick: the speeds need not be read)
         rec, rows = self._batch.read(fields)
         col, layout = self._batch.column, self._batch._layouts[SPEEDS]
-        a = rec[rows, col(fields, F.ANGLE)]
+        n = self.n
+        at = slice(0, n) if self._batch.first else rows  # (the robots' rows: a slice, the usual order, or their indices)
+        a = rec[at, col(fields, F.ANGLE)]
         # the body's rotation vector is (cos, sin) of its angle, from the C library's cos and sin;
         # numpy's are the same functions here (tests/world/test_sim.py checks it, bit for bit)
         c, s = np.cos(a), np.sin(a)
         v, w = self._commands[:, 0], self._commands[:, 1]
         vel, ang = layout[F.VELOCITY][0], layout[F.ANGULAR_VELOCITY][0]
-        out = np.zeros((len(rec), layout.float_stride))  # (a body that is not a robot: the static body, which does not move)
-        if every:
-            out[rows, vel], out[rows, vel + 1], out[rows, ang] = v * c, v * s, w
+        if every:  # every robot's row written, into the same array each step
+            out = self._batch._out
+            if out is None or out.shape != (len(rec), layout.float_stride):  # (a body that is not a robot: the static body, which does not move)
+                out = self._batch._out = np.zeros((len(rec), layout.float_stride))
+            if isinstance(at, slice):
+                np.multiply(v, c, out=out[at, vel])
+                np.multiply(v, s, out=out[at, vel + 1])
+                out[at, ang] = w
+            else:
+                out[at, vel], out[at, vel + 1], out[at, ang] = v * c, v * s, w
         else:
+            out = np.zeros((len(rec), layout.float_stride))
             out[:, vel:vel + 2] = rec[:, col(MOTION, F.VELOCITY):col(MOTION, F.VELOCITY) + 2]
             out[:, ang] = rec[:, col(MOTION, F.ANGULAR_VELOCITY)]
             f = rows[free]
