@@ -20,7 +20,9 @@ def hypot_exact(dx: np.ndarray, dy: np.ndarray, near) -> np.ndarray:
     with a bound decides as ``math.hypot`` would, on any numpy."""
     d = np.hypot(dx, dy)
     close = np.abs(d - near) <= 1e-9
-    if np.count_nonzero(close):  # (rare)
+    if np.count_nonzero(close):  # (rare; and where dx or dy is 0 both give the other's magnitude, exactly)
+        close &= (dx != 0) & (dy != 0)
+    if np.count_nonzero(close):
         for k in np.flatnonzero(close).tolist():
             d[k] = math.hypot(float(dx[k]), float(dy[k]))
     return d
