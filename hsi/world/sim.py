@@ -177,6 +177,7 @@ class World:
         self._commands[:] = 0.0
         self._build(self.start_poses(self.rng))
         self._pairs = _PairList()
+        self._angle = None  # the robots' angles when known without reading them (see _step)
         return self.poses()
 
     def step(self, commands: np.ndarray, steps: int = 1) -> None:
@@ -201,13 +202,16 @@ class World:
         # Free robots: set the velocity before the step (cheap, and what the default velocity
         # update keeps). Robots in contact keep theirs: their velocity_func imposes the command
         # after the solver. All in one batch write.
-        if self.n:
-            self._set_free_velocities()
+        every = self._set_free_velocities() if self.n else False
         self.space.step(self.dt)
         self.time += self.dt
         self._steps += 1
         if self._steps % self.cfg.clearance_every == 0:
             self.measure_clearance(pairs=self._pairs)
+        # The angles now, known without asking pymunk when no robot touched anything before or
+        # during the step: chipmunk turned each by (omega + its bias, 0 without a contact) * dt
+        # (`tests/world/test_sim.py` checks it against pymunk's, step by step)
+        self._angle = self._angle_in + (self._commands[:, 1] + 0.0) * self.dt if every and not self._changed else None
         for i in self._changed:  # contacts began or ended during the step
             self.bodies[i].velocity_func = self._imposing(i) if self._contacts[i] > 0 else self._default_velocity
         self._changed.clear()
@@ -228,15 +232,20 @@ class World:
             self._impose[i] = impose
         return impose
 
-    def _set_free_velocities(self) -> None:
+    def _set_free_velocities(self) -> bool:
+        """Every free robot's speeds from its command and heading; True when every robot is free."""
         free = self._contacts == 0  # a free robot takes its command; a robot in contact keeps its speeds
         every = bool(free.all())
-        fields = HEADING if every else MOTION  # (all free, the usual tick: the speeds need not be read)
-        rec, rows = self._batch.read(fields)
         col, layout = self._batch.column, self._batch._layouts[SPEEDS]
         n = self.n
+        if every and self._angle is not None and self._batch._out is not None:  # (the angles are known: nothing to read)
+            a, rows, rec = self._angle, self._batch._rows, self._batch._out
+        else:
+            fields = HEADING if every else MOTION  # (all free, the usual tick: the speeds need not be read)
+            rec, rows = self._batch.read(fields)
+            a = rec[slice(0, n) if self._batch.first else rows, col(fields, F.ANGLE)]
         at = slice(0, n) if self._batch.first else rows  # (the robots' rows: a slice, the usual order, or their indices)
-        a = rec[at, col(fields, F.ANGLE)]
+        self._angle_in = a
         # the body's rotation vector is (cos, sin) of its angle, from the C library's cos and sin;
         # numpy's are the same functions here (tests/world/test_sim.py checks it, bit for bit)
         c, s = np.cos(a), np.sin(a)
@@ -259,6 +268,7 @@ class World:
             f = rows[free]
             out[f, vel], out[f, vel + 1], out[f, ang] = (v * c)[free], (v * s)[free], w[free]
         self._batch.write(SPEEDS, out)
+        return every
 
     def poses(self) -> np.ndarray:
         """``(N, 3)`` of (x m, y m, theta rad), a copy."""

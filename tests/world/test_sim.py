@@ -132,6 +132,25 @@ def test_the_worlds_pair_list_gives_the_nearest_pair_bit_for_bit(seed):
     assert 1 < built < 150  # it was kept for most looks, and built again when it had to be
 
 
+@pytest.mark.parametrize("name, robots", [("testbed3", None), ("field", 30), ("gate", None)])
+def test_the_angles_the_world_knows_without_reading_are_pymunks(name, robots):
+    """Robots driven at random turns, into walls and each other (contacts begin and end): after
+    every step where the world says it knows the angles, they are pymunk's own, bit for bit; and
+    it did know them most of the time."""
+    world = World(load_world(name, robots=robots) if robots else load_world(name))
+    world.reset(seed=1)
+    rng = np.random.default_rng(2)
+    known = 0
+    for step in range(1500):
+        if step % 50 == 0:
+            commands = np.column_stack([rng.uniform(0.0, 0.22, world.n), rng.uniform(-2.8, 2.8, world.n)])
+        world.step(commands)
+        if world._angle is not None:
+            known += 1
+            assert world._angle.tobytes() == world.poses()[:, 2].tobytes(), f"step {step}"
+    assert world.metrics.collisions > 0 and known > 200
+
+
 def test_numpy_cos_and_sin_are_the_bodies_rotation_vectors():
     """The world sets a free robot's velocity from numpy's cos/sin of its angle: they must be,
     bit for bit, what chipmunk's own rotation vector holds, or a run would differ by machine."""
