@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 RUNS = 64  # runs of beams a row keeps track of; a row with more has every beam looked at
 
@@ -43,31 +43,64 @@ def _window(bearing: float, half: float, angle_min: float, inc: float, period: f
     return m
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, parallel=True, error_model="numpy")
 def cast(x: np.ndarray, y: np.ndarray, theta: np.ndarray, cos_t: np.ndarray, sin_t: np.ndarray, robots: np.ndarray,
          reach: float, radius: float, cos_b: np.ndarray, sin_b: np.ndarray, angle_min: float, inc: float, period: float,
          wraps: np.ndarray, margin: float,
          boxes: np.ndarray, by_cell: np.ndarray, order: np.ndarray, height: int, x_min: float, y_min: float,
          normals: np.ndarray, offset: int, noise: bool, knee: np.float32, noise_m: np.float32, fraction: np.float32,
-         range_min: np.float32, range_max: np.float32, capacity: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(flat, reading)`` of the beams of ``robots`` that read a return (`Lidar.returns`).
+         range_min: np.float32, range_max: np.float32, chunks: int, room: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(flat, reading, counts)`` of the beams of ``robots`` that read a return (`Lidar.returns`),
+    and how many each of ``chunks`` runs of rows gave; the rows are cast a run at a time on every
+    core, each run into ``room`` places of its own (``flat`` is empty and a count is -1 where a
+    run's did not fit: the caller tries again with more room).
 
     ``cos_t``, ``sin_t``: numpy's cosine and sine of ``theta`` (the only trigonometry a reading
     depends on; the windows' only choose which beams are tried, with ``margin`` to spare).
     ``by_cell`` and ``order``: every robot's grid key (cells of ``reach + radius``, numbered
     column by column from ``(x_min, y_min)``, ``height`` cells a column) sorted, and the robots
-    in that order. ``capacity``: how many returns to make room for at first (more is found as
-    needed)."""
+    in that order."""
+    n = len(robots)
+    flat_buf, r_buf = np.empty(chunks * room, np.int64), np.empty(chunks * room, np.float32)
+    ends = np.empty(chunks, np.int64)
+    for chunk in prange(chunks):
+        ends[chunk] = _cast_rows(chunk * n // chunks, (chunk + 1) * n // chunks, chunk * room, (chunk + 1) * room,
+                                 flat_buf, r_buf, x, y, theta, cos_t, sin_t, robots, reach, radius, cos_b, sin_b, angle_min, inc,
+                                 period, wraps, margin, boxes, by_cell, order, height, x_min, y_min, normals, offset, noise,
+                                 knee, noise_m, fraction, range_min, range_max)
+    counts = np.empty(chunks, np.int64)
+    total = 0
+    for chunk in range(chunks):
+        counts[chunk] = ends[chunk] - chunk * room if ends[chunk] >= 0 else -1
+        total += max(counts[chunk], 0)
+    if (counts < 0).any():
+        return np.empty(0, np.int64), np.empty(0, np.float32), counts
+    flat_out, r_out = np.empty(total, np.int64), np.empty(total, np.float32)
+    at = 0
+    for chunk in range(chunks):
+        flat_out[at:at + counts[chunk]] = flat_buf[chunk * room:chunk * room + counts[chunk]]
+        r_out[at:at + counts[chunk]] = r_buf[chunk * room:chunk * room + counts[chunk]]
+        at += counts[chunk]
+    return flat_out, r_out, counts
+
+
+@njit(cache=True, error_model="numpy")
+def _cast_rows(first: int, last: int, start: int, stop: int, flat_out: np.ndarray, r_out: np.ndarray, x: np.ndarray,
+               y: np.ndarray, theta: np.ndarray, cos_t: np.ndarray, sin_t: np.ndarray, robots: np.ndarray, reach: float, radius: float,
+               cos_b: np.ndarray, sin_b: np.ndarray, angle_min: float, inc: float, period: float, wraps: np.ndarray,
+               margin: float, boxes: np.ndarray, by_cell: np.ndarray, order: np.ndarray, height: int, x_min: float,
+               y_min: float, normals: np.ndarray, offset: int, noise: bool, knee: np.float32, noise_m: np.float32,
+               fraction: np.float32, range_min: np.float32, range_max: np.float32) -> int:
+    """Rows ``first..last-1`` of `cast` into ``flat_out[start:stop]`` and ``r_out``: where their
+    returns end, or -1 when they do not fit."""
     beams = len(cos_b)
     near = reach + radius
     mask = len(normals) - 1
     best = np.full(beams, np.inf, dtype=np.float32)
     lo_run, hi_run = np.empty(len(wraps) + 1, np.int64), np.empty(len(wraps) + 1, np.int64)
     seen_lo, seen_hi = np.empty(RUNS, np.int64), np.empty(RUNS, np.int64)  # the runs of beams a row's targets cover
-    size = capacity if capacity > 0 else 64 * len(robots) + beams  # (the caller's guess: the last scan's returns, and some more)
-    flat_out, r_out = np.empty(size, np.int64), np.empty(size, np.float32)
-    count = 0
-    for row in range(len(robots)):
+    count = start
+    for row in range(first, last):
         i = robots[row]
         xi, yi, ti = x[i], y[i], theta[i]
         c, s = cos_t[i], sin_t[i]  # (numpy's, as the numpy path's: the same bits on any machine)
@@ -141,8 +174,8 @@ def cast(x: np.ndarray, y: np.ndarray, theta: np.ndarray, cos_t: np.ndarray, sin
         # noise, then the blind zone and range_max read no return
         if seen == 0:
             continue
-        if count + beams > len(flat_out):
-            flat_out, r_out = _grow(flat_out, r_out)
+        if count + beams > stop:
+            return -1
         if seen > RUNS:
             seen_lo[0], seen_hi[0], seen = 0, beams - 1, 1
         _sort_runs(seen_lo, seen_hi, seen)
@@ -162,7 +195,7 @@ def cast(x: np.ndarray, y: np.ndarray, theta: np.ndarray, cos_t: np.ndarray, sin
                     flat_out[count], r_out[count] = flat, r
                     count += 1
             done = max(done, seen_hi[m])
-    return flat_out[:count], r_out[:count]
+    return count
 
 
 @njit(cache=True)
@@ -184,13 +217,6 @@ def _sort_runs(lo: np.ndarray, hi: np.ndarray, n: int) -> None:
             lo[b + 1], hi[b + 1] = lo[b], hi[b]
             b -= 1
         lo[b + 1], hi[b + 1] = key_lo, key_hi
-
-
-@njit(cache=True)
-def _grow(flat: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    bigger_flat, bigger_r = np.empty(2 * len(flat), np.int64), np.empty(2 * len(r), np.float32)
-    bigger_flat[:len(flat)], bigger_r[:len(r)] = flat, r
-    return bigger_flat, bigger_r
 
 
 @njit(cache=True)

@@ -62,10 +62,11 @@ _CHUNK = 8192  # beams cast at once: temporaries of 64 kB stay in cache and off 
 _Targets = tuple[tuple[np.ndarray, np.ndarray], Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]]
 
 
-COMPILED_FROM, LOAD_S, SPEEDUP = 256, 0.3, 2.5
+COMPILED_FROM, LOAD_S, SPEEDUP, CHUNKS = 256, 0.3, 2.5, 32
 """The compiled scan (`hsi.world.cast`): never for fewer than ``COMPILED_FROM`` scanners; loading
 numba and its first call cost about ``LOAD_S`` seconds a process; then a scan takes about
-1 / ``SPEEDUP`` of the numpy path's time (2.5-3 measured, `scripts/bench_lidar.py`)."""
+1 / ``SPEEDUP`` of the numpy path's time on one core (2.5-3 measured, `scripts/bench_lidar.py`), cast
+in ``CHUNKS`` runs of rows shared among the cores."""
 
 NOISE_TABLE = 1 << 20  # (a power of two)
 """Standard normal draws a scanner makes once, from its seed; each call reads them from a fresh
@@ -91,7 +92,7 @@ class Lidar:
         self.compiled = False  # scans run compiled from now on
         self.numpy_s = 0.0  # s spent on the numpy path's scans of compiled_from robots or more
         self.scans_left: int | None = None  # at most this many scans remain in the run (None: not known)
-        self._room = 0  # returns the compiled path makes room for at first (the last scan's, and more)
+        self._room = 0  # returns each run of rows of the compiled path has room for (the last scan's most, and more)
 
     # -- the world's geometry, read lazily -----------------------------------------------------
     @property
@@ -175,11 +176,18 @@ class Lidar:
         key = cx * height + cy + 1
         order = np.argsort(key, kind="stable")
         f32 = np.float32
-        flat, r = cast(x, y, theta, np.cos(theta), np.sin(theta), robots, reach, self.radius, self._cos, self._sin, cfg.angle_min, cfg.angle_increment,
-                    self._period, self._wraps, MARGIN, np.ascontiguousarray(self.boxes), key.take(order), order, height, x_min, y_min,
-                    self._normals, offset, noise, f32(cfg.noise_knee_m), f32(cfg.noise_m), f32(cfg.noise_fraction),
-                    f32(cfg.range_min), f32(cfg.range_max), self._room)
-        self._room = len(flat) + len(flat) // 4 + 1024  # (the next scan is much like this one)
+        chunks = min(CHUNKS, len(robots))  # (runs of rows, cast on every core)
+        room = self._room or 64 * (len(robots) // chunks + 1) + cfg.beams  # (the last scan's most, and more; at first a guess)
+        while True:
+            flat, r, counts = cast(x, y, theta, np.cos(theta), np.sin(theta), robots, reach, self.radius, self._cos, self._sin,
+                                   cfg.angle_min, cfg.angle_increment, self._period, self._wraps, MARGIN,
+                                   np.ascontiguousarray(self.boxes), key.take(order), order, height, x_min, y_min, self._normals,
+                                   offset, noise, f32(cfg.noise_knee_m), f32(cfg.noise_m), f32(cfg.noise_fraction),
+                                   f32(cfg.range_min), f32(cfg.range_max), chunks, room)
+            if (counts >= 0).all():
+                break
+            room *= 2  # (a run did not fit: again with twice the room; the noise's offset is drawn once, so the same readings)
+        self._room = int(counts.max()) + int(counts.max()) // 4 + cfg.beams  # (the next scan is much like this one)
         return flat, r
 
     def compile_when(self, took: float) -> bool:
