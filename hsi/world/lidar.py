@@ -176,6 +176,8 @@ class Lidar:
         key = cx * height + cy + 1
         order = np.argsort(key, kind="stable")
         f32 = np.float32
+        if not len(robots):
+            return np.zeros(0, np.intp), np.zeros(0, np.float32)
         chunks = min(CHUNKS, len(robots))  # (runs of rows, cast on every core)
         room = self._room or 64 * (len(robots) // chunks + 1) + cfg.beams  # (the last scan's most, and more; at first a guess)
         while True:
