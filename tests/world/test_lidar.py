@@ -146,6 +146,7 @@ def test_the_compiled_scan_is_the_numpy_scan_bit_for_bit(name, cfg):
         for horizon in (None, 0.6, 0.2):
             for subset in (None, np.array([29, 0, 7, 7]), np.zeros(0, dtype=int)):
                 for noise in (True, False):
+                    compiled._room = 1 if noise else compiled._room  # (too little room: tried again with more, the same readings)
                     a = compiled.returns(poses, subset, horizon=horizon, noise=noise)
                     b = numpy_path.returns(poses, subset, horizon=horizon, noise=noise)
                     assert np.array_equal(a[0], b[0]) and a[0].dtype == b[0].dtype and a[1].tobytes() == b[1].tobytes()
