@@ -3,6 +3,7 @@ the pymunk reference, per scan and per robot.
 
     python scripts/bench_lidar.py [--repeats 15] [--ref-repeats 3] [--ref-robots 50]
                                   [--json runs/bench_lidar.json]
+    python scripts/bench_lidar.py --compiled     # the compiled scan against numpy, big swarms
 
 Worlds at their start poses (seed 0): testbed3 (N = 3), gate (64), field (100 and 1000); each at
 the full range (3.5 m) and with the horizons 1.0 m (the safety filter's default reach) and 0.6 m.
@@ -10,6 +11,11 @@ the full range (3.5 m) and with the horizons 1.0 m (the safety filter's default 
 over ``--repeats`` scans. ``pymunk`` is `Lidar.ranges_pymunk` (one ``segment_query_first`` a
 beam) for ``--ref-robots`` robots spread through the swarm (all of them up to that many), median
 over ``--ref-repeats``; its per-scan figure is per robot x N. Per robot = per scan / robots.
+
+``--compiled``: the field's block of 1000, 10 000 and 100 000 robots at its start with the
+kernel's horizon (0.66 m), `Lidar.returns` compiled (`hsi.world.cast`, on every core) against
+`Lidar.returns_numpy`, median per scan, the readings checked equal bit for bit; writes
+``runs/bench_lidar_compiled.json``.
 """
 
 from __future__ import annotations
@@ -51,6 +57,7 @@ def bench(name: str, robots: int | None, horizon: float | None, repeats: int, re
     poses = world.reset(seed=0)
     cfg = world.cfg.robot.lidar
     lidar = Lidar(world, cfg, seed=0)
+    lidar.compiled_from = 10**9  # (numpy, whatever the scans cost: --compiled times the compiled path)
     n = world.n
     ours = median_s(lambda: lidar.ranges(poses, horizon=horizon), repeats)
     subset = np.unique(np.linspace(0, n - 1, min(n, ref_robots)).round().astype(int))
@@ -67,13 +74,46 @@ def bench(name: str, robots: int | None, horizon: float | None, repeats: int, re
     }
 
 
+def compiled(sizes: list[int], repeats: int, json_path: Path) -> None:
+    """The compiled scan against numpy, the field's block at its start, the kernel's horizon."""
+    from hsi.world.loop import BATCH_REACH
+
+    rows = []
+    for n in sizes:
+        world = World(load_world("field" if n <= 10000 else "field-100k", robots=n))
+        poses = world.reset(seed=0)
+        cfg = world.cfg.robot.lidar
+        horizon = BATCH_REACH + 6 * cfg.noise_m
+        fast, slow = Lidar(world, cfg, seed=0), Lidar(world, cfg, seed=0)
+        fast.compiled, slow.compiled_from = True, 10**9
+        a, b = fast.returns(poses, horizon=horizon), slow.returns(poses, horizon=horizon)  # (the first call loads numba)
+        assert np.array_equal(a[0], b[0]) and a[1].tobytes() == b[1].tobytes()
+        reps = max(3, repeats // (1 if n <= 10000 else 5))
+        t_fast = median_s(lambda: fast.returns(poses, horizon=horizon), reps)
+        t_slow = median_s(lambda: slow.returns(poses, horizon=horizon), reps)
+        rows.append({"robots": n, "horizon_m": round(horizon, 3), "returns": len(a[0]), "compiled_ms": round(t_fast * 1e3, 3),
+                     "numpy_ms": round(t_slow * 1e3, 3), "speedup": round(t_slow / t_fast, 2)})
+        print(f"  measured N = {n}", flush=True)
+    print(f"\n{'robots':>8}{'horizon':>9}{'returns':>10}{'compiled ms':>13}{'numpy ms':>10}{'speed-up':>10}   (cores: {os.cpu_count()})")
+    for r in rows:
+        print(f"{r['robots']:>8}{r['horizon_m']:>8.2f}m{r['returns']:>10}{r['compiled_ms']:>13.3f}{r['numpy_ms']:>10.3f}{r['speedup']:>9.2f}x")
+    json_path.parent.mkdir(parents=True, exist_ok=True)
+    json_path.write_text(json.dumps({"machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
+                                     "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "rows": rows}, indent=2) + "\n")
+    print(f"\nwrote {json_path}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=15, help="numpy scans timed per row (median)")
     ap.add_argument("--ref-repeats", type=int, default=3, help="pymunk scans timed per row (median)")
     ap.add_argument("--ref-robots", type=int, default=50, help="robots the pymunk reference scans per row")
     ap.add_argument("--json", type=Path, default=Path("runs/bench_lidar.json"))
+    ap.add_argument("--compiled", action="store_true", help="only the compiled scan against numpy (1000, 10 000, 100 000 robots)")
     args = ap.parse_args()
+    if args.compiled:
+        compiled([1000, 10000, 100000], args.repeats, args.json.with_name("bench_lidar_compiled.json"))
+        return
 
     rows = []
     for name, robots in CASES:

@@ -23,13 +23,13 @@ Three implementations of that one geometry:
 - `Lidar.returns` (and `Lidar.ranges`, laid out from it) compiled for big swarms or long runs
   (`Lidar.compile_when`; `hsi.world.cast`, numba): robot by robot, only what is near is cast, the other
   robots within ``horizon + radius`` (from a grid) and boxes within ``horizon``, each against the
-  beams of the angular window it covers. On the 2-core development machine, the field's block
-  (every robot 0.6 m from four others) takes 0.8 ms a scan of 1000 robots with a 0.66 m horizon,
-  11 ms for 10 000 (`scripts/bench_lidar.py`).
+  beams of the angular window it covers, in runs of rows shared among the cores. On the 2-core
+  development machine, the field's block (every robot 0.6 m from four others) takes 0.7 ms a
+  scan of 1000 robots with a 0.66 m horizon, 5.5 ms for 10 000 (`scripts/bench_lidar.py --compiled`).
 - `Lidar.returns_numpy`, the same arithmetic for every robot and beam at once: ray against circle
   in closed form, ray against axis-aligned box by the slab test. Smaller scans take it (it needs
   no compiler: numba's first call in a process costs some 0.1 s), and the compiled path is tested
-  against it bit for bit. 2.3 ms for the block of 1000, 26 ms for 10 000.
+  against it bit for bit. 2.6 ms for the block of 1000, 27 ms for 10 000.
 - `Lidar.ranges_pymunk`, the reference: pymunk's ``segment_query_first`` beam by beam (2-4 us a
   beam: 30 to 170 times slower), on a copy of the world's static shapes with a circle per robot
   at the given poses, each robot's own circle skipped by a `pymunk.ShapeFilter` group. The

@@ -256,7 +256,7 @@ async def run_world(
     watcher = asyncio.create_task(watch(), name="world-presence")
     # What is built by now (the world's bodies, the agents' state, their parameters) lives to the
     # end: frozen out of the garbage collector's full passes, which would walk it every time
-    # (with 10 000 robots a tenth of the run). Back in the collector's hands after the run.
+    # (0.16 s of a 1.1 s run of 1000 robots). Back in the collector's hands after the run.
     gc.freeze()
     try:
         tick = 0
