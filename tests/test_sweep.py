@@ -248,3 +248,15 @@ def test_a_sweep_killed_and_started_again_ends_with_every_row_once(tmp_path):
     seeds = [int(r["seed"]) for r in csv.DictReader((tmp_path / "runs.csv").open())]
     assert sorted(seeds) == list(range(6))
     assert json.loads(again.stdout.strip().splitlines()[-1])["runs"] == 6
+
+
+@pytest.mark.parametrize("numba_first", [False, True])
+def test_a_sweeps_run_scans_on_one_thread(numba_first):
+    """A worker's run takes its one slot: numba's threads are one, whether numba loaded before
+    the run (a worker's second run) or after it (its first)."""
+    code = ("import numba\n" if numba_first else "") + (
+        "from hsi.sweep.worker import one_thread\none_thread()\nimport numba\nprint(numba.get_num_threads())")
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_NUM_THREADS"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "1"
