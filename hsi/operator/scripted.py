@@ -170,7 +170,8 @@ async def run_scripted_operator(
                 if not 0 <= o.robot < robots or wire.robot_of(key) != o.robot:
                     continue  # not one of this swarm's robots, or not on its own key
                 if limits is not None:
-                    gate = gates.setdefault(o.robot, PlausibilityGate(limits))
+                    if (gate := gates.get(o.robot)) is None:  # (one gate a robot, made once)
+                        gate = gates[o.robot] = PlausibilityGate(limits)
                     if not gate.admit(o, clock.now()):
                         refusals[o.robot] = gate.total_refused
                         if gate.total_refused == 1:
