@@ -434,61 +434,53 @@ class SwarmCore:
             self.pub_at = where(due, now, self.pub_at)
         return due
 
+    def _columns(self) -> tuple:
+        """The row values a state is made of, in `_state_of`'s order."""
+        safe = self.safety
+        return (self.robots, self.index, self.mode, safe.stale, self.has_pose, self.x, self.y, self.start_x, self.path_y,
+                self.cohesion_step, self.spacing, self.cause, self.armed_at, self.via, self.via_x, self.via_y, self.path_x,
+                self.path_dx, self.path_dy, self.node, self.psi, self.shape, self.slot, safe.gate.total_refused,
+                safe.interventions, safe.intervention_dv)
+
+    def _state_of(self, stamp: float, speed, applied: tuple, robot, index, mode, stale, has_pose, x, y, start_x, path_y,
+                  cohesion_step, spacing, cause, armed_at, via, via_x, via_y, path_x, path_dx, path_dy, node, psi, shape, slot,
+                  refused, interventions, dv) -> RobotState:
+        """One row's `RobotState` from its values (`_columns`; ``applied``: the decisions' count,
+        latest and digest, the same for every row)."""
+        k = int(index)
+        mode = MODES[DONE if k > self.m else STALE if stale else int(mode)]
+        k = min(k, self.m)
+        x, y = (x, y) if has_pose else (start_x, path_y)
+        armed_at = float(armed_at)
+        begun = armed_at == armed_at and mode in (Mode.ARMED, Mode.MOVING)
+        decided, last, sequence = applied
+        return RobotState(
+            robot=int(robot), stamp=stamp, mode=mode, cohesion_step=int(cohesion_step), spacing=float(spacing), waypoint=k,
+            x=float(x), y=float(y), cause=cause,
+            target=(float(via_x), float(via_y)) if via else (float(point(path_x, path_dx, k)), float(point(path_y, path_dy, k))),
+            expires=armed_at + self.machine.arm_timeout_s if begun else None,
+            armed=list(self.machine.shown[int(node)]) if begun else [], grammar=self.digest,
+            heading=float(psi), formation=lattice.SHAPES[int(shape)], speed=float(speed), slot=int(slot),
+            rejected_odom=int(refused), interventions=int(interventions), intervention_dv=round(float(dv), 6),
+            decided=decided, last_decision=last, sequence=sequence,
+        )
+
+    def _applied(self) -> tuple:
+        return len(self.applied), (self.applied[-1] if self.applied else None), digest(self.applied)
+
+    def state(self, row: int, stamp: float) -> RobotState:
+        """What row ``row`` says of itself (`RobotState`)."""
+        get = self.xp.get
+        speed = get(self.speed, row) if self.speed is not None else self._v0
+        return self._state_of(stamp, speed, self._applied(), self.robots[row], *(get(c, row) for c in self._columns()[1:]))
+
     def states(self, rows, stamp: float) -> list[RobotState]:
         """`state` of each of ``rows``, its columns read at once (N rows: what a tick's changes
         publish; the same messages as one `state` call a row)."""
         if self.xp is not MANY:
             return [self.state(int(r), stamp) for r in rows]
         rows = np.asarray(rows, dtype=np.intp)
-        safe, m = self.safety, self.m
-        index = self.index[rows]
-        codes = np.where(index > m, DONE, np.where(safe.stale[rows], STALE, self.mode[rows])).tolist()
-        has_pose = self.has_pose[rows]
-        xs, ys = np.where(has_pose, self.x[rows], self.start_x[rows]).tolist(), np.where(has_pose, self.y[rows], self.path_y[rows]).tolist()
-        columns = [a[rows].tolist() for a in (self.robots, self.cohesion_step, self.spacing, self.cause, self.armed_at, self.via,
-                                              self.via_x, self.via_y, self.path_x, self.path_dx, self.path_y, self.path_dy,
-                                              self.node, self.psi, self.shape, self.slot, safe.gate.total_refused,
-                                              safe.interventions, safe.intervention_dv)]
+        columns = [c[rows].tolist() for c in self._columns()]
         speeds = self.speed[rows].tolist() if self.speed is not None else [self._v0] * len(rows)
-        decided, last, sequence = len(self.applied), (self.applied[-1] if self.applied else None), digest(self.applied)
-        timeout, shown, shapes = self.machine.arm_timeout_s, self.machine.shown, lattice.SHAPES
-        out = []
-        for (robot, step_, spacing, cause, armed_at, via, via_x, via_y, path_x, path_dx, path_y, path_dy, node, psi, shape,
-             slot, refused, interventions, dv), k, code, x, y, speed in zip(zip(*columns), index.tolist(), codes, xs, ys, speeds):
-            mode = MODES[code]
-            k = min(k, m)
-            begun = armed_at == armed_at and mode in (Mode.ARMED, Mode.MOVING)
-            out.append(RobotState(
-                robot=int(robot), stamp=stamp, mode=mode, cohesion_step=int(step_), spacing=float(spacing), waypoint=k,
-                x=float(x), y=float(y), cause=cause,
-                target=(float(via_x), float(via_y)) if via else (float(point(path_x, path_dx, k)), float(point(path_y, path_dy, k))),
-                expires=armed_at + timeout if begun else None, armed=list(shown[int(node)]) if begun else [], grammar=self.digest,
-                heading=float(psi), formation=shapes[int(shape)], speed=float(speed), slot=int(slot), rejected_odom=int(refused),
-                interventions=int(interventions), intervention_dv=round(float(dv), 6),
-                decided=decided, last_decision=last, sequence=sequence,
-            ))
-        return out
-
-    def state(self, row: int, stamp: float) -> RobotState:
-        """What row ``row`` says of itself (`RobotState`)."""
-        get, safe = self.xp.get, self.safety
-        k = int(get(self.index, row))
-        mode = MODES[DONE if k > self.m else STALE if get(safe.stale, row) else int(get(self.mode, row))]
-        k = min(k, self.m)
-        x, y = (get(self.x, row), get(self.y, row)) if get(self.has_pose, row) else (get(self.start_x, row), get(self.path_y, row))
-        armed_at = float(get(self.armed_at, row))
-        begun = armed_at == armed_at and mode in (Mode.ARMED, Mode.MOVING)
-        return RobotState(
-            robot=int(self.robots[row]), stamp=stamp, mode=mode, cohesion_step=int(get(self.cohesion_step, row)),
-            spacing=float(get(self.spacing, row)), waypoint=k, x=float(x), y=float(y), cause=get(self.cause, row),
-            target=(float(get(self.via_x, row)), float(get(self.via_y, row))) if get(self.via, row) else
-                   (float(point(get(self.path_x, row), get(self.path_dx, row), k)), float(point(get(self.path_y, row), get(self.path_dy, row), k))),
-            expires=armed_at + self.machine.arm_timeout_s if begun else None,
-            armed=list(self.machine.shown[int(get(self.node, row))]) if begun else [], grammar=self.digest,
-            heading=float(get(self.psi, row)), formation=lattice.SHAPES[int(get(self.shape, row))],
-            speed=float(get(self.speed, row)) if self.speed is not None else self._v0,
-            slot=int(get(self.slot, row)),
-            rejected_odom=int(get(safe.gate.total_refused, row)),
-            interventions=int(get(safe.interventions, row)), intervention_dv=round(float(get(safe.intervention_dv, row)), 6),
-            decided=len(self.applied), last_decision=self.applied[-1] if self.applied else None, sequence=digest(self.applied),
-        )
+        applied = self._applied()
+        return [self._state_of(stamp, speed, applied, *values) for speed, *values in zip(speeds, *columns)]

@@ -341,10 +341,10 @@ class SafetyRows:
     def _bounds(self, judge, far, x, y, theta, gamma, turn) -> tuple[np.ndarray, np.ndarray]:
         """`speed_bounds_of_rows` of the kept points of the rows of ``judge`` that lie within
         their row's ``far`` of it (m): those that might bound the command."""
-        turn = np.broadcast_to(turn, np.shape(x)).astype(float)
         if self.compiled:
             from hsi.swarm.judge import bounds_within
 
+            turn = np.broadcast_to(turn, np.shape(x)).astype(float)  # (a row's turn each, as the loop reads them)
             return bounds_within(self.pt_row, self.px, self.py, self.pt_d, judge, far, x, y, theta, self.margin, gamma, turn, self.n)
         started = time.perf_counter()
         judged = np.flatnonzero(judge[self.pt_row] & (self.pt_d <= far[self.pt_row])) if len(self.pt_row) else self.pt_row

@@ -5,19 +5,40 @@ world's clearance (`hsi.world.sim`: the pairs that can be the nearest)."""
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
+
+
+class Cells(NamedTuple):
+    """Points on a grid of square cells ``size`` wide from ``(x_min, y_min)``, numbered column by
+    column (``height`` cells a column, with room for the neighbours at -1 and +1): each point's
+    cell ``key``, and the points in the order of their cells (``order``, ``by_cell`` their keys)."""
+
+    key: np.ndarray
+    order: np.ndarray
+    by_cell: np.ndarray
+    height: int
+    x_min: float
+    y_min: float
+
+
+def cells(x: np.ndarray, y: np.ndarray, size: float) -> Cells:
+    """The grid of ``size`` cells of the points ``(x, y)``."""
+    x_min, y_min = float(x.min()), float(y.min())
+    cx, cy = np.floor((x - x_min) / size).astype(np.intp), np.floor((y - y_min) / size).astype(np.intp)
+    height = int(cy.max()) + 3
+    key = cx * height + cy + 1
+    order = np.argsort(key, kind="stable")
+    return Cells(key, order, key.take(order), height, x_min, y_min)
 
 
 def neighbours(x: np.ndarray, y: np.ndarray, robots: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
     """``(row in robots, other robot)`` for every robot within ``reach`` of a scanning one (not
-    itself), from a grid of ``reach`` cells: a neighbour lies in the scanner's cell or one of the
-    eight around it. Cells are numbered column by column, so each column's three cells are one
-    run of the robots sorted by cell."""
-    cx, cy = np.floor((x - x.min()) / reach).astype(np.intp), np.floor((y - y.min()) / reach).astype(np.intp)
-    height = int(cy.max()) + 3  # a column of cells, with room for the neighbours at -1 and +1
-    key = cx * height + cy + 1
-    order = np.argsort(key, kind="stable")
-    by_cell = key.take(order)
+    itself), from a grid of ``reach`` cells (`cells`): a neighbour lies in the scanner's cell or
+    one of the eight around it, and each column's three cells are one run of the robots sorted
+    by cell."""
+    key, order, by_cell, height, _, _ = cells(x, y, reach)
     mine = key.take(robots)
     column = (mine[:, None] + np.array([-height, 0, height])).ravel()  # (S * 3,): the columns left, here, right
     first = np.searchsorted(by_cell, column - 1, "left")

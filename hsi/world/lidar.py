@@ -50,7 +50,7 @@ import pymunk
 
 from hsi.config import LidarConfig
 from hsi.messages import Scan, ScanBatch
-from hsi.world.grid import neighbours as _neighbours, runs as _runs
+from hsi.world.grid import cells, neighbours as _neighbours, runs as _runs
 from hsi.world.sim import World
 
 MARGIN = 1e-6  # beams: a window is widened by this much so that rounding never drops a grazing beam
@@ -168,22 +168,17 @@ class Lidar:
         poses, robots, reach = self._check(poses, robots, horizon)
         cfg = self.cfg
         offset = int(self.rng.integers(NOISE_TABLE)) if noise else 0  # (one draw a call, as `_read`)
-        x, y, theta = (np.ascontiguousarray(poses[:, k]) for k in range(3))
-        near = reach + self.radius  # the grid `_neighbours` builds, sorted here and searched there
-        x_min, y_min = float(x.min()), float(y.min())
-        cx, cy = np.floor((x - x_min) / near).astype(np.intp), np.floor((y - y_min) / near).astype(np.intp)
-        height = int(cy.max()) + 3
-        key = cx * height + cy + 1
-        order = np.argsort(key, kind="stable")
-        f32 = np.float32
         if not len(robots):
             return np.zeros(0, np.intp), np.zeros(0, np.float32)
+        x, y, theta = (np.ascontiguousarray(poses[:, k]) for k in range(3))
+        grid = cells(x, y, reach + self.radius)  # (the grid `_neighbours` builds, sorted here and searched there)
+        f32 = np.float32
         chunks = min(CHUNKS, len(robots))  # (runs of rows, cast on every core)
         room = self._room or 64 * (len(robots) // chunks + 1) + cfg.beams  # (the last scan's most, and more; at first a guess)
         while True:
             flat, r, counts = cast(x, y, theta, np.cos(theta), np.sin(theta), robots, reach, self.radius, self._cos, self._sin,
                                    cfg.angle_min, cfg.angle_increment, self._period, self._wraps, MARGIN,
-                                   np.ascontiguousarray(self.boxes), key.take(order), order, height, x_min, y_min, self._normals,
+                                   np.ascontiguousarray(self.boxes), grid.by_cell, grid.order, grid.height, grid.x_min, grid.y_min, self._normals,
                                    offset, noise, f32(cfg.noise_knee_m), f32(cfg.noise_m), f32(cfg.noise_fraction),
                                    f32(cfg.range_min), f32(cfg.range_max), chunks, room)
             if (counts >= 0).all():

@@ -47,7 +47,6 @@ class _Batch:
         self._robot_of = {b.id: i for i, b in enumerate(bodies)}
         self._ids: np.ndarray | None = None
         self.first = False  # the robots' rows are 0..N-1 (see read)
-        self._out: np.ndarray | None = None  # the speeds written, kept between steps
         self._layouts = {f: batch.get_body_layout(f) for f in (POSE, MOTION, SPEEDS, HEADING)}
 
     def read(self, fields: batch.BodyFields) -> tuple[np.ndarray, np.ndarray]:
@@ -61,7 +60,6 @@ class _Batch:
             self._rows = np.array([k for _, k in sorted(rows)], dtype=np.intp)
             # the robots first, in order (pymunk's order as the bodies were added): rows are a slice
             self.first = np.array_equal(self._rows, np.arange(len(self._rows)))
-            self._out = None
         records = np.frombuffer(self._buf.float_buf(), dtype=np.float64).reshape(len(ids), -1).copy()
         return records, self._rows
 
@@ -178,6 +176,8 @@ class World:
         self._build(self.start_poses(self.rng))
         self._pairs = _PairList()
         self._angle = None  # the robots' angles when known without reading them (see _step)
+        # every body's speeds as written when all robots are free, the robots' rows in it, and the bodies' order it is for
+        self._speeds, self._at, self._speeds_of = None, None, None
         return self.poses()
 
     def step(self, commands: np.ndarray, steps: int = 1) -> None:
@@ -237,24 +237,23 @@ class World:
         free = self._contacts == 0  # a free robot takes its command; a robot in contact keeps its speeds
         every = bool(free.all())
         col, layout = self._batch.column, self._batch._layouts[SPEEDS]
-        n = self.n
-        if every and self._angle is not None and self._batch._out is not None:  # (the angles are known: nothing to read)
-            a, rows, rec = self._angle, self._batch._rows, self._batch._out
+        vel, ang = layout[F.VELOCITY][0], layout[F.ANGULAR_VELOCITY][0]
+        v, w = self._commands[:, 0], self._commands[:, 1]
+        if every and self._angle is not None:  # (the angles are known: nothing to read)
+            a = self._angle
         else:
             fields = HEADING if every else MOTION  # (all free, the usual tick: the speeds need not be read)
             rec, rows = self._batch.read(fields)
-            a = rec[slice(0, n) if self._batch.first else rows, col(fields, F.ANGLE)]
-        at = slice(0, n) if self._batch.first else rows  # (the robots' rows: a slice, the usual order, or their indices)
+            at = slice(0, self.n) if self._batch.first else rows  # (the robots' rows: a slice, the usual order, or their indices)
+            a = rec[at, col(fields, F.ANGLE)]
+            if self._speeds_of is not self._batch._ids:  # (new for the bodies as pymunk orders them; the static body keeps 0)
+                self._speeds, self._at, self._speeds_of = np.zeros((len(rec), layout.float_stride)), at, self._batch._ids
         self._angle_in = a
         # the body's rotation vector is (cos, sin) of its angle, from the C library's cos and sin;
         # numpy's are the same functions here (tests/world/test_sim.py checks it, bit for bit)
         c, s = np.cos(a), np.sin(a)
-        v, w = self._commands[:, 0], self._commands[:, 1]
-        vel, ang = layout[F.VELOCITY][0], layout[F.ANGULAR_VELOCITY][0]
         if every:  # every robot's row written, into the same array each step
-            out = self._batch._out
-            if out is None or out.shape != (len(rec), layout.float_stride):  # (a body that is not a robot: the static body, which does not move)
-                out = self._batch._out = np.zeros((len(rec), layout.float_stride))
+            out, at = self._speeds, self._at
             if isinstance(at, slice):
                 np.multiply(v, c, out=out[at, vel])
                 np.multiply(v, s, out=out[at, vel + 1])
