@@ -250,13 +250,15 @@ def test_a_sweep_killed_and_started_again_ends_with_every_row_once(tmp_path):
     assert json.loads(again.stdout.strip().splitlines()[-1])["runs"] == 6
 
 
-@pytest.mark.parametrize("numba_first", [False, True])
-def test_a_sweeps_run_scans_on_one_thread(numba_first):
-    """A worker's run takes its one slot: numba's threads are one, whether numba loaded before
-    the run (a worker's second run) or after it (its first)."""
-    code = ("import numba\n" if numba_first else "") + (
-        "from hsi.sweep.worker import one_thread\none_thread()\nimport numba\nprint(numba.get_num_threads())")
-    env = {k: v for k, v in os.environ.items() if k != "NUMBA_NUM_THREADS"}
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "1"
+def test_a_sweeps_run_scans_on_one_thread():
+    """A worker's run takes its one slot: its compiled scans run on one of numba's threads, and
+    a scan outside a sweep on all of them (a fresh interpreter each)."""
+    scan = ("from hsi.config import load_world\nfrom hsi.world.sim import World\nfrom hsi.world.lidar import Lidar\n"
+            "import numba\nw = World(load_world('field', robots=300)); w.reset(seed=0)\n"
+            "lidar = Lidar(w, w.cfg.robot.lidar, seed=0); lidar.compiled = True; lidar.returns(w.poses())\n"
+            "print(numba.get_num_threads(), numba.config.NUMBA_NUM_THREADS)")
+    for first, want in (("from hsi.sweep.worker import one_thread\none_thread()\n", "1"), ("", None)):
+        out = subprocess.run([sys.executable, "-c", first + scan], capture_output=True, text=True, timeout=120)
+        assert out.returncode == 0, out.stderr
+        threads, cores = out.stdout.split()
+        assert threads == (want or cores)

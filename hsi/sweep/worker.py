@@ -10,9 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import gc
-import os
 import statistics
-import sys
 
 from hsi.sweep.grid import RunSpec
 
@@ -55,11 +53,11 @@ def row_of(spec: RunSpec, s: dict) -> dict:
 
 
 def one_thread() -> None:
-    """A sweep's run takes one core, its worker's slot: the compiled scan and crowd (numba,
-    `hsi.world.cast`) run on one thread, not on every core against the other workers' runs."""
-    os.environ["NUMBA_NUM_THREADS"] = "1"  # (read once, when numba loads)
-    if (numba := sys.modules.get("numba")) is not None:
-        numba.set_num_threads(1)
+    """A sweep's run takes one core, its worker's slot: the compiled scan (numba,
+    `hsi.world.cast`) runs on one thread, not on every core against the other workers' runs."""
+    from hsi.world import lidar
+
+    lidar.THREADS = 1
 
 
 def run_spec(spec: RunSpec) -> dict:

@@ -68,6 +68,9 @@ numba and its first call cost about ``LOAD_S`` seconds a process; then a scan ta
 1 / ``SPEEDUP`` of the numpy path's time on one core (2.5-3 measured, `scripts/bench_lidar.py`), cast
 in ``CHUNKS`` runs of rows shared among the cores."""
 
+THREADS: int | None = None
+"""Threads the compiled scan may use (None: every core numba has; a sweep's run: 1)."""
+
 NOISE_TABLE = 1 << 20  # (a power of two)
 """Standard normal draws a scanner makes once, from its seed; each call reads them from a fresh
 random offset, beam by beam (1000 robots x 360 beams fresh at every scan cost more than the rays)."""
@@ -164,6 +167,11 @@ class Lidar:
             self.compiled = self.compile_when(took)
             return out
         from hsi.world.cast import cast  # (numba: loaded by the first big scan only)
+
+        if THREADS is not None:
+            import numba
+
+            numba.set_num_threads(min(THREADS, numba.config.NUMBA_NUM_THREADS))
 
         poses, robots, reach = self._check(poses, robots, horizon)
         cfg = self.cfg
