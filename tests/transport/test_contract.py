@@ -178,15 +178,11 @@ async def test_injected_delay_and_loss(network):
         lossy.inject(Faults(WallClock(), loss=0.5, seed=1))
         late = slow.subscribe({K.odom(0): Odom})
         some = lossy.subscribe({K.odom(0): Odom}, maxsize=1000)
+        # the probes go through a subscription made without faults: a probe put before its route
+        # exists is dropped by zenoh unseen, so a lossy probe could be neither lost nor kept
+        lossy.inject(Faults(WallClock()))
         await reached(a, slow)
-        # the lossy bus's probes are lost half the time too: counted, so that every message
-        # that reaches it is known to be either lost or kept
-        probe, probes = lossy.subscribe({"probe/lossy": lambda _k, p: p}, maxsize=1000), 0
-        async with asyncio.timeout(10):
-            while not probe.pending():
-                a.put_bytes("probe/lossy", b"?")
-                probes += 1
-                await asyncio.sleep(0.01)
+        await reached(a, lossy)
         loop = asyncio.get_running_loop()
         sent = loop.time()
         for i in range(200):  # in bursts of 20: zenoh drops what overflows its queue at once (its
@@ -195,10 +191,10 @@ async def test_injected_delay_and_loss(network):
                 await asyncio.sleep(0.005)
         await receive(late, 1, timeout=2.0)
         assert loop.time() - sent >= 0.29
-        await until(lambda: lossy.stats.lost + probe.pending() + some.pending() >= 200 + probes, 10,
+        await until(lambda: lossy.stats.lost + some.pending() >= 200, 10,
                     "every message through the lossy bus, lost or kept")
         got = some.pending()
-        assert lossy.stats.lost + probe.pending() + got == 200 + probes and 60 < got < 140
+        assert lossy.stats.lost + got == 200 and 60 < got < 140
 
 
 async def test_get_with_a_timeout(network):
