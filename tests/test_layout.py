@@ -100,11 +100,12 @@ FORBIDDEN = {
 }
 # exceptions, by name: the gesture log is pure (messages in, messages out) and is the one place
 # that de-duplicates gesture events, for the agents, the operator, the console and its recordings;
+# the override log likewise, the e-stops and Resumes a console serves and a restarted robot replays;
 # the swarm metrics are pure (poses and states in, numbers out; numpy and hsi.lattice only), one
 # definition for the run's summary and the recording's (``hsi replay``); the run's report folds
 # them, with the robots' sequence digest (one definition: `hsi.swarm.consensus.digest`); the judge
 # of the goal, which runs the swarm's own plan (`hsi.swarm.goal`), is handed to it by the nodes
-ALLOWED = {"hsi.console": ["hsi.swarm.gesture_log", "hsi.world.metrics"],
+ALLOWED = {"hsi.console": ["hsi.swarm.gesture_log", "hsi.swarm.override_log", "hsi.world.metrics"],
            "hsi.report": ["hsi.swarm.gesture_log", "hsi.swarm.consensus", "hsi.world.metrics"]}
 
 

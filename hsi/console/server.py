@@ -42,6 +42,7 @@ from hsi.clock import Clock
 from hsi.console.state import SwarmView
 from hsi.grammar_file import Grammar
 from hsi.messages import CameraFrame, Decision, GestureEvent, Override, RobotState
+from hsi.swarm.override_log import OverrideLog
 from hsi.transport import Bus, Keys
 
 log = logging.getLogger("hsi.console")
@@ -337,6 +338,10 @@ async def run_console(bus: Bus, keys: Keys, clock: Clock, console: Console,
     source = f"console-{uuid.uuid4().hex[:8]}"
     seq = [0]
     loop = asyncio.get_running_loop()
+    # every e-stop and Resume given here or heard: served, for a robot that restarts to replay
+    # (restarted during an e-stop, it holds still: `hsi.swarm.override_log`)
+    overrides = OverrideLog()
+    bus.serve(keys.override_log, overrides.encode)
 
     def publish(command: str) -> Override:
         # stamped on the run's clock as the console sees it (the newest stamp heard)
@@ -344,6 +349,7 @@ async def run_console(bus: Bus, keys: Keys, clock: Clock, console: Console,
         override = Override(stamp=t, seq=seq[0], source=source)
         seq[0] += 1
         key = keys.estop if command == "stop" else keys.resume
+        overrides.add("stop" if command == "stop" else "resume", override)
         bus.put(key, override)
         for delay in (0.1, 0.3):  # repeats (robots drop a repeated Resume; a stop twice is a stop)
             loop.call_later(delay, bus.put, key, override)
@@ -399,6 +405,8 @@ async def run_console(bus: Bus, keys: Keys, clock: Clock, console: Console,
                     console.set_frame(msg)
                 continue
             console.view.feed(key, msg)
+            if isinstance(msg, Override) and key in (keys.estop, keys.resume):
+                overrides.add("stop" if key == keys.estop else "resume", msg)
             if isinstance(msg, (GestureEvent, Override, RobotState, Decision)):
                 console.urgent()
             console.view.dropped = sum(stats.overflow.values()) + sum(stats.invalid.values())

@@ -30,6 +30,7 @@ from hsi.config import AgentParams
 from hsi.messages import Certificate, CmdVel, Decision, GestureEvent, Gossip, Override, RobotState, Scan, Vote
 from hsi.swarm.core import MODES, SwarmCore
 from hsi.swarm.gesture_log import GestureLog
+from hsi.swarm.override_log import OverrideLog
 from hsi.swarm.plausible import Limits
 from hsi.swarm.rows import ONE
 from hsi.transport import Bus, Keys
@@ -39,11 +40,19 @@ from hsi.transport.wire import NativeWire, Wire
 log = logging.getLogger("hsi.agent")
 
 
-def replay(core: SwarmCore, events: GestureLog) -> None:
-    """Bring a late or restarted robot (or kernel) up to date: the operator's events so far,
-    oldest first, through its own grammar."""
-    for event in events.in_order():
-        core.on_gesture(event.gesture, event.stamp)
+def replay(core: SwarmCore, events: GestureLog, overrides: OverrideLog | None = None) -> None:
+    """Bring a late or restarted robot (or kernel) up to date: the operator's events and the
+    consoles' e-stops and Resumes so far, oldest first (at one instant a gesture before an
+    override, as `hsi.swarm.goal.PlannedGoal.follow` orders them), through its own grammar."""
+    timeline = [(e.stamp, 0, e.gesture) for e in events.in_order()]
+    timeline += [(o.stamp, 1, kind) for kind, o in (overrides.in_order() if overrides is not None else ())]
+    for t, is_override, what in sorted(timeline, key=lambda e: e[:2]):  # (stable: the log's order kept)
+        if not is_override:
+            core.on_gesture(what, t)
+        elif what == "stop":
+            core.on_estop(t)
+        else:
+            core.on_resume(t)
 
 
 SEEN = "local/seen"
@@ -85,6 +94,20 @@ async def fetch_log(bus: Bus, keys: Keys, timeout_s: float, robot: int) -> Gestu
     return served
 
 
+async def fetch_overrides(bus: Bus, keys: Keys, timeout_s: float, robot: int) -> OverrideLog:
+    """The override log of every console that answers within ``timeout_s`` (empty if none)."""
+    served, bad = OverrideLog.from_replies(await bus.query(keys.override_log, timeout_s))
+    if bad:
+        log.warning("robot %d: ignored %d malformed override log replies", robot, bad)
+    return served
+
+
+async def fetch_history(bus: Bus, keys: Keys, timeout_s: float, robot: int) -> tuple[GestureLog, OverrideLog]:
+    """What a robot that starts replays: the gesture log and the override log, asked at once."""
+    gestures, overrides = await asyncio.gather(fetch_log(bus, keys, timeout_s, robot), fetch_overrides(bus, keys, timeout_s, robot))
+    return gestures, overrides
+
+
 GRAMMAR_ASK_S = 2.0
 """s (the run's clock) between two questions for the operator's grammar, until it answers."""
 MAX_APPLIED = 4096
@@ -117,6 +140,12 @@ class GestureIntake:
         self.timeout_s, self.robot = timeout_s, robot
         self.next_fetch = -float("inf")
         self.resumed: dict[str, int] = {}  # sender -> its newest Resume's seq
+
+    def replayed(self, overrides: OverrideLog) -> None:
+        """The Resumes of a replayed override log count as heard (their repeats are dropped)."""
+        for kind, msg in overrides.in_order():
+            if kind == "resume":
+                self.new_resume(msg)
 
     def new_resume(self, msg: Override) -> bool:
         """Whether a Resume is newer than any of its sender's (its repeats, sent in case one is
@@ -205,16 +234,34 @@ async def run_agent(
     if onboard:
         eyesight._sink = lambda sighting: inbox.offer(SEEN, sighting, READY)
         applied = GestureLog()
-        if taken := agreement.adopt(await fetch_certificates(bus, keys, join_timeout_s, me), clock.now()):
+        certificates, overrides = await asyncio.gather(fetch_certificates(bus, keys, join_timeout_s, me),
+                                                       fetch_overrides(bus, keys, join_timeout_s, me))
+        if check_grammar:  # (as below)
+            overrides = overrides.stops()
+        if taken := agreement.adopt(certificates, clock.now()):
             log.info("robot %d joined late: took %d decisions of the swarm", me, taken)
+        # the decisions taken and the consoles' overrides, in time order (as `replay`)
+        timeline = sorted([(d.seen, 0, d) for d in agreement.take_decided()] + [(o.stamp, 1, kind) for kind, o in overrides.in_order()],
+                          key=lambda e: e[:2])
+        for t, is_override, what in timeline:
+            if not is_override:
+                core.on_gesture(what.gesture, clock.now())
+                bus.put(keys.decision(me), decision(clock.now(), what.seen, rnd=what.round, voters=what.voters))
+            else:
+                (core.on_estop if what == "stop" else core.on_resume)(t)
+        if len(overrides):
+            core.note("joined")
     else:
-        applied = await fetch_log(bus, keys, join_timeout_s, me)  # what this agent has applied
-        replay(core, applied)
-        if len(applied):
-            log.info("robot %d joined late: replayed the gesture log, now %s, cohesion step %d", me, MODES[core.modes].value,
-                     core.cohesion_step)
+        applied, overrides = await fetch_history(bus, keys, join_timeout_s, me)  # what this agent has applied
+        if check_grammar:  # the secure profile: a console may stop a robot, never start it (its log's Resumes are not taken)
+            overrides = overrides.stops()
+        replay(core, applied, overrides)
+        if len(applied) or len(overrides):
+            log.info("robot %d joined late: replayed the gesture log (%d) and the overrides (%d), now %s, cohesion step %d", me,
+                     len(applied), len(overrides), MODES[core.modes].value, core.cohesion_step)
             core.note("joined")
     intake = GestureIntake(bus, keys, clock, applied, join_timeout_s, me)
+    intake.replayed(overrides)
     own = params.grammar.digest
     swarm_grammar: str | None = None  # the operator's, once it answered (check_grammar)
 

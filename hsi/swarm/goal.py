@@ -35,17 +35,14 @@ Pure: no bus, no clock, no I/O.
 from __future__ import annotations
 
 import math
-from typing import Literal
 
 import numpy as np
 
 from hsi import lattice
 from hsi.config import AgentParams, WorldConfig
 from hsi.swarm.core import SwarmCore
+from hsi.swarm.override_log import OverrideKind
 from hsi.swarm.rows import ONE
-
-OverrideKind = Literal["stop", "resume"]
-"""An e-stop (`SwarmCore.on_estop`) or a Resume (`SwarmCore.on_resume`)."""
 
 DONE_NEVER = np.iinfo(np.int64).max
 

@@ -29,7 +29,7 @@ import numpy as np
 from hsi.clock import Clock
 from hsi.config import AgentParams
 from hsi.messages import CmdVelBatch, GestureEvent, OdomBatch, Override, ScanBatch
-from hsi.swarm.agent import GestureIntake, fetch_log, replay
+from hsi.swarm.agent import GestureIntake, fetch_history, replay
 from hsi.swarm.core import SwarmCore
 from hsi.swarm.plausible import Limits
 from hsi.swarm.safety import Hits
@@ -110,12 +110,14 @@ async def run_kernel(bus: Bus, keys: Keys, params: Sequence[AgentParams], clock:
     if k.safety.filter:
         topics[keys.scan_batch] = ScanBatch
     inbox = bus.subscribe(topics, maxsize=4096)
-    applied = await fetch_log(bus, keys, join_timeout_s, -1)
-    replay(k, applied)
-    if len(applied):
-        log.info("kernel of %d robots joined late: replayed the gesture log", k.n)
+    applied, overrides = await fetch_history(bus, keys, join_timeout_s, -1)
+    replay(k, applied, overrides)
+    if len(applied) or len(overrides):
+        log.info("kernel of %d robots joined late: replayed the gesture log (%d) and the overrides (%d)", k.n, len(applied),
+                 len(overrides))
         k.note("joined")
     intake = GestureIntake(bus, keys, clock, applied, join_timeout_s, -1)
+    intake.replayed(overrides)
     warned = 0
 
     def publish_states() -> None:

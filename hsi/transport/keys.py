@@ -26,7 +26,8 @@ the console and the replay all read.
 | `presence`      | ``hsi/alive/<role>[/<id>]``   | `Presence`     | liveliness, one token per running process (`Bus.watch_presence`) |
 
 Queryables that are no kind of message: ``hsi/gesture/log`` (the operator's events so far, a
-JSON list of `GestureEvent`), ``hsi/robot/<id>/decisions`` (the commit certificates a robot
+JSON list of `GestureEvent`), ``hsi/override/log`` (the e-stops and Resumes a console gave and
+heard, `hsi.swarm.override_log`), ``hsi/robot/<id>/decisions`` (the commit certificates a robot
 holds, a JSON list of `Certificate`), ``hsi/hub/denied`` (the secure hub's denial count).
 Everything is SI and every ``stamp`` is seconds on the sender's clock (`hsi.messages`).
 """
@@ -70,6 +71,12 @@ class Keys:
     @property
     def gesture_log(self) -> str:
         return f"{self.prefix}/gesture/log"
+
+    @property
+    def override_log(self) -> str:
+        """Queryable: the e-stops and Resumes a console gave and heard (`hsi.swarm.override_log`),
+        what a robot that restarts replays with the gesture log."""
+        return f"{self.prefix}/override/log"
 
     @property
     def world_status(self) -> str:

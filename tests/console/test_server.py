@@ -100,6 +100,58 @@ async def test_the_consoles_buttons_stop_and_restart_robots_whatever_their_gramm
         await robots.stop()
 
 
+@pytest.mark.parametrize("perception", ["central", "onboard"])
+async def test_a_robot_restarted_during_an_estop_holds_still_until_the_resume(console_on_bus, perception):
+    """A robot that restarts (its Pi rebooted) never heard the e-stop given before: it asks the
+    console's override log when it starts and replays it with the gestures, in time order. Here
+    the swarm was set moving (the grammar's resume gesture, L, or with onboard perception the
+    console's Resume), then e-stopped; robot 0 restarts and holds still with the others, and the
+    console's Resume after that sets it moving (not taken for a repeat of one it replayed); restarted
+    once more, it rejoins moving."""
+    from hsi.swarm.agent import run_agent
+    from hsi.swarm.gesture_log import GestureLog
+    from tests.swarm.test_estop import Drivers, Watch, params
+
+    console, url, open_bus = console_on_bus
+    clock, ps = WallClock(), params(perception)
+    watch, operator = Watch(open_bus(), 3), open_bus()
+    shown = GestureLog()
+    operator.serve(KEYS.gesture_log, lambda: shown.encode())
+    robots = Drivers(open_bus, clock, ps, False)
+    restarted = None
+    try:
+        await watch.all(Mode.STOPPED, None, "every robot up, stopped")
+        async with aiohttp.ClientSession() as http:
+            if perception == "central":
+                await robots.hear(operator)
+                shown.add(go := GestureEvent(gesture="L", stamp=clock.now(), seq=0, source="op"))
+                operator.put(KEYS.gesture, go)
+            else:
+                async with http.post(url + "api/resume") as r:
+                    assert r.status == 200
+            await watch.all(Mode.MOVING, None, "the swarm moving")
+            async with http.post(url + "api/stop") as r:
+                assert r.status == 200
+            await watch.all(Mode.STOPPED, "estop", "the e-stop")
+            await stopped(robots.tasks[0])  # robot 0 goes down, and comes back
+            watch.states.pop(0)
+            restarted = asyncio.create_task(run_agent(open_bus(), KEYS, ps[0], clock, join_timeout_s=0.5), name="agent-0-again")
+            await until(lambda: watch.poll() or (0 in watch.states and watch.states[0].cause == "joined"), 15, "robot 0 up again")
+            assert watch.states[0].mode is Mode.STOPPED  # (without the override log: moving, as the replayed gestures say)
+            async with http.post(url + "api/resume") as r:
+                assert r.status == 200
+            await watch.all(Mode.MOVING, "resume", "the console's Resume, robot 0 too")
+        await stopped(restarted)  # and once more: now it rejoins moving (onboard too, where no gesture says so)
+        watch.states.pop(0)
+        restarted = asyncio.create_task(run_agent(open_bus(), KEYS, ps[0], clock, join_timeout_s=0.5), name="agent-0-once-more")
+        await until(lambda: watch.poll() or (0 in watch.states and watch.states[0].cause == "joined"), 15, "robot 0 up once more")
+        assert watch.states[0].mode is Mode.MOVING
+    finally:
+        await robots.stop()
+        if restarted is not None:
+            await stopped(restarted)
+
+
 async def test_a_replay_console_publishes_nothing():
     console = Console(ConsoleOptions(port=0), KEYS)
     async with console.serving() as url, aiohttp.ClientSession() as http:

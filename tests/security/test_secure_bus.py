@@ -10,6 +10,7 @@ import zenoh
 from hsi.messages import CameraFrame, CmdVel, Decision, GestureEvent, Gossip, Odom, Override, RobotState
 from hsi.security.hub import DenialCounter, SecureHub, serve_denials
 from hsi.security.tls import client_config
+from hsi.swarm.override_log import OverrideLog
 from hsi.transport.keys import Keys
 from hsi.transport.zenoh_bus import ZenohBus, free_port
 from tests.waiting import reached, until
@@ -282,6 +283,14 @@ async def test_the_console_may_stop_the_robots_but_not_start_them(key_folders, h
         await until(lambda: at_robot() and hub.denials.by_role["console"] >= 2, 10, "the estop delivered, the Resume and the Peace denied")
         assert [key for key, _ in at_robot()] == [K.estop]
         assert hub.denials.by_role["console"] >= 2 and hub.denials.snapshot()["last"]["key"] == K.gesture
+        # and it serves what it gave, which a robot that restarts asks for (`hsi.swarm.override_log`)
+        console.serve(K.override_log, OverrideLog([("stop", Override(stamp=1.0, seq=0, source="console"))]).encode)
+        replies = []
+        async with asyncio.timeout(10):
+            while not replies:  # (until the queryable has reached the hub)
+                replies = await robot0.query(K.override_log, timeout_s=1.0)
+        told, bad = OverrideLog.from_replies(replies)
+        assert bad == 0 and [(kind, o.source) for kind, o in told.in_order()] == [("stop", "console")]
     finally:
         await robot0.close()
         await console.close()

@@ -16,10 +16,11 @@ from hsi.clock import WallClock
 from hsi.config import AgentParams, load_world, with_grammar, with_perception, with_safety
 from hsi.grammar_file import parse
 from hsi.messages import CmdVel, CmdVelBatch, GestureEvent, Mode, Override, RobotState
-from hsi.swarm.agent import Eyesight, GestureIntake, run_agent
+from hsi.swarm.agent import Eyesight, GestureIntake, replay, run_agent
 from hsi.swarm.core import MODES, SwarmCore
 from hsi.swarm.gesture_log import GestureLog
 from hsi.swarm.kernel import run_kernel
+from hsi.swarm.override_log import OverrideLog
 from hsi.transport import Keys
 from tests.swarm.test_kernel import one_robot
 from tests.waiting import reached, stopped, until
@@ -98,6 +99,27 @@ def test_a_repeated_resume_does_not_restart_robots_stopped_since():
     assert intake.new_resume(first) and not intake.new_resume(first)
     assert intake.new_resume(Override(stamp=2.0, seq=1, source="console-a"))
     assert intake.new_resume(Override(stamp=2.0, seq=0, source="console-b"))  # another console counts its own
+
+
+@pytest.mark.parametrize("many", [False, True], ids=["one robot each", "N robots"])
+@pytest.mark.parametrize("told, mode", [
+    ([(1.0, "L"), (2.0, "stop")], Mode.STOPPED),  # restarted during an e-stop: it holds still
+    ([(1.0, "stop"), (2.0, "L")], Mode.MOVING),  # the grammar's resume after it
+    ([(1.0, "L"), (2.0, "stop"), (3.0, "resume")], Mode.MOVING),
+    ([(2.0, "stop"), (1.0, "L")], Mode.STOPPED),  # in time order, not the order told
+    ([(1.0, "stop"), (1.0, "L")], Mode.STOPPED),  # at one instant the gesture first (as the goal's plan)
+], ids=["resumed, stopped", "stopped, resumed by gesture", "stopped, Resume", "told out of order", "one instant"])
+def test_a_restarted_robot_replays_the_gestures_and_the_overrides_in_time_order(many, told, mode):
+    s = Swarm(many)
+    gestures, overrides = GestureLog(), OverrideLog()
+    for seq, (t, what) in enumerate(told):
+        if what in ("stop", "resume"):
+            overrides.add(what, Override(stamp=t, seq=seq, source="console-a"))
+        else:
+            gestures.add(GestureEvent(gesture=what, stamp=t, seq=seq, source="op"))
+    for core in s.cores:
+        replay(core, gestures, overrides)
+    assert s.modes() == [mode] * 3
 
 
 # -- through the drivers, on a real bus -------------------------------------------------------
@@ -186,3 +208,22 @@ async def test_onboard_robots_obey_the_estop_and_the_resume(network):
             await watch.all(Mode.STOPPED, "estop", "the e-stop")
         finally:
             await robots.stop()
+
+
+@pytest.mark.parametrize("secure", [False, True], ids=["open", "secure"])
+async def test_in_the_secure_profile_a_restarted_robot_takes_only_the_estops_of_a_consoles_log(secure):
+    """There a console may stop a robot, never start it (the hub denies its Resume): a Resume in
+    the override log it serves is not taken by a robot that restarts (``check_grammar``: the
+    secure profile's agents); in the open profile it is."""
+    from hsi.config import TransportConfig
+    from hsi.transport import local_network
+
+    async with local_network(TransportConfig(kind="memory")) as open_bus:
+        console, watch = open_bus(), Watch(open_bus(), 1)
+        console.serve(KEYS.override_log, OverrideLog([("resume", Override(stamp=1.0, seq=0, source="console-x"))]).encode)
+        task = asyncio.create_task(run_agent(open_bus(), KEYS, params()[0], WallClock(), join_timeout_s=0.2, check_grammar=secure))
+        try:
+            await until(lambda: watch.poll() or 0 in watch.states, 10, "robot 0's first state, after its replay")
+            assert watch.states[0].mode is (Mode.STOPPED if secure else Mode.MOVING)
+        finally:
+            await stopped(task)

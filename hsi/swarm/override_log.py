@@ -1,0 +1,107 @@
+"""The override log: the e-stops and Resumes given so far, each once, in time order.
+
+An e-stop is a message (``hsi/estop``), heard by the robots that are up when it is given. A
+robot that restarts during one (a Raspberry Pi rebooted, an agent crashed and brought back)
+would never hear it, replay the gestures, and drive. So every console keeps the overrides it
+gave and heard and serves them on ``hsi/override/log``; an agent that starts asks for them with
+the gesture log and replays both in time order (`hsi.swarm.agent.replay`): restarted during an
+e-stop, it holds still until a Resume or the grammar's resume gesture. Pure: no bus, no clock.
+
+    log = OverrideLog()
+    log.add("stop", override)   # False for a repeat: (kind, source, seq) seen before
+    log.in_order()              # [(kind, override)], oldest first: the order to replay them in
+    log.encode()                # what a console serves; OverrideLog.from_replies(replies) reads them
+
+With no console up, none is served: a robot that restarts then knows of no e-stop given before
+the console went away (the robots that were up stay stopped: they heard it).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable
+from typing import Literal
+
+from pydantic import ValidationError
+
+from hsi.messages import Override
+
+OverrideKind = Literal["stop", "resume"]
+"""An e-stop (`hsi.swarm.core.SwarmCore.on_estop`) or a Resume (`SwarmCore.on_resume`)."""
+
+MAX_OVERRIDES = 1024
+"""Overrides a log keeps; beyond, the oldest goes (a replay needs the newest: the last stop or Resume)."""
+KINDS: tuple[OverrideKind, ...] = ("stop", "resume")
+
+
+class OverrideLog:
+    """Overrides keyed by (kind, source, seq): one console's, or several merged."""
+
+    def __init__(self, entries: Iterable[tuple[OverrideKind, Override]] = (), limit: int = MAX_OVERRIDES) -> None:
+        self._entries: dict[tuple[str, str, int], tuple[OverrideKind, Override]] = {}
+        self._limit = limit
+        for kind, msg in entries:
+            self.add(kind, msg)
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def add(self, kind: OverrideKind, msg: Override) -> bool:
+        """Keep ``msg`` (an e-stop, ``"stop"``, or a Resume); False (nothing kept) for a repeat."""
+        if kind not in KINDS:
+            raise ValueError(f"an override is 'stop' or 'resume', not {kind!r}")
+        key = (kind, msg.source, msg.seq)
+        if key in self._entries:
+            return False
+        if len(self._entries) >= self._limit:  # the oldest by stamp goes
+            del self._entries[min(self._entries, key=lambda k: self._order(self._entries[k]))]
+        self._entries[key] = (kind, msg)
+        return True
+
+    @staticmethod
+    def _order(entry: tuple[OverrideKind, Override]) -> tuple[float, str, int]:
+        kind, msg = entry
+        return msg.stamp, msg.source, msg.seq
+
+    def in_order(self) -> list[tuple[OverrideKind, Override]]:
+        """Every override, oldest first (by stamp; one sender's by sequence number)."""
+        return sorted(self._entries.values(), key=self._order)
+
+    def stops(self) -> OverrideLog:
+        """The e-stops only (what a robot replays in the secure profile, where no console may start it)."""
+        return OverrideLog([(kind, msg) for kind, msg in self.in_order() if kind == "stop"], self._limit)
+
+    def encode(self) -> bytes:
+        """The log as a console serves it: a JSON list of ``{"kind": ..., "override": {...}}``, oldest first."""
+        return json.dumps([{"kind": kind, "override": msg.model_dump()} for kind, msg in self.in_order()]).encode()
+
+    @staticmethod
+    def decode(payload: bytes) -> list[tuple[OverrideKind, Override]]:
+        """A served log's overrides; `ValueError` when the payload is not one."""
+        try:
+            items = json.loads(payload)
+            if not isinstance(items, list):
+                raise ValueError("an override log is a JSON list")
+            out = []
+            for item in items:
+                if not isinstance(item, dict) or item.get("kind") not in KINDS:
+                    raise ValueError("an override log's entry is {'kind': 'stop' | 'resume', 'override': {...}}")
+                out.append((item["kind"], Override.model_validate(item.get("override"))))
+            return out
+        except (ValidationError, TypeError, UnicodeDecodeError, RecursionError) as e:
+            raise ValueError(f"malformed override log: {str(e).splitlines()[0]}") from None
+
+    @classmethod
+    def from_replies(cls, replies: list[bytes]) -> tuple[OverrideLog, int]:
+        """The logs served by every console that answered, merged; and how many replies were
+        malformed (and ignored)."""
+        log, bad = cls(), 0
+        for payload in replies:
+            try:
+                entries = cls.decode(payload)
+            except ValueError:
+                bad += 1
+                continue
+            for kind, msg in entries:
+                log.add(kind, msg)
+        return log, bad
