@@ -117,8 +117,16 @@ class SwarmView:
         if self.t is None or stamp > self.t:
             self.t = stamp
 
+    def _robot(self, robot: int) -> RobotView:
+        """``robot``'s view, made when first needed (not one made and dropped a message, as
+        ``setdefault`` would: a view holds a deque)."""
+        r = self.robots.get(robot)
+        if r is None:
+            r = self.robots[robot] = RobotView()
+        return r
+
     def _pose(self, robot: int, x: float, y: float, theta: float) -> None:
-        r = self.robots.setdefault(robot, RobotView())
+        r = self._robot(robot)
         r.pose = (x, y, theta)
         if not r.trail or abs(x - r.trail[-1][0]) + abs(y - r.trail[-1][1]) >= TRAIL_STEP:
             r.trail.append((round(x, 3), round(y, 3)))
@@ -152,7 +160,7 @@ class SwarmView:
             self._clock(msg.stamp)
             self.counts["odom_batch"] += 1
         elif isinstance(msg, RobotState):
-            r = self.robots.setdefault(msg.robot, RobotView())
+            r = self._robot(msg.robot)
             r.state = msg.model_dump(mode="json")
             self._clock(msg.stamp)
             self._note_majority()
@@ -162,7 +170,7 @@ class SwarmView:
         elif isinstance(msg, Gossip):
             self.counts["vote"] += 1
             if self.keys.robot_of(key) == msg.robot:  # (gossip on another robot's key says nothing of that robot)
-                r = self.robots.setdefault(msg.robot, RobotView())
+                r = self._robot(msg.robot)
                 r.gossip += 1
                 own = [v for v in msg.votes if v.kind == "obs" and v.robot == msg.robot and v.gesture is not None]
                 for v in own:
@@ -172,7 +180,7 @@ class SwarmView:
         elif isinstance(msg, CameraFrame):
             self.counts["camera"] += 1
             if self.keys.robot_of(key) == msg.robot:
-                self.robots.setdefault(msg.robot, RobotView()).camera = {
+                self._robot(msg.robot).camera = {
                     "t": msg.stamp, "seen": msg.seen, "visible": bool(msg.jpeg), "bytes": len(msg.jpeg),
                     "width": msg.width, "height": msg.height}
         elif isinstance(msg, HandShown):
@@ -206,7 +214,7 @@ class SwarmView:
         self.counts["decision"] += 1
         if self.keys.robot_of(key) != msg.robot:
             return  # a decision on another robot's key says nothing of either
-        r = self.robots.setdefault(msg.robot, RobotView())
+        r = self._robot(msg.robot)
         self._clock(msg.stamp)
         if r.decision is None or msg.height >= r.decision["height"]:
             r.decision = {"gesture": msg.gesture, "height": msg.height, "t": msg.stamp, "seen": msg.seen, "round": msg.round,

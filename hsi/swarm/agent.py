@@ -240,15 +240,17 @@ async def run_agent(
             overrides = overrides.stops()
         if taken := agreement.adopt(certificates, clock.now()):
             log.info("robot %d joined late: took %d decisions of the swarm", me, taken)
-        # the decisions taken and the consoles' overrides, in time order (as `replay`)
+        # the decisions taken and the consoles' overrides, in time order (as `replay`; applied
+        # now, as the agreement's decisions always are)
         timeline = sorted([(d.seen, 0, d) for d in agreement.take_decided()] + [(o.stamp, 1, kind) for kind, o in overrides.in_order()],
                           key=lambda e: e[:2])
-        for t, is_override, what in timeline:
+        for _, is_override, what in timeline:
+            now = clock.now()
             if not is_override:
-                core.on_gesture(what.gesture, clock.now())
-                bus.put(keys.decision(me), decision(clock.now(), what.seen, rnd=what.round, voters=what.voters))
+                core.on_gesture(what.gesture, now)
+                bus.put(keys.decision(me), decision(now, what.seen, rnd=what.round, voters=what.voters))
             else:
-                (core.on_estop if what == "stop" else core.on_resume)(t)
+                (core.on_estop if what == "stop" else core.on_resume)(now)
         if len(overrides):
             core.note("joined")
     else:
