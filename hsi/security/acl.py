@@ -28,7 +28,7 @@ The roles (certificate common names, `hsi.security.keys`):
 | role        | may                                                                                  |
 |-------------|--------------------------------------------------------------------------------------|
 | `operator`  | publish gestures and the Resume (`Keys.resume`: the only role that may; the operator process itself resumes with its grammar's resume gesture), serve the gesture log; watch robots' presence and odometry (its progress trigger); publish what its eyes see while a console is up; publish what the simulated hand shows (`Keys.hand`, onboard perception); serve its grammar's digest (`Keys.grammar`), the only role that may |
-| `robot-<N>` | publish its own cmd_vel (native and ROS 2), state and decisions, serve its state; subscribe to gestures, the emergency stop and the Resume, its own odometry and its own laser scan; read the gesture log and the consoles' override log (`Keys.override_log`: of which it replays only the e-stops here, so a console cannot start it that way either). Onboard perception: publish only its own vote key, subscribe to every robot's vote key and to its own camera, serve its own commit certificates (`Keys.decisions`) and ask everyone's; ask the operator's grammar (`Keys.grammar`): with another grammar it holds still |
+| `robot-<N>` | publish its own cmd_vel (native and ROS 2), state and decisions, serve its state; subscribe to gestures, the emergency stop and the Resume, its own odometry and its own laser scan; read the gesture log and the override logs of the consoles and the other robots (`Keys.override_log`, `Keys.overrides`: of which it replays only the e-stops here, so no console can start it that way either), serve its own. Onboard perception: publish only its own vote key, subscribe to every robot's vote key and to its own camera, serve its own commit certificates (`Keys.decisions`) and ask everyone's; ask the operator's grammar (`Keys.grammar`): with another grammar it holds still |
 | `world`     | publish odometry and laser scans (native and ROS 2) and its status, serve its map; subscribe to every cmd_vel; record gestures, the e-stop and the Resume, states, decisions, votes and the hand; in simulation play every robot's camera (publish every `camera` key, hearing the odometry and the hand) |
 | `tracker`   | publish odometry                                                                     |
 | `console`   | read everything, hold its token; publish only on the emergency-stop key (`Keys.estop`), on which every robot stops whatever the payload says: the key, not the payload, carries the authority (an ACL cannot read payloads); its Resume (`Keys.resume`) is denied: a console can stop the swarm, never start it; serve its override log (`Keys.override_log`) |
@@ -74,7 +74,8 @@ def needs(role: str, keys: Keys, ros2: Ros2Profile | None = Ros2Profile()) -> tu
         grants = [
             g("token", keys.alive("robot", robot)),
             g("sub", keys.gesture), g("sub", keys.estop), g("sub", keys.resume), g("query", keys.gesture_log),
-            g("query", keys.override_log),  # the e-stops and Resumes so far, replayed when it starts
+            g("query", keys.override_log), g("query", keys.overrides("*")),  # the e-stops and Resumes so far, replayed when it starts
+            g("serve", keys.overrides(robot)),  # ... those it heard, for a peer that restarts
             g("sub", keys.odom(robot)), g("sub", keys.scan(robot)),  # its own scanner, for the safety filter
             g("put", keys.cmd_vel(robot)),
             g("put", keys.state(robot)), g("serve", keys.state(robot)),

@@ -95,8 +95,10 @@ async def fetch_log(bus: Bus, keys: Keys, timeout_s: float, robot: int) -> Gestu
 
 
 async def fetch_overrides(bus: Bus, keys: Keys, timeout_s: float, robot: int) -> OverrideLog:
-    """The override log of every console that answers within ``timeout_s`` (empty if none)."""
-    served, bad = OverrideLog.from_replies(await bus.query(keys.override_log, timeout_s))
+    """The override logs of every console and every robot that answer within ``timeout_s``,
+    merged (empty if none): the robots' keep an e-stop known when no console is up any more."""
+    consoles, robots = await asyncio.gather(bus.query(keys.override_log, timeout_s), bus.query(keys.overrides("*"), timeout_s))
+    served, bad = OverrideLog.from_replies(consoles + robots)
     if bad:
         log.warning("robot %d: ignored %d malformed override log replies", robot, bad)
     return served
@@ -264,6 +266,8 @@ async def run_agent(
             core.note("joined")
     intake = GestureIntake(bus, keys, clock, applied, join_timeout_s, me)
     intake.replayed(overrides)
+    heard = overrides  # the e-stops and Resumes it knows of, served for a peer that restarts
+    bus.serve(keys.overrides(me), lambda: heard.encode())
     own = params.grammar.digest
     swarm_grammar: str | None = None  # the operator's, once it answered (check_grammar)
 
@@ -331,9 +335,11 @@ async def run_agent(
                 publish_state(agreement is not None and agree(clock.now()))
                 continue
             if key == keys.estop:  # whatever it says: stop
+                heard.add("stop", msg)
                 if core.on_estop(now := clock.now()):
                     command(now, 0.0, 0.0)
             elif key == keys.resume:
+                heard.add("resume", msg)
                 if intake.new_resume(msg) and not refused():  # (another grammar than the operator's: still)
                     core.on_resume(clock.now())
             elif key == SEEN:

@@ -3,17 +3,18 @@
 An e-stop is a message (``hsi/estop``), heard by the robots that are up when it is given. A
 robot that restarts during one (a Raspberry Pi rebooted, an agent crashed and brought back)
 would never hear it, replay the gestures, and drive. So every console keeps the overrides it
-gave and heard and serves them on ``hsi/override/log``; an agent that starts asks for them with
-the gesture log and replays both in time order (`hsi.swarm.agent.replay`): restarted during an
-e-stop, it holds still until a Resume or the grammar's resume gesture. Pure: no bus, no clock.
+gave and heard and serves them on ``hsi/override/log``, and every robot agent those it heard on
+``hsi/robot/<id>/overrides``; an agent that starts asks for them all with the gesture log and
+replays both in time order (`hsi.swarm.agent.replay`): restarted during an e-stop, it holds
+still until a Resume or the grammar's resume gesture. Pure: no bus, no clock.
 
     log = OverrideLog()
     log.add("stop", override)   # False for a repeat: (kind, source, seq) seen before
     log.in_order()              # [(kind, override)], oldest first: the order to replay them in
     log.encode()                # what a console serves; OverrideLog.from_replies(replies) reads them
 
-With no console up, none is served: a robot that restarts then knows of no e-stop given before
-the console went away (the robots that were up stay stopped: they heard it).
+With no console up, the robots' logs still say it: only an e-stop that no process still up
+heard is lost (every robot restarted at once, and no console).
 """
 
 from __future__ import annotations

@@ -26,9 +26,10 @@ the console and the replay all read.
 | `presence`      | ``hsi/alive/<role>[/<id>]``   | `Presence`     | liveliness, one token per running process (`Bus.watch_presence`) |
 
 Queryables that are no kind of message: ``hsi/gesture/log`` (the operator's events so far, a
-JSON list of `GestureEvent`), ``hsi/override/log`` (the e-stops and Resumes a console gave and
-heard, `hsi.swarm.override_log`), ``hsi/robot/<id>/decisions`` (the commit certificates a robot
-holds, a JSON list of `Certificate`), ``hsi/hub/denied`` (the secure hub's denial count).
+JSON list of `GestureEvent`), ``hsi/override/log`` and ``hsi/robot/<id>/overrides`` (the e-stops
+and Resumes a console gave and heard, and those a robot heard: `hsi.swarm.override_log`),
+``hsi/robot/<id>/decisions`` (the commit certificates a robot holds, a JSON list of
+`Certificate`), ``hsi/hub/denied`` (the secure hub's denial count).
 Everything is SI and every ``stamp`` is seconds on the sender's clock (`hsi.messages`).
 """
 
@@ -161,6 +162,12 @@ class Keys:
     def decisions(self, robot: int | str) -> str:
         """Queryable: the commit certificates the robot holds, a JSON list of `Certificate`."""
         return f"{self.prefix}/robot/{robot}/decisions"
+
+    def overrides(self, robot: int | str) -> str:
+        """Queryable: the e-stops and Resumes the robot heard (`hsi.swarm.override_log`), as a
+        console serves its own on `override_log`: a robot that restarts learns of an e-stop from
+        its peers when no console is up."""
+        return f"{self.prefix}/robot/{robot}/overrides"
 
     def camera(self, robot: int | str) -> str:
         """`CameraFrame`: a simulated robot's camera (onboard perception)."""

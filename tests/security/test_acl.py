@@ -121,7 +121,7 @@ def test_each_role_writes_what_the_issue_says():
     assert ("serve", K.gesture_log) in writes("operator")
     assert ("serve", K.override_log) in writes("console")  # the e-stops a robot that restarts replays
     assert {k for v, k in writes("robot-0") if v == "put"} == {K.cmd_vel(0), K.state(0), "tb3_0/cmd_vel", K.decision(0), K.vote(0)}
-    assert {k for v, k in writes("robot-0") if v == "serve"} == {K.state(0), K.decisions(0)}
+    assert {k for v, k in writes("robot-0") if v == "serve"} == {K.state(0), K.decisions(0), K.overrides(0)}
     assert {k for v, k in writes("world") if v == "put"} == {K.odom("*"), "tb3_$*/odom", K.scan("*"), "tb3_$*/scan", K.world_status,
                                                             K.camera("*")}
     assert {k for v, k in writes("tracker") if v == "put"} == {K.odom("*")}

@@ -227,3 +227,44 @@ async def test_in_the_secure_profile_a_restarted_robot_takes_only_the_estops_of_
             assert watch.states[0].mode is (Mode.STOPPED if secure else Mode.MOVING)
         finally:
             await stopped(task)
+
+
+async def test_with_no_console_up_a_restarted_robot_learns_of_the_estop_from_its_peers(network):
+    """The e-stop here comes from a bus that serves no override log (a console gone since, or a
+    script of yours): the robots that heard it serve what they heard (``hsi/robot/<id>/overrides``),
+    and robot 0, restarted, holds still with them although the gesture log it replays says L
+    (the grammar's resume); after the Resume it rejoins moving."""
+    clock, ps = WallClock(), params()
+    async with network() as open_bus:
+        watch, operator, console = Watch(open_bus(), 3), open_bus(), open_bus()
+        shown = GestureLog()
+        operator.serve(KEYS.gesture_log, lambda: shown.encode())
+        robots = Drivers(open_bus, clock, ps, False)
+        again = None
+
+        async def restart(what: str) -> RobotState:
+            nonlocal again
+            await stopped(robots.tasks[0] if again is None else again)
+            watch.states.pop(0, None)
+            bus = open_bus()
+            again = asyncio.create_task(run_agent(bus, KEYS, ps[0], clock, join_timeout_s=1.0), name="agent-0-again")
+            await until(lambda: watch.poll() or (0 in watch.states and watch.states[0].cause == "joined"), 15, what)
+            await reached(console, bus)  # (what it subscribed to reaches the console's bus: the next override too)
+            return watch.states[0]
+
+        try:
+            await watch.all(Mode.STOPPED, None, "every robot up, stopped")
+            await robots.hear(operator, console)
+            shown.add(go := GestureEvent(gesture="L", stamp=clock.now(), seq=0, source="op"))
+            operator.put(KEYS.gesture, go)
+            await watch.all(Mode.MOVING, "L", "the grammar's resume")
+            console.put(KEYS.estop, Override(stamp=clock.now(), seq=0, source="script"))
+            await watch.all(Mode.STOPPED, "estop", "the e-stop")
+            assert (await restart("robot 0 up again, after the e-stop")).mode is Mode.STOPPED
+            console.put(KEYS.resume, Override(stamp=clock.now(), seq=1, source="script"))
+            await watch.all(Mode.MOVING, "resume", "the Resume, robot 0 too")
+            assert (await restart("robot 0 up once more, after the Resume")).mode is Mode.MOVING
+        finally:
+            await robots.stop()
+            if again is not None:
+                await stopped(again)
