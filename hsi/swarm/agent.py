@@ -266,8 +266,14 @@ async def run_agent(
             core.note("joined")
     intake = GestureIntake(bus, keys, clock, applied, join_timeout_s, me)
     intake.replayed(overrides)
-    heard = overrides  # the e-stops and Resumes it knows of, served for a peer that restarts
-    bus.serve(keys.overrides(me), lambda: heard.encode())
+    heard = overrides  # the e-stops and Resumes it knows of, served for a peer that restarts: as
+    told = [heard.encode() if len(heard) else None]  # bytes made on the loop's thread (zenoh asks on its own), none while empty
+
+    def hear(kind: str, msg: Override) -> None:
+        if heard.add(kind, msg):
+            told[0] = heard.encode()
+
+    bus.serve(keys.overrides(me), lambda: told[0])
     own = params.grammar.digest
     swarm_grammar: str | None = None  # the operator's, once it answered (check_grammar)
 
@@ -335,11 +341,11 @@ async def run_agent(
                 publish_state(agreement is not None and agree(clock.now()))
                 continue
             if key == keys.estop:  # whatever it says: stop
-                heard.add("stop", msg)
+                hear("stop", msg)
                 if core.on_estop(now := clock.now()):
                     command(now, 0.0, 0.0)
             elif key == keys.resume:
-                heard.add("resume", msg)
+                hear("resume", msg)
                 if intake.new_resume(msg) and not refused():  # (another grammar than the operator's: still)
                     core.on_resume(clock.now())
             elif key == SEEN:

@@ -297,9 +297,9 @@ class Bus:
         self._inboxes.append(inbox)
         return inbox
 
-    def serve(self, key: str, reply: Callable[[], bytes]) -> None:
+    def serve(self, key: str, reply: Callable[[], bytes | None]) -> None:
         """Answer queries on ``key`` with ``reply()`` (called on the loop's thread for memory,
-        on a zenoh thread for zenoh: it must only read)."""
+        on a zenoh thread for zenoh: it must only read); None: no reply."""
         self._closers.append(self._serve(key, reply))
 
     async def query(self, key_expr: str, timeout_s: float = 1.0) -> list[bytes]:

@@ -63,6 +63,7 @@ class MemoryHub:
         self._tokens: Counter[str] = Counter()
         self._watchers: list[tuple[str, object]] = []
         self._queryables: dict[str, list] = defaultdict(list)
+        self._tails: dict[str, set[str]] = defaultdict(set)  # last chunk -> the served keys that end in it
         self._wild_queryables: list = []
         self._served = itertools.count()
 
@@ -135,15 +136,21 @@ class MemoryHub:
         entry = (next(self._served), key, reply)  # numbered: replies come in the order served
         where = self._wild_queryables if _is_wild(key) else self._queryables[key]
         where.append(entry)
+        if not _is_wild(key):
+            self._tails[key.rsplit("/", 1)[-1]].add(key)
         return lambda: where.remove(entry) if entry in where else None
 
     def query(self, key_expr: str) -> list[bytes]:
+        """The replies of every queryable on a key that ``key_expr`` matches, in the order served
+        (a reply function that answers None says nothing)."""
         if _is_wild(key_expr):
-            exact = [e for entries in self._queryables.values() for e in entries if _matches(key_expr, e[1])]
+            tail = key_expr.rsplit("/", 1)[-1]  # (a thousand robots each serve three keys: a query
+            keys = self._queryables if _is_wild(tail) else self._tails.get(tail, ())  # for one kind looks at that kind's)
+            exact = [e for key in keys for e in self._queryables[key] if _matches(key_expr, key)]
         else:  # (a thousand robots each serve their state: no scan of them all per query)
             exact = list(self._queryables.get(key_expr, ()))
         found = exact + [e for e in self._wild_queryables if _matches(key_expr, e[1])]
-        return [reply() for _, _, reply in sorted(found, key=lambda e: e[0])]
+        return [p for p in (reply() for _, _, reply in sorted(found, key=lambda e: e[0])) if p is not None]
 
 
 class MemoryBus(Bus):

@@ -203,7 +203,8 @@ class ZenohBus(Bus):
     def _serve(self, key: str, reply) -> callable:
         def on_query(query: zenoh.Query) -> None:  # on a zenoh thread
             try:
-                query.reply(key, reply())
+                if (payload := reply()) is not None:  # (None: nothing to say)
+                    query.reply(key, payload)
             except Exception as e:  # a failing reply must not take the session down
                 log.warning("query on %s failed: %s", key, e)
 

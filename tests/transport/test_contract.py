@@ -166,6 +166,8 @@ async def test_queries_reach_the_queryable(network):
         log.append(b"second")  # the answer is made when asked
         assert await client.query("hsi/gesture/log", timeout_s=1.0) == [b"first|second"]
         assert await client.query("hsi/nobody/home", timeout_s=0.3) == []
+        server.serve("hsi/gesture/quiet", lambda: None)  # a queryable with nothing to say answers nothing
+        assert await client.query("hsi/gesture/*", timeout_s=1.0) == [b"first|second"]
 
 
 async def test_injected_delay_and_loss(network):

@@ -36,3 +36,21 @@ def test_the_prefix_test_answers_without_zenoh_only_for_a_different_literal_star
     assert _matches("hsi/robot/**", "hsi/robot")  # (** is also no chunk at all)
     assert not _matches("hsi/robot/**", "hsi/robots")
     assert _matches("**", "anything/at/all")
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.lists(LITERAL, min_size=1, max_size=4), min_size=1, max_size=8, unique_by=tuple),
+       st.lists(EXPR_CHUNK, min_size=1, max_size=4))
+def test_a_query_reaches_every_queryable_zenoh_would_and_only_those(served, expr_chunks):
+    """The hub looks only at the served keys that end in a query's last chunk when that chunk has
+    no wildcard: the replies are those of every key zenoh says the query meets, in the order served."""
+    from hsi.transport.memory import MemoryHub
+
+    expr = canonical(expr_chunks)
+    assume(expr is not None)
+    hub, keys = MemoryHub(), ["/".join(chunks) for chunks in served]
+    for key in keys:
+        hub.serve(key, lambda key=key: key.encode())
+    hub.serve("hsi/silent", lambda: None)  # (says nothing)
+    want = [key.encode() for key in keys if zenoh.KeyExpr(expr).intersects(zenoh.KeyExpr(key))]
+    assert hub.query(expr) == want
