@@ -266,14 +266,17 @@ async def run_agent(
             core.note("joined")
     intake = GestureIntake(bus, keys, clock, applied, join_timeout_s, me)
     intake.replayed(overrides)
-    heard = overrides  # the e-stops and Resumes it knows of, served for a peer that restarts: as
-    told = [heard.encode() if len(heard) else None]  # bytes made on the loop's thread (zenoh asks on its own), none while empty
+    # the e-stops and Resumes it knows of, served for a peer that restarts from the first one on
+    # (a swarm never stopped asks nobody: no robot serves), as bytes made on the loop's thread
+    heard, told = overrides, [None]
 
-    def hear(kind: str, msg: Override) -> None:
-        if heard.add(kind, msg):
+    def hear(kind: str | None = None, msg: Override | None = None) -> None:
+        if (kind is None or heard.add(kind, msg)) and len(heard):
+            if told[0] is None:
+                bus.serve(keys.overrides(me), lambda: told[0])
             told[0] = heard.encode()
 
-    bus.serve(keys.overrides(me), lambda: told[0])
+    hear()
     own = params.grammar.digest
     swarm_grammar: str | None = None  # the operator's, once it answered (check_grammar)
 
