@@ -8,8 +8,9 @@ import json
 import pytest
 
 from hsi.config import TransportConfig
-from hsi.messages import Mode, RobotState
+from hsi.messages import Mode, Override, RobotState
 from hsi.nodes.status import status_lines, status_node, who_decided
+from hsi.swarm.override_log import OverrideLog
 from hsi.transport import Keys
 from hsi.transport.zenoh_bus import ZenohBus, free_port, zenoh_config
 from tests.processes import hsi_processes, status_when
@@ -58,6 +59,14 @@ def test_the_lines_a_person_reads():
     assert "    central perception: applied 1 (last Peace), sequence p1" in status_lines(central)
 
 
+def test_the_estops_and_resumes_a_person_reads_the_newest_five():
+    stops = [{"kind": "stop" if i % 2 == 0 else "resume", "stamp": float(i), "source": "console-ab", "seq": i} for i in range(7)]
+    lines = status_lines({"alive": [], "gestures": ["L"], "states": {}, "overrides": stops})
+    assert lines[-1] == ("e-stops and Resumes: (2 earlier) e-stop from console-ab at 2.00 s, Resume from console-ab at 3.00 s, "
+                         "e-stop from console-ab at 4.00 s, Resume from console-ab at 5.00 s, e-stop from console-ab at 6.00 s")
+    assert not any("e-stops" in line for line in status_lines({"alive": [], "gestures": [], "states": {}, "overrides": []}))
+
+
 async def test_status_asks_every_robot_over_zenoh_and_flags_the_one_that_disagrees():
     """Three robots serve their states (as agents do) on a zenoh router on 127.0.0.1; robot 2's
     sequence is another one of the same length."""
@@ -69,15 +78,20 @@ async def test_status_asks_every_robot_over_zenoh_and_flags_the_one_that_disagre
             said = state(i, 5, digest, vote="L", faulty="liar" if i == 2 else "")
             bus.serve(K.state(i), lambda said=said: said.encode())
             bus.declare_presence(K.alive("robot", i))
+        # robot 1 heard an e-stop and a Resume, robot 2 the e-stop only: each once in the report
+        heard = [("stop", Override(stamp=2.0, seq=0, source="console-ab")), ("resume", Override(stamp=3.0, seq=1, source="console-ab"))]
+        robots[1].serve(K.overrides(1), OverrideLog(heard).encode)
+        robots[2].serve(K.overrides(2), OverrideLog(heard[:1]).encode)
         report = await status_node(TransportConfig(connect=[endpoint]), duration_s=0.3)
         for _ in range(20):  # (a queryable declared just now may be a moment from the router)
-            if len(report["states"]) == 3:
+            if len(report["states"]) == 3 and len(report["overrides"]) == 2:
                 break
             report = await status_node(TransportConfig(connect=[endpoint]), duration_s=0.3)
         d = report["decided"]
         assert d["disagree"] == [2] and d["robots"][2]["why"] == "another sequence"
         assert d["robots"][0]["vote"] == "L" and d["robots"][2]["faulty"] == "liar"
         assert set(report["alive"]) == {"robot/0", "robot/1", "robot/2"}
+        assert [(o["kind"], o["stamp"]) for o in report["overrides"]] == [("stop", 2.0), ("resume", 3.0)]
     finally:
         for bus in (*robots, router):
             await bus.close()

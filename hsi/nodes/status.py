@@ -1,5 +1,5 @@
-"""``hsi status``: who is up, what each robot last said, and the gestures so far; with onboard
-perception also who decided what (`who_decided`: each robot's perception, applied commands,
+"""``hsi status``: who is up, what each robot last said, the gestures and the e-stops and
+Resumes so far (as the consoles and the robots keep them); with onboard perception also who decided what (`who_decided`: each robot's perception, applied commands,
 last decision, sequence digest, own sighting and fault, and the robots whose digest differs from
 the majority's) and which grammar each robot runs (`hsi.report.grammar_majority`: the robots
 whose grammar digest differs from the majority's run "another grammar")."""
@@ -14,6 +14,7 @@ from hsi.clock import WallClock
 from hsi.config import TransportConfig
 from hsi.messages import RobotState
 from hsi.swarm.gesture_log import GestureLog
+from hsi.swarm.override_log import OverrideLog
 from hsi.nodes.common import node_bus
 from hsi.report import grammar_majority, sequence_majority
 from hsi.transport import Keys
@@ -67,6 +68,11 @@ def status_lines(report: dict) -> list[str]:
             lines.append(f"    ANOTHER GRAMMAR: it runs {p['grammar'] or '(none said)'}, "
                          f"the majority {decided['grammars']['majority'] or '(none said)'}")
     lines.append(f"gestures so far: {' '.join(report['gestures']) or '(none)'}")
+    if overrides := report.get("overrides"):
+        shown = overrides[-SHOWN_OVERRIDES:]
+        lines.append("e-stops and Resumes: " + ("" if len(shown) == len(overrides) else f"({len(overrides) - len(shown)} earlier) ")
+                     + ", ".join(f"{'e-stop' if o['kind'] == 'stop' else 'Resume'} from {o['source'] or '?'} at {o['stamp']:.2f} s"
+                                 for o in shown))
     if report["states"]:
         g = decided.get("grammars")
         if g is not None:
@@ -89,6 +95,10 @@ def status_lines(report: dict) -> list[str]:
     return lines
 
 
+SHOWN_OVERRIDES = 5
+"""The newest e-stops and Resumes ``hsi status`` prints (``--json`` has every one)."""
+
+
 async def status_node(net: TransportConfig, *, duration_s: float = 2.0) -> dict:
     """Who is up and what each robot says: the liveliness tokens present, each agent's current
     state (asked for, then any change within ``duration_s``), the operator's gesture log, who
@@ -102,6 +112,8 @@ async def status_node(net: TransportConfig, *, duration_s: float = 2.0) -> dict:
         tokens = bus.watch_presence(keys.alive("**"))
         inbox = bus.subscribe({keys.state("*"): RobotState})
         log_replies = await bus.query(keys.gesture_log, timeout_s=1.0)
+        # the e-stops and Resumes, as the consoles and the robots keep them (`hsi.swarm.override_log`)
+        override_replies = [*await bus.query(keys.override_log, timeout_s=1.0), *await bus.query(keys.overrides("*"), timeout_s=1.0)]
         denied = None  # a secure hub's count of what its access control denied (None: no secure hub)
         for payload in await bus.query(keys.hub_denied, timeout_s=1.0):
             try:
@@ -128,7 +140,9 @@ async def status_node(net: TransportConfig, *, duration_s: float = 2.0) -> dict:
             while (item := inbox.get_nowait()) is not None:
                 states[item[1].robot] = item[1].model_dump(mode="json")
         gestures = [e.gesture for e in GestureLog.from_replies(log_replies)[0].in_order()]
+        overrides = [{"kind": kind, "stamp": o.stamp, "source": o.source, "seq": o.seq}
+                     for kind, o in OverrideLog.from_replies(override_replies)[0].in_order()]
         return {"alive": sorted(k for k, up in alive.items() if up), "states": states, "gestures": gestures,
-                "decided": who_decided(states), "denied": denied}
+                "overrides": overrides, "decided": who_decided(states), "denied": denied}
     finally:
         await bus.close()

@@ -32,7 +32,7 @@ The roles (certificate common names, `hsi.security.keys`):
 | `world`     | publish odometry and laser scans (native and ROS 2) and its status, serve its map; subscribe to every cmd_vel; record gestures, the e-stop and the Resume, states, decisions, votes and the hand; in simulation play every robot's camera (publish every `camera` key, hearing the odometry and the hand) |
 | `tracker`   | publish odometry                                                                     |
 | `console`   | read everything, hold its token; publish only on the emergency-stop key (`Keys.estop`), on which every robot stops whatever the payload says: the key, not the payload, carries the authority (an ACL cannot read payloads); its Resume (`Keys.resume`) is denied: a console can stop the swarm, never start it; serve its override log (`Keys.override_log`) |
-| `status`    | read only: presence, robot states, the gesture log, the hub's denial count, the operator's grammar |
+| `status`    | read only: presence, robot states, the gesture log and the override logs, the hub's denial count, the operator's grammar |
 | `hub`       | the hub's own session: hold its token, serve its denial count                       |
 """
 
@@ -119,6 +119,7 @@ def needs(role: str, keys: Keys, ros2: Ros2Profile | None = Ros2Profile()) -> tu
     reads = (
         g("watch", keys.alive("**")), g("sub", keys.state("*")),
         g("query", keys.gesture_log), g("query", keys.state("*")), g("query", keys.hub_denied), g("query", keys.grammar),
+        g("query", keys.override_log), g("query", keys.overrides("*")),  # the e-stops and Resumes so far
     )
     if role == "status":
         return reads
