@@ -15,6 +15,7 @@ the run showed. Pure: no bus, no clock.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 
 from pydantic import ValidationError
 
@@ -80,13 +81,23 @@ class GestureLog:
     def from_replies(cls, replies: list[bytes]) -> tuple[GestureLog, int]:
         """The logs served by every operator that answered, merged; and how many replies were
         malformed (and ignored)."""
-        log, bad = cls(), 0
-        for payload in replies:
-            try:
-                events = cls.decode(payload)
-            except ValueError:
-                bad += 1
-                continue
-            for e in events:
-                log.add(e)
-        return log, bad
+        log = cls()
+        return log, merge_replies(replies, cls.decode, log.add)
+
+
+def merge_replies(replies: list[bytes], decode: Callable[[bytes], list], add: Callable[..., object]) -> int:
+    """Each reply's entries (``decode``: `ValueError` for a malformed one) passed to ``add``
+    (a tuple: as its arguments); how many replies were malformed (and ignored)."""
+    bad = 0
+    for payload in replies:
+        try:
+            entries = decode(payload)
+        except ValueError:
+            bad += 1
+            continue
+        for e in entries:
+            if isinstance(e, tuple):
+                add(*e)
+            else:
+                add(e)
+    return bad

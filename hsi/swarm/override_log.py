@@ -26,6 +26,7 @@ from typing import Literal
 from pydantic import ValidationError
 
 from hsi.messages import Override
+from hsi.swarm.gesture_log import merge_replies
 
 OverrideKind = Literal["stop", "resume"]
 """An e-stop (`hsi.swarm.core.SwarmCore.on_estop`) or a Resume (`SwarmCore.on_resume`)."""
@@ -94,15 +95,7 @@ class OverrideLog:
 
     @classmethod
     def from_replies(cls, replies: list[bytes]) -> tuple[OverrideLog, int]:
-        """The logs served by every console that answered, merged; and how many replies were
-        malformed (and ignored)."""
-        log, bad = cls(), 0
-        for payload in replies:
-            try:
-                entries = cls.decode(payload)
-            except ValueError:
-                bad += 1
-                continue
-            for kind, msg in entries:
-                log.add(kind, msg)
-        return log, bad
+        """The logs served by every console and robot that answered, merged; and how many
+        replies were malformed (and ignored)."""
+        log = cls()
+        return log, merge_replies(replies, cls.decode, log.add)
