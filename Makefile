@@ -15,7 +15,7 @@ install: $(STAMP)
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install --quiet --disable-pip-version-check -e '.[vision,ros2,test]'
+	$(BIN)/pip install --quiet --disable-pip-version-check -e '.[vision,ros2,test,sim]'
 	touch $(STAMP)
 
 run: $(STAMP)

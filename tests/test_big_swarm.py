@@ -195,3 +195,25 @@ async def test_the_world_takes_a_command_batch_entry_by_entry():
     assert abs(moved[0, 2]) > 0.05 and abs(moved[0, 0]) < 1e-3  # robot 0 turned on the spot: its last entry
     assert moved[1, 0] > 0.005 and moved[2, 0] > 0.0  # robot 1 kept its sane 0.1 m/s
     assert np.isfinite(out.trajectory).all()
+
+
+@pytest.mark.slow
+def test_without_numba_a_big_swarm_runs_on_numpy_alone():
+    """numba is the ``sim`` extra (a robot's Raspberry Pi does without it): a process that cannot
+    import it runs 300 robots with the safety filter, their scans and their crowd on numpy, to the
+    goal, and never tries to load it."""
+    import subprocess
+    import sys
+
+    script = ("import sys; sys.modules['numba'] = None\n"  # (import numba raises ImportError, as where it is not installed)
+              "from hsi.cli import main\n"
+              "sys.argv = ['hsi', 'run', '--world', 'field', '--robots', '300', '--agents', 'vector', '--transport', 'memory',"
+              " '--eyes', 'label', '--no-out', '--json']\n"
+              "try:\n    main()\nexcept SystemExit as e:\n    code = e.code\n"
+              "print('loaded:', sorted(m for m in sys.modules if m.startswith(('numba', 'llvmlite', 'hsi.world.cast', 'hsi.swarm.judge'))"
+              " and sys.modules[m] is not None))\n")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    summary = json.loads(out.stdout[out.stdout.index("{"):out.stdout.rindex("}") + 1])
+    assert summary["success"] and summary["collisions"] == 0 and summary["safety"]["on"] and summary["safety"]["interventions"] > 0
+    assert out.stdout.strip().splitlines()[-1] == "loaded: []"

@@ -71,6 +71,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hsi.compiled import available as can_compile
 from hsi.config import RobotConfig
 from hsi.swarm.plausible import GateRows, Limits
 from hsi.swarm.rows import MANY, Rows
@@ -357,7 +358,7 @@ class SafetyRows:
         its points have cost what loading numba does (`COMPILE_AFTER_S`)."""
         if points >= COMPILED_POINTS:
             self.numpy_s += took
-            self.compiled = self.numpy_s >= COMPILE_AFTER_S
+            self.compiled = self.numpy_s >= COMPILE_AFTER_S and can_compile()  # (without numba: numpy throughout)
 
     def _scan_pose(self, rows, x, y, theta, gap) -> None:
         """The poses ``(x, y, theta)`` are where the scans of ``rows`` were taken from (``gap`` s apart)."""

@@ -48,6 +48,7 @@ from collections.abc import Callable, Iterator, Sequence
 import numpy as np
 import pymunk
 
+from hsi.compiled import available as can_compile
 from hsi.config import LidarConfig
 from hsi.messages import Scan, ScanBatch
 from hsi.world.grid import cells, neighbours as _neighbours, runs as _runs
@@ -164,7 +165,7 @@ class Lidar:
             out = self.returns_numpy(poses, robots, horizon=horizon, noise=noise)
             took = time.perf_counter() - started
             self.numpy_s += took
-            self.compiled = self.compile_when(took)
+            self.compiled = self.compile_when(took) and can_compile()  # (without numba: numpy throughout)
             return out
         from hsi.world.cast import cast  # (numba: loaded by the first big scan only)
 

@@ -365,3 +365,19 @@ def test_a_speed_surely_allowed_is_said_so_beside_a_neighbour_and_not_towards_it
     assert safety.surely_allows(*side, 1.0, 2.0, 0.0, MARGIN, 1.8, 0.01, 0.15)
     assert not safety.surely_allows(*ahead, 1.0, 2.0, 0.0, MARGIN, 1.8, 0.01, 0.15)
     assert safety.speed_bounds(*ahead, 1.0, 2.0, 0.0, MARGIN, 1.8, 0.01)[1] < 0.15  # (and it does limit it)
+
+
+@pytest.mark.parametrize("numba", [True, False], ids=["numba installed", "without numba"])
+def test_a_crowds_points_turn_compiled_once_numpy_has_cost_the_load_if_numba_is_there(monkeypatch, numba):
+    """Batches of `COMPILED_POINTS` points or more count: once numpy has spent `COMPILE_AFTER_S`
+    on them, the crowd is judged compiled; smaller batches never count. Without numba (a robot's
+    Raspberry Pi: the ``sim`` extra not installed) it stays on numpy, whatever the cost."""
+    monkeypatch.setattr(safety, "can_compile", lambda: numba)
+    cfg = with_safety(load_world("field", robots=4), True)
+    rows = safety.SafetyRows(cfg.robot, safety.Limits.from_world(cfg), 4)
+    rows._count(safety.COMPILED_POINTS - 1, 10 * safety.COMPILE_AFTER_S)  # (a small batch, however slow: not counted)
+    assert not rows.compiled and rows.numpy_s == 0
+    rows._count(safety.COMPILED_POINTS, 0.6 * safety.COMPILE_AFTER_S)
+    assert not rows.compiled
+    rows._count(safety.COMPILED_POINTS, 0.6 * safety.COMPILE_AFTER_S)
+    assert rows.compiled is numba

@@ -183,6 +183,23 @@ def test_scans_turn_compiled_when_what_is_left_of_the_run_wins_back_loading_numb
     assert lidar.compile_when(0.1)
 
 
+def test_without_numba_every_scan_stays_on_numpy(monkeypatch):
+    """A robot's Raspberry Pi need not install numba (the ``sim`` extra): then a scanner that
+    would turn compiled scans on numpy, the same readings, whatever the run has left."""
+    import hsi.world.lidar as lidar_module
+
+    monkeypatch.setattr(lidar_module, "can_compile", lambda: False)
+    world = world_of("field", 300)
+    numpy_calls = []
+    numpy_returns = Lidar.returns_numpy
+    monkeypatch.setattr(Lidar, "returns_numpy", lambda self, *a, **k: numpy_calls.append(1) or numpy_returns(self, *a, **k))
+    lidar = Lidar(world, world.cfg.robot.lidar, seed=1)
+    lidar.scans_left = 10**9  # (with numba: compiled after the first big scan)
+    for _ in range(3):
+        lidar.returns(world.poses())
+    assert len(numpy_calls) == 3 and not lidar.compiled
+
+
 def test_the_reference_casts_in_a_copy_of_the_worlds_own_space():
     """The reference's shapes are the world's: its ranges equal queries in the world's own space
     (at the world's poses, the robot's own body skipped by hand), and the world is left as it was."""
