@@ -33,6 +33,9 @@ OverrideKind = Literal["stop", "resume"]
 
 MAX_OVERRIDES = 1024
 """Overrides a log keeps; beyond, the oldest goes (a replay needs the newest: the last stop or Resume)."""
+MAX_REPLY_BYTES = 256 * 1024
+"""A served log longer than this is malformed (a full one is some 100 kB): a peer cannot stall a
+robot that starts with a log of millions."""
 KINDS: tuple[OverrideKind, ...] = ("stop", "resume")
 
 
@@ -42,23 +45,34 @@ class OverrideLog:
     def __init__(self, entries: Iterable[tuple[OverrideKind, Override]] = (), limit: int = MAX_OVERRIDES) -> None:
         self._entries: dict[tuple[str, str, int], tuple[OverrideKind, Override]] = {}
         self._limit = limit
-        for kind, msg in entries:
-            self.add(kind, msg)
+        for kind, msg in entries:  # (all at once, then the newest kept: many logs merged cost a sort, not a search per entry)
+            self._check(kind)
+            self._entries.setdefault((kind, msg.source, msg.seq), (kind, msg))
+        if len(self._entries) > limit:
+            self._entries = dict(sorted(self._entries.items(), key=lambda item: self._order(item[1]))[-limit:])
 
     def __len__(self) -> int:
         return len(self._entries)
 
     def add(self, kind: OverrideKind, msg: Override) -> bool:
-        """Keep ``msg`` (an e-stop, ``"stop"``, or a Resume); False (nothing kept) for a repeat."""
-        if kind not in KINDS:
-            raise ValueError(f"an override is 'stop' or 'resume', not {kind!r}")
+        """Keep ``msg`` (an e-stop, ``"stop"``, or a Resume); False (nothing kept) for a repeat, or
+        for one older than every override of a full log."""
+        self._check(kind)
         key = (kind, msg.source, msg.seq)
         if key in self._entries:
             return False
-        if len(self._entries) >= self._limit:  # the oldest by stamp goes
-            del self._entries[min(self._entries, key=lambda k: self._order(self._entries[k]))]
+        if len(self._entries) >= self._limit:  # the oldest by stamp goes (this one, if it is older than all kept)
+            oldest = min(self._entries, key=lambda k: self._order(self._entries[k]))
+            if self._order((kind, msg)) < self._order(self._entries[oldest]):
+                return False
+            del self._entries[oldest]
         self._entries[key] = (kind, msg)
         return True
+
+    @staticmethod
+    def _check(kind: str) -> None:
+        if kind not in KINDS:
+            raise ValueError(f"an override is 'stop' or 'resume', not {kind!r}")
 
     @staticmethod
     def _order(entry: tuple[OverrideKind, Override]) -> tuple[float, str, int]:
@@ -80,10 +94,12 @@ class OverrideLog:
     @staticmethod
     def decode(payload: bytes) -> list[tuple[OverrideKind, Override]]:
         """A served log's overrides; `ValueError` when the payload is not one."""
+        if len(payload) > MAX_REPLY_BYTES:
+            raise ValueError(f"malformed override log: {len(payload)} bytes, more than {MAX_REPLY_BYTES}")
         try:
             items = json.loads(payload)
-            if not isinstance(items, list):
-                raise ValueError("an override log is a JSON list")
+            if not isinstance(items, list) or len(items) > MAX_OVERRIDES:
+                raise ValueError(f"an override log is a JSON list of at most {MAX_OVERRIDES}")
             out = []
             for item in items:
                 if not isinstance(item, dict) or item.get("kind") not in KINDS:
@@ -97,5 +113,6 @@ class OverrideLog:
     def from_replies(cls, replies: list[bytes]) -> tuple[OverrideLog, int]:
         """The logs served by every console and robot that answered, merged; and how many
         replies were malformed (and ignored)."""
-        log = cls()
-        return log, merge_replies(replies, cls.decode, log.add)
+        entries: list[tuple[OverrideKind, Override]] = []
+        bad = merge_replies(replies, cls.decode, lambda kind, msg: entries.append((kind, msg)))
+        return cls(entries), bad

@@ -47,10 +47,23 @@ def test_a_malformed_reply_is_counted_and_ignored(payload):
     assert bad == 1 and [kind for kind, _ in merged.in_order()] == ["stop"]
 
 
+def test_a_reply_too_long_for_an_honest_log_is_malformed():
+    from hsi.swarm.override_log import MAX_OVERRIDES, MAX_REPLY_BYTES
+
+    full = OverrideLog([stop(float(i), i) for i in range(MAX_OVERRIDES)]).encode()
+    assert len(full) < MAX_REPLY_BYTES and OverrideLog.from_replies([full])[1] == 0  # (a full log is fine)
+    many = json.dumps([{"kind": "stop", "override": {"stamp": 1.0, "seq": i}} for i in range(MAX_OVERRIDES + 1)]).encode()
+    padded = b"[" + b" " * MAX_REPLY_BYTES + b"]"
+    assert OverrideLog.from_replies([many, padded])[1] == 2
+
+
 def test_a_full_log_forgets_its_oldest():
     log = OverrideLog(limit=3)
     for seq, stamp in enumerate([5.0, 1.0, 3.0, 4.0]):
         log.add(*stop(stamp, seq))
     assert [o.stamp for _, o in log.in_order()] == [3.0, 4.0, 5.0]
+    assert not log.add(*stop(2.0, 9))  # (older than all a full log keeps: not kept, as a merge would not keep it)
+    merged = OverrideLog([stop(stamp, seq) for seq, stamp in enumerate([5.0, 1.0, 3.0, 4.0, 1.0])], limit=3)  # (at once)
+    assert [o.stamp for _, o in merged.in_order()] == [3.0, 4.0, 5.0]
     with pytest.raises(ValueError, match="'stop' or 'resume'"):
         log.add("pause", Override(stamp=1.0, seq=9))
