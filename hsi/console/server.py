@@ -340,13 +340,8 @@ async def run_console(bus: Bus, keys: Keys, clock: Clock, console: Console,
     loop = asyncio.get_running_loop()
     # every e-stop and Resume given here or heard: served, for a robot that restarts to replay
     # (restarted during an e-stop, it holds still: `hsi.swarm.override_log`)
-    overrides, told = OverrideLog(), [None]  # (its bytes made on the loop's thread: zenoh asks on a thread of its own)
-
-    def keep(kind: str, msg: Override) -> None:
-        if overrides.add(kind, msg):
-            told[0] = overrides.encode()
-
-    bus.serve(keys.override_log, lambda: told[0])
+    overrides = OverrideLog()
+    bus.serve(keys.override_log, lambda: overrides.served)
 
     def publish(command: str) -> Override:
         # stamped on the run's clock as the console sees it (the newest stamp heard)
@@ -354,7 +349,7 @@ async def run_console(bus: Bus, keys: Keys, clock: Clock, console: Console,
         override = Override(stamp=t, seq=seq[0], source=source)
         seq[0] += 1
         key = keys.estop if command == "stop" else keys.resume
-        keep("stop" if command == "stop" else "resume", override)
+        overrides.add("stop" if command == "stop" else "resume", override)
         bus.put(key, override)
         for delay in (0.1, 0.3):  # repeats (robots drop a repeated Resume; a stop twice is a stop)
             loop.call_later(delay, bus.put, key, override)
@@ -411,7 +406,7 @@ async def run_console(bus: Bus, keys: Keys, clock: Clock, console: Console,
                 continue
             console.view.feed(key, msg)
             if isinstance(msg, Override) and key in (keys.estop, keys.resume):
-                keep("stop" if key == keys.estop else "resume", msg)
+                overrides.add("stop" if key == keys.estop else "resume", msg)
             if isinstance(msg, (GestureEvent, Override, RobotState, Decision)):
                 console.urgent()
             console.view.dropped = sum(stats.overflow.values()) + sum(stats.invalid.values())

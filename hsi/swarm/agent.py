@@ -44,15 +44,22 @@ def replay(core: SwarmCore, events: GestureLog, overrides: OverrideLog | None = 
     """Bring a late or restarted robot (or kernel) up to date: the operator's events and the
     consoles' e-stops and Resumes so far, oldest first (at one instant a gesture before an
     override, as `hsi.swarm.goal.PlannedGoal.follow` orders them), through its own grammar."""
-    timeline = [(e.stamp, 0, e.gesture) for e in events.in_order()]
-    timeline += [(o.stamp, 1, kind) for kind, o in (overrides.in_order() if overrides is not None else ())]
-    for t, is_override, what in sorted(timeline, key=lambda e: e[:2]):  # (stable: the log's order kept)
+    for t, is_override, what in in_time_order([(e.stamp, e.gesture) for e in events.in_order()], overrides):
         if not is_override:
             core.on_gesture(what, t)
         elif what == "stop":
             core.on_estop(t)
         else:
             core.on_resume(t)
+
+
+def in_time_order(entries: list[tuple[float, object]], overrides: OverrideLog | None) -> list[tuple[float, int, object]]:
+    """``entries`` (``(stamp, what)``: gestures, or decisions) and the overrides, as ``(stamp, 0,
+    what)`` and ``(stamp, 1, "stop" | "resume")``, oldest first; at one instant an entry before an
+    override, and the entries in their given order (a stable sort)."""
+    timeline = [(t, 0, what) for t, what in entries]
+    timeline += [(o.stamp, 1, kind) for kind, o in (overrides.in_order() if overrides is not None else ())]
+    return sorted(timeline, key=lambda e: e[:2])
 
 
 SEEN = "local/seen"
@@ -244,9 +251,7 @@ async def run_agent(
             log.info("robot %d joined late: took %d decisions of the swarm", me, taken)
         # the decisions taken and the consoles' overrides, in time order (as `replay`; applied
         # now, as the agreement's decisions always are)
-        timeline = sorted([(d.seen, 0, d) for d in agreement.take_decided()] + [(o.stamp, 1, kind) for kind, o in overrides.in_order()],
-                          key=lambda e: e[:2])
-        for _, is_override, what in timeline:
+        for _, is_override, what in in_time_order([(d.seen, d) for d in agreement.take_decided()], overrides):
             now = clock.now()
             if not is_override:
                 core.on_gesture(what.gesture, now)
@@ -267,16 +272,15 @@ async def run_agent(
     intake = GestureIntake(bus, keys, clock, applied, join_timeout_s, me)
     intake.replayed(overrides)
     # the e-stops and Resumes it knows of, served for a peer that restarts from the first one on
-    # (a swarm never stopped asks nobody: no robot serves), as bytes made on the loop's thread
-    heard, told = overrides, [None]
+    # (a swarm never stopped asks nobody: no robot serves)
+    heard = overrides
 
-    def hear(kind: str | None = None, msg: Override | None = None) -> None:
-        if (kind is None or heard.add(kind, msg)) and len(heard):
-            if told[0] is None:
-                bus.serve(keys.overrides(me), lambda: told[0])
-            told[0] = heard.encode()
+    def hear(kind: str, msg: Override) -> None:
+        if heard.add(kind, msg) and len(heard) == 1:
+            bus.serve(keys.overrides(me), lambda: heard.served)
 
-    hear()
+    if len(heard):
+        bus.serve(keys.overrides(me), lambda: heard.served)
     own = params.grammar.digest
     swarm_grammar: str | None = None  # the operator's, once it answered (check_grammar)
 

@@ -50,6 +50,9 @@ class OverrideLog:
             self._entries.setdefault((kind, msg.source, msg.seq), (kind, msg))
         if len(self._entries) > limit:
             self._entries = dict(sorted(self._entries.items(), key=lambda item: self._order(item[1]))[-limit:])
+        self.served: bytes | None = self.encode() if self._entries else None
+        """What a queryable answers: `encode` as of the last change, None while empty (made where
+        the log changes, on the loop's thread; zenoh asks on a thread of its own)."""
 
     def __len__(self) -> int:
         return len(self._entries)
@@ -67,6 +70,7 @@ class OverrideLog:
                 return False
             del self._entries[oldest]
         self._entries[key] = (kind, msg)
+        self.served = self.encode()
         return True
 
     @staticmethod
